@@ -1,0 +1,1 @@
+"""Experiments, metrics, plots and the report against the paper (reads results files; draws from them only)."""

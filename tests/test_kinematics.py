@@ -1,0 +1,163 @@
+"""controller.kinematics: Pinocchio on the MJCF agrees with MuJoCo, with finite differences, and fails loudly."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from controller.errors import InputError, JointMismatchError, ModelError
+from controller.kinematics import (
+    JOINT_NAMES,
+    LEFT_ARM,
+    RIGHT_ARM,
+    RobotKinematics,
+    default_model_path,
+)
+
+
+@pytest.fixture(scope="module")
+def mj():
+    model = mujoco.MjModel.from_xml_path(str(default_model_path()))
+    return model, mujoco.MjData(model)
+
+
+def test_joint_order_and_limits_come_from_the_file(kin):
+    assert kin.joint_names == JOINT_NAMES
+    assert len(kin.joint_names) == 17
+    np.testing.assert_array_equal(kin.q_lower[[0, 1, 2, 7, 9, 14, 16]], -np.inf)
+    assert kin.v_max.shape == (17,) and np.all(kin.v_max > 0)
+    assert np.all(np.isfinite(kin.v_max))
+
+
+@pytest.mark.parametrize("site", ["l_gripper_tool_frame", "r_gripper_tool_frame"])
+def test_pinocchio_matches_mujoco_poses_and_jacobians(kin, mj, site, rng):
+    model, data = mj
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+    jnt = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
+    qadr = model.jnt_qposadr[jnt]
+    vadr = model.jnt_dofadr[jnt]
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    for _ in range(60):
+        q = kin.random_configuration(rng)
+        data.qpos[qadr] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_jacSite(model, data, jacp, jacr, sid)
+        state = kin.compute(q)
+        T = state.T_we1 if site.startswith("l_") else state.T_we2
+        J = state.J_we1 if site.startswith("l_") else state.J_we2
+        np.testing.assert_allclose(T[:3, 3], data.site_xpos[sid], atol=1e-9)
+        np.testing.assert_allclose(T[:3, :3], data.site_xmat[sid].reshape(3, 3), atol=1e-9)
+        np.testing.assert_allclose(J, np.vstack((jacp, jacr))[:, vadr], atol=1e-9)
+
+
+def _rotation_log(R):
+    angle = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))
+    if angle < 1e-12:
+        return np.zeros(3)
+    return angle / (2 * np.sin(angle)) * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+
+
+def test_world_jacobians_match_finite_differences(kin, rng):
+    eps = 1e-6
+    for _ in range(5):
+        q = kin.random_configuration(rng)
+        s = kin.compute(q)
+        for T_name, J_name in (("T_we1", "J_we1"), ("T_we2", "J_we2")):
+            J_fd = np.zeros((6, 17))
+            for j in range(17):
+                dq = np.zeros(17)
+                dq[j] = eps
+                Tp, Tm = getattr(kin.compute(q + dq), T_name), getattr(kin.compute(q - dq), T_name)
+                J_fd[:3, j] = (Tp[:3, 3] - Tm[:3, 3]) / (2 * eps)
+                J_fd[3:, j] = _rotation_log(Tp[:3, :3] @ Tm[:3, :3].T) / (2 * eps)  # world angular velocity
+            np.testing.assert_allclose(getattr(s, J_name), J_fd, atol=1e-7)
+
+
+def test_torso_relative_jacobians_match_finite_differences(kin, rng):
+    eps = 1e-6
+    q = kin.random_configuration(rng)
+    s = kin.compute(q)
+    for T_name, J_name, arm in (("T_te1", "J_te1", LEFT_ARM), ("T_te2", "J_te2", RIGHT_ARM)):
+        J_fd = np.zeros((6, 7))
+        for j in range(7):
+            dq = np.zeros(17)
+            dq[arm.start + j] = eps
+            Tp, Tm = getattr(kin.compute(q + dq), T_name), getattr(kin.compute(q - dq), T_name)
+            J_fd[:3, j] = (Tp[:3, 3] - Tm[:3, 3]) / (2 * eps)
+            J_fd[3:, j] = _rotation_log(Tp[:3, :3] @ Tm[:3, :3].T) / (2 * eps)
+        np.testing.assert_allclose(getattr(s, J_name), J_fd, atol=1e-7)
+        # base motion does not move a tool frame relative to the torso
+        dq = np.zeros(17)
+        dq[:3] = 0.3
+        np.testing.assert_allclose(getattr(kin.compute(q + dq), T_name), getattr(s, T_name), atol=1e-12)
+
+
+def test_arm_jacobian_derivatives_match_finite_differences(kin, rng):
+    eps = 1e-6
+    for _ in range(5):
+        q = kin.random_configuration(rng)
+        s = kin.compute(q, hessians=True)
+        for J_name, H_name, arm in (("J_te1", "H_te1", LEFT_ARM), ("J_te2", "H_te2", RIGHT_ARM)):
+            H_fd = np.zeros((6, 7, 7))
+            for j in range(7):
+                dq = np.zeros(17)
+                dq[arm.start + j] = eps
+                H_fd[:, :, j] = (getattr(kin.compute(q + dq), J_name) - getattr(kin.compute(q - dq), J_name)) / (
+                    2 * eps
+                )
+            np.testing.assert_allclose(getattr(s, H_name), H_fd, atol=1e-8)
+
+
+def test_home_pose_is_within_limits_and_symmetric(kin):
+    s = kin.compute(kin.home)
+    assert np.all(kin.home >= kin.q_lower) and np.all(kin.home <= kin.q_upper)
+    p1, p2 = s.T_te1[:3, 3], s.T_te2[:3, 3]
+    np.testing.assert_allclose(p1 * [1, -1, 1], p2, atol=1e-9)
+    assert 0.35 < p1[1] - p2[1] < 0.45
+
+
+def test_bad_configurations_are_refused(kin):
+    with pytest.raises(InputError, match="shape"):
+        kin.compute(np.zeros(16))
+    q = np.zeros(17)
+    q[5] = np.nan
+    with pytest.raises(InputError, match="l_upper_arm_roll_joint"):
+        kin.compute(q)
+    q[5] = np.inf
+    with pytest.raises(InputError, match="non-finite"):
+        kin.compute(q)
+
+
+def test_missing_model_file_names_the_file(tmp_path):
+    missing = tmp_path / "nope.xml"
+    with pytest.raises(ModelError, match=r"nope\.xml"):
+        RobotKinematics.from_mjcf(missing)
+
+
+def test_malformed_model_file_names_the_file(tmp_path):
+    bad = tmp_path / "broken.xml"
+    bad.write_text("<mujoco><worldbody><body></mujoco>")
+    with pytest.raises(ModelError, match=r"broken\.xml"):
+        RobotKinematics.from_mjcf(bad)
+
+
+def test_joint_missing_from_the_model_is_named(tmp_path):
+    text = default_model_path().read_text()
+    # drop the left wrist roll joint (its body stays, now welded) and its actuator
+    text = text.replace('<joint name="l_wrist_roll_joint" class="arm_joint" axis="1 0 0" limited="false"/>', "")
+    text = "\n".join(line for line in text.splitlines() if 'joint="l_wrist_roll_joint"' not in line)
+    path = tmp_path / "pr2_missing_joint.xml"
+    path.write_text(text)
+    with pytest.raises(JointMismatchError, match="l_wrist_roll_joint"):
+        RobotKinematics.from_mjcf(path)
+
+
+def test_joint_without_velocity_actuator_is_named(tmp_path):
+    text = default_model_path().read_text()
+    text = "\n".join(line for line in text.splitlines() if 'joint="r_elbow_flex_joint"' not in line)
+    path = tmp_path / "pr2_no_actuator.xml"
+    path.write_text(text)
+    with pytest.raises(JointMismatchError, match="r_elbow_flex_joint"):
+        RobotKinematics.from_mjcf(path)

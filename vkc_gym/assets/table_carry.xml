@@ -1,0 +1,73 @@
+<!--
+  Table carrying: the PR2 (pr2.xml, the same file Pinocchio loads) holds one end of a table with both
+  grippers; a person holds the far end.
+
+  Table: a free body, 1.2 m long (along the robot's x), 0.8 m wide, 0.03 m thick top of 7 kg plus four
+  0.5 m legs of 0.75 kg each: 10 kg in all, a light folding table. Its frame is the centre of the top.
+  Two vertical handles on the robot's side (table_handle_left/right sites, 0.4 m apart, matching the
+  home posture of the grippers), one bar on the far side for the person (table_handle_person site).
+
+  Grasps: `grasp_left` and `grasp_right` weld each gripper palm to the table, stiff (solref 4 ms,
+  critically damped) so the grasp is rigid; `person_grip` welds the person's hands (a mocap body) to
+  the far handle with a compliant 50 ms time constant, so moving the mocap body pulls the table.
+  All three are active from reset; their relative poses (eq_data) are set at reset from the grasp pose
+  by vkc_gym.scene, since the values compiled from qpos0 would be wrong.
+  Contacts: table geoms collide with the floor and with the robot (conaffinity 3); the handles and the
+  grippers never collide (the weld holds them).
+-->
+<mujoco model="pr2_table_carry">
+  <include file="pr2.xml"/>
+
+  <statistic center="0.8 0 0.7" extent="2.5"/>
+  <visual>
+    <global offwidth="1280" offheight="960" azimuth="135" elevation="-25"/>
+    <quality shadowsize="0" offsamples="0"/>
+    <headlight ambient="0.45 0.45 0.45" diffuse="0.6 0.6 0.6" specular="0 0 0"/>
+    <map znear="0.01"/>
+  </visual>
+
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.32 0.34 0.36" rgb2="0.25 0.27 0.29" width="512" height="512"/>
+    <material name="floor" texture="grid" texrepeat="40 40" reflectance="0"/>
+    <material name="wood" rgba="0.72 0.55 0.36 1"/>
+    <material name="metal" rgba="0.35 0.36 0.4 1"/>
+    <material name="person" rgba="0.2 0.45 0.8 0.6"/>
+  </asset>
+
+  <worldbody>
+    <light name="sun" pos="0 0 6" dir="0 0 -1" directional="true" castshadow="false"/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="1" conaffinity="1"/>
+
+    <body name="table" pos="1.23 0 0.74">
+      <freejoint name="table_joint"/>
+      <geom name="table_top" type="box" size="0.6 0.4 0.015" mass="7" material="wood" contype="1" conaffinity="3"/>
+      <geom name="table_leg_1" type="box" size="0.02 0.02 0.25" pos="0.55 0.35 -0.265" mass="0.75" material="metal" contype="1" conaffinity="3"/>
+      <geom name="table_leg_2" type="box" size="0.02 0.02 0.25" pos="0.55 -0.35 -0.265" mass="0.75" material="metal" contype="1" conaffinity="3"/>
+      <geom name="table_leg_3" type="box" size="0.02 0.02 0.25" pos="-0.55 0.35 -0.265" mass="0.75" material="metal" contype="1" conaffinity="3"/>
+      <geom name="table_leg_4" type="box" size="0.02 0.02 0.25" pos="-0.55 -0.35 -0.265" mass="0.75" material="metal" contype="1" conaffinity="3"/>
+      <!-- robot-side handles: a stem from the edge and a vertical grip between the fingers -->
+      <geom name="handle_left_stem" type="capsule" size="0.012" fromto="-0.6 0.2 0 -0.66 0.2 0" mass="0.05" material="metal" contype="0" conaffinity="0"/>
+      <geom name="handle_left_grip" type="capsule" size="0.012" fromto="-0.67 0.2 -0.04 -0.67 0.2 0.04" mass="0.05" material="metal" contype="0" conaffinity="0"/>
+      <geom name="handle_right_stem" type="capsule" size="0.012" fromto="-0.6 -0.2 0 -0.66 -0.2 0" mass="0.05" material="metal" contype="0" conaffinity="0"/>
+      <geom name="handle_right_grip" type="capsule" size="0.012" fromto="-0.67 -0.2 -0.04 -0.67 -0.2 0.04" mass="0.05" material="metal" contype="0" conaffinity="0"/>
+      <geom name="handle_person_bar" type="capsule" size="0.015" fromto="0.64 -0.25 0 0.64 0.25 0" mass="0.1" material="metal" contype="0" conaffinity="0"/>
+      <site name="table_handle_left" pos="-0.67 0.2 0" size="0.015" group="4"/>
+      <site name="table_handle_right" pos="-0.67 -0.2 0" size="0.015" group="4"/>
+      <site name="table_handle_person" pos="0.64 0 0" size="0.015" group="4"/>
+      <site name="table_center" pos="0 0 0" size="0.015" group="4"/>
+    </body>
+
+    <!-- The person's hands: a mocap body, driven by vkc_gym's walking person. -->
+    <body name="person_hands" mocap="true" pos="1.87 0 0.74">
+      <geom name="person_hands_geom" type="box" size="0.04 0.2 0.03" material="person" contype="0" conaffinity="0"/>
+      <geom name="person_torso" type="capsule" size="0.18" fromto="0.35 0 -0.55 0.35 0 0.6" material="person" contype="0" conaffinity="0"/>
+      <geom name="person_head" type="sphere" size="0.12" pos="0.35 0 0.8" material="person" contype="0" conaffinity="0"/>
+    </body>
+  </worldbody>
+
+  <equality>
+    <weld name="grasp_left" body1="l_gripper_palm_link" body2="table" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+    <weld name="grasp_right" body1="r_gripper_palm_link" body2="table" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+    <weld name="person_grip" body1="person_hands" body2="table" solref="0.05 1" solimp="0.9 0.95 0.001"/>
+  </equality>
+</mujoco>
