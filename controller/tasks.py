@@ -1,0 +1,115 @@
+"""Whole-body task references for QP 1: each replaces constraints (6-7) of Table 1.
+
+A task is a small frozen value checked on construction (shape, finiteness); the controller picks the rows of QP 1
+by the task's type. All three may carry a desired relative pose of the hands for QP 2 (9-10); when they do not, the
+controller holds the relative pose it measured at :meth:`reset` (the table is rigid).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.errors import InputError
+
+
+def _array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    a = np.array(value, dtype=float)
+    if a.shape != shape:
+        raise InputError(f"{name} must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name} has a non-finite value: {a.ravel()[~np.isfinite(a.ravel())][0]}")
+    a.setflags(write=False)
+    return a
+
+
+def _rotation(name: str, value) -> np.ndarray:
+    R = _array(name, value, (3, 3))
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+        raise InputError(f"{name} is not a rotation matrix (RᵀR ≠ I or det < 0)")
+    return R
+
+
+@dataclass(frozen=True, eq=False)
+class RelativePose:
+    """Desired pose of the right tool frame ``e2`` in the left tool frame ``e1``: ``t_e1e2^e1`` [m], ``R_e1e2``."""
+
+    p_e1e2: np.ndarray
+    R_e1e2: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "p_e1e2", _array("RelativePose.p_e1e2", self.p_e1e2, (3,)))
+        object.__setattr__(self, "R_e1e2", _rotation("RelativePose.R_e1e2", self.R_e1e2))
+
+
+@dataclass(frozen=True, eq=False)
+class PoseTask:
+    """Track a pose of the virtual end-effector ``v`` (constraints (6-7), Sec. 6.3).
+
+    Attributes:
+        p_wv: desired world position of ``v``, ``*t_wv^w`` [m] (3,).
+        R_tv: desired orientation of ``v`` relative to the torso, ``*R_tv^t`` (3×3).
+        v_wv: feed-forward world velocity of ``v``, ``*ṫ_wv^w`` [m/s] (3,); used only with ``feedforward``.
+        omega_tv: feed-forward angular velocity of ``v`` relative to the torso, in the torso frame [rad/s] (3,).
+        relative: desired relative pose of the hands (default: hold the one measured at reset).
+    """
+
+    p_wv: np.ndarray
+    R_tv: np.ndarray
+    v_wv: np.ndarray | None = None
+    omega_tv: np.ndarray | None = None
+    relative: RelativePose | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "p_wv", _array("PoseTask.p_wv", self.p_wv, (3,)))
+        object.__setattr__(self, "R_tv", _rotation("PoseTask.R_tv", self.R_tv))
+        for name in ("v_wv", "omega_tv"):
+            value = getattr(self, name)
+            value = np.zeros(3) if value is None else value
+            object.__setattr__(self, name, _array(f"PoseTask.{name}", value, (3,)))
+        _check_relative(self.relative)
+
+
+@dataclass(frozen=True, eq=False)
+class VelocityTask:
+    """Realise a desired twist of ``v`` relative to the base, ``C [q̇_b; χ̇] = *V_bv`` (Sec. 6.1).
+
+    Attributes:
+        V_bv: ``[v; ω]`` of ``v``'s origin relative to the base frame, expressed in the base frame [m/s, rad/s] (6,).
+        relative: desired relative pose of the hands (default: hold the one measured at reset).
+    """
+
+    V_bv: np.ndarray
+    relative: RelativePose | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "V_bv", _array("VelocityTask.V_bv", self.V_bv, (6,)))
+        _check_relative(self.relative)
+
+
+@dataclass(frozen=True, eq=False)
+class AdmittanceTask:
+    """Follow a measured wrench through the admittance law (19): ``C [q̇_b; χ̇] = Ad_g_bv D⁻¹ h^v``.
+
+    Attributes:
+        h_v: wrench ``[f; τ]`` applied to the robot at ``v``, expressed in ``v``'s frame [N, N·m] (6,),
+            static load already removed. The damping ``D`` is ``ControllerConfig.admittance_damping``.
+        relative: desired relative pose of the hands (default: hold the one measured at reset).
+    """
+
+    h_v: np.ndarray
+    relative: RelativePose | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "h_v", _array("AdmittanceTask.h_v", self.h_v, (6,)))
+        _check_relative(self.relative)
+
+
+Task = PoseTask | VelocityTask | AdmittanceTask
+TASK_TYPES = (PoseTask, VelocityTask, AdmittanceTask)
+
+
+def _check_relative(relative) -> None:
+    if relative is not None and not isinstance(relative, RelativePose):
+        raise InputError(f"relative must be a RelativePose or None, got {type(relative).__name__}")
