@@ -1,0 +1,135 @@
+"""controller.vkc: the virtual end-effector, J_tv, C, re-anchoring, and the rows (6), (7), (8), (9), (10)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller.rotations import exp_map, log_map, quat_from_matrix, quaternion_error
+from controller.vkc import (
+    VirtualKinematicChain,
+    chi_from_pose,
+    orientation_rows,
+    pose_from_chi,
+    relative_pose,
+    relative_pose_rows,
+    virtual_end_effector,
+    vkc_constraint_targets,
+    world_translation_rows,
+)
+
+H = 1e-6
+
+
+@pytest.fixture(scope="module")
+def vkc(kin):
+    return VirtualKinematicChain.from_kinematics(kin)
+
+
+def _twist_fd(T_of_t):
+    """Origin velocity + angular velocity (same axes as T's reference) of a pose trajectory, by central differences."""
+    Tp, Tm = T_of_t(H), T_of_t(-H)
+    v = (Tp[:3, 3] - Tm[:3, 3]) / (2 * H)
+    w = log_map(Tp[:3, :3] @ Tm[:3, :3].T) / (2 * H)
+    return np.concatenate((v, w))
+
+
+def test_virtual_end_effector_is_midpoint_and_halfway_rotation(kin, rng):
+    s = kin.compute(kin.random_configuration(rng))
+    T = virtual_end_effector(s.T_te1, s.T_te2)
+    np.testing.assert_allclose(T[:3, 3], 0.5 * (s.T_te1[:3, 3] + s.T_te2[:3, 3]))
+    R1, R2, Rv = s.T_te1[:3, :3], s.T_te2[:3, :3], T[:3, :3]
+    np.testing.assert_allclose(log_map(R1.T @ Rv), log_map(Rv.T @ R2), atol=1e-12)  # equal halves
+    np.testing.assert_allclose(Rv @ Rv.T, np.eye(3), atol=1e-12)
+
+
+def test_home_pose_is_far_from_the_wrist_singularity(kin, vkc):
+    s = kin.compute(kin.home)
+    st = vkc.compute(kin.home[:3], virtual_end_effector(s.T_te1, s.T_te2))
+    assert abs(st.chi[4]) < 0.1  # b ≈ 0: v's x axis forward
+    assert abs(np.linalg.det(st.J_tv)) == pytest.approx(np.cos(st.chi[4]), rel=1e-9)  # |det J_tv| = cos b
+
+
+def test_re_anchoring_reproduces_the_measured_pose(kin, vkc, rng):
+    for _ in range(10):
+        q = kin.random_configuration(rng)
+        s = kin.compute(q)
+        T_tv = virtual_end_effector(s.T_te1, s.T_te2)
+        np.testing.assert_allclose(pose_from_chi(chi_from_pose(T_tv)), T_tv, atol=1e-12)
+        st = vkc.compute(q[:3], T_tv)
+        np.testing.assert_allclose(st.T_wv, s.T_wt @ T_tv, atol=1e-12)  # T_bt read from the model is right
+
+
+def test_J_tv_and_C_match_finite_differences(vkc, rng):
+    for _ in range(10):
+        qb = rng.uniform([-1, -1, -np.pi], [1, 1, np.pi])
+        chi = rng.uniform([-0.5] * 3 + [-np.pi, -1.2, -np.pi], [0.5] * 3 + [np.pi, 1.2, np.pi])
+        st = vkc.compute(qb, pose_from_chi(chi))
+        np.testing.assert_allclose(st.chi, chi, atol=1e-12)
+        u = rng.normal(size=9)
+        fd = _twist_fd(lambda t, qb=qb, chi=chi, u=u: vkc.forward(qb + t * u[:3], chi + t * u[3:]))
+        np.testing.assert_allclose(st.C @ u, fd, atol=1e-7)
+        fd_t = _twist_fd(lambda t, chi=chi, u=u: pose_from_chi(chi + t * u[3:]))
+        np.testing.assert_allclose(st.J_tv @ u[3:], fd_t, atol=1e-7)
+
+
+def test_translation_and_orientation_rows_match_finite_differences(vkc, rng):
+    qb = np.array([0.4, -0.3, 0.8])
+    chi = np.array([0.6, 0.0, -0.25, 0.1, -0.2, 0.3])
+    st = vkc.compute(qb, pose_from_chi(chi))
+    R_des = exp_map([0.2, -0.1, 0.3]) @ st.T_tv[:3, :3]
+    u = rng.normal(size=9)
+    A_t, b_t = world_translation_rows(st.C, st.T_wv[:3, 3], st.T_wv[:3, 3] + 0.1, 2.0)
+    fd = vkc.forward(qb + H * u[:3], chi + H * u[3:])[:3, 3] - vkc.forward(qb - H * u[:3], chi - H * u[3:])[:3, 3]
+    np.testing.assert_allclose(A_t @ u, fd / (2 * H), atol=1e-7)
+    np.testing.assert_allclose(b_t, 0.2)
+    A_o, b_o, err = orientation_rows(st.J_tv, st.T_tv[:3, :3], R_des, 3.0)
+
+    def e(t):
+        return quaternion_error(quat_from_matrix(pose_from_chi(chi + t * u[3:])[:3, :3]), quat_from_matrix(R_des))
+
+    np.testing.assert_allclose(A_o @ u[3:], (e(H) - e(-H)) / (2 * H), atol=1e-7)
+    np.testing.assert_allclose(b_o, -3.0 * err)
+
+
+def test_vkc_constraint_moves_the_tools_rigidly_with_v(kin, rng):
+    """(8) with the point transfer: if each tool follows its target twist, both keep their pose in v's frame."""
+    s = kin.compute(kin.home)
+    T_tv = virtual_end_effector(s.T_te1, s.T_te2)
+    V = rng.normal(size=6)
+    V1, V2 = vkc_constraint_targets(V, T_tv, s.T_te1, s.T_te2)
+
+    def moved(T, t):
+        M = np.eye(4)
+        M[:3, :3] = exp_map(V[3:] * t)
+        Tv = T_tv.copy()
+        Tv[:3, :3] = M[:3, :3] @ T_tv[:3, :3]
+        Tv[:3, 3] = T_tv[:3, 3] + V[:3] * t
+        return Tv @ np.linalg.inv(T_tv) @ T  # tool rigidly attached to v
+
+    np.testing.assert_allclose(_twist_fd(lambda t: moved(s.T_te1, t)), V1, atol=1e-7)
+    np.testing.assert_allclose(_twist_fd(lambda t: moved(s.T_te2, t)), V2, atol=1e-7)
+
+
+def test_relative_pose_rows_match_finite_differences(kin, rng):
+    for _ in range(10):
+        q = kin.random_configuration(rng)
+        s = kin.compute(q)
+        p_des = rng.normal(size=3)
+        R_des = exp_map(rng.normal(size=3) * 0.3) @ relative_pose(s.T_te1, s.T_te2)[1]
+        A, b, err_p, err_o = relative_pose_rows(s.J_te1, s.J_te2, s.T_te1, s.T_te2, p_des, R_des, 10.0, 5.0)
+        qd = np.concatenate((np.zeros(3), rng.normal(size=14)))
+
+        def f(t, q=q, qd=qd, p_des=p_des, R_des=R_des):
+            st = kin.compute(q + t * qd)
+            p12, R12 = relative_pose(st.T_te1, st.T_te2)
+            return np.concatenate((p12 - p_des, quaternion_error(quat_from_matrix(R12), quat_from_matrix(R_des))))
+
+        np.testing.assert_allclose(A @ qd[3:], (f(H) - f(-H)) / (2 * H), atol=2e-7)
+        np.testing.assert_allclose(b, np.concatenate((-10 * err_p, -5 * err_o)))
+        np.testing.assert_allclose(f(0.0), np.concatenate((err_p, err_o)), atol=1e-12)
+        # the relative pose does not depend on the base
+        qb = q.copy()
+        qb[:3] += [1.0, -2.0, 0.5]
+        sb = kin.compute(qb)
+        np.testing.assert_allclose(relative_pose(sb.T_te1, sb.T_te2)[0], relative_pose(s.T_te1, s.T_te2)[0], atol=1e-12)
