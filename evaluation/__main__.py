@@ -1,0 +1,255 @@
+"""vkc-eval: run the paper's experiments with the analytic controller (and a trained residual), write results
+files, draw the figures from them and build the report against the paper.
+
+    vkc-eval lissajous    [--out results] [--seed 0] [--duration 150]            Sec. 6.3, Figs. 5-7
+    vkc-eval comparison   [--out results] [--seed 0] [--duration 30]             Sec. 6.1, Fig. 3
+    vkc-eval optimization [--out results] [--seed 0]                             Sec. 6.2, Fig. 4
+    vkc-eval table-carry  [--out results] [--seed 10000] [--duration 20] [--episodes 3] [--policy RUN_DIR]
+    vkc-eval all          [--out results]                                        everything on defaults
+    vkc-eval report       [--out results]                                        redraw figures, rebuild report.md
+
+Every experiment writes ``<out>/<experiment>/metrics.json`` (atomically), its time series and figures, then rebuilds
+``<out>/report.md`` from all metrics files present. Bad input exits with status 2 and a one-line message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from evaluation.io import EvaluationError, ensure_writable_dir
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message (no usage block), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
+def _positive(kind):
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a {kind.__name__}") from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"{text!r} must be positive")
+        return v
+
+    parse.__name__ = kind.__name__
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from evaluation.experiments import comparison, lissajous, table_carry
+    from evaluation.experiments.common import default_jobs
+
+    parser = _Parser(prog="vkc-eval", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="experiment", metavar="experiment", parser_class=_Parser, required=True)
+
+    def common(p, duration: float | None, seed: int = 0, jobs: bool = True):
+        p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
+        p.add_argument("--seed", type=int, default=seed, help=f"random seed (default: {seed})")
+        if duration is not None:
+            p.add_argument(
+                "--duration", type=_positive(float), default=duration, help=f"simulated seconds per run ({duration:g})"
+            )
+        if jobs:
+            p.add_argument(
+                "--jobs", type=_positive(int), default=default_jobs(), help="parallel runs (default: min(2, cores))"
+            )
+        p.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+    p = sub.add_parser("lissajous", help="Sec. 6.3: Lissajous tracing, feed-forward off and on (Figs. 5-7)")
+    common(p, lissajous.DEFAULT_DURATION_S)
+    p = sub.add_parser("comparison", help="Sec. 6.1: VKC vs master-slave under a 6-D velocity wave (Fig. 3)")
+    common(p, comparison.DEFAULT_DURATION_S)
+    p.add_argument(
+        "--amplitudes", type=_positive(float), nargs="+", default=list(comparison.AMPLITUDES), help="wave amplitudes"
+    )
+    p = sub.add_parser("optimization", help="Sec. 6.2: γ_v before and after configuration optimisation (Fig. 4)")
+    common(p, None, jobs=False)
+    p.add_argument("--no-render", action="store_true", help="skip the MuJoCo pictures of the configurations")
+    p = sub.add_parser("table-carry", help="Sec. 6.4: table carrying on every path family × seeds (benchmark)")
+    common(p, table_carry.DEFAULT_DURATION_S, seed=table_carry.HELD_OUT_SEED)
+    _table_carry_args(p)
+    p = sub.add_parser("all", help="every experiment on its defaults, then the report")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
+    p.add_argument("--jobs", type=_positive(int), default=default_jobs(), help="parallel runs")
+    p.add_argument("--policy", type=Path, default=None, help="also evaluate this trained run on table-carry")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p = sub.add_parser("report", help="redraw every figure and rebuild report.md from the files under --out")
+    p.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
+    return parser
+
+
+def _table_carry_args(p):
+    from evaluation.experiments import table_carry
+
+    p.add_argument(
+        "--episodes", type=_positive(int), default=table_carry.DEFAULT_EPISODES, help="seeds per path family"
+    )
+    p.add_argument(
+        "--families",
+        nargs="+",
+        default=list(table_carry.FAMILIES),
+        metavar="FAMILY",
+        help=f"path families (default: all of {', '.join(table_carry.FAMILIES)})",
+    )
+    p.add_argument("--speed", type=_positive(float), default=None, help="walking speed [m/s] (default: from the seed)")
+    p.add_argument("--policy", type=Path, default=None, help="a training run folder: evaluate its residual policy too")
+
+
+def _finish(out: Path, experiment: str, quiet: bool) -> None:
+    from evaluation import plots, report
+
+    paths = plots.draw(out, experiment)
+    rep = report.write(out)
+    if not quiet:
+        for p in paths:
+            print(f"  figure  {p}")
+        print(f"  report  {rep}")
+
+
+def _summary(experiment: str, m: dict) -> str:
+    if experiment == "lissajous":
+        on = m["runs"][1]
+        return (
+            f"lissajous: after {m['settle_time_s']:g} s, ff off: translation {m['translation_error_mean_m']:.4f} m "
+            f"(paper 0.0167), orientation {m['orientation_error_mean']:.4f} (0.0362), relative "
+            f"{m['relative_translation_error_mean_m']:.2e} m (0.0204) / {m['relative_orientation_error_mean']:.2e} "
+            f"(0.0096); ff on: translation {on['translation_error_mean_m']:.2e} m, orientation "
+            f"{on['orientation_error_mean']:.2e}"
+        )
+    if experiment == "comparison":
+        return f"comparison: the paper's claim {m['claim']['statement']}"
+    if experiment == "optimization":
+        return (
+            f"optimization: γ_v1 {m['gamma_v_left_before']:.4f} → {m['gamma_v_left_after']:.4f} "
+            f"(×{m['gamma_v_left_ratio']:.2f}), γ_v2 {m['gamma_v_right_before']:.4f} → {m['gamma_v_right_after']:.4f} "
+            f"(×{m['gamma_v_right_ratio']:.2f}; paper ×3.72), relative pose moved "
+            f"{m['relative_translation_change_m']:.1e} m"
+        )
+    a = m["summary"]["analytic"]["all"]
+    line = (
+        f"table-carry: {a['episodes']} episodes, success {a['success_rate']:.0%}, interaction force mean "
+        f"{a['interaction_force_mean_n_mean']:.1f} N, max {a['interaction_force_max_n_mean']:.1f} N, tilt max "
+        f"{57.2958 * a['table_tilt_max_rad_mean']:.2f} deg"
+    )
+    if "policy_vs_analytic" in m:
+        d = m["policy_vs_analytic"]["interaction_force_mean_n"]
+        lo, hi = d["bootstrap_ci"]
+        line += f"; policy − analytic mean force {d['mean_diff']:+.2f} N [{lo:+.2f}, {hi:+.2f}] ({d['verdict']})"
+    return line
+
+
+def run_experiment(name: str, args: argparse.Namespace, command: str | None = None) -> dict:
+    """Run one experiment from parsed arguments; returns its metrics (already written)."""
+    from evaluation.experiments import comparison, lissajous, optimization, table_carry
+    from evaluation.experiments.common import check_policy_dir
+
+    progress = not getattr(args, "no_progress", False)
+    jobs = getattr(args, "jobs", 1)
+    if name == "lissajous":
+        return lissajous.run(args.out, args.duration, args.seed, jobs=jobs, progress=progress)
+    if name == "comparison":
+        return comparison.run(
+            args.out, args.duration, args.seed, jobs=jobs, progress=progress, amplitudes=args.amplitudes
+        )
+    if name == "optimization":
+        return optimization.run(args.out, args.seed, render=not getattr(args, "no_render", False), progress=progress)
+    if name == "table-carry":
+        unknown = [f for f in args.families if f not in table_carry.FAMILIES]
+        if unknown:
+            raise EvaluationError(f"unknown path family {unknown[0]!r}; choose from {', '.join(table_carry.FAMILIES)}")
+        check_policy_dir(args.policy)
+        return table_carry.run(
+            args.out,
+            args.duration,
+            args.seed,
+            episodes=args.episodes,
+            families=args.families,
+            policy_dir=str(args.policy) if args.policy else None,
+            speed=args.speed,
+            jobs=jobs,
+            progress=progress,
+        )
+    raise EvaluationError(f"unknown experiment {name!r}")
+
+
+def _defaults_argv(name: str, base: argparse.Namespace) -> list[str]:
+    """The arguments of ``vkc-eval <name>`` on its defaults, with --out/--jobs/--policy from ``vkc-eval all``."""
+    argv = [name, "--out", str(base.out)]
+    if name != "optimization":
+        argv += ["--jobs", str(base.jobs)]
+    if name == "table-carry" and base.policy is not None:
+        argv += ["--policy", str(base.policy)]
+    if base.no_progress:
+        argv.append("--no-progress")
+    return argv
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.experiment == "report":
+            from evaluation import plots, report
+
+            if not Path(args.out).is_dir():
+                raise EvaluationError(f"results folder {str(args.out)!r} does not exist")
+            for p in plots.draw_all(args.out):
+                print(f"  figure  {p}")
+            print(f"  report  {report.write(args.out)}")
+            return 0
+        from evaluation.experiments.common import command_line, set_command
+
+        ensure_writable_dir(args.out)
+        names = (
+            ("lissajous", "comparison", "optimization", "table-carry")
+            if args.experiment == "all"
+            else (args.experiment,)
+        )
+        if args.experiment == "all" and args.policy is not None:
+            from evaluation.experiments.common import check_policy_dir
+
+            check_policy_dir(args.policy)
+        start = time.perf_counter()
+        for name in names:
+            sub_argv = _defaults_argv(name, args) if args.experiment == "all" else argv
+            sub_args = parser.parse_args(sub_argv) if args.experiment == "all" else args
+            set_command(command_line(a for a in sub_argv if a != "--no-progress"))
+            t0 = time.perf_counter()
+            m = run_experiment(name, sub_args)
+            print(f"{_summary(name, m)}  [{time.perf_counter() - t0:.0f} s]")
+            _finish(args.out, name, quiet=args.experiment == "all")
+        if args.experiment == "all":
+            print(f"all experiments in {time.perf_counter() - start:.0f} s → {args.out}/report.md")
+        return 0
+    except EvaluationError as exc:
+        print(f"vkc-eval: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("vkc-eval: interrupted (metrics files are written atomically: none is half-written)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # errors raised on purpose by controller/vkc_gym carry a one-line message
+        from controller.errors import VKCError
+
+        if isinstance(exc, (VKCError, OSError)):
+            print(f"vkc-eval: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,305 @@
+"""What every experiment shares: a rollout recorder over a vkc_gym environment, the policy hook, run-parallelism,
+and the header of a metrics file.
+
+A rollout steps an environment with the analytic controller (the zero action, which the environments define to be
+exactly the pure analytic controller) or with a trained residual policy, and records every numeric entry of
+``info`` at every agent step. Experiments pick what they need from the record; nothing is scored inside the loop.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import shlex
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from evaluation.io import SCHEMA_VERSION, EvaluationError, package_versions
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+# ---------------------------------------------------------------------------------------------------- policies
+class ZeroPolicy:
+    """The analytic controller: the zero residual action (the environments' contract: zero action == analytic)."""
+
+    name = "analytic"
+
+    def __init__(self, action_space):
+        self._zero = np.zeros(action_space.shape, dtype=action_space.dtype)
+
+    def __call__(self, obs) -> np.ndarray:
+        return self._zero
+
+
+class TrainedPolicy:
+    """A trained residual policy loaded through ``training.load_policy`` (torch/SB3 stay inside ``training``)."""
+
+    name = "policy"
+
+    def __init__(self, run_dir: str | Path):
+        self.run_dir = Path(run_dir)
+        self._policy = load_policy(self.run_dir)
+
+    def __call__(self, obs) -> np.ndarray:
+        out = self._policy.predict(obs, deterministic=True)
+        return out[0] if isinstance(out, tuple) else out
+
+
+def load_policy(run_dir: str | Path):
+    """``training.load_policy(run_dir)`` with its failures turned into one-line :class:`EvaluationError` s."""
+    run_dir = Path(run_dir)
+    if not run_dir.exists():
+        raise EvaluationError(f"policy run folder {str(run_dir)!r} does not exist")
+    try:
+        import training
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise EvaluationError(f"--policy needs the training extras (pip install -e '.[train]'): {exc}") from None
+    loader = getattr(training, "load_policy", None)
+    if loader is None:
+        raise EvaluationError("this install's training package has no load_policy(run_dir)")
+    try:
+        return loader(run_dir)
+    except Exception as exc:  # the training package's own errors and whatever a corrupt file raises
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise EvaluationError(f"cannot load the policy in {str(run_dir)!r}: {msg}") from None
+
+
+def check_policy_dir(run_dir: str | Path | None) -> None:
+    """Fail fast (before any simulation) on a missing or unloadable policy run folder."""
+    if run_dir is not None:
+        load_policy(run_dir)
+
+
+# ---------------------------------------------------------------------------------------------------- rollouts
+@dataclass(frozen=True)
+class RunSpec:
+    """One episode: which environment, how it is made and reset, for how long, driven by what.
+
+    Attributes:
+        env_id: a registered vkc_gym id.
+        duration_s: simulated time to run [s] (stops earlier if the episode terminates).
+        seed: the reset seed.
+        make_kwargs: keyword arguments of ``gym.make``.
+        reset_options: the ``options`` of ``env.reset``.
+        policy_dir: a training run folder; ``None`` runs the analytic controller.
+        label: a short name for progress bars and file names.
+    """
+
+    env_id: str
+    duration_s: float
+    seed: int = 0
+    make_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    reset_options: Mapping[str, Any] | None = None
+    policy_dir: str | None = None
+    label: str = ""
+
+
+@dataclass
+class Trace:
+    """The record of one rollout: ``signals[name]`` is (steps, …) for every numeric ``info`` entry, plus ``t``."""
+
+    spec: RunSpec
+    signals: dict[str, np.ndarray]
+    terminated: bool
+    truncated: bool
+    steps: int
+    wall_time_s: float
+    termination_reason: str = ""
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.signals["t"]
+
+    def get(self, name: str) -> np.ndarray:
+        if name not in self.signals:
+            raise EvaluationError(
+                f"{self.spec.env_id} did not report {name!r} in info; it reported {sorted(self.signals)}"
+            )
+        return self.signals[name]
+
+
+_NO_TIME_LIMIT = 10**9
+
+
+def make_env(env_id: str, max_episode_steps: int | None = None, **kwargs):
+    """``gym.make`` of a vkc_gym environment with errors named for the user."""
+    import gymnasium as gym
+
+    import vkc_gym  # noqa: F401  (registers the environments)
+
+    try:
+        return gym.make(env_id, max_episode_steps=max_episode_steps, **kwargs)
+    except gym.error.Error as exc:
+        raise EvaluationError(f"cannot make {env_id}: {exc}") from None
+
+
+def _env_dt(env) -> float:
+    u = env.unwrapped
+    for name in ("dt", "agent_dt", "control_dt"):
+        v = getattr(u, name, None)
+        if isinstance(v, (int, float)) and v > 0:
+            return float(v)
+    raise EvaluationError(f"{env.spec.id if env.spec else env} does not say its agent time step (env.unwrapped.dt)")
+
+
+def _numeric(value) -> np.ndarray | None:
+    if isinstance(value, (bool, np.bool_)):
+        return np.asarray(float(value))
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return np.asarray(float(value))
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf" and value.size <= 64:
+        return value.astype(float)
+    if isinstance(value, (list, tuple)) and 0 < len(value) <= 64 and all(isinstance(v, (int, float)) for v in value):
+        return np.asarray(value, dtype=float)
+    return None
+
+
+def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
+    """Run one episode of ``spec`` and record every numeric ``info`` entry at every agent step."""
+    # The registered time limit is lifted: the experiment's duration decides the episode length.
+    env = make_env(spec.env_id, max_episode_steps=_NO_TIME_LIMIT, **dict(spec.make_kwargs))
+    try:
+        dt = _env_dt(env)
+        n_steps = max(1, int(np.ceil(spec.duration_s / dt - 1e-9)))
+        policy = TrainedPolicy(spec.policy_dir) if spec.policy_dir else ZeroPolicy(env.action_space)
+        start = time.perf_counter()
+        obs, info = env.reset(seed=spec.seed, options=dict(spec.reset_options) if spec.reset_options else None)
+        records: dict[str, list[np.ndarray]] = {}
+        shapes: dict[str, tuple] = {}
+
+        def record(info_: Mapping, k: int) -> None:
+            row = {"t": np.asarray(float(info_.get("time_s", k * dt)))}
+            for key, value in info_.items():
+                a = _numeric(value)
+                if a is not None:
+                    row[key] = a
+            for key, a in row.items():
+                if key not in records:
+                    if k > 0:  # a key that appears late: pad the earlier steps with NaN
+                        records[key] = [np.full(a.shape, np.nan)] * k
+                    else:
+                        records[key] = []
+                    shapes[key] = a.shape
+                if a.shape == shapes[key]:
+                    records[key].append(a)
+                else:
+                    records[key].append(np.full(shapes[key], np.nan))
+            for key in records:
+                if key not in row:
+                    records[key].append(np.full(shapes[key], np.nan))
+
+        record(info, 0)
+        terminated = truncated = False
+        reason = ""
+        bar = tqdm(
+            total=n_steps,
+            desc=spec.label or spec.env_id,
+            unit="step",
+            leave=False,
+            disable=not progress,
+            position=position,
+            dynamic_ncols=True,
+        )
+        k = 0
+        with bar:
+            while k < n_steps:
+                action = policy(obs)
+                obs, _reward, terminated, truncated, info = env.step(action)
+                k += 1
+                record(info, k)
+                bar.update(1)
+                if terminated or truncated:
+                    reason = str(info.get("termination_reason", info.get("termination", "")))
+                    break
+        wall = time.perf_counter() - start
+    finally:
+        env.close()
+    signals = {key: np.stack(vals) for key, vals in records.items()}
+    return Trace(spec, signals, bool(terminated), bool(truncated), k, wall, reason)
+
+
+def run_many(
+    specs: Sequence[RunSpec],
+    jobs: int = 1,
+    progress: bool = True,
+    desc: str = "runs",
+    worker: Callable[[RunSpec], Any] | None = None,
+) -> list[Any]:
+    """Run ``worker(spec)`` (default: :func:`rollout`) for every spec, in order, on ``jobs`` processes.
+
+    With one job the step-level progress bar of each rollout shows; with more, a bar over finished runs.
+    """
+    worker = worker or rollout
+    if jobs <= 1 or len(specs) <= 1:
+        outer = tqdm(specs, desc=desc, unit="run", disable=not progress or len(specs) <= 1, dynamic_ncols=True)
+        if worker is rollout:
+            return [rollout(s, progress=progress, position=1 if len(specs) > 1 else 0) for s in outer]
+        return [worker(s) for s in outer]
+    results: list[Any] = [None] * len(specs)
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = {pool.submit(_quiet_worker, worker, s): i for i, s in enumerate(specs)}
+        with tqdm(total=len(specs), desc=desc, unit="run", disable=not progress, dynamic_ncols=True) as bar:
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()
+                bar.update(1)
+    return results
+
+
+def _quiet_worker(worker, spec):
+    if worker is rollout:
+        return rollout(spec, progress=False)
+    return worker(spec)
+
+
+def default_jobs() -> int:
+    """Processes for independent runs: the cores this process may use, at most 2 (this machine has 2)."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        n = os.cpu_count() or 1
+    return max(1, min(2, n))
+
+
+# ---------------------------------------------------------------------------------------------------- metrics header
+def header(experiment: str, seed: int, wall_time_s: float, command: str | None = None) -> dict:
+    """The common keys of a metrics file (see :mod:`evaluation.io`)."""
+    return {
+        "schema": f"vkc-eval/{experiment}/{SCHEMA_VERSION}",
+        "experiment": experiment,
+        "command": command or (_COMMAND[0] if _COMMAND else command_line()),
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "seed": int(seed),
+        "versions": package_versions(),
+        "wall_time_s": float(wall_time_s),
+    }
+
+
+_COMMAND: list[str] = []
+
+
+def set_command(command: str | None) -> None:
+    """The command line recorded in the metrics files written next (``None``: ``sys.argv``)."""
+    _COMMAND[:] = [command] if command else []
+
+
+def command_line(argv: Iterable[str] | None = None) -> str:
+    """The command as a user would type it: ``vkc-eval <args>``."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    return " ".join(["vkc-eval", *(shlex.quote(a) for a in argv)])
+
+
+def failures(trace: Trace) -> int:
+    """Controller ticks whose QPs did not solve (``controller_ok`` false), 0 when the env does not report it."""
+    ok = trace.signals.get("controller_ok")
+    if ok is None:
+        return 0
+    return int(np.sum(np.nan_to_num(ok, nan=1.0) < 0.5))

@@ -1,0 +1,113 @@
+"""Sec. 6.3 (Figs. 5-7): trace the world-frame Lissajous curve while holding the table, feed-forward off and on.
+
+The environment (``vkc_gym/LissajousTrace-v0``) has the paper's curve, gains and orientation reference and starts
+0.8 m off the curve; it reports the four errors of Figs. 6-7 in ``info`` every step. We score them as the paper
+does — means after the first 10 s — and keep the time series.
+
+Outputs in ``<out>/lissajous/``: ``metrics.json``, ``timeseries_ff_off.npz``, ``timeseries_ff_on.npz``, and the
+figures (``fig5_path.png``, ``fig6_tracking_errors.png``, ``fig7_relative_errors.png``).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from evaluation import metrics as M
+from evaluation.experiments.common import RunSpec, Trace, failures, header, run_many
+from evaluation.io import atomic_write_npz, write_metrics
+
+EXPERIMENT = "lissajous"
+ENV_ID = "vkc_gym/LissajousTrace-v0"
+#: Default simulated time [s]: 10 s of convergence from the 0.8 m offset and 140 s of tracking, the first ~40 % of
+#: the curve's x period (2π/0.018 ≈ 349 s), which includes the fastest part of the x motion (ẋ up to 0.018 m/s).
+DEFAULT_DURATION_S = 150.0
+
+#: The errors of Figs. 6-7: (info key, metrics-file stem).
+ERRORS = (
+    ("translation_error", "translation_error", "_m"),
+    ("orientation_error", "orientation_error", ""),
+    ("relative_translation_error", "relative_translation_error", "_m"),
+    ("relative_orientation_error", "relative_orientation_error", ""),
+)
+#: Positions recorded for Fig. 5 when the environment reports them: achieved and desired world position of v.
+POSITION_KEYS = {"p_wv": ("p_wv", "position_v", "virtual_ee_position"), "p_wv_ref": ("p_wv_ref", "p_wv_desired")}
+
+
+def run_file(feedforward: bool) -> str:
+    return f"timeseries_ff_{'on' if feedforward else 'off'}.npz"
+
+
+def specs(duration_s: float, seed: int) -> list[RunSpec]:
+    return [
+        RunSpec(
+            ENV_ID,
+            duration_s,
+            seed=seed,
+            make_kwargs={"feedforward": ff},
+            label=f"lissajous ff {'on' if ff else 'off'}",
+        )
+        for ff in (False, True)
+    ]
+
+
+def timeseries(trace: Trace) -> dict[str, np.ndarray]:
+    """The arrays saved for one run: ``t``, the four errors, and the positions of v when reported."""
+    out = {"t": trace.t}
+    for key, _, _ in ERRORS:
+        out[key] = trace.get(key)
+    for name, candidates in POSITION_KEYS.items():
+        for c in candidates:
+            if c in trace.signals and trace.signals[c].shape[1:] == (3,):
+                out[name] = trace.signals[c]
+                break
+    return out
+
+
+def score(series: dict[str, np.ndarray], feedforward: bool, settle_time_s: float = M.SETTLE_TIME_S) -> dict:
+    """One run's metrics entry: mean and max of each error after ``settle_time_s``, the initial offset."""
+    t = series["t"]
+    entry: dict = {"feedforward": bool(feedforward), "duration_s": float(t[-1] - t[0])}
+    for key, stem, unit in ERRORS:
+        s = M.summarize_after(t, series[key], settle_time_s)
+        entry[f"{stem}_mean{unit}"] = s["mean"]
+        entry[f"{stem}_max{unit}"] = s["max"]
+        entry[f"{stem}_rms{unit}"] = s["rms"]
+    entry["initial_translation_error_m"] = float(series["translation_error"][0])
+    return entry
+
+
+def run(out: Path, duration_s: float = DEFAULT_DURATION_S, seed: int = 0, jobs: int = 1, progress=True) -> dict:
+    """Run both settings, write the time series and ``metrics.json``; return the metrics."""
+    if duration_s <= M.SETTLE_TIME_S:
+        from evaluation.io import EvaluationError
+
+        raise EvaluationError(
+            f"--duration {duration_s:g} is too short for lissajous: the means are taken after {M.SETTLE_TIME_S:g} s"
+        )
+    start = time.perf_counter()
+    folder = Path(out) / EXPERIMENT
+    traces = run_many(specs(duration_s, seed), jobs=jobs, progress=progress, desc="lissajous")
+    runs = []
+    for trace in traces:
+        ff = bool(trace.spec.make_kwargs["feedforward"])
+        series = timeseries(trace)
+        atomic_write_npz(folder / run_file(ff), **series)
+        entry = score(series, ff)
+        entry["controller_failures"] = failures(trace)
+        entry["terminated"] = trace.terminated
+        entry["timeseries"] = run_file(ff)
+        entry["wall_time_s"] = trace.wall_time_s
+        runs.append(entry)
+    off, on = runs
+    metrics = header(EXPERIMENT, seed, time.perf_counter() - start)
+    metrics.update(off)  # the paper's setting at the top level
+    metrics["settle_time_s"] = M.SETTLE_TIME_S
+    metrics["runs"] = runs
+    metrics["feedforward_translation_error_ratio"] = M.ratio(
+        off["translation_error_mean_m"], on["translation_error_mean_m"]
+    )
+    write_metrics(out, EXPERIMENT, metrics)
+    return metrics

@@ -1,0 +1,257 @@
+"""The paper's figures, drawn from the results files only (``metrics.json`` and the ``.npz`` time series).
+
+``draw(out, experiment)`` redraws one experiment's figures; ``draw_all(out)`` every experiment that has a metrics
+file. Nothing here runs a simulation, so figures can be restyled and redrawn from old results.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from evaluation.io import EXPERIMENTS, EvaluationError, atomic_save_figure, read_metrics, read_npz
+
+COLORS = {"vkc": "tab:blue", "master_slave": "tab:red", "analytic": "tab:blue", "policy": "tab:orange"}
+FF_STYLE = {
+    False: dict(color="tab:blue", label="feed-forward off (paper)"),
+    True: dict(color="tab:green", label="feed-forward on"),
+}
+
+
+def _save(fig, path: Path) -> Path:
+    atomic_save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------------------------------------------- Sec. 6.3
+def lissajous(out: Path, metrics: dict) -> list[Path]:
+    folder = Path(out) / "lissajous"
+    runs = [(r, read_npz(folder / r["timeseries"])) for r in metrics["runs"]]
+    settle = metrics["settle_time_s"]
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    drawn_ref = False
+    for r, s in runs:
+        if "p_wv" not in s:
+            continue
+        if "p_wv_ref" in s and not drawn_ref:
+            ax.plot(s["p_wv_ref"][:, 0], s["p_wv_ref"][:, 1], "k--", lw=1.2, label="desired $^*t_{wv}^w$")
+            drawn_ref = True
+        st = FF_STYLE[r["feedforward"]]
+        ax.plot(s["p_wv"][:, 0], s["p_wv"][:, 1], color=st["color"], lw=1.2, label=f"achieved, {st['label']}")
+        ax.plot(*s["p_wv"][0, :2], "o", color=st["color"], ms=4)
+    if not ax.lines:
+        ax.text(0.5, 0.5, "the environment did not report the position of v", ha="center", transform=ax.transAxes)
+    ax.set_xlabel("x [m] (world)")
+    ax.set_ylabel("y [m] (world)")
+    ax.set_title("Fig. 5: Lissajous curve, desired and achieved path of v")
+    ax.axis("equal")
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    paths.append(_save(fig, folder / "fig5_path.png"))
+
+    for name, keys, title in (
+        (
+            "fig6_tracking_errors.png",
+            (
+                ("translation_error", "$\\|\\Delta t_{wv}^w\\|$ [m]", 0.0167),
+                ("orientation_error", "$\\|\\Delta\\epsilon_{tv}^t\\|$", 0.0362),
+            ),
+            "Fig. 6: world translation and torso-frame orientation error of v",
+        ),
+        (
+            "fig7_relative_errors.png",
+            (
+                ("relative_translation_error", "$\\|\\Delta t_{e_1e_2}^{e_1}\\|$ [m]", 0.0204),
+                ("relative_orientation_error", "$\\|\\Delta\\epsilon_{e_1e_2}^{e_1}\\|$", 0.0096),
+            ),
+            "Fig. 7: relative pose error of the hands",
+        ),
+    ):
+        fig, axes = plt.subplots(2, 1, figsize=(7.0, 5.0), sharex=True)
+        for ax, (key, label, paper) in zip(axes, keys):
+            for r, s in runs:
+                st = FF_STYLE[r["feedforward"]]
+                ax.semilogy(s["t"], np.maximum(s[key], 1e-9), color=st["color"], lw=1.0, label=st["label"])
+            ax.axhline(paper, color="k", ls=":", lw=1.0, label=f"paper mean after {settle:g} s: {paper}")
+            ax.axvline(settle, color="0.6", lw=0.8)
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3, which="both")
+        axes[0].legend(fontsize=7, loc="upper right")
+        axes[0].set_title(title)
+        axes[-1].set_xlabel("t [s]")
+        paths.append(_save(fig, folder / name))
+    return paths
+
+
+# ---------------------------------------------------------------------------------------------------- Sec. 6.1
+def comparison(out: Path, metrics: dict) -> list[Path]:
+    folder = Path(out) / "comparison"
+    amplitudes = metrics["amplitudes"]
+    by = {(r["controller"], r["amplitude"]): r for r in metrics["runs"]}
+    fig, axes = plt.subplots(len(amplitudes), 2, figsize=(10, 2.4 * len(amplitudes)), squeeze=False)
+    for row, a in enumerate(amplitudes):
+        offset = 0.0
+        for c, label in (("vkc", "VKC"), ("master_slave", "master-slave")):
+            r = by[(c, a)]
+            s = read_npz(folder / r["timeseries"])
+            t = s["t"] - s["t"][0] + offset
+            axes[row, 0].plot(t, np.abs(s["manipulability_left"]), color=COLORS[c], lw=1.0, label=f"{label} left")
+            axes[row, 0].plot(
+                t, np.abs(s["manipulability_right"]), color=COLORS[c], lw=1.0, ls="--", label=f"{label} right"
+            )
+            axes[row, 1].plot(t, s["dual_arm_manipulability"], color=COLORS[c], lw=1.0, label=label)
+            offset = t[-1]
+            if c == "vkc":  # the separation line of Fig. 3: VKC on the left, master-slave on the right
+                for ax in axes[row]:
+                    ax.axvline(offset, color="k", lw=0.8)
+        axes[row, 0].set_ylabel(f"amplitude {a:g}\n|γ| (12)")
+        axes[row, 1].set_ylabel("dual-arm")
+        for ax in axes[row]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_title("both arms' Yoshikawa measure: VKC | master-slave")
+    axes[0, 1].set_title("dual-arm manipulability: VKC | master-slave")
+    axes[0, 0].legend(fontsize=7, ncol=2)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [s]")
+    fig.tight_layout()
+    paths = [_save(fig, folder / "fig3_manipulability.png")]
+
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    x = np.arange(len(amplitudes))
+    w = 0.38
+    for k, (key, title) in enumerate(
+        (
+            ("arm_measure_gap", "gap of the arms' measures\nmean|γ₁−γ₂| / mean|γ| (lower = more overlap)"),
+            ("dual_arm_cv", "variation of the dual-arm measure\nstd / mean over time (lower = steadier)"),
+        )
+    ):
+        for j, (c, label) in enumerate((("vkc", "VKC"), ("master_slave", "master-slave"))):
+            axes[k].bar(x + (j - 0.5) * w, [by[(c, a)][key] for a in amplitudes], w, color=COLORS[c], label=label)
+        axes[k].set_xticks(x, [f"{a:g}" for a in amplitudes])
+        axes[k].set_xlabel("wave amplitude")
+        axes[k].set_title(title, fontsize=9)
+        axes[k].grid(alpha=0.3, axis="y")
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"Sec. 6.1 claim {metrics['claim']['statement'].split(':')[0]}", fontsize=10)
+    fig.tight_layout()
+    paths.append(_save(fig, folder / "fig3_summary.png"))
+    return paths
+
+
+# ---------------------------------------------------------------------------------------------------- Sec. 6.2
+def optimization(out: Path, metrics: dict) -> list[Path]:
+    folder = Path(out) / "optimization"
+    h = read_npz(folder / metrics["timeseries"])
+    paths = []
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    g = np.atleast_2d(h["gamma_v"])
+    if g.shape[0] != h["iteration"].shape[0]:
+        g = g.T
+    ax.plot(h["iteration"], g[:, 0], label="left arm γ_v1")
+    ax.plot(h["iteration"], g[:, 1], "--", label="right arm γ_v2")
+    ax.axhline(-0.0220, color="0.5", ls=":", lw=1.0, label="paper before/after (−0.0220 → −0.0820)")
+    ax.axhline(-0.0820, color="0.5", ls=":", lw=1.0)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("γ_v (13)")
+    ax.set_title(f"Fig. 4: γ_v along the gradient (14), ×{metrics['gamma_v_left_ratio']:.2f}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    paths.append(_save(fig, folder / "fig4_history.png"))
+    images = metrics.get("images") or []
+    if len(images) == 2 and all((folder / i).is_file() for i in images):
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        for ax, name, when in zip(axes, images, ("before", "after")):
+            ax.imshow(plt.imread(folder / name))
+            ax.set_axis_off()
+            ax.set_title(
+                f"{'initial' if when == 'before' else 'optimised'}: γ_v1 = {metrics[f'gamma_v_left_{when}']:.4f}, "
+                f"γ_v2 = {metrics[f'gamma_v_right_{when}']:.4f}",
+                fontsize=9,
+            )
+        fig.tight_layout()
+        paths.append(_save(fig, folder / "fig4_configurations.png"))
+    return paths
+
+
+# ---------------------------------------------------------------------------------------------------- Sec. 6.4
+def table_carry(out: Path, metrics: dict) -> list[Path]:
+    folder = Path(out) / "table-carry"
+    families = metrics["families"]
+    controllers = list(metrics["summary"])
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
+    x = np.arange(len(families))
+    w = 0.8 / len(controllers)
+    for j, c in enumerate(controllers):
+        per = metrics["summary"][c]["per_family"]
+        for ax, (key, scale, label) in zip(
+            axes,
+            (
+                ("interaction_force_mean_n", 1.0, "mean interaction force [N]"),
+                ("interaction_force_max_n", 1.0, "max interaction force [N]"),
+                ("table_tilt_max_rad", np.degrees(1.0), "max table tilt [deg]"),
+            ),
+        ):
+            ax.bar(
+                x + (j - (len(controllers) - 1) / 2) * w,
+                [per[f][f"{key}_mean"] * scale for f in families],
+                w,
+                yerr=[per[f][f"{key}_std"] * scale for f in families],
+                color=COLORS.get(c, None),
+                label=c,
+                capsize=3,
+            )
+            ax.set_title(label, fontsize=9)
+            ax.set_xticks(x, families, rotation=20, fontsize=8)
+            ax.grid(alpha=0.3, axis="y")
+    axes[0].legend(fontsize=8)
+    rate = metrics["summary"]["analytic"]["all"]["success_rate"]
+    fig.suptitle(
+        f"Table carrying, {len(metrics['seeds'])} seeds per family — analytic success rate {rate:.0%}", fontsize=10
+    )
+    fig.tight_layout()
+    paths = [_save(fig, folder / "table_carry_summary.png")]
+
+    fig, ax = plt.subplots(figsize=(7, 3.4))
+    first_seed = metrics["seeds"][0]
+    for e in metrics["episodes"]:
+        if e["seed"] == first_seed and e["controller"] == "analytic":
+            s = read_npz(folder / e["timeseries"])
+            ax.plot(s["t"], s["interaction_force"], lw=1.0, label=e["family"])
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("interaction force [N]")
+    ax.set_title(f"Interaction force, analytic controller, seed {first_seed}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    paths.append(_save(fig, folder / "table_carry_force.png"))
+    return paths
+
+
+DRAW = {"lissajous": lissajous, "comparison": comparison, "optimization": optimization, "table-carry": table_carry}
+
+
+def draw(out: str | Path, experiment: str) -> list[Path]:
+    """Redraw ``experiment``'s figures from its files under ``out``."""
+    if experiment not in DRAW:
+        raise EvaluationError(f"unknown experiment {experiment!r}; choose from {', '.join(EXPERIMENTS)}")
+    metrics = read_metrics(out, experiment)
+    if metrics is None:
+        raise EvaluationError(f"no results for {experiment} under {str(out)!r} (run `vkc-eval {experiment}` first)")
+    return DRAW[experiment](Path(out), metrics)
+
+
+def draw_all(out: str | Path) -> list[Path]:
+    """Redraw the figures of every experiment that has results under ``out``."""
+    paths = []
+    for experiment in EXPERIMENTS:
+        if read_metrics(out, experiment) is not None:
+            paths += draw(out, experiment)
+    return paths

@@ -1,0 +1,257 @@
+"""``results/report.md``: every number of the paper beside ours, in one table, each with the command that made it.
+
+The paper's numbers are constants here (they are quotations); ours are read from the ``metrics.json`` files under
+the output folder every time the report is built — never typed in. An experiment that has not been run shows
+"not run" and the command that would run it.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from evaluation.io import EXPERIMENTS, REPORT_FILE, atomic_write_text, read_metrics
+
+PAPER = "Wang, Smith, Karayiannidis & Ögren, Int. J. Humanoid Robotics (2016)"
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the table: what, the paper's value (a quotation), and how to read ours from a metrics file."""
+
+    experiment: str
+    metric: str
+    paper: str
+    ours: Callable[[dict], str]
+
+
+def _num(key: str, fmt: str = ".4f") -> Callable[[dict], str]:
+    return lambda m: format(m[key], fmt)
+
+
+def _run(ff: bool, key: str, fmt: str = ".4f") -> Callable[[dict], str]:
+    def get(m: dict) -> str:
+        for r in m["runs"]:
+            if r["feedforward"] is ff:
+                return format(r[key], fmt)
+        return "not run"
+
+    return get
+
+
+def _ratio(side: str) -> Callable[[dict], str]:
+    return lambda m: (
+        f"{m[f'gamma_v_{side}_before']:.4f} → {m[f'gamma_v_{side}_after']:.4f} (×{m[f'gamma_v_{side}_ratio']:.2f})"
+    )
+
+
+def _comparison_claim(m: dict) -> str:
+    c = m["claim"]
+    return f"**{'holds' if c['holds'] else 'does not hold'}** ({c['statement'].split(': ', 1)[-1]})"
+
+
+def _comparison_amp(key: str, a_index: int) -> Callable[[dict], str]:
+    def get(m: dict) -> str:
+        per = m["claim"]["per_amplitude"]
+        if a_index >= len(per):
+            return "not run"
+        p = per[a_index]
+        return f"VKC {p[f'{key}_vkc']:.3f} vs master-slave {p[f'{key}_master_slave']:.3f}"
+
+    return get
+
+
+def _tc(key: str, fmt: str, scale: float = 1.0, unit: str = "") -> Callable[[dict], str]:
+    def get(m: dict) -> str:
+        a = m["summary"]["analytic"]["all"]
+        return f"{a[f'{key}_mean'] * scale:{fmt}} ± {a[f'{key}_std'] * scale:{fmt}}{unit}"
+
+    return get
+
+
+def _tc_success(m: dict) -> str:
+    a = m["summary"]["analytic"]["all"]
+    n = a["episodes"]
+    return f"{a['success_rate']:.0%} of {n} episodes ({len(m['families'])} path families × {len(m['seeds'])} seeds)"
+
+
+def _tc_policy(key: str, fmt: str, scale: float = 1.0) -> Callable[[dict], str]:
+    def get(m: dict) -> str:
+        c = m.get("policy_vs_analytic")
+        if not c:
+            return "no policy evaluated (`--policy RUN_DIR`)"
+        d = c[key]
+        lo, hi = (v * scale for v in d["bootstrap_ci"])
+        return f"{d['mean_diff'] * scale:+{fmt}} [{lo:+{fmt}}, {hi:+{fmt}}] 95 % CI, {d['verdict']}"
+
+    return get
+
+
+ROWS: tuple[Row, ...] = (
+    # Sec. 6.3, the paper's setting (no feed-forward)
+    Row(
+        "lissajous",
+        "Sec. 6.3 world translation error ‖Δt_wv^w‖, mean after 10 s [m]",
+        "0.0167",
+        _num("translation_error_mean_m"),
+    ),
+    Row("lissajous", "Sec. 6.3 orientation error ‖Δε_tv^t‖, mean after 10 s", "0.0362", _num("orientation_error_mean")),
+    Row(
+        "lissajous",
+        "Sec. 6.3 relative translation error ‖Δt_e1e2^e1‖, mean after 10 s [m]",
+        "0.0204",
+        _num("relative_translation_error_mean_m", ".2e"),
+    ),
+    Row(
+        "lissajous",
+        "Sec. 6.3 relative orientation error ‖Δε_e1e2^e1‖, mean after 10 s",
+        "0.0096",
+        _num("relative_orientation_error_mean", ".2e"),
+    ),
+    Row(
+        "lissajous",
+        "Sec. 6.3 with feed-forward: world translation error, mean after 10 s [m]",
+        "— (not used)",
+        _run(True, "translation_error_mean_m", ".2e"),
+    ),
+    Row(
+        "lissajous",
+        "Sec. 6.3 with feed-forward: orientation error, mean after 10 s",
+        "— (not used)",
+        _run(True, "orientation_error_mean", ".2e"),
+    ),
+    Row(
+        "lissajous",
+        "Sec. 6.3 translation error, feed-forward off / on",
+        "—",
+        lambda m: f"×{m['feedforward_translation_error_ratio']:.1f}",
+    ),
+    # Sec. 6.2
+    Row("optimization", "Sec. 6.2 γ_v1 (left arm) before → after", "−0.0220 → −0.0820 (×3.72)", _ratio("left")),
+    Row("optimization", "Sec. 6.2 γ_v2 (right arm) before → after", "−0.0220 → −0.0821 (×3.72)", _ratio("right")),
+    Row(
+        "optimization",
+        "Sec. 6.2 change of the hands' relative pose [m]",
+        "0 (held constant)",
+        _num("relative_translation_change_m", ".1e"),
+    ),
+    # Sec. 6.1
+    Row(
+        "comparison",
+        "Sec. 6.1 claim: VKC's arm measures overlap more and its dual-arm measure varies less",
+        "holds (Fig. 3, qualitative)",
+        _comparison_claim,
+    ),
+    *(
+        Row(
+            "comparison",
+            f"Sec. 6.1 amplitude #{i + 1}: gap mean|γ₁−γ₂|/mean|γ|",
+            "VKC < master-slave",
+            _comparison_amp("gap", i),
+        )
+        for i in range(3)
+    ),
+    *(
+        Row(
+            "comparison",
+            f"Sec. 6.1 amplitude #{i + 1}: dual-arm measure std/mean",
+            "VKC < master-slave",
+            _comparison_amp("cv", i),
+        )
+        for i in range(3)
+    ),
+    # Sec. 6.4
+    Row(
+        "table-carry", "Sec. 6.4 table carrying with a person: success", "succeeded (one real-robot trial)", _tc_success
+    ),
+    Row(
+        "table-carry",
+        "Sec. 6.4 mean interaction force [N] (mean ± std over episodes)",
+        "—",
+        _tc("interaction_force_mean_n", ".1f"),
+    ),
+    Row("table-carry", "Sec. 6.4 max interaction force [N]", "—", _tc("interaction_force_max_n", ".1f")),
+    Row("table-carry", "Sec. 6.4 max table tilt [deg]", "—", _tc("table_tilt_max_rad", ".2f", 57.29577951308232)),
+    Row("table-carry", "Sec. 6.4 max grasp drift [mm]", "—", _tc("grasp_drift_max_m", ".2f", 1e3)),
+    Row(
+        "table-carry",
+        "Sec. 6.4 residual policy − analytic: mean interaction force [N]",
+        "—",
+        _tc_policy("interaction_force_mean_n", ".2f"),
+    ),
+    Row("table-carry", "Sec. 6.4 residual policy − analytic: success rate", "—", _tc_policy("success", ".2f")),
+)
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def build(out: str | Path) -> str:
+    """The report's Markdown, with our numbers read from ``<out>/<experiment>/metrics.json``."""
+    out = Path(out)
+    found = {e: read_metrics(out, e) for e in EXPERIMENTS}
+    lines = [
+        "# vkc-gym against the paper",
+        "",
+        f"Paper: {PAPER}. Ours: read from `{out}/<experiment>/metrics.json` when this report was built "
+        f"({_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')}); rebuild with "
+        f"`vkc-eval report --out {out}`.",
+        "",
+        "| Metric | Paper | Ours | Made by |",
+        "|---|---|---|---|",
+    ]
+    for row in ROWS:
+        m = found[row.experiment]
+        if m is None:
+            ours, cmd = "not run", f"`vkc-eval {row.experiment}`"
+        else:
+            try:
+                ours = row.ours(m)
+            except (KeyError, IndexError, TypeError) as exc:
+                ours = f"missing in metrics ({exc})"
+            cmd = f"`{m['command']}`"
+        lines.append(f"| {_cell(row.metric)} | {_cell(row.paper)} | {_cell(ours)} | {cmd} |")
+    lines += ["", "## Runs", ""]
+    for e in EXPERIMENTS:
+        m = found[e]
+        if m is None:
+            lines.append(f"- **{e}**: not run.")
+            continue
+        lines.append(
+            f"- **{e}**: `{m['command']}` — {m['created_utc']}, seed {m['seed']}, wall time {m['wall_time_s']:.1f} s"
+            + (f", simulated {m['duration_s']:g} s per run" if "duration_s" in m else "")
+            + "."
+        )
+    comparison = found["comparison"]
+    if comparison is not None:
+        lines += ["", "Sec. 6.1, per amplitude (VKC vs master-slave):", ""]
+        for p in comparison["claim"]["per_amplitude"]:
+            lines.append(
+                f"- amplitude {p['amplitude']:g}: arm-measure gap {p['gap_vkc']:.3f} vs {p['gap_master_slave']:.3f}, "
+                f"dual-arm CV {p['cv_vkc']:.3f} vs {p['cv_master_slave']:.3f}"
+            )
+    tc = found["table-carry"]
+    if tc is not None and tc.get("policy_vs_analytic"):
+        lines += [
+            "",
+            f"Sec. 6.4, residual policy `{tc.get('policy_dir', '?')}` − analytic, "
+            f"{tc['policy_vs_analytic']['pairs']} paired episodes (bootstrap and t 95 % intervals):",
+            "",
+        ]
+        for key, d in tc["policy_vs_analytic"].items():
+            if key == "pairs":
+                continue
+            lines.append(
+                f"- {key}: policy {d['policy_mean']:.4g}, analytic {d['analytic_mean']:.4g}, difference "
+                f"{d['mean_diff']:+.4g} (bootstrap [{d['bootstrap_ci'][0]:+.4g}, {d['bootstrap_ci'][1]:+.4g}], "
+                f"t [{d['t_ci'][0]:+.4g}, {d['t_ci'][1]:+.4g}]) — {d['verdict']}"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def write(out: str | Path) -> Path:
+    """Build the report and write it atomically to ``<out>/report.md``."""
+    return atomic_write_text(Path(out) / REPORT_FILE, build(out))
