@@ -4,17 +4,27 @@ Wang, Smith, Karayiannidis, Ögren, "Whole body control of a dual-arm mobile rob
 chain", Int. J. Humanoid Robotics, 2016.
 """
 
+from controller.config import ControllerConfig
 from controller.errors import ConfigError, InputError, JointMismatchError, ModelError, TaskError, VKCError
 from controller.kinematics import JOINT_NAMES, KinematicsState, RobotKinematics
+from controller.tasks import AdmittanceTask, PoseTask, RelativePose, VelocityTask
+from controller.vkc_controller import ControlCommand, VKCController
 
 __all__ = [
     "JOINT_NAMES",
+    "AdmittanceTask",
     "ConfigError",
+    "ControlCommand",
+    "ControllerConfig",
     "InputError",
     "JointMismatchError",
     "KinematicsState",
     "ModelError",
+    "PoseTask",
+    "RelativePose",
     "RobotKinematics",
     "TaskError",
+    "VKCController",
     "VKCError",
+    "VelocityTask",
 ]

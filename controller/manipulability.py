@@ -51,6 +51,36 @@ def vkc_manipulability_gradient(J_i: np.ndarray, H_i: np.ndarray, J_tv: np.ndarr
     return 2.0 * vkc_manipulability(J_i, J_tv) * np.einsum("ak,akj->j", B, H_i)
 
 
+def _trace_contraction(J: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``g_j = Σ_{a,k} B[a,k] ∂J[a,k]/∂q_j`` for a revolute serial chain, in O(n) from :func:`jacobian_derivative`'s
+    closed form: with ``a_k = v_k × b_k + ω_k × β_k`` and ``c_k = b_k × ω_k`` (``B`` columns ``[b_k; β_k]``),
+    ``g_j = ω_j · Σ_{k>j} a_k + v_j · Σ_{k≤j} c_k``."""
+    v, w = J[:3], J[3:]
+    bv, bw = B[:3], B[3:]
+    a = np.cross(v, bv, axis=0) + np.cross(w, bw, axis=0)
+    c = np.cross(bv, w, axis=0)
+    suffix = np.cumsum(a[:, ::-1], axis=1)[:, ::-1]  # Σ_{k≥j}
+    after = np.zeros_like(a)
+    after[:, :-1] = suffix[:, 1:]  # Σ_{k>j}
+    prefix = np.cumsum(c, axis=1)
+    return np.einsum("aj,aj->j", w, after) + np.einsum("aj,aj->j", v, prefix)
+
+
+def vkc_manipulability_and_gradient(J_i: np.ndarray, J_tv: np.ndarray) -> tuple[float, np.ndarray]:
+    """``(γ_vi, ∂γ_vi/∂q)`` of (13)-(14) for an arm of revolute joints from its Jacobian alone (no Hessian tensor):
+    the per-tick path of the controllers; equal to :func:`vkc_manipulability_gradient` (tested)."""
+    A = J_i @ J_i.T
+    gamma = -float(np.linalg.det(A)) / float(np.linalg.det(J_tv)) ** 2
+    return gamma, 2.0 * gamma * _trace_contraction(J_i, np.linalg.solve(A, J_i))
+
+
+def yoshikawa_and_gradient(J: np.ndarray) -> tuple[float, np.ndarray]:
+    """``(γ, ∂γ/∂q)`` of (12) for a revolute chain from its Jacobian alone (the master-slave per-tick path)."""
+    A = J @ J.T
+    gamma = -float(np.sqrt(max(np.linalg.det(A), 0.0)))
+    return gamma, gamma * _trace_contraction(J, np.linalg.solve(A, J))
+
+
 def dual_arm_manipulability(J_1: np.ndarray, J_2: np.ndarray) -> float:
     """Approximate volume of the intersection of the two arms' velocity ellipsoids ``Vᵀ(J_i J_iᵀ)⁻¹V ≤ 1``.
 

@@ -1,0 +1,136 @@
+"""A thin persistent OSQP workspace: a fixed sparsity pattern built explicitly, ``update`` + warm start every tick.
+
+OSQP solves ``min ½ xᵀP x + qᵀx  s.t.  l ≤ A x ≤ u``. The controllers know the sparsity of their ``P`` and ``A``
+once and for all (which Jacobian block goes where), so :class:`SparsePattern` builds each matrix from a boolean mask
+with an explicit entry at every structurally non-zero position — ``csc_matrix(dense)`` would silently drop entries
+that happen to be zero at set-up and make later value updates impossible — and precomputes, for every block, the
+index array into the CSC ``data`` vector. A tick then writes the new block values into one preallocated ``Ax``
+vector with fancy indexing and calls ``OSQP.update(q=, l=, u=, Ax=)``; ``setup`` runs once, on the first solve (so
+that OSQP's scaling is computed from real data), never per tick.
+
+Tolerances come from :class:`~controller.config.ControllerConfig` (``eps_abs = eps_rel = 1e-6`` by default): the
+solution is a velocity, integrated over a 5 ms tick and over minutes, and the relative-pose rows of QP 2 carry
+slack weights up to 1e6; OSQP's default 1e-3 leaves residuals of ~1e-3 m/s on those rows, i.e. millimetres of
+squeeze drift per second on a rigid table. 1e-6 keeps the per-tick residual far below the 1e-4 m closed-chain budget.
+
+Every solve is checked: :meth:`QPWorkspace.solve` returns ``(x, ok, status)`` with ``ok`` only for OSQP's
+``solved`` status and a finite ``x``; the caller decides the fallback.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+_SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
+
+
+class SparsePattern:
+    """A CSC matrix with an explicit entry at each ``True`` of ``mask`` (m×n), and block index maps into its data."""
+
+    def __init__(self, mask: np.ndarray):
+        mask = np.asarray(mask, dtype=bool)
+        self.shape = mask.shape
+        rows, cols = np.nonzero(mask.T)  # column-major order = CSC data order
+        rows, cols = cols, rows
+        self.nnz = rows.size
+        self._position = -np.ones(mask.shape, dtype=np.int64)
+        self._position[rows, cols] = np.arange(self.nnz)
+        self.data = np.zeros(self.nnz)
+        indptr = np.concatenate(([0], np.cumsum(mask.sum(axis=0))))
+        self._indices = rows.astype(np.int32)
+        self._indptr = indptr.astype(np.int32)
+
+    def index(self, rows, cols) -> np.ndarray:
+        """Data positions of the dense block ``[rows, cols]`` in row-major order (for ``data[idx] = block.ravel()``)."""
+        rows = np.arange(self.shape[0])[rows]
+        cols = np.arange(self.shape[1])[cols]
+        idx = self._position[np.ix_(rows, cols)].ravel()
+        if np.any(idx < 0):
+            raise ValueError("block contains positions outside the sparsity pattern")
+        return idx
+
+    def diagonal_index(self, start: int, n: int) -> np.ndarray:
+        """Data positions of the diagonal entries ``(start+i, start+i)``, ``i < n``."""
+        i = np.arange(start, start + n)
+        idx = self._position[i, i]
+        if np.any(idx < 0):
+            raise ValueError("diagonal outside the sparsity pattern")
+        return idx
+
+    def matrix(self) -> sp.csc_matrix:
+        """The CSC matrix with the current ``data`` (explicit zeros kept)."""
+        return sp.csc_matrix((self.data.copy(), self._indices.copy(), self._indptr.copy()), shape=self.shape)
+
+
+class QPWorkspace:
+    """One persistent OSQP problem of fixed structure; ``P`` must be upper-triangular in its mask (OSQP's convention).
+
+    Usage per tick: write values into ``P.data``/``A.data`` (via the pattern's index arrays) and into ``q``, ``l``,
+    ``u``; mark what changed with ``P_changed``/``A_changed``; call :meth:`solve`.
+    """
+
+    def __init__(self, P_mask: np.ndarray, A_mask: np.ndarray, settings: dict):
+        P_mask = np.asarray(P_mask, dtype=bool)
+        if np.any(np.tril(P_mask, -1)):
+            raise ValueError("P_mask must be upper triangular (OSQP reads the upper triangle of P)")
+        self.P = SparsePattern(P_mask)
+        self.A = SparsePattern(A_mask)
+        n = P_mask.shape[0]
+        m = A_mask.shape[0]
+        if A_mask.shape[1] != n:
+            raise ValueError(f"A has {A_mask.shape[1]} columns for {n} variables")
+        self.n, self.m = n, m
+        self.q = np.zeros(n)
+        self.l = np.zeros(m)
+        self.u = np.zeros(m)
+        self.settings = dict(settings)
+        self._solver: osqp.OSQP | None = None
+        self.P_changed = True
+        self.A_changed = True
+        self.iterations = 0
+        self._warm = False
+
+    @property
+    def is_setup(self) -> bool:
+        return self._solver is not None
+
+    def _setup(self) -> None:
+        solver = osqp.OSQP()
+        solver.setup(self.P.matrix(), self.q.copy(), self.A.matrix(), self.l.copy(), self.u.copy(), **self.settings)
+        self._solver = solver
+        self.P_changed = self.A_changed = False
+
+    def update_settings(self, **settings) -> None:
+        """Change solver settings that OSQP allows after set-up (tolerances, iteration cap)."""
+        self.settings.update(settings)
+        if self._solver is not None:
+            self._solver.update_settings(**settings)
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous solution (the next solve starts cold, from zero)."""
+        if self._solver is not None:
+            self._solver.warm_start(x=np.zeros(self.n), y=np.zeros(self.m))
+
+    def solve(self) -> tuple[np.ndarray, bool, str]:
+        """Push the changed data into the workspace and solve; ``(x, ok, status)``, ``x`` zeros when not ok."""
+        if self._solver is None:
+            self._setup()
+        else:
+            kwargs = {"q": self.q, "l": self.l, "u": self.u}
+            if self.P_changed:
+                kwargs["Px"] = self.P.data
+            if self.A_changed:
+                kwargs["Ax"] = self.A.data
+            self._solver.update(**kwargs)
+            self.P_changed = self.A_changed = False
+        res = self._solver.solve()
+        self.iterations = int(res.info.iter)
+        x = res.x
+        ok = int(res.info.status_val) == _SOLVED and x is not None and bool(np.all(np.isfinite(x)))
+        status = "ok" if ok else str(res.info.status)
+        if not ok:
+            self.reset_warm_start()
+            return np.zeros(self.n), False, status if status != "solved" else "non-finite solution"
+        return np.array(x), True, status
