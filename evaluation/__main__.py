@@ -74,7 +74,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("comparison", help="Sec. 6.1: VKC vs master-slave under a 6-D velocity wave (Fig. 3)")
     common(p, comparison.DEFAULT_DURATION_S)
     p.add_argument(
-        "--amplitudes", type=_positive(float), nargs="+", default=list(comparison.AMPLITUDES), help="wave amplitudes"
+        "--amplitudes",
+        type=int,
+        nargs="+",
+        choices=comparison.AMPLITUDES,
+        default=list(comparison.AMPLITUDES),
+        help="wave amplitude levels (default: 1 2 3)",
     )
     p = sub.add_parser("optimization", help="Sec. 6.2: γ_v before and after configuration optimisation (Fig. 4)")
     common(p, None, jobs=False)

@@ -28,8 +28,8 @@ from evaluation.io import atomic_write_npz, write_metrics
 EXPERIMENT = "comparison"
 ENV_ID = "vkc_gym/VelocityWave-v0"
 CONTROLLERS = ("vkc", "master_slave")
-#: Wave amplitudes, in the environment's unit (the paper's "1N, 2N, 3N": multiples of a base amplitude).
-AMPLITUDES = (1.0, 2.0, 3.0)
+#: Wave amplitude levels (the paper's "1N, 2N, 3N": multiples of the environment's unit wave).
+AMPLITUDES = (1, 2, 3)
 #: Default simulated time per run [s].
 DEFAULT_DURATION_S = 30.0
 SIGNALS = ("manipulability_left", "manipulability_right", "dual_arm_manipulability")
@@ -45,7 +45,7 @@ def specs(duration_s: float, seed: int, amplitudes=AMPLITUDES) -> list[RunSpec]:
             ENV_ID,
             duration_s,
             seed=seed,
-            make_kwargs={"controller": c, "amplitude": float(a)},
+            make_kwargs={"controller": c, "amplitude": int(a)},
             label=f"{c} a={a:g}",
         )
         for a in amplitudes
