@@ -1,0 +1,158 @@
+"""Small SB3 callbacks: atomic checkpoints, held-out evaluation with best-model selection, info metrics."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from training.run_dir import RunDir
+
+MODEL_FILE = "model.zip"
+VECNORMALIZE_FILE = "vecnormalize.pkl"
+REPLAY_BUFFER_FILE = "replay_buffer.pkl"
+
+#: ``info`` entries averaged per episode and logged (those the env provides; others are skipped).
+INFO_METRICS = (
+    "interaction_force",
+    "translation_error",
+    "orientation_error",
+    "relative_translation_error",
+    "relative_orientation_error",
+    "dual_arm_manipulability",
+    "table_tilt_rad",
+    "grasp_drift_m",
+)
+
+
+def save_snapshot(run: RunDir, model, kind: str, meta: dict | None = None):
+    """Publish ``model`` (+ its VecNormalize statistics, + the replay buffer for ``last`` off-policy snapshots)."""
+    writers = {MODEL_FILE: lambda p: model.save(p)}
+    vec_normalize = model.get_vec_normalize_env()
+    if vec_normalize is not None:
+        writers[VECNORMALIZE_FILE] = lambda p: vec_normalize.save(p)
+    if kind == "last" and getattr(model, "replay_buffer", None) is not None:
+        writers[REPLAY_BUFFER_FILE] = lambda p: model.save_replay_buffer(p)
+    return run.write_snapshot(kind, model.num_timesteps, writers, meta)
+
+
+class CheckpointCallback(BaseCallback):
+    """Publish the ``last`` snapshot every ``freq`` agent steps and when training ends (normally or by an error)."""
+
+    def __init__(self, run: RunDir, freq: int):
+        super().__init__()
+        self.run = run
+        self.freq = freq
+        self._last_saved = -1
+
+    def _on_training_start(self) -> None:
+        self._last_saved = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
+        if self.model.num_timesteps - self._last_saved >= self.freq:
+            self.save()
+        return True
+
+    def save(self) -> None:
+        if self.model.num_timesteps != self._last_saved:
+            save_snapshot(self.run, self.model, "last")
+            self._last_saved = self.model.num_timesteps
+
+
+def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, float]:
+    """Run one episode per seed with ``predict(obs) -> action``; mean return, length, termination rate and metrics."""
+    returns, lengths, terminations = [], [], []
+    metric_sums: dict[str, list[float]] = {key: [] for key in INFO_METRICS}
+    for seed in seeds:
+        obs, _ = env.reset(seed=int(seed))
+        total, steps, sums = 0.0, 0, {}
+        while True:
+            obs, reward, terminated, truncated, info = env.step(predict(obs))
+            total += float(reward)
+            steps += 1
+            for key in INFO_METRICS:
+                if key in info and np.ndim(info[key]) == 0:
+                    sums[key] = sums.get(key, 0.0) + float(info[key])
+            if terminated or truncated:
+                break
+        returns.append(total)
+        lengths.append(steps)
+        terminations.append(float(terminated))
+        for key, value in sums.items():
+            metric_sums[key].append(value / steps)
+    out = {
+        "mean_reward": float(np.mean(returns)),
+        "std_reward": float(np.std(returns)),
+        "mean_ep_length": float(np.mean(lengths)),
+        "termination_rate": float(np.mean(terminations)),
+    }
+    out.update({f"mean_{key}": float(np.mean(v)) for key, v in metric_sums.items() if len(v) == len(seeds)})
+    return out
+
+
+class HeldOutEvalCallback(BaseCallback):
+    """Every ``freq`` agent steps, evaluate deterministically on fixed held-out seeds; publish ``best`` on a new high.
+
+    Each evaluation uses the same seeds (``envs.validation_seeds``), so successive scores are comparable; observations
+    are normalised with the training statistics of the moment. Rows go to ``evaluations.csv`` and ``eval/*`` in
+    TensorBoard; ``best.json`` holds the best row.
+    """
+
+    def __init__(self, run: RunDir, env: gym.Env, seeds: Sequence[int], freq: int):
+        super().__init__()
+        self.run = run
+        self.env = env
+        self.seeds = list(seeds)
+        self.freq = freq
+        self.rows = run.read_evaluations()
+        best = run.snapshot("best", verify=False)
+        self.best_reward = best.meta.get("mean_reward", -np.inf) if best is not None else -np.inf
+        self._last_eval = -1
+
+    def _on_training_start(self) -> None:
+        self._last_eval = self.model.num_timesteps
+        if not self.rows and self.freq > 0:
+            self.evaluate()  # step 0: the zero residual, i.e. the analytic controller's score
+
+    def _on_step(self) -> bool:
+        if self.freq > 0 and self.model.num_timesteps - self._last_eval >= self.freq:
+            self.evaluate()
+        return True
+
+    def evaluate(self) -> dict[str, float]:
+        vec_normalize = self.model.get_vec_normalize_env()
+
+        def predict(obs):
+            if vec_normalize is not None:
+                obs = vec_normalize.normalize_obs(obs)
+            return self.model.predict(obs, deterministic=True)[0]
+
+        start = time.perf_counter()
+        scores = evaluate_episodes(predict, self.env, self.seeds)
+        row = {"num_timesteps": float(self.model.num_timesteps), **scores}
+        row["wall_time_s"] = time.perf_counter() - start
+        self.rows.append(row)
+        self.run.write_evaluations(self.rows)
+        for key, value in scores.items():
+            self.logger.record(f"eval/{key}", value)
+        if scores["mean_reward"] > self.best_reward:
+            self.best_reward = scores["mean_reward"]
+            save_snapshot(self.run, self.model, "best", {**row, "seeds": self.seeds})
+        self.logger.record("eval/best_mean_reward", self.best_reward)
+        self.logger.dump(self.model.num_timesteps)
+        self._last_eval = self.model.num_timesteps
+        return row
+
+
+class InfoMetricsCallback(BaseCallback):
+    """Average the env's ``INFO_METRICS`` over training steps into ``rollout/<name>`` (TensorBoard)."""
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", ()):
+            for key in INFO_METRICS:
+                if key in info and np.ndim(info[key]) == 0:
+                    self.logger.record_mean(f"rollout/{key}", float(info[key]))
+        return True

@@ -1,0 +1,33 @@
+# TD3 hyperparameters, keyed by env id (rl-baselines3-zoo style); see sac.yml for the conventions.
+default:
+  n_timesteps: 100000
+  policy: MlpPolicy
+  learning_rate: 1.0e-3
+  buffer_size: 100000
+  batch_size: 256
+  learning_starts: 1000
+  gamma: 0.98
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  policy_delay: 2
+  target_policy_noise: 0.2
+  target_noise_clip: 0.5
+  action_noise_std: 0.2      # Gaussian exploration noise on the residual [action units]
+  policy_kwargs:
+    net_arch: [256, 256]
+  normalize: {norm_obs: true, norm_reward: false}
+  eval_freq: 10000
+  n_eval_episodes: 5
+  checkpoint_freq: 10000
+
+vkc_gym/TableCarry-v0:
+  n_timesteps: 30000
+
+Pendulum-v1:
+  n_timesteps: 20000
+  gamma: 0.9
+  action_noise_std: 0.1
+  policy_kwargs:
+    net_arch: [64, 64]
+  normalize: false

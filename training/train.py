@@ -1,0 +1,180 @@
+"""Train (or resume) one run: build the envs and the model, learn with the callbacks, publish the checkpoints."""
+
+from __future__ import annotations
+
+import signal
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from training import envs
+from training.callbacks import (
+    MODEL_FILE,
+    REPLAY_BUFFER_FILE,
+    VECNORMALIZE_FILE,
+    CheckpointCallback,
+    HeldOutEvalCallback,
+    InfoMetricsCallback,
+    save_snapshot,
+)
+from training.config import TrainConfig, algo_constructor_kwargs
+from training.errors import RunDirError, TrainingError
+from training.hyperparams import algorithm_class
+from training.policies import zero_residual_
+from training.run_dir import RunDir
+
+
+class Interrupted(TrainingError):
+    """Training stopped by SIGINT/SIGTERM; the ``last`` checkpoint at ``num_timesteps`` was published first."""
+
+    def __init__(self, run_dir: Path, num_timesteps: int):
+        super().__init__(
+            f"interrupted at step {num_timesteps}; the checkpoint is saved — continue with --resume --run-dir {run_dir}"
+        )
+        self.num_timesteps = num_timesteps
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    run_dir: Path
+    start_timesteps: int
+    num_timesteps: int
+    wall_time_s: float
+    best_mean_reward: float | None
+
+    @property
+    def steps_per_second(self) -> float:
+        return (self.num_timesteps - self.start_timesteps) / max(self.wall_time_s, 1e-9)
+
+
+def build_model(config: TrainConfig, venv, tensorboard_log: str | None = None):
+    """A fresh SB3 model of ``config`` on ``venv`` with the residual initialised to zero (``policies``)."""
+    import numpy as np
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    cls = algorithm_class(config.algo)
+    kwargs = algo_constructor_kwargs(config)
+    if config.action_noise_std is not None:
+        if config.algo == "ppo":
+            raise TrainingError("action_noise_std applies to sac and td3 only (PPO explores with its own std)")
+        n = venv.action_space.shape[0]
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(n), np.full(n, config.action_noise_std))
+    model = cls(
+        config.policy, venv, seed=config.seed, device="cpu", verbose=0, tensorboard_log=tensorboard_log, **kwargs
+    )
+    zero_residual_(model, config.residual_init_std)
+    return model
+
+
+def train(
+    config: TrainConfig,
+    run_dir: str | Path,
+    *,
+    resume: bool = False,
+    argv: Sequence[str] = (),
+    progress_bar: bool = False,
+) -> TrainResult:
+    """Train ``config`` into ``run_dir`` (new, or ``resume``: continue its ``last`` checkpoint up to the target).
+
+    New runs refuse an existing non-empty folder; resumed runs use ``config`` (which the caller has checked against
+    the folder's ``config.yml``) and keep the step count (``reset_num_timesteps=False``), the replay buffer (SAC/TD3),
+    the normalisation statistics, the TensorBoard run and the validation curve.
+    """
+    import torch
+
+    torch.set_num_threads(1)  # small MLPs: one thread is fastest and leaves the other core to the envs
+    eval_env = envs.make_env(config)  # refuses a bad env id / kwargs before anything is written
+    venv = model = None
+    try:
+        if resume:
+            run = RunDir.open(run_dir)
+            run.acquire_lock()
+            last = run.snapshot("last")
+            if last is None:
+                raise RunDirError(f"run folder {str(run.path)!r} has no checkpoint to resume from")
+            start = last.num_timesteps
+        else:
+            run = RunDir.create(run_dir, config, argv)
+            start = 0
+        if start >= config.total_timesteps:
+            return TrainResult(run.path, start, start, 0.0, _best_reward(run))
+        run.record_invocation(argv, start)
+
+        venv = envs.make_training_vec_env(config, session=start)
+        if resume:
+            venv = envs.wrap_normalize(venv, config, last.file(VECNORMALIZE_FILE))
+            model = _load_for_resume(config, last, venv, run)
+        else:
+            venv = envs.wrap_normalize(venv, config)
+            model = build_model(config, venv, tensorboard_log=str(run.tensorboard_dir))
+        checkpoint = CheckpointCallback(run, config.checkpoint_freq)
+        callbacks = [InfoMetricsCallback(), checkpoint]
+        evaluation = None
+        if config.eval_freq > 0 and config.n_eval_episodes > 0:
+            seeds = envs.validation_seeds(config.n_eval_episodes)
+            evaluation = HeldOutEvalCallback(run, eval_env, seeds, config.eval_freq)
+            callbacks.insert(1, evaluation)
+
+        started = time.perf_counter()
+        previous = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+        try:
+            model.learn(
+                total_timesteps=config.total_timesteps - start,
+                callback=callbacks,
+                reset_num_timesteps=False,
+                tb_log_name=config.algo,
+                progress_bar=progress_bar,
+            )
+        except KeyboardInterrupt:
+            checkpoint.save()
+            raise Interrupted(run.path, model.num_timesteps) from None
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+        if evaluation is not None and (
+            not evaluation.rows or evaluation.rows[-1]["num_timesteps"] < model.num_timesteps
+        ):
+            evaluation.evaluate()  # the final policy is always scored on the held-out seeds
+        checkpoint.save()
+        if run.snapshot("best", verify=False) is None:
+            save_snapshot(run, model, "best", {"num_timesteps": float(model.num_timesteps)})
+        wall = time.perf_counter() - started
+        return TrainResult(run.path, start, model.num_timesteps, wall, _best_reward(run))
+    finally:
+        if venv is not None:
+            venv.close()
+        eval_env.close()
+
+
+def _load_for_resume(config: TrainConfig, last, venv, run: RunDir):
+    cls = algorithm_class(config.algo)
+    try:
+        model = cls.load(
+            last.file(MODEL_FILE),
+            env=venv,
+            device="cpu",
+            tensorboard_log=str(run.tensorboard_dir),
+            print_system_info=False,
+        )
+    except Exception as err:
+        raise RunDirError(f"corrupt run folder {str(run.path)!r}: cannot load the last model ({err})") from err
+    if config.off_policy:
+        buffer = last.file(REPLAY_BUFFER_FILE)
+        if buffer is None:
+            raise RunDirError(f"corrupt run folder {str(run.path)!r}: the last checkpoint has no replay buffer")
+        model.load_replay_buffer(buffer)
+    if model.num_timesteps != last.num_timesteps:
+        raise RunDirError(
+            f"corrupt run folder {str(run.path)!r}: model is at step {model.num_timesteps}, "
+            f"last.json says {last.num_timesteps}"
+        )
+    return model
+
+
+def _best_reward(run: RunDir) -> float | None:
+    best = run.snapshot("best", verify=False)
+    return None if best is None else best.meta.get("mean_reward")
+
+
+def _raise_keyboard_interrupt(signum, frame):
+    raise KeyboardInterrupt
