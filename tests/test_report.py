@@ -1,0 +1,175 @@
+"""evaluation.report: the table puts the paper's numbers beside ours, and ours come from the metrics files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from evaluation import io as eio
+from evaluation import plots, report
+from evaluation.experiments import comparison, lissajous, table_carry
+from evaluation.experiments.common import header
+
+
+def _write_all(out, translation_mean=0.0123):
+    """Valid metrics files (and time series) for every experiment, scored from synthetic signals."""
+    t = np.arange(0.0, 20.0, 0.05)
+    runs = []
+    for ff in (False, True):
+        s = {
+            "t": t,
+            "translation_error": np.full_like(t, translation_mean / (10 if ff else 1)),
+            "orientation_error": np.full_like(t, 0.02),
+            "relative_translation_error": np.full_like(t, 1e-4),
+            "relative_orientation_error": np.full_like(t, 2e-4),
+            "p_wv": np.c_[np.cos(t), np.sin(t), np.zeros_like(t)],
+            "p_wv_ref": np.c_[np.cos(t), 0.2 * np.sin(t), np.zeros_like(t)],
+        }
+        eio.atomic_write_npz(out / "lissajous" / lissajous.run_file(ff), **s)
+        e = lissajous.score(s, ff)
+        e.update(controller_failures=0, timeseries=lissajous.run_file(ff))
+        runs.append(e)
+    m = header("lissajous", 0, 1.0, command="vkc-eval lissajous --duration 20")
+    m.update(runs[0], settle_time_s=10.0, runs=runs, feedforward_translation_error_ratio=10.0)
+    eio.write_metrics(out, "lissajous", m)
+
+    runs = []
+    for a in comparison.AMPLITUDES:
+        for c, spread in (("vkc", 0.01), ("master_slave", 0.1)):
+            s = {
+                "t": t,
+                "manipulability_left": -0.08 - spread * a * np.sin(t) ** 2,
+                "manipulability_right": -0.08 + spread * a * np.sin(t) ** 2 * 0.5,
+                "dual_arm_manipulability": 0.05 + spread * a * 0.1 * np.sin(t),
+            }
+            eio.atomic_write_npz(out / "comparison" / comparison.run_file(c, a), **s)
+            e = {"controller": c, "amplitude": a, "duration_s": 20.0, **comparison.score(s)}
+            e.update(controller_failures=0, timeseries=comparison.run_file(c, a))
+            runs.append(e)
+    m = header("comparison", 0, 1.0, command="vkc-eval comparison --duration 20")
+    m.update(duration_s=20.0, amplitudes=list(comparison.AMPLITUDES), runs=runs, claim=comparison.judge(runs))
+    eio.write_metrics(out, "comparison", m)
+
+    eio.atomic_write_npz(
+        out / "optimization" / "history.npz",
+        iteration=np.arange(5),
+        gamma_v=np.c_[np.linspace(-0.02, -0.07, 5), np.linspace(-0.021, -0.071, 5)],
+        q_before=np.zeros(17),
+        q_after=np.zeros(17),
+    )
+    m = header("optimization", 0, 1.0, command="vkc-eval optimization")
+    m.update(
+        gamma_v_left_before=-0.02,
+        gamma_v_right_before=-0.021,
+        gamma_v_left_after=-0.07,
+        gamma_v_right_after=-0.071,
+        gamma_v_left_ratio=3.5,
+        gamma_v_right_ratio=71 / 21,
+        relative_translation_change_m=1e-7,
+        relative_orientation_change=1e-7,
+        iterations=4,
+        timeseries="history.npz",
+        images=[],
+    )
+    eio.write_metrics(out, "optimization", m)
+
+    rows = []
+    for f in table_carry.FAMILIES:
+        for seed in (1, 2):
+            for controller, gain in (("analytic", 1.0), ("policy", 0.8)):
+                s = {
+                    "t": t,
+                    "interaction_force": gain * (10 + seed + np.sin(t)),
+                    "table_tilt_rad": np.full_like(t, 0.01),
+                    "grasp_drift_m": np.full_like(t, 1e-4),
+                    "dual_arm_manipulability": np.full_like(t, 0.05),
+                }
+                path = table_carry.episode_file(controller, f, seed)
+                eio.atomic_write_npz(out / "table-carry" / path, **s)
+                rows.append({"family": f, "seed": seed, "controller": controller, **table_carry.score(s, True)})
+                rows[-1]["timeseries"] = path
+    m = header("table-carry", 1, 1.0, command="vkc-eval table-carry --policy runs/x")
+    m.update(
+        duration_s=20.0,
+        families=list(table_carry.FAMILIES),
+        seeds=[1, 2],
+        episodes=rows,
+        summary={"analytic": table_carry.summarize(rows, "analytic"), "policy": table_carry.summarize(rows, "policy")},
+        policy_vs_analytic=table_carry.compare(rows),
+        policy_dir="runs/x",
+    )
+    eio.write_metrics(out, "table-carry", m)
+
+
+def _row(text: str, metric_start: str) -> list[str]:
+    for line in text.splitlines():
+        if line.startswith(f"| {metric_start}"):
+            return [c.strip() for c in line.strip("|").split(" | ")]
+    raise AssertionError(f"no row starting with {metric_start!r}")
+
+
+def test_report_table_has_paper_and_ours_from_the_files(tmp_path):
+    _write_all(tmp_path)
+    text = report.build(tmp_path)
+    assert "| Metric | Paper | Ours | Made by |" in text
+    row = _row(text, "Sec. 6.3 world translation error")
+    assert row[1] == "0.0167" and row[2] == "0.0123" and row[3] == "`vkc-eval lissajous --duration 20`"
+    assert _row(text, "Sec. 6.3 orientation error")[1:3] == ["0.0362", "0.0200"]
+    assert _row(text, "Sec. 6.3 relative translation")[1] == "0.0204"
+    assert _row(text, "Sec. 6.3 relative orientation")[1] == "0.0096"
+    assert "×3.72" in _row(text, "Sec. 6.2 γ_v1")[1] and "×3.50" in _row(text, "Sec. 6.2 γ_v1")[2]
+    assert _row(text, "Sec. 6.1 claim")[2].startswith("**holds**")
+    assert "100% of 10 episodes" in _row(text, "Sec. 6.4 table carrying")[2]
+    assert "policy better" in _row(text, "Sec. 6.4 residual policy − analytic: mean interaction force")[2]
+
+
+def test_changing_a_metrics_file_changes_the_report(tmp_path):
+    _write_all(tmp_path)
+    assert _row(report.build(tmp_path), "Sec. 6.3 world translation error")[2] == "0.0123"
+    path = tmp_path / "lissajous" / "metrics.json"
+    doc = json.loads(path.read_text())
+    doc["translation_error_mean_m"] = 0.0456
+    path.write_text(json.dumps(doc))
+    assert _row(report.build(tmp_path), "Sec. 6.3 world translation error")[2] == "0.0456"
+    # and the claim row follows the comparison file
+    path = tmp_path / "comparison" / "metrics.json"
+    doc = json.loads(path.read_text())
+    doc["claim"]["holds"] = False
+    path.write_text(json.dumps(doc))
+    assert _row(report.build(tmp_path), "Sec. 6.1 claim")[2].startswith("**does not hold**")
+
+
+def test_missing_experiments_say_not_run(tmp_path):
+    text = report.build(tmp_path)
+    row = _row(text, "Sec. 6.3 world translation error")
+    assert row[2] == "not run" and row[3] == "`vkc-eval lissajous`"
+    report.write(tmp_path)
+    assert (tmp_path / "report.md").read_text().startswith("# vkc-gym against the paper")
+
+
+def test_corrupt_metrics_file_fails_the_report(tmp_path):
+    _write_all(tmp_path)
+    (tmp_path / "optimization" / "metrics.json").write_text("{")
+    with pytest.raises(eio.EvaluationError, match="optimization/metrics.json is not a readable metrics file"):
+        report.build(tmp_path)
+
+
+def test_figures_are_drawn_from_the_files(tmp_path):
+    _write_all(tmp_path)
+    paths = plots.draw_all(tmp_path)
+    names = {p.name for p in paths}
+    assert {
+        "fig5_path.png",
+        "fig6_tracking_errors.png",
+        "fig7_relative_errors.png",
+        "fig3_manipulability.png",
+        "fig3_summary.png",
+        "fig4_history.png",
+        "table_carry_summary.png",
+        "table_carry_force.png",
+    } <= names
+    for p in paths:
+        data = p.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5_000, p
