@@ -71,6 +71,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("lissajous", help="Sec. 6.3: Lissajous tracing, feed-forward off and on (Figs. 5-7)")
     common(p, lissajous.DEFAULT_DURATION_S)
+    p.add_argument(
+        "--settle-time",
+        type=float,
+        default=lissajous.M.SETTLE_TIME_S,
+        help="means are taken after this many seconds (default: 10, the paper's)",
+    )
     p = sub.add_parser("comparison", help="Sec. 6.1: VKC vs master-slave under a 6-D velocity wave (Fig. 3)")
     common(p, comparison.DEFAULT_DURATION_S)
     p.add_argument(
@@ -165,7 +171,9 @@ def run_experiment(name: str, args: argparse.Namespace, command: str | None = No
     progress = not getattr(args, "no_progress", False)
     jobs = getattr(args, "jobs", 1)
     if name == "lissajous":
-        return lissajous.run(args.out, args.duration, args.seed, jobs=jobs, progress=progress)
+        return lissajous.run(
+            args.out, args.duration, args.seed, jobs=jobs, progress=progress, settle_time_s=args.settle_time
+        )
     if name == "comparison":
         return comparison.run(
             args.out, args.duration, args.seed, jobs=jobs, progress=progress, amplitudes=args.amplitudes

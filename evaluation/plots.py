@@ -38,11 +38,15 @@ def lissajous(out: Path, metrics: dict) -> list[Path]:
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     drawn_ref = False
+    for _, s in runs[:1]:
+        if "p_wv_ref_curve" in s:
+            c = s["p_wv_ref_curve"]
+            ax.plot(c[:, 0], c[:, 1], color="0.75", lw=1.0, label="whole Lissajous curve (one period)")
     for r, s in runs:
         if "p_wv" not in s:
             continue
         if "p_wv_ref" in s and not drawn_ref:
-            ax.plot(s["p_wv_ref"][:, 0], s["p_wv_ref"][:, 1], "k--", lw=1.2, label="desired $^*t_{wv}^w$")
+            ax.plot(s["p_wv_ref"][:, 0], s["p_wv_ref"][:, 1], "k--", lw=1.2, label="desired $^*t_{wv}^w$ (this run)")
             drawn_ref = True
         st = FF_STYLE[r["feedforward"]]
         ax.plot(s["p_wv"][:, 0], s["p_wv"][:, 1], color=st["color"], lw=1.2, label=f"achieved, {st['label']}")

@@ -203,6 +203,7 @@ def build(out: str | Path) -> str:
         "| Metric | Paper | Ours | Made by |",
         "|---|---|---|---|",
     ]
+    previous = None
     for row in ROWS:
         m = found[row.experiment]
         if m is None:
@@ -213,7 +214,12 @@ def build(out: str | Path) -> str:
             except (KeyError, IndexError, TypeError) as exc:
                 ours = f"missing in metrics ({exc})"
             cmd = f"`{m['command']}`"
-        lines.append(f"| {_cell(row.metric)} | {_cell(row.paper)} | {_cell(ours)} | {cmd} |")
+            settle = m.get("settle_time_s", 10.0)
+            if row.experiment == "lissajous" and settle != 10.0 and "after 10 s" in row.metric:
+                ours += f" (after {settle:g} s)"
+        shown = cmd if row.experiment != previous else "″"
+        previous = row.experiment
+        lines.append(f"| {_cell(row.metric)} | {_cell(row.paper)} | {_cell(ours)} | {shown} |")
     lines += ["", "## Runs", ""]
     for e in EXPERIMENTS:
         m = found[e]

@@ -116,6 +116,7 @@ def test_report_table_has_paper_and_ours_from_the_files(tmp_path):
     assert "| Metric | Paper | Ours | Made by |" in text
     row = _row(text, "Sec. 6.3 world translation error")
     assert row[1] == "0.0167" and row[2] == "0.0123" and row[3] == "`vkc-eval lissajous --duration 20`"
+    assert _row(text, "Sec. 6.3 orientation error")[3] == "″"  # same command as the row above
     assert _row(text, "Sec. 6.3 orientation error")[1:3] == ["0.0362", "0.0200"]
     assert _row(text, "Sec. 6.3 relative translation")[1] == "0.0204"
     assert _row(text, "Sec. 6.3 relative orientation")[1] == "0.0096"

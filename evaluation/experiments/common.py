@@ -92,6 +92,8 @@ class RunSpec:
         reset_options: the ``options`` of ``env.reset``.
         policy_dir: a training run folder; ``None`` runs the analytic controller.
         label: a short name for progress bars and file names.
+        extras: a module-level function ``f(env) -> {name: array}`` called once after the episode (e.g. to sample
+            the whole reference curve); its arrays are stored in :attr:`Trace.extras`.
     """
 
     env_id: str
@@ -101,6 +103,7 @@ class RunSpec:
     reset_options: Mapping[str, Any] | None = None
     policy_dir: str | None = None
     label: str = ""
+    extras: Callable[[Any], dict[str, np.ndarray]] | None = None
 
 
 @dataclass
@@ -114,6 +117,7 @@ class Trace:
     steps: int
     wall_time_s: float
     termination_reason: str = ""
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def t(self) -> np.ndarray:
@@ -205,7 +209,7 @@ def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
             desc=spec.label or spec.env_id,
             unit="step",
             leave=False,
-            disable=not progress,
+            disable=None if progress else True,
             position=position,
             dynamic_ncols=True,
         )
@@ -221,10 +225,11 @@ def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
                     reason = str(info.get("termination_reason", info.get("termination", "")))
                     break
         wall = time.perf_counter() - start
+        extras = spec.extras(env.unwrapped) if spec.extras is not None else {}
     finally:
         env.close()
     signals = {key: np.stack(vals) for key, vals in records.items()}
-    return Trace(spec, signals, bool(terminated), bool(truncated), k, wall, reason)
+    return Trace(spec, signals, bool(terminated), bool(truncated), k, wall, reason, extras)
 
 
 def run_many(
@@ -240,14 +245,18 @@ def run_many(
     """
     worker = worker or rollout
     if jobs <= 1 or len(specs) <= 1:
-        outer = tqdm(specs, desc=desc, unit="run", disable=not progress or len(specs) <= 1, dynamic_ncols=True)
+        outer = tqdm(
+            specs, desc=desc, unit="run", disable=None if progress and len(specs) > 1 else True, dynamic_ncols=True
+        )
         if worker is rollout:
             return [rollout(s, progress=progress, position=1 if len(specs) > 1 else 0) for s in outer]
         return [worker(s) for s in outer]
     results: list[Any] = [None] * len(specs)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = {pool.submit(_quiet_worker, worker, s): i for i, s in enumerate(specs)}
-        with tqdm(total=len(specs), desc=desc, unit="run", disable=not progress, dynamic_ncols=True) as bar:
+        with tqdm(
+            total=len(specs), desc=desc, unit="run", disable=None if progress else True, dynamic_ncols=True
+        ) as bar:
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()
                 bar.update(1)

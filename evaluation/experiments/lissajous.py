@@ -17,7 +17,7 @@ import numpy as np
 
 from evaluation import metrics as M
 from evaluation.experiments.common import RunSpec, Trace, failures, header, run_many
-from evaluation.io import atomic_write_npz, write_metrics
+from evaluation.io import EvaluationError, atomic_write_npz, write_metrics
 
 EXPERIMENT = "lissajous"
 ENV_ID = "vkc_gym/LissajousTrace-v0"
@@ -36,6 +36,16 @@ ERRORS = (
 POSITION_KEYS = {"p_wv": ("p_wv", "position_v", "virtual_ee_position"), "p_wv_ref": ("p_wv_ref", "p_wv_desired")}
 
 
+def reference_curve(env) -> dict[str, np.ndarray]:
+    """The whole desired curve ``*t_wv^w`` over one period of the Lissajous figure (for Fig. 5)."""
+    curve = getattr(env, "curve", None)
+    if curve is None or not hasattr(env, "reference"):
+        return {}
+    period = 2 * np.pi / np.gcd(round(curve.w_x * 1e6), round(curve.w_y * 1e6)) * 1e6
+    tau = np.linspace(0.0, period, 2000)
+    return {"p_wv_ref_curve": np.array([env.reference(float(x))[0] for x in tau])}
+
+
 def run_file(feedforward: bool) -> str:
     return f"timeseries_ff_{'on' if feedforward else 'off'}.npz"
 
@@ -48,13 +58,14 @@ def specs(duration_s: float, seed: int) -> list[RunSpec]:
             seed=seed,
             make_kwargs={"feedforward": ff},
             label=f"lissajous ff {'on' if ff else 'off'}",
+            extras=reference_curve,
         )
         for ff in (False, True)
     ]
 
 
 def timeseries(trace: Trace) -> dict[str, np.ndarray]:
-    """The arrays saved for one run: ``t``, the four errors, and the positions of v when reported."""
+    """The arrays saved for one run: ``t``, the four errors, the positions of v and the whole reference curve."""
     out = {"t": trace.t}
     for key, _, _ in ERRORS:
         out[key] = trace.get(key)
@@ -63,6 +74,23 @@ def timeseries(trace: Trace) -> dict[str, np.ndarray]:
             if c in trace.signals and trace.signals[c].shape[1:] == (3,):
                 out[name] = trace.signals[c]
                 break
+    for name in ("R_tv", "R_tv_ref"):
+        if name in trace.signals and trace.signals[name].shape[1:] == (3, 3):
+            out[name] = trace.signals[name]
+    out.update(trace.extras)
+    return out
+
+
+def definition_check(series: dict[str, np.ndarray]) -> dict[str, float]:
+    """Largest difference between the environment's reported errors and the paper's definitions recomputed here
+    from the raw poses (:mod:`evaluation.metrics`), where the poses were recorded."""
+    out = {}
+    if "p_wv" in series and "p_wv_ref" in series:
+        ours = M.translation_error(series["p_wv_ref"], series["p_wv"])
+        out["translation_error_max_abs_diff"] = float(np.max(np.abs(ours - series["translation_error"])))
+    if "R_tv" in series and "R_tv_ref" in series:
+        ours = M.quaternion_vector_error(series["R_tv_ref"], series["R_tv"])
+        out["orientation_error_max_abs_diff"] = float(np.max(np.abs(ours - series["orientation_error"])))
     return out
 
 
@@ -79,13 +107,22 @@ def score(series: dict[str, np.ndarray], feedforward: bool, settle_time_s: float
     return entry
 
 
-def run(out: Path, duration_s: float = DEFAULT_DURATION_S, seed: int = 0, jobs: int = 1, progress=True) -> dict:
-    """Run both settings, write the time series and ``metrics.json``; return the metrics."""
-    if duration_s <= M.SETTLE_TIME_S:
-        from evaluation.io import EvaluationError
+def run(
+    out: Path,
+    duration_s: float = DEFAULT_DURATION_S,
+    seed: int = 0,
+    jobs: int = 1,
+    progress=True,
+    settle_time_s: float = M.SETTLE_TIME_S,
+) -> dict:
+    """Run both settings, write the time series and ``metrics.json``; return the metrics.
 
+    ``settle_time_s``: the means are taken after it (the paper: 10 s); must be shorter than ``duration_s``.
+    """
+    if duration_s <= settle_time_s:
         raise EvaluationError(
-            f"--duration {duration_s:g} is too short for lissajous: the means are taken after {M.SETTLE_TIME_S:g} s"
+            f"--duration {duration_s:g} is too short for lissajous: the means are taken after {settle_time_s:g} s "
+            "(--settle-time)"
         )
     start = time.perf_counter()
     folder = Path(out) / EXPERIMENT
@@ -95,7 +132,8 @@ def run(out: Path, duration_s: float = DEFAULT_DURATION_S, seed: int = 0, jobs: 
         ff = bool(trace.spec.make_kwargs["feedforward"])
         series = timeseries(trace)
         atomic_write_npz(folder / run_file(ff), **series)
-        entry = score(series, ff)
+        entry = score(series, ff, settle_time_s)
+        entry["definition_check"] = definition_check(series)
         entry["controller_failures"] = failures(trace)
         entry["terminated"] = trace.terminated
         entry["timeseries"] = run_file(ff)
@@ -104,7 +142,7 @@ def run(out: Path, duration_s: float = DEFAULT_DURATION_S, seed: int = 0, jobs: 
     off, on = runs
     metrics = header(EXPERIMENT, seed, time.perf_counter() - start)
     metrics.update(off)  # the paper's setting at the top level
-    metrics["settle_time_s"] = M.SETTLE_TIME_S
+    metrics["settle_time_s"] = float(settle_time_s)
     metrics["runs"] = runs
     metrics["feedforward_translation_error_ratio"] = M.ratio(
         off["translation_error_mean_m"], on["translation_error_mean_m"]
