@@ -193,6 +193,9 @@ def validate(algo: str, block: Mapping[str, Any]) -> None:
     for key in ("residual_init_std", "action_noise_std"):
         if block.get(key) is not None and not block[key] > 0:
             raise ConfigError(f"hyperparameter {key!r} must be > 0 or null, got {block[key]!r}")
+    aliases = getattr(algorithm_class(algo), "policy_aliases", {})
+    if block.get("policy", "MlpPolicy") not in aliases:
+        raise ConfigError(f"unknown policy {block['policy']!r} for {algo} (valid: {', '.join(aliases)})")
     normalize = block.get("normalize", False)
     if isinstance(normalize, dict):
         for key in normalize:
