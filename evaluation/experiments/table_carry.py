@@ -20,15 +20,15 @@ from pathlib import Path
 import numpy as np
 
 from evaluation import metrics as M
-from evaluation.experiments.common import RunSpec, Trace, failures, header, run_many
+from evaluation.experiments.common import RunSpec, Trace, failures, header, load_policy, run_many
 from evaluation.io import EvaluationError, atomic_write_npz, write_metrics
 
 EXPERIMENT = "table-carry"
 ENV_ID = "vkc_gym/TableCarry-v0"
 #: The person's path families (the environment's reset option ``family``).
 FAMILIES = ("straight", "turn", "s_curve", "sidestep", "stop_and_go")
-#: Default episodes per family, simulated time per episode [s], and the first held-out seed (seeds the training
-#: runs never see: training draws its own below this).
+#: Default episodes per family, simulated time per episode [s], and the first benchmark seed. Training never sees
+#: these: its episodes use seeds ≥ 1 000 000 and its held-out validation 500 000 + i (``training.envs``).
 DEFAULT_EPISODES = 3
 DEFAULT_DURATION_S = 20.0
 HELD_OUT_SEED = 10_000
@@ -53,7 +53,12 @@ def seeds_for(first_seed: int, episodes: int) -> list[int]:
 
 
 def specs(
-    duration_s: float, seeds, families=FAMILIES, policy_dir: str | None = None, speed: float | None = None
+    duration_s: float,
+    seeds,
+    families=FAMILIES,
+    policy_dir: str | None = None,
+    speed: float | None = None,
+    env_kwargs: dict | None = None,
 ) -> list[RunSpec]:
     out = []
     for family in families:
@@ -67,6 +72,7 @@ def specs(
                     duration_s,
                     seed=s,
                     reset_options=options,
+                    make_kwargs=dict(env_kwargs or {}),
                     policy_dir=str(policy_dir) if policy_dir else None,
                     label=f"{'policy' if policy_dir else 'analytic'} {family} s{s}",
                 )
@@ -155,9 +161,17 @@ def run(
     start = time.perf_counter()
     folder = Path(out) / EXPERIMENT
     seeds = seeds_for(seed, episodes)
-    all_specs = specs(duration_s, seeds, families, None, speed)
+    env_kwargs: dict = {}
     if policy_dir:
-        all_specs += specs(duration_s, seeds, families, policy_dir, speed)
+        # both controllers run the environment exactly as the policy was trained on it (timing, weight groups…)
+        config = getattr(load_policy(policy_dir), "config", None)
+        trained_on = getattr(config, "env_id", ENV_ID)
+        if trained_on != ENV_ID:
+            raise EvaluationError(f"the policy in {str(policy_dir)!r} was trained on {trained_on}, not {ENV_ID}")
+        env_kwargs = dict(getattr(config, "env_kwargs", None) or {})
+    all_specs = specs(duration_s, seeds, families, None, speed, env_kwargs)
+    if policy_dir:
+        all_specs += specs(duration_s, seeds, families, policy_dir, speed, env_kwargs)
     traces = run_many(all_specs, jobs=jobs, progress=progress, desc="table-carry")
     rows = []
     for trace in traces:
@@ -178,6 +192,7 @@ def run(
             "families": list(families),
             "seeds": seeds,
             "speed_mps": speed,
+            "env_kwargs": env_kwargs,
             "episodes": rows,
             "summary": {"analytic": summarize(rows, "analytic")},
         }

@@ -1,0 +1,228 @@
+"""vkc-eval: every subcommand in a short mode writes schema-valid files and non-empty figures; bad input is one clear
+line and a non-zero exit; an interrupted run leaves no metrics file; evaluation never loads torch on its own."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from evaluation import __main__ as cli
+from evaluation import io as eio
+
+ROOT = Path(__file__).resolve().parent.parent
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _run(capsys, *argv) -> tuple[int, str, str]:
+    try:
+        code = cli.main(list(argv))
+    except SystemExit as exc:  # argparse
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _one_clear_line(err: str, *needles: str) -> None:
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, f"expected one line, got:\n{err}"
+    assert re.match(r"^vkc-eval( [a-z-]+)?: error: ", lines[0]), lines[0]
+    assert "Traceback" not in err
+    for n in needles:
+        assert n in lines[0], f"{n!r} not in {lines[0]!r}"
+
+
+def _pngs(folder: Path, names) -> None:
+    for name in names:
+        data = (folder / name).read_bytes()
+        assert data[:8] == PNG and len(data) > 5_000, name
+
+
+# ---------------------------------------------------------------------------------------------------- bad input
+def test_unknown_experiment(capsys):
+    code, _, err = _run(capsys, "juggling")
+    assert code == 2
+    _one_clear_line(err, "'juggling'", "lissajous")
+
+
+def test_unknown_option_value(capsys):
+    code, _, err = _run(capsys, "lissajous", "--duration", "-3")
+    assert code == 2
+    _one_clear_line(err, "'-3'", "--duration")
+    code, _, err = _run(capsys, "table-carry", "--families", "moonwalk", "--out", "/tmp/never-written")
+    assert code == 2
+    _one_clear_line(err, "'moonwalk'", "straight")
+    code, _, err = _run(capsys, "comparison", "--amplitudes", "7")
+    assert code == 2
+    _one_clear_line(err, "7")
+
+
+def test_unwritable_output_folder(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    code, _, err = _run(capsys, "lissajous", "--out", str(blocker / "results"), "--duration", "2")
+    assert code == 2
+    _one_clear_line(err, str(blocker / "results"))
+
+
+def test_missing_policy_folder(tmp_path, capsys):
+    code, _, err = _run(capsys, "table-carry", "--out", str(tmp_path), "--policy", str(tmp_path / "no_such_run"))
+    assert code == 2
+    _one_clear_line(err, "no_such_run", "does not exist")
+    assert eio.read_metrics(tmp_path, "table-carry") is None
+
+
+def test_corrupt_policy_folder(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "run.json").write_text("{ not json")
+    (run / "config.yml").write_text(":\n  - [")
+    code, _, err = _run(capsys, "table-carry", "--out", str(tmp_path / "res"), "--policy", str(run))
+    assert code == 2
+    _one_clear_line(err, str(run))
+    assert not (tmp_path / "res" / "table-carry").exists()
+
+
+def test_report_of_a_missing_folder(tmp_path, capsys):
+    code, _, err = _run(capsys, "report", "--out", str(tmp_path / "nothing"))
+    assert code == 2
+    _one_clear_line(err, "nothing", "does not exist")
+
+
+def test_interrupted_run_writes_no_metrics(tmp_path, capsys, monkeypatch):
+    from evaluation.experiments import lissajous
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(lissajous, "run_many", interrupted)
+    code, _, err = _run(capsys, "lissajous", "--out", str(tmp_path), "--duration", "2", "--settle-time", "1")
+    assert code == 130
+    assert "interrupted" in err and "Traceback" not in err
+    assert not (tmp_path / "lissajous" / "metrics.json").exists()
+
+
+def test_evaluation_does_not_load_torch_without_a_policy():
+    code = (
+        "import sys, evaluation.__main__ as m, evaluation.plots, evaluation.report\n"
+        "import evaluation.experiments.lissajous, evaluation.experiments.comparison\n"
+        "import evaluation.experiments.optimization, evaluation.experiments.table_carry\n"
+        "m.build_parser().parse_args(['all'])\n"
+        "print(','.join(x for x in ('torch', 'stable_baselines3') if x in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == ""
+
+
+def test_python_dash_m_entry_point(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "evaluation", "nope"], capture_output=True, text=True, cwd=ROOT, check=False
+    )
+    assert out.returncode == 2
+    _one_clear_line(out.stderr, "'nope'")
+
+
+# ---------------------------------------------------------------------------------------------------- short runs
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    return tmp_path_factory.mktemp("results")
+
+
+def test_lissajous_short(results, capsys):
+    code, out, err = _run(
+        capsys,
+        "lissajous",
+        "--out",
+        str(results),
+        "--duration",
+        "2",
+        "--settle-time",
+        "1",
+        "--jobs",
+        "1",
+        "--no-progress",
+    )
+    assert code == 0, err
+    m = eio.read_metrics(results, "lissajous")
+    assert m["feedforward"] is False and [r["feedforward"] for r in m["runs"]] == [False, True]
+    for key in (
+        "translation_error_mean_m",
+        "orientation_error_mean",
+        "relative_translation_error_mean_m",
+        "relative_orientation_error_mean",
+    ):
+        assert m[key] == m["runs"][0][key] >= 0.0
+    assert m["duration_s"] == pytest.approx(2.0, abs=0.06)
+    assert m["command"].startswith("vkc-eval lissajous --out")
+    # the error the env reports is the paper's definition recomputed from the raw poses
+    for r in m["runs"]:
+        for diff in r["definition_check"].values():
+            assert diff < 1e-9
+    folder = results / "lissajous"
+    z = eio.read_npz(folder / m["runs"][1]["timeseries"])
+    assert z["t"].shape == z["translation_error"].shape and z["p_wv"].shape[1] == 3
+    _pngs(folder, ("fig5_path.png", "fig6_tracking_errors.png", "fig7_relative_errors.png"))
+    assert "lissajous: after 1 s" in out
+    assert (results / "report.md").is_file()
+
+
+def test_comparison_short(results, capsys):
+    code, _, err = _run(
+        capsys, "comparison", "--out", str(results), "--duration", "1", "--jobs", "2", "--no-progress"
+    )
+    assert code == 0, err
+    m = eio.read_metrics(results, "comparison")
+    assert {(r["controller"], r["amplitude"]) for r in m["runs"]} == {
+        (c, a) for c in ("vkc", "master_slave") for a in (1, 2, 3)
+    }
+    assert m["claim"]["n_amplitudes"] == 3
+    assert m["claim"]["statement"].startswith(("holds", "does not hold"))
+    for r in m["runs"]:
+        assert r["manipulability_left_mean"] != 0 and r["dual_arm_mean"] > 0
+    _pngs(results / "comparison", ("fig3_manipulability.png", "fig3_summary.png"))
+
+
+def test_optimization_short(results, capsys):
+    code, _, err = _run(capsys, "optimization", "--out", str(results), "--no-progress")
+    assert code == 0, err
+    m = eio.read_metrics(results, "optimization")
+    for side in ("left", "right"):
+        assert m[f"gamma_v_{side}_after"] < m[f"gamma_v_{side}_before"] < 0  # γ_v is negative; minimised
+        assert m[f"gamma_v_{side}_ratio"] > 1.0
+    assert m["relative_translation_change_m"] < 1e-4
+    _pngs(results / "optimization", ("fig4_before.png", "fig4_after.png", "fig4_configurations.png"))
+
+
+def test_table_carry_short(results, capsys):
+    code, out, err = _run(
+        capsys,
+        "table-carry",
+        "--out",
+        str(results),
+        "--duration",
+        "1",
+        "--episodes",
+        "1",
+        "--jobs",
+        "2",
+        "--no-progress",
+    )
+    assert code == 0, err
+    m = eio.read_metrics(results, "table-carry")
+    assert [e["family"] for e in m["episodes"]] == m["families"]
+    for e in m["episodes"]:
+        assert e["interaction_force_max_n"] >= e["interaction_force_mean_n"] >= 0.0
+    assert 0.0 <= m["summary"]["analytic"]["all"]["success_rate"] <= 1.0
+    _pngs(results / "table-carry", ("table_carry_summary.png", "table_carry_force.png"))
+    assert "table-carry: 5 episodes" in out
+
+
+def test_report_rebuilds_from_files(results, capsys):
+    code, out, err = _run(capsys, "report", "--out", str(results))
+    assert code == 0, err
+    text = (results / "report.md").read_text()
+    assert "| Metric | Paper | Ours | Made by |" in text
+    assert "not run" not in text.split("## Runs")[0].replace("no policy evaluated", "")
