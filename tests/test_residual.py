@@ -1,0 +1,72 @@
+"""vkc_gym.residual: action → controller weights. Zero is the analytic configuration; the mapping is log-scale."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller import ControllerConfig
+from controller.errors import InputError
+from vkc_gym.residual import COMMON_GROUPS, WEIGHT_GROUPS, ResidualMapping
+
+GROUPS = (*COMMON_GROUPS, "admittance_damping", "tracking_gain")
+
+
+@pytest.fixture
+def mapping():
+    return ResidualMapping(GROUPS, ControllerConfig())
+
+
+def test_zero_action_is_the_base_config_itself(mapping):
+    a, clipped = mapping.check(np.zeros(len(GROUPS)))
+    assert not clipped
+    assert mapping.config(a) is mapping.base_config
+    np.testing.assert_array_equal(mapping.multipliers(a), 1.0)
+
+
+def test_multipliers_are_range_to_the_action(mapping):
+    a = np.array([1.0, -1.0, 0.5, -0.5, 1.0, -1.0])
+    ranges = np.array([WEIGHT_GROUPS[g].range for g in GROUPS])
+    np.testing.assert_allclose(mapping.multipliers(a), ranges**a)
+
+
+def test_each_group_scales_its_fields(mapping):
+    base = mapping.base_config
+    a = np.array([1.0, 0.5, -0.5, 1.0, -1.0, 0.25])
+    c = mapping.config(a)
+    m = mapping.multipliers(a)
+    # base_vs_vkc: the ratio Q_b : Q_χ changes by m, the product is kept
+    ratio = np.array(c.base_weight)[0] / np.array(c.vkc_weight)[0]
+    assert ratio == pytest.approx(m[0] * base.base_weight[0] / base.vkc_weight[0])
+    assert c.base_weight[0] * c.vkc_weight[0] == pytest.approx(base.base_weight[0] * base.vkc_weight[0])
+    assert c.qp1_slack_weight == pytest.approx(base.qp1_slack_weight * m[1])
+    assert c.vkc_slack_weight == pytest.approx(base.vkc_slack_weight * m[2])
+    assert c.relative_slack_weight == pytest.approx(base.relative_slack_weight * m[2])
+    assert c.manipulability_gain == pytest.approx(base.manipulability_gain * m[3])
+    np.testing.assert_allclose(c.admittance_damping, np.array(base.admittance_damping) * m[4])
+    assert c.gain_translation == pytest.approx(base.gain_translation * m[5])
+    assert c.gain_orientation == pytest.approx(base.gain_orientation * m[5])
+    # untouched fields stay
+    assert c.joint_velocity_weight == base.joint_velocity_weight
+
+
+def test_out_of_range_is_clipped_and_reported(mapping):
+    a, clipped = mapping.check([2.0, -3.0, 0.0, 0.0, 0.0, 0.0])
+    assert clipped
+    np.testing.assert_array_equal(a[:2], [1.0, -1.0])
+
+
+def test_bad_actions_raise_naming_the_problem(mapping):
+    with pytest.raises(InputError, match=r"shape \(6,\)"):
+        mapping.check(np.zeros(5))
+    with pytest.raises(InputError, match=r"action\[1\] \(qp1_slack\) is not finite: nan"):
+        mapping.check([0.0, np.nan, 0, 0, 0, 0])
+    with pytest.raises(InputError, match="inf"):
+        mapping.check([np.inf, 0, 0, 0, 0, 0])
+
+
+def test_unknown_or_repeated_group():
+    with pytest.raises(InputError, match=r"'gain_everything'.*base_vs_vkc"):
+        ResidualMapping(("gain_everything",), ControllerConfig())
+    with pytest.raises(InputError, match="repeat"):
+        ResidualMapping(("qp1_slack", "qp1_slack"), ControllerConfig())

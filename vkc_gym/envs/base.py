@@ -1,0 +1,578 @@
+"""The base class of the vkc-gym environments: timing, the controller loop, residual action, observation, reward,
+info, termination, rendering. The three tasks (TableCarry, LissajousTrace, VelocityWave) subclass it and write only
+their reference, their task per control tick and their task-specific terms.
+
+Timing (constructor arguments, all three configurable):
+
+- physics: ``physics_timestep`` [s] (default: the model's 0.001 s, 1 kHz);
+- controller: every ``physics_steps_per_control`` physics steps (default 5 → 200 Hz, as in the paper); each tick
+  reads the measured ``q``, runs both QPs and writes the 17 joint velocities to the velocity servos
+  (:meth:`vkc_gym.scene.TableCarryScene.set_command`), held until the next tick;
+- agent: every ``control_ticks_per_action`` controller ticks (default 10 → 20 Hz). One :meth:`step` is
+  ``physics_steps_per_control × control_ticks_per_action`` physics steps (default 50 ms of simulated time).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+
+from controller import ControllerConfig, VKCController
+from controller.errors import InputError
+from controller.kinematics import ARMS, RobotKinematics
+from vkc_gym.residual import ResidualMapping
+from vkc_gym.scene import TABLE_CARRY_XML, TableCarryScene
+from vkc_gym.sensing import WristWrenchSensing, virtual_end_effector
+
+#: Yoshikawa manipulability of each arm at the home posture (sqrt det JJᵀ, controller/kinematics.py): the scale of
+#: the manipulability observation and reward.
+HOME_MANIPULABILITY = 0.082
+CONTROLLERS = ("vkc", "master_slave")
+_KINEMATICS: dict[str, RobotKinematics] = {}
+
+
+def _kinematics() -> RobotKinematics:
+    """One Pinocchio model per process, shared by all environments (it is read-only for them)."""
+    if "pr2" not in _KINEMATICS:
+        _KINEMATICS["pr2"] = RobotKinematics.from_mjcf()
+    return _KINEMATICS["pr2"]
+
+
+# ---------------------------------------------------------------------------------------------------- small math
+def quat_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion ``(w, x, y, z)`` with ``w ≥ 0``."""
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
+    return q if q[0] >= 0 else -q
+
+
+def orientation_error(R: np.ndarray, R_des: np.ndarray) -> np.ndarray:
+    """Vector part of the quaternion of ``R_desᵀ R`` (scalar part ≥ 0), (3,): norm ``sin(θ/2)`` for an error of θ."""
+    return quat_from_matrix(R_des.T @ R)[1:]
+
+
+def relative_pose(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray]:
+    """``(p_e1e2^e1, R_e1e2)``: the right tool frame in the left one."""
+    return R_w1.T @ (p_w2 - p_w1), R_w1.T @ R_w2
+
+
+def rotation_z(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Episode-end limits (``terminated``).
+
+    Attributes:
+        grasp_drift_m: a handle slipping this far in its gripper counts as a broken grasp [m].
+        table_tilt_rad: the table tipping past this angle from level [rad].
+        interaction_force_n: the (tared) force at ``v`` passing this safety limit [N] (TableCarry).
+    """
+
+    grasp_drift_m: float = 0.03
+    table_tilt_rad: float = 0.35
+    interaction_force_n: float = 300.0
+
+
+class VKCEnv(gym.Env, EzPickle):
+    """Shared machinery; see the subclasses for the documentation of each task.
+
+    Subclasses define ``weight_groups`` (default action groups), ``phase_size`` and implement
+    :meth:`_reset_task`, :meth:`_task`, :meth:`_tracking`, :meth:`_phase` and optionally :meth:`_physics_hook`.
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    weight_groups: tuple[str, ...] = ()
+    phase_size: int = 0
+    reset_option_names: tuple[str, ...] = ("analytic",)
+    uses_person: bool = False
+    uses_wrench: bool = False
+
+    def __init__(
+        self,
+        *,
+        controller: str = "vkc",
+        controller_config: ControllerConfig | None = None,
+        analytic: bool = False,
+        weight_groups: tuple[str, ...] | None = None,
+        physics_timestep: float | None = None,
+        physics_steps_per_control: int = 5,
+        control_ticks_per_action: int = 10,
+        settle_time_s: float = 0.2,
+        episode_duration_s: float = 60.0,
+        alive_weight: float = 1.0,
+        tracking_weight: float = 1.0,
+        interaction_weight: float = 0.0,
+        relative_pose_weight: float = 0.5,
+        manipulability_weight: float = 0.1,
+        effort_weight: float = 0.01,
+        tracking_scale_m: float = 0.05,
+        tracking_scale_rot: float = 0.05,
+        relative_scale_m: float = 0.01,
+        relative_scale_rot: float = 0.01,
+        interaction_scale_n: float = 50.0,
+        limits: Limits | None = None,
+        render_mode: str | None = None,
+        width: int = 320,
+        height: int = 240,
+        scene_path=None,
+        **task_kwargs,
+    ):
+        EzPickle.__init__(
+            self,
+            controller=controller,
+            controller_config=controller_config,
+            analytic=analytic,
+            weight_groups=weight_groups,
+            physics_timestep=physics_timestep,
+            physics_steps_per_control=physics_steps_per_control,
+            control_ticks_per_action=control_ticks_per_action,
+            settle_time_s=settle_time_s,
+            episode_duration_s=episode_duration_s,
+            alive_weight=alive_weight,
+            tracking_weight=tracking_weight,
+            interaction_weight=interaction_weight,
+            relative_pose_weight=relative_pose_weight,
+            manipulability_weight=manipulability_weight,
+            effort_weight=effort_weight,
+            tracking_scale_m=tracking_scale_m,
+            tracking_scale_rot=tracking_scale_rot,
+            relative_scale_m=relative_scale_m,
+            relative_scale_rot=relative_scale_rot,
+            interaction_scale_n=interaction_scale_n,
+            limits=limits,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            scene_path=scene_path,
+            **task_kwargs,
+        )
+        if controller not in CONTROLLERS:
+            raise InputError(f"unknown controller {controller!r}; valid choices: {', '.join(CONTROLLERS)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InputError(
+                f"unknown render_mode {render_mode!r}; valid choices: {', '.join(self.metadata['render_modes'])}"
+            )
+        for name, v in (
+            ("physics_steps_per_control", physics_steps_per_control),
+            ("control_ticks_per_action", control_ticks_per_action),
+            ("width", width),
+            ("height", height),
+        ):
+            if not (isinstance(v, (int, np.integer)) and v > 0):
+                raise InputError(f"{name} must be a positive integer, got {v!r}")
+        self.controller_name = controller
+        self.base_config = controller_config if controller_config is not None else self.default_config(task_kwargs)
+        self.analytic = bool(analytic)
+        self.limits = limits if limits is not None else Limits()
+        self.render_mode = render_mode
+        self.width, self.height = int(width), int(height)
+        self.reward_weights = {
+            "alive": float(alive_weight),
+            "tracking": float(tracking_weight),
+            "interaction": float(interaction_weight),
+            "relative_pose": float(relative_pose_weight),
+            "manipulability": float(manipulability_weight),
+            "effort": float(effort_weight),
+        }
+        self.scales = {
+            "tracking_m": tracking_scale_m,
+            "tracking_rot": tracking_scale_rot,
+            "relative_m": relative_scale_m,
+            "relative_rot": relative_scale_rot,
+            "interaction_n": interaction_scale_n,
+        }
+
+        # ---------------------------------------------------------------- scene and timing
+        self.kin = _kinematics()
+        self.scene = TableCarryScene(scene_path if scene_path is not None else TABLE_CARRY_XML, self.kin)
+        m = self.scene.model
+        if physics_timestep is not None:
+            if not (physics_timestep > 0 and np.isfinite(physics_timestep)):
+                raise InputError(f"physics_timestep must be positive, got {physics_timestep!r}")
+            m.opt.timestep = float(physics_timestep)
+        self.physics_dt = float(m.opt.timestep)
+        self.physics_steps_per_control = int(physics_steps_per_control)
+        self.control_ticks_per_action = int(control_ticks_per_action)
+        self.control_dt = self.physics_dt * self.physics_steps_per_control
+        self.dt = self.control_dt * self.control_ticks_per_action
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt)}
+        self.settle_steps = max(1, round(settle_time_s / self.physics_dt))
+        self.episode_duration_s = float(episode_duration_s)
+        if not self.uses_person:
+            # the table is held without the person: her weld off, the table's weight compensated, her body hidden
+            m.body_gravcomp[self.scene.table_body] = 1.0
+            for g in range(m.ngeom):
+                if m.geom_bodyid[g] == self.scene.person_body:
+                    m.geom_rgba[g, 3] = 0.0
+        self._qpos_idx = self.scene.joints.qpos
+        self._qvel_idx = self.scene.joints.qvel
+        self._act_idx = self.scene.joints.actuator
+        lo, hi = m.jnt_range[[m.dof_jntid[i] for i in self._qvel_idx[ARMS]]].T
+        limited = m.jnt_limited[[m.dof_jntid[i] for i in self._qvel_idx[ARMS]]].astype(bool)
+        self._arm_mid = np.where(limited, 0.5 * (lo + hi), 0.0)
+        self._arm_half = np.where(limited, 0.5 * (hi - lo), np.pi)
+        self._arm_wrap = ~limited
+        self._torso_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "torso_lift_link")
+        self.sensing = WristWrenchSensing(self.scene)
+
+        # ---------------------------------------------------------------- controller and residual
+        groups = tuple(weight_groups) if weight_groups is not None else self.weight_groups
+        self.residual = ResidualMapping(groups, self.base_config)
+        if controller == "vkc":
+            self.controller = VKCController(self.kin, self.base_config)
+        else:
+            from controller import MasterSlaveController
+
+            self.controller = MasterSlaveController(self.kin, self.base_config, master="left")
+        self._config = self.base_config
+
+        # ---------------------------------------------------------------- spaces
+        n = self.residual.size
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        sizes = [
+            ("tracking_error", 6),
+            ("relative_pose_error", 6),
+            ("wrench_v", 6),
+            ("manipulability", 3),
+            ("base_velocity", 3),
+            ("arm_joint_positions", 14),
+            ("weight_multipliers", n),
+            ("reference_phase", self.phase_size),
+        ]
+        self.observation_structure: dict[str, slice] = {}
+        k = 0
+        for name, size in sizes:
+            self.observation_structure[name] = slice(k, k + size)
+            k += size
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32)
+        self._obs = np.zeros(k, dtype=np.float32)
+
+        self._renderer = None
+        self._camera = None
+        self._viewer = None
+        self._log_action = np.zeros(n)
+        self._episode_analytic = self.analytic
+        self.time_s = 0.0
+        self._physics_step = 0
+
+    # ------------------------------------------------------------------------------------------- hooks
+    def default_config(self, task_kwargs: dict) -> ControllerConfig:
+        return ControllerConfig()
+
+    def _reset_task(self, options: dict) -> None:
+        raise NotImplementedError
+
+    def _task(self):
+        """The controller task for this tick (time ``self.time_s``)."""
+        raise NotImplementedError
+
+    def _physics_hook(self) -> None:
+        """Called before every physics step (TableCarry moves the person's hands here)."""
+
+    def _after_tick(self) -> None:
+        """Called after each control tick's physics steps."""
+
+    def _tracking(self) -> dict:
+        """Task metrics: at least ``translation_error``, ``orientation_error`` and the tracking error vector
+        ``tracking_error_vec`` (6,) for the observation."""
+        raise NotImplementedError
+
+    def _phase(self) -> np.ndarray:
+        return np.zeros(self.phase_size)
+
+    # ------------------------------------------------------------------------------------------- reset
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        for k in options:
+            if k not in self.reset_option_names:
+                raise InputError(
+                    f"unknown reset option {k!r} for {type(self).__name__}; valid options: "
+                    f"{', '.join(self.reset_option_names)}"
+                )
+        self._episode_analytic = bool(options.pop("analytic", self.analytic))
+        sc = self.scene
+        m, d = sc.model, sc.data
+        sc.reset()
+        if not self.uses_person:
+            d.eq_active[sc.person_eq] = 0
+        self.time_s = 0.0
+        self._physics_step = 0
+        self._reset_task(options)  # draws the reference / the person's path from self.np_random
+        # settle with zero commands: the welds take up the table's load; TableCarry tares the wrist sensors
+        d.ctrl[:] = 0.0
+        self.sensing.reset_tare()
+        tare_from = self.settle_steps // 2
+        for i in range(self.settle_steps):
+            mujoco.mj_step(m, d)
+            if i >= tare_from:
+                self.sensing.tare_sample()
+        self.sensing.tare()
+        self._warnings0 = sum(w.number for w in d.warning)
+        q0 = d.qpos[self._qpos_idx].copy()
+        self._config = self.base_config
+        self.controller.set_config(self.base_config)
+        self.controller.reset(q0)
+        self._log_action[:] = 0.0
+        self._action_clipped = False
+        self._cmd = None
+        self._qdot_cmd_sq = 0.0
+        self._force_max = 0.0
+        self._solve_time = 0.0
+        self._ticks_not_ok = 0
+        # reference relative pose of the hands: the one the grasp has after settling
+        p1, R1, p2, R2 = self._tool_poses()
+        self.p_e1e2_0, self.R_e1e2_0 = relative_pose(p1, R1, p2, R2)
+        self._after_reset()
+        info = self._info(self._tracking())
+        return self._observation(info), info
+
+    def _after_reset(self) -> None:
+        """Called at the end of reset, after settling (the references anchored to the settled pose go here)."""
+
+    # ------------------------------------------------------------------------------------------- step
+    def step(self, action):
+        a, clipped = self.residual.check(action)
+        if not self._episode_analytic:
+            self._action_clipped = clipped
+            self._log_action[:] = a
+            config = self.residual.config(a)
+            if config is not self._config:
+                self.controller.set_config(config)
+                self._config = config
+        sc = self.scene
+        m, d = sc.model, sc.data
+        n_phys = self.physics_steps_per_control
+        qdot_sq = 0.0
+        solve_time = 0.0
+        not_ok = 0
+        force_max = 0.0
+        hook = type(self)._physics_hook is not VKCEnv._physics_hook
+        for _ in range(self.control_ticks_per_action):
+            q = d.qpos[self._qpos_idx]
+            task = self._task()
+            cmd = self.controller.step(q, task, self.control_dt)
+            d.ctrl[self._act_idx] = cmd.qdot
+            qdot_sq += float(cmd.qdot @ cmd.qdot)
+            solve_time += cmd.solve_time_s
+            not_ok += not cmd.ok
+            if self.uses_wrench:
+                force_max = max(force_max, self._last_force)
+            if hook:
+                for _ in range(n_phys):
+                    self._physics_hook()
+                    mujoco.mj_step(m, d)
+                    self._physics_step += 1
+            else:
+                mujoco.mj_step(m, d, n_phys)
+                self._physics_step += n_phys
+            self.time_s = self._physics_step * self.physics_dt
+            self._cmd = cmd
+            self._after_tick()
+        ticks = self.control_ticks_per_action
+        self._qdot_cmd_sq = qdot_sq / ticks
+        self._solve_time = solve_time / ticks
+        self._ticks_not_ok = not_ok
+        self._force_max = force_max
+
+        unstable = not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))) or (
+            sum(w.number for w in d.warning) > self._warnings0
+        )
+        tracking = self._tracking() if not unstable else None
+        info = self._info(tracking, unstable=unstable)
+        reward, terms = self._reward(info)
+        info.update({f"reward_{k}": v for k, v in terms.items()})
+        terminated, reason = self._termination(info, unstable)
+        info["termination_reason"] = reason
+        obs = self._observation(info)
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, False, info
+
+    # ------------------------------------------------------------------------------------------- metrics
+    def _tool_poses(self):
+        d = self.scene.data
+        a, b = self.scene.tool_sites
+        return (
+            d.site_xpos[a].copy(),
+            d.site_xmat[a].reshape(3, 3).copy(),
+            d.site_xpos[b].copy(),
+            d.site_xmat[b].reshape(3, 3).copy(),
+        )
+
+    def _torso_pose(self):
+        d = self.scene.data
+        return d.xpos[self._torso_body].copy(), d.xmat[self._torso_body].reshape(3, 3).copy()
+
+    def v_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """World pose ``(p_wv, R_wv)`` of the virtual end-effector, from the simulated tool frames."""
+        p1, R1, p2, R2 = self._tool_poses()
+        return virtual_end_effector(p1, R1, p2, R2)
+
+    def _info(self, tracking: dict | None, unstable: bool = False) -> dict:
+        sc = self.scene
+        d = sc.data
+        if tracking is None:  # the simulation blew up: report what can be reported, finite
+            tracking = {"translation_error": np.inf, "orientation_error": np.inf, "tracking_error_vec": np.zeros(6)}
+        p1, R1, p2, R2 = self._tool_poses()
+        p12, R12 = relative_pose(p1, R1, p2, R2)
+        rel_t = p12 - self.p_e1e2_0  # in e1
+        rel_o = orientation_error(R12, self.R_e1e2_0)
+        _, R_table = sc.table_pose()
+        qb = d.qpos[self._qpos_idx[:3]]
+        vb_world = d.qvel[self._qvel_idx[:3]]
+        R_wb = rotation_z(float(qb[2]))
+        base_velocity = np.array([*(R_wb[:2, :2].T @ vb_world[:2]), vb_world[2]])
+        cmd = self._cmd
+        info = {
+            "time_s": self.time_s,
+            "translation_error": float(tracking["translation_error"]),
+            "orientation_error": float(tracking["orientation_error"]),
+            "relative_translation_error": float(np.linalg.norm(rel_t)),
+            "relative_orientation_error": float(np.linalg.norm(rel_o)),
+            "manipulability_left": float(cmd.manipulability_left) if cmd else self._home_manip[0],
+            "manipulability_right": float(cmd.manipulability_right) if cmd else self._home_manip[1],
+            "vkc_manipulability_left": float(cmd.vkc_manipulability_left) if cmd else np.nan,
+            "vkc_manipulability_right": float(cmd.vkc_manipulability_right) if cmd else np.nan,
+            "dual_arm_manipulability": float(cmd.dual_arm_manipulability) if cmd else self._home_manip[2],
+            "interaction_force": 0.0,
+            "interaction_force_max": self._force_max,
+            "qp1_status": str(cmd.qp1_status) if cmd else "not_run",
+            "qp2_status": str(cmd.qp2_status) if cmd else "not_run",
+            "controller_status": str(cmd.status) if cmd else "not_run",
+            "controller_ok": bool(cmd.ok) if cmd else True,
+            "controller_ticks_not_ok": self._ticks_not_ok,
+            "solve_time_s": self._solve_time,
+            "table_tilt_rad": float(np.arccos(np.clip(R_table[2, 2], -1.0, 1.0))),
+            "grasp_drift_m": float(sc.grasp_drift().max()),
+            "base_pose": qb.copy(),
+            "base_velocity": base_velocity,
+            "p_wv": self.v_pose()[0],
+            "relative_translation_error_vec": rel_t,
+            "relative_orientation_error_vec": rel_o,
+            "tracking_error_vec": np.asarray(tracking["tracking_error_vec"], dtype=float),
+            "weight_multipliers": self.residual.multipliers(self._log_action),
+            "action_clipped": self._action_clipped,
+            "analytic": self._episode_analytic,
+            "commanded_speed_sq": self._qdot_cmd_sq,
+            "unstable": unstable,
+        }
+        for k, v in tracking.items():
+            if k not in info:
+                info[k] = v
+        if "wrench_v" not in info:
+            info["wrench_v"] = self.sensing.measure()[0]
+        info["interaction_force"] = float(tracking.get("interaction_force", 0.0))
+        return info
+
+    @property
+    def _home_manip(self) -> tuple[float, float, float]:
+        return (HOME_MANIPULABILITY, HOME_MANIPULABILITY, HOME_MANIPULABILITY)
+
+    def _reward(self, info: dict) -> tuple[float, dict]:
+        """Weighted named terms; ``reward_<term>`` in info. See the subclass docstrings ("Rewards")."""
+        w, s = self.reward_weights, self.scales
+        terms = {
+            "alive": w["alive"],
+            "tracking": -w["tracking"]
+            * min(info["translation_error"] / s["tracking_m"] + info["orientation_error"] / s["tracking_rot"], 1e3),
+            "interaction": -w["interaction"] * info["interaction_force"] / s["interaction_n"],
+            "relative_pose": -w["relative_pose"]
+            * (
+                info["relative_translation_error"] / s["relative_m"]
+                + info["relative_orientation_error"] / s["relative_rot"]
+            ),
+            "manipulability": w["manipulability"]
+            * 0.5
+            * (info["manipulability_left"] + info["manipulability_right"])
+            / HOME_MANIPULABILITY,
+            "effort": -w["effort"] * info["commanded_speed_sq"],
+        }
+        terms = {k: float(v) if np.isfinite(v) else -1e3 for k, v in terms.items()}
+        return float(sum(terms.values())), terms
+
+    def _termination(self, info: dict, unstable: bool) -> tuple[bool, str]:
+        lim = self.limits
+        if unstable:
+            return True, "unstable"
+        if info["grasp_drift_m"] > lim.grasp_drift_m:
+            return True, "grasp_broken"
+        if info["table_tilt_rad"] > lim.table_tilt_rad:
+            return True, "table_tipped"
+        if max(info["interaction_force"], info["interaction_force_max"]) > lim.interaction_force_n:
+            return True, "force_limit"
+        return False, ""
+
+    def _observation(self, info: dict) -> np.ndarray:
+        o, st = self._obs, self.observation_structure
+        d = self.scene.data
+        qb_yaw = float(d.qpos[self._qpos_idx[2]])
+        R_wb = rotation_z(qb_yaw)
+        e = info["tracking_error_vec"]
+        o[st["tracking_error"]] = np.concatenate([R_wb.T @ e[:3] / self.scales["tracking_m"], e[3:] / 0.1])
+        o[st["relative_pose_error"]] = np.concatenate(
+            [
+                info["relative_translation_error_vec"] / self.scales["relative_m"],
+                info["relative_orientation_error_vec"] / self.scales["relative_rot"],
+            ]
+        )
+        h = info.get("wrench_v", np.zeros(6))
+        o[st["wrench_v"]] = np.concatenate([h[:3] / self.scales["interaction_n"], h[3:] / 10.0])
+        o[st["manipulability"]] = (
+            np.array([info["manipulability_left"], info["manipulability_right"], info["dual_arm_manipulability"]])
+            / HOME_MANIPULABILITY
+        )
+        o[st["base_velocity"]] = info["base_velocity"]
+        q_arm = d.qpos[self._qpos_idx[ARMS]]
+        q_arm = np.where(self._arm_wrap, np.mod(q_arm + np.pi, 2 * np.pi) - np.pi, q_arm)
+        o[st["arm_joint_positions"]] = (q_arm - self._arm_mid) / self._arm_half
+        o[st["weight_multipliers"]] = self._log_action
+        o[st["reference_phase"]] = self._phase()
+        np.nan_to_num(o, copy=False, nan=0.0, posinf=1e6, neginf=-1e6)
+        np.clip(o, -1e6, 1e6, out=o)
+        return o.copy()
+
+    # ------------------------------------------------------------------------------------------- render
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = self.scene.make_renderer(self.width, self.height)
+                self._camera = self.scene.follow_camera()
+            return self.scene.render(self._renderer, self._camera)
+        if self._viewer is None:
+            try:
+                import mujoco.viewer
+
+                self._viewer = mujoco.viewer.launch_passive(self.scene.model, self.scene.data)
+            except Exception as exc:  # no display, or no GLFW
+                raise RuntimeError(
+                    f"render_mode='human' needs a display (mujoco.viewer failed: {exc}); use 'rgb_array'"
+                ) from exc
+        self._viewer.sync()
+        return None
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

@@ -1,0 +1,180 @@
+"""``vkc_gym/LissajousTrace-v0``: trace the paper's world-frame Lissajous curve with the table held (Sec. 6.3)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller import ControllerConfig
+from controller.errors import InputError
+from controller.tasks import PoseTask
+from vkc_gym.envs.base import VKCEnv, orientation_error, rotation_x
+from vkc_gym.residual import COMMON_GROUPS
+
+
+@dataclass(frozen=True)
+class LissajousCurve:
+    """``x = a cos(w_x t − δ_x)``, ``y = b cos(w_y t − δ_y)`` about a centre, ``z`` constant; the paper's values.
+
+    Attributes: a, b [m]; w_x, w_y [rad/s]; delta_x, delta_y [rad]; roll_amplitude [rad] and roll_frequency
+    [rad/s] of the orientation reference, a rotation of ``v`` about its own x axis by ``0.2 sin(0.1 t)``.
+    """
+
+    a: float = 1.0
+    b: float = 0.2
+    w_x: float = 0.018
+    w_y: float = 0.012
+    delta_x: float = 0.7853
+    delta_y: float = 0.0
+    roll_amplitude: float = 0.2
+    roll_frequency: float = 0.1
+
+    def offset(self, t: float) -> np.ndarray:
+        """Position relative to the centre [m] (3,)."""
+        return np.array(
+            [self.a * math.cos(self.w_x * t - self.delta_x), self.b * math.cos(self.w_y * t - self.delta_y), 0.0]
+        )
+
+    def velocity(self, t: float) -> np.ndarray:
+        """``ṫ*_wv`` [m/s] (3,)."""
+        return np.array(
+            [
+                -self.a * self.w_x * math.sin(self.w_x * t - self.delta_x),
+                -self.b * self.w_y * math.sin(self.w_y * t - self.delta_y),
+                0.0,
+            ]
+        )
+
+    def roll(self, t: float) -> tuple[float, float]:
+        """(angle [rad], rate [rad/s]) of the rotation about v's x axis."""
+        w = self.roll_frequency
+        return self.roll_amplitude * math.sin(w * t), self.roll_amplitude * w * math.cos(w * t)
+
+
+class LissajousTraceEnv(VKCEnv):
+    """
+    ## Description
+    The paper's Sec. 6.3: with the table held in both grippers (the person's weld off, the table's weight
+    compensated, so the hands' relative pose is the only thing holding it), the virtual end-effector ``v`` traces a
+    world-frame Lissajous curve ``x = a cos(w_x t − δ_x)``, ``y = b cos(w_y t − δ_y)``, ``z`` = v's height at reset,
+    with ``a = 1, b = 0.2, w_x = 0.018, w_y = 0.012, δ_x = 0.7853, δ_y = 0`` (:class:`LissajousCurve`), an area of
+    2 × 0.4 m², far beyond the arms' reach, so the base must drive. The orientation reference rotates ``v`` about
+    its own x axis by ``0.2 sin(0.1 t)`` relative to its orientation in the torso frame at reset:
+    ``*R_tv(t) = R_tv(0) R_x(0.2 sin 0.1t)``. The controller tracks it with (6-7) of Table 1 at the paper's gains
+    (``k = 1``; ``controller_config``), without feed-forward unless ``feedforward=True``. The curve starts
+    ``start_offset_m`` (0.8 m) from ``v``, in a horizontal direction drawn from the seed (or ``offset_angle_rad``).
+
+    ## Action Space
+    ``Box(-1, 1, (5,), float32)``: multipliers on ``base_vs_vkc``, ``qp1_slack``, ``qp2_slack``, ``manipulability``
+    (r = 10) and ``tracking_gain`` (r = 3) (:mod:`vkc_gym.residual`); zero is the analytic controller; clipping and
+    errors as in TableCarry.
+
+    ## Observation Space
+    ``Box(-inf, inf, (49,), float32)``, ``env.observation_structure``: ``tracking_error`` (6: the position error
+    ``*t_wv − t_wv`` in the base frame / 0.05 m, the orientation error vector / 0.1), ``relative_pose_error`` (6),
+    ``wrench_v`` (6), ``manipulability`` (3), ``base_velocity`` (3), ``arm_joint_positions`` (14),
+    ``weight_multipliers`` (5), ``reference_phase`` (6: sin and cos of ``w_x t − δ_x``, ``w_y t − δ_y``, ``0.1 t``).
+
+    ## Rewards
+    As TableCarry with ``tracking = −tracking_weight · (‖Δt_wv‖ / tracking_scale_m + ‖Δε_tv‖ / tracking_scale_rot)``
+    and no interaction term (``interaction_weight = 0``).
+
+    ## Starting State
+    The PR2 at home holding the table, settled for ``settle_time_s``; the reference starts 0.8 m away.
+
+    ## Episode End
+    Terminated as TableCarry (grasp drift, table tilt, instability). Truncated after 2400 steps (120 s at the
+    default timing; the curve's x period is 349 s — pass ``max_episode_steps`` to ``gym.make`` for longer runs).
+
+    ## Arguments
+    ``feedforward`` (False: the paper), ``start_offset_m`` (0.8), ``offset_angle_rad`` (None: from the seed),
+    ``curve`` (:class:`LissajousCurve`), and the common arguments of :class:`vkc_gym.envs.base.VKCEnv`.
+    Reset options: ``analytic``, ``offset_angle_rad``.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    weight_groups = (*COMMON_GROUPS, "tracking_gain")
+    phase_size = 6
+    reset_option_names = ("analytic", "offset_angle_rad")
+
+    def __init__(
+        self,
+        feedforward: bool = False,
+        start_offset_m: float = 0.8,
+        offset_angle_rad: float | None = None,
+        curve: LissajousCurve | None = None,
+        controller_config: ControllerConfig | None = None,
+        episode_duration_s: float = 120.0,
+        **kwargs,
+    ):
+        if not isinstance(feedforward, (bool, np.bool_)):
+            raise InputError(f"feedforward must be a bool, got {feedforward!r}")
+        config = (controller_config or ControllerConfig()).replace(feedforward=bool(feedforward))
+        super().__init__(
+            feedforward=feedforward,
+            start_offset_m=start_offset_m,
+            offset_angle_rad=offset_angle_rad,
+            curve=curve,
+            controller_config=config,
+            episode_duration_s=episode_duration_s,
+            **kwargs,
+        )
+        self.feedforward = bool(feedforward)
+        self.curve = curve if curve is not None else LissajousCurve()
+        self.start_offset_m = float(start_offset_m)
+        self.offset_angle_rad = offset_angle_rad
+        self._options: dict = {}
+
+    def _reset_task(self, options: dict) -> None:
+        self._options = options
+
+    def _after_reset(self) -> None:
+        angle = self._options.get("offset_angle_rad", self.offset_angle_rad)
+        if angle is None:
+            angle = float(self.np_random.uniform(0.0, 2.0 * np.pi))
+        angle = float(angle)
+        if not np.isfinite(angle):
+            raise InputError(f"offset_angle_rad must be finite, got {angle!r}")
+        self.offset_angle = angle
+        p_wv, R_wv = self.v_pose()
+        _, R_wt = self._torso_pose()
+        self.R_tv0 = R_wt.T @ R_wv
+        start = p_wv + self.start_offset_m * np.array([math.cos(angle), math.sin(angle), 0.0])
+        self.curve_center = start - self.curve.offset(0.0)
+        self.curve_center[2] = p_wv[2]
+
+    def reference(self, t: float):
+        """``(*t_wv [m], *ṫ_wv [m/s], *R_tv, *ω_tv [rad/s] in the torso frame)`` at time ``t`` [s]."""
+        c = self.curve
+        roll, roll_rate = c.roll(t)
+        R_tv = self.R_tv0 @ rotation_x(roll)
+        omega_tv = R_tv[:, 0] * roll_rate  # about v's own x axis, expressed in the torso frame
+        return self.curve_center + c.offset(t), c.velocity(t), R_tv, omega_tv
+
+    def _task(self):
+        p, v, R, w = self.reference(self.time_s)
+        return PoseTask(p_wv=p, R_tv=R, v_wv=v, omega_tv=w)
+
+    def _tracking(self) -> dict:
+        p_ref, _, R_ref, _ = self.reference(self.time_s)
+        p_wv, R_wv = self.v_pose()
+        _, R_wt = self._torso_pose()
+        rot_err = orientation_error(R_wt.T @ R_wv, R_ref)
+        err = p_ref - p_wv
+        return {
+            "translation_error": float(np.linalg.norm(err)),
+            "orientation_error": float(np.linalg.norm(rot_err)),
+            "tracking_error_vec": np.concatenate([err, rot_err]),
+            "p_wv_ref": p_ref,
+            "R_tv_ref": R_ref,
+            "R_tv": R_wt.T @ R_wv,
+        }
+
+    def _phase(self) -> np.ndarray:
+        c, t = self.curve, self.time_s
+        a1, a2, a3 = c.w_x * t - c.delta_x, c.w_y * t - c.delta_y, c.roll_frequency * t
+        return np.array([math.sin(a1), math.cos(a1), math.sin(a2), math.cos(a2), math.sin(a3), math.cos(a3)])

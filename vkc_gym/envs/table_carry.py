@@ -1,0 +1,216 @@
+"""``vkc_gym/TableCarry-v0``: the PR2 and a walking person carry a table (the paper's Sec. 6.4 as a task)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller import ControllerConfig
+from controller.errors import InputError
+from controller.tasks import AdmittanceTask
+from vkc_gym.envs.base import VKCEnv, orientation_error
+from vkc_gym.person import PATH_FAMILIES, PersonPath, draw_path
+from vkc_gym.residual import COMMON_GROUPS
+
+#: QP 1's ``Q_χ`` in TableCarry (x, y, z, rz, ry, rx of the VKC): the base takes the horizontal motion.
+TABLE_CARRY_VKC_WEIGHT = (1e3, 1e3, 1.0, 1e3, 1.0, 1.0)
+
+
+class TableCarryEnv(VKCEnv):
+    """
+    ## Description
+    The PR2 holds one end of a 10 kg table with both grippers (stiff welds); a simulated person holds the other end
+    and walks a path drawn from the seed. The person's hands are a mocap body attached to the table's far bar by a
+    compliant weld (50 ms time constant), so walking pulls the table. The robot senses the wrench at its two wrist
+    force/torque sensors, moves both to the virtual end-effector ``v`` and sums them (:mod:`vkc_gym.sensing`), with
+    the table's static load removed by a tare (the mean load over the second half of the settling window at reset,
+    in a gravity-aligned frame at ``v``). It follows through the admittance law (19), ``V_bv^v = D⁻¹ h^v``
+    (:class:`controller.tasks.AdmittanceTask`), in QP 1, while QP 2 keeps both hands on the handles.
+
+    The wrench given to (19) is first filtered per axis with time constant ``M_k / D_k`` (``admittance_mass`` M:
+    10 kg, 2.5 kg·m²): this makes the law the mass-damper admittance ``M V̇ + D V = h^v``. The paper's pure damper
+    is unstable here: the table's inertia feeds back through the wrist sensors (``h ≈ −m_table a``), a loop gain of
+    ``m/(D·dt) = 50`` per 5 ms tick at D = 40 N·s/m (a filter of 0.1 s still diverges within 0.25 s; 0.25 s
+    follows 0.8 m/s steadily). ``M`` stays fixed when the residual changes ``D``.
+
+    Analytic weights: the paper's, except ``Q_χ = 1000 Q_b`` for the VKC's x, y and yaw
+    (:data:`TABLE_CARRY_VKC_WEIGHT`): QP 1 has no term returning the VKC to its nominal pose, and with equal
+    weights half of a sustained walk goes into the arms, which run out of reach within 2 s.
+
+    Path families (``family``): ``straight``, ``turn``, ``s_curve``, ``sidestep``, ``stop_and_go``
+    (:mod:`vkc_gym.person`); walking speed 0.2–1.0 m/s from the seed unless ``speed`` is given; the person's speed
+    ramps up from rest over ``ramp_time_s`` (quintic smoothstep).
+
+    ## Action Space
+    ``Box(-1, 1, (5,), float32)``: log-scale multipliers ``m = r**a`` on the controller weight groups
+    ``base_vs_vkc`` (r = 10), ``qp1_slack`` (10), ``qp2_slack`` (10), ``manipulability`` (10),
+    ``admittance_damping`` (3) (:mod:`vkc_gym.residual`). Zero is the analytic controller. Components outside
+    [−1, 1] are clipped (``info["action_clipped"]``); NaN/inf or a wrong shape raises ``InputError``. With
+    ``analytic=True`` (or the reset option ``analytic``) actions are checked but ignored.
+
+    ## Observation Space
+    ``Box(-inf, inf, (44,), float32)``; ``env.observation_structure`` maps names to slices:
+
+    | name | size | content |
+    |---|---|---|
+    | tracking_error | 6 | stretch of the person's weld (hands − bar), base frame / 0.05 m; its rotation / 0.1 |
+    | relative_pose_error | 6 | ``t_e1e2^e1`` drift / 0.01 m; relative orientation error / 0.01 |
+    | wrench_v | 6 | tared wrench at ``v`` in ``v``'s frame: force / 50 N, torque / 10 N·m |
+    | manipulability | 3 | Yoshikawa left, right, dual-arm, / 0.082 (the home value) |
+    | base_velocity | 3 | base ``ẋ, ẏ`` in the base frame [m/s], yaw rate [rad/s] |
+    | arm_joint_positions | 14 | arm joints mapped to [−1, 1] over their limits (continuous joints: wrapped / π) |
+    | weight_multipliers | 5 | the applied ``a`` (log_r of the multipliers; 0 in analytic mode) |
+    | reference_phase | 1 | elapsed time / ``episode_duration_s`` |
+
+    ## Rewards
+    ``reward = Σ reward_<term>`` (each in ``info``), weights as constructor arguments:
+    ``alive = alive_weight``; ``interaction = −interaction_weight · ‖f_v‖ / interaction_scale_n``;
+    ``tracking = −tracking_weight · (stretch / tracking_scale_m + orientation error / tracking_scale_rot)``;
+    ``relative_pose = −relative_pose_weight · (‖Δt_e1e2‖ / relative_scale_m + ‖Δε_e1e2‖ / relative_scale_rot)``;
+    ``manipulability = manipulability_weight · mean(γ_1, γ_2) / 0.082``;
+    ``effort = −effort_weight · mean over ticks of ‖q̇_cmd‖²``.
+
+    ## Starting State
+    The PR2 at home (base at the origin), the table in its grippers, level; the person at the far bar. The scene
+    settles for ``settle_time_s`` with zero commands (the tare is taken there); then time starts at 0 with the
+    person at rest. Deterministic given the seed (the seed draws the path family, speed and shape).
+
+    ## Episode End
+    Terminated when a handle slips more than ``limits.grasp_drift_m`` (3 cm) in its gripper, the table tilts past
+    ``limits.table_tilt_rad`` (0.35 rad), the force at ``v`` passes ``limits.interaction_force_n`` (300 N), or the
+    simulation goes unstable (NaN or a MuJoCo warning); ``info["termination_reason"]`` says which. Truncated after
+    1200 steps (60 s at the default timing) by the registration's ``max_episode_steps``.
+
+    ## Arguments
+    ``family`` (None: drawn from the seed), ``speed`` [m/s] (None: drawn), ``ramp_time_s`` (2 s),
+    ``admittance_mass`` (10 kg ×3, 2.5 kg·m² ×3; 0 gives the pure damper of the paper),
+    ``path_duration_s`` (the person walks this long, then stops),
+    plus the common ones of :class:`vkc_gym.envs.base.VKCEnv`: ``controller`` ("vkc" | "master_slave"),
+    ``controller_config``, ``analytic``, ``weight_groups``, ``physics_timestep``, ``physics_steps_per_control``,
+    ``control_ticks_per_action``, reward weights and scales, ``limits``, ``render_mode``, ``width``, ``height``.
+    Reset options: ``family``, ``speed``, ``analytic``.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    weight_groups = (*COMMON_GROUPS, "admittance_damping")
+    phase_size = 1
+    reset_option_names = ("analytic", "family", "speed")
+    uses_person = True
+    uses_wrench = True
+
+    def __init__(
+        self,
+        family: str | None = None,
+        speed: float | None = None,
+        ramp_time_s: float = 2.0,
+        admittance_mass: tuple[float, ...] = (10.0, 10.0, 10.0, 2.5, 2.5, 2.5),
+        path_duration_s: float = 70.0,
+        tracking_weight: float = 0.5,
+        interaction_weight: float = 1.0,
+        **kwargs,
+    ):
+        if family is not None and family not in PATH_FAMILIES:
+            raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
+        super().__init__(
+            family=family,
+            speed=speed,
+            ramp_time_s=ramp_time_s,
+            admittance_mass=admittance_mass,
+            path_duration_s=path_duration_s,
+            tracking_weight=tracking_weight,
+            interaction_weight=interaction_weight,
+            **kwargs,
+        )
+        self.family, self.speed, self.ramp_time_s = family, speed, ramp_time_s
+        mass = np.broadcast_to(np.asarray(admittance_mass, dtype=float), (6,)).copy()
+        if not (np.all(np.isfinite(mass)) and np.all(mass >= 0)):
+            raise InputError(f"admittance_mass must be 6 non-negative numbers, got {admittance_mass!r}")
+        self.admittance_mass = mass
+        self.path_duration_s = float(path_duration_s)
+        self._h_filtered = np.zeros(6)
+        self._alpha_for = None
+        self._last_force = 0.0
+        self.path: PersonPath | None = None
+
+    def _reset_task(self, options: dict) -> None:
+        sc = self.scene
+        d = sc.data
+        spec = draw_path(
+            self.np_random,
+            family=options.get("family", self.family),
+            speed=options.get("speed", self.speed),
+            ramp_time_s=self.ramp_time_s,
+        )
+        mid = sc.person_mocap
+        p0 = d.mocap_pos[mid].copy()
+        q0 = d.mocap_quat[mid]
+        yaw0 = 2.0 * np.arctan2(q0[3], q0[0])
+        self.path = PersonPath.sample(spec, p0[:2], yaw0, self.path_duration_s, self.physics_dt)
+        half = 0.5 * self.path.yaw
+        self._path_quat = np.stack([np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)], axis=1)
+        self._person_z = float(p0[2])
+        self._h_filtered[:] = 0.0
+        self._last_force = 0.0
+
+    def _physics_hook(self) -> None:
+        k = min(self._physics_step, len(self._path_quat) - 1)
+        d = self.scene.data
+        mid = self.scene.person_mocap
+        d.mocap_pos[mid, :2] = self.path.xy[k]
+        d.mocap_quat[mid] = self._path_quat[k]
+
+    def default_config(self, task_kwargs: dict) -> ControllerConfig:
+        """The paper's weights, except that the horizontal VKC motion (x, y, yaw) costs 1000× the base's: QP 1 has
+        no term returning the VKC to its nominal pose, so with equal weights a sustained walk extends the arms by
+        half the distance walked (out of reach within 2 s at 0.4 m/s)."""
+        return ControllerConfig(vkc_weight=TABLE_CARRY_VKC_WEIGHT)
+
+    def _filter_gain(self) -> np.ndarray:
+        """Per-axis gain of the virtual-mass filter, ``α = dt / (M/D + dt)`` with the current damping ``D``."""
+        if self._alpha_for is not self._config:
+            tau = self.admittance_mass / np.asarray(self._config.admittance_damping)
+            self._alpha = self.control_dt / (tau + self.control_dt)
+            self._alpha_for = self._config
+        return self._alpha
+
+    def _task(self):
+        h_v, _, _ = self.sensing.measure()
+        self._h_filtered += self._filter_gain() * (h_v - self._h_filtered)
+        self._last_force = float(np.linalg.norm(h_v[:3]))
+        return AdmittanceTask(self._h_filtered)
+
+    def _tracking(self) -> dict:
+        sc = self.scene
+        d = sc.data
+        mid = sc.person_mocap
+        p_hands = d.mocap_pos[mid].copy()
+        p_bar = d.site_xpos[sc.person_site].copy()
+        R_hands = np.empty(9)
+        import mujoco
+
+        mujoco.mju_quat2Mat(R_hands, d.mocap_quat[mid])
+        _, R_table = sc.table_pose()
+        rot_err = orientation_error(R_table, R_hands.reshape(3, 3))
+        stretch = p_hands - p_bar
+        h_v, _, _ = self.sensing.measure()
+        k = min(self._physics_step, len(self.path) - 1)
+        return {
+            "translation_error": float(np.linalg.norm(stretch)),
+            "orientation_error": float(np.linalg.norm(rot_err)),
+            "tracking_error_vec": np.concatenate([stretch, rot_err]),
+            "interaction_force": float(np.linalg.norm(h_v[:3])),
+            "interaction_torque": float(np.linalg.norm(h_v[3:])),
+            "wrench_v": h_v,
+            "wrench_v_filtered": self._h_filtered.copy(),
+            "p_person": p_hands,
+            "person_yaw": float(self.path.yaw[k]),
+            "person_velocity": np.asarray(self.path.velocity[k], dtype=float).copy(),
+            "person_speed": float(np.linalg.norm(self.path.velocity[k])),
+            "path_family": self.path.spec.family,
+            "path_speed": self.path.spec.speed,
+            "table_position": sc.table_pose()[0],
+        }
+
+    def _phase(self) -> np.ndarray:
+        return np.array([self.time_s / self.episode_duration_s])

@@ -1,0 +1,142 @@
+"""``vkc_gym/VelocityWave-v0``: a 6-D sinusoidal desired velocity of ``v``, VKC against master-slave (Sec. 6.1)."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from controller.errors import InputError
+from controller.tasks import VelocityTask
+from vkc_gym.envs.base import VKCEnv, orientation_error, rotation_z
+from vkc_gym.residual import COMMON_GROUPS
+from vkc_gym.sensing import axis_angle_matrix
+
+#: The paper's three wave amplitudes ("1N, 2N, 3N" in Sec. 6.1): multiples of :data:`WAVE_UNIT_AMPLITUDE`.
+AMPLITUDE_LEVELS = (1, 2, 3)
+#: Amplitude of level 1 per component of ``*V_bv`` [m/s ×3, rad/s ×3] (the paper gives no units; chosen so that
+#: level 3 stays inside the arms' reach and the joint limits while the base drives the larger motions).
+WAVE_UNIT_AMPLITUDE = np.array([0.05, 0.05, 0.02, 0.03, 0.03, 0.03])
+#: Angular frequency of each component [rad/s]: distinct, so the wave is not one repeated direction.
+WAVE_FREQUENCY = np.array([0.50, 0.42, 0.61, 0.46, 0.55, 0.38])
+
+
+class VelocityWaveEnv(VKCEnv):
+    """
+    ## Description
+    The paper's Sec. 6.1 comparison: the desired twist of ``v`` is a 6-D sine wave
+    ``*V_bv(t) = level · A ⊙ sin(ω t)`` (:data:`WAVE_UNIT_AMPLITUDE`, :data:`WAVE_FREQUENCY`), the world twist of
+    ``v`` expressed in base axes, realised by ``C u = *V_bv`` in QP 1 (:class:`controller.tasks.VelocityTask`) with
+    the VKC controller, or by ``B_1 [q̇_b; q̇_1] = *V_bv`` with the master-slave baseline
+    (``controller="master_slave"``, the left arm the master). The table is held as in LissajousTrace (the person's
+    weld off, its weight compensated). What the paper compares is the manipulability of the two arms and the
+    dual-arm manipulability over time (``info``).
+
+    ## Action Space
+    ``Box(-1, 1, (4,), float32)``: ``base_vs_vkc``, ``qp1_slack``, ``qp2_slack``, ``manipulability``
+    (:mod:`vkc_gym.residual`); zero is the analytic controller.
+
+    ## Observation Space
+    ``Box(-inf, inf, (54,), float32)``; ``env.observation_structure``: ``tracking_error`` (6: the pose error against
+    the integral of ``*V_bv`` from v's initial pose, base frame / 0.05 m, orientation vector / 0.1),
+    ``relative_pose_error`` (6), ``wrench_v`` (6), ``manipulability`` (3), ``base_velocity`` (3),
+    ``arm_joint_positions`` (14), ``weight_multipliers`` (4), ``reference_phase`` (12: sin and cos of ``ω_k t``).
+
+    ## Rewards
+    As TableCarry, with ``tracking`` on the integrated-reference pose error, and no interaction term.
+
+    ## Starting State
+    The PR2 at home holding the table, settled; the wave starts at zero velocity (``sin 0``). The seed changes
+    nothing here: the task is deterministic.
+
+    ## Episode End
+    Terminated as TableCarry (grasp drift, table tilt, instability). Truncated after 1200 steps (60 s).
+
+    ## Arguments
+    ``amplitude`` (1, 2 or 3: the paper's levels), ``controller`` ("vkc" | "master_slave"), and the common
+    arguments of :class:`vkc_gym.envs.base.VKCEnv`. Reset options: ``analytic``, ``amplitude``.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    weight_groups = COMMON_GROUPS
+    phase_size = 12
+    reset_option_names = ("analytic", "amplitude")
+
+    def __init__(self, amplitude: int = 1, **kwargs):
+        self._check_amplitude(amplitude)
+        super().__init__(amplitude=amplitude, **kwargs)
+        self.amplitude = int(amplitude)
+        self.level = self.amplitude
+        self._site_vel = np.zeros(6)
+
+    @staticmethod
+    def _check_amplitude(amplitude) -> None:
+        if amplitude not in AMPLITUDE_LEVELS:
+            raise InputError(f"unknown amplitude {amplitude!r}; valid choices: {', '.join(map(str, AMPLITUDE_LEVELS))}")
+
+    def _reset_task(self, options: dict) -> None:
+        level = options.get("amplitude", self.amplitude)
+        self._check_amplitude(level)
+        self.level = int(level)
+
+    def _after_reset(self) -> None:
+        self.p_ref, self.R_ref = self.v_pose()
+        self._V_des = np.zeros(6)
+
+    def desired_twist(self, t: float) -> np.ndarray:
+        """``*V_bv(t)`` [m/s ×3, rad/s ×3] (world twist of v in base axes)."""
+        return self.level * WAVE_UNIT_AMPLITUDE * np.sin(WAVE_FREQUENCY * t)
+
+    def _task(self):
+        self._V_des = self.desired_twist(self.time_s)
+        return VelocityTask(self._V_des)
+
+    def _after_tick(self) -> None:
+        """Integrate the pose reference over the tick just simulated, with the twist commanded for it."""
+        yaw = float(self.scene.data.qpos[self._qpos_idx[2]])
+        R_wb = rotation_z(yaw)
+        dt = self.control_dt
+        self.p_ref = self.p_ref + R_wb @ self._V_des[:3] * dt
+        w = R_wb @ self._V_des[3:] * dt
+        angle = float(np.linalg.norm(w))
+        if angle > 0:
+            self.R_ref = axis_angle_matrix(w / angle, angle) @ self.R_ref
+
+    def _realised_twist(self) -> np.ndarray:
+        """World twist of ``v`` from the two tool sites (mean linear velocity = the midpoint's; mean angular)."""
+        m, d = self.scene.model, self.scene.data
+        out = np.zeros(6)
+        res = np.empty(6)
+        for site in self.scene.tool_sites:
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, res, 0)
+            out[:3] += 0.5 * res[3:]
+            out[3:] += 0.5 * res[:3]
+        return out
+
+    def _tracking(self) -> dict:
+        p_wv, R_wv = self.v_pose()
+        err = self.p_ref - p_wv
+        rot_err = orientation_error(R_wv, self.R_ref)
+        yaw = float(self.scene.data.qpos[self._qpos_idx[2]])
+        R_wb = rotation_z(yaw)
+        V = self._realised_twist()
+        V_b = np.concatenate([R_wb.T @ V[:3], R_wb.T @ V[3:]])
+        V_des = self.desired_twist(self.time_s)
+        return {
+            "translation_error": float(np.linalg.norm(err)),
+            "orientation_error": float(np.linalg.norm(rot_err)),
+            "tracking_error_vec": np.concatenate([err, rot_err]),
+            "p_wv_ref": self.p_ref.copy(),
+            "V_bv_desired": V_des,
+            "V_bv": V_b,
+            "velocity_error_linear": float(np.linalg.norm(V_b[:3] - V_des[:3])),
+            "velocity_error_angular": float(np.linalg.norm(V_b[3:] - V_des[3:])),
+            "amplitude_level": self.level,
+        }
+
+    def _phase(self) -> np.ndarray:
+        a = WAVE_FREQUENCY * self.time_s
+        return np.concatenate([np.sin(a), np.cos(a)]) if math.isfinite(self.time_s) else np.zeros(12)

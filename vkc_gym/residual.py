@@ -1,0 +1,111 @@
+"""The residual action: each action component is a log-scale multiplier on one group of controller weights.
+
+For an action ``a ∈ [−1, 1]ⁿ`` the multiplier of group ``k`` is ``m_k = r_k ** a_k`` (``r_k`` the group's range), so
+``a = 0`` gives ``m = 1``: the unmodified analytic :class:`controller.ControllerConfig`. Out-of-range components are
+clipped to ``[−1, 1]`` (reported in ``info["action_clipped"]``); NaN/inf or a wrong shape raises
+:class:`controller.errors.InputError`.
+
+=====================  ===========================================================================  ======
+group                  effect on the base configuration                                              range
+=====================  ===========================================================================  ======
+base_vs_vkc            ``Q_b ← √m Q_b``, ``Q_χ ← Q_χ / √m``: ratio ``Q_b : Q_χ`` × m (m > 1 → reach     10
+                       with the arms rather than drive)
+qp1_slack              ``Q_1 = Q_2`` (``qp1_slack_weight``) × m                                         10
+qp2_slack              ``vkc_slack_weight`` and ``relative_slack_weight`` × m                            10
+manipulability         ``λ`` (``manipulability_gain``) × m                                               10
+admittance_damping     ``D`` (``admittance_damping``, all six) × m                                       3
+tracking_gain          ``gain_translation`` and ``gain_orientation`` × m                                 3
+=====================  ===========================================================================  ======
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.config import ControllerConfig
+from controller.errors import InputError
+
+
+@dataclass(frozen=True)
+class WeightGroup:
+    """One action component: the ControllerConfig fields it scales (``fields`` × m^power) and its range r."""
+
+    name: str
+    fields: tuple[tuple[str, float], ...]  # (field, power): field ← field · m**power
+    range: float
+    description: str
+
+
+WEIGHT_GROUPS: dict[str, WeightGroup] = {
+    g.name: g
+    for g in (
+        WeightGroup("base_vs_vkc", (("base_weight", 0.5), ("vkc_weight", -0.5)), 10.0, "Q_b : Q_χ ratio"),
+        WeightGroup("qp1_slack", (("qp1_slack_weight", 1.0),), 10.0, "QP 1 slack weight"),
+        WeightGroup(
+            "qp2_slack", (("vkc_slack_weight", 1.0), ("relative_slack_weight", 1.0)), 10.0, "QP 2 slack weights"
+        ),
+        WeightGroup("manipulability", (("manipulability_gain", 1.0),), 10.0, "manipulability gradient gain λ"),
+        WeightGroup("admittance_damping", (("admittance_damping", 1.0),), 3.0, "admittance damping D"),
+        WeightGroup(
+            "tracking_gain", (("gain_translation", 1.0), ("gain_orientation", 1.0)), 3.0, "pose tracking gains k"
+        ),
+    )
+}
+COMMON_GROUPS = ("base_vs_vkc", "qp1_slack", "qp2_slack", "manipulability")
+
+
+class ResidualMapping:
+    """Maps an action to multipliers and a :class:`ControllerConfig` derived from ``base_config``.
+
+    Args:
+        groups: names from :data:`WEIGHT_GROUPS`, one per action component, in action order.
+        base_config: the analytic configuration (the action ``0``).
+    """
+
+    def __init__(self, groups, base_config: ControllerConfig):
+        groups = tuple(groups)
+        for g in groups:
+            if g not in WEIGHT_GROUPS:
+                raise InputError(f"unknown weight group {g!r}; valid groups: {', '.join(WEIGHT_GROUPS)}")
+        if len(set(groups)) != len(groups):
+            raise InputError(f"weight groups repeat: {groups}")
+        self.groups = groups
+        self.base_config = base_config
+        self.log_ranges = np.log(np.array([WEIGHT_GROUPS[g].range for g in groups]))
+
+    @property
+    def size(self) -> int:
+        return len(self.groups)
+
+    def check(self, action) -> tuple[np.ndarray, bool]:
+        """The action as float64 clipped to [−1, 1] and whether it was clipped; NaN/inf or a wrong shape → error."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self.size,):
+            raise InputError(f"action must have shape ({self.size},) (groups {self.groups}), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = int(np.flatnonzero(~np.isfinite(a))[0])
+            raise InputError(f"action[{bad}] ({self.groups[bad]}) is not finite: {a[bad]}")
+        clipped = np.clip(a, -1.0, 1.0)
+        return clipped, bool(np.any(clipped != a))
+
+    def multipliers(self, action_clipped: np.ndarray) -> np.ndarray:
+        """``m_k = r_k ** a_k`` (n,)."""
+        return np.exp(self.log_ranges * action_clipped)
+
+    def config(self, action_clipped: np.ndarray) -> ControllerConfig:
+        """The controller configuration for a (checked) action; ``base_config`` itself for the zero action."""
+        if not np.any(action_clipped):
+            return self.base_config
+        m = self.multipliers(action_clipped)
+        changes: dict[str, object] = {}
+        for g, mk in zip(self.groups, m):
+            for field, power in WEIGHT_GROUPS[g].fields:
+                value = changes.get(field, getattr(self.base_config, field))
+                scale = float(mk) ** power
+                if isinstance(value, tuple):
+                    changes[field] = tuple(v * scale for v in value)
+                else:
+                    changes[field] = value * scale
+        return self.base_config.replace(**changes)

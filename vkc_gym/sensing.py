@@ -1,0 +1,132 @@
+"""The wrench at the virtual end-effector ``v`` from the two wrist force/torque sensors, with the static load tared.
+
+MuJoCo's ``force``/``torque`` sensors at ``l/r_wrist_ft_site`` (the palm origin, palm frame ``s_i``) report the
+wrench the wrist exerts on the gripper subtree. The wrench the environment (the table) applies to the robot
+through gripper ``i`` is its opposite, ``−[f_i; τ_i]`` (up to the gripper's own inertia and weight, which the
+tare removes). Both are moved to ``v`` and summed, in world-aligned axes:
+
+    f_w = −Σ R_wsi f_i,        τ_w = −Σ (R_wsi τ_i + (p_wsi − p_wv) × R_wsi f_i)
+
+(the paper's ``h^v`` before it is rotated into ``v``'s frame).
+
+**Static load removal (tare).** With the table held and the person still, the sensors carry the robot's share of
+the table's weight and the grippers' own weight: a vertical force and a moment about a horizontal axis, both fixed
+in a *gravity-aligned* frame ``g`` at ``v`` (``z_g`` = world up, ``x_g`` = ``v``'s x axis projected on the floor,
+i.e. ``v``'s yaw). :meth:`WristWrenchSensing.tare` averages the load in ``g`` over a settling window at reset;
+:meth:`WristWrenchSensing.measure` subtracts it in ``g`` and returns
+
+    h^v = blkdiag(R_wvᵀ R_wg, R_wvᵀ R_wg) (h^g − h^g_0),
+
+so the tared load follows the robot as it turns (it is invariant to yaw, as gravity is) and is exact while the
+table stays level relative to ``v``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.errors import InputError
+
+
+def virtual_end_effector(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray]:
+    """Pose of ``v``: the midpoint of the tool frames and the half-way rotation ``R_w1 · R(k, θ/2)``, where
+    ``(k, θ)`` is the axis-angle of ``R_w1ᵀ R_w2`` (method.md, "Virtual end-effector")."""
+    R_12 = R_w1.T @ R_w2
+    cos_theta = np.clip(0.5 * (np.trace(R_12) - 1.0), -1.0, 1.0)
+    theta = np.arccos(cos_theta)
+    if theta < 1e-9:
+        R_half = np.eye(3)
+    else:
+        axis = np.array([R_12[2, 1] - R_12[1, 2], R_12[0, 2] - R_12[2, 0], R_12[1, 0] - R_12[0, 1]])
+        axis /= 2.0 * np.sin(theta)
+        R_half = axis_angle_matrix(axis, 0.5 * theta)
+    return 0.5 * (p_w1 + p_w2), R_w1 @ R_half
+
+
+def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues: rotation by ``angle`` [rad] about the unit ``axis``."""
+    x, y, z = axis
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+
+
+def yaw_frame(R_wv: np.ndarray) -> np.ndarray:
+    """Gravity-aligned frame ``R_wg``: z up, x along the floor projection of ``v``'s x axis."""
+    x = R_wv[:, 0]
+    yaw = np.arctan2(x[1], x[0])
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def wrench_at_point(forces_s, torques_s, R_ws, p_ws, p_wv) -> np.ndarray:
+    """The wrench applied *to the robot* at the point ``p_wv``, world-aligned ``[f_w; τ_w]`` (6,), from the wrist
+    sensors' readings ``forces_s[i]``, ``torques_s[i]`` (sensor frames ``R_ws[i]``, origins ``p_ws[i]``)."""
+    f_w = np.zeros(3)
+    tau_w = np.zeros(3)
+    for f, tau, R, p in zip(forces_s, torques_s, R_ws, p_ws):
+        fi = R @ f
+        f_w -= fi
+        tau_w -= R @ tau + np.cross(p - p_wv, fi)
+    return np.concatenate([f_w, tau_w])
+
+
+class WristWrenchSensing:
+    """Reads a :class:`~vkc_gym.scene.TableCarryScene`'s wrist sensors and gives the tared wrench at ``v``.
+
+    Call :meth:`tare_sample` every tick of the settling window and :meth:`tare` at its end; then :meth:`measure`.
+    """
+
+    def __init__(self, scene):
+        self.scene = scene
+        self.h_g0 = np.zeros(6)
+        self._tare_sum = np.zeros(6)
+        self._tare_n = 0
+
+    def v_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """World pose ``(p_wv, R_wv)`` of ``v`` from the simulated tool frames."""
+        d = self.scene.data
+        a, b = self.scene.tool_sites
+        return virtual_end_effector(
+            d.site_xpos[a], d.site_xmat[a].reshape(3, 3), d.site_xpos[b], d.site_xmat[b].reshape(3, 3)
+        )
+
+    def raw_world(self, p_wv: np.ndarray) -> np.ndarray:
+        """Untared wrench on the robot at ``p_wv``, world-aligned (6,)."""
+        d = self.scene.data
+        s = d.sensordata
+        forces = [s[f : f + 3] for f, _ in self.scene.ft_adr]
+        torques = [s[t : t + 3] for _, t in self.scene.ft_adr]
+        R_ws = [d.site_xmat[i].reshape(3, 3) for i in self.scene.ft_sites]
+        p_ws = [d.site_xpos[i] for i in self.scene.ft_sites]
+        return wrench_at_point(forces, torques, R_ws, p_ws, p_wv)
+
+    @staticmethod
+    def _to_frame(R: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Re-express a wrench (same point) in a frame with rotation ``R`` (world → frame: ``Rᵀ``)."""
+        return np.concatenate([R.T @ h[:3], R.T @ h[3:]])
+
+    def reset_tare(self) -> None:
+        self.h_g0 = np.zeros(6)
+        self._tare_sum[:] = 0.0
+        self._tare_n = 0
+
+    def tare_sample(self) -> None:
+        """Accumulate the current load, in the gravity-aligned frame at ``v``, for :meth:`tare`."""
+        p_wv, R_wv = self.v_pose()
+        self._tare_sum += self._to_frame(yaw_frame(R_wv), self.raw_world(p_wv))
+        self._tare_n += 1
+
+    def tare(self) -> np.ndarray:
+        """Fix the static load ``h^g_0`` as the mean of the samples (returns it, [N, N·m] in ``g``)."""
+        if self._tare_n == 0:
+            raise InputError("tare() needs at least one tare_sample()")
+        self.h_g0 = self._tare_sum / self._tare_n
+        return self.h_g0.copy()
+
+    def measure(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(h^v, p_wv, R_wv)``: the tared wrench at ``v`` in ``v``'s frame [N, N·m] (6,), and ``v``'s pose."""
+        p_wv, R_wv = self.v_pose()
+        R_wg = yaw_frame(R_wv)
+        h_g = self._to_frame(R_wg, self.raw_world(p_wv)) - self.h_g0
+        R_vg = R_wv.T @ R_wg
+        return np.concatenate([R_vg @ h_g[:3], R_vg @ h_g[3:]]), p_wv, R_wv
