@@ -170,9 +170,7 @@ def test_lissajous_short(results, capsys):
 
 
 def test_comparison_short(results, capsys):
-    code, _, err = _run(
-        capsys, "comparison", "--out", str(results), "--duration", "1", "--jobs", "2", "--no-progress"
-    )
+    code, _, err = _run(capsys, "comparison", "--out", str(results), "--duration", "1", "--jobs", "2", "--no-progress")
     assert code == 0, err
     m = eio.read_metrics(results, "comparison")
     assert {(r["controller"], r["amplitude"]) for r in m["runs"]} == {

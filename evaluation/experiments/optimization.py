@@ -67,8 +67,8 @@ def render_configurations(q_before: np.ndarray, q_after: np.ndarray, size=IMAGE_
             scene.reset(q)
             cam = mujoco.MjvCamera()
             cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-            cam.distance, cam.azimuth, cam.elevation = 2.6, 150.0, -20.0
-            cam.lookat[:] = [q[0] + 0.45, q[1], 0.85]
+            cam.distance, cam.azimuth, cam.elevation = 2.2, 200.0, -40.0
+            cam.lookat[:] = [q[0] + 0.4, q[1], 0.85]
             renderer.update_scene(scene.data, cam)
             images.append(renderer.render().copy())
     finally:
