@@ -7,6 +7,7 @@ chain", Int. J. Humanoid Robotics, 2016.
 from controller.config import ControllerConfig
 from controller.errors import ConfigError, InputError, JointMismatchError, ModelError, TaskError, VKCError
 from controller.kinematics import JOINT_NAMES, KinematicsState, RobotKinematics
+from controller.master_slave import MasterSlaveController
 from controller.tasks import AdmittanceTask, PoseTask, RelativePose, VelocityTask
 from controller.vkc_controller import ControlCommand, VKCController
 
@@ -19,6 +20,7 @@ __all__ = [
     "InputError",
     "JointMismatchError",
     "KinematicsState",
+    "MasterSlaveController",
     "ModelError",
     "PoseTask",
     "RelativePose",

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from controller.rotations import cross
+
 
 def yoshikawa(J: np.ndarray) -> float:
     """Yoshikawa's measure as in (12): ``γ = −det(J Jᵀ)^½`` (negative; the magnitude is the ellipsoid volume)."""
@@ -57,8 +59,8 @@ def _trace_contraction(J: np.ndarray, B: np.ndarray) -> np.ndarray:
     ``g_j = ω_j · Σ_{k>j} a_k + v_j · Σ_{k≤j} c_k``."""
     v, w = J[:3], J[3:]
     bv, bw = B[:3], B[3:]
-    a = np.cross(v, bv, axis=0) + np.cross(w, bw, axis=0)
-    c = np.cross(bv, w, axis=0)
+    a = cross(v, bv) + cross(w, bw)
+    c = cross(bv, w)
     suffix = np.cumsum(a[:, ::-1], axis=1)[:, ::-1]  # Σ_{k≥j}
     after = np.zeros_like(a)
     after[:, :-1] = suffix[:, 1:]  # Σ_{k>j}

@@ -100,6 +100,7 @@ class QPWorkspace:
         solver = osqp.OSQP()
         solver.setup(self.P.matrix(), self.q.copy(), self.A.matrix(), self.l.copy(), self.u.copy(), **self.settings)
         self._solver = solver
+        self._raw = solver._solver  # the extension object: skips the Python wrapper's per-call bookkeeping
         self.P_changed = self.A_changed = False
 
     def update_settings(self, **settings) -> None:
@@ -118,18 +119,23 @@ class QPWorkspace:
         if self._solver is None:
             self._setup()
         else:
-            kwargs = {"q": self.q, "l": self.l, "u": self.u}
-            if self.P_changed:
-                kwargs["Px"] = self.P.data
-            if self.A_changed:
-                kwargs["Ax"] = self.A.data
-            self._solver.update(**kwargs)
+            raw = self._raw
+            raw.update_data_vec(q=self.q, l=self.l, u=self.u)
+            if self.P_changed or self.A_changed:
+                raw.update_data_mat(
+                    P_x=self.P.data if self.P_changed else None,
+                    P_i=None,
+                    A_x=self.A.data if self.A_changed else None,
+                    A_i=None,
+                )
             self.P_changed = self.A_changed = False
-        res = self._solver.solve()
-        self.iterations = int(res.info.iter)
-        x = res.x
-        ok = int(res.info.status_val) == _SOLVED and x is not None and bool(np.all(np.isfinite(x)))
-        status = "ok" if ok else str(res.info.status)
+        raw = self._raw
+        raw.solve()
+        info = raw.info
+        self.iterations = int(info.iter)
+        x = raw.solution.x
+        ok = int(info.status_val) == _SOLVED and x is not None and bool(np.all(np.isfinite(x)))
+        status = "ok" if ok else str(info.status)
         if not ok:
             self.reset_warm_start()
             return np.zeros(self.n), False, status if status != "solved" else "non-finite solution"

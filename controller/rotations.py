@@ -20,6 +20,11 @@ def skew(v) -> np.ndarray:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+def cross(a, b) -> np.ndarray:
+    """``a × b`` for 3-vectors or column-wise for 3×n stacks (``np.cross`` costs ~10× more on small arrays)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def quat_from_matrix(R) -> np.ndarray:
     """Unit quaternion ``(η, ε)`` (w first, ``η ≥ 0``) of a rotation matrix (Shepperd's method)."""
     R = np.asarray(R, dtype=float)
@@ -56,7 +61,7 @@ def quat_multiply(a, b) -> np.ndarray:
     """Hamilton product ``a ⊗ b`` (w first): ``(a0 b0 − a·b, a0 b + b0 a + a × b)``; ``R(a⊗b) = R(a) R(b)``."""
     a0, av = a[0], np.asarray(a[1:], dtype=float)
     b0, bv = b[0], np.asarray(b[1:], dtype=float)
-    return np.concatenate(([a0 * b0 - av @ bv], a0 * bv + b0 * av + np.cross(av, bv)))
+    return np.concatenate(([a0 * b0 - av @ bv], a0 * bv + b0 * av + cross(av, bv)))
 
 
 def quat_conjugate(Q) -> np.ndarray:
@@ -80,7 +85,7 @@ def quaternion_error(Q, Q_des) -> np.ndarray:
     Q_des = _same_hemisphere(Q, Q_des)
     eta, eps = Q[0], Q[1:]
     eta_d, eps_d = Q_des[0], Q_des[1:]
-    return eta * eps_d - eta_d * eps - np.cross(eps, eps_d)
+    return eta * eps_d - eta_d * eps - cross(eps, eps_d)
 
 
 def quaternion_error_jacobian(Q, Q_des) -> tuple[np.ndarray, np.ndarray]:

@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from controller.errors import ModelError
 from controller.rotations import (
+    cross,
     euler_zyx_from_matrix,
     exp_map,
     log_map,
@@ -66,7 +67,7 @@ def pose_from_chi(chi) -> np.ndarray:
 
 def transfer_twist(V: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Twist of another point of the same rigid body: ``[v + ω × r; ω]``, ``r`` from the old to the new origin."""
-    return np.concatenate((V[:3] + np.cross(V[3:], r), V[3:]))
+    return np.concatenate((V[:3] + cross(V[3:], r), V[3:]))
 
 
 def relative_pose(T_te1: np.ndarray, T_te2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

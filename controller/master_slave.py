@@ -1,0 +1,137 @@
+"""The master-slave baseline (Table 3, Sec. 6.1): one QP, one arm chained to the base, the other closing the loop.
+
+One QP over ``[q̇_b (3), q̇_1 (7), q̇_2 (7), ν_task (6), ν_rel (6)]``:
+
+* task rows (18) ``B_m [q̇_b; q̇_m] = V*``: the master arm ``m`` and the base realise the task twist at ``v`` (v is
+  rigidly attached to the master's tool frame, so ``B_m`` is the master's world Jacobian moved to v's origin). For
+  :class:`PoseTask`/:class:`AdmittanceTask` the rows and feedback twists are exactly those of the VKC controller
+  (:func:`~controller.vkc_controller.task_rows`), so both controllers track the same references;
+* relative-pose rows (9-10): the slave follows the master through the closed chain;
+* bounds: the same base velocity limits, joint velocity limits and position-limit velocity bounds;
+* objective ``q̇_bᵀQ_b q̇_b + q̇ᵀW q̇ + ν_taskᵀQ ν_task + ν_relᵀQ_r ν_rel + λ (∇γ_1·q̇_1 + ∇γ_2·q̇_2)``: Yoshikawa's
+  (12) for both arms (negative γ, so this maximises the ellipsoids), same weights, gains and solver settings as the
+  VKC controller (:class:`~controller.config.ControllerConfig`).
+
+Same interface as :class:`~controller.vkc_controller.VKCController`; ``cmd.vkc_velocity`` is zero, ``cmd.qp1_status``
+is the status of the one QP and ``cmd.qp2_status`` is ``"not used"``. The VKC-oriented manipulabilities in the
+command are evaluated with the VKC re-anchored at the measured hands, for comparison.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from controller.config import ControllerConfig
+from controller.errors import InputError
+from controller.kinematics import BASE, LEFT_ARM, NQ, RIGHT_ARM, RobotKinematics
+from controller.manipulability import vkc_manipulability, yoshikawa_and_gradient
+from controller.qp import QPWorkspace
+from controller.rotations import skew
+from controller.vkc import relative_pose_rows, virtual_end_effector
+from controller.vkc_controller import ControlCommand, ControllerBase, solver_settings, task_rows
+
+
+class MasterSlaveController(ControllerBase):
+    """Master-slave whole-body controller (Table 3). ``master`` is ``"left"`` or ``"right"``."""
+
+    N = 29
+
+    def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None, master: str = "left"):
+        if master not in ("left", "right"):
+            raise InputError(f"master must be 'left' or 'right', got {master!r}")
+        super().__init__(kin, config)
+        self.master = master
+        self._arm = LEFT_ARM if master == "left" else RIGHT_ARM
+        A = np.zeros((29, self.N), dtype=bool)
+        master_cols = np.r_[0:3, (3 if master == "left" else 10) + np.arange(7)]
+        A[np.ix_(np.arange(6), master_cols)] = True
+        A[0:6, 17:23] = np.eye(6, dtype=bool)
+        A[6:12, 3:17] = True
+        A[6:12, 23:29] = np.eye(6, dtype=bool)
+        A[12:29, 0:17] = np.eye(17, dtype=bool)
+        self._qp = QPWorkspace(np.eye(self.N, dtype=bool), A, solver_settings(self._config))
+        pat = self._qp.A
+        self._master_cols = master_cols
+        self._i_task = pat.index(slice(0, 6), master_cols)
+        self._i_rel = pat.index(slice(6, 12), slice(3, 17))
+        pos = pat._position
+        pat.data[pos[np.arange(6), 17 + np.arange(6)]] = -1.0
+        pat.data[pos[6 + np.arange(6), 23 + np.arange(6)]] = -1.0
+        pat.data[pos[12 + np.arange(17), np.arange(17)]] = 1.0
+        self._write_weights()
+
+    def _workspaces(self):
+        return (self._qp,)
+
+    def _write_weights(self) -> None:
+        c = self._config
+        P = np.concatenate(
+            (
+                c.base_weight,
+                np.full(14, c.joint_velocity_weight),
+                np.full(6, c.qp1_slack_weight),
+                np.full(6, c.relative_slack_weight),
+            )
+        )
+        self._qp.P.data[:] = 2.0 * P
+        self._qp.P_changed = True
+
+    def step(self, q, task, dt: float) -> ControlCommand:
+        """One tick of Table 3 (same arguments and command as :meth:`VKCController.step`)."""
+        t0 = time.perf_counter()
+        q, dt = self._check_inputs(q, task, dt)
+        c = self._config
+        s = self.kin.compute(q)
+        T_tv = virtual_end_effector(s.T_te1, s.T_te2)
+        st = self.vkc.compute(q[:3], T_tv)
+        R_wb = s.T_wb[:3, :3]
+        # the master's world Jacobian moved to v's origin: v_v = v_e + ω × (p_v − p_e)
+        J_we, T_we, J_te = (s.J_we1, s.T_we1, s.J_te1) if self.master == "left" else (s.J_we2, s.T_we2, s.J_te2)
+        J_m = J_we[:, self._master_cols]
+        r = st.T_wv[:3, 3] - T_we[:3, 3]
+        J_v = np.vstack((J_m[:3] - skew(r) @ J_m[3:], J_m[3:]))
+        J_omega_tv = np.hstack((np.zeros((3, 3)), J_te[3:]))  # v turns with the master's tool relative to the torso
+        A_task, b_task, err_t, err_o = task_rows(task, c, J_v, J_omega_tv, st.T_wv, st.T_tv, R_wb)
+        rel = self._relative
+        A_rel, b_rel, err_rp, err_ro = relative_pose_rows(
+            s.J_te1,
+            s.J_te2,
+            s.T_te1,
+            s.T_te2,
+            rel.p_e1e2,
+            rel.R_e1e2,
+            c.gain_relative_translation,
+            c.gain_relative_orientation,
+        )
+        lo, hi = self._limits(q, dt)
+        base_max = self.kin.v_max[BASE] * c.velocity_limit_scale
+        qp = self._qp
+        qp.A.data[self._i_task] = A_task.ravel()
+        qp.A.data[self._i_rel] = A_rel.ravel()
+        qp.A_changed = True
+        qp.l[0:6] = qp.u[0:6] = b_task
+        qp.l[6:12] = qp.u[6:12] = b_rel
+        qp.l[12:15], qp.u[12:15] = -base_max, base_max
+        qp.l[15:29], qp.u[15:29] = lo[3:], hi[3:]
+        _, grad1 = yoshikawa_and_gradient(s.J_te1)
+        _, grad2 = yoshikawa_and_gradient(s.J_te2)
+        qp.q[3:10] = c.manipulability_gain * grad1
+        qp.q[10:17] = c.manipulability_gain * grad2
+        x, ok, status = qp.solve()
+        gv1 = vkc_manipulability(s.J_te1, st.J_tv)
+        gv2 = vkc_manipulability(s.J_te2, st.J_tv)
+        errs = (err_t, err_o, err_rp, err_ro)
+        if not ok:
+            qdot, chi_dot = self._fallback(lo, hi, base_max)
+            msg = f"qp failed ({status}): last command × {c.fallback_scale:g}"
+            return self._command(
+                qdot, chi_dot, False, msg, status, "not used", t0, s, gv1, gv2, st, errs, (qp.iterations, 0)
+            )
+        qdot = np.empty(NQ)
+        qdot[BASE] = np.clip(x[0:3], -base_max, base_max)
+        qdot[3:] = np.clip(x[3:17], lo[3:], hi[3:])
+        return self._command(
+            qdot, np.zeros(6), True, "ok", "ok", "not used", t0, s, gv1, gv2, st, errs, (qp.iterations, 0)
+        )

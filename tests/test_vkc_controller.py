@@ -1,0 +1,314 @@
+"""controller.vkc_controller: the two-QP VKC controller in closed loop on the kinematic model (q += q̇ dt)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller import (
+    AdmittanceTask,
+    ControllerConfig,
+    InputError,
+    PoseTask,
+    RelativePose,
+    TaskError,
+    VelocityTask,
+    VKCController,
+)
+from controller.rotations import exp_map, log_map
+from controller.vkc import relative_pose, virtual_end_effector
+
+DT = 0.005
+
+
+@pytest.fixture
+def ctrl(kin):
+    c = VKCController(kin, ControllerConfig())
+    c.reset(kin.home)
+    return c
+
+
+def v_pose(kin, q):
+    """Measured pose of v: (T_wv, T_tv)."""
+    s = kin.compute(q)
+    T_tv = virtual_end_effector(s.T_te1, s.T_te2)
+    return s.T_wt @ T_tv, T_tv
+
+
+def relative_error(kin, q, rel: RelativePose):
+    s = kin.compute(q)
+    p12, R12 = relative_pose(s.T_te1, s.T_te2)
+    return np.linalg.norm(p12 - rel.p_e1e2), np.linalg.norm(log_map(rel.R_e1e2.T @ R12))
+
+
+def test_command_has_the_contracted_fields(kin, ctrl):
+    T_wv, T_tv = v_pose(kin, kin.home)
+    cmd = ctrl.step(kin.home, PoseTask(T_wv[:3, 3] + [0.05, 0, 0], T_tv[:3, :3]), DT)
+    assert cmd.ok and cmd.status == "ok" and cmd.qp1_status == "ok" and cmd.qp2_status == "ok"
+    for name, n in (("base_velocity", 3), ("left_arm_velocity", 7), ("right_arm_velocity", 7)):
+        assert getattr(cmd, name).shape == (n,)
+    assert cmd.vkc_velocity.shape == (6,) and cmd.qdot.shape == (17,)
+    np.testing.assert_array_equal(
+        cmd.qdot, np.concatenate((cmd.base_velocity, cmd.left_arm_velocity, cmd.right_arm_velocity))
+    )
+    assert cmd.solve_time_s > 0
+    s = kin.compute(kin.home)
+    assert cmd.manipulability_left == pytest.approx(np.sqrt(np.linalg.det(s.J_te1 @ s.J_te1.T)))
+    for name in (
+        "manipulability_right",
+        "vkc_manipulability_left",
+        "vkc_manipulability_right",
+        "dual_arm_manipulability",
+    ):
+        assert getattr(cmd, name) > 0
+    assert isinstance(ctrl.config, ControllerConfig)
+    p12, R12 = relative_pose(s.T_te1, s.T_te2)
+    np.testing.assert_allclose(ctrl.relative_pose.p_e1e2, p12)
+    np.testing.assert_allclose(ctrl.relative_pose.R_e1e2, R12)
+
+
+def test_task_already_satisfied_gives_zero_velocity(kin, ctrl):
+    T_wv, T_tv = v_pose(kin, kin.home)
+    cmd = ctrl.step(kin.home, PoseTask(T_wv[:3, 3], T_tv[:3, :3]), DT)
+    # only the (small) manipulability-gradient term moves the arms, inside the tools' null space
+    np.testing.assert_allclose(cmd.base_velocity, 0, atol=1e-6)
+    np.testing.assert_allclose(cmd.vkc_velocity, 0, atol=1e-6)
+
+
+@pytest.mark.parametrize("k", [1.0, 2.0])
+def test_pose_error_decays_at_the_commanded_rate(kin, k):
+    """|Δt_wv| and |Δε_tv| decay like exp(−k t): the fitted exponent is k (discrete Euler: −ln(1−k dt)/dt)."""
+    ctrl = VKCController(kin, ControllerConfig(gain_translation=k, gain_orientation=k))
+    q = kin.home.copy()
+    ctrl.reset(q)
+    T_wv, T_tv = v_pose(kin, q)
+    task = PoseTask(T_wv[:3, 3] + [0.04, -0.03, 0.02], exp_map([0.05, -0.04, 0.06]) @ T_tv[:3, :3])
+    e_t, e_o = [], []
+    for _ in range(int(1.5 / DT)):
+        cmd = ctrl.step(q, task, DT)
+        assert cmd.ok
+        e_t.append(np.linalg.norm(cmd.translation_error))
+        e_o.append(np.linalg.norm(cmd.orientation_error))
+        q = q + cmd.qdot * DT
+    t = np.arange(len(e_t)) * DT
+    expected = -np.log(1 - k * DT) / DT
+    rate_t = -np.polyfit(t, np.log(e_t), 1)[0]
+    rate_o = -np.polyfit(t, np.log(e_o), 1)[0]
+    assert rate_t == pytest.approx(expected, rel=0.02)
+    assert rate_o == pytest.approx(expected, rel=0.02)
+    # and the measured pose (independent of the controller's own report) agrees
+    T_wv_end, _ = v_pose(kin, q)
+    assert np.linalg.norm(T_wv_end[:3, 3] - task.p_wv) == pytest.approx(e_t[-1] * (1 - k * DT), rel=0.05)
+
+
+def lissajous_task(T_wv0, T_tv0, t, feedforward_velocity=True):
+    """Sec. 6.3: x = a cos(w_x t − δ_x), y = b cos(w_y t − δ_y), z constant; v rotates about its own x axis by
+    0.2 sin(0.1 t). Centred so that the reference starts at v's initial position."""
+    a, b, wx, wy, dx, dy = 1.0, 0.2, 0.018, 0.012, 0.7853, 0.0
+    c = T_wv0[:3, 3] - [a * np.cos(-dx), b * np.cos(-dy), 0.0]
+    p = c + np.array([a * np.cos(wx * t - dx), b * np.cos(wy * t - dy), 0.0])
+    v = np.array([-a * wx * np.sin(wx * t - dx), -b * wy * np.sin(wy * t - dy), 0.0])
+    angle = 0.2 * np.sin(0.1 * t)
+    R0 = T_tv0[:3, :3]
+    R = R0 @ exp_map([angle, 0, 0])
+    omega_tv = R0[:, 0] * 0.02 * np.cos(0.1 * t)  # about v's x axis (fixed in the torso), torso frame
+    return PoseTask(p, R, v_wv=v, omega_tv=omega_tv)
+
+
+def test_relative_pose_held_over_60_s_of_a_moving_reference(kin):
+    """The arms follow the VKC: hands' relative pose within 1e-4 m / 1e-4 rad over 60 s of the Lissajous."""
+    ctrl = VKCController(kin, ControllerConfig(feedforward=True))
+    q = kin.home.copy()
+    ctrl.reset(q)
+    rel = ctrl.relative_pose
+    T_wv0, T_tv0 = v_pose(kin, q)
+    worst_p = worst_o = 0.0
+    track = []
+    for i in range(int(60 / DT)):
+        t = i * DT
+        cmd = ctrl.step(q, lissajous_task(T_wv0, T_tv0, t), DT)
+        assert cmd.ok, cmd.status
+        worst_p = max(worst_p, np.linalg.norm(cmd.relative_translation_error))
+        worst_o = max(worst_o, np.linalg.norm(cmd.relative_orientation_error))
+        if i % 500 == 0:  # an independent measurement from the kinematics
+            ep, eo = relative_error(kin, q, rel)
+            assert ep < 1e-4 and eo < 1e-4
+        if t > 10:
+            track.append(np.linalg.norm(cmd.translation_error))
+        q = q + cmd.qdot * DT
+    assert worst_p < 1e-4 and 2 * worst_o < 1e-4  # |Δε| ≈ angle/2
+    assert np.mean(track) < 1e-3  # with feed-forward the world tracking error is sub-millimetre
+
+
+def test_joint_limits_never_exceeded_over_10000_random_ticks(kin):
+    """Random configurations near the limits, random references (pose, velocity, admittance), 10,000 ticks."""
+    rng = np.random.default_rng(2024)
+    cfg = ControllerConfig()
+    ctrl = VKCController(kin, cfg)
+    v_max = kin.v_max * cfg.velocity_limit_scale
+    lo_q, hi_q = kin.q_lower, kin.q_upper
+    finite = np.isfinite(lo_q)
+    ticks = 0
+    near = 0
+    while ticks < 10_000:
+        q = kin.random_configuration(rng, margin=0.0)
+        # push a few joints to within a hair of (or onto) a limit
+        idx = rng.choice(np.flatnonzero(finite), size=4, replace=False)
+        side = rng.integers(0, 2, size=4)
+        q[idx] = np.where(side == 1, hi_q[idx], lo_q[idx]) - np.where(side == 1, 1, -1) * rng.uniform(0, 0.03, 4)
+        ctrl.reset(q)
+        T_wv, T_tv = v_pose(kin, q)
+        kind = rng.integers(0, 3)
+        if kind == 0:
+            task = PoseTask(
+                T_wv[:3, 3] + rng.normal(scale=0.3, size=3), exp_map(rng.normal(scale=0.5, size=3)) @ T_tv[:3, :3]
+            )
+        elif kind == 1:
+            task = VelocityTask(rng.normal(scale=[0.3, 0.3, 0.3, 0.5, 0.5, 0.5]))
+        else:
+            task = AdmittanceTask(rng.normal(scale=[30, 30, 30, 5, 5, 5]))
+        for _ in range(100):
+            cmd = ctrl.step(q, task, DT)
+            assert np.all(np.isfinite(cmd.qdot))
+            assert np.all(np.abs(cmd.qdot) <= v_max + 1e-9)
+            q = q + cmd.qdot * DT
+            assert np.all(q[finite] >= lo_q[finite]) and np.all(q[finite] <= hi_q[finite])
+            near += int(np.any(np.minimum(q - lo_q, hi_q - q)[finite] < 0.1))
+            ticks += 1
+    assert near > 5000  # the test really exercised the limits (ticks with a joint within 0.1 rad of one)
+
+
+def test_velocity_task_moves_v_with_the_commanded_twist(kin, ctrl):
+    """C u = V_bv*: v's measured world twist, in base axes, is the commanded one (base yawed, so axes matter)."""
+    q = kin.home_configuration((0.5, -0.2, 0.6))
+    ctrl.reset(q)
+    V = np.array([0.05, -0.03, 0.02, 0.1, -0.05, 0.08])
+    for _ in range(3):  # warm up
+        cmd = ctrl.step(q, VelocityTask(V), DT)
+        q = q + cmd.qdot * DT
+    cmd = ctrl.step(q, VelocityTask(V), DT)
+    assert cmd.ok
+    h = 1e-5
+    T0, _ = v_pose(kin, q)
+    T1, _ = v_pose(kin, q + cmd.qdot * h)
+    R_wb = kin.compute(q).T_wb[:3, :3]
+    v_w = (T1[:3, 3] - T0[:3, 3]) / h
+    w_w = log_map(T1[:3, :3] @ T0[:3, :3].T) / h
+    np.testing.assert_allclose(R_wb.T @ v_w, V[:3], atol=2e-4)
+    np.testing.assert_allclose(R_wb.T @ w_w, V[3:], atol=2e-4)
+
+
+def test_admittance_follows_the_wrench(kin, ctrl):
+    """(19): v moves with D⁻¹ h^v, rotated from v's frame into the world."""
+    q = kin.home.copy()
+    h_v = np.array([4.0, -2.0, 1.0, 0.0, 0.0, 0.3])
+    cmd = ctrl.step(q, AdmittanceTask(h_v), DT)
+    assert cmd.ok
+    D = np.asarray(ctrl.config.admittance_damping)
+    hstep = 1e-5
+    T0, _ = v_pose(kin, q)
+    T1, _ = v_pose(kin, q + cmd.qdot * hstep)
+    R_wv = T0[:3, :3]
+    np.testing.assert_allclose(R_wv.T @ (T1[:3, 3] - T0[:3, 3]) / hstep, h_v[:3] / D[:3], atol=2e-4)
+    np.testing.assert_allclose(R_wv.T @ log_map(T1[:3, :3] @ T0[:3, :3].T) / hstep, h_v[3:] / D[3:], atol=2e-4)
+
+
+def test_weights_split_motion_between_base_and_arms_and_set_config_is_in_place(kin, ctrl):
+    T_wv, T_tv = v_pose(kin, kin.home)
+    task = PoseTask(T_wv[:3, 3] + [0.1, 0.05, 0.0], T_tv[:3, :3])
+    cmd_equal = ctrl.step(kin.home, task, DT)
+    solver = ctrl._qp1._solver
+    ctrl.set_config(ctrl.config.replace(base_weight=(100.0, 100.0, 100.0)))
+    cmd_heavy = ctrl.step(kin.home, task, DT)
+    assert ctrl._qp1._solver is solver  # no new OSQP set-up
+    assert np.linalg.norm(cmd_heavy.base_velocity) < 0.1 * np.linalg.norm(cmd_equal.base_velocity)
+    assert np.linalg.norm(cmd_heavy.vkc_velocity[:3]) > np.linalg.norm(cmd_equal.vkc_velocity[:3])
+    # the world velocity of v is the same either way: the task rows are satisfied
+    assert cmd_heavy.ok and cmd_equal.ok
+
+
+def test_feedforward_removes_the_tracking_lag(kin):
+    errs = {}
+    for ff in (False, True):
+        ctrl = VKCController(kin, ControllerConfig(feedforward=ff))
+        q = kin.home.copy()
+        ctrl.reset(q)
+        T_wv0, T_tv0 = v_pose(kin, q)
+        e = []
+        for i in range(int(8 / DT)):
+            task = lissajous_task(T_wv0, T_tv0, 20.0 + i * DT)
+            cmd = ctrl.step(q, task, DT)
+            q = q + cmd.qdot * DT
+            e.append(np.linalg.norm(cmd.translation_error))
+        errs[ff] = np.mean(e[-200:])
+    assert errs[True] < 0.1 * errs[False]
+
+
+def test_bad_input_raises_clear_errors(kin, ctrl):
+    T_wv, T_tv = v_pose(kin, kin.home)
+    task = PoseTask(T_wv[:3, 3], T_tv[:3, :3])
+    q = kin.home.copy()
+    q[5] = np.nan
+    with pytest.raises(InputError, match="non-finite"):
+        ctrl.step(q, task, DT)
+    with pytest.raises(InputError, match="shape"):
+        ctrl.step(kin.home[:16], task, DT)
+    with pytest.raises(TaskError, match=r"dict.*PoseTask, VelocityTask, AdmittanceTask"):
+        ctrl.step(kin.home, {"p": 1}, DT)
+    with pytest.raises(InputError, match="dt"):
+        ctrl.step(kin.home, task, 0.0)
+    with pytest.raises(InputError, match="dt"):
+        ctrl.step(kin.home, task, float("inf"))
+    with pytest.raises(InputError, match="non-finite"):
+        PoseTask([np.inf, 0, 0], np.eye(3))
+    with pytest.raises(InputError):
+        VelocityTask(np.zeros(5))
+
+
+def test_failed_qp_gives_the_documented_safe_command(kin):
+    ctrl = VKCController(kin, ControllerConfig())
+    q = kin.home.copy()
+    ctrl.reset(q)
+    T_wv, T_tv = v_pose(kin, q)
+    task = PoseTask(T_wv[:3, 3] + [0.1, 0, 0], T_tv[:3, :3])
+    good = ctrl.step(q, task, DT)
+    assert good.ok
+    ctrl.set_config(ctrl.config.replace(max_iter=1))
+    task = PoseTask(T_wv[:3, 3] + [0.0, -0.2, 0.1], T_tv[:3, :3])  # new data: one iteration cannot solve it
+    bad = ctrl.step(q, task, DT)
+    assert not bad.ok and "failed" in bad.status and "last command × 0.5" in bad.status
+    assert bad.qp1_status != "ok"
+    np.testing.assert_allclose(bad.qdot, 0.5 * good.qdot)
+    worse = ctrl.step(q, task, DT)
+    np.testing.assert_allclose(worse.qdot, 0.25 * good.qdot)  # repeated failures decay to zero
+    assert np.all(np.isfinite(worse.qdot)) and np.isfinite(worse.dual_arm_manipulability)
+    ctrl.set_config(ctrl.config.replace(max_iter=4000))
+    assert ctrl.step(q, task, DT).ok  # recovers
+
+
+def test_inconsistent_data_fails_safely_in_qp2(kin):
+    """A configuration far outside the joint limits with a zero-width velocity budget: bounds cannot all hold
+    the VKC rows, but the slack keeps QP 2 feasible; the command stays within bounds and finite."""
+    ctrl = VKCController(kin, ControllerConfig(velocity_limit_scale=1e-3))
+    q = kin.home.copy()
+    q[4] = kin.q_upper[4] + 0.5  # left shoulder lift beyond its limit
+    ctrl.reset(q)
+    T_wv, T_tv = v_pose(kin, q)
+    cmd = ctrl.step(q, PoseTask(T_wv[:3, 3] + [0.3, 0, 0], T_tv[:3, :3]), DT)
+    assert np.all(np.isfinite(cmd.qdot))
+    assert cmd.qdot[4] < 0  # moves back towards the range
+    assert np.all(np.abs(cmd.qdot[3:]) <= kin.v_max[3:] * 1e-3 + 1e-12)
+
+
+def test_task_relative_pose_overrides_the_held_one(kin, ctrl):
+    s = kin.compute(kin.home)
+    p12, R12 = relative_pose(s.T_te1, s.T_te2)
+    target = RelativePose(p12 + np.array([0.0, 0.01, 0.0]), R12)
+    q = kin.home.copy()
+    for _ in range(400):
+        cmd = ctrl.step(q, VelocityTask(np.zeros(6), relative=target), DT)
+        q = q + cmd.qdot * DT
+    assert ctrl.relative_pose is target
+    ep, _ = relative_error(kin, q, target)
+    assert ep < 1e-5
+    assert np.all(np.abs(cmd.base_velocity) < 1e-6)
