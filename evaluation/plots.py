@@ -106,8 +106,8 @@ def comparison(out: Path, metrics: dict) -> list[Path]:
         offset = 0.0
         for c, label in (("vkc", "VKC"), ("master_slave", "master-slave")):
             r = by[(c, a)]
-            s = read_npz(folder / r["timeseries"])
-            t = s["t"] - s["t"][0] + offset
+            s = {k: v[1:] for k, v in read_npz(folder / r["timeseries"]).items()}  # controller steps only
+            t = s["t"] + offset
             axes[row, 0].plot(t, np.abs(s["manipulability_left"]), color=COLORS[c], lw=1.0, label=f"{label} left")
             axes[row, 0].plot(
                 t, np.abs(s["manipulability_right"]), color=COLORS[c], lw=1.0, ls="--", label=f"{label} right"

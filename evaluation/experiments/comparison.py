@@ -39,13 +39,21 @@ def run_file(controller: str, amplitude: float) -> str:
     return f"timeseries_{controller}_a{amplitude:g}.npz"
 
 
+def _limits():
+    """The environment's episode-end limits without the table-tilt limit: the 6-D wave turns v (and the held table)
+    by design, and Sec. 6.1 compares manipulability, not tilt (the grasp and stability limits stay)."""
+    from vkc_gym.envs.base import Limits
+
+    return Limits(table_tilt_rad=np.pi)
+
+
 def specs(duration_s: float, seed: int, amplitudes=AMPLITUDES) -> list[RunSpec]:
     return [
         RunSpec(
             ENV_ID,
             duration_s,
             seed=seed,
-            make_kwargs={"controller": c, "amplitude": int(a)},
+            make_kwargs={"controller": c, "amplitude": int(a), "limits": _limits()},
             label=f"{c} a={a:g}",
         )
         for a in amplitudes
@@ -58,8 +66,9 @@ def timeseries(trace: Trace) -> dict[str, np.ndarray]:
 
 
 def score(series: dict[str, np.ndarray]) -> dict:
-    """Manipulability statistics of one run."""
-    g1, g2, dual = (series[k] for k in SIGNALS)
+    """Manipulability statistics of one run, over the controller's steps (the sample at reset, before any
+    controller tick, is left out)."""
+    g1, g2, dual = (series[k][1:] if series[k].shape[0] > 1 else series[k] for k in SIGNALS)
     return {
         "manipulability_left_mean": float(np.mean(g1)),
         "manipulability_right_mean": float(np.mean(g2)),
@@ -123,6 +132,7 @@ def run(
         entry.update(score(series))
         entry["controller_failures"] = failures(trace)
         entry["terminated"] = trace.terminated
+        entry["termination_reason"] = trace.termination_reason
         entry["timeseries"] = run_file(c, a)
         entry["wall_time_s"] = trace.wall_time_s
         runs.append(entry)
