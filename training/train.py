@@ -85,7 +85,7 @@ def train(
 
     torch.set_num_threads(1)  # small MLPs: one thread is fastest and leaves the other core to the envs
     eval_env = envs.make_env(config)  # refuses a bad env id / kwargs before anything is written
-    venv = model = None
+    venv = model = run = None
     try:
         if resume:
             run = RunDir.open(run_dir)
@@ -142,8 +142,13 @@ def train(
         return TrainResult(run.path, start, model.num_timesteps, wall, _best_reward(run))
     finally:
         if venv is not None:
-            venv.close()
+            try:
+                venv.close()
+            except (EOFError, BrokenPipeError, ConnectionResetError):  # workers already gone (Ctrl-C reached them)
+                pass
         eval_env.close()
+        if run is not None:
+            run.release_lock()
 
 
 def _load_for_resume(config: TrainConfig, last, venv, run: RunDir):
