@@ -57,7 +57,7 @@ def test_unknown_env_id_names_itself_and_the_vkc_gym_envs():
 
 def test_bad_env_kwargs_are_a_config_error():
     config = TrainConfig(algo="sac", env_id="vkc_gym/TableCarry-v0", env_kwargs={"family": "zigzag"})
-    with pytest.raises(ConfigError, match="bad env kwargs .*zigzag"):
+    with pytest.raises(ConfigError, match=r"bad env kwargs .*zigzag"):
         envs.make_env(config)
 
 
@@ -68,7 +68,7 @@ def test_training_vec_env_on_the_real_env():
         obs = venv.reset()
         assert obs.shape == (1, *venv.observation_space.shape)
         for _ in range(3):
-            obs, reward, done, info = venv.step(np.zeros((1, *venv.action_space.shape), np.float32))
+            obs, reward, done, _ = venv.step(np.zeros((1, *venv.action_space.shape), np.float32))
             assert np.all(np.isfinite(obs)) and np.isfinite(reward).all()
             if done[0]:
                 break

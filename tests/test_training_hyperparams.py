@@ -17,7 +17,8 @@ def _write(tmp_path, text: str):
 def test_default_then_env_block_then_overrides(tmp_path):
     path = _write(
         tmp_path,
-        "default:\n  learning_rate: 1.0e-3\n  batch_size: 64\n  policy_kwargs: {net_arch: [8, 8], activation_fn: relu}\n"
+        "default:\n  learning_rate: 1.0e-3\n  batch_size: 64\n"
+        "  policy_kwargs: {net_arch: [8, 8], activation_fn: relu}\n"
         "Pendulum-v1:\n  batch_size: 32\n  policy_kwargs: {net_arch: [4]}\n",
     )
     block = hp.resolve("sac", "Pendulum-v1", [("learning_rate", 3e-4)], path=path)

@@ -48,7 +48,7 @@ def test_open_refuses_missing_and_non_run_folders(tmp_path):
         RunDir.open(tmp_path)
     run = RunDir.create(tmp_path / "run", _config(), [])
     (run.path / "config.yml").write_text("algo: [sac\n")
-    with pytest.raises(RunDirError, match="corrupt run folder .* config.yml is unreadable"):
+    with pytest.raises(RunDirError, match=r"corrupt run folder .* config.yml is unreadable"):
         RunDir.open(run.path)
 
 
