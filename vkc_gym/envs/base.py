@@ -15,6 +15,8 @@ Timing (constructor arguments, all three configurable):
 from __future__ import annotations
 
 import math
+import os
+import sys
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -71,6 +73,13 @@ def rotation_z(yaw: float) -> np.ndarray:
 def rotation_x(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _display_available() -> bool:
+    """Whether an on-screen window can be opened (Linux: an X11 or Wayland display; macOS/Windows: yes)."""
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
 
 
 @dataclass(frozen=True)
@@ -130,6 +139,7 @@ class VKCEnv(gym.Env, EzPickle):
         width: int = 320,
         height: int = 240,
         scene_path=None,
+        timing_in_info: bool = True,
         **task_kwargs,
     ):
         EzPickle.__init__(
@@ -159,6 +169,7 @@ class VKCEnv(gym.Env, EzPickle):
             width=width,
             height=height,
             scene_path=scene_path,
+            timing_in_info=timing_in_info,
             **task_kwargs,
         )
         if controller not in CONTROLLERS:
@@ -176,6 +187,7 @@ class VKCEnv(gym.Env, EzPickle):
             if not (isinstance(v, (int, np.integer)) and v > 0):
                 raise InputError(f"{name} must be a positive integer, got {v!r}")
         self.controller_name = controller
+        self.timing_in_info = bool(timing_in_info)
         self.base_config = controller_config if controller_config is not None else self.default_config(task_kwargs)
         self.analytic = bool(analytic)
         self.limits = limits if limits is not None else Limits()
@@ -233,12 +245,7 @@ class VKCEnv(gym.Env, EzPickle):
         # ---------------------------------------------------------------- controller and residual
         groups = tuple(weight_groups) if weight_groups is not None else self.weight_groups
         self.residual = ResidualMapping(groups, self.base_config)
-        if controller == "vkc":
-            self.controller = VKCController(self.kin, self.base_config)
-        else:
-            from controller import MasterSlaveController
-
-            self.controller = MasterSlaveController(self.kin, self.base_config, master="left")
+        self.controller = self._make_controller()
         self._config = self.base_config
 
         # ---------------------------------------------------------------- spaces
@@ -265,10 +272,18 @@ class VKCEnv(gym.Env, EzPickle):
         self._renderer = None
         self._camera = None
         self._viewer = None
+        self._warned_no_display = False
         self._log_action = np.zeros(n)
         self._episode_analytic = self.analytic
         self.time_s = 0.0
         self._physics_step = 0
+
+    def _make_controller(self):
+        if self.controller_name == "vkc":
+            return VKCController(self.kin, self.base_config)
+        from controller import MasterSlaveController  # the baseline, imported only when asked for
+
+        return MasterSlaveController(self.kin, self.base_config, master="left")
 
     # ------------------------------------------------------------------------------------------- hooks
     def default_config(self, task_kwargs: dict) -> ControllerConfig:
@@ -326,7 +341,9 @@ class VKCEnv(gym.Env, EzPickle):
         self._warnings0 = sum(w.number for w in d.warning)
         q0 = d.qpos[self._qpos_idx].copy()
         self._config = self.base_config
-        self.controller.set_config(self.base_config)
+        # a fresh controller: ControllerBase.reset() clears the warm starts but not OSQP's adapted rho, so two
+        # episodes from one seed would differ in the 13th digit; set-up costs ~1 ms, once per episode
+        self.controller = self._make_controller()
         self.controller.reset(q0)
         self._log_action[:] = 0.0
         self._action_clipped = False
@@ -457,7 +474,7 @@ class VKCEnv(gym.Env, EzPickle):
             "controller_status": str(cmd.status) if cmd else "not_run",
             "controller_ok": bool(cmd.ok) if cmd else True,
             "controller_ticks_not_ok": self._ticks_not_ok,
-            "solve_time_s": self._solve_time,
+            "solve_time_s": self._solve_time if self.timing_in_info else 0.0,
             "table_tilt_rad": float(np.arccos(np.clip(R_table[2, 2], -1.0, 1.0))),
             "grasp_drift_m": float(sc.grasp_drift().max()),
             "base_pose": qb.copy(),
@@ -558,14 +575,15 @@ class VKCEnv(gym.Env, EzPickle):
                 self._camera = self.scene.follow_camera()
             return self.scene.render(self._renderer, self._camera)
         if self._viewer is None:
-            try:
-                import mujoco.viewer
+            if not _display_available():
+                # mujoco.viewer would abort the whole process (GLFW init failure), so say so once and draw nothing
+                if not self._warned_no_display:
+                    gym.logger.warn("render_mode='human' needs a display (no DISPLAY/WAYLAND_DISPLAY); not drawing")
+                    self._warned_no_display = True
+                return None
+            import mujoco.viewer
 
-                self._viewer = mujoco.viewer.launch_passive(self.scene.model, self.scene.data)
-            except Exception as exc:  # no display, or no GLFW
-                raise RuntimeError(
-                    f"render_mode='human' needs a display (mujoco.viewer failed: {exc}); use 'rgb_array'"
-                ) from exc
+            self._viewer = mujoco.viewer.launch_passive(self.scene.model, self.scene.data)
         self._viewer.sync()
         return None
 

@@ -1,0 +1,278 @@
+"""vkc_gym.envs: registration, determinism, the zero action is the analytic controller, bad input, rendering,
+pickling, and the behaviour the paper reports (slow: 60 s table carrying per path family, Lissajous convergence)."""
+
+from __future__ import annotations
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import vkc_gym
+from controller.errors import InputError
+from vkc_gym.person import PATH_FAMILIES
+
+ENV_IDS = vkc_gym.ENV_IDS
+
+
+def _zeros(env):
+    return np.zeros(env.action_space.shape, dtype=np.float32)
+
+
+def _rollout(env, n, seed, action=None, options=None):
+    obs, _ = env.reset(seed=seed, options=options)
+    observations, rewards = [obs], []
+    for _ in range(n):
+        obs, r, term, _trunc, info = env.step(_zeros(env) if action is None else action)
+        observations.append(obs)
+        rewards.append(r)
+        assert not term, info["termination_reason"]
+    return np.array(observations), np.array(rewards), info
+
+
+def test_registration_and_episode_limits():
+    steps = {env_id: gym.spec(env_id).max_episode_steps for env_id in ENV_IDS}
+    assert steps == {
+        "vkc_gym/TableCarry-v0": 1200,
+        "vkc_gym/LissajousTrace-v0": 2400,
+        "vkc_gym/VelocityWave-v0": 1200,
+    }
+    vkc_gym.register_envs()  # idempotent
+    env = gym.make("vkc_gym/TableCarry-v0")
+    u = env.unwrapped
+    assert u.dt == pytest.approx(0.05) and u.control_dt == pytest.approx(0.005) and u.physics_dt == 0.001
+    assert steps["vkc_gym/TableCarry-v0"] * u.dt == pytest.approx(60.0)
+    env.close()
+
+
+def test_timing_is_configurable():
+    env = gym.make("vkc_gym/VelocityWave-v0", physics_steps_per_control=4, control_ticks_per_action=5).unwrapped
+    assert env.control_dt == pytest.approx(0.004) and env.dt == pytest.approx(0.02)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(_zeros(env))
+    assert info["time_s"] == pytest.approx(0.02)
+    with pytest.raises(InputError, match="control_ticks_per_action"):
+        gym.make("vkc_gym/VelocityWave-v0", control_ticks_per_action=0)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_observation_structure_covers_the_observation(env_id):
+    env = gym.make(env_id).unwrapped
+    obs, info = env.reset(seed=0)
+    st = env.observation_structure
+    assert list(st) == [
+        "tracking_error",
+        "relative_pose_error",
+        "wrench_v",
+        "manipulability",
+        "base_velocity",
+        "arm_joint_positions",
+        "weight_multipliers",
+        "reference_phase",
+    ]
+    covered = np.zeros(obs.shape[0], dtype=int)
+    for sl in st.values():
+        covered[sl] += 1
+    assert np.all(covered == 1)
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    assert st["weight_multipliers"].stop - st["weight_multipliers"].start == env.action_space.shape[0]
+    np.testing.assert_array_less(np.abs(obs[st["arm_joint_positions"]]), 1.0 + 1e-6)
+    for key in (
+        "translation_error",
+        "orientation_error",
+        "relative_translation_error",
+        "relative_orientation_error",
+        "manipulability_left",
+        "manipulability_right",
+        "dual_arm_manipulability",
+        "interaction_force",
+        "qp1_status",
+        "qp2_status",
+        "controller_ok",
+        "solve_time_s",
+        "time_s",
+        "table_tilt_rad",
+        "grasp_drift_m",
+        "base_velocity",
+        "p_wv",
+    ):
+        assert key in info, key
+
+
+def test_same_seed_same_rollout_over_200_steps():
+    env = gym.make("vkc_gym/TableCarry-v0", family="s_curve", speed=0.8)
+    o1, r1, i1 = _rollout(env, 200, seed=7)
+    o2, r2, _i2 = _rollout(env, 200, seed=7)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+    assert i1["path_family"] == "s_curve" and i1["time_s"] == pytest.approx(10.0)
+    # the person really walked, and the robot followed
+    assert np.linalg.norm(i1["p_person"][:2] - env.unwrapped.path.xy[0]) > 4.0
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ["vkc_gym/LissajousTrace-v0", "vkc_gym/VelocityWave-v0"])
+def test_same_seed_same_rollout_other_envs(env_id):
+    env = gym.make(env_id)
+    o1, r1, _ = _rollout(env, 40, seed=3)
+    o2, r2, _ = _rollout(env, 40, seed=3)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+
+
+def test_different_seeds_draw_different_person_paths():
+    env = gym.make("vkc_gym/TableCarry-v0").unwrapped
+    specs, ends = set(), []
+    for seed in range(8):
+        env.reset(seed=seed)
+        specs.add(env.path.spec)
+        ends.append(env.path.xy[-1])
+    assert len(specs) == 8
+    assert len({spec.family for spec in specs}) >= 3
+    assert np.ptp(np.array(ends), axis=0).max() > 1.0
+    env.reset(seed=0, options={"family": "turn", "speed": 0.5})
+    assert env.path.spec.family == "turn" and env.path.spec.speed == 0.5
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_zero_action_equals_analytic_mode_step_for_step(env_id):
+    n = 40
+    residual = gym.make(env_id)
+    analytic = gym.make(env_id, analytic=True)
+    o1, r1, _ = _rollout(residual, n, seed=11)
+    # the analytic env ignores its actions: give it a large one to prove it
+    o2, r2, _ = _rollout(analytic, n, seed=11, action=np.ones(analytic.action_space.shape, dtype=np.float32))
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+    # and the reset option does the same
+    o3, _r3, _ = _rollout(
+        residual, n, seed=11, action=-np.ones(residual.action_space.shape, dtype=np.float32), options={"analytic": True}
+    )
+    np.testing.assert_array_equal(o1, o3)
+
+
+def test_a_nonzero_action_changes_the_controller_weights():
+    env = gym.make("vkc_gym/TableCarry-v0", family="straight", speed=0.8).unwrapped
+    env.reset(seed=0)
+    a = np.array([1.0, 0.0, 0.0, -1.0, 0.5], dtype=np.float32)
+    _, _, _, _, info = env.step(a)
+    base = env.base_config
+    c = env.controller.config
+    assert c.manipulability_gain == pytest.approx(base.manipulability_gain / 10)
+    np.testing.assert_allclose(c.admittance_damping, np.array(base.admittance_damping) * 3**0.5)
+    np.testing.assert_allclose(info["weight_multipliers"], [10, 1, 1, 0.1, 3**0.5], rtol=1e-6)
+    obs = env._obs
+    np.testing.assert_allclose(obs[env.observation_structure["weight_multipliers"]], a)
+
+
+def test_out_of_range_action_is_clipped_as_documented():
+    env = gym.make("vkc_gym/LissajousTrace-v0")
+    big = np.array([5.0, -7.0, 0.3, 2.0, -1.5], dtype=np.float32)
+    o1, _r1, i1 = _rollout(env, 3, seed=2, action=big)
+    o2, _r2, i2 = _rollout(env, 3, seed=2, action=np.clip(big, -1, 1))
+    np.testing.assert_array_equal(o1, o2)
+    assert i1["action_clipped"] and not i2["action_clipped"]
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_action_raises_naming_it(bad):
+    env = gym.make("vkc_gym/VelocityWave-v0").unwrapped
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    a[2] = bad
+    with pytest.raises(InputError, match=r"action\[2\] \(qp2_slack\) is not finite"):
+        env.step(a)
+
+
+def test_wrong_shape_action_raises():
+    env = gym.make("vkc_gym/VelocityWave-v0").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(InputError, match=r"shape \(4,\).*got \(5,\)"):
+        env.step(np.zeros(5))
+
+
+def test_unknown_options_name_themselves_and_the_valid_choices():
+    env = gym.make("vkc_gym/TableCarry-v0").unwrapped
+    with pytest.raises(InputError, match=r"'speeed'.*valid options: analytic, family, speed"):
+        env.reset(seed=0, options={"speeed": 0.5})
+    with pytest.raises(InputError, match=r"'moonwalk'.*straight, turn, s_curve, sidestep, stop_and_go"):
+        env.reset(seed=0, options={"family": "moonwalk"})
+    with pytest.raises(InputError, match=r"'moonwalk'.*straight"):
+        gym.make("vkc_gym/TableCarry-v0", family="moonwalk")
+    with pytest.raises(InputError, match=r"controller 'mpc'.*vkc, master_slave"):
+        gym.make("vkc_gym/VelocityWave-v0", controller="mpc")
+    with pytest.raises(InputError, match=r"amplitude 4.*1, 2, 3"):
+        gym.make("vkc_gym/VelocityWave-v0", amplitude=4)
+    with pytest.raises(InputError, match=r"render_mode 'video'.*rgb_array, human"):
+        gym.make("vkc_gym/VelocityWave-v0", render_mode="video")
+    env2 = gym.make("vkc_gym/VelocityWave-v0").unwrapped
+    with pytest.raises(InputError, match=r"amplitude 0.*1, 2, 3"):
+        env2.reset(seed=0, options={"amplitude": 0})
+
+
+def test_render_returns_an_image_of_the_configured_size():
+    env = gym.make("vkc_gym/TableCarry-v0", render_mode="rgb_array", width=96, height=72)
+    env.reset(seed=0)
+    env.step(_zeros(env))
+    img = env.render()
+    assert img.shape == (72, 96, 3) and img.dtype == np.uint8 and img.std() > 5
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_pickle_round_trip_gives_the_same_episode(env_id):
+    env = gym.make(env_id, control_ticks_per_action=2)
+    clone = pickle.loads(pickle.dumps(env))
+    o1, r1, _ = _rollout(env, 5, seed=4)
+    o2, r2, _ = _rollout(clone, 5, seed=4)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+
+
+def test_reset_restores_the_scene_mid_episode():
+    """A reset after a walk puts back the mocap, the welds, the table and the controller: same first steps."""
+    env = gym.make("vkc_gym/TableCarry-v0", family="turn", speed=1.0)
+    o1, r1, _ = _rollout(env, 10, seed=5)
+    _rollout(env, 60, seed=6)  # another path, 3 s of walking
+    o2, r2, _ = _rollout(env, 10, seed=5)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+
+
+# ------------------------------------------------------------------------------------------------ behaviour (slow)
+@pytest.mark.slow
+@pytest.mark.parametrize("family", PATH_FAMILIES)
+def test_table_carry_completes_60_s_on_every_family_at_0_8_m_s(family):
+    env = gym.make("vkc_gym/TableCarry-v0", family=family, speed=0.8)
+    env.reset(seed=1)
+    forces, tilts = [], []
+    while True:
+        _, _, term, trunc, info = env.step(_zeros(env))
+        forces.append(info["interaction_force"])
+        tilts.append(info["table_tilt_rad"])
+        assert not term, f"{family}: {info['termination_reason']} at {info['time_s']:.2f} s"
+        if trunc:
+            break
+    assert info["time_s"] == pytest.approx(60.0)
+    print(f"{family}: mean force {np.mean(forces):.1f} N, mean tilt {np.degrees(np.mean(tilts)):.2f} deg")
+    assert info["grasp_drift_m"] < 0.01
+    assert np.mean(forces) < 80.0  # D·v = 32 N to walk at 0.8 m/s through D = 40 N·s/m
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("feedforward", [False, True])
+def test_lissajous_converges_from_its_offset(feedforward):
+    env = gym.make("vkc_gym/LissajousTrace-v0", feedforward=feedforward)
+    _, info = env.reset(seed=0)
+    assert info["translation_error"] == pytest.approx(0.8, abs=1e-6)
+    errors = []
+    for _ in range(600):  # 30 s
+        _, _, term, _, info = env.step(_zeros(env))
+        assert not term, info["termination_reason"]
+        errors.append((info["time_s"], info["translation_error"], info["relative_translation_error"]))
+    e = np.array(errors)
+    after = e[e[:, 0] > 10.0]
+    print(f"feedforward={feedforward}: mean error after 10 s {after[:, 1].mean():.4f} m")
+    assert after[:, 1].mean() < (0.03 if not feedforward else 0.01)
+    assert after[:, 2].mean() < 0.005
