@@ -218,8 +218,11 @@ def table_carry(out: Path, metrics: dict) -> list[Path]:
             ax.grid(alpha=0.3, axis="y")
     axes[0].legend(fontsize=8)
     rate = metrics["summary"]["analytic"]["all"]["success_rate"]
+    n = len(metrics["seeds"])
     fig.suptitle(
-        f"Table carrying, {len(metrics['seeds'])} seeds per family — analytic success rate {rate:.0%}", fontsize=10
+        f"Table carrying, {n} seed{'s' if n != 1 else ''} per path family, {metrics['duration_s']:g} s each "
+        f"(mean ± std over seeds) — analytic success rate {rate:.0%}",
+        fontsize=10,
     )
     fig.tight_layout()
     paths = [_save(fig, folder / "table_carry_summary.png")]

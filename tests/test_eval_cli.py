@@ -219,8 +219,32 @@ def test_table_carry_short(results, capsys):
 
 
 def test_report_rebuilds_from_files(results, capsys):
-    code, out, err = _run(capsys, "report", "--out", str(results))
+    code, _, err = _run(capsys, "report", "--out", str(results))
     assert code == 0, err
     text = (results / "report.md").read_text()
     assert "| Metric | Paper | Ours | Made by |" in text
     assert "not run" not in text.split("## Runs")[0].replace("no policy evaluated", "")
+
+
+def test_all_runs_every_experiment_on_its_defaults(tmp_path, capsys, monkeypatch):
+    """`vkc-eval all` = each subcommand on its defaults (durations, seeds), --out/--jobs/--policy passed on."""
+    from evaluation.experiments import common as exp_common
+    from evaluation.experiments import comparison, lissajous, table_carry
+
+    calls = []
+    monkeypatch.setattr(cli, "run_experiment", lambda name, args, command=None: calls.append((name, args)) or {})
+    monkeypatch.setattr(cli, "_finish", lambda *a, **k: None)
+    monkeypatch.setattr(cli, "_summary", lambda name, m: name)
+    monkeypatch.setattr(exp_common, "load_policy", lambda run_dir: object())
+    code, out, err = _run(capsys, "all", "--out", str(tmp_path), "--jobs", "1", "--policy", str(tmp_path))
+    assert code == 0, err
+    assert [n for n, _ in calls] == ["lissajous", "comparison", "optimization", "table-carry"]
+    args = dict(calls)
+    assert args["lissajous"].duration == lissajous.DEFAULT_DURATION_S and args["lissajous"].settle_time == 10.0
+    assert args["comparison"].duration == comparison.DEFAULT_DURATION_S
+    assert args["table-carry"].seed == table_carry.HELD_OUT_SEED
+    assert args["table-carry"].episodes == table_carry.DEFAULT_EPISODES
+    assert args["table-carry"].policy == tmp_path
+    assert all(a.out == tmp_path for a in args.values())
+    assert args["lissajous"].jobs == 1
+    assert "all experiments in" in out

@@ -132,7 +132,7 @@ def test_npz_round_trip_and_unreadable_file(tmp_path):
     z = eio.read_npz(tmp_path / "a.npz")
     np.testing.assert_array_equal(z["x"], np.eye(3))
     (tmp_path / "b.npz").write_bytes(b"not a zip")
-    with pytest.raises(EvaluationError, match="b.npz is not a readable time-series file"):
+    with pytest.raises(EvaluationError, match=r"b\.npz is not a readable time-series file"):
         eio.read_npz(tmp_path / "b.npz")
 
 

@@ -153,7 +153,7 @@ def test_missing_experiments_say_not_run(tmp_path):
 def test_corrupt_metrics_file_fails_the_report(tmp_path):
     _write_all(tmp_path)
     (tmp_path / "optimization" / "metrics.json").write_text("{")
-    with pytest.raises(eio.EvaluationError, match="optimization/metrics.json is not a readable metrics file"):
+    with pytest.raises(eio.EvaluationError, match=r"optimization/metrics\.json is not a readable metrics file"):
         report.build(tmp_path)
 
 

@@ -181,6 +181,8 @@ def run(
         atomic_write_npz(folder / episode_file(controller, family, s), **series)
         entry = {"family": family, "seed": s, "controller": controller}
         entry.update(score(series, success=not trace.terminated and trace.steps > 0))
+        if "path_speed" in trace.signals:
+            entry["speed_mps"] = float(trace.signals["path_speed"][-1])
         entry["termination_reason"] = trace.termination_reason
         entry["controller_failures"] = failures(trace)
         entry["timeseries"] = episode_file(controller, family, s)
