@@ -26,10 +26,8 @@ import numpy as np
 from controller.config import ControllerConfig
 from controller.errors import InputError
 from controller.kinematics import BASE, LEFT_ARM, NQ, RIGHT_ARM, RobotKinematics
-from controller.manipulability import vkc_manipulability, yoshikawa_and_gradient
 from controller.qp import QPWorkspace
-from controller.rotations import skew
-from controller.vkc import relative_pose_rows, virtual_end_effector
+from controller.rotations import cross
 from controller.vkc_controller import ControlCommand, ControllerBase, solver_settings, task_rows
 
 
@@ -83,55 +81,41 @@ class MasterSlaveController(ControllerBase):
         t0 = time.perf_counter()
         q, dt = self._check_inputs(q, task, dt)
         c = self._config
-        s = self.kin.compute(q)
-        T_tv = virtual_end_effector(s.T_te1, s.T_te2)
-        st = self.vkc.compute(q[:3], T_tv)
-        R_wb = s.T_wb[:3, :3]
+        t = self.tick.compute(q, need_world=True)
         # the master's world Jacobian moved to v's origin: v_v = v_e + ω × (p_v − p_e)
-        J_we, T_we, J_te = (s.J_we1, s.T_we1, s.J_te1) if self.master == "left" else (s.J_we2, s.T_we2, s.J_te2)
-        J_m = J_we[:, self._master_cols]
-        r = st.T_wv[:3, 3] - T_we[:3, 3]
-        J_v = np.vstack((J_m[:3] - skew(r) @ J_m[3:], J_m[3:]))
-        J_omega_tv = np.hstack((np.zeros((3, 3)), J_te[3:]))  # v turns with the master's tool relative to the torso
-        A_task, b_task, err_t, err_o = task_rows(task, c, J_v, J_omega_tv, st.T_wv, st.T_tv, R_wb)
-        rel = self._relative
-        A_rel, b_rel, err_rp, err_ro = relative_pose_rows(
-            s.J_te1,
-            s.J_te2,
-            s.T_te1,
-            s.T_te2,
-            rel.p_e1e2,
-            rel.R_e1e2,
-            c.gain_relative_translation,
-            c.gain_relative_orientation,
-        )
-        lo, hi = self._limits(q, dt)
-        base_max = self.kin.v_max[BASE] * c.velocity_limit_scale
+        if self.master == "left":
+            J_m, p_we, J_te = t.J_we1[:, self._master_cols], t.p_we1, t.J_te1
+        else:
+            J_m, p_we, J_te = t.J_we2[:, self._master_cols], t.p_we2, t.J_te2
+        J_v = J_m.copy()
+        J_v[:3] += cross(J_m[3:], (t.p_wv - p_we)[:, None])
+        J_omega_tv = np.zeros((3, 10))
+        J_omega_tv[:, 3:] = J_te[3:]  # v turns with the master's tool relative to the torso
+        A_task, b_task, err_t, err_o = task_rows(task, c, J_v, J_omega_tv, t.p_wv, t.R_wv, t.Q_tv, t.R_wb)
+        A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
+        lo, hi = self._arm_limits(q, dt)
         qp = self._qp
         qp.A.data[self._i_task] = A_task.ravel()
         qp.A.data[self._i_rel] = A_rel.ravel()
         qp.A_changed = True
         qp.l[0:6] = qp.u[0:6] = b_task
         qp.l[6:12] = qp.u[6:12] = b_rel
-        qp.l[12:15], qp.u[12:15] = -base_max, base_max
-        qp.l[15:29], qp.u[15:29] = lo[3:], hi[3:]
-        _, grad1 = yoshikawa_and_gradient(s.J_te1)
-        _, grad2 = yoshikawa_and_gradient(s.J_te2)
-        qp.q[3:10] = c.manipulability_gain * grad1
-        qp.q[10:17] = c.manipulability_gain * grad2
+        qp.l[12:15], qp.u[12:15] = -self._base_max, self._base_max
+        qp.l[15:29], qp.u[15:29] = lo, hi
+        # Yoshikawa (12) of both arms and its gradient: ∂γ/∂q_j = γ Tr((JJᵀ)⁻¹ ∂J/∂q_j Jᵀ)
+        gamma = -np.sqrt(t.det)
+        grad = gamma[:, None] * self.tick.trace_contractions(t)
+        qp.q[3:17] = c.manipulability_gain * grad.ravel()
         x, ok, status = qp.solve()
-        gv1 = vkc_manipulability(s.J_te1, st.J_tv)
-        gv2 = vkc_manipulability(s.J_te2, st.J_tv)
+        gamma_v = -t.det / t.det_tv2
         errs = (err_t, err_o, err_rp, err_ro)
         if not ok:
-            qdot, chi_dot = self._fallback(lo, hi, base_max)
+            qdot, chi_dot = self._fallback(lo, hi)
             msg = f"qp failed ({status}): last command × {c.fallback_scale:g}"
             return self._command(
-                qdot, chi_dot, False, msg, status, "not used", t0, s, gv1, gv2, st, errs, (qp.iterations, 0)
+                qdot, chi_dot, False, msg, status, "not used", t0, t, gamma_v, errs, (qp.iterations, 0)
             )
         qdot = np.empty(NQ)
-        qdot[BASE] = np.clip(x[0:3], -base_max, base_max)
-        qdot[3:] = np.clip(x[3:17], lo[3:], hi[3:])
-        return self._command(
-            qdot, np.zeros(6), True, "ok", "ok", "not used", t0, s, gv1, gv2, st, errs, (qp.iterations, 0)
-        )
+        qdot[BASE] = np.minimum(np.maximum(x[0:3], -self._base_max), self._base_max)
+        qdot[3:] = np.minimum(np.maximum(x[3:17], lo), hi)
+        return self._command(qdot, np.zeros(6), True, "ok", "ok", "not used", t0, t, gamma_v, errs, (qp.iterations, 0))

@@ -51,6 +51,13 @@ class SparsePattern:
             raise ValueError("block contains positions outside the sparsity pattern")
         return idx
 
+    def entries(self, rows, cols) -> np.ndarray:
+        """Data positions of the individual entries ``(rows[i], cols[i])``."""
+        idx = self._position[np.asarray(rows), np.asarray(cols)]
+        if np.any(idx < 0):
+            raise ValueError("entry outside the sparsity pattern")
+        return idx
+
     def diagonal_index(self, start: int, n: int) -> np.ndarray:
         """Data positions of the diagonal entries ``(start+i, start+i)``, ``i < n``."""
         i = np.arange(start, start + n)

@@ -28,20 +28,12 @@ import numpy as np
 
 from controller.config import ControllerConfig
 from controller.errors import ConfigError, InputError, TaskError
-from controller.kinematics import BASE, LEFT_ARM, NQ, RIGHT_ARM, KinematicsState, RobotKinematics
-from controller.manipulability import dual_arm_manipulability, vkc_manipulability_and_gradient, yoshikawa
+from controller.kinematics import BASE, LEFT_ARM, NQ, RIGHT_ARM, RobotKinematics
 from controller.qp import QPWorkspace
+from controller.rotations import cross
 from controller.tasks import TASK_TYPES, AdmittanceTask, PoseTask, RelativePose, VelocityTask
-from controller.vkc import (
-    VirtualKinematicChain,
-    VKCState,
-    orientation_rows,
-    relative_pose,
-    relative_pose_rows,
-    virtual_end_effector,
-    vkc_constraint_targets,
-    world_translation_rows,
-)
+from controller.tick import Tick, TickKinematics, qerror_fast, qerror_feedforward_fast, quat_fast
+from controller.vkc import VirtualKinematicChain, relative_pose
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,44 +96,76 @@ def solver_settings(config: ControllerConfig) -> dict:
     }
 
 
-def task_rows(task, config: ControllerConfig, J_v: np.ndarray, J_omega_tv: np.ndarray, T_wv, T_tv, R_wb):
+def task_rows(task, config: ControllerConfig, J_v, J_omega_tv, p_wv, R_wv, Q_tv, R_wb):
     """The six task rows of QP 1 (or of the master-slave QP) over some velocity vector ``u``.
 
     Args:
         J_v: 6×n world-aligned twist Jacobian of ``v``'s origin, ``[ṫ_wv^w; ω_wv^w] = J_v u``.
         J_omega_tv: 3×n Jacobian of ``ω_tv^t`` (angular velocity of v relative to the torso, torso frame).
-        T_wv, T_tv: measured pose of v in the world and in the torso; R_wb: base orientation in the world.
+        p_wv, R_wv: measured pose of v in the world; Q_tv: its orientation in the torso as a (w-first) quaternion;
+        R_wb: base orientation in the world.
 
     Returns ``(A 6×n, b 6, translation error, orientation error)``:
-        PoseTask: (7) ``ᵗJ_v u = −k Δt_wv (+ *ṫ_wv)`` and (6) ``M J_ω u = −k Δε (− N *ω_tv)``;
+        PoseTask: (7) ``ᵗJ_v u = −k Δt_wv (+ *ṫ_wv)`` and (6) ``M J_ω u = −k Δε (− N *ω_tv)`` with Δε the vector
+        part of ``Q_tv⁻¹ ⊗ *Q_tv`` (5) and ``M, N`` its propagation matrices
+        (:func:`~controller.rotations.quaternion_error_jacobian`), so that ``Δε̇ = −k Δε`` in closed loop;
         VelocityTask: ``blockdiag(R_wbᵀ) J_v u = *V_bv`` (the world twist of v in base axes);
         AdmittanceTask (19): ``J_v u = blockdiag(R_wv) D⁻¹ h^v`` — in the origin-velocity convention ``Ad_g_bv``
         reduces to a rotation, since ``D⁻¹ h^v`` is already the twist of v's own origin.
     """
-    zero = np.zeros(3)
+    n = J_v.shape[1]
+    A = np.empty((6, n))
     if isinstance(task, PoseTask):
-        ff = config.feedforward
-        A_t, b_t = world_translation_rows(
-            J_v, T_wv[:3, 3], task.p_wv, config.gain_translation, task.v_wv if ff else None
-        )
-        A_o, b_o, err_o = orientation_rows(
-            np.vstack((np.zeros((3, J_omega_tv.shape[1])), J_omega_tv)),
-            T_tv[:3, :3],
-            task.R_tv,
-            config.gain_orientation,
-            task.omega_tv if ff else None,
-        )
-        return np.vstack((A_t, A_o)), np.concatenate((b_t, b_o)), T_wv[:3, 3] - task.p_wv, err_o
+        A[:3] = J_v[:3]
+        Q_des = quat_fast(task.R_tv.tolist())
+        err_o, M, Q_des = qerror_fast(Q_tv, Q_des)
+        A[3:] = M @ J_omega_tv
+        err_t = p_wv - task.p_wv
+        b = np.empty(6)
+        b[:3] = -config.gain_translation * err_t
+        b[3:] = -config.gain_orientation * err_o
+        if config.feedforward:
+            b[:3] += task.v_wv
+            b[3:] -= qerror_feedforward_fast(Q_tv, Q_des) @ task.omega_tv
+        return A, b, err_t, err_o
     if isinstance(task, VelocityTask):
-        A = np.vstack((R_wb.T @ J_v[:3], R_wb.T @ J_v[3:]))
-        return A, np.asarray(task.V_bv, dtype=float), zero, zero
+        R_bw = R_wb.T
+        A[:3] = R_bw @ J_v[:3]
+        A[3:] = R_bw @ J_v[3:]
+        return A, task.V_bv, _ZERO3, _ZERO3
     if isinstance(task, AdmittanceTask):
         V_v = task.h_v / np.asarray(config.admittance_damping)
-        R_wv = T_wv[:3, :3]
-        return J_v, np.concatenate((R_wv @ V_v[:3], R_wv @ V_v[3:])), zero, zero
+        b = np.empty(6)
+        b[:3] = R_wv @ V_v[:3]
+        b[3:] = R_wv @ V_v[3:]
+        return J_v, b, _ZERO3, _ZERO3
     raise TaskError(
         f"unknown task type {type(task).__name__!r}; valid task types: {', '.join(t.__name__ for t in TASK_TYPES)}"
     )
+
+
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
+
+
+def relative_rows(t: Tick, p_des: np.ndarray, Q_des, gain_translation: float, gain_orientation: float):
+    """The relative-pose rows (9-10) over ``[q̇_1; q̇_2]`` from a :class:`~controller.tick.Tick` (fast path of
+    :func:`~controller.vkc.relative_pose_rows`, equal to it): ``(A 6×14, b 6, Δp_12, Δε_12)``."""
+    X = t.R_te1.T @ np.stack((t.J_te1[:3], t.J_te1[3:], t.J_te2[:3], t.J_te2[3:]))  # R_1ᵀ (v1, ω1, v2, ω2)
+    err_o, M, _ = qerror_fast(t.Q12, Q_des)
+    p12 = t.p12
+    S = np.array([[0.0, -p12[2], p12[1]], [p12[2], 0.0, -p12[0]], [-p12[1], p12[0], 0.0]])
+    A = np.empty((6, 14))
+    A[:3, :7] = S @ X[1] - X[0]
+    A[:3, 7:] = X[2]
+    A[3:, :7] = M @ X[1]
+    A[3:, :7] *= -1.0
+    A[3:, 7:] = M @ X[3]
+    err_p = p12 - p_des
+    b = np.empty(6)
+    b[:3] = -gain_translation * err_p
+    b[3:] = -gain_orientation * err_o
+    return A, b, err_p, err_o
 
 
 def joint_velocity_bounds(q, q_lower, q_upper, v_max, margin, gain, dt):
@@ -176,10 +200,14 @@ class ControllerBase:
         self._check_config(config)
         self.kin = kin
         self.vkc = VirtualKinematicChain.from_kinematics(kin)
+        self.tick = TickKinematics(kin, self.vkc.T_bt)
         self._config = config
         self._relative: RelativePose | None = None
+        self._relative_Q = (1.0, 0.0, 0.0, 0.0)
         self._last_qdot = np.zeros(NQ)
         self._last_chi_dot = np.zeros(6)
+        self._q_lo, self._q_hi = kin.q_lower[3:].copy(), kin.q_upper[3:].copy()
+        self._scale_limits()
 
     # ------------------------------------------------------------------ public
     @property
@@ -197,7 +225,7 @@ class ControllerBase:
         q0 = self.kin.check_configuration(q0)
         s = self.kin.compute(q0)
         p12, R12 = relative_pose(s.T_te1, s.T_te2)
-        self._relative = RelativePose(p12, R12)
+        self._set_relative(RelativePose(p12, R12))
         self._last_qdot = np.zeros(NQ)
         self._last_chi_dot = np.zeros(6)
         for qp in self._workspaces():
@@ -209,6 +237,7 @@ class ControllerBase:
         old = self._config
         self._config = config
         self._write_weights()
+        self._scale_limits()
         changed = {
             k: getattr(config, k) for k in ("eps_abs", "eps_rel", "max_iter") if getattr(old, k) != getattr(config, k)
         }
@@ -228,6 +257,16 @@ class ControllerBase:
     def _write_weights(self) -> None:
         raise NotImplementedError
 
+    def _scale_limits(self) -> None:
+        c = self._config
+        self._base_max = self.kin.v_max[BASE] * c.velocity_limit_scale
+        self._arm_v_max = self.kin.v_max[3:] * c.velocity_limit_scale
+        self._vkc_max = np.asarray(c.vkc_velocity_limit, dtype=float)
+
+    def _set_relative(self, rel: RelativePose) -> None:
+        self._relative = rel
+        self._relative_Q = quat_fast(rel.R_e1e2.tolist())
+
     def _check_inputs(self, q, task, dt) -> tuple[np.ndarray, float]:
         q = self.kin.check_configuration(q)
         if not isinstance(task, TASK_TYPES):
@@ -242,32 +281,35 @@ class ControllerBase:
         if not (math.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a positive finite number of seconds, got {dt!r}")
         if task.relative is not None:
-            self._relative = task.relative
+            if task.relative is not self._relative:
+                self._set_relative(task.relative)
         elif self._relative is None:
             self.reset(q)
         return q, dt
 
-    def _limits(self, q, dt):
+    def _arm_limits(self, q, dt):
+        """Velocity bounds of the 14 arm joints (:func:`joint_velocity_bounds`)."""
         c = self._config
-        v_max = self.kin.v_max * c.velocity_limit_scale
-        lo, hi = joint_velocity_bounds(
-            q, self.kin.q_lower, self.kin.q_upper, v_max, c.position_limit_margin, c.position_limit_gain, dt
+        return joint_velocity_bounds(
+            q[3:], self._q_lo, self._q_hi, self._arm_v_max, c.position_limit_margin, c.position_limit_gain, dt
         )
-        return lo, hi
 
-    def _measure(self, s: KinematicsState, J_tv: np.ndarray) -> dict:
-        g1, grad1 = vkc_manipulability_and_gradient(s.J_te1, J_tv)
-        g2, grad2 = vkc_manipulability_and_gradient(s.J_te2, J_tv)
-        return {
-            "gamma_v1": g1,
-            "gamma_v2": g2,
-            "grad_v1": grad1,
-            "grad_v2": grad2,
-        }
+    def _relative_rows(self, t: Tick):
+        c = self._config
+        return relative_rows(
+            t, self._relative.p_e1e2, self._relative_Q, c.gain_relative_translation, c.gain_relative_orientation
+        )
 
-    def _command(self, qdot, chi_dot, ok, status, s1, s2, t0, s: KinematicsState, gv1, gv2, st: VKCState, errs, its):
+    def _command(self, qdot, chi_dot, ok, status, s1, s2, t0, t: Tick, gamma_v, errs, its) -> ControlCommand:
         self._last_qdot = qdot
         self._last_chi_dot = chi_dot
+        T_tv = np.eye(4)
+        T_tv[:3, :3] = t.R_tv
+        T_tv[:3, 3] = t.p_tv
+        T_wv = np.eye(4)
+        T_wv[:3, :3] = t.R_wv
+        T_wv[:3, 3] = t.p_wv
+        m = np.sqrt(t.det)
         return ControlCommand(
             base_velocity=qdot[BASE].copy(),
             left_arm_velocity=qdot[LEFT_ARM].copy(),
@@ -279,26 +321,26 @@ class ControllerBase:
             qp1_status=s1,
             qp2_status=s2,
             solve_time_s=time.perf_counter() - t0,
-            manipulability_left=-yoshikawa(s.J_te1),
-            manipulability_right=-yoshikawa(s.J_te2),
-            vkc_manipulability_left=-gv1,
-            vkc_manipulability_right=-gv2,
-            dual_arm_manipulability=dual_arm_manipulability(s.J_te1, s.J_te2),
+            manipulability_left=float(m[0]),
+            manipulability_right=float(m[1]),
+            vkc_manipulability_left=-float(gamma_v[0]),
+            vkc_manipulability_right=-float(gamma_v[1]),
+            dual_arm_manipulability=self.tick.dual_arm(t),
             translation_error=errs[0],
             orientation_error=errs[1],
             relative_translation_error=errs[2],
             relative_orientation_error=errs[3],
-            T_wv=st.T_wv,
-            T_tv=st.T_tv,
+            T_wv=T_wv,
+            T_tv=T_tv,
             qp1_iterations=its[0],
             qp2_iterations=its[1],
         )
 
-    def _fallback(self, lo, hi, base_max) -> tuple[np.ndarray, np.ndarray]:
+    def _fallback(self, lo, hi) -> tuple[np.ndarray, np.ndarray]:
         k = self._config.fallback_scale
         qdot = k * self._last_qdot
-        qdot[BASE] = np.clip(qdot[BASE], -base_max, base_max)
-        qdot[3:] = np.clip(qdot[3:], lo[3:], hi[3:])
+        qdot[BASE] = np.minimum(np.maximum(qdot[BASE], -self._base_max), self._base_max)
+        qdot[3:] = np.minimum(np.maximum(qdot[3:], lo), hi)
         return qdot, k * self._last_chi_dot
 
 
@@ -317,18 +359,17 @@ class VKCController(ControllerBase):
     def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None):
         super().__init__(kin, config)
         settings = solver_settings(self._config)
-        # ---- QP 1: rows 0-5 task (6×9 dense | −I slack), rows 6-14 bounds on q̇_b, χ̇
+        # ---- QP 1: rows 0-5 task (6×9 dense | −I slack), rows 6-14 bounds on q̇_b, χ̇; slacks are free
         A1 = np.zeros((15, self.N1), dtype=bool)
         A1[:6, :9] = True
         A1[:6, 9:] = np.eye(6, dtype=bool)
         A1[6:15, :9] = np.eye(9, dtype=bool)
         self._qp1 = QPWorkspace(np.eye(self.N1, dtype=bool), A1, settings)
-        self._i1_task = self._qp1.A.index(slice(0, 6), slice(0, 9))
-        self._i1_slack = self._qp1.A._position[np.arange(6), 9 + np.arange(6)]
-        self._i1_bound = self._qp1.A._position[6 + np.arange(9), np.arange(9)]
-        self._qp1.A.data[self._i1_slack] = -1.0
-        self._qp1.A.data[self._i1_bound] = 1.0
-        # ---- QP 2: rows 0-11 VKC (8), rows 12-17 relative (9-10), rows 18-31 joint bounds
+        pat1 = self._qp1.A
+        self._i1_task = pat1.index(slice(0, 6), slice(0, 9))
+        pat1.data[pat1.entries(np.arange(6), 9 + np.arange(6))] = -1.0
+        pat1.data[pat1.entries(6 + np.arange(9), np.arange(9))] = 1.0
+        # ---- QP 2: rows 0-11 VKC (8), rows 12-17 relative (9-10), rows 18-31 joint bounds; slacks are free
         A2 = np.zeros((32, self.N2), dtype=bool)
         A2[0:6, 0:7] = True
         A2[6:12, 7:14] = True
@@ -337,15 +378,13 @@ class VKCController(ControllerBase):
         A2[12:18, 26:32] = np.eye(6, dtype=bool)
         A2[18:32, 0:14] = np.eye(14, dtype=bool)
         self._qp2 = QPWorkspace(np.eye(self.N2, dtype=bool), A2, settings)
-        pos = self._qp2.A._position
-        self._i2_J1 = self._qp2.A.index(slice(0, 6), slice(0, 7))
-        self._i2_J2 = self._qp2.A.index(slice(6, 12), slice(7, 14))
-        self._i2_rel = self._qp2.A.index(slice(12, 18), slice(0, 14))
-        self._qp2.A.data[pos[np.arange(12), 14 + np.arange(12)]] = -1.0
-        self._qp2.A.data[pos[12 + np.arange(6), 26 + np.arange(6)]] = -1.0
-        self._qp2.A.data[pos[18 + np.arange(14), np.arange(14)]] = 1.0
-        # slacks are free
-        self._qp1.l[:6] = self._qp1.u[:6] = 0.0
+        pat2 = self._qp2.A
+        self._i2_J1 = pat2.index(slice(0, 6), slice(0, 7))
+        self._i2_J2 = pat2.index(slice(6, 12), slice(7, 14))
+        self._i2_rel = pat2.index(slice(12, 18), slice(0, 14))
+        pat2.data[pat2.entries(np.arange(12), 14 + np.arange(12))] = -1.0
+        pat2.data[pat2.entries(12 + np.arange(6), 26 + np.arange(6))] = -1.0
+        pat2.data[pat2.entries(18 + np.arange(14), np.arange(14))] = 1.0
         self._write_weights()
 
     def _workspaces(self):
@@ -368,109 +407,64 @@ class VKCController(ControllerBase):
         t0 = time.perf_counter()
         q, dt = self._check_inputs(q, task, dt)
         c = self._config
-        s = self.kin.compute(q)
-        T_tv = virtual_end_effector(s.T_te1, s.T_te2)
-        st = self.vkc.compute(q[:3], T_tv)
-        R_wb = s.T_wb[:3, :3]
+        t = self.tick.compute(q)
 
-        # ---- QP 1 (Table 1)
-        J_omega_tv = np.hstack((np.zeros((3, 3)), st.J_tv[3:]))  # the base does not rotate v relative to the torso
-        A_task, b_task, err_t, err_o = task_rows(task, c, st.C, J_omega_tv, st.T_wv, st.T_tv, R_wb)
+        # ---- QP 1 (Table 1) over [q̇_b, χ̇, ν]; the base does not turn v relative to the torso
+        J_omega_tv = np.zeros((3, 9))
+        J_omega_tv[:, 6:] = t.J_tv_ang
+        A_task, b_task, err_t, err_o = task_rows(task, c, t.C, J_omega_tv, t.p_wv, t.R_wv, t.Q_tv, t.R_wb)
         qp1 = self._qp1
         qp1.A.data[self._i1_task] = A_task.ravel()
         qp1.A_changed = True
         qp1.l[:6] = b_task
         qp1.u[:6] = b_task
-        base_max = self.kin.v_max[BASE] * c.velocity_limit_scale
-        vkc_max = np.asarray(c.vkc_velocity_limit)
-        qp1.l[6:9], qp1.u[6:9] = -base_max, base_max
-        qp1.l[9:15], qp1.u[9:15] = -vkc_max, vkc_max
-        lo, hi = self._limits(q, dt)
-        rel = self._relative
-        A_rel, b_rel, err_rp, err_ro = relative_pose_rows(
-            s.J_te1,
-            s.J_te2,
-            s.T_te1,
-            s.T_te2,
-            rel.p_e1e2,
-            rel.R_e1e2,
-            c.gain_relative_translation,
-            c.gain_relative_orientation,
-        )
+        qp1.l[6:9] = -self._base_max
+        qp1.u[6:9] = self._base_max
+        qp1.l[9:15] = -self._vkc_max
+        qp1.u[9:15] = self._vkc_max
+        lo, hi = self._arm_limits(q, dt)
+        A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
         errs = (err_t, err_o, err_rp, err_ro)
+        # manipulability (13) and its gradient (14) for both arms: γ_vi = −det(J_i J_iᵀ)/det(J_tv)²
+        gamma_v = -t.det / t.det_tv2
+        grad_v = (2.0 * gamma_v)[:, None] * self.tick.trace_contractions(t)
         x1, ok1, s1 = qp1.solve()
-        m = self._measure(s, st.J_tv)
         if not ok1:
-            qdot, chi_dot = self._fallback(lo, hi, base_max)
+            qdot, chi_dot = self._fallback(lo, hi)
             status = f"qp1 failed ({s1}): last command × {c.fallback_scale:g}"
-            return self._command(
-                qdot,
-                chi_dot,
-                False,
-                status,
-                s1,
-                "not run",
-                t0,
-                s,
-                m["gamma_v1"],
-                m["gamma_v2"],
-                st,
-                errs,
-                (qp1.iterations, 0),
-            )
-        qdot_b = np.clip(x1[0:3], -base_max, base_max)
-        chi_dot = np.clip(x1[3:9], -vkc_max, vkc_max)
+            return self._command(qdot, chi_dot, False, status, s1, "not run", t0, t, gamma_v, errs, (qp1.iterations, 0))
+        qdot_b = np.minimum(np.maximum(x1[0:3], -self._base_max), self._base_max)
+        chi_dot = np.minimum(np.maximum(x1[3:9], -self._vkc_max), self._vkc_max)
 
-        # ---- QP 2 (Table 2)
-        V_tv = st.J_tv @ chi_dot
-        V1, V2 = vkc_constraint_targets(V_tv, st.T_tv, s.T_te1, s.T_te2)
+        # ---- QP 2 (Table 2) over [q̇_1, q̇_2, ν_vkc, ν_rel]
+        # (8): V_tv = J_tv χ̇ moved to each tool origin, V_tei = [v_tv + ω_tv × (t_tei − t_tv); ω_tv]
+        v_tv = chi_dot[:3]
+        w_tv = t.J_tv_ang @ chi_dot[3:]
+        r = np.stack((t.p_te1 - t.p_tv, t.p_te2 - t.p_tv), axis=1)  # 3×2
+        v_tools = v_tv[:, None] + cross(w_tv[:, None], r)
         qp2 = self._qp2
         data = qp2.A.data
-        data[self._i2_J1] = s.J_te1.ravel()
-        data[self._i2_J2] = s.J_te2.ravel()
+        data[self._i2_J1] = t.J_te1.ravel()
+        data[self._i2_J2] = t.J_te2.ravel()
         data[self._i2_rel] = A_rel.ravel()
         qp2.A_changed = True
-        qp2.l[0:6] = qp2.u[0:6] = V1
-        qp2.l[6:12] = qp2.u[6:12] = V2
-        qp2.l[12:18] = qp2.u[12:18] = b_rel
-        qp2.l[18:32], qp2.u[18:32] = lo[3:], hi[3:]
-        lam = c.manipulability_gain
-        qp2.q[0:7] = lam * m["grad_v1"]
-        qp2.q[7:14] = lam * m["grad_v2"]
+        l2, u2 = qp2.l, qp2.u
+        l2[0:3] = v_tools[:, 0]
+        l2[3:6] = w_tv
+        l2[6:9] = v_tools[:, 1]
+        l2[9:12] = w_tv
+        l2[12:18] = b_rel
+        u2[0:18] = l2[0:18]
+        l2[18:32] = lo
+        u2[18:32] = hi
+        qp2.q[0:14] = c.manipulability_gain * grad_v.ravel()
         x2, ok2, s2 = qp2.solve()
         if not ok2:
-            qdot, chi_dot_fb = self._fallback(lo, hi, base_max)
+            qdot, chi_fb = self._fallback(lo, hi)
             status = f"qp2 failed ({s2}): last command × {c.fallback_scale:g}"
-            return self._command(
-                qdot,
-                chi_dot_fb,
-                False,
-                status,
-                s1,
-                s2,
-                t0,
-                s,
-                m["gamma_v1"],
-                m["gamma_v2"],
-                st,
-                errs,
-                (qp1.iterations, qp2.iterations),
-            )
+            its = (qp1.iterations, qp2.iterations)
+            return self._command(qdot, chi_fb, False, status, s1, s2, t0, t, gamma_v, errs, its)
         qdot = np.empty(NQ)
         qdot[BASE] = qdot_b
-        qdot[3:] = np.clip(x2[:14], lo[3:], hi[3:])
-        return self._command(
-            qdot,
-            chi_dot,
-            True,
-            "ok",
-            s1,
-            s2,
-            t0,
-            s,
-            m["gamma_v1"],
-            m["gamma_v2"],
-            st,
-            errs,
-            (qp1.iterations, qp2.iterations),
-        )
+        qdot[3:] = np.minimum(np.maximum(x2[:14], lo), hi)
+        return self._command(qdot, chi_dot, True, "ok", s1, s2, t0, t, gamma_v, errs, (qp1.iterations, qp2.iterations))

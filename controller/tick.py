@@ -1,0 +1,230 @@
+"""The fast per-tick evaluator shared by both controllers: one Pinocchio pass plus closed forms, few numpy calls.
+
+At these sizes (6×7 Jacobians, 3×3 rotations) numpy's per-call overhead, not arithmetic, dominates a control tick.
+:class:`TickKinematics` therefore computes, for one measured ``q``, everything both controllers need — tool poses and
+torso-relative Jacobians, the virtual end-effector, the re-anchored ``χ``, ``J_tv``, ``C``, and the Cholesky factors
+behind every manipulability measure — with scalar Python for quaternions and batched numpy for the rest.
+
+It is equal (tested in ``tests/test_vkc_controller.py``) to the readable reference path:
+:meth:`RobotKinematics.compute` + :func:`~controller.vkc.virtual_end_effector` +
+:meth:`~controller.vkc.VirtualKinematicChain.compute` (the Pinocchio model of the extended chain) + the functions of
+:mod:`controller.manipulability` and :mod:`controller.rotations`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dpotrs as _dpotrs
+from scipy.linalg.lapack import dsyev as _dsyev
+from scipy.linalg.lapack import dtrtri as _dtrtri
+
+from controller.kinematics import LEFT_TOOL_FRAME, NQ, RIGHT_TOOL_FRAME, TORSO_FRAME, RobotKinematics
+from controller.rotations import cross
+
+
+# ---------------------------------------------------------------------------------------------- the per-tick path
+def quat_fast(r) -> tuple[float, float, float, float]:
+    """(η, εx, εy, εz), η ≥ 0, of a rotation given as nested lists (``R.tolist()``): Shepperd, in Python floats."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+    tr = r00 + r11 + r22
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        w, x, y, z = 0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s
+    elif r00 > r11 and r00 > r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        w, x, y, z = (r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s
+    elif r11 > r22:
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        w, x, y, z = (r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+        w, x, y, z = (r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if w < 0:
+        n = -n
+    return w / n, x / n, y / n, z / n
+
+
+def _qmul(a, b):
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return (
+        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+        a0 * b1 + b0 * a1 + a2 * b3 - a3 * b2,
+        a0 * b2 + b0 * a2 + a3 * b1 - a1 * b3,
+        a0 * b3 + b0 * a3 + a1 * b2 - a2 * b1,
+    )
+
+
+def _qmat(Q) -> list[list[float]]:
+    w, x, y, z = Q
+    return [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+
+
+def qerror_fast(Q, Qd):
+    """(Δε of (5), M of (6), N) in Python floats; same as :func:`quaternion_error`/:func:`quaternion_error_jacobian`."""
+    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
+        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
+    e, x, y, z = Q
+    ed, xd, yd, zd = Qd
+    err = (
+        e * xd - ed * x - (y * zd - z * yd),
+        e * yd - ed * y - (z * xd - x * zd),
+        e * zd - ed * z - (x * yd - y * xd),
+    )
+    # (η*I − S(ε*)) (ηI − S(ε)) = G_d G,  G = [[η, z, −y], [−z, η, x], [y, −x, η]]
+    G = ((e, z, -y), (-z, e, x), (y, -x, e))
+    Gd = ((ed, zd, -yd), (-zd, ed, xd), (yd, -xd, ed))
+    eps, epsd = (x, y, z), (xd, yd, zd)
+    M = np.array(
+        [
+            [-0.5 * (epsd[i] * eps[j] + Gd[i][0] * G[0][j] + Gd[i][1] * G[1][j] + Gd[i][2] * G[2][j]) for j in range(3)]
+            for i in range(3)
+        ]
+    )
+    return np.array(err), M, Qd
+
+
+def qerror_feedforward_fast(Q, Qd) -> np.ndarray:
+    """``N = ½(ε *εᵀ + (ηI − S(ε))(*ηI − S(*ε)))`` of :func:`~controller.rotations.quaternion_error_jacobian`."""
+    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
+        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
+    e, x, y, z = Q
+    ed, xd, yd, zd = Qd
+    G = np.array([[e, z, -y], [-z, e, x], [y, -x, e]])
+    Gd = np.array([[ed, zd, -yd], [-zd, ed, xd], [yd, -xd, ed]])
+    return 0.5 * (np.outer((x, y, z), (xd, yd, zd)) + G @ Gd)
+
+
+class Tick:
+    """Everything one controller tick needs, from one Pinocchio pass and closed forms, with few numpy calls.
+
+    Attributes are named by frame (``R_te1``, ``p_wv``, ``J_tv_ang``, ``C`` ...; see :meth:`TickKinematics.compute`).
+
+    Equal (tested) to :meth:`RobotKinematics.compute` + :func:`virtual_end_effector` +
+    :meth:`VirtualKinematicChain.compute` + the manipulability functions; those are the readable reference, this is
+    the fast path (numpy call overhead, not arithmetic, dominates at these sizes).
+    """
+
+
+class TickKinematics:
+    """The fast per-tick evaluator shared by both controllers (see :class:`Tick`)."""
+
+    def __init__(self, kin: RobotKinematics, T_bt: np.ndarray):
+        self.kin = kin
+        self.model, self.data = kin.model, kin.model.createData()
+        self.fid_t = kin._fid[TORSO_FRAME]
+        self.fid_1 = kin._fid[LEFT_TOOL_FRAME]
+        self.fid_2 = kin._fid[RIGHT_TOOL_FRAME]
+        if not np.array_equal(kin.idx_v, np.arange(NQ)) or not np.array_equal(kin.idx_q, np.arange(NQ)):
+            self._order = kin.idx_v
+        else:
+            self._order = None
+        self.T_bt = T_bt
+        self._C = np.zeros((6, 9))
+        self._C[0, 0] = self._C[1, 1] = self._C[5, 2] = 1.0
+
+    def compute(self, q: np.ndarray, need_world: bool = False) -> Tick:
+        model, data = self.model, self.data
+        q_pin = self.kin._to_pin(q) if self._order is not None else q
+        pin.computeJointJacobians(model, data, q_pin)
+        pin.updateFramePlacements(model, data)
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        J1 = pin.getFrameJacobian(model, data, self.fid_1, lwa)
+        J2 = pin.getFrameJacobian(model, data, self.fid_2, lwa)
+        if self._order is not None:
+            J1, J2 = J1[:, self._order], J2[:, self._order]
+        oMt, oM1, oM2 = data.oMf[self.fid_t], data.oMf[self.fid_1], data.oMf[self.fid_2]
+        t = Tick()
+        R_wt = oMt.rotation
+        p_wt = oMt.translation
+        R_tw = R_wt.T
+        t.R_wt, t.p_wt = R_wt, p_wt
+        # arm Jacobians re-expressed in the torso: one batched matmul over (v1, ω1, v2, ω2)
+        Jarms = R_tw @ np.stack((J1[:3, 3:10], J1[3:, 3:10], J2[:3, 10:17], J2[3:, 10:17]))
+        t.J_te1 = Jarms[0:2].reshape(6, 7)
+        t.J_te2 = Jarms[2:4].reshape(6, 7)
+        if need_world:
+            t.J_we1, t.J_we2 = J1, J2
+            t.p_we1, t.p_we2 = oM1.translation, oM2.translation
+        # tool poses in the torso
+        R1 = R_tw @ oM1.rotation
+        R2 = R_tw @ oM2.rotation
+        p1 = R_tw @ (oM1.translation - p_wt)
+        p2 = R_tw @ (oM2.translation - p_wt)
+        t.R_te1, t.R_te2, t.p_te1, t.p_te2 = R1, R2, p1, p2
+        yaw = float(q[2])
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        t.R_wb = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        # virtual end-effector: midpoint, half-way rotation Q_tv = Q1 ⊗ √(Q1⁻¹ ⊗ Q2)
+        Q1 = quat_fast(R1.tolist())
+        Q2 = quat_fast(R2.tolist())
+        Q12 = _qmul((Q1[0], -Q1[1], -Q1[2], -Q1[3]), Q2)
+        if Q12[0] < 0:
+            Q12 = (-Q12[0], -Q12[1], -Q12[2], -Q12[3])
+        h0 = 1.0 + Q12[0]
+        hn = math.sqrt(h0 * h0 + Q12[1] ** 2 + Q12[2] ** 2 + Q12[3] ** 2)
+        Q_tv = _qmul(Q1, (h0 / hn, Q12[1] / hn, Q12[2] / hn, Q12[3] / hn))
+        t.Q_te1, t.Q12, t.Q_tv = Q1, Q12, Q_tv
+        Rv = _qmat(Q_tv)
+        t.R_tv = np.array(Rv)
+        t.p_tv = 0.5 * (p1 + p2)
+        t.p12 = R1.T @ (p2 - p1)
+        # re-anchored χ (Z-Y-X wrist) and the wrist's angular Jacobian columns e_z, R_z e_y, R_z R_y e_x
+        b = math.asin(max(-1.0, min(1.0, -Rv[2][0])))
+        a = math.atan2(Rv[1][0], Rv[0][0])
+        c = math.atan2(Rv[2][1], Rv[2][2])
+        p_tv = t.p_tv
+        t.chi = np.array([p_tv[0], p_tv[1], p_tv[2], a, b, c])
+        ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+        t.J_tv_ang = np.array([[0.0, -sa, ca * cb], [0.0, ca, sa * cb], [1.0, 0.0, -sb]])
+        t.det_tv2 = cb * cb  # det(J_tv)² = cos² b
+        t.R_wv = R_wt @ t.R_tv
+        t.p_wv = p_wt + R_wt @ p_tv
+        # base-VKC Jacobian C (world-aligned): [e_x, e_y, e_z × (p_wv − p_b) | R_wt | 0 ; 0, 0, e_z | 0 | R_wt J_ang]
+        C = self._C.copy()
+        C[0, 2] = -(t.p_wv[1] - q[1])
+        C[1, 2] = t.p_wv[0] - q[0]
+        C[:3, 3:6] = R_wt
+        C[3:, 6:9] = R_wt @ t.J_tv_ang
+        t.C = C
+        # manipulability ingredients of both arms: Cholesky of J Jᵀ, (J Jᵀ)⁻¹ J, det(J Jᵀ)
+        L1, _ = _dpotrf(t.J_te1 @ t.J_te1.T, lower=1, clean=1)
+        L2, _ = _dpotrf(t.J_te2 @ t.J_te2.T, lower=1, clean=1)
+        B1, _ = _dpotrs(L1, t.J_te1, lower=1)
+        B2, _ = _dpotrs(L2, t.J_te2, lower=1)
+        t.L = (L1, L2)
+        t.B = (B1, B2)
+        d = np.stack((L1.diagonal(), L2.diagonal())).prod(axis=1)
+        t.det = d * d
+        return t
+
+    @staticmethod
+    def trace_contractions(t: Tick) -> np.ndarray:
+        """``g[i, j] = Σ B_i ∘ ∂J_i/∂q_j`` for both arms (2×7); see ``manipulability._trace_contraction``."""
+        J = np.stack((t.J_te1, t.J_te2), axis=1)  # 6×2×7
+        B = np.stack(t.B, axis=1)
+        v, w, bv, bw = J[:3], J[3:], B[:3], B[3:]
+        a = cross(v, bv) + cross(w, bw)
+        c = cross(bv, w)
+        after = np.zeros_like(a)
+        after[:, :, :-1] = np.cumsum(a[:, :, :0:-1], axis=2)[:, :, ::-1]
+        prefix = np.cumsum(c, axis=2)
+        return (w * after).sum(axis=0) + (v * prefix).sum(axis=0)
+
+    @staticmethod
+    def dual_arm(t: Tick) -> float:
+        """:func:`dual_arm_manipulability` from the Cholesky factors already computed."""
+        L1, L2 = t.L
+        Li, _ = _dtrtri(L2, lower=1)
+        X = Li @ L1
+        lam, _, _ = _dsyev(X @ X.T, compute_v=0)
+        return float(np.sqrt(t.det[1]) * np.sqrt(np.minimum(np.maximum(lam, 0.0), 1.0)).prod())
