@@ -24,6 +24,10 @@ def test_virtual_end_effector_is_midpoint_and_half_rotation(rng):
         half = R1.T @ R_v
         np.testing.assert_allclose(half @ half, R1.T @ R2, atol=1e-9)  # two half-steps make the whole
         np.testing.assert_allclose(R_v.T @ R_v, np.eye(3), atol=1e-12)
+        # v is the geodesic midpoint: as far (in angle) from each hand
+        a1 = np.arccos(np.clip((np.trace(R1.T @ R_v) - 1) / 2, -1, 1))
+        a2 = np.arccos(np.clip((np.trace(R2.T @ R_v) - 1) / 2, -1, 1))
+        assert a1 == pytest.approx(a2, abs=1e-9)
 
 
 def test_wrench_transport_matches_the_moment_of_a_known_force(rng):
@@ -53,6 +57,20 @@ def test_yaw_frame_is_gravity_aligned(rng):
     x = R[:, 0].copy()
     x[2] = 0
     np.testing.assert_allclose(G[:, 0], x / np.linalg.norm(x), atol=1e-12)
+
+
+def test_the_vectorised_reading_equals_the_reference_transport():
+    scene = _held_scene(0.4)
+    sensing = WristWrenchSensing(scene)
+    scene.data.xfrc_applied[scene.table_body] = [5.0, -3.0, 2.0, 0.5, 0.2, -0.4]
+    _settle(scene, sensing, n=50, tare=False)
+    d = scene.data
+    p_v = np.array([0.4, -0.1, 0.9])
+    forces = [f for f, _ in scene.wrist_wrenches()]
+    torques = [t for _, t in scene.wrist_wrenches()]
+    R_ws = [d.site_xmat[i].reshape(3, 3) for i in scene.ft_sites]
+    p_ws = [d.site_xpos[i] for i in scene.ft_sites]
+    np.testing.assert_allclose(sensing.raw_world(p_v), wrench_at_point(forces, torques, R_ws, p_ws, p_v), atol=1e-12)
 
 
 def _held_scene(yaw=0.0):

@@ -12,12 +12,16 @@ Families (:data:`PATH_FAMILIES`), parameters drawn uniformly from the seed:
 
 =============  ==========================================================================================
 straight       ``θ = ψ = 0``.
-turn           straight for 1.5–3 m, then an arc of radius 1.5–3 m turning 45°–90° left or right, then straight.
-s_curve        ``θ = ψ = A sin(2π s / L)``, amplitude A 20°–35°, wavelength L 5–8 m.
+turn           straight for 1.5–3 m, then an arc of radius 2.5–4 m turning 45°–90° left or right, then straight.
+s_curve        ``θ = ψ = A sin(2π s / L)``, amplitude A 10°–25°, wavelength L 6–10 m.
 sidestep       forward 1.5–3 m, then sideways about 0.6–1.5 m (left or right) still facing forward, then forward;
                the direction changes are blended over 0.6 m of path (adding up to ~0.1 m sideways).
 stop_and_go    straight; walk 3–6 s, stand 1–3 s, repeated; each start and stop takes ``ramp_time_s``.
 =============  ==========================================================================================
+
+The turning rates stay below 0.32 rad/s at 0.8 m/s (turn: v/R; s_curve: A·2π/L·v), a brisk walk with a table;
+tighter paths at that speed ask the PR2's base for more than its 1 m/s per axis (the robot end of a 1.3 m table
+swings sideways), where the follower saturates.
 
 The whole path is sampled at the physics time step at reset (:meth:`PersonPath.sample`), so the simulation
 reads the mocap pose by index, without interpolation in the loop.
@@ -85,11 +89,11 @@ def draw_path(
     elif family == "turn":
         params = {
             "straight_m": rng.uniform(1.5, 3.0),
-            "radius_m": rng.uniform(1.5, 3.0),
+            "radius_m": rng.uniform(2.5, 4.0),
             "angle_rad": side * np.radians(rng.uniform(45.0, 90.0)),
         }
     elif family == "s_curve":
-        params = {"amplitude_rad": side * np.radians(rng.uniform(20.0, 35.0)), "wavelength_m": rng.uniform(5.0, 8.0)}
+        params = {"amplitude_rad": side * np.radians(rng.uniform(10.0, 25.0)), "wavelength_m": rng.uniform(6.0, 10.0)}
     elif family == "sidestep":
         params = {"forward_m": rng.uniform(1.5, 3.0), "side_m": side * rng.uniform(0.6, 1.5), "blend_m": 0.6}
     else:  # stop_and_go

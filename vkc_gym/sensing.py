@@ -23,6 +23,7 @@ table stays level relative to ``v``.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from controller.errors import InputError
@@ -30,17 +31,25 @@ from controller.errors import InputError
 
 def virtual_end_effector(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray]:
     """Pose of ``v``: the midpoint of the tool frames and the half-way rotation ``R_w1 · R(k, θ/2)``, where
-    ``(k, θ)`` is the axis-angle of ``R_w1ᵀ R_w2`` (method.md, "Virtual end-effector")."""
-    R_12 = R_w1.T @ R_w2
-    cos_theta = np.clip(0.5 * (np.trace(R_12) - 1.0), -1.0, 1.0)
-    theta = np.arccos(cos_theta)
-    if theta < 1e-9:
-        R_half = np.eye(3)
-    else:
-        axis = np.array([R_12[2, 1] - R_12[1, 2], R_12[0, 2] - R_12[2, 0], R_12[1, 0] - R_12[0, 1]])
-        axis /= 2.0 * np.sin(theta)
-        R_half = axis_angle_matrix(axis, 0.5 * theta)
-    return 0.5 * (p_w1 + p_w2), R_w1 @ R_half
+    ``(k, θ)`` is the axis-angle of ``R_w1ᵀ R_w2`` (method.md, "Virtual end-effector").
+
+    The half rotation is the quaternion ``Q_12 = (cos θ/2, sin θ/2 k)`` (``w ≥ 0``) moved half-way to identity:
+    ``(1 + w, x, y, z)/‖·‖ = (cos θ/4, sin θ/4 k)``.
+    """
+    q1, q2, q12 = np.empty(4), np.empty(4), np.empty(4)
+    mujoco.mju_mat2Quat(q1, np.ascontiguousarray(R_w1).ravel())
+    mujoco.mju_mat2Quat(q2, np.ascontiguousarray(R_w2).ravel())
+    mujoco.mju_negQuat(q12, q1)
+    mujoco.mju_mulQuat(q12, q12, q2)
+    if q12[0] < 0:
+        q12 = -q12
+    q12[0] += 1.0
+    q12 /= np.sqrt(q12 @ q12)
+    qv = np.empty(4)
+    mujoco.mju_mulQuat(qv, q1, q12)
+    R_wv = np.empty(9)
+    mujoco.mju_quat2Mat(R_wv, qv)
+    return 0.5 * (p_w1 + p_w2), R_wv.reshape(3, 3)
 
 
 def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -58,16 +67,20 @@ def yaw_frame(R_wv: np.ndarray) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a × b`` for 3-vectors (np.cross costs ~10 µs of Python overhead per call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def wrench_at_point(forces_s, torques_s, R_ws, p_ws, p_wv) -> np.ndarray:
     """The wrench applied *to the robot* at the point ``p_wv``, world-aligned ``[f_w; τ_w]`` (6,), from the wrist
     sensors' readings ``forces_s[i]``, ``torques_s[i]`` (sensor frames ``R_ws[i]``, origins ``p_ws[i]``)."""
-    f_w = np.zeros(3)
-    tau_w = np.zeros(3)
+    h = np.zeros(6)
     for f, tau, R, p in zip(forces_s, torques_s, R_ws, p_ws):
         fi = R @ f
-        f_w -= fi
-        tau_w -= R @ tau + np.cross(p - p_wv, fi)
-    return np.concatenate([f_w, tau_w])
+        h[:3] -= fi
+        h[3:] -= R @ tau + _cross(p - p_wv, fi)
+    return h
 
 
 class WristWrenchSensing:
@@ -78,6 +91,9 @@ class WristWrenchSensing:
 
     def __init__(self, scene):
         self.scene = scene
+        self._ft_sites = np.array(scene.ft_sites)
+        self._force_idx = np.array([[f, f + 1, f + 2] for f, _ in scene.ft_adr])
+        self._torque_idx = np.array([[t, t + 1, t + 2] for _, t in scene.ft_adr])
         self.h_g0 = np.zeros(6)
         self._tare_sum = np.zeros(6)
         self._tare_n = 0
@@ -91,14 +107,15 @@ class WristWrenchSensing:
         )
 
     def raw_world(self, p_wv: np.ndarray) -> np.ndarray:
-        """Untared wrench on the robot at ``p_wv``, world-aligned (6,)."""
+        """Untared wrench on the robot at ``p_wv``, world-aligned (6,): :func:`wrench_at_point`, vectorised."""
         d = self.scene.data
         s = d.sensordata
-        forces = [s[f : f + 3] for f, _ in self.scene.ft_adr]
-        torques = [s[t : t + 3] for _, t in self.scene.ft_adr]
-        R_ws = [d.site_xmat[i].reshape(3, 3) for i in self.scene.ft_sites]
-        p_ws = [d.site_xpos[i] for i in self.scene.ft_sites]
-        return wrench_at_point(forces, torques, R_ws, p_ws, p_wv)
+        R = d.site_xmat[self._ft_sites].reshape(2, 3, 3)
+        f_w = np.matmul(R, s[self._force_idx][:, :, None])[:, :, 0]
+        tau_w = np.matmul(R, s[self._torque_idx][:, :, None])[:, :, 0]
+        r = d.site_xpos[self._ft_sites] - p_wv
+        moment = r[:, [1, 2, 0]] * f_w[:, [2, 0, 1]] - r[:, [2, 0, 1]] * f_w[:, [1, 2, 0]]
+        return -np.concatenate([f_w.sum(axis=0), (tau_w + moment).sum(axis=0)])
 
     @staticmethod
     def _to_frame(R: np.ndarray, h: np.ndarray) -> np.ndarray:
