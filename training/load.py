@@ -80,7 +80,9 @@ def load_policy(run_dir: str | Path, which: str = "best") -> ResidualPolicy:
     if model_file is None:
         raise RunDirError(f"corrupt run folder {str(run.path)!r}: the {snapshot.kind} snapshot has no {MODEL_FILE}")
     try:
-        model = algorithm_class(config.algo).load(model_file, device="cpu", print_system_info=False)
+        # buffer_size 1: an acting policy needs no (preallocated, possibly large) replay buffer
+        custom = {"buffer_size": 1} if config.off_policy else None
+        model = algorithm_class(config.algo).load(model_file, device="cpu", custom_objects=custom)
     except Exception as err:
         raise RunDirError(f"corrupt run folder {str(run.path)!r}: cannot load {model_file.name} ({err})") from err
     normalizer = None

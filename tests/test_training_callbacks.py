@@ -1,0 +1,47 @@
+"""Held-out evaluation: one episode per fixed seed, returns and info metrics averaged as documented."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from training.callbacks import evaluate_episodes
+
+
+class _Countdown(gym.Env):
+    """Episode length = 2 + seed % 3 steps; reward 1 per step; ``interaction_force`` = step index; the last step of
+    seed 2's episode terminates, the others truncate."""
+
+    observation_space = gym.spaces.Box(-np.inf, np.inf, (1,), np.float32)
+    action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.seed_, self.t = seed, 0
+        return np.array([seed], np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        done = self.t >= 2 + self.seed_ % 3
+        info = {"interaction_force": float(self.t), "base_velocity": np.zeros(3)}
+        return np.array([self.seed_], np.float32), 1.0, done and self.seed_ == 2, done and self.seed_ != 2, info
+
+
+def test_evaluate_episodes_on_known_returns():
+    seen = []
+
+    def predict(obs):
+        seen.append(float(obs[0]))
+        return np.zeros(1, np.float32)
+
+    scores = evaluate_episodes(predict, _Countdown(), [0, 1, 2])
+    lengths = [2, 3, 4]
+    assert scores["mean_reward"] == pytest.approx(np.mean(lengths))
+    assert scores["std_reward"] == pytest.approx(np.std(lengths))
+    assert scores["mean_ep_length"] == pytest.approx(3.0)
+    assert scores["termination_rate"] == pytest.approx(1 / 3)
+    # per-episode mean of 1..L is (L + 1) / 2, then the mean over episodes
+    assert scores["mean_interaction_force"] == pytest.approx(np.mean([(n + 1) / 2 for n in lengths]))
+    assert "mean_base_velocity" not in scores  # vectors are not averaged into a scalar metric
+    assert seen == [0.0] * 2 + [1.0] * 3 + [2.0] * 4  # each episode reset with its own seed

@@ -1,0 +1,76 @@
+"""load_policy: the evaluation's entry point — normalisation inside predict, determinism, clear errors."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+import training
+from training.config import from_hyperparams
+from training.run_dir import RunDir
+from training.train import train
+
+TINY = [
+    ("max_episode_steps", 8),
+    ("eval_freq", 8),
+    ("n_eval_episodes", 1),
+    ("policy_kwargs.net_arch", [16, 16]),
+    ("n_steps", 8),
+    ("batch_size", 8),
+    ("n_epochs", 1),
+]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    path = tmp_path_factory.mktemp("load") / "ppo"
+    config = from_hyperparams("ppo", "vkc_gym/TableCarry-v0", seed=2, overrides=TINY, total_timesteps=16)
+    train(config, path)
+    return path
+
+
+def test_predict_applies_the_saved_normalisation(run_dir):
+    policy = training.load_policy(run_dir)
+    assert policy.which == "best" and policy.config.algo == "ppo" and "ppo on vkc_gym/TableCarry-v0" in repr(policy)
+    obs = np.random.default_rng(1).normal(size=(4, *policy.observation_space.shape)).astype(np.float32)
+    with open(RunDir(run_dir).snapshot("best").file("vecnormalize.pkl"), "rb") as f:
+        stats = pickle.load(f)
+    expected, _ = policy.model.predict(stats.normalize_obs(obs), deterministic=True)
+    actions, state = policy.predict(obs)
+    assert state is None and actions.shape == (4, *policy.action_space.shape)
+    np.testing.assert_allclose(actions, expected, rtol=1e-5, atol=1e-7)  # (float32 rounding of the normalised obs)
+    np.testing.assert_allclose(policy.predict(obs[0])[0], actions[0], rtol=1e-5, atol=1e-7)  # single obs = a row
+
+
+def test_predict_refuses_bad_observations(run_dir):
+    policy = training.load_policy(run_dir)
+    n = policy.observation_space.shape[0]
+    with pytest.raises(ValueError, match=rf"shape \({n + 1},\), the policy expects \({n},\)"):
+        policy.predict(np.zeros(n + 1, np.float32))
+    with pytest.raises(ValueError, match="NaN or inf"):
+        policy.predict(np.full(n, np.nan, np.float32))
+
+
+def test_missing_and_empty_folders_are_refused(tmp_path, run_dir):
+    with pytest.raises(training.RunDirError, match="does not exist"):
+        training.load_policy(tmp_path / "nope")
+    with pytest.raises(training.RunDirError, match="is not a run folder"):
+        training.load_policy(tmp_path)
+    empty = RunDir.create(tmp_path / "empty", RunDir(run_dir).read_config(), [])
+    empty.release_lock()
+    with pytest.raises(training.RunDirError, match="has no trained policy yet"):
+        training.load_policy(empty.path)
+    with pytest.raises(ValueError, match="unknown snapshot 'first'"):
+        training.load_policy(run_dir, which="first")
+
+
+def test_a_damaged_policy_file_is_refused(tmp_path, run_dir):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(run_dir, copy)
+    RunDir(copy).snapshot("best").file("vecnormalize.pkl").unlink()
+    with pytest.raises(training.RunDirError, match=r"'vecnormalize\.pkl' is missing"):
+        training.load_policy(copy)
