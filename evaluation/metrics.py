@@ -45,30 +45,31 @@ def _same_length(*pairs: tuple[str, np.ndarray]) -> None:
 
 # ---------------------------------------------------------------------------------------------------- rotations
 def rotation_to_quaternion(R) -> np.ndarray:
-    """Unit quaternions ``[w, x, y, z]`` (w ≥ 0) of rotation matrices ``R`` (…×3×3), by Shepperd's method."""
+    """Unit quaternions ``[w, x, y, z]`` (w ≥ 0) of rotation matrices ``R`` (…×3×3), by Shepperd's method.
+
+    Each matrix is divided by the largest of ``4w², 4x², 4y², 4z²``, so the result is accurate at every angle,
+    including half turns.
+    """
     R = np.asarray(R, dtype=float)
     if R.shape[-2:] != (3, 3):
         raise EvaluationError(f"rotation matrices must be …×3×3, got shape {R.shape}")
-    flat = R.reshape(-1, 3, 3)
-    q = np.empty((flat.shape[0], 4))
-    tr = np.trace(flat, axis1=1, axis2=2)
-    diag = np.stack([flat[:, 0, 0], flat[:, 1, 1], flat[:, 2, 2]], axis=1)
-    # pick the largest of (w, x, y, z)² to divide by, for accuracy near 180° turns
-    cand = np.concatenate([tr[:, None], diag], axis=1)
-    k = np.argmax(cand, axis=1)
-    for i, Ri in enumerate(flat):
-        if k[i] == 0:
-            s = 2.0 * np.sqrt(1.0 + tr[i])
-            q[i] = [0.25 * s, (Ri[2, 1] - Ri[1, 2]) / s, (Ri[0, 2] - Ri[2, 0]) / s, (Ri[1, 0] - Ri[0, 1]) / s]
-        elif k[i] == 1:
-            s = 2.0 * np.sqrt(max(1.0 + Ri[0, 0] - Ri[1, 1] - Ri[2, 2], 0.0))
-            q[i] = [(Ri[2, 1] - Ri[1, 2]) / s, 0.25 * s, (Ri[0, 1] + Ri[1, 0]) / s, (Ri[0, 2] + Ri[2, 0]) / s]
-        elif k[i] == 2:
-            s = 2.0 * np.sqrt(max(1.0 + Ri[1, 1] - Ri[0, 0] - Ri[2, 2], 0.0))
-            q[i] = [(Ri[0, 2] - Ri[2, 0]) / s, (Ri[0, 1] + Ri[1, 0]) / s, 0.25 * s, (Ri[1, 2] + Ri[2, 1]) / s]
-        else:
-            s = 2.0 * np.sqrt(max(1.0 + Ri[2, 2] - Ri[0, 0] - Ri[1, 1], 0.0))
-            q[i] = [(Ri[1, 0] - Ri[0, 1]) / s, (Ri[0, 2] + Ri[2, 0]) / s, (Ri[1, 2] + Ri[2, 1]) / s, 0.25 * s]
+    m = R.reshape(-1, 3, 3)
+    m00, m11, m22 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
+    d21, d02, d10 = m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1]
+    s01, s02, s12 = m[:, 0, 1] + m[:, 1, 0], m[:, 0, 2] + m[:, 2, 0], m[:, 1, 2] + m[:, 2, 1]
+    # 4·(w², x², y², z²) for every matrix; pick the largest
+    four_sq = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], axis=1)
+    k = np.argmax(four_sq, axis=1)
+    s = 2.0 * np.sqrt(np.maximum(four_sq[np.arange(k.size), k], 1e-300))  # 4 × the chosen component
+    candidates = np.stack(
+        [
+            np.stack([s / 4, d21 / s, d02 / s, d10 / s], axis=1),
+            np.stack([d21 / s, s / 4, s01 / s, s02 / s], axis=1),
+            np.stack([d02 / s, s01 / s, s / 4, s12 / s], axis=1),
+            np.stack([d10 / s, s02 / s, s12 / s, s / 4], axis=1),
+        ]
+    )
+    q = candidates[k, np.arange(k.size)]
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     q[q[:, 0] < 0] *= -1.0
     return q.reshape((*R.shape[:-2], 4))

@@ -138,3 +138,12 @@ def test_ratio_of_the_paper_optimisation():
     assert M.ratio(-0.0820283, -0.0220276) == pytest.approx(3.724, abs=1e-3)
     with pytest.raises(EvaluationError, match="ratio"):
         M.ratio(1.0, 0.0)
+
+
+def test_rotation_to_quaternion_at_half_turns():
+    """Near θ = π the scalar part vanishes: every branch of Shepperd's method is exercised and stays exact."""
+    for axis in ([1, 0, 0], [0, 1, 0], [0, 0, 1], [1, -2, 0.5]):
+        u = np.asarray(axis, float) / np.linalg.norm(axis)
+        q = M.rotation_to_quaternion(_rot(u, np.pi - 1e-9))
+        assert abs(abs(q[1:] @ u) - 1.0) < 1e-9
+        assert M.quaternion_vector_error(np.eye(3), _rot(u, np.pi)) == pytest.approx(1.0, abs=1e-12)
