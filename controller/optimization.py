@@ -1,0 +1,191 @@
+"""Configuration optimisation (Sec. 6.2, Fig. 4): improve the VKC-oriented manipulability of both arms in place.
+
+The base is still and ``v`` is held (``χ̇ = 0`` with respect to the torso), and so is the relative pose of the hands;
+together these fix both tool frames in the torso, so each 7-DoF arm can only move along its one-dimensional self
+motion. Each iteration solves one small QP (the structure of Table 2 with ``χ̇ = 0``) on a persistent OSQP workspace:
+
+    min_{q̇, ν}  W‖q̇‖² + Q_ν‖ν‖² + λ_k (∇γ_v1 · q̇_1 + ∇γ_v2 · q̇_2)
+    s.t.        J_tei q̇_i − ν_i = V_tei^fb    (hold each tool frame; V^fb corrects integration drift at rate k)
+                q̇ within the joint velocity limits and the position-limit velocity bounds,
+
+``γ_vi`` is the paper's negative measure (13) and ``∇γ_vi`` its closed-form gradient (14), so the linear term
+enlarges both ellipsoids. ``λ_k`` is rescaled every iteration so that the unconstrained step would move the joints at
+``speed`` rad/s (plain gradient flow slows to a crawl as ``|∇γ_v|`` shrinks). Then ``q ← q + q̇ dt``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.config import ControllerConfig
+from controller.errors import InputError
+from controller.kinematics import RobotKinematics
+from controller.qp import QPWorkspace
+from controller.rotations import log_map
+from controller.tick import TickKinematics
+from controller.vkc import VirtualKinematicChain, relative_pose
+from controller.vkc_controller import joint_velocity_bounds, solver_settings
+
+
+@dataclass(frozen=True, eq=False)
+class OptimizationResult:
+    """Outcome of :func:`optimize_configuration`.
+
+    Attributes:
+        q_initial, q_final: configurations (17,).
+        gamma_v_initial, gamma_v_final: ``(γ_v1, γ_v2)`` of (13), the paper's negative values.
+        ratio: ``γ_v_final / γ_v_initial`` per arm (the paper's Fig. 4: ×3.7 for one arm).
+        history_gamma_v: ``γ_v`` per iteration (n+1)×2; history_q: configurations (n+1)×17.
+        tool_drift_m, tool_drift_rad: largest change of either tool frame's pose in the torso over the run.
+        relative_drift_m, relative_drift_rad: largest change of the hands' relative pose over the run.
+        iterations: iterations run.
+    """
+
+    q_initial: np.ndarray
+    q_final: np.ndarray
+    gamma_v_initial: np.ndarray
+    gamma_v_final: np.ndarray
+    ratio: np.ndarray
+    history_gamma_v: np.ndarray
+    history_q: np.ndarray
+    tool_drift_m: float
+    tool_drift_rad: float
+    relative_drift_m: float
+    relative_drift_rad: float
+    iterations: int
+
+
+def optimize_configuration(
+    kin: RobotKinematics,
+    q0,
+    config: ControllerConfig | None = None,
+    *,
+    iterations: int = 4000,
+    dt: float = 0.01,
+    speed: float = 1.0,
+    hold_gain: float = 50.0,
+    tol: float = 1e-7,
+    improve: bool = True,
+) -> OptimizationResult:
+    """Move both arms along their self motion to improve ``γ_v`` of both arms, holding ``v`` and the relative pose.
+
+    Args:
+        kin: the robot; q0: start configuration (17,).
+        config: weights, limits and solver settings (joint velocity weight, position-limit margin/gain, eps).
+        iterations: maximum iterations; dt: integration step [s]; speed: joint speed of the unconstrained gradient
+            step [rad/s]; hold_gain: rate at which tool-pose drift is corrected [1/s];
+        tol: stop when the total improvement of ``|γ_v1| + |γ_v2|`` over 20 iterations is below this.
+        improve: False follows the gradient the other way (to construct a documented poor starting configuration:
+            the worst point of a configuration's self motion).
+    """
+    config = ControllerConfig() if config is None else config
+    q = kin.check_configuration(q0).copy()
+    if iterations < 1 or not (dt > 0 and speed > 0 and hold_gain > 0):
+        raise InputError("iterations must be ≥ 1 and dt, speed, hold_gain positive")
+    vkc = VirtualKinematicChain.from_kinematics(kin)
+    tick = TickKinematics(kin, vkc.T_bt)
+
+    A = np.zeros((26, 26), dtype=bool)
+    A[0:6, 0:7] = True
+    A[6:12, 7:14] = True
+    A[0:12, 14:26] = np.eye(12, dtype=bool)
+    A[12:26, 0:14] = np.eye(14, dtype=bool)
+    qp = QPWorkspace(np.eye(26, dtype=bool), A, solver_settings(config))
+    pat = qp.A
+    i_J1 = pat.index(slice(0, 6), slice(0, 7))
+    i_J2 = pat.index(slice(6, 12), slice(7, 14))
+    pat.data[pat.entries(np.arange(12), 14 + np.arange(12))] = -1.0
+    pat.data[pat.entries(12 + np.arange(14), np.arange(14))] = 1.0
+    qp.P.data[:] = 2.0 * np.concatenate(
+        (np.full(14, config.joint_velocity_weight), np.full(12, config.vkc_slack_weight))
+    )
+
+    t = tick.compute(q)
+    tools0 = [(t.p_te1.copy(), t.R_te1.copy()), (t.p_te2.copy(), t.R_te2.copy())]
+    T1, T2 = np.eye(4), np.eye(4)
+    T1[:3, :3], T1[:3, 3] = t.R_te1, t.p_te1
+    T2[:3, :3], T2[:3, 3] = t.R_te2, t.p_te2
+    p12_0, R12_0 = relative_pose(T1, T2)
+    v_max = kin.v_max[3:] * config.velocity_limit_scale
+    history_g, history_q = [], []
+    drift_m = drift_rad = rel_m = rel_rad = 0.0
+    n = 0
+    for n in range(iterations + 1):
+        t = tick.compute(q)
+        gamma_v = -t.det / t.det_tv2
+        history_g.append(gamma_v.copy())
+        history_q.append(q.copy())
+        for (p0, R0), p, R in zip(tools0, (t.p_te1, t.p_te2), (t.R_te1, t.R_te2), strict=True):
+            drift_m = max(drift_m, float(np.linalg.norm(p - p0)))
+            drift_rad = max(drift_rad, float(np.linalg.norm(log_map(R @ R0.T))))
+        rel_m = max(rel_m, float(np.linalg.norm(t.p12 - p12_0)))
+        rel_rad = max(rel_rad, float(np.linalg.norm(log_map(R12_0.T @ (t.R_te1.T @ t.R_te2)))))
+        if n == iterations:
+            break
+        if n >= 20:
+            gain_21 = np.sum(np.abs(history_g[-1])) - np.sum(np.abs(history_g[-21]))
+            if (gain_21 if improve else -gain_21) < tol:
+                break
+        grad = (2.0 * gamma_v)[:, None] * tick.trace_contractions(t)
+        g_norm = float(np.abs(grad).max())
+        if not np.isfinite(g_norm) or g_norm == 0.0:
+            break
+        # unconstrained minimiser of W q̇² + λ g·q̇ is q̇ = −λ g / 2W: scale λ so that its largest joint speed is `speed`
+        lam = 2.0 * config.joint_velocity_weight * speed / g_norm * (1.0 if improve else -1.0)
+        for k, (p0, R0), p, R in zip((0, 6), tools0, (t.p_te1, t.p_te2), (t.R_te1, t.R_te2), strict=True):
+            qp.l[k : k + 3] = -hold_gain * (p - p0)
+            qp.l[k + 3 : k + 6] = hold_gain * log_map(R0 @ R.T)
+        qp.u[0:12] = qp.l[0:12]
+        lo, hi = joint_velocity_bounds(
+            q[3:],
+            kin.q_lower[3:],
+            kin.q_upper[3:],
+            v_max,
+            config.position_limit_margin,
+            config.position_limit_gain,
+            dt,
+        )
+        qp.l[12:26], qp.u[12:26] = lo, hi
+        pat.data[i_J1] = t.J_te1.ravel()
+        pat.data[i_J2] = t.J_te2.ravel()
+        qp.A_changed = True
+        qp.q[0:14] = lam * grad.ravel()
+        x, ok, status = qp.solve()
+        if not ok:
+            raise RuntimeError(f"configuration optimisation: QP failed at iteration {n} ({status})")
+        q[3:] += np.minimum(np.maximum(x[:14], lo), hi) * dt
+    g = np.array(history_g)
+    return OptimizationResult(
+        q_initial=np.asarray(q0, dtype=float).copy(),
+        q_final=q.copy(),
+        gamma_v_initial=g[0],
+        gamma_v_final=g[-1],
+        ratio=g[-1] / g[0],
+        history_gamma_v=g,
+        history_q=np.array(history_q),
+        tool_drift_m=drift_m,
+        tool_drift_rad=drift_rad,
+        relative_drift_m=rel_m,
+        relative_drift_rad=rel_rad,
+        iterations=n,
+    )
+
+
+#: Arm perturbation of the documented Fig. 4 start (left arm [rad]; the right arm gets the mirror image).
+FIG4_PERTURBATION = np.array([0.3, 0.2, -0.6, 0.5, 0.4, -0.3, 0.2])
+_MIRROR = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+
+
+def fig4_start_configuration(kin: RobotKinematics, config: ControllerConfig | None = None) -> np.ndarray:
+    """The documented starting configuration of the Sec. 6.2 experiment.
+
+    :data:`~controller.kinematics.HOME_ARM_CONFIGURATION` with the left arm moved by :data:`FIG4_PERTURBATION` and
+    the right arm by its mirror image (so the grasp stays symmetric), then moved along its self motion (tool frames
+    held) to the *worst* VKC manipulability reachable that way (``optimize_configuration(..., improve=False)``).
+    """
+    q = kin.home.copy()
+    q[3:10] += FIG4_PERTURBATION
+    q[10:17] += _MIRROR * FIG4_PERTURBATION
+    return optimize_configuration(kin, q, config, improve=False).q_final
