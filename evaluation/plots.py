@@ -162,11 +162,14 @@ def optimization(out: Path, metrics: dict) -> list[Path]:
         g = g.T
     ax.plot(h["iteration"], g[:, 0], label="left arm γ_v1")
     ax.plot(h["iteration"], g[:, 1], "--", label="right arm γ_v2")
-    ax.axhline(-0.0220, color="0.5", ls=":", lw=1.0, label="paper before/after (−0.0220 → −0.0820)")
-    ax.axhline(-0.0820, color="0.5", ls=":", lw=1.0)
     ax.set_xlabel("iteration")
     ax.set_ylabel("γ_v (13)")
-    ax.set_title(f"Fig. 4: γ_v along the gradient (14), ×{metrics['gamma_v_left_ratio']:.2f}")
+    # absolute γ_v depends on the VKC's Jacobian (J_tv), so only the ratio compares with the paper's
+    ax.set_title(
+        f"Fig. 4: γ_v along the gradient (14): ×{metrics['gamma_v_left_ratio']:.2f} / "
+        f"×{metrics['gamma_v_right_ratio']:.2f} (paper ×3.72)",
+        fontsize=10,
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     paths.append(_save(fig, folder / "fig4_history.png"))

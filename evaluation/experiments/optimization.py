@@ -19,7 +19,7 @@ import numpy as np
 
 from evaluation import metrics as M
 from evaluation.experiments.common import header
-from evaluation.io import EvaluationError, atomic_write_bytes, atomic_write_npz, write_metrics
+from evaluation.io import atomic_write_bytes, atomic_write_npz, write_metrics
 
 EXPERIMENT = "optimization"
 HISTORY_FILE = "history.npz"
@@ -27,30 +27,27 @@ HISTORY_FILE = "history.npz"
 IMAGE_SIZE = (640, 480)
 
 
-def _field(result, *names):
-    for n in names:
-        if isinstance(result, dict) and n in result:
-            return result[n]
-        if hasattr(result, n):
-            return getattr(result, n)
-    raise EvaluationError(f"optimize_configuration's result has none of {names}")
-
-
 def optimize(seed: int = 0, max_iterations: int | None = None):
-    """Run the controller's configuration optimisation from the nominal posture (``seed`` perturbs it when ≠ 0)."""
-    from controller.optimization import optimize_configuration
+    """Run ``controller.optimization.optimize_configuration`` from the documented Fig. 4 start.
 
+    The start is ``controller.optimization.fig4_start_configuration``: the nominal posture perturbed (mirrored on
+    the two arms) and moved along the arms' self motion to a poor γ_v. A ``seed`` ≠ 0 adds a random mirrored
+    perturbation (N(0, 0.05 rad)) to the arms of that start.
+    """
     from controller.kinematics import RobotKinematics
+    from controller.optimization import fig4_start_configuration, optimize_configuration
 
     kin = RobotKinematics.from_mjcf()
-    q0 = kin.home_configuration()
+    q0 = fig4_start_configuration(kin)
     if seed:
-        rng = np.random.default_rng(seed)
+        mirror = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+        d = np.random.default_rng(seed).normal(scale=0.05, size=7)
         q0 = q0.copy()
-        q0[3:] += rng.normal(scale=0.05, size=14)
+        q0[3:10] += d
+        q0[10:17] += mirror * d
         q0 = np.clip(q0, kin.q_lower + 0.05, kin.q_upper - 0.05)
-    kwargs = {} if max_iterations is None else {"max_iterations": max_iterations}
-    return kin, q0, optimize_configuration(kin, q0, **kwargs)
+    kwargs = {} if max_iterations is None else {"iterations": max_iterations}
+    return kin, optimize_configuration(kin, q0, **kwargs)
 
 
 def render_configurations(q_before: np.ndarray, q_after: np.ndarray, size=IMAGE_SIZE) -> list[np.ndarray]:
@@ -92,12 +89,12 @@ def _png(image: np.ndarray) -> bytes:
 def run(out: Path, seed: int = 0, render: bool = True, max_iterations: int | None = None, progress=True) -> dict:
     start = time.perf_counter()
     folder = Path(out) / EXPERIMENT
-    kin, _q0, result = optimize(seed, max_iterations)
-    g_before = np.asarray(_field(result, "gamma_v_before"), dtype=float)
-    g_after = np.asarray(_field(result, "gamma_v_after"), dtype=float)
-    q_before = np.asarray(_field(result, "q_before", "q_initial"), dtype=float)
-    q_after = np.asarray(_field(result, "q_after", "q_optimized", "q_final"), dtype=float)
-    history = np.asarray(_field(result, "history", "gamma_v_history"), dtype=float)
+    kin, result = optimize(seed, max_iterations)
+    g_before = np.asarray(result.gamma_v_initial, dtype=float)
+    g_after = np.asarray(result.gamma_v_final, dtype=float)
+    q_before = np.asarray(result.q_initial, dtype=float)
+    q_after = np.asarray(result.q_final, dtype=float)
+    history = np.asarray(result.history_gamma_v, dtype=float)
     # the relative pose of the hands that the optimisation had to hold
     s0, s1 = kin.compute(q_before), kin.compute(q_after)
     p0, R0 = M.relative_pose(s0.T_we1, s0.T_we2)
@@ -120,7 +117,11 @@ def run(out: Path, seed: int = 0, render: bool = True, max_iterations: int | Non
             "gamma_v_right_ratio": M.ratio(g_after[1], g_before[1]),
             "relative_translation_change_m": float(np.linalg.norm(p1 - p0)),
             "relative_orientation_change": float(M.quaternion_vector_error(R0, R1)),
-            "iterations": int(history.shape[0] - 1),
+            "iterations": int(result.iterations),
+            "max_relative_drift_m": float(result.relative_drift_m),
+            "max_relative_drift_rad": float(result.relative_drift_rad),
+            "max_tool_drift_m": float(result.tool_drift_m),
+            "max_tool_drift_rad": float(result.tool_drift_rad),
             "q_before": q_before,
             "q_after": q_after,
             "timeseries": HISTORY_FILE,
