@@ -310,6 +310,7 @@ class ControllerBase:
         T_wv[:3, :3] = t.R_wv
         T_wv[:3, 3] = t.p_wv
         m = np.sqrt(t.det)
+        dual = self.tick.dual_arm(t)
         return ControlCommand(
             base_velocity=qdot[BASE].copy(),
             left_arm_velocity=qdot[LEFT_ARM].copy(),
@@ -325,7 +326,7 @@ class ControllerBase:
             manipulability_right=float(m[1]),
             vkc_manipulability_left=-float(gamma_v[0]),
             vkc_manipulability_right=-float(gamma_v[1]),
-            dual_arm_manipulability=self.tick.dual_arm(t),
+            dual_arm_manipulability=dual,
             translation_error=errs[0],
             orientation_error=errs[1],
             relative_translation_error=errs[2],

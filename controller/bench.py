@@ -1,0 +1,96 @@
+"""Benchmark: microseconds per controller ``step`` on the PR2 (kinematics + QP 1 + QP 2 + manipulability gradient).
+
+    python -m controller.bench [--ticks N] [--warmup N]
+
+Runs each controller in closed loop on the kinematic model (``q += q̇ dt``, dt = 5 ms) tracking the Sec. 6.3
+Lissajous reference, and prints the median and 99th percentile of the wall time of the whole ``step`` call,
+plus the OSQP iteration counts. Target: VKC median ≤ 250 µs on the project's 2-core machine. The figures depend on
+machine load; the load average is printed with them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from controller.config import ControllerConfig
+from controller.kinematics import RobotKinematics
+from controller.master_slave import MasterSlaveController
+from controller.rotations import exp_map
+from controller.tasks import PoseTask
+from controller.vkc import virtual_end_effector
+from controller.vkc_controller import VKCController
+
+DT = 0.005
+
+
+def lissajous(T_wv0: np.ndarray, R_tv0: np.ndarray, t: float) -> PoseTask:
+    """Sec. 6.3: x = a cos(w_x t − δ_x), y = b cos(w_y t − δ_y), z constant, v rolling by 0.2 sin(0.1 t)."""
+    a, b, wx, wy, dx, dy = 1.0, 0.2, 0.018, 0.012, 0.7853, 0.0
+    c = T_wv0[:3, 3] - np.array([a * np.cos(-dx), b * np.cos(-dy), 0.0])
+    p = c + np.array([a * np.cos(wx * t - dx), b * np.cos(wy * t - dy), 0.0])
+    v = np.array([-a * wx * np.sin(wx * t - dx), -b * wy * np.sin(wy * t - dy), 0.0])
+    R = R_tv0 @ exp_map([0.2 * np.sin(0.1 * t), 0.0, 0.0])
+    return PoseTask(p, R, v_wv=v, omega_tv=R_tv0[:, 0] * 0.02 * np.cos(0.1 * t))
+
+
+def run(controller, kin: RobotKinematics, ticks: int, warmup: int) -> dict:
+    q = kin.home.copy()
+    controller.reset(q)
+    s = kin.compute(q)
+    T_tv0 = virtual_end_effector(s.T_te1, s.T_te2)
+    T_wv0 = s.T_wt @ T_tv0
+    times, it1, it2, fails = [], [], [], 0
+    for i in range(warmup + ticks):
+        task = lissajous(T_wv0, T_tv0[:3, :3], i * DT)
+        t0 = time.perf_counter()
+        cmd = controller.step(q, task, DT)
+        elapsed = time.perf_counter() - t0
+        q = q + cmd.qdot * DT
+        if i >= warmup:
+            times.append(elapsed)
+            it1.append(cmd.qp1_iterations)
+            it2.append(cmd.qp2_iterations)
+            fails += not cmd.ok
+    us = np.array(times) * 1e6
+    return {
+        "median_us": float(np.median(us)),
+        "p99_us": float(np.percentile(us, 99)),
+        "mean_us": float(us.mean()),
+        "qp1_iterations": float(np.mean(it1)),
+        "qp2_iterations": float(np.mean(it2)),
+        "failures": fails,
+    }
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ticks", type=int, default=4000, help="timed ticks per controller (default 4000)")
+    parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first (default 200)")
+    args = parser.parse_args(argv)
+    if args.ticks < 1 or args.warmup < 0:
+        parser.error("--ticks must be ≥ 1 and --warmup ≥ 0")
+    kin = RobotKinematics.from_mjcf()
+    cfg = ControllerConfig(feedforward=True)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"controller.bench: {args.ticks} ticks per controller, dt = {DT * 1e3:g} ms, Sec. 6.3 Lissajous reference")
+    print(f"machine: {os.cpu_count()} CPUs, load average {load:.2f} at start")
+    t0 = time.perf_counter()
+    for name, ctrl in (
+        ("VKC (two QPs)", VKCController(kin, cfg)),
+        ("master-slave (one QP)", MasterSlaveController(kin, cfg)),
+    ):
+        r = run(ctrl, kin, args.ticks, args.warmup)
+        print(
+            f"  {name:22s} median {r['median_us']:7.1f} µs   p99 {r['p99_us']:7.1f} µs   mean {r['mean_us']:7.1f} µs"
+            f"   OSQP iterations {r['qp1_iterations']:.1f} / {r['qp2_iterations']:.1f}   failures {r['failures']}"
+        )
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"target: VKC median ≤ 250 µs; load average {load:.2f} at end; total {time.perf_counter() - t0:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
