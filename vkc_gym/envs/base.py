@@ -29,6 +29,7 @@ from gymnasium.utils import EzPickle
 from controller import ControllerConfig, VKCController
 from controller.errors import InputError
 from controller.kinematics import ARMS, RobotKinematics
+from controller.manipulability import dual_arm_manipulability, yoshikawa
 from vkc_gym.residual import ResidualMapping
 from vkc_gym.scene import TABLE_CARRY_XML, TableCarryScene
 from vkc_gym.sensing import WristWrenchSensing, virtual_end_effector
@@ -89,7 +90,8 @@ class Limits:
     Attributes:
         grasp_drift_m: a handle slipping this far in its gripper counts as a broken grasp [m].
         table_tilt_rad: the table tipping past this angle from level [rad].
-        interaction_force_n: the (tared) force at ``v`` passing this safety limit [N] (TableCarry).
+        interaction_force_n: the (tared) force at ``v`` passing this safety limit [N] (TableCarry only: it protects
+            the person; the other tasks report the force their table's inertia makes but do not end on it).
     """
 
     grasp_drift_m: float = 0.03
@@ -101,7 +103,7 @@ class VKCEnv(gym.Env, EzPickle):
     """Shared machinery; see the subclasses for the documentation of each task.
 
     Subclasses define ``weight_groups`` (default action groups), ``phase_size`` and implement
-    :meth:`_reset_task`, :meth:`_task`, :meth:`_tracking`, :meth:`_phase` and optionally :meth:`_physics_hook`.
+    :meth:`_reset_task`, :meth:`_task`, :meth:`_tracking`, :meth:`_phase` and optionally :meth:`_before_physics`.
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
@@ -296,8 +298,8 @@ class VKCEnv(gym.Env, EzPickle):
         """The controller task for this tick (time ``self.time_s``)."""
         raise NotImplementedError
 
-    def _physics_hook(self) -> None:
-        """Called before every physics step (TableCarry moves the person's hands here)."""
+    def _before_physics(self) -> None:
+        """Called once per control tick, before its physics steps (TableCarry moves the person's hands here)."""
 
     def _after_tick(self) -> None:
         """Called after each control tick's physics steps."""
@@ -338,7 +340,7 @@ class VKCEnv(gym.Env, EzPickle):
             if i >= tare_from:
                 self.sensing.tare_sample()
         self.sensing.tare()
-        self._warnings0 = sum(w.number for w in d.warning)
+        self._warnings0 = int(d.warning.number.sum())
         q0 = d.qpos[self._qpos_idx].copy()
         self._config = self.base_config
         # a fresh controller: ControllerBase.reset() clears the warm starts but not OSQP's adapted rho, so two
@@ -379,7 +381,6 @@ class VKCEnv(gym.Env, EzPickle):
         solve_time = 0.0
         not_ok = 0
         force_max = 0.0
-        hook = type(self)._physics_hook is not VKCEnv._physics_hook
         for _ in range(self.control_ticks_per_action):
             q = d.qpos[self._qpos_idx]
             task = self._task()
@@ -390,14 +391,9 @@ class VKCEnv(gym.Env, EzPickle):
             not_ok += not cmd.ok
             if self.uses_wrench:
                 force_max = max(force_max, self._last_force)
-            if hook:
-                for _ in range(n_phys):
-                    self._physics_hook()
-                    mujoco.mj_step(m, d)
-                    self._physics_step += 1
-            else:
-                mujoco.mj_step(m, d, n_phys)
-                self._physics_step += n_phys
+            self._before_physics()
+            mujoco.mj_step(m, d, n_phys)
+            self._physics_step += n_phys
             self.time_s = self._physics_step * self.physics_dt
             self._cmd = cmd
             self._after_tick()
@@ -408,7 +404,7 @@ class VKCEnv(gym.Env, EzPickle):
         self._force_max = force_max
 
         unstable = not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))) or (
-            sum(w.number for w in d.warning) > self._warnings0
+            int(d.warning.number.sum()) > self._warnings0
         )
         tracking = self._tracking() if not unstable else None
         info = self._info(tracking, unstable=unstable)
@@ -456,17 +452,18 @@ class VKCEnv(gym.Env, EzPickle):
         R_wb = rotation_z(float(qb[2]))
         base_velocity = np.array([*(R_wb[:2, :2].T @ vb_world[:2]), vb_world[2]])
         cmd = self._cmd
+        manip0 = self._home_manip if cmd is None else None
         info = {
             "time_s": self.time_s,
             "translation_error": float(tracking["translation_error"]),
             "orientation_error": float(tracking["orientation_error"]),
             "relative_translation_error": float(np.linalg.norm(rel_t)),
             "relative_orientation_error": float(np.linalg.norm(rel_o)),
-            "manipulability_left": float(cmd.manipulability_left) if cmd else self._home_manip[0],
-            "manipulability_right": float(cmd.manipulability_right) if cmd else self._home_manip[1],
+            "manipulability_left": float(cmd.manipulability_left) if cmd else manip0[0],
+            "manipulability_right": float(cmd.manipulability_right) if cmd else manip0[1],
             "vkc_manipulability_left": float(cmd.vkc_manipulability_left) if cmd else np.nan,
             "vkc_manipulability_right": float(cmd.vkc_manipulability_right) if cmd else np.nan,
-            "dual_arm_manipulability": float(cmd.dual_arm_manipulability) if cmd else self._home_manip[2],
+            "dual_arm_manipulability": float(cmd.dual_arm_manipulability) if cmd else manip0[2],
             "interaction_force": 0.0,
             "interaction_force_max": self._force_max,
             "qp1_status": str(cmd.qp1_status) if cmd else "not_run",
@@ -494,12 +491,16 @@ class VKCEnv(gym.Env, EzPickle):
                 info[k] = v
         if "wrench_v" not in info:
             info["wrench_v"] = self.sensing.measure()[0]
+        if "interaction_force" not in tracking:  # the tasks without a person: what the table's inertia pushes with
+            tracking["interaction_force"] = float(np.linalg.norm(info["wrench_v"][:3]))
         info["interaction_force"] = float(tracking.get("interaction_force", 0.0))
         return info
 
     @property
     def _home_manip(self) -> tuple[float, float, float]:
-        return (HOME_MANIPULABILITY, HOME_MANIPULABILITY, HOME_MANIPULABILITY)
+        """Yoshikawa left, right and the dual-arm measure at the measured ``q`` (before the first control tick)."""
+        s = self.kin.compute(self.scene.data.qpos[self._qpos_idx])
+        return (-yoshikawa(s.J_te1), -yoshikawa(s.J_te2), dual_arm_manipulability(s.J_te1, s.J_te2))
 
     def _reward(self, info: dict) -> tuple[float, dict]:
         """Weighted named terms; ``reward_<term>`` in info. See the subclass docstrings ("Rewards")."""
@@ -531,7 +532,7 @@ class VKCEnv(gym.Env, EzPickle):
             return True, "grasp_broken"
         if info["table_tilt_rad"] > lim.table_tilt_rad:
             return True, "table_tipped"
-        if max(info["interaction_force"], info["interaction_force_max"]) > lim.interaction_force_n:
+        if self.uses_person and max(info["interaction_force"], info["interaction_force_max"]) > lim.interaction_force_n:
             return True, "force_limit"
         return False, ""
 

@@ -20,7 +20,8 @@ class TableCarryEnv(VKCEnv):
     ## Description
     The PR2 holds one end of a 10 kg table with both grippers (stiff welds); a simulated person holds the other end
     and walks a path drawn from the seed. The person's hands are a mocap body attached to the table's far bar by a
-    compliant weld (50 ms time constant), so walking pulls the table. The robot senses the wrench at its two wrist
+    compliant weld (50 ms time constant), so walking pulls the table; the hands' pose is set once per control tick
+    (200 Hz, the pose at the tick's midpoint). The robot senses the wrench at its two wrist
     force/torque sensors, moves both to the virtual end-effector ``v`` and sums them (:mod:`vkc_gym.sensing`), with
     the table's static load removed by a tare (the mean load over the second half of the settling window at reset,
     in a gravity-aligned frame at ``v``). It follows through the admittance law (19), ``V_bv^v = D⁻¹ h^v``
@@ -52,7 +53,7 @@ class TableCarryEnv(VKCEnv):
 
     | name | size | content |
     |---|---|---|
-    | tracking_error | 6 | stretch of the person's weld (hands − bar), base frame / 0.05 m; its rotation / 0.1 |
+    | tracking_error | 6 | stretch of the person's weld (hands − bar), base frame / 0.05 m; its rotation / 0.1 (*) |
     | relative_pose_error | 6 | ``t_e1e2^e1`` drift / 0.01 m; relative orientation error / 0.01 |
     | wrench_v | 6 | tared wrench at ``v`` in ``v``'s frame: force / 50 N, torque / 10 N·m |
     | manipulability | 3 | Yoshikawa left, right, dual-arm, / 0.082 (the home value) |
@@ -60,6 +61,9 @@ class TableCarryEnv(VKCEnv):
     | arm_joint_positions | 14 | arm joints mapped to [−1, 1] over their limits (continuous joints: wrapped / π) |
     | weight_multipliers | 5 | the applied ``a`` (log_r of the multipliers; 0 in analytic mode) |
     | reference_phase | 1 | elapsed time / ``episode_duration_s`` |
+
+    (*) privileged: a simulation-only signal (a real robot does not see the person's hands); drop it with
+    ``observation_structure`` if the policy must be deployable.
 
     ## Rewards
     ``reward = Σ reward_<term>`` (each in ``info``), weights as constructor arguments:
@@ -153,8 +157,10 @@ class TableCarryEnv(VKCEnv):
         self._h_filtered[:] = 0.0
         self._last_force = 0.0
 
-    def _physics_hook(self) -> None:
-        k = min(self._physics_step, len(self._path_quat) - 1)
+    def _before_physics(self) -> None:
+        """The person's hands, held for the tick at their pose at its midpoint (a 200 Hz zero-order hold, smoothed
+        by the compliant weld's 50 ms time constant)."""
+        k = min(self._physics_step + self.physics_steps_per_control // 2, len(self._path_quat) - 1)
         d = self.scene.data
         mid = self.scene.person_mocap
         d.mocap_pos[mid, :2] = self.path.xy[k]

@@ -9,7 +9,7 @@ import numpy as np
 
 from controller.errors import InputError
 from controller.tasks import VelocityTask
-from vkc_gym.envs.base import VKCEnv, orientation_error, rotation_z
+from vkc_gym.envs.base import Limits, VKCEnv, orientation_error, rotation_z
 from vkc_gym.residual import COMMON_GROUPS
 from vkc_gym.sensing import axis_angle_matrix
 
@@ -17,7 +17,7 @@ from vkc_gym.sensing import axis_angle_matrix
 AMPLITUDE_LEVELS = (1, 2, 3)
 #: Amplitude of level 1 per component of ``*V_bv`` [m/s ×3, rad/s ×3] (the paper gives no units; chosen so that
 #: level 3 stays inside the arms' reach and the joint limits while the base drives the larger motions).
-WAVE_UNIT_AMPLITUDE = np.array([0.05, 0.05, 0.02, 0.03, 0.03, 0.03])
+WAVE_UNIT_AMPLITUDE = np.array([0.05, 0.05, 0.02, 0.02, 0.02, 0.02])
 #: Angular frequency of each component [rad/s]: distinct, so the wave is not one repeated direction.
 WAVE_FREQUENCY = np.array([0.50, 0.42, 0.61, 0.46, 0.55, 0.38])
 
@@ -51,7 +51,8 @@ class VelocityWaveEnv(VKCEnv):
     nothing here: the task is deterministic.
 
     ## Episode End
-    Terminated as TableCarry (grasp drift, table tilt, instability). Truncated after 1200 steps (60 s).
+    Terminated as TableCarry (grasp drift, instability), with the table-tilt limit at 0.6 rad (the wave itself tilts
+    the table). Truncated after 1200 steps (60 s).
 
     ## Arguments
     ``amplitude`` (1, 2 or 3: the paper's levels), ``controller`` ("vkc" | "master_slave"), and the common
@@ -65,9 +66,11 @@ class VelocityWaveEnv(VKCEnv):
     phase_size = 12
     reset_option_names = ("analytic", "amplitude")
 
-    def __init__(self, amplitude: int = 1, **kwargs):
+    def __init__(self, amplitude: int = 1, limits: Limits | None = None, **kwargs):
         self._check_amplitude(amplitude)
-        super().__init__(amplitude=amplitude, **kwargs)
+        # the wave rolls and pitches v, and so the held table, by up to ~0.25 rad at level 3: allow 0.6 rad
+        limits = limits if limits is not None else Limits(table_tilt_rad=0.6)
+        super().__init__(amplitude=amplitude, limits=limits, **kwargs)
         self.amplitude = int(amplitude)
         self.level = self.amplitude
         self._site_vel = np.zeros(6)
