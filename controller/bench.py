@@ -4,8 +4,11 @@
 
 Runs each controller in closed loop on the kinematic model (``q += q̇ dt``, dt = 5 ms) tracking the Sec. 6.3
 Lissajous reference, and prints the median and 99th percentile of the wall time of the whole ``step`` call,
-plus the OSQP iteration counts. Target: VKC median ≤ 250 µs on the project's 2-core machine. The figures depend on
-machine load; the load average is printed with them.
+plus the OSQP iteration counts, and the same statistics of the calling thread's CPU time (``time.thread_time``),
+which excludes time the thread spent preempted on a busy machine. Target: VKC median ≤ 250 µs on the project's
+2-core machine. The figures depend on machine load: the load average and the time of one small numpy call (a 6×7 by
+7×6 matrix product, ≈1 µs on an idle modern core) are printed with them, since numpy's per-call overhead, not
+arithmetic, dominates a tick.
 """
 
 from __future__ import annotations
@@ -43,20 +46,26 @@ def run(controller, kin: RobotKinematics, ticks: int, warmup: int) -> dict:
     s = kin.compute(q)
     T_tv0 = virtual_end_effector(s.T_te1, s.T_te2)
     T_wv0 = s.T_wt @ T_tv0
-    times, it1, it2, fails = [], [], [], 0
+    times, cpus, it1, it2, fails = [], [], [], [], 0
     for i in range(warmup + ticks):
         task = lissajous(T_wv0, T_tv0[:3, :3], i * DT)
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         cmd = controller.step(q, task, DT)
         elapsed = time.perf_counter() - t0
+        cpu = time.thread_time() - c0
         q = q + cmd.qdot * DT
         if i >= warmup:
             times.append(elapsed)
+            cpus.append(cpu)
             it1.append(cmd.qp1_iterations)
             it2.append(cmd.qp2_iterations)
             fails += not cmd.ok
     us = np.array(times) * 1e6
+    cpu_us = np.array(cpus) * 1e6
     return {
+        "cpu_median_us": float(np.median(cpu_us)),
+        "cpu_p99_us": float(np.percentile(cpu_us, 99)),
         "median_us": float(np.median(us)),
         "p99_us": float(np.percentile(us, 99)),
         "mean_us": float(us.mean()),
@@ -77,7 +86,13 @@ def main(argv=None) -> None:
     cfg = ControllerConfig(feedforward=True)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"controller.bench: {args.ticks} ticks per controller, dt = {DT * 1e3:g} ms, Sec. 6.3 Lissajous reference")
-    print(f"machine: {os.cpu_count()} CPUs, load average {load:.2f} at start")
+    J = np.ones((6, 7))
+    n = 20000
+    c0 = time.perf_counter()
+    for _ in range(n):
+        J @ J.T
+    matmul_us = (time.perf_counter() - c0) / n * 1e6
+    print(f"machine: {os.cpu_count()} CPUs, load average {load:.2f} at start, one 6×7 numpy matmul {matmul_us:.2f} µs")
     t0 = time.perf_counter()
     for name, ctrl in (
         ("VKC (two QPs)", VKCController(kin, cfg)),
@@ -88,6 +103,7 @@ def main(argv=None) -> None:
             f"  {name:22s} median {r['median_us']:7.1f} µs   p99 {r['p99_us']:7.1f} µs   mean {r['mean_us']:7.1f} µs"
             f"   OSQP iterations {r['qp1_iterations']:.1f} / {r['qp2_iterations']:.1f}   failures {r['failures']}"
         )
+        print(f"  {'':22s} thread CPU time: median {r['cpu_median_us']:7.1f} µs   p99 {r['cpu_p99_us']:7.1f} µs")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"target: VKC median ≤ 250 µs; load average {load:.2f} at end; total {time.perf_counter() - t0:.1f} s")
 

@@ -19,6 +19,8 @@ Every solve is checked: :meth:`QPWorkspace.solve` returns ``(x, ok, status)`` wi
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import osqp
 import scipy.sparse as sp
@@ -141,9 +143,9 @@ class QPWorkspace:
         info = raw.info
         self.iterations = int(info.iter)
         x = raw.solution.x
-        ok = int(info.status_val) == _SOLVED and x is not None and bool(np.all(np.isfinite(x)))
+        ok = info.status_val == _SOLVED and x is not None and math.isfinite(x.sum())
         status = "ok" if ok else str(info.status)
         if not ok:
             self.reset_warm_start()
             return np.zeros(self.n), False, status if status != "solved" else "non-finite solution"
-        return np.array(x), True, status
+        return x, True, status

@@ -23,7 +23,6 @@ from scipy.linalg.lapack import dsyev as _dsyev
 from scipy.linalg.lapack import dtrtri as _dtrtri
 
 from controller.kinematics import LEFT_TOOL_FRAME, NQ, RIGHT_TOOL_FRAME, TORSO_FRAME, RobotKinematics
-from controller.rotations import cross
 
 
 # ---------------------------------------------------------------------------------------------- the per-tick path
@@ -47,6 +46,15 @@ def quat_fast(r) -> tuple[float, float, float, float]:
     if w < 0:
         n = -n
     return w / n, x / n, y / n, z / n
+
+
+_I120 = np.array([1, 2, 0])
+_I201 = np.array([2, 0, 1])
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Column-wise cross product of two 3×n arrays with four fancy indexings (fewer numpy calls than ``cross``)."""
+    return a[_I120] * b[_I201] - a[_I201] * b[_I120]
 
 
 def _qmul(a, b):
@@ -148,25 +156,27 @@ class TickKinematics:
         p_wt = oMt.translation
         R_tw = R_wt.T
         t.R_wt, t.p_wt = R_wt, p_wt
-        # arm Jacobians re-expressed in the torso: one batched matmul over (v1, ω1, v2, ω2)
-        Jarms = R_tw @ np.stack((J1[:3, 3:10], J1[3:, 3:10], J2[:3, 10:17], J2[3:, 10:17]))
-        t.J_te1 = Jarms[0:2].reshape(6, 7)
-        t.J_te2 = Jarms[2:4].reshape(6, 7)
+        # arm Jacobians re-expressed in the torso: one batched matmul over the (v; ω) halves of [J_1 | J_2]
+        Jt = (R_tw @ np.concatenate((J1[:, 3:10], J2[:, 10:17]), axis=1).reshape(2, 3, 14)).reshape(6, 14)
+        t.J_arms = Jt
+        t.J_te1 = Jt[:, :7]
+        t.J_te2 = Jt[:, 7:]
         if need_world:
             t.J_we1, t.J_we2 = J1, J2
             t.p_we1, t.p_we2 = oM1.translation, oM2.translation
-        # tool poses in the torso
-        R1 = R_tw @ oM1.rotation
-        R2 = R_tw @ oM2.rotation
-        p1 = R_tw @ (oM1.translation - p_wt)
-        p2 = R_tw @ (oM2.translation - p_wt)
+        # tool poses in the torso: rows of P are t_te1, t_te2 ((R_tw x)ᵀ = xᵀ R_wt)
+        Rt = R_tw @ np.concatenate((oM1.rotation, oM2.rotation), axis=1)
+        P = (np.array((oM1.translation, oM2.translation)) - p_wt) @ R_wt
+        R1, R2 = Rt[:, :3], Rt[:, 3:]
+        p1, p2 = P[0], P[1]
         t.R_te1, t.R_te2, t.p_te1, t.p_te2 = R1, R2, p1, p2
         yaw = float(q[2])
         cy, sy = math.cos(yaw), math.sin(yaw)
         t.R_wb = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
         # virtual end-effector: midpoint, half-way rotation Q_tv = Q1 ⊗ √(Q1⁻¹ ⊗ Q2)
-        Q1 = quat_fast(R1.tolist())
-        Q2 = quat_fast(R2.tolist())
+        r = Rt.tolist()
+        Q1 = quat_fast([row[:3] for row in r])
+        Q2 = quat_fast([row[3:] for row in r])
         Q12 = _qmul((Q1[0], -Q1[1], -Q1[2], -Q1[3]), Q2)
         if Q12[0] < 0:
             Q12 = (-Q12[0], -Q12[1], -Q12[2], -Q12[3])
@@ -175,50 +185,65 @@ class TickKinematics:
         Q_tv = _qmul(Q1, (h0 / hn, Q12[1] / hn, Q12[2] / hn, Q12[3] / hn))
         t.Q_te1, t.Q12, t.Q_tv = Q1, Q12, Q_tv
         Rv = _qmat(Q_tv)
-        t.R_tv = np.array(Rv)
-        t.p_tv = 0.5 * (p1 + p2)
-        t.p12 = R1.T @ (p2 - p1)
+        # positions in Python floats: t_tv = (t_1 + t_2)/2, p_12 = R_1ᵀ(t_2 − t_1)
+        (x1, y1, z1), (x2, y2, z2) = P.tolist()
+        dx, dy, dz = x2 - x1, y2 - y1, z2 - z1
+        p_tv = (0.5 * (x1 + x2), 0.5 * (y1 + y2), 0.5 * (z1 + z2))
+        p12 = [r[0][k] * dx + r[1][k] * dy + r[2][k] * dz for k in range(3)]
         # re-anchored χ (Z-Y-X wrist) and the wrist's angular Jacobian columns e_z, R_z e_y, R_z R_y e_x
         b = math.asin(max(-1.0, min(1.0, -Rv[2][0])))
         a = math.atan2(Rv[1][0], Rv[0][0])
         c = math.atan2(Rv[2][1], Rv[2][2])
-        p_tv = t.p_tv
-        t.chi = np.array([p_tv[0], p_tv[1], p_tv[2], a, b, c])
         ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
-        t.J_tv_ang = np.array([[0.0, -sa, ca * cb], [0.0, ca, sa * cb], [1.0, 0.0, -sb]])
+        # one array for R_tv, J_tv_ang, p_tv, p_12, χ (views into it)
+        buf = np.array([*Rv, [0.0, -sa, ca * cb], [0.0, ca, sa * cb], [1.0, 0.0, -sb], list(p_tv), p12, [a, b, c]])
+        t.R_tv, t.J_tv_ang = buf[0:3], buf[3:6]
+        t.p_tv, t.p12 = buf[6], buf[7]
+        t.chi = buf[6:9].ravel()[[0, 1, 2, 6, 7, 8]]
         t.det_tv2 = cb * cb  # det(J_tv)² = cos² b
-        t.R_wv = R_wt @ t.R_tv
-        t.p_wv = p_wt + R_wt @ p_tv
-        # base-VKC Jacobian C (world-aligned): [e_x, e_y, e_z × (p_wv − p_b) | R_wt | 0 ; 0, 0, e_z | 0 | R_wt J_ang]
+        # world pose of v and the base-VKC Jacobian C (world-aligned):
+        # C = [e_x, e_y, e_z × (t_wv − t_wb) | R_wt | 0 ; 0, 0, e_z | 0 | R_wt J_ang]
+        RwJ = R_wt @ np.concatenate((t.R_tv, t.J_tv_ang, buf[6:7].T), axis=1)  # [R_wv | R_wt J_ang | R_wt t_tv]
+        t.R_wv = RwJ[:, 0:3]
+        p_wv = p_wt + RwJ[:, 6]
+        t.p_wv = p_wv
         C = self._C.copy()
-        C[0, 2] = -(t.p_wv[1] - q[1])
-        C[1, 2] = t.p_wv[0] - q[0]
+        C[0, 2] = q[1] - p_wv[1]
+        C[1, 2] = p_wv[0] - q[0]
         C[:3, 3:6] = R_wt
-        C[3:, 6:9] = R_wt @ t.J_tv_ang
+        C[3:, 6:9] = RwJ[:, 3:6]
         t.C = C
         # manipulability ingredients of both arms: Cholesky of J Jᵀ, (J Jᵀ)⁻¹ J, det(J Jᵀ)
-        L1, _ = _dpotrf(t.J_te1 @ t.J_te1.T, lower=1, clean=1)
-        L2, _ = _dpotrf(t.J_te2 @ t.J_te2.T, lower=1, clean=1)
-        B1, _ = _dpotrs(L1, t.J_te1, lower=1)
-        B2, _ = _dpotrs(L2, t.J_te2, lower=1)
+        J1t, J2t = t.J_te1, t.J_te2
+        L1, _ = _dpotrf(J1t @ J1t.T, lower=1, clean=1)
+        L2, _ = _dpotrf(J2t @ J2t.T, lower=1, clean=1)
+        B1, _ = _dpotrs(L1, J1t, lower=1)
+        B2, _ = _dpotrs(L2, J2t, lower=1)
         t.L = (L1, L2)
-        t.B = (B1, B2)
-        d = np.stack((L1.diagonal(), L2.diagonal())).prod(axis=1)
-        t.det = d * d
+        t.B = np.concatenate((B1, B2), axis=1)
+        d1 = 1.0
+        d2 = 1.0
+        for x in L1.diagonal().tolist():
+            d1 *= x
+        for x in L2.diagonal().tolist():
+            d2 *= x
+        t.det = np.array((d1 * d1, d2 * d2))
         return t
 
     @staticmethod
     def trace_contractions(t: Tick) -> np.ndarray:
         """``g[i, j] = Σ B_i ∘ ∂J_i/∂q_j`` for both arms (2×7); see ``manipulability._trace_contraction``."""
-        J = np.stack((t.J_te1, t.J_te2), axis=1)  # 6×2×7
-        B = np.stack(t.B, axis=1)
+        J, B = t.J_arms, t.B  # 6×14: left | right
         v, w, bv, bw = J[:3], J[3:], B[:3], B[3:]
-        a = cross(v, bv) + cross(w, bw)
-        c = cross(bv, w)
-        after = np.zeros_like(a)
+        # a_k = v_k × b_k + ω_k × β_k, c_k = b_k × ω_k, in one batched cross product
+        X = cross3(np.concatenate((v, w, bv), axis=1), np.concatenate((bv, bw, w), axis=1))
+        a = (X[:, 0:14] + X[:, 14:28]).reshape(3, 2, 7)
+        c = X[:, 28:42].reshape(3, 2, 7)
+        after = np.zeros((3, 2, 7))
         after[:, :, :-1] = np.cumsum(a[:, :, :0:-1], axis=2)[:, :, ::-1]
-        prefix = np.cumsum(c, axis=2)
-        return (w * after).sum(axis=0) + (v * prefix).sum(axis=0)
+        prod = w.reshape(3, 2, 7) * after
+        prod += v.reshape(3, 2, 7) * np.cumsum(c, axis=2)
+        return prod.sum(axis=0)
 
     @staticmethod
     def dual_arm(t: Tick) -> float:

@@ -30,7 +30,6 @@ from controller.config import ControllerConfig
 from controller.errors import ConfigError, InputError, TaskError
 from controller.kinematics import BASE, LEFT_ARM, NQ, RIGHT_ARM, RobotKinematics
 from controller.qp import QPWorkspace
-from controller.rotations import cross
 from controller.tasks import TASK_TYPES, AdmittanceTask, PoseTask, RelativePose, VelocityTask
 from controller.tick import Tick, TickKinematics, qerror_fast, qerror_feedforward_fast, quat_fast
 from controller.vkc import VirtualKinematicChain, relative_pose
@@ -54,7 +53,8 @@ class ControlCommand:
         translation_error: ``t_wv − *t_wv`` [m] (PoseTask; zeros for other tasks).
         orientation_error: ``Δε_tv`` of (5) (PoseTask; zeros otherwise).
         relative_translation_error: ``p_e1e2 − *p_e1e2`` [m]; relative_orientation_error: ``Δε_e1e2``.
-        T_wv, T_tv: the measured pose of the virtual end-effector in the world and in the torso (4×4).
+        p_wv, R_wv, p_tv, R_tv: the measured pose of the virtual end-effector in the world and in the torso
+            (``T_wv``, ``T_tv``: the same as 4×4 homogeneous matrices, built on access).
         qp1_iterations, qp2_iterations: OSQP iterations of each solve.
     """
 
@@ -77,10 +77,29 @@ class ControlCommand:
     orientation_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
     relative_translation_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
     relative_orientation_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    T_wv: np.ndarray = field(default_factory=lambda: np.eye(4))
-    T_tv: np.ndarray = field(default_factory=lambda: np.eye(4))
+    p_wv: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    R_wv: np.ndarray = field(default_factory=lambda: np.eye(3))
+    p_tv: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    R_tv: np.ndarray = field(default_factory=lambda: np.eye(3))
     qp1_iterations: int = 0
     qp2_iterations: int = 0
+
+    @property
+    def T_wv(self) -> np.ndarray:
+        """Pose of v in the world (4×4)."""
+        return _homogeneous(self.R_wv, self.p_wv)
+
+    @property
+    def T_tv(self) -> np.ndarray:
+        """Pose of v in the torso (4×4)."""
+        return _homogeneous(self.R_tv, self.p_tv)
+
+
+def _homogeneous(R, p) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
 
 
 def solver_settings(config: ControllerConfig) -> dict:
@@ -151,16 +170,16 @@ _ZERO3.setflags(write=False)
 def relative_rows(t: Tick, p_des: np.ndarray, Q_des, gain_translation: float, gain_orientation: float):
     """The relative-pose rows (9-10) over ``[q̇_1; q̇_2]`` from a :class:`~controller.tick.Tick` (fast path of
     :func:`~controller.vkc.relative_pose_rows`, equal to it): ``(A 6×14, b 6, Δp_12, Δε_12)``."""
-    X = t.R_te1.T @ np.stack((t.J_te1[:3], t.J_te1[3:], t.J_te2[:3], t.J_te2[3:]))  # R_1ᵀ (v1, ω1, v2, ω2)
+    X = t.R_te1.T @ t.J_arms.reshape(2, 3, 14)  # R_1ᵀ [v_1 v_2], R_1ᵀ [ω_1 ω_2]
     err_o, M, _ = qerror_fast(t.Q12, Q_des)
     p12 = t.p12
-    S = np.array([[0.0, -p12[2], p12[1]], [p12[2], 0.0, -p12[0]], [-p12[1], p12[0], 0.0]])
+    x, y, z = p12.tolist()
+    S = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     A = np.empty((6, 14))
-    A[:3, :7] = S @ X[1] - X[0]
-    A[:3, 7:] = X[2]
-    A[3:, :7] = M @ X[1]
+    A[:3, :7] = S @ X[1, :, :7] - X[0, :, :7]
+    A[:3, 7:] = X[0, :, 7:]
+    A[3:] = M @ X[1]
     A[3:, :7] *= -1.0
-    A[3:, 7:] = M @ X[3]
     err_p = p12 - p_des
     b = np.empty(6)
     b[:3] = -gain_translation * err_p
@@ -174,19 +193,14 @@ def joint_velocity_bounds(q, q_lower, q_upper, v_max, margin, gain, dt):
     ``q̇ ≤ min(v_max, k (q_max − m − q), (q_max − m − q)/dt)`` (and symmetrically below), so a joint approaches its
     margin exponentially and an integrated step never crosses it. Both bounds are clipped to ``[−v_max, v_max]``;
     a joint already outside its limits gets bounds that move it back; where the bounds would cross (a range
-    narrower than the margins) both collapse to their midpoint, so always ``lower ≤ upper``.
+    narrower than the margins) the lower bound collapses onto the upper one, so always ``lower ≤ upper``.
     """
     room_up = q_upper - margin - q
     room_lo = q_lower + margin - q
     hi = np.minimum(gain * room_up, room_up / dt)
     lo = np.maximum(gain * room_lo, room_lo / dt)
-    hi = np.clip(hi, -v_max, v_max)
-    lo = np.clip(lo, -v_max, v_max)
-    crossed = lo > hi
-    if np.any(crossed):
-        mid = 0.5 * (lo + hi)
-        lo = np.where(crossed, mid, lo)
-        hi = np.where(crossed, mid, hi)
+    hi = np.minimum(np.maximum(hi, -v_max), v_max)
+    lo = np.minimum(np.maximum(lo, -v_max), hi)
     return lo, hi
 
 
@@ -262,6 +276,10 @@ class ControllerBase:
         self._base_max = self.kin.v_max[BASE] * c.velocity_limit_scale
         self._arm_v_max = self.kin.v_max[3:] * c.velocity_limit_scale
         self._vkc_max = np.asarray(c.vkc_velocity_limit, dtype=float)
+        self._write_constant_bounds()
+
+    def _write_constant_bounds(self) -> None:
+        """Bounds that change only with the configuration (base and VKC velocity limits)."""
 
     def _set_relative(self, rel: RelativePose) -> None:
         self._relative = rel
@@ -303,12 +321,6 @@ class ControllerBase:
     def _command(self, qdot, chi_dot, ok, status, s1, s2, t0, t: Tick, gamma_v, errs, its) -> ControlCommand:
         self._last_qdot = qdot
         self._last_chi_dot = chi_dot
-        T_tv = np.eye(4)
-        T_tv[:3, :3] = t.R_tv
-        T_tv[:3, 3] = t.p_tv
-        T_wv = np.eye(4)
-        T_wv[:3, :3] = t.R_wv
-        T_wv[:3, 3] = t.p_wv
         m = np.sqrt(t.det)
         dual = self.tick.dual_arm(t)
         return ControlCommand(
@@ -331,8 +343,10 @@ class ControllerBase:
             orientation_error=errs[1],
             relative_translation_error=errs[2],
             relative_orientation_error=errs[3],
-            T_wv=T_wv,
-            T_tv=T_tv,
+            p_wv=t.p_wv,
+            R_wv=t.R_wv,
+            p_tv=t.p_tv,
+            R_tv=t.R_tv,
             qp1_iterations=its[0],
             qp2_iterations=its[1],
         )
@@ -387,9 +401,16 @@ class VKCController(ControllerBase):
         pat2.data[pat2.entries(12 + np.arange(6), 26 + np.arange(6))] = -1.0
         pat2.data[pat2.entries(18 + np.arange(14), np.arange(14))] = 1.0
         self._write_weights()
+        self._write_constant_bounds()
+        self._J_omega_tv = np.zeros((3, 9))  # ω_tv^t over [q̇_b, χ̇]: the base does not turn v relative to the torso
 
     def _workspaces(self):
         return (self._qp1, self._qp2)
+
+    def _write_constant_bounds(self) -> None:
+        if hasattr(self, "_qp1"):
+            self._qp1.l[6:9], self._qp1.u[6:9] = -self._base_max, self._base_max
+            self._qp1.l[9:15], self._qp1.u[9:15] = -self._vkc_max, self._vkc_max
 
     def _write_weights(self) -> None:
         c = self._config
@@ -411,7 +432,7 @@ class VKCController(ControllerBase):
         t = self.tick.compute(q)
 
         # ---- QP 1 (Table 1) over [q̇_b, χ̇, ν]; the base does not turn v relative to the torso
-        J_omega_tv = np.zeros((3, 9))
+        J_omega_tv = self._J_omega_tv
         J_omega_tv[:, 6:] = t.J_tv_ang
         A_task, b_task, err_t, err_o = task_rows(task, c, t.C, J_omega_tv, t.p_wv, t.R_wv, t.Q_tv, t.R_wb)
         qp1 = self._qp1
@@ -419,10 +440,6 @@ class VKCController(ControllerBase):
         qp1.A_changed = True
         qp1.l[:6] = b_task
         qp1.u[:6] = b_task
-        qp1.l[6:9] = -self._base_max
-        qp1.u[6:9] = self._base_max
-        qp1.l[9:15] = -self._vkc_max
-        qp1.u[9:15] = self._vkc_max
         lo, hi = self._arm_limits(q, dt)
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
         errs = (err_t, err_o, err_rp, err_ro)
@@ -439,10 +456,10 @@ class VKCController(ControllerBase):
 
         # ---- QP 2 (Table 2) over [q̇_1, q̇_2, ν_vkc, ν_rel]
         # (8): V_tv = J_tv χ̇ moved to each tool origin, V_tei = [v_tv + ω_tv × (t_tei − t_tv); ω_tv]
-        v_tv = chi_dot[:3]
         w_tv = t.J_tv_ang @ chi_dot[3:]
-        r = np.stack((t.p_te1 - t.p_tv, t.p_te2 - t.p_tv), axis=1)  # 3×2
-        v_tools = v_tv[:, None] + cross(w_tv[:, None], r)
+        wx, wy, wz = w_tv.tolist()
+        r = np.array((t.p_te1, t.p_te2)) - t.p_tv  # rows: t_tei − t_tv
+        v_tools = r @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]]) + chi_dot[:3]  # rows: v + ω × r
         qp2 = self._qp2
         data = qp2.A.data
         data[self._i2_J1] = t.J_te1.ravel()
@@ -450,9 +467,9 @@ class VKCController(ControllerBase):
         data[self._i2_rel] = A_rel.ravel()
         qp2.A_changed = True
         l2, u2 = qp2.l, qp2.u
-        l2[0:3] = v_tools[:, 0]
+        l2[0:3] = v_tools[0]
         l2[3:6] = w_tv
-        l2[6:9] = v_tools[:, 1]
+        l2[6:9] = v_tools[1]
         l2[9:12] = w_tv
         l2[12:18] = b_rel
         u2[0:18] = l2[0:18]
