@@ -34,12 +34,14 @@ class ControllerConfig:
             The ratio base_weight : vkc_weight decides how motion is split between driving and reaching.
         qp1_slack_weight: ``Q_1 = Q_2`` weight of the task-row slacks [cost / (m/s)², (rad/s)²].
 
-    QP 2 (Table 2) weights, ``q̇ᵀW q̇ + ν_vkcᵀQ ν_vkc + ν_relᵀQ_r ν_rel − λ ∇γ_v·q̇``:
+    QP 2 (Table 2) weights, ``q̇ᵀW q̇ + ν_vkcᵀQ ν_vkc + ν_relᵀQ_r ν_rel + λ ∇γ_v·q̇`` (``γ_v`` is the paper's
+    negative measure (13), so the linear term moves along ``−∇γ_v`` and enlarges the ellipsoids):
         joint_velocity_weight: ``W`` for the 14 arm joints [cost / (rad/s)²].
         vkc_slack_weight: slack of the VKC constraint (8).
         relative_slack_weight: slack of the relative-pose rows (9-10); must dominate vkc_slack_weight because
             drift there becomes internal force in a closed chain.
-        manipulability_gain: ``λ`` of the linear term along the VKC manipulability gradient (13-14) [cost / rad].
+        manipulability_gain: ``λ`` of the linear term along the VKC manipulability gradient (13-14) [cost / rad];
+            the master-slave controller applies the same ``λ`` to the gradient of Yoshikawa's (12) of both arms.
 
     Admittance (19):
         admittance_damping: ``D`` diagonal, ``V_bv^v = D⁻¹ h^v`` [N·s/m ×3, N·m·s/rad ×3].
