@@ -23,6 +23,8 @@ table stays level relative to ``v``.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -91,9 +93,6 @@ class WristWrenchSensing:
 
     def __init__(self, scene):
         self.scene = scene
-        self._ft_sites = np.array(scene.ft_sites)
-        self._force_idx = np.array([[f, f + 1, f + 2] for f, _ in scene.ft_adr])
-        self._torque_idx = np.array([[t, t + 1, t + 2] for _, t in scene.ft_adr])
         self.h_g0 = np.zeros(6)
         self._tare_sum = np.zeros(6)
         self._tare_n = 0
@@ -107,15 +106,21 @@ class WristWrenchSensing:
         )
 
     def raw_world(self, p_wv: np.ndarray) -> np.ndarray:
-        """Untared wrench on the robot at ``p_wv``, world-aligned (6,): :func:`wrench_at_point`, vectorised."""
+        """Untared wrench on the robot at ``p_wv``, world-aligned (6,): :func:`wrench_at_point`, unrolled for speed."""
         d = self.scene.data
         s = d.sensordata
-        R = d.site_xmat[self._ft_sites].reshape(2, 3, 3)
-        f_w = np.matmul(R, s[self._force_idx][:, :, None])[:, :, 0]
-        tau_w = np.matmul(R, s[self._torque_idx][:, :, None])[:, :, 0]
-        r = d.site_xpos[self._ft_sites] - p_wv
-        moment = r[:, [1, 2, 0]] * f_w[:, [2, 0, 1]] - r[:, [2, 0, 1]] * f_w[:, [1, 2, 0]]
-        return -np.concatenate([f_w.sum(axis=0), (tau_w + moment).sum(axis=0)])
+        (fa, ta), (fb, tb) = self.scene.ft_adr
+        sa, sb = self.scene.ft_sites
+        Ra = d.site_xmat[sa].reshape(3, 3)
+        Rb = d.site_xmat[sb].reshape(3, 3)
+        f_a = Ra @ s[fa : fa + 3]
+        f_b = Rb @ s[fb : fb + 3]
+        tau = Ra @ s[ta : ta + 3] + Rb @ s[tb : tb + 3]
+        tau += _cross(d.site_xpos[sa] - p_wv, f_a) + _cross(d.site_xpos[sb] - p_wv, f_b)
+        h = np.empty(6)
+        h[:3] = f_a + f_b
+        h[3:] = tau
+        return -h
 
     @staticmethod
     def _to_frame(R: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -143,7 +148,12 @@ class WristWrenchSensing:
     def measure(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(h^v, p_wv, R_wv)``: the tared wrench at ``v`` in ``v``'s frame [N, N·m] (6,), and ``v``'s pose."""
         p_wv, R_wv = self.v_pose()
-        R_wg = yaw_frame(R_wv)
-        h_g = self._to_frame(R_wg, self.raw_world(p_wv)) - self.h_g0
-        R_vg = R_wv.T @ R_wg
-        return np.concatenate([R_vg @ h_g[:3], R_vg @ h_g[3:]]), p_wv, R_wv
+        h_w = self.raw_world(p_wv)
+        # R_wg is a yaw rotation: h^g = blkdiag(R_wgᵀ) h_w, then h^v = blkdiag(R_wvᵀ R_wg) (h^g − h^g_0)
+        x = R_wv[:, 0]
+        n = math.hypot(x[0], x[1])
+        c, s = x[0] / n, x[1] / n
+        R_wg = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        h_g = (h_w.reshape(2, 3) @ R_wg).ravel() - self.h_g0
+        R_gv = R_wg.T @ R_wv
+        return (h_g.reshape(2, 3) @ R_gv).ravel(), p_wv, R_wv

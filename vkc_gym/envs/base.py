@@ -102,6 +102,28 @@ class Limits:
 class VKCEnv(gym.Env, EzPickle):
     """Shared machinery; see the subclasses for the documentation of each task.
 
+    Common arguments (keyword-only):
+        controller: "vkc" (the paper's two QPs) or "master_slave" (the Table 3 baseline, left arm master).
+        controller_config: the analytic :class:`controller.ControllerConfig` (default: the task's).
+        analytic: ignore actions (they are still checked); a zero action is the same controller.
+        weight_groups: the action's weight groups (:data:`vkc_gym.residual.WEIGHT_GROUPS`; default: the task's).
+        physics_timestep [s] (default: the model's 0.001), physics_steps_per_control (5),
+            control_ticks_per_action (10): the timing (module docstring).
+        settle_time_s: zero-command settling at reset before time 0 [s] (0.2; the wrist sensors are tared over
+            its second half).
+        episode_duration_s: the nominal episode length [s], the scale of TableCarry's phase observation.
+        alive_weight, tracking_weight, interaction_weight, relative_pose_weight, manipulability_weight,
+            effort_weight: reward weights; tracking_scale_m, tracking_scale_rot, relative_scale_m,
+            relative_scale_rot, interaction_scale_n: the error that costs one unit of each term [m, –, m, –, N].
+        limits: :class:`Limits` (episode end).
+        render_mode: None, "rgb_array" (offscreen, CPU-friendly, a camera following the robot) or "human"
+            (mujoco.viewer; draws nothing, with one warning, where there is no display); width, height [px].
+        scene_path: an alternative scene MJCF (the same names as ``assets/table_carry.xml``).
+        timing_in_info: report the controller's wall-clock ``solve_time_s`` (False: 0.0, so that identical
+            rollouts have identical ``info``, as Gymnasium's determinism check wants).
+
+    Pickling (``EzPickle``) rebuilds the environment from its arguments: reset the copy before use.
+
     Subclasses define ``weight_groups`` (default action groups), ``phase_size`` and implement
     :meth:`_reset_task`, :meth:`_task`, :meth:`_tracking`, :meth:`_phase` and optionally :meth:`_before_physics`.
     """
