@@ -55,7 +55,7 @@ class TableCarryEnv(VKCEnv):
     |---|---|---|
     | tracking_error | 6 | stretch of the person's weld (hands − bar), base frame / 0.05 m; its rotation / 0.1 (*) |
     | relative_pose_error | 6 | ``t_e1e2^e1`` drift / 0.01 m; relative orientation error / 0.01 |
-    | wrench_v | 6 | tared wrench at ``v`` in ``v``'s frame: force / 50 N, torque / 10 N·m |
+    | wrench_v | 6 | tared wrench at ``v`` in ``v``'s frame: force / interaction_scale_n, torque / 10 N·m |
     | manipulability | 3 | Yoshikawa left, right, dual-arm, / 0.082 (the home value) |
     | base_velocity | 3 | base ``ẋ, ẏ`` in the base frame [m/s], yaw rate [rad/s] |
     | arm_joint_positions | 14 | arm joints mapped to [−1, 1] over their limits (continuous joints: wrapped / π) |
@@ -72,6 +72,9 @@ class TableCarryEnv(VKCEnv):
     ``relative_pose = −relative_pose_weight · (‖Δt_e1e2‖ / relative_scale_m + ‖Δε_e1e2‖ / relative_scale_rot)``;
     ``manipulability = manipulability_weight · mean(γ_1, γ_2) / 0.082``;
     ``effort = −effort_weight · mean over ticks of ‖q̇_cmd‖²``.
+    Defaults (TableCarry): alive 1, interaction 1 per 100 N, tracking 0.25 per 5 cm of stretch, relative pose 0.5
+    per 1 cm, manipulability 0.1, effort 0.01: following a 0.8 m/s walk (32 N, 8 cm) earns about +0.4 per step,
+    so ending an episode early never pays.
 
     ## Starting State
     The PR2 at home (base at the origin), the table in its grippers, level; the person at the far bar. The scene
@@ -110,8 +113,9 @@ class TableCarryEnv(VKCEnv):
         ramp_time_s: float = 2.0,
         admittance_mass: tuple[float, ...] = (10.0, 10.0, 10.0, 2.5, 2.5, 2.5),
         path_duration_s: float = 70.0,
-        tracking_weight: float = 0.5,
+        tracking_weight: float = 0.25,
         interaction_weight: float = 1.0,
+        interaction_scale_n: float = 100.0,
         **kwargs,
     ):
         if family is not None and family not in PATH_FAMILIES:
@@ -124,6 +128,7 @@ class TableCarryEnv(VKCEnv):
             path_duration_s=path_duration_s,
             tracking_weight=tracking_weight,
             interaction_weight=interaction_weight,
+            interaction_scale_n=interaction_scale_n,
             **kwargs,
         )
         self.family, self.speed, self.ramp_time_s = family, speed, ramp_time_s
