@@ -9,6 +9,7 @@ import pytest
 
 import training
 from training.config import from_hyperparams
+from training.envs import rate_limited_action
 from training.run_dir import RunDir
 from training.train import train
 
@@ -37,7 +38,8 @@ def test_predict_applies_the_saved_normalisation(run_dir):
     obs = np.random.default_rng(1).normal(size=(4, *policy.observation_space.shape)).astype(np.float32)
     with open(RunDir(run_dir).snapshot("best").file("vecnormalize.pkl"), "rb") as f:
         stats = pickle.load(f)
-    expected, _ = policy.model.predict(stats.normalize_obs(obs), deterministic=True)
+    rate, _ = policy.model.predict(stats.normalize_obs(obs), deterministic=True)
+    expected = rate_limited_action(obs[:, policy.residual_slice], rate, policy.config.action_rate_limit)
     actions, state = policy.predict(obs)
     assert state is None and actions.shape == (4, *policy.action_space.shape)
     np.testing.assert_allclose(actions, expected, rtol=1e-5, atol=1e-7)  # (float32 rounding of the normalised obs)
@@ -74,3 +76,21 @@ def test_a_damaged_policy_file_is_refused(tmp_path, run_dir):
     RunDir(copy).snapshot("best").file("vecnormalize.pkl").unlink()
     with pytest.raises(training.RunDirError, match=r"'vecnormalize\.pkl' is missing"):
         training.load_policy(copy)
+
+
+def test_rate_limited_policy_returns_the_residual_the_training_wrapper_applies(run_dir):
+    from training.envs import make_env
+
+    policy = training.load_policy(run_dir)
+    assert policy.config.action_rate_limit == 0.025  # the packaged TableCarry setting
+    env = make_env(policy.config)  # wrapped: takes the model's rate action
+    try:
+        obs, _ = env.reset(seed=9)
+        for _ in range(3):
+            residual, _ = policy.predict(obs)
+            normalised = policy.obs_normalizer.normalize_obs(obs).astype(np.float32)
+            rate, _ = policy.model.predict(normalised, deterministic=True)
+            obs, *_, info = env.step(rate)
+            np.testing.assert_allclose(info["residual_action"], residual, atol=1e-7)
+    finally:
+        env.close()

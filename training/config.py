@@ -26,6 +26,7 @@ _RUN_DEFAULTS: dict[str, Any] = {
     "action_noise_std": None,
     "env_kwargs": {},
     "max_episode_steps": None,
+    "action_rate_limit": None,
 }
 _NORMALIZE_DEFAULTS = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, "clip_reward": 10.0}
 
@@ -51,6 +52,8 @@ class TrainConfig:
         residual_init_std: initial exploration std of the residual [action units] (PPO: ``exp(log_std)``, SAC:
             the pre-tanh std); ``None`` keeps SB3's initialisation of the std.
         action_noise_std: Gaussian action noise std [action units] added by TD3/SAC while collecting; ``None``: none.
+        action_rate_limit: if set, the agent's action is a rate: the env's residual moves by at most this much per
+            agent step [action units / step] (``envs.RateLimitedResidual``); ``None``: the action is the residual.
     """
 
     algo: str
@@ -68,6 +71,7 @@ class TrainConfig:
     checkpoint_freq: int = 10_000
     residual_init_std: float | None = None
     action_noise_std: float | None = None
+    action_rate_limit: float | None = None
 
     @property
     def off_policy(self) -> bool:
@@ -107,6 +111,7 @@ class TrainConfig:
             checkpoint_freq=self.checkpoint_freq,
             residual_init_std=self.residual_init_std,
             action_noise_std=self.action_noise_std,
+            action_rate_limit=self.action_rate_limit,
         )
         return block
 
@@ -193,6 +198,7 @@ def from_block(
         checkpoint_freq=run["checkpoint_freq"],
         residual_init_std=None if run["residual_init_std"] is None else float(run["residual_init_std"]),
         action_noise_std=None if run["action_noise_std"] is None else float(run["action_noise_std"]),
+        action_rate_limit=None if run["action_rate_limit"] is None else float(run["action_rate_limit"]),
     )
 
 

@@ -8,7 +8,7 @@ Two kinds of keys live in a block:
 
 - run keys (``RUN_KEYS``), which this package interprets: ``n_timesteps``, ``n_envs``, ``policy``, ``normalize``,
   ``eval_freq``, ``n_eval_episodes``, ``checkpoint_freq``, ``residual_init_std``, ``action_noise_std``, ``env_kwargs``,
-  ``max_episode_steps``;
+  ``max_episode_steps``, ``action_rate_limit``;
 - the algorithm's own constructor arguments (``learning_rate``, ``batch_size``, ``gamma``, ``policy_kwargs`` …),
   checked against the Stable-Baselines3 class's signature; ``policy_kwargs`` keys against the policy's signature.
 
@@ -47,6 +47,7 @@ RUN_KEYS: dict[str, tuple[type, ...]] = {
     "action_noise_std": (float, int, type(None)),
     "env_kwargs": (dict,),
     "max_episode_steps": (int, type(None)),
+    "action_rate_limit": (float, int, type(None)),
 }
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward")
 MERGED_MAPPINGS = ("policy_kwargs", "env_kwargs", "normalize")
@@ -190,7 +191,7 @@ def validate(algo: str, block: Mapping[str, Any]) -> None:
     for key in ("n_timesteps", "n_envs", "eval_freq", "n_eval_episodes", "checkpoint_freq"):
         if key in block and block[key] < (0 if key in ("eval_freq", "n_eval_episodes") else 1):
             raise ConfigError(f"hyperparameter {key!r} must be positive, got {block[key]!r}")
-    for key in ("residual_init_std", "action_noise_std"):
+    for key in ("residual_init_std", "action_noise_std", "action_rate_limit"):
         if block.get(key) is not None and not block[key] > 0:
             raise ConfigError(f"hyperparameter {key!r} must be > 0 or null, got {block[key]!r}")
     aliases = getattr(algorithm_class(algo), "policy_aliases", {})

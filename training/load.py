@@ -10,6 +10,7 @@ import numpy as np
 
 from training.callbacks import MODEL_FILE, VECNORMALIZE_FILE
 from training.config import TrainConfig
+from training.envs import rate_limited_action
 from training.errors import RunDirError
 from training.hyperparams import algorithm_class
 from training.run_dir import RunDir
@@ -21,12 +22,23 @@ class ResidualPolicy:
     """A trained policy of a run folder: raw env observations in, actions in the env's ``Box(-1, 1)`` out.
 
     Normalisation statistics saved with the snapshot are applied inside ``predict``, so callers pass the env's
-    observation unchanged. ``deterministic=True`` (the default) gives the policy's mean action: the same observation
-    always gives the same action.
+    observation unchanged; so is the rate rule of ``action_rate_limit`` runs (``envs.RateLimitedResidual``), so the
+    returned action is always the residual to hand to ``env.step``. ``deterministic=True`` (the default) gives the
+    policy's mean action: the same observation always gives the same action.
     """
 
-    def __init__(self, model, obs_normalizer, config: TrainConfig, which: str, num_timesteps: int, path: Path):
+    def __init__(
+        self,
+        model,
+        obs_normalizer,
+        config: TrainConfig,
+        which: str,
+        num_timesteps: int,
+        path: Path,
+        residual_slice: slice | None = None,
+    ):
         self.model = model
+        self.residual_slice = residual_slice
         self.obs_normalizer = obs_normalizer
         self.config = config
         self.which = which
@@ -49,9 +61,12 @@ class ResidualPolicy:
             raise ValueError(f"observation has shape {obs.shape}, the policy expects {expect} or (n, *{expect})")
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation contains NaN or inf")
+        raw = obs
         if self.obs_normalizer is not None:
             obs = self.obs_normalizer.normalize_obs(obs).astype(np.float32)
         action, state = self.model.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+        if self.config.action_rate_limit is not None:  # the model's action is a rate (envs.RateLimitedResidual)
+            action = rate_limited_action(raw[..., self.residual_slice], action, self.config.action_rate_limit)
         return action, state
 
     def __repr__(self) -> str:
@@ -95,4 +110,11 @@ def load_policy(run_dir: str | Path, which: str = "best") -> ResidualPolicy:
                 normalizer = pickle.load(f)
         except Exception as err:
             raise RunDirError(f"corrupt run folder {str(run.path)!r}: cannot read {stats_file.name} ({err})") from err
-    return ResidualPolicy(model, normalizer, config, snapshot.kind, snapshot.num_timesteps, run.path)
+    residual_slice = None
+    if config.action_rate_limit is not None:
+        try:
+            start, stop = run.read_info()["residual_obs_slice"]
+            residual_slice = slice(int(start), int(stop))
+        except (KeyError, TypeError, ValueError) as err:
+            raise RunDirError(f"corrupt run folder {str(run.path)!r}: run.json has no residual_obs_slice") from err
+    return ResidualPolicy(model, normalizer, config, snapshot.kind, snapshot.num_timesteps, run.path, residual_slice)

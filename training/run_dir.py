@@ -172,6 +172,12 @@ class RunDir:
         lines = [shlex.join(inv["argv"]) for inv in info["invocations"]]
         atomic_write_text(self.path / COMMAND_FILE, "\n".join(lines) + "\n")
 
+    def record_info(self, **fields: Any) -> None:
+        """Add ``fields`` to ``run.json``."""
+        info = self.read_info()
+        info.update(fields)
+        atomic_write_text(self.path / RUN_FILE, json.dumps(info, indent=2) + "\n")
+
     @property
     def tensorboard_dir(self) -> Path:
         return self.path / TENSORBOARD_DIR

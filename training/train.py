@@ -97,6 +97,9 @@ def train(
         else:
             run = RunDir.create(run_dir, config, argv)
             start = 0
+            if isinstance(eval_env, envs.RateLimitedResidual):
+                where = eval_env.residual_slice
+                run.record_info(residual_obs_slice=[where.start, where.stop])
         if start >= config.total_timesteps:
             return TrainResult(run.path, start, start, 0.0, _best_reward(run))
         run.record_invocation(argv, start)

@@ -22,7 +22,12 @@ default:
   checkpoint_freq: 10000
 
 vkc_gym/TableCarry-v0:
-  n_timesteps: 100000
+  n_timesteps: 50000
+  max_episode_steps: 300     # 15 s training episodes (the benchmark runs 60 s)
+  action_rate_limit: 0.025   # the action moves the residual by <= 0.025 per step: a damping jump is a force spike
+  eval_freq: 5000
+  n_eval_episodes: 3
+  checkpoint_freq: 2500
 
 Pendulum-v1:
   n_timesteps: 100000

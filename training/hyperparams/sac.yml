@@ -22,7 +22,14 @@ default:
   checkpoint_freq: 10000     # atomic last-checkpoint period [agent steps]
 
 vkc_gym/TableCarry-v0:
-  n_timesteps: 30000
+  n_timesteps: 20000
+  max_episode_steps: 300     # 15 s training episodes (the benchmark runs 60 s)
+  action_rate_limit: 0.025   # the action moves the residual by <= 0.025 per step: a damping jump is a force spike
+  learning_starts: 1000
+  residual_init_std: 0.5
+  eval_freq: 5000
+  n_eval_episodes: 3
+  checkpoint_freq: 2500
 
 Pendulum-v1:
   n_timesteps: 20000
