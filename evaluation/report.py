@@ -41,9 +41,15 @@ def _run(ff: bool, key: str, fmt: str = ".4f") -> Callable[[dict], str]:
     return get
 
 
+def _signed(x: float, fmt: str = ".4f") -> str:
+    """A number with a typographic minus, like the paper's."""
+    return format(x, fmt).replace("-", "−")
+
+
 def _ratio(side: str) -> Callable[[dict], str]:
     return lambda m: (
-        f"{m[f'gamma_v_{side}_before']:.4f} → {m[f'gamma_v_{side}_after']:.4f} (×{m[f'gamma_v_{side}_ratio']:.2f})"
+        f"{_signed(m[f'gamma_v_{side}_before'])} → {_signed(m[f'gamma_v_{side}_after'])} "
+        f"(×{m[f'gamma_v_{side}_ratio']:.2f})"
     )
 
 

@@ -21,9 +21,10 @@ from evaluation.io import EvaluationError, atomic_write_npz, write_metrics
 
 EXPERIMENT = "lissajous"
 ENV_ID = "vkc_gym/LissajousTrace-v0"
-#: Default simulated time [s]: 10 s of convergence from the 0.8 m offset and 140 s of tracking, the first ~40 % of
-#: the curve's x period (2π/0.018 ≈ 349 s), which includes the fastest part of the x motion (ẋ up to 0.018 m/s).
-DEFAULT_DURATION_S = 150.0
+#: Default simulated time [s]: 10 s of convergence from the 0.8 m offset and 110 s of tracking — a third of the
+#: curve's x period (2π/0.018 ≈ 349 s), over which |ẋ*| rises from 0.013 to 0.018 m/s (its maximum, at t ≈ 131 s);
+#: chosen for the few-minutes budget of ``vkc-eval all``. The whole figure repeats every 2π/0.006 ≈ 1047 s.
+DEFAULT_DURATION_S = 120.0
 
 #: The errors of Figs. 6-7: (info key, metrics-file stem).
 ERRORS = (
