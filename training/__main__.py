@@ -32,7 +32,12 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = _Parser(
+        prog=PROG,
+        description="Train a residual policy (controller-weight multipliers) on a vkc_gym environment with SB3.",
+        epilog=__doc__.split("\n\n", 1)[1].replace("``", ""),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--algo", help=f"one of {', '.join(hyperparams.ALGORITHMS)} (required unless --resume)")
     p.add_argument("--env", help=f"Gymnasium env id (default {config_mod.DEFAULT_ENV_ID})")
     p.add_argument("--timesteps", type=int, help="target agent steps of the run (default: the YAML's n_timesteps)")
