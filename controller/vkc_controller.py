@@ -103,7 +103,15 @@ def _homogeneous(R, p) -> np.ndarray:
 
 
 def solver_settings(config: ControllerConfig) -> dict:
-    """OSQP settings shared by every QP of both controllers."""
+    """OSQP settings shared by every QP of both controllers.
+
+    Tolerances and the iteration cap come from the config (1e-6, see :mod:`controller.qp`). Ruiz scaling is off:
+    the rows are velocities of order 1, and measured with scaling off OSQP needs fewer iterations both on the
+    Sec. 6.3 reference (15/24 vs 18/20 per QP, 87 vs 129 µs of OSQP time per tick) and in the hard cases of the
+    random near-limit test (mean 31/132 vs 44/251 iterations, 0 vs 1 failure in 1,500 ticks). Adaptive ρ stays on:
+    without it those hard cases hit the iteration cap almost every tick. Termination is checked every 5
+    iterations; no polishing (warm-started ADMM at 1e-6 is accurate enough for velocities).
+    """
     return {
         "eps_abs": config.eps_abs,
         "eps_rel": config.eps_rel,
@@ -112,6 +120,8 @@ def solver_settings(config: ControllerConfig) -> dict:
         "warm_starting": True,
         "verbose": False,
         "check_termination": 5,
+        "scaling": 0,
+        "adaptive_rho": True,
     }
 
 

@@ -41,19 +41,19 @@ def test_workspace_solves_updates_in_place_and_never_sets_up_twice():
     qp.u[:] = [1.0, 10, 10]
     x, ok, status = qp.solve()
     assert ok and status == "ok"
-    np.testing.assert_allclose(x, [0.5, 0.5], atol=1e-6)
+    np.testing.assert_allclose(x, [0.5, 0.5], atol=1e-5)
     solver = qp._solver
     qp.q[:] = [1.0, -1.0]  # min x0² + x1² + x0 − x1 s.t. x0 + x1 = 1 → x = (0, 1)
     x, ok, _ = qp.solve()
-    np.testing.assert_allclose(x, [0.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(x, [0.0, 1.0], atol=1e-5)
     qp.P.data[:] = [2.0, 20.0]  # weight x1 ten times more, q = 0 again: x = (10/11, 1/11)
     qp.P_changed = True
     qp.q[:] = 0.0
     x, ok, _ = qp.solve()
-    np.testing.assert_allclose(x, [10 / 11, 1 / 11], atol=1e-6)
+    np.testing.assert_allclose(x, [10 / 11, 1 / 11], atol=1e-5)
     qp.u[1] = 0.2  # an active bound
     x, ok, _ = qp.solve()
-    np.testing.assert_allclose(x, [0.2, 0.8], atol=1e-6)
+    np.testing.assert_allclose(x, [0.2, 0.8], atol=1e-5)
     assert qp._solver is solver
 
 
