@@ -98,6 +98,8 @@ def test_observation_structure_covers_the_observation(env_id):
         "p_wv",
     ):
         assert key in info, key
+    _, _, _, _, step_info = env.step(_zeros(env))
+    assert set(step_info) == set(info), set(step_info) ^ set(info)  # reset and step report the same keys
 
 
 def test_same_seed_same_rollout_over_200_steps():

@@ -381,6 +381,9 @@ class VKCEnv(gym.Env, EzPickle):
         self.p_e1e2_0, self.R_e1e2_0 = relative_pose(p1, R1, p2, R2)
         self._after_reset()
         info = self._info(self._tracking())
+        # the same keys as a step's info (no reward yet), so recorders can stack reset and step infos
+        info.update({f"reward_{k}": 0.0 for k in self.reward_weights})
+        info["termination_reason"] = ""
         return self._observation(info), info
 
     def _after_reset(self) -> None:
