@@ -112,6 +112,17 @@ def qerror_feedforward_fast(Q, Qd) -> np.ndarray:
     return 0.5 * (np.outer((x, y, z), (xd, yd, zd)) + G @ Gd)
 
 
+def _cholesky_solve(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``L`` with ``L Lᵀ = J Jᵀ`` and ``B = (J Jᵀ)⁻¹ J``; ``(0, 0)`` when ``J Jᵀ`` is singular (a singular arm)."""
+    L, info = _dpotrf(J @ J.T, lower=1, clean=1)
+    if info != 0:
+        return np.zeros((6, 6)), np.zeros_like(J)
+    B, info = _dpotrs(L, J, lower=1)
+    if info != 0 or not math.isfinite(B.sum()):
+        return np.zeros((6, 6)), np.zeros_like(J)
+    return L, B
+
+
 class Tick:
     """Everything one controller tick needs, from one Pinocchio pass and closed forms, with few numpy calls.
 
@@ -214,11 +225,10 @@ class TickKinematics:
         C[3:, 6:9] = RwJ[:, 3:6]
         t.C = C
         # manipulability ingredients of both arms: Cholesky of J Jᵀ, (J Jᵀ)⁻¹ J, det(J Jᵀ)
+        # (at an exactly singular arm J Jᵀ is not positive definite: det = 0 and that arm's gradient term is dropped)
         J1t, J2t = t.J_te1, t.J_te2
-        L1, _ = _dpotrf(J1t @ J1t.T, lower=1, clean=1)
-        L2, _ = _dpotrf(J2t @ J2t.T, lower=1, clean=1)
-        B1, _ = _dpotrs(L1, J1t, lower=1)
-        B2, _ = _dpotrs(L2, J2t, lower=1)
+        L1, B1 = _cholesky_solve(J1t)
+        L2, B2 = _cholesky_solve(J2t)
         t.L = (L1, L2)
         t.B = np.concatenate((B1, B2), axis=1)
         d1 = 1.0
@@ -249,6 +259,8 @@ class TickKinematics:
     def dual_arm(t: Tick) -> float:
         """:func:`dual_arm_manipulability` from the Cholesky factors already computed."""
         L1, L2 = t.L
+        if t.det[0] == 0.0 or t.det[1] == 0.0:
+            return 0.0
         Li, _ = _dtrtri(L2, lower=1)
         X = Li @ L1
         lam, _, _ = _dsyev(X @ X.T, compute_v=0)

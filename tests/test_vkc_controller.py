@@ -9,6 +9,7 @@ from controller import (
     AdmittanceTask,
     ControllerConfig,
     InputError,
+    MasterSlaveController,
     PoseTask,
     RelativePose,
     TaskError,
@@ -366,3 +367,16 @@ def test_fast_tick_path_equals_the_reference_functions(kin):
         A, b, _, _ = relative_rows(t, p_des, tuple(quat_from_matrix(R_des)), 3.0, 4.0)
         np.testing.assert_allclose(A, A_ref, atol=1e-13)
         np.testing.assert_allclose(b, b_ref, atol=1e-13)
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_singular_arms_give_finite_commands_and_measures(kin, cls):
+    """At q = 0 both arms are stretched (J Jᵀ singular): no NaN anywhere, manipulability exactly 0."""
+    ctrl = cls(kin, ControllerConfig())
+    q = np.zeros(17)
+    ctrl.reset(q)
+    cmd = ctrl.step(q, VelocityTask(np.full(6, 0.1)), DT)
+    values = [cmd.manipulability_left, cmd.vkc_manipulability_left, cmd.dual_arm_manipulability]
+    assert np.all(np.isfinite(cmd.qdot)) and np.all(np.isfinite(values))
+    assert cmd.manipulability_left == pytest.approx(0.0, abs=1e-12)
+    assert isinstance(cmd.status, str)
