@@ -40,6 +40,15 @@ def lissajous(T_wv0: np.ndarray, R_tv0: np.ndarray, t: float) -> PoseTask:
     return PoseTask(p, R, v_wv=v, omega_tv=R_tv0[:, 0] * 0.02 * np.cos(0.1 * t))
 
 
+def _cpu_times() -> list[int] | None:
+    """Aggregate CPU times from /proc/stat (Linux): user nice system idle iowait irq softirq steal ... [jiffies]."""
+    try:
+        with open("/proc/stat") as f:
+            return [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+
+
 def run(controller, kin: RobotKinematics, ticks: int, warmup: int) -> dict:
     q = kin.home.copy()
     controller.reset(q)
@@ -94,6 +103,7 @@ def main(argv=None) -> None:
     matmul_us = (time.perf_counter() - c0) / n * 1e6
     print(f"machine: {os.cpu_count()} CPUs, load average {load:.2f} at start, one 6×7 numpy matmul {matmul_us:.2f} µs")
     t0 = time.perf_counter()
+    cpu0 = _cpu_times()
     for name, ctrl in (
         ("VKC (two QPs)", VKCController(kin, cfg)),
         ("master-slave (one QP)", MasterSlaveController(kin, cfg)),
@@ -104,6 +114,14 @@ def main(argv=None) -> None:
             f"   OSQP iterations {r['qp1_iterations']:.1f} / {r['qp2_iterations']:.1f}   failures {r['failures']}"
         )
         print(f"  {'':22s} thread CPU time: median {r['cpu_median_us']:7.1f} µs   p99 {r['cpu_p99_us']:7.1f} µs")
+    cpu1 = _cpu_times()
+    if cpu0 is not None and cpu1 is not None and len(cpu0) > 7:
+        d = [b - a for a, b in zip(cpu0, cpu1, strict=True)]
+        total = sum(d[:8]) or 1
+        print(
+            f"CPU time during the run (all CPUs): busy {100 * (total - d[3]) / total:.0f} %, of which stolen by the"
+            f" hypervisor {100 * d[7] / total:.0f} % and other niced processes {100 * d[1] / total:.0f} %"
+        )
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"target: VKC median ≤ 250 µs; load average {load:.2f} at end; total {time.perf_counter() - t0:.1f} s")
 
