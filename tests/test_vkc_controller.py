@@ -116,6 +116,7 @@ def lissajous_task(T_wv0, T_tv0, t, feedforward_velocity=True):
     return PoseTask(p, R, v_wv=v, omega_tv=omega_tv)
 
 
+@pytest.mark.slow
 def test_relative_pose_held_over_60_s_of_a_moving_reference(kin):
     """The arms follow the VKC: hands' relative pose within 1e-4 m / 1e-4 rad over 60 s of the Lissajous."""
     ctrl = VKCController(kin, ControllerConfig(feedforward=True))
@@ -141,6 +142,7 @@ def test_relative_pose_held_over_60_s_of_a_moving_reference(kin):
     assert np.mean(track) < 1e-3  # with feed-forward the world tracking error is sub-millimetre
 
 
+@pytest.mark.slow
 def test_joint_limits_never_exceeded_over_10000_random_ticks(kin):
     """Random configurations near the limits, random references (pose, velocity, admittance), 10,000 ticks."""
     rng = np.random.default_rng(2024)
