@@ -103,13 +103,28 @@ def qerror_fast(Q, Qd):
 
 def qerror_feedforward_fast(Q, Qd) -> np.ndarray:
     """``N = ½(ε *εᵀ + (ηI − S(ε))(*ηI − S(*ε)))`` of :func:`~controller.rotations.quaternion_error_jacobian`."""
+    return np.array(_feedforward_rows(Q, Qd))
+
+
+def _feedforward_rows(Q, Qd) -> list[list[float]]:
     if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
         Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
     e, x, y, z = Q
     ed, xd, yd, zd = Qd
-    G = np.array([[e, z, -y], [-z, e, x], [y, -x, e]])
-    Gd = np.array([[ed, zd, -yd], [-zd, ed, xd], [yd, -xd, ed]])
-    return 0.5 * (np.outer((x, y, z), (xd, yd, zd)) + G @ Gd)
+    G = ((e, z, -y), (-z, e, x), (y, -x, e))
+    Gd = ((ed, zd, -yd), (-zd, ed, xd), (yd, -xd, ed))
+    eps, epsd = (x, y, z), (xd, yd, zd)
+    return [
+        [0.5 * (eps[i] * epsd[j] + G[i][0] * Gd[0][j] + G[i][1] * Gd[1][j] + G[i][2] * Gd[2][j]) for j in range(3)]
+        for i in range(3)
+    ]
+
+
+def qerror_feedforward_times(Q, Qd, w) -> list[float]:
+    """``N *ω`` in Python floats (the feed-forward term of (6)), ``w`` a 3-sequence."""
+    N = _feedforward_rows(Q, Qd)
+    w0, w1, w2 = w
+    return [row[0] * w0 + row[1] * w1 + row[2] * w2 for row in N]
 
 
 def _cholesky_solve(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -31,7 +31,7 @@ from controller.errors import ConfigError, InputError, TaskError
 from controller.kinematics import BASE, LEFT_ARM, NQ, RIGHT_ARM, RobotKinematics
 from controller.qp import QPWorkspace
 from controller.tasks import TASK_TYPES, AdmittanceTask, PoseTask, RelativePose, VelocityTask
-from controller.tick import Tick, TickKinematics, qerror_fast, qerror_feedforward_fast, quat_fast
+from controller.tick import Tick, TickKinematics, qerror_fast, qerror_feedforward_times, quat_fast
 from controller.vkc import VirtualKinematicChain, relative_pose
 
 
@@ -155,7 +155,7 @@ def task_rows(task, config: ControllerConfig, J_v, J_omega_tv, p_wv, R_wv, Q_tv,
         b[3:] = -config.gain_orientation * err_o
         if config.feedforward:
             b[:3] += task.v_wv
-            b[3:] -= qerror_feedforward_fast(Q_tv, Q_des) @ task.omega_tv
+            b[3:] -= qerror_feedforward_times(Q_tv, Q_des, task.omega_tv.tolist())
         return A, b, err_t, err_o
     if isinstance(task, VelocityTask):
         R_bw = R_wb.T

@@ -326,7 +326,7 @@ def test_fast_tick_path_equals_the_reference_functions(kin):
         yoshikawa,
     )
     from controller.rotations import quat_from_matrix, quaternion_error, quaternion_error_jacobian
-    from controller.tick import TickKinematics, qerror_fast, qerror_feedforward_fast
+    from controller.tick import TickKinematics, qerror_fast, qerror_feedforward_fast, qerror_feedforward_times
     from controller.vkc import VirtualKinematicChain, relative_pose_rows
     from controller.vkc_controller import relative_rows
 
@@ -364,6 +364,8 @@ def test_fast_tick_path_equals_the_reference_functions(kin):
         np.testing.assert_allclose(err, quaternion_error(Q, Qd), atol=1e-14)
         np.testing.assert_allclose(M, M_ref, atol=1e-14)
         np.testing.assert_allclose(qerror_feedforward_fast(tuple(Q), tuple(Qd)), N_ref, atol=1e-14)
+        w = rng.normal(size=3)
+        np.testing.assert_allclose(qerror_feedforward_times(tuple(Q), tuple(Qd), w.tolist()), N_ref @ w, atol=1e-14)
         p_des = rng.normal(size=3)
         A_ref, b_ref, _, _ = relative_pose_rows(s.J_te1, s.J_te2, s.T_te1, s.T_te2, p_des, R_des, 3.0, 4.0)
         A, b, _, _ = relative_rows(t, p_des, tuple(quat_from_matrix(R_des)), 3.0, 4.0)
