@@ -4,15 +4,15 @@ python -m vkc_gym.bench [--steps 200] [--env vkc_gym/TableCarry-v0 ...] [--json 
 
 Each environment runs at its default timing (1 kHz physics, 200 Hz controller, 20 Hz agent) with the zero action
 (the analytic controller) from ``reset(seed=0)``, after 5 warm-up steps, pinned to one core (Linux). The
-breakdown: physics [µs per MuJoCo step, timed on a copy of the state], controller [µs per control tick, the
-controller's ``step``], and the environment's own share per agent step (task, sensing, observation, info, reward).
+breakdown: physics [µs per MuJoCo step, as the environment calls it], controller [µs per control tick, the
+controller's ``step``], and the rest per agent step (building each tick's task, sensing, observation, info, reward;
+settling and controller set-up on the resets of episodes that end within the run).
 Target for TableCarry: ≥ 200 agent steps/s (≥ 10× real time).
 """
 
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import os
 import sys
@@ -62,22 +62,29 @@ def bench_env(env_id: str, steps: int = 200, **make_kwargs) -> dict:
         controller.step = timed_step
 
     wrap(u.controller)
+    phys_time = [0.0, 0]
+    mj_step = mujoco.mj_step
+
+    def timed_mj_step(m, d, nstep=1):  # the physics in place, as the environment calls it
+        t = time.perf_counter()
+        mj_step(m, d, nstep)
+        phys_time[0] += time.perf_counter() - t
+        phys_time[1] += nstep
+
     terminated = 0
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        _, _, term, trunc, _ = env.step(zero)
-        if term or trunc:
-            terminated += 1
-            env.reset(seed=0)
-            wrap(u.controller)
-    wall = time.perf_counter() - t0
-    # physics alone, on a copy of the state
-    m = u.scene.model
-    d = copy.copy(u.scene.data)
-    n_phys = 2000
-    t1 = time.perf_counter()
-    mujoco.mj_step(m, d, n_phys)
-    physics_us = (time.perf_counter() - t1) / n_phys * 1e6
+    mujoco.mj_step = timed_mj_step
+    try:
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            _, _, term, trunc, _ = env.step(zero)
+            if term or trunc:
+                terminated += 1
+                env.reset(seed=0)
+                wrap(u.controller)
+        wall = time.perf_counter() - t0
+    finally:
+        mujoco.mj_step = mj_step
+    physics_us = phys_time[0] / max(phys_time[1], 1) * 1e6
     env.close()
     per_step_us = wall / steps * 1e6
     ticks = max(ctrl_time[1], 1)
