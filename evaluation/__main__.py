@@ -1,15 +1,18 @@
 """vkc-eval: run the paper's experiments with the analytic controller (and a trained residual), write results
 files, draw the figures from them and build the report against the paper.
 
-    vkc-eval lissajous    [--out results] [--seed 0] [--duration 150]            Sec. 6.3, Figs. 5-7
-    vkc-eval comparison   [--out results] [--seed 0] [--duration 30]             Sec. 6.1, Fig. 3
-    vkc-eval optimization [--out results] [--seed 0]                             Sec. 6.2, Fig. 4
-    vkc-eval table-carry  [--out results] [--seed 10000] [--duration 20] [--episodes 3] [--policy RUN_DIR]
-    vkc-eval all          [--out results]                                        everything on defaults
-    vkc-eval report       [--out results]                                        redraw figures, rebuild report.md
+    vkc-eval lissajous    [--out results] [--seed 0] [--duration 120] [--settle-time 10]   Sec. 6.3, Figs. 5-7
+    vkc-eval comparison   [--out results] [--seed 0] [--duration 30] [--amplitudes 1 2 3]  Sec. 6.1, Fig. 3
+    vkc-eval optimization [--out results] [--seed 0]                                       Sec. 6.2, Fig. 4
+    vkc-eval table-carry  [--out results] [--seed 10000] [--duration 20] [--episodes 3]    Sec. 6.4 benchmark
+                          [--families ...] [--speed M_S] [--policy RUN_DIR]
+    vkc-eval all          [--out results] [--policy RUN_DIR]                               all four, defaults
+    vkc-eval report       [--out results]                                  redraw figures, rebuild report.md
 
 Every experiment writes ``<out>/<experiment>/metrics.json`` (atomically), its time series and figures, then rebuilds
-``<out>/report.md`` from all metrics files present. Bad input exits with status 2 and a one-line message.
+``<out>/report.md`` from all metrics files present. ``--jobs`` runs independent episodes in parallel processes
+(default: min(2, cores)). Bad input exits with status 2 and a one-line message; Ctrl-C exits with 130 and leaves
+no half-written file.
 """
 
 from __future__ import annotations

@@ -248,3 +248,33 @@ def test_all_runs_every_experiment_on_its_defaults(tmp_path, capsys, monkeypatch
     assert all(a.out == tmp_path for a in args.values())
     assert args["lissajous"].jobs == 1
     assert "all experiments in" in out
+
+
+def test_table_carry_policy_comparison_is_paired_by_seed(tmp_path, capsys, monkeypatch):
+    """A "trained" policy that always outputs the zero residual is the analytic controller (the envs' contract):
+    the paired differences are exactly zero, with a zero-width interval."""
+    import numpy as np
+
+    from evaluation.experiments import common as exp_common
+
+    class ZeroResidual:
+        config = type("Config", (), {"env_id": "vkc_gym/TableCarry-v0", "env_kwargs": {}})()
+
+        def predict(self, obs, deterministic=True):
+            assert deterministic
+            return np.zeros(5, dtype=np.float32), None
+
+    (tmp_path / "run").mkdir()
+    monkeypatch.setattr(exp_common, "load_policy", lambda run_dir: ZeroResidual())
+    argv = ["table-carry", "--out", str(tmp_path), "--duration", "1", "--episodes", "2", "--families", "turn"]
+    code, out, err = _run(capsys, *argv, "--jobs", "1", "--no-progress", "--policy", str(tmp_path / "run"))
+    assert code == 0, err
+    m = eio.read_metrics(tmp_path, "table-carry")
+    assert {(e["controller"], e["seed"]) for e in m["episodes"]} == {
+        (c, s) for c in ("analytic", "policy") for s in m["seeds"]
+    }
+    d = m["policy_vs_analytic"]["interaction_force_mean_n"]
+    assert m["policy_vs_analytic"]["pairs"] == 2
+    assert d["mean_diff"] == 0.0 and d["bootstrap_ci"] == [0.0, 0.0]
+    assert d["verdict"] == "no significant difference"
+    assert "policy − analytic mean force +0.00 N" in out

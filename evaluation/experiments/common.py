@@ -9,6 +9,7 @@ exactly the pure analytic controller) or with a trained residual policy, and rec
 from __future__ import annotations
 
 import datetime as _dt
+import multiprocessing
 import os
 import shlex
 import sys
@@ -252,7 +253,9 @@ def run_many(
             return [rollout(s, progress=progress, position=1 if len(specs) > 1 else 0) for s in outer]
         return [worker(s) for s in outer]
     results: list[Any] = [None] * len(specs)
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    # "spawn", not fork: a forked child of a process that has loaded torch (a --policy run) or started OpenMP
+    # threads can deadlock; spawned workers import what they need (about a second, once per worker).
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = {pool.submit(_quiet_worker, worker, s): i for i, s in enumerate(specs)}
         with tqdm(
             total=len(specs), desc=desc, unit="run", disable=None if progress else True, dynamic_ncols=True
