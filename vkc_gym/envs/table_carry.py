@@ -28,10 +28,12 @@ class TableCarryEnv(VKCEnv):
     (:class:`controller.tasks.AdmittanceTask`), in QP 1, while QP 2 keeps both hands on the handles.
 
     The wrench given to (19) is first filtered per axis with time constant ``M_k / D_k`` (``admittance_mass`` M:
-    10 kg, 2.5 kg·m²): this makes the law the mass-damper admittance ``M V̇ + D V = h^v``. The paper's pure damper
+    20 kg, 5 kg·m²): this makes the law the mass-damper admittance ``M V̇ + D V = h^v``. The paper's pure damper
     is unstable here: the table's inertia feeds back through the wrist sensors (``h ≈ −m_table a``), a loop gain of
-    ``m/(D·dt) = 50`` per 5 ms tick at D = 40 N·s/m (a filter of 0.1 s still diverges within 0.25 s; 0.25 s
-    follows 0.8 m/s steadily). ``M`` stays fixed when the residual changes ``D``.
+    ``m/(D·dt) = 50`` per 5 ms tick at D = 40 N·s/m. Measured: M = 4 kg (0.1 s) diverges within 0.25 s; 10 kg
+    follows 0.8 m/s on every path family but chatters at 200 Hz when the base saturates at 1 m/s (the arms, faster
+    than the base, then carry the loop); 20 kg (0.5 s) also completes the 1 m/s turn. ``M`` stays fixed when the
+    residual changes ``D``.
 
     Analytic weights: the paper's, except ``Q_χ = 1000 Q_b`` for the VKC's x, y and yaw
     (:data:`TABLE_CARRY_VKC_WEIGHT`): QP 1 has no term returning the VKC to its nominal pose, and with equal
@@ -89,7 +91,7 @@ class TableCarryEnv(VKCEnv):
 
     ## Arguments
     ``family`` (None: drawn from the seed), ``speed`` [m/s] (None: drawn), ``ramp_time_s`` (2 s),
-    ``admittance_mass`` (10 kg ×3, 2.5 kg·m² ×3; 0 gives the pure damper of the paper),
+    ``admittance_mass`` (20 kg ×3, 5 kg·m² ×3; 0 gives the pure damper of the paper),
     ``path_duration_s`` (the person walks this long, then stops),
     plus the common ones of :class:`vkc_gym.envs.base.VKCEnv`: ``controller`` ("vkc" | "master_slave"),
     ``controller_config``, ``analytic``, ``weight_groups``, ``physics_timestep``, ``physics_steps_per_control``,
@@ -111,7 +113,7 @@ class TableCarryEnv(VKCEnv):
         family: str | None = None,
         speed: float | None = None,
         ramp_time_s: float = 2.0,
-        admittance_mass: tuple[float, ...] = (10.0, 10.0, 10.0, 2.5, 2.5, 2.5),
+        admittance_mass: tuple[float, ...] = (20.0, 20.0, 20.0, 5.0, 5.0, 5.0),
         path_duration_s: float = 70.0,
         tracking_weight: float = 0.25,
         interaction_weight: float = 1.0,
