@@ -278,3 +278,21 @@ def test_lissajous_converges_from_its_offset(feedforward):
     print(f"feedforward={feedforward}: mean error after 10 s {after[:, 1].mean():.4f} m")
     assert after[:, 1].mean() < (0.03 if not feedforward else 0.01)
     assert after[:, 2].mean() < 0.005
+
+
+@pytest.mark.parametrize("controller", ["vkc", "master_slave"])
+def test_velocity_wave_realises_the_desired_twist(controller):
+    """The realised twist of v (from the simulated tool frames) follows *V_bv, and v stays on the integrated
+    reference pose: the wave, the controller and the metric agree on the frame of V_bv (world twist, base axes)."""
+    env = gym.make("vkc_gym/VelocityWave-v0", amplitude=3, controller=controller)
+    env.reset(seed=0)
+    errors, speeds = [], []
+    for _ in range(60):  # 3 s
+        _, _, term, _, info = env.step(_zeros(env))
+        assert not term, info["termination_reason"]
+        errors.append((info["velocity_error_linear"], info["velocity_error_angular"], info["translation_error"]))
+        speeds.append(np.linalg.norm(info["V_bv_desired"][:3]))
+    e = np.array(errors)
+    assert max(speeds) > 0.1  # a real wave: 0.1 m/s and more
+    assert e[:, 0].max() < 0.1 * max(speeds) and e[:, 1].max() < 0.01  # [m/s], [rad/s]
+    assert e[:, 2].max() < 0.02  # [m]

@@ -129,3 +129,15 @@ def test_the_tare_removes_the_share_of_the_tables_weight_the_robot_carries():
     np.testing.assert_allclose(sensing.h_g0[2], raw[2], rtol=0.05)
     h_v, _, _ = sensing.measure()
     assert np.linalg.norm(h_v[:3]) < 0.5 and np.linalg.norm(h_v[3:]) < 0.2
+
+
+def test_axis_angle_matrix_matches_the_exponential_map(rng):
+    from scipy.spatial.transform import Rotation
+
+    for _ in range(10):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        angle = rng.uniform(-3.0, 3.0)
+        np.testing.assert_allclose(
+            axis_angle_matrix(axis, angle), Rotation.from_rotvec(angle * axis).as_matrix(), atol=1e-12
+        )

@@ -98,13 +98,14 @@ class VelocityWaveEnv(VKCEnv):
         return VelocityTask(self._V_des)
 
     def _after_tick(self) -> None:
-        """Integrate the pose reference over the tick just simulated, with the twist commanded for it."""
+        """Integrate the pose reference over the tick just simulated, with the twist commanded for it (the base's
+        yaw at the end of the tick rotates it from base to world axes)."""
         yaw = float(self.scene.data.qpos[self._qpos_idx[2]])
-        R_wb = rotation_z(yaw)
-        dt = self.control_dt
-        self.p_ref = self.p_ref + R_wb @ self._V_des[:3] * dt
-        w = R_wb @ self._V_des[3:] * dt
-        angle = float(np.linalg.norm(w))
+        c, s = math.cos(yaw), math.sin(yaw)
+        V, dt = self._V_des, self.control_dt
+        self.p_ref = self.p_ref + dt * np.array([c * V[0] - s * V[1], s * V[0] + c * V[1], V[2]])
+        w = dt * np.array([c * V[3] - s * V[4], s * V[3] + c * V[4], V[5]])  # world rotation vector of the tick
+        angle = math.sqrt(w @ w)
         if angle > 0:
             self.R_ref = axis_angle_matrix(w / angle, angle) @ self.R_ref
 
