@@ -43,6 +43,15 @@ METRICS_FILE = "metrics.json"
 REPORT_FILE = "report.md"
 
 
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _current_umask()
+
+
 class EvaluationError(Exception):
     """A bad input or a failed experiment, with a one-line message naming the bad value (the CLI prints it)."""
 
@@ -54,6 +63,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; results files get the usual permissions
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()

@@ -152,3 +152,13 @@ def test_json_writer_converts_numpy_and_refuses_objects(tmp_path):
     assert json.loads((tmp_path / "x.json").read_text()) == {"a": 1.5, "b": [0, 1], "c": True}
     with pytest.raises(EvaluationError, match="cannot write a object"):
         eio.atomic_write_json(tmp_path / "y.json", {"a": object()})
+
+
+def test_written_files_get_the_usual_permissions(tmp_path):
+    old = os.umask(0o022)
+    try:
+        path = eio.atomic_write_text(tmp_path / "r.md", "x")
+    finally:
+        os.umask(old)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~eio._UMASK
+    assert path.stat().st_mode & 0o044, "readable by group and others"
