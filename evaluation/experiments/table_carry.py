@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from evaluation import metrics as M
-from evaluation.experiments.common import RunSpec, Trace, failures, header, load_policy, run_many
+from evaluation.experiments import common
+from evaluation.experiments.common import RunSpec, Trace, failures, header, run_many
 from evaluation.io import EvaluationError, atomic_write_npz, write_metrics
 
 EXPERIMENT = "table-carry"
@@ -164,7 +165,7 @@ def run(
     env_kwargs: dict = {}
     if policy_dir:
         # both controllers run the environment exactly as the policy was trained on it (timing, weight groups…)
-        config = getattr(load_policy(policy_dir), "config", None)
+        config = getattr(common.load_policy(policy_dir), "config", None)
         trained_on = getattr(config, "env_id", ENV_ID)
         if trained_on != ENV_ID:
             raise EvaluationError(f"the policy in {str(policy_dir)!r} was trained on {trained_on}, not {ENV_ID}")
