@@ -1,5 +1,5 @@
 # Two commands do all the set-up on a fresh machine:
-#   make eval   — create .venv if missing, install, run the main job (the analytic controller's evaluation)
+#   make eval   — create .venv if missing, install, run the main job: the analytic controller's evaluation (vkc-eval all)
 #   make test   — create .venv if missing, install with test extras, run the whole test suite
 PYTHON ?= python3
 VENV   := .venv
@@ -31,6 +31,7 @@ install-test: $(VENV)/.installed-test
 
 eval: $(VENV)/.installed sysdeps
 	$(PY) -m vkc_gym.scene_check --out results
+	$(PY) -m evaluation all --out results
 
 test: $(VENV)/.installed-test sysdeps
 	$(VENV)/bin/ruff check --quiet .
@@ -38,6 +39,12 @@ test: $(VENV)/.installed-test sysdeps
 
 test-fast: $(VENV)/.installed-test
 	$(PY) -m pytest -q -m "not slow"
+
+# Speed figures quoted in the README (run on an otherwise idle machine).
+bench: $(VENV)/.installed-test
+	$(PY) -m controller.bench
+	$(PY) -m vkc_gym.bench
+	$(PY) -m training.bench
 
 lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff check .
