@@ -22,12 +22,16 @@ default:
   checkpoint_freq: 10000     # atomic last-checkpoint period [agent steps]
 
 vkc_gym/TableCarry-v0:
-  n_timesteps: 20000
-  max_episode_steps: 300     # 15 s training episodes (the benchmark runs 60 s)
+  # the benchmark recipe (README): 8000 steps, ~8 min on this machine, beats the analytic controller
+  n_timesteps: 8000
+  env_kwargs:
+    weight_groups: [admittance_damping]   # the one group that moves the interaction force (a probe: README)
+  max_episode_steps: 300     # 15 s training episodes (the benchmark runs 20-60 s)
   action_rate_limit: 0.025   # the action moves the residual by <= 0.025 per step: a damping jump is a force spike
-  learning_starts: 1000
+  learning_starts: 500
+  ent_coef: 0.02            # fixed, small: the auto coefficient (~0.7) drowned the ~0.2/step reward gain
   residual_init_std: 0.5
-  eval_freq: 5000
+  eval_freq: 2000
   n_eval_episodes: 3
   checkpoint_freq: 2500
 
