@@ -33,6 +33,12 @@ class ControllerConfig:
         vkc_weight: ``Q_χ`` diagonal for the 3 prismatic then 3 revolute VKC joints [cost / (m/s)², (rad/s)²].
             The ratio base_weight : vkc_weight decides how motion is split between driving and reaching.
         qp1_slack_weight: ``Q_1 = Q_2`` weight of the task-row slacks [cost / (m/s)², (rad/s)²].
+        vkc_posture_gain: ``k_p`` of a pull of the VKC towards its nominal coordinates ``χ_0`` (the VKC of the
+            posture given to ``reset``) [1/s]: the VKC term of QP 1 becomes ``‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ}``
+            (angles wrapped), a linear term only. With the task satisfied by the base alone it returns ``χ`` to
+            ``χ_0`` at rate ``k_p``; otherwise it shifts the split between base and VKC towards the base. 0 (the
+            default) is off: the paper's QP 1 exactly (the paper has no such term, so a sustained walk drifts the
+            arms towards their reach; the environments set their own value).
 
     QP 2 (Table 2) weights, ``q̇ᵀW q̇ + ν_vkcᵀQ ν_vkc + ν_relᵀQ_r ν_rel + λ ∇γ_v·q̇`` (``γ_v`` is the paper's
     negative measure (13), so the linear term moves along ``−∇γ_v`` and enlarges the ellipsoids):
@@ -67,6 +73,7 @@ class ControllerConfig:
     base_weight: tuple[float, ...] = (1.0, 1.0, 1.0)
     vkc_weight: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
     qp1_slack_weight: float = 1e4
+    vkc_posture_gain: float = 0.0
 
     joint_velocity_weight: float = 1.0
     vkc_slack_weight: float = 1e4
@@ -121,6 +128,12 @@ class ControllerConfig:
                 raise ConfigError(f"ControllerConfig.{name} must be positive and finite, got {tuple(vec)}")
         if not (np.isfinite(self.manipulability_gain) and self.manipulability_gain >= 0):
             raise ConfigError(f"ControllerConfig.manipulability_gain must be ≥ 0, got {self.manipulability_gain!r}")
+        if not (
+            isinstance(self.vkc_posture_gain, (int, float))
+            and np.isfinite(self.vkc_posture_gain)
+            and self.vkc_posture_gain >= 0
+        ):
+            raise ConfigError(f"ControllerConfig.vkc_posture_gain must be ≥ 0, got {self.vkc_posture_gain!r}")
         if not (0 < self.velocity_limit_scale <= 1):
             raise ConfigError(
                 f"ControllerConfig.velocity_limit_scale must be in (0, 1], got {self.velocity_limit_scale!r}"

@@ -14,6 +14,7 @@ joints, the seven right-arm joints (:data:`JOINT_NAMES`).
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -172,7 +173,7 @@ class RobotKinematics:
         q = np.asarray(q, dtype=float)
         if q.shape != (NQ,):
             raise InputError(f"configuration must have shape ({NQ},), got {q.shape}")
-        if not np.all(np.isfinite(q)):
+        if not math.isfinite(q.sum()) and not np.all(np.isfinite(q)):  # one cheap call on the per-tick path
             bad = int(np.flatnonzero(~np.isfinite(q))[0])
             raise InputError(f"configuration has a non-finite value {q[bad]} at {self.joint_names[bad]!r}")
         return q

@@ -118,6 +118,14 @@ class QPWorkspace:
         if self._solver is not None:
             self._solver.update_settings(**settings)
 
+    def reset(self) -> None:
+        """Restore the initial solver state: the next :meth:`solve` runs OSQP's set-up again (cold start, initial
+        ρ), exactly as in a fresh workspace with the same data. Once per episode, never per tick."""
+        self._solver = None
+        self._raw = None
+        self.P_changed = self.A_changed = True
+        self.iterations = 0
+
     def reset_warm_start(self) -> None:
         """Forget the previous solution (the next solve starts cold, from zero)."""
         if self._solver is not None:

@@ -106,6 +106,33 @@ class AdmittanceTask:
         _check_relative(self.relative)
 
 
+def _trusted(cls, **values):
+    """An instance of the frozen task ``cls`` from values the caller guarantees valid, without the checks."""
+    obj = object.__new__(cls)
+    for k, v in values.items():
+        object.__setattr__(obj, k, v)
+    return obj
+
+
+def trusted_pose_task(p_wv, R_tv, v_wv, omega_tv, relative=None) -> PoseTask:
+    """A :class:`PoseTask` without the constructor's checks (~1 µs instead of ~40): for a caller that builds one
+    every tick from values it already knows valid — float arrays of shape (3,), (3, 3) a rotation, (3,), (3,) and
+    finite, ``relative`` a :class:`RelativePose` or None. The arrays are used as given (not copied, not frozen)."""
+    return _trusted(PoseTask, p_wv=p_wv, R_tv=R_tv, v_wv=v_wv, omega_tv=omega_tv, relative=relative)
+
+
+def trusted_velocity_task(V_bv, relative=None) -> VelocityTask:
+    """A :class:`VelocityTask` without the checks (``V_bv`` a finite float array of shape (6,)); see
+    :func:`trusted_pose_task`."""
+    return _trusted(VelocityTask, V_bv=V_bv, relative=relative)
+
+
+def trusted_admittance_task(h_v, relative=None) -> AdmittanceTask:
+    """An :class:`AdmittanceTask` without the checks (``h_v`` a finite float array of shape (6,)); see
+    :func:`trusted_pose_task`."""
+    return _trusted(AdmittanceTask, h_v=h_v, relative=relative)
+
+
 Task = PoseTask | VelocityTask | AdmittanceTask
 TASK_TYPES = (PoseTask, VelocityTask, AdmittanceTask)
 

@@ -6,7 +6,8 @@ Per tick (:meth:`VKCController.step`):
 2. re-anchor the VKC to the measured tool frames (``χ`` from the virtual end-effector ``v``), evaluate ``J_tv`` and
    the base-VKC Jacobian ``C`` of the extended chain;
 3. **QP 1** over ``[q̇_b (3), χ̇ (6), ν (6)]``: the task rows (pose (6-7), velocity ``C u = V_bv*``, or admittance
-   (19)) with slack, base and VKC velocity bounds, objective ``q̇_bᵀQ_b q̇_b + χ̇ᵀQ_χ χ̇ + νᵀQ_ν ν``;
+   (19)) with slack, base and VKC velocity bounds, objective ``q̇_bᵀQ_b q̇_b + χ̇ᵀQ_χ χ̇ + νᵀQ_ν ν`` (with
+   ``vkc_posture_gain`` k_p > 0 the VKC term is ``‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ}``, χ_0 taken at :meth:`reset`);
 4. **QP 2** over ``[q̇_1 (7), q̇_2 (7), ν_vkc (12), ν_rel (6)]``: the VKC constraint (8) (each tool moves with v's
    twist ``J_tv χ̇`` transferred to its origin), the relative-pose rows (9-10), joint velocity limits and joint
    position limits as velocity bounds for the next tick, objective ``q̇ᵀW q̇ + ν_vkcᵀQ ν_vkc + ν_relᵀQ_r ν_rel
@@ -20,6 +21,7 @@ command never contains NaN.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -72,7 +74,7 @@ class ControlCommand:
     manipulability_right: float
     vkc_manipulability_left: float
     vkc_manipulability_right: float
-    dual_arm_manipulability: float
+    _dual_arm: object = field(default=math.nan, repr=False)  # a float, or the Tick to compute it from on access
     translation_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
     orientation_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
     relative_translation_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -83,6 +85,13 @@ class ControlCommand:
     R_tv: np.ndarray = field(default_factory=lambda: np.eye(3))
     qp1_iterations: int = 0
     qp2_iterations: int = 0
+
+    @functools.cached_property
+    def dual_arm_manipulability(self) -> float:
+        """:func:`~controller.manipulability.dual_arm_manipulability` of the two arms at ``q`` (computed on first
+        access from this tick's Cholesky factors: most callers read it once per many ticks)."""
+        d = self._dual_arm
+        return float(d) if isinstance(d, (int, float)) else TickKinematics.dual_arm(d)
 
     @property
     def T_wv(self) -> np.ndarray:
@@ -230,6 +239,7 @@ class ControllerBase:
         self._relative_Q = (1.0, 0.0, 0.0, 0.0)
         self._last_qdot = np.zeros(NQ)
         self._last_chi_dot = np.zeros(6)
+        self._chi0: np.ndarray | None = None
         self._q_lo, self._q_hi = kin.q_lower[3:].copy(), kin.q_upper[3:].copy()
         self._scale_limits()
 
@@ -245,15 +255,24 @@ class ControllerBase:
         return self._relative
 
     def reset(self, q0) -> None:
-        """Clear warm starts and the last command; measure and hold the hands' relative pose at ``q0``."""
+        """Restore the initial state: the solvers as freshly set up (OSQP's adapted ρ and warm starts cleared; the
+        set-up runs again on the next solve), no last command; measure and hold the hands' relative pose at ``q0``
+        and take the VKC's nominal coordinates ``χ_0`` (``vkc_posture_gain``) there. After ``reset`` the same
+        inputs give bitwise the same commands as a new controller with the same configuration."""
         q0 = self.kin.check_configuration(q0)
         s = self.kin.compute(q0)
         p12, R12 = relative_pose(s.T_te1, s.T_te2)
         self._set_relative(RelativePose(p12, R12))
+        self._chi0 = self.tick.compute(q0).chi.copy()
         self._last_qdot = np.zeros(NQ)
         self._last_chi_dot = np.zeros(6)
         for qp in self._workspaces():
-            qp.reset_warm_start()
+            qp.reset()
+
+    @property
+    def nominal_chi(self) -> np.ndarray | None:
+        """``χ_0``: the VKC coordinates at the last :meth:`reset` (the target of ``vkc_posture_gain``)."""
+        return None if self._chi0 is None else self._chi0.copy()
 
     def set_config(self, config: ControllerConfig) -> None:
         """Swap weights/gains/limits; updates the QPs' ``P`` values in place (never re-runs OSQP set-up)."""
@@ -313,6 +332,8 @@ class ControllerBase:
                 self._set_relative(task.relative)
         elif self._relative is None:
             self.reset(q)
+        if self._chi0 is None:
+            self._chi0 = self.tick.compute(q).chi.copy()
         return q, dt
 
     def _arm_limits(self, q, dt):
@@ -331,8 +352,7 @@ class ControllerBase:
     def _command(self, qdot, chi_dot, ok, status, s1, s2, t0, t: Tick, gamma_v, errs, its) -> ControlCommand:
         self._last_qdot = qdot
         self._last_chi_dot = chi_dot
-        m = np.sqrt(t.det)
-        dual = self.tick.dual_arm(t)
+        d1, d2 = t.det.tolist()
         return ControlCommand(
             base_velocity=qdot[BASE].copy(),
             left_arm_velocity=qdot[LEFT_ARM].copy(),
@@ -344,11 +364,11 @@ class ControllerBase:
             qp1_status=s1,
             qp2_status=s2,
             solve_time_s=time.perf_counter() - t0,
-            manipulability_left=float(m[0]),
-            manipulability_right=float(m[1]),
+            manipulability_left=math.sqrt(d1),
+            manipulability_right=math.sqrt(d2),
             vkc_manipulability_left=-float(gamma_v[0]),
             vkc_manipulability_right=-float(gamma_v[1]),
-            dual_arm_manipulability=dual,
+            _dual_arm=t,
             translation_error=errs[0],
             orientation_error=errs[1],
             relative_translation_error=errs[2],
@@ -432,6 +452,8 @@ class VKCController(ControllerBase):
         )
         self._qp2.P.data[:] = 2.0 * P2
         self._qp2.P_changed = True
+        self._posture_scale = -2.0 * c.vkc_posture_gain * np.asarray(c.vkc_weight)
+        self._posture_on = getattr(self, "_posture_on", False)
 
     # ------------------------------------------------------------------ the tick
     def step(self, q, task, dt: float) -> ControlCommand:
@@ -450,6 +472,15 @@ class VKCController(ControllerBase):
         qp1.A_changed = True
         qp1.l[:6] = b_task
         qp1.u[:6] = b_task
+        k_p = c.vkc_posture_gain
+        if k_p > 0.0:
+            # ‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ} = χ̇ᵀQ_χ χ̇ − 2 k_p (χ_0 − χ)ᵀQ_χ χ̇ + const (angles wrapped to (−π, π])
+            d = self._chi0 - t.chi
+            d[3:] = np.mod(d[3:] + np.pi, 2.0 * np.pi) - np.pi
+            qp1.q[3:9] = self._posture_scale * d
+        elif self._posture_on:
+            qp1.q[3:9] = 0.0
+        self._posture_on = k_p > 0.0
         lo, hi = self._arm_limits(q, dt)
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
         errs = (err_t, err_o, err_rp, err_ro)

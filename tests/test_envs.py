@@ -105,7 +105,9 @@ def test_observation_structure_covers_the_observation(env_id):
 def test_same_seed_same_rollout_over_200_steps():
     env = gym.make("vkc_gym/TableCarry-v0", family="s_curve", speed=0.8)
     o1, r1, i1 = _rollout(env, 200, seed=7)
+    controller = env.unwrapped.controller
     o2, r2, _i2 = _rollout(env, 200, seed=7)
+    assert env.unwrapped.controller is controller  # one controller: its reset restores the solvers' initial state
     np.testing.assert_array_equal(o1, o2)
     np.testing.assert_array_equal(r1, r2)
     assert i1["path_family"] == "s_curve" and i1["time_s"] == pytest.approx(10.0)

@@ -141,3 +141,16 @@ def test_axis_angle_matrix_matches_the_exponential_map(rng):
         np.testing.assert_allclose(
             axis_angle_matrix(axis, angle), Rotation.from_rotvec(angle * axis).as_matrix(), atol=1e-12
         )
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.9, -2.5])
+def test_the_fast_measure_equals_the_reference(yaw):
+    """WristWrenchSensing.measure (Python floats, per tick) equals measure_reference (numpy) to rounding."""
+    scene = _held_scene(yaw)
+    sensing = WristWrenchSensing(scene)
+    _settle(scene, sensing, n=100)
+    scene.data.xfrc_applied[scene.table_body] = [5.0, -3.0, 2.0, 0.5, 0.2, -0.4]
+    _settle(scene, sensing, n=30, tare=False)
+    for a, b in zip(sensing.measure(), sensing.measure_reference(), strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-10)
+    assert np.abs(sensing.measure()[0]).max() > 0.1

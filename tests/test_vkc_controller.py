@@ -384,3 +384,61 @@ def test_singular_arms_give_finite_commands_and_measures(kin, cls):
     assert np.all(np.isfinite(cmd.qdot)) and np.all(np.isfinite(values))
     assert cmd.manipulability_left == pytest.approx(0.0, abs=1e-12)
     assert isinstance(cmd.status, str)
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_reset_restores_the_initial_solver_state_bitwise(kin, cls):
+    """Two runs from one q0 with one controller object (reset between) equal a fresh controller's, bit for bit,
+    although the first run adapted OSQP's ρ and left warm starts."""
+    q0 = kin.home.copy()
+    T_wv0, T_tv0 = v_pose(kin, q0)
+
+    def run(c):
+        c.reset(q0)
+        q, out = q0.copy(), []
+        for i in range(150):
+            task = PoseTask(T_wv0[:3, 3] + [0.2 * np.sin(0.05 * i), 0.1, 0.0], T_tv0[:3, :3])
+            cmd = c.step(q, task, DT)
+            q = q + cmd.qdot * DT
+            out.append(cmd.qdot)
+        return np.array(out)
+
+    c = cls(kin, ControllerConfig())
+    first = run(c)
+    second = run(c)
+    fresh = run(cls(kin, ControllerConfig()))
+    np.testing.assert_array_equal(first, second)
+    np.testing.assert_array_equal(first, fresh)
+
+
+def test_vkc_posture_term_returns_chi_to_its_nominal_pose(kin):
+    """With vkc_posture_gain the VKC returns towards χ_0 (taken at reset) while v holds still in the world (the base
+    takes the motion over); without it χ stays where a walk left it (the paper's QP 1)."""
+    drift = {}
+    for k_p in (0.0, 1.0):
+        c = VKCController(kin, ControllerConfig(vkc_posture_gain=k_p))
+        q = kin.home.copy()
+        c.reset(q)
+        chi0 = c.nominal_chi
+        np.testing.assert_allclose(chi0, c.tick.compute(q).chi)
+        c.set_config(c.config.replace(vkc_posture_gain=0.0))  # walk with the paper's QP 1: χ drifts
+        for _ in range(200):
+            q = q + c.step(q, VelocityTask([0.3, 0.0, 0.0, 0.0, 0.0, 0.2]), DT).qdot * DT
+        c.set_config(c.config.replace(vkc_posture_gain=k_p))
+        d0 = np.linalg.norm(c.tick.compute(q).chi - chi0)
+        T_wv_before, _ = v_pose(kin, q)
+        for _ in range(600):  # hold v still in the world for 3 s
+            cmd = c.step(q, VelocityTask(np.zeros(6)), DT)
+            assert cmd.ok
+            q = q + cmd.qdot * DT
+        T_wv_after, _ = v_pose(kin, q)
+        assert np.linalg.norm(T_wv_after[:3, 3] - T_wv_before[:3, 3]) < 2e-3  # the task stays satisfied
+        drift[k_p] = (d0, np.linalg.norm(c.tick.compute(q).chi - chi0))
+    assert drift[0.0][0] > 0.05
+    assert drift[0.0][1] == pytest.approx(drift[0.0][0], rel=0.02)  # no term: χ stays displaced
+    assert drift[1.0][1] < 0.3 * drift[1.0][0]  # the pull: χ back most of the way in 3 s at k_p = 1/s
+
+
+def test_vkc_posture_gain_is_validated():
+    with pytest.raises(Exception, match="vkc_posture_gain"):
+        ControllerConfig(vkc_posture_gain=-1.0)

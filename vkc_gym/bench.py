@@ -49,7 +49,10 @@ def bench_env(env_id: str, steps: int = 200, **make_kwargs) -> dict:
         env.step(zero)
     ctrl_time = [0.0, 0]
 
-    def wrap(controller) -> None:  # time the controller's step (a fresh controller comes with every reset)
+    def wrap(controller) -> None:  # time the controller's step (once per controller object)
+        if getattr(controller, "_bench_wrapped", False):
+            return
+        controller._bench_wrapped = True
         step = controller.step
 
         def timed_step(*args, **kwargs):

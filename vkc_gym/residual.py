@@ -20,6 +20,7 @@ tracking_gain          ``gain_translation`` and ``gain_orientation`` × m       
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,11 +85,11 @@ class ResidualMapping:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.size,):
             raise InputError(f"action must have shape ({self.size},) (groups {self.groups}), got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):  # one cheap call per step when finite
             bad = int(np.flatnonzero(~np.isfinite(a))[0])
             raise InputError(f"action[{bad}] ({self.groups[bad]}) is not finite: {a[bad]}")
-        clipped = np.clip(a, -1.0, 1.0)
-        return clipped, bool(np.any(clipped != a))
+        clipped = np.minimum(np.maximum(a, -1.0), 1.0)
+        return clipped, bool((clipped != a).any())
 
     def multipliers(self, action_clipped: np.ndarray) -> np.ndarray:
         """``m_k = r_k ** a_k`` (n,)."""

@@ -54,6 +54,28 @@ def virtual_end_effector(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray
     return 0.5 * (p_w1 + p_w2), R_wv.reshape(3, 3)
 
 
+def _quat(r) -> tuple[float, float, float, float]:
+    """Unit quaternion (w ≥ 0) of a row-major rotation given as 9 floats (Shepperd, as ``mju_mat2Quat``)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    tr = r00 + r11 + r22
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        w, x, y, z = 0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s
+    elif r00 > r11 and r00 > r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        w, x, y, z = (r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s
+    elif r11 > r22:
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        w, x, y, z = (r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+        w, x, y, z = (r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if w < 0:
+        n = -n
+    return w / n, x / n, y / n, z / n
+
+
 def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
     """Rodrigues: rotation by ``angle`` [rad] about the unit ``axis``."""
     x, y, z = axis
@@ -153,7 +175,75 @@ class WristWrenchSensing:
         return self.h_g0.copy()
 
     def measure(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(h^v, p_wv, R_wv)``: the tared wrench at ``v`` in ``v``'s frame [N, N·m] (6,), and ``v``'s pose."""
+        """``(h^v, p_wv, R_wv)``: the tared wrench at ``v`` in ``v``'s frame [N, N·m] (6,), and ``v``'s pose.
+
+        The per-tick path: the same formulas as :meth:`measure_reference` (:meth:`v_pose`, :meth:`raw_world`, the
+        tare in ``g``) in Python floats from three ``tolist`` reads, since numpy's per-call overhead would dominate
+        these 3-vectors (tested equal)."""
+        sc = self.scene
+        d = sc.data
+        (ia, ib), (sa, sb) = sc.tool_sites, sc.ft_sites
+        (fa, ta), (fb, tb) = sc.ft_adr
+        xm = d.site_xmat.tolist()
+        xp = d.site_xpos.tolist()
+        sd = d.sensordata.tolist()
+        # v: midpoint of the tools, half-way rotation Q_v = Q_1 ⊗ normalise(1 + Q_12) (virtual_end_effector)
+        Q1 = _quat(xm[ia])
+        Q2 = _quat(xm[ib])
+        w1, x1, y1, z1 = Q1
+        w2, x2, y2, z2 = Q2
+        # Q_12 = Q_1⁻¹ ⊗ Q_2
+        w = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
+        x = w1 * x2 - x1 * w2 - y1 * z2 + z1 * y2
+        y = w1 * y2 - y1 * w2 - z1 * x2 + x1 * z2
+        z = w1 * z2 - z1 * w2 - x1 * y2 + y1 * x2
+        if w < 0:
+            w, x, y, z = -w, -x, -y, -z
+        w += 1.0
+        n = math.sqrt(w * w + x * x + y * y + z * z)
+        w, x, y, z = w / n, x / n, y / n, z / n
+        qw = w1 * w - x1 * x - y1 * y - z1 * z
+        qx = w1 * x + x1 * w + y1 * z - z1 * y
+        qy = w1 * y + y1 * w + z1 * x - x1 * z
+        qz = w1 * z + z1 * w + x1 * y - y1 * x
+        Rv = (
+            (1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)),
+            (2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)),
+            (2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)),
+        )
+        pa, pb = xp[ia], xp[ib]
+        pv = (0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1]), 0.5 * (pa[2] + pb[2]))
+        # wrench on the robot at v, world axes: f = −Σ R_si f_i, τ = −Σ (R_si τ_i + (p_si − p_v) × R_si f_i)
+        F = [0.0, 0.0, 0.0]
+        T = [0.0, 0.0, 0.0]
+        for site, f0, t0 in ((sa, fa, ta), (sb, fb, tb)):
+            R = xm[site]
+            f = sd[f0 : f0 + 3]
+            t = sd[t0 : t0 + 3]
+            fw = [R[3 * i] * f[0] + R[3 * i + 1] * f[1] + R[3 * i + 2] * f[2] for i in range(3)]
+            ps = xp[site]
+            rx, ry, rz = ps[0] - pv[0], ps[1] - pv[1], ps[2] - pv[2]
+            cx = ry * fw[2] - rz * fw[1]
+            cy = rz * fw[0] - rx * fw[2]
+            cz = rx * fw[1] - ry * fw[0]
+            for i, c in enumerate((cx, cy, cz)):
+                F[i] -= fw[i]
+                T[i] -= R[3 * i] * t[0] + R[3 * i + 1] * t[1] + R[3 * i + 2] * t[2] + c
+        # g: yaw frame of v's x axis; h^g = blkdiag(R_wgᵀ) h_w − h^g_0; h^v = blkdiag(R_vg) h^g, R_vg = R_wvᵀ R_wg
+        n = math.hypot(Rv[0][0], Rv[1][0])
+        c, s = Rv[0][0] / n, Rv[1][0] / n
+        g0 = self.h_g0.tolist()
+        out = []
+        for V, off in ((F, 0), (T, 3)):
+            gx = c * V[0] + s * V[1] - g0[off]
+            gy = -s * V[0] + c * V[1] - g0[off + 1]
+            gz = V[2] - g0[off + 2]
+            wx, wy = c * gx - s * gy, s * gx + c * gy  # back to world axes (R_wg h^g), then into v: R_wvᵀ
+            out.extend(Rv[0][k] * wx + Rv[1][k] * wy + Rv[2][k] * gz for k in range(3))
+        return np.array(out), np.array(pv), np.array(Rv)
+
+    def measure_reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`measure` with numpy, from :meth:`v_pose` and :meth:`raw_world` (the readable reference)."""
         p_wv, R_wv = self.v_pose()
         h_w = self.raw_world(p_wv)
         # R_wg is a yaw rotation: h^g = blkdiag(R_wgᵀ) h_w, then h^v = blkdiag(R_wvᵀ R_wg) (h^g − h^g_0)

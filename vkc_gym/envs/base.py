@@ -66,6 +66,12 @@ def relative_pose(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray]:
     return R_w1.T @ (p_w2 - p_w1), R_w1.T @ R_w2
 
 
+def _norm3(v: np.ndarray) -> float:
+    """Euclidean norm of a 3-vector as a float (``np.linalg.norm`` costs several µs of call overhead)."""
+    x, y, z = v.tolist()
+    return math.sqrt(x * x + y * y + z * z)
+
+
 def rotation_z(yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -364,10 +370,11 @@ class VKCEnv(gym.Env, EzPickle):
         self.sensing.tare()
         self._warnings0 = int(d.warning.number.sum())
         q0 = d.qpos[self._qpos_idx].copy()
+        # one controller for all episodes: reset() restores the solvers' initial state (OSQP set up anew on the
+        # first tick), so two episodes from one seed are bitwise identical
+        if self.controller.config is not self.base_config:
+            self.controller.set_config(self.base_config)
         self._config = self.base_config
-        # a fresh controller: ControllerBase.reset() clears the warm starts but not OSQP's adapted rho, so two
-        # episodes from one seed would differ in the 13th digit; set-up costs ~1 ms, once per episode
-        self.controller = self._make_controller()
         self.controller.reset(q0)
         self._log_action[:] = 0.0
         self._action_clipped = False
@@ -482,8 +489,8 @@ class VKCEnv(gym.Env, EzPickle):
             "time_s": self.time_s,
             "translation_error": float(tracking["translation_error"]),
             "orientation_error": float(tracking["orientation_error"]),
-            "relative_translation_error": float(np.linalg.norm(rel_t)),
-            "relative_orientation_error": float(np.linalg.norm(rel_o)),
+            "relative_translation_error": _norm3(rel_t),
+            "relative_orientation_error": _norm3(rel_o),
             "manipulability_left": float(cmd.manipulability_left) if cmd else manip0[0],
             "manipulability_right": float(cmd.manipulability_right) if cmd else manip0[1],
             "vkc_manipulability_left": float(cmd.vkc_manipulability_left) if cmd else np.nan,
@@ -501,7 +508,7 @@ class VKCEnv(gym.Env, EzPickle):
             "grasp_drift_m": float(sc.grasp_drift().max()),
             "base_pose": qb.copy(),
             "base_velocity": base_velocity,
-            "p_wv": self.v_pose()[0],
+            "p_wv": 0.5 * (p1 + p2),  # v's position is the tools' midpoint (v_pose()[0], without the rotation)
             "relative_translation_error_vec": rel_t,
             "relative_orientation_error_vec": rel_o,
             "tracking_error_vec": np.asarray(tracking["tracking_error_vec"], dtype=float),
@@ -565,20 +572,30 @@ class VKCEnv(gym.Env, EzPickle):
         o, st = self._obs, self.observation_structure
         d = self.scene.data
         qb_yaw = float(d.qpos[self._qpos_idx[2]])
-        R_wb = rotation_z(qb_yaw)
-        e = info["tracking_error_vec"]
-        o[st["tracking_error"]] = np.concatenate([R_wb.T @ e[:3] / self.scales["tracking_m"], e[3:] / 0.1])
-        o[st["relative_pose_error"]] = np.concatenate(
-            [
-                info["relative_translation_error_vec"] / self.scales["relative_m"],
-                info["relative_orientation_error_vec"] / self.scales["relative_rot"],
-            ]
+        c, s = math.cos(qb_yaw), math.sin(qb_yaw)
+        sc = self.scales
+        e0, e1, e2, e3, e4, e5 = info["tracking_error_vec"].tolist()
+        # R_wbᵀ e[:3] / tracking_m, e[3:] / 0.1 ; then the relative errors, the wrench and the manipulabilities
+        tm = sc["tracking_m"]
+        o[st["tracking_error"]] = (
+            (c * e0 + s * e1) / tm,
+            (-s * e0 + c * e1) / tm,
+            e2 / tm,
+            e3 / 0.1,
+            e4 / 0.1,
+            e5 / 0.1,
         )
-        h = info.get("wrench_v", np.zeros(6))
-        o[st["wrench_v"]] = np.concatenate([h[:3] / self.scales["interaction_n"], h[3:] / 10.0])
+        rm, rr = sc["relative_m"], sc["relative_rot"]
+        o[st["relative_pose_error"]] = [x / rm for x in info["relative_translation_error_vec"].tolist()] + [
+            x / rr for x in info["relative_orientation_error_vec"].tolist()
+        ]
+        h = info["wrench_v"].tolist() if "wrench_v" in info else [0.0] * 6
+        fn = sc["interaction_n"]
+        o[st["wrench_v"]] = (h[0] / fn, h[1] / fn, h[2] / fn, h[3] / 10.0, h[4] / 10.0, h[5] / 10.0)
         o[st["manipulability"]] = (
-            np.array([info["manipulability_left"], info["manipulability_right"], info["dual_arm_manipulability"]])
-            / HOME_MANIPULABILITY
+            info["manipulability_left"] / HOME_MANIPULABILITY,
+            info["manipulability_right"] / HOME_MANIPULABILITY,
+            info["dual_arm_manipulability"] / HOME_MANIPULABILITY,
         )
         o[st["base_velocity"]] = info["base_velocity"]
         q_arm = d.qpos[self._qpos_idx[ARMS]]
@@ -586,8 +603,10 @@ class VKCEnv(gym.Env, EzPickle):
         o[st["arm_joint_positions"]] = (q_arm - self._arm_mid) / self._arm_half
         o[st["weight_multipliers"]] = self._log_action
         o[st["reference_phase"]] = self._phase()
-        np.nan_to_num(o, copy=False, nan=0.0, posinf=1e6, neginf=-1e6)
-        np.clip(o, -1e6, 1e6, out=o)
+        if not math.isfinite(o.sum()):  # NaN → 0 (±inf is clipped below); nan_to_num only when needed
+            np.nan_to_num(o, copy=False, nan=0.0, posinf=1e6, neginf=-1e6)
+        np.maximum(o, -1e6, out=o)
+        np.minimum(o, 1e6, out=o)
         return o.copy()
 
     # ------------------------------------------------------------------------------------------- render

@@ -9,9 +9,15 @@ import numpy as np
 
 from controller import ControllerConfig
 from controller.errors import InputError
-from controller.tasks import PoseTask
+from controller.tasks import PoseTask, trusted_pose_task
 from vkc_gym.envs.base import VKCEnv, orientation_error, rotation_x
 from vkc_gym.residual import COMMON_GROUPS
+
+#: ``ControllerConfig.vkc_posture_gain`` of LissajousTrace by default [1/s]. Measured over 120 s (seed 0): without
+#: it (the paper's QP 1) the arm joints drift to their limits and the error grows to a 22.8 mm mean over the last
+#: 20 s (max 30.7 mm after 100 s); with 1/s (or 20/s, the same) 16.7 mm (max 17.8 mm), mean over 120 s 15.3 mm
+#: instead of 16.3 mm.
+LISSAJOUS_POSTURE_GAIN = 1.0
 
 
 @dataclass(frozen=True)
@@ -63,7 +69,9 @@ class LissajousTraceEnv(VKCEnv):
     2 × 0.4 m², far beyond the arms' reach, so the base must drive. The orientation reference rotates ``v`` about
     its own x axis by ``0.2 sin(0.1 t)`` relative to its orientation in the torso frame at reset:
     ``*R_tv(t) = R_tv(0) R_x(0.2 sin 0.1t)``. The controller tracks it with (6-7) of Table 1 at the paper's gains
-    (``k = 1``; ``controller_config``), without feed-forward unless ``feedforward=True``. The curve starts
+    (``k = 1``; ``controller_config``), without feed-forward unless ``feedforward=True``, and with the VKC posture
+    term at ``vkc_posture_gain = 1/s`` (:data:`LISSAJOUS_POSTURE_GAIN`; pass ``controller_config=ControllerConfig()``
+    for the paper's QP 1 exactly). The curve starts
     ``start_offset_m`` (0.8 m) from ``v``, in a horizontal direction drawn from the seed (or ``offset_angle_rad``).
 
     ## Action Space
@@ -113,7 +121,12 @@ class LissajousTraceEnv(VKCEnv):
     ):
         if not isinstance(feedforward, (bool, np.bool_)):
             raise InputError(f"feedforward must be a bool, got {feedforward!r}")
-        config = (controller_config or ControllerConfig()).replace(feedforward=bool(feedforward))
+        base = (
+            controller_config
+            if controller_config is not None
+            else ControllerConfig(vkc_posture_gain=LISSAJOUS_POSTURE_GAIN)
+        )
+        config = base.replace(feedforward=bool(feedforward))
         super().__init__(
             feedforward=feedforward,
             start_offset_m=start_offset_m,
@@ -157,7 +170,9 @@ class LissajousTraceEnv(VKCEnv):
 
     def _task(self):
         p, v, R, w = self.reference(self.time_s)
-        return PoseTask(p_wv=p, R_tv=R, v_wv=v, omega_tv=w)
+        if not math.isfinite(p.sum() + v.sum() + R.sum() + w.sum()):
+            return PoseTask(p_wv=p, R_tv=R, v_wv=v, omega_tv=w)  # the checked constructor names the bad value
+        return trusted_pose_task(p, R, v, w)  # fresh arrays, R a product of rotations: valid by construction
 
     def _tracking(self) -> dict:
         p_ref, _, R_ref, _ = self.reference(self.time_s)

@@ -2,17 +2,25 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from controller import ControllerConfig
 from controller.errors import InputError
-from controller.tasks import AdmittanceTask
-from vkc_gym.envs.base import VKCEnv, orientation_error
+from controller.tasks import AdmittanceTask, trusted_admittance_task
+from vkc_gym.envs.base import VKCEnv, _norm3, orientation_error
 from vkc_gym.person import PATH_FAMILIES, PersonPath, draw_path
 from vkc_gym.residual import COMMON_GROUPS
 
-#: QP 1's ``Q_χ`` in TableCarry (x, y, z, rz, ry, rx of the VKC): the base takes the horizontal motion.
+#: The former workaround (QP 1's ``Q_χ`` = 1000 Q_b on the VKC's x, y, yaw), kept for comparison runs: the default
+#: is now the paper's weights with the VKC posture term (:data:`TABLE_CARRY_POSTURE_GAIN`).
 TABLE_CARRY_VKC_WEIGHT = (1e3, 1e3, 1.0, 1e3, 1.0, 1.0)
+#: ``ControllerConfig.vkc_posture_gain`` in TableCarry [1/s]. Measured (seed 1, 20 s, every family at 0.8 and
+#: 1.0 m/s): 20 completes 10/10 (max force 37–103 N, tilt ≤ 0.39°); the 1000× weights 9/10 (s_curve at 1.0 m/s
+#: passes 300 N); 10 also 9/10 (the 1.0 m/s turn); 1 fails at once (a steady walk parks the VKC v/k_p = 0.8 m off
+#: its nominal pose with equal weights).
+TABLE_CARRY_POSTURE_GAIN = 20.0
 
 
 class TableCarryEnv(VKCEnv):
@@ -35,9 +43,12 @@ class TableCarryEnv(VKCEnv):
     than the base, then carry the loop); 20 kg (0.5 s) also completes the 1 m/s turn. ``M`` stays fixed when the
     residual changes ``D``.
 
-    Analytic weights: the paper's, except ``Q_χ = 1000 Q_b`` for the VKC's x, y and yaw
-    (:data:`TABLE_CARRY_VKC_WEIGHT`): QP 1 has no term returning the VKC to its nominal pose, and with equal
-    weights half of a sustained walk goes into the arms, which run out of reach within 2 s.
+    Analytic weights: the paper's, plus the VKC posture term ``vkc_posture_gain = 20/s``
+    (:data:`TABLE_CARRY_POSTURE_GAIN`): the paper's QP 1 has no term returning the VKC to its nominal pose, and with
+    equal weights half of a sustained walk goes into the arms, which run out of reach within 2 s; the pull keeps
+    the VKC within ``v / (2 k_p)`` ≈ 2.5 cm of its pose at reset at 1 m/s. (Before the posture term existed,
+    ``Q_χ = 1000 Q_b`` on the VKC's x, y and yaw, :data:`TABLE_CARRY_VKC_WEIGHT`, did this job; it measured
+    slightly worse.)
 
     Path families (``family``): ``straight``, ``turn``, ``s_curve``, ``sidestep``, ``stop_and_go``
     (:mod:`vkc_gym.person`); walking speed 0.2–1.0 m/s from the seed unless ``speed`` is given; the person's speed
@@ -174,10 +185,9 @@ class TableCarryEnv(VKCEnv):
         d.mocap_quat[mid] = self._path_quat[k]
 
     def default_config(self, task_kwargs: dict) -> ControllerConfig:
-        """The paper's weights, except that the horizontal VKC motion (x, y, yaw) costs 1000× the base's: QP 1 has
-        no term returning the VKC to its nominal pose, so with equal weights a sustained walk extends the arms by
-        half the distance walked (out of reach within 2 s at 0.4 m/s)."""
-        return ControllerConfig(vkc_weight=TABLE_CARRY_VKC_WEIGHT)
+        """The paper's weights plus the VKC posture term (:data:`TABLE_CARRY_POSTURE_GAIN`): without it a
+        sustained walk extends the arms by half the distance walked (out of reach within 2 s at 0.4 m/s)."""
+        return ControllerConfig(vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN)
 
     def _filter_gain(self) -> np.ndarray:
         """Per-axis gain of the virtual-mass filter, ``α = dt / (M/D + dt)`` with the current damping ``D``."""
@@ -190,8 +200,12 @@ class TableCarryEnv(VKCEnv):
     def _task(self):
         h_v, _, _ = self.sensing.measure()
         self._h_filtered += self._filter_gain() * (h_v - self._h_filtered)
-        self._last_force = float(np.linalg.norm(h_v[:3]))
-        return AdmittanceTask(self._h_filtered)
+        fx, fy, fz = h_v[:3].tolist()
+        self._last_force = math.sqrt(fx * fx + fy * fy + fz * fz)
+        h = self._h_filtered.copy()
+        if not math.isfinite(h.sum()):
+            return AdmittanceTask(h)  # the checked constructor names the non-finite value
+        return trusted_admittance_task(h)  # valid by construction: the checked one costs ~20 µs per tick
 
     def _tracking(self) -> dict:
         sc = self.scene
@@ -203,26 +217,27 @@ class TableCarryEnv(VKCEnv):
         import mujoco
 
         mujoco.mju_quat2Mat(R_hands, d.mocap_quat[mid])
-        _, R_table = sc.table_pose()
+        p_table, R_table = sc.table_pose()
         rot_err = orientation_error(R_table, R_hands.reshape(3, 3))
         stretch = p_hands - p_bar
         h_v, _, _ = self.sensing.measure()
         k = min(self._physics_step, len(self.path) - 1)
+        vx, vy = self.path.velocity[k].tolist()
         return {
-            "translation_error": float(np.linalg.norm(stretch)),
-            "orientation_error": float(np.linalg.norm(rot_err)),
+            "translation_error": _norm3(stretch),
+            "orientation_error": _norm3(rot_err),
             "tracking_error_vec": np.concatenate([stretch, rot_err]),
-            "interaction_force": float(np.linalg.norm(h_v[:3])),
-            "interaction_torque": float(np.linalg.norm(h_v[3:])),
+            "interaction_force": _norm3(h_v[:3]),
+            "interaction_torque": _norm3(h_v[3:]),
             "wrench_v": h_v,
             "wrench_v_filtered": self._h_filtered.copy(),
             "p_person": p_hands,
             "person_yaw": float(self.path.yaw[k]),
             "person_velocity": np.asarray(self.path.velocity[k], dtype=float).copy(),
-            "person_speed": float(np.linalg.norm(self.path.velocity[k])),
+            "person_speed": math.hypot(vx, vy),
             "path_family": self.path.spec.family,
             "path_speed": self.path.spec.speed,
-            "table_position": sc.table_pose()[0],
+            "table_position": p_table,
         }
 
     def _phase(self) -> np.ndarray:

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from controller.errors import InputError
-from controller.tasks import VelocityTask
+from controller.tasks import trusted_velocity_task
 from vkc_gym.envs.base import Limits, VKCEnv, orientation_error, rotation_z
 from vkc_gym.residual import COMMON_GROUPS
 from vkc_gym.sensing import axis_angle_matrix
@@ -95,7 +95,7 @@ class VelocityWaveEnv(VKCEnv):
 
     def _task(self):
         self._V_des = self.desired_twist(self.time_s)
-        return VelocityTask(self._V_des)
+        return trusted_velocity_task(self._V_des)  # a fresh finite (6,) array: valid by construction
 
     def _after_tick(self) -> None:
         """Integrate the pose reference over the tick just simulated, with the twist commanded for it (the base's
