@@ -39,7 +39,8 @@ def env_only_rate(env_id: str, steps: int) -> float:
 
 
 def training_rate(algo: str, env_id: str, n_envs: int, steps: int, warmup: int) -> float:
-    overrides = [("learning_starts", warmup // 2)] if algo != "ppo" else [("n_steps", max(warmup // n_envs, 8))]
+    # PPO: a 64-step rollout per env, minibatch 64 (a factor of the buffer); SAC/TD3: learning starts mid-warm-up
+    overrides = [("learning_starts", warmup // 2)] if algo != "ppo" else [("n_steps", 64), ("batch_size", 64)]
     config = from_hyperparams(algo, env_id, n_envs=n_envs, overrides=overrides)
     venv = wrap_normalize(make_training_vec_env(config), config)
     try:
