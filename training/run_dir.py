@@ -308,6 +308,14 @@ def _versions() -> dict[str, str]:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5)
         if out.returncode == 0:
             versions["git_commit"] = out.stdout.strip()
+            status = subprocess.run(
+                ["git", "status", "--porcelain", "--untracked-files=no"],
+                cwd=root,
+                capture_output=True,
+                text=True,
+                timeout=5,
+            )
+            versions["git_dirty"] = bool(status.stdout.strip())  # uncommitted changes: the commit is not the code
     except (OSError, subprocess.SubprocessError):
         pass
     return versions
