@@ -6,7 +6,8 @@ Each environment runs at its default timing (1 kHz physics, 200 Hz controller, 2
 (the analytic controller) from ``reset(seed=0)``, after 5 warm-up steps, pinned to one core (Linux). The
 breakdown: physics [µs per MuJoCo step, as the environment calls it], controller [µs per control tick, the
 controller's ``step``], and the rest per agent step (building each tick's task, sensing, observation, info, reward;
-settling and controller set-up on the resets of episodes that end within the run).
+settling on the resets of episodes that end within the run; the controller is kept across resets and its
+OSQP set-up, redone on the first tick after a reset, counts as controller time).
 Target for TableCarry: ≥ 200 agent steps/s (≥ 10× real time).
 """
 
