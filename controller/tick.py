@@ -29,6 +29,14 @@ from controller.kinematics import LEFT_TOOL_FRAME, NQ, RIGHT_TOOL_FRAME, TORSO_F
 def quat_fast(r) -> tuple[float, float, float, float]:
     """(η, εx, εy, εz), η ≥ 0, of a rotation given as nested lists (``R.tolist()``): Shepperd, in Python floats."""
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+    return quat_from_elements(r00, r01, r02, r10, r11, r12, r20, r21, r22)
+
+
+def quat_from_elements(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> tuple[float, float, float, float]:
+    """(η, εx, εy, εz), η ≥ 0, of the rotation with these row-major elements (Shepperd's method, as ``mju_mat2Quat``).
+
+    Python floats throughout: for one 3×3 matrix numpy's per-call overhead costs more than the arithmetic.
+    """
     tr = r00 + r11 + r22
     if tr > 0.0:
         s = 2.0 * math.sqrt(1.0 + tr)

@@ -215,6 +215,12 @@ def test_unknown_options_name_themselves_and_the_valid_choices():
         env2.reset(seed=0, options={"amplitude": 0})
 
 
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_unknown_constructor_argument_names_itself_and_the_valid_ones(env_id):
+    with pytest.raises(InputError, match=r"unknown argument 'colour'.*valid arguments: .*analytic"):
+        gym.make(env_id, colour="red")
+
+
 def test_render_returns_an_image_of_the_configured_size():
     env = gym.make("vkc_gym/TableCarry-v0", render_mode="rgb_array", width=96, height=72)
     env.reset(seed=0)

@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from controller.errors import InputError
+from controller.tick import quat_from_elements
 
 
 def virtual_end_effector(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray]:
@@ -52,28 +53,6 @@ def virtual_end_effector(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray
     R_wv = np.empty(9)
     mujoco.mju_quat2Mat(R_wv, qv)
     return 0.5 * (p_w1 + p_w2), R_wv.reshape(3, 3)
-
-
-def _quat(r) -> tuple[float, float, float, float]:
-    """Unit quaternion (w ≥ 0) of a row-major rotation given as 9 floats (Shepperd, as ``mju_mat2Quat``)."""
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
-    tr = r00 + r11 + r22
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        w, x, y, z = 0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s
-    elif r00 > r11 and r00 > r22:
-        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
-        w, x, y, z = (r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s
-    elif r11 > r22:
-        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
-        w, x, y, z = (r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
-        w, x, y, z = (r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    if w < 0:
-        n = -n
-    return w / n, x / n, y / n, z / n
 
 
 def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -188,8 +167,8 @@ class WristWrenchSensing:
         xp = d.site_xpos.tolist()
         sd = d.sensordata.tolist()
         # v: midpoint of the tools, half-way rotation Q_v = Q_1 ⊗ normalise(1 + Q_12) (virtual_end_effector)
-        Q1 = _quat(xm[ia])
-        Q2 = _quat(xm[ib])
+        Q1 = quat_from_elements(*xm[ia])
+        Q2 = quat_from_elements(*xm[ib])
         w1, x1, y1, z1 = Q1
         w2, x2, y2, z2 = Q2
         # Q_12 = Q_1⁻¹ ⊗ Q_2

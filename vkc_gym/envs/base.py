@@ -14,6 +14,7 @@ Timing (constructor arguments, all three configurable):
 
 from __future__ import annotations
 
+import inspect
 import math
 import os
 import sys
@@ -202,6 +203,7 @@ class VKCEnv(gym.Env, EzPickle):
             timing_in_info=timing_in_info,
             **task_kwargs,
         )
+        self._check_task_arguments(task_kwargs)
         if controller not in CONTROLLERS:
             raise InputError(f"unknown controller {controller!r}; valid choices: {', '.join(CONTROLLERS)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -307,6 +309,29 @@ class VKCEnv(gym.Env, EzPickle):
         self._episode_analytic = self.analytic
         self.time_s = 0.0
         self._physics_step = 0
+
+    def _check_task_arguments(self, task_kwargs: dict) -> None:
+        """Refuse a constructor argument no class in this env's hierarchy declares (a typo must not pass silently).
+
+        The task's own arguments reach this base class through ``**task_kwargs``; the valid ones are the named
+        parameters of the subclasses' ``__init__``.
+        """
+        declared: set[str] = set()
+        for cls in type(self).__mro__:
+            init = cls.__dict__.get("__init__")
+            if init is None or cls is VKCEnv:
+                continue
+            declared |= {
+                name
+                for name, p in inspect.signature(init).parameters.items()
+                if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and name != "self"
+            }
+        unknown = sorted(set(task_kwargs) - declared)
+        if unknown:
+            valid = sorted(declared | set(inspect.signature(VKCEnv.__init__).parameters) - {"self", "task_kwargs"})
+            raise InputError(
+                f"unknown argument {unknown[0]!r} for {type(self).__name__}; valid arguments: {', '.join(valid)}"
+            )
 
     def _make_controller(self):
         if self.controller_name == "vkc":
