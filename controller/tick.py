@@ -76,7 +76,19 @@ def _qmul(a, b):
     )
 
 
-def _qmat(Q) -> list[list[float]]:
+def half_way_quat(Q1, Q2) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``(Q_12, Q_v)`` in Python floats: ``Q_12 = Q_1⁻¹ ⊗ Q_2`` taken the short way (``η ≥ 0``) and the virtual
+    end-effector's half-way rotation ``Q_v = Q_1 ⊗ √Q_12`` (``√Q = normalise(1 + η, ε)``), i.e. ``R_1 R(k, θ/2)``."""
+    Q12 = _qmul((Q1[0], -Q1[1], -Q1[2], -Q1[3]), Q2)
+    if Q12[0] < 0:
+        Q12 = (-Q12[0], -Q12[1], -Q12[2], -Q12[3])
+    h0 = 1.0 + Q12[0]
+    hn = math.sqrt(h0 * h0 + Q12[1] ** 2 + Q12[2] ** 2 + Q12[3] ** 2)
+    return Q12, _qmul(Q1, (h0 / hn, Q12[1] / hn, Q12[2] / hn, Q12[3] / hn))
+
+
+def matrix_rows_from_quat(Q) -> list[list[float]]:
+    """Rotation matrix rows of a unit (w-first) quaternion, in Python floats."""
     w, x, y, z = Q
     return [
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -211,14 +223,9 @@ class TickKinematics:
         r = Rt.tolist()
         Q1 = quat_fast([row[:3] for row in r])
         Q2 = quat_fast([row[3:] for row in r])
-        Q12 = _qmul((Q1[0], -Q1[1], -Q1[2], -Q1[3]), Q2)
-        if Q12[0] < 0:
-            Q12 = (-Q12[0], -Q12[1], -Q12[2], -Q12[3])
-        h0 = 1.0 + Q12[0]
-        hn = math.sqrt(h0 * h0 + Q12[1] ** 2 + Q12[2] ** 2 + Q12[3] ** 2)
-        Q_tv = _qmul(Q1, (h0 / hn, Q12[1] / hn, Q12[2] / hn, Q12[3] / hn))
+        Q12, Q_tv = half_way_quat(Q1, Q2)
         t.Q_te1, t.Q12, t.Q_tv = Q1, Q12, Q_tv
-        Rv = _qmat(Q_tv)
+        Rv = matrix_rows_from_quat(Q_tv)
         # positions in Python floats: t_tv = (t_1 + t_2)/2, p_12 = R_1ᵀ(t_2 − t_1)
         (x1, y1, z1), (x2, y2, z2) = P.tolist()
         dx, dy, dz = x2 - x1, y2 - y1, z2 - z1

@@ -103,3 +103,13 @@ def test_euler_zyx_round_trip(rng):
     for _ in range(100):
         angles = rng.uniform([-np.pi, -1.5, -np.pi], [np.pi, 1.5, np.pi])
         np.testing.assert_allclose(euler_zyx_from_matrix(matrix_from_euler_zyx(angles)), angles, atol=1e-10)
+
+
+def test_exp_map_matches_scipy_rotation_vectors(rng):
+    from scipy.spatial.transform import Rotation
+
+    for _ in range(10):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        angle = rng.uniform(-3.0, 3.0)
+        np.testing.assert_allclose(exp_map(angle * axis), Rotation.from_rotvec(angle * axis).as_matrix(), atol=1e-12)

@@ -6,13 +6,14 @@ import mujoco
 import numpy as np
 import pytest
 
+from controller.rotations import exp_map
 from vkc_gym.scene import TableCarryScene
-from vkc_gym.sensing import WristWrenchSensing, axis_angle_matrix, virtual_end_effector, wrench_at_point, yaw_frame
+from vkc_gym.sensing import WristWrenchSensing, virtual_end_effector, wrench_at_point, yaw_frame
 
 
 def _random_rotation(rng):
     axis = rng.normal(size=3)
-    return axis_angle_matrix(axis / np.linalg.norm(axis), rng.uniform(0.1, 2.5))
+    return exp_map(axis / np.linalg.norm(axis) * rng.uniform(0.1, 2.5))
 
 
 def test_virtual_end_effector_is_midpoint_and_half_rotation(rng):
@@ -28,6 +29,20 @@ def test_virtual_end_effector_is_midpoint_and_half_rotation(rng):
         a1 = np.arccos(np.clip((np.trace(R1.T @ R_v) - 1) / 2, -1, 1))
         a2 = np.arccos(np.clip((np.trace(R2.T @ R_v) - 1) / 2, -1, 1))
         assert a1 == pytest.approx(a2, abs=1e-9)
+
+
+def test_virtual_end_effector_equals_the_controllers(rng):
+    from controller.vkc import virtual_end_effector as controller_virtual_end_effector
+
+    for _ in range(20):
+        R1, R2 = _random_rotation(rng), _random_rotation(rng)
+        p1, p2 = rng.normal(size=3), rng.normal(size=3)
+        T1, T2 = np.eye(4), np.eye(4)
+        T1[:3, :3], T1[:3, 3], T2[:3, :3], T2[:3, 3] = R1, p1, R2, p2
+        T_v = controller_virtual_end_effector(T1, T2)
+        p_v, R_v = virtual_end_effector(p1, R1, p2, R2)
+        np.testing.assert_allclose(p_v, T_v[:3, 3], atol=1e-12)
+        np.testing.assert_allclose(R_v, T_v[:3, :3], atol=1e-9)
 
 
 def test_wrench_transport_matches_the_moment_of_a_known_force(rng):
@@ -129,18 +144,6 @@ def test_the_tare_removes_the_share_of_the_tables_weight_the_robot_carries():
     np.testing.assert_allclose(sensing.h_g0[2], raw[2], rtol=0.05)
     h_v, _, _ = sensing.measure()
     assert np.linalg.norm(h_v[:3]) < 0.5 and np.linalg.norm(h_v[3:]) < 0.2
-
-
-def test_axis_angle_matrix_matches_the_exponential_map(rng):
-    from scipy.spatial.transform import Rotation
-
-    for _ in range(10):
-        axis = rng.normal(size=3)
-        axis /= np.linalg.norm(axis)
-        angle = rng.uniform(-3.0, 3.0)
-        np.testing.assert_allclose(
-            axis_angle_matrix(axis, angle), Rotation.from_rotvec(angle * axis).as_matrix(), atol=1e-12
-        )
 
 
 @pytest.mark.parametrize("yaw", [0.0, 0.9, -2.5])

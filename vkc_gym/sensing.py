@@ -25,61 +25,33 @@ from __future__ import annotations
 
 import math
 
-import mujoco
 import numpy as np
 
 from controller.errors import InputError
-from controller.tick import quat_from_elements
+from controller.rotations import cross, rotation_z
+from controller.tick import half_way_quat, matrix_rows_from_quat, quat_from_elements
 
 
 def virtual_end_effector(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray]:
-    """Pose of ``v``: the midpoint of the tool frames and the half-way rotation ``R_w1 · R(k, θ/2)``, where
-    ``(k, θ)`` is the axis-angle of ``R_w1ᵀ R_w2`` (method.md, "Virtual end-effector").
-
-    The half rotation is the quaternion ``Q_12 = (cos θ/2, sin θ/2 k)`` (``w ≥ 0``) moved half-way to identity:
-    ``(1 + w, x, y, z)/‖·‖ = (cos θ/4, sin θ/4 k)``.
-    """
-    q1, q2, q12 = np.empty(4), np.empty(4), np.empty(4)
-    mujoco.mju_mat2Quat(q1, np.ascontiguousarray(R_w1).ravel())
-    mujoco.mju_mat2Quat(q2, np.ascontiguousarray(R_w2).ravel())
-    mujoco.mju_negQuat(q12, q1)
-    mujoco.mju_mulQuat(q12, q12, q2)
-    if q12[0] < 0:
-        q12 = -q12
-    q12[0] += 1.0
-    q12 /= np.sqrt(q12 @ q12)
-    qv = np.empty(4)
-    mujoco.mju_mulQuat(qv, q1, q12)
-    R_wv = np.empty(9)
-    mujoco.mju_quat2Mat(R_wv, qv)
-    return 0.5 * (p_w1 + p_w2), R_wv.reshape(3, 3)
-
-
-def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rodrigues: rotation by ``angle`` [rad] about the unit ``axis``."""
-    x, y, z = axis
-    c, s = math.cos(angle), math.sin(angle)
-    C = 1.0 - c
-    return np.array(
-        [
-            [c + x * x * C, x * y * C - z * s, x * z * C + y * s],
-            [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
-            [z * x * C - y * s, z * y * C + x * s, c + z * z * C],
-        ]
+    """World pose ``(p_wv, R_wv)`` of ``v`` from the world poses of the tool frames: the midpoint and the half-way
+    rotation ``R_w1 · R(k, θ/2)``, ``(k, θ)`` the axis-angle of ``R_w1ᵀ R_w2`` (method.md, "Virtual end-effector";
+    the controller's :func:`controller.vkc.virtual_end_effector` in Python floats, tested equal)."""
+    p, R = _v_pose_floats(
+        np.asarray(p_w1).tolist(), np.ravel(R_w1).tolist(), np.asarray(p_w2).tolist(), np.ravel(R_w2).tolist()
     )
+    return np.array(p), np.array(R)
+
+
+def _v_pose_floats(p1, r1, p2, r2):
+    """:func:`virtual_end_effector` on Python floats (positions as 3 floats, rotations as 9 row-major floats)."""
+    _, Q_v = half_way_quat(quat_from_elements(*r1), quat_from_elements(*r2))
+    pv = (0.5 * (p1[0] + p2[0]), 0.5 * (p1[1] + p2[1]), 0.5 * (p1[2] + p2[2]))
+    return pv, matrix_rows_from_quat(Q_v)
 
 
 def yaw_frame(R_wv: np.ndarray) -> np.ndarray:
     """Gravity-aligned frame ``R_wg``: z up, x along the floor projection of ``v``'s x axis."""
-    x = R_wv[:, 0]
-    yaw = np.arctan2(x[1], x[0])
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a × b`` for 3-vectors (np.cross costs ~10 µs of Python overhead per call)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    return rotation_z(math.atan2(R_wv[1, 0], R_wv[0, 0]))
 
 
 def wrench_at_point(forces_s, torques_s, R_ws, p_ws, p_wv) -> np.ndarray:
@@ -89,7 +61,7 @@ def wrench_at_point(forces_s, torques_s, R_ws, p_ws, p_wv) -> np.ndarray:
     for f, tau, R, p in zip(forces_s, torques_s, R_ws, p_ws):
         fi = R @ f
         h[:3] -= fi
-        h[3:] -= R @ tau + _cross(p - p_wv, fi)
+        h[3:] -= R @ tau + cross(p - p_wv, fi)
     return h
 
 
@@ -124,7 +96,7 @@ class WristWrenchSensing:
         f_a = Ra @ s[fa : fa + 3]
         f_b = Rb @ s[fb : fb + 3]
         tau = Ra @ s[ta : ta + 3] + Rb @ s[tb : tb + 3]
-        tau += _cross(d.site_xpos[sa] - p_wv, f_a) + _cross(d.site_xpos[sb] - p_wv, f_b)
+        tau += cross(d.site_xpos[sa] - p_wv, f_a) + cross(d.site_xpos[sb] - p_wv, f_b)
         h = np.empty(6)
         h[:3] = f_a + f_b
         h[3:] = tau
@@ -166,32 +138,7 @@ class WristWrenchSensing:
         xm = d.site_xmat.tolist()
         xp = d.site_xpos.tolist()
         sd = d.sensordata.tolist()
-        # v: midpoint of the tools, half-way rotation Q_v = Q_1 ⊗ normalise(1 + Q_12) (virtual_end_effector)
-        Q1 = quat_from_elements(*xm[ia])
-        Q2 = quat_from_elements(*xm[ib])
-        w1, x1, y1, z1 = Q1
-        w2, x2, y2, z2 = Q2
-        # Q_12 = Q_1⁻¹ ⊗ Q_2
-        w = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
-        x = w1 * x2 - x1 * w2 - y1 * z2 + z1 * y2
-        y = w1 * y2 - y1 * w2 - z1 * x2 + x1 * z2
-        z = w1 * z2 - z1 * w2 - x1 * y2 + y1 * x2
-        if w < 0:
-            w, x, y, z = -w, -x, -y, -z
-        w += 1.0
-        n = math.sqrt(w * w + x * x + y * y + z * z)
-        w, x, y, z = w / n, x / n, y / n, z / n
-        qw = w1 * w - x1 * x - y1 * y - z1 * z
-        qx = w1 * x + x1 * w + y1 * z - z1 * y
-        qy = w1 * y + y1 * w + z1 * x - x1 * z
-        qz = w1 * z + z1 * w + x1 * y - y1 * x
-        Rv = (
-            (1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)),
-            (2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)),
-            (2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)),
-        )
-        pa, pb = xp[ia], xp[ib]
-        pv = (0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1]), 0.5 * (pa[2] + pb[2]))
+        pv, Rv = _v_pose_floats(xp[ia], xm[ia], xp[ib], xm[ib])
         # wrench on the robot at v, world axes: f = −Σ R_si f_i, τ = −Σ (R_si τ_i + (p_si − p_v) × R_si f_i)
         F = [0.0, 0.0, 0.0]
         T = [0.0, 0.0, 0.0]

@@ -31,9 +31,10 @@ from controller import ControllerConfig, VKCController
 from controller.errors import InputError
 from controller.kinematics import ARMS, RobotKinematics
 from controller.manipulability import dual_arm_manipulability, yoshikawa
+from controller.rotations import quat_from_matrix, rotation_z
 from vkc_gym.residual import ResidualMapping
 from vkc_gym.scene import TABLE_CARRY_XML, TableCarryScene
-from vkc_gym.sensing import WristWrenchSensing, virtual_end_effector
+from vkc_gym.sensing import WristWrenchSensing
 
 #: Yoshikawa manipulability of each arm at the home posture (sqrt det JJᵀ, controller/kinematics.py): the scale of
 #: the manipulability observation and reward.
@@ -50,13 +51,6 @@ def _kinematics() -> RobotKinematics:
 
 
 # ---------------------------------------------------------------------------------------------------- small math
-def quat_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion ``(w, x, y, z)`` with ``w ≥ 0``."""
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
-    return q if q[0] >= 0 else -q
-
-
 def orientation_error(R: np.ndarray, R_des: np.ndarray) -> np.ndarray:
     """Vector part of the quaternion of ``R_desᵀ R`` (scalar part ≥ 0), (3,): norm ``sin(θ/2)`` for an error of θ."""
     return quat_from_matrix(R_des.T @ R)[1:]
@@ -71,16 +65,6 @@ def _norm3(v: np.ndarray) -> float:
     """Euclidean norm of a 3-vector as a float (``np.linalg.norm`` costs several µs of call overhead)."""
     x, y, z = v.tolist()
     return math.sqrt(x * x + y * y + z * z)
-
-
-def rotation_z(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def rotation_x(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def _display_available() -> bool:
@@ -491,8 +475,7 @@ class VKCEnv(gym.Env, EzPickle):
 
     def v_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """World pose ``(p_wv, R_wv)`` of the virtual end-effector, from the simulated tool frames."""
-        p1, R1, p2, R2 = self._tool_poses()
-        return virtual_end_effector(p1, R1, p2, R2)
+        return self.sensing.v_pose()
 
     def _info(self, tracking: dict | None, unstable: bool = False) -> dict:
         sc = self.scene

@@ -9,8 +9,9 @@ import numpy as np
 
 from controller import ControllerConfig
 from controller.errors import InputError
+from controller.rotations import rotation_x
 from controller.tasks import PoseTask, trusted_pose_task
-from vkc_gym.envs.base import VKCEnv, orientation_error, rotation_x
+from vkc_gym.envs.base import VKCEnv, orientation_error
 from vkc_gym.residual import COMMON_GROUPS
 
 #: ``ControllerConfig.vkc_posture_gain`` of LissajousTrace by default [1/s]. Measured over 120 s (seed 0): without

@@ -8,10 +8,10 @@ import mujoco
 import numpy as np
 
 from controller.errors import InputError
+from controller.rotations import exp_map, rotation_z
 from controller.tasks import trusted_velocity_task
-from vkc_gym.envs.base import Limits, VKCEnv, orientation_error, rotation_z
+from vkc_gym.envs.base import Limits, VKCEnv, orientation_error
 from vkc_gym.residual import COMMON_GROUPS
-from vkc_gym.sensing import axis_angle_matrix
 
 #: The paper's three wave amplitudes ("1N, 2N, 3N" in Sec. 6.1): multiples of :data:`WAVE_UNIT_AMPLITUDE`.
 AMPLITUDE_LEVELS = (1, 2, 3)
@@ -107,7 +107,7 @@ class VelocityWaveEnv(VKCEnv):
         w = dt * np.array([c * V[3] - s * V[4], s * V[3] + c * V[4], V[5]])  # world rotation vector of the tick
         angle = math.sqrt(w @ w)
         if angle > 0:
-            self.R_ref = axis_angle_matrix(w / angle, angle) @ self.R_ref
+            self.R_ref = exp_map(w) @ self.R_ref
 
     def _realised_twist(self) -> np.ndarray:
         """World twist of ``v`` from the two tool sites (mean linear velocity = the midpoint's; mean angular)."""
