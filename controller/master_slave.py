@@ -81,12 +81,10 @@ class MasterSlaveController(ControllerBase):
         t0 = time.perf_counter()
         q, dt = self._check_inputs(q, task, dt)
         c = self._config
-        t = self.tick.compute(q, need_world=True)
-        # the master's world Jacobian moved to v's origin: v_v = v_e + ω × (p_v − p_e)
-        if self.master == "left":
-            J_m, p_we, J_te = t.J_we1[:, self._master_cols], t.p_we1, t.J_te1
-        else:
-            J_m, p_we, J_te = t.J_we2[:, self._master_cols], t.p_we2, t.J_te2
+        t = self.tick.compute(q)
+        arm = 1 if self.master == "left" else 2
+        J_m, p_we = t.world_jacobian(arm)[:, self._master_cols], t.p_we(arm)
+        J_te = t.J_te1 if arm == 1 else t.J_te2
         J_v = J_m.copy()
         J_v[:3] += cross(J_m[3:], (t.p_wv - p_we)[:, None])
         J_omega_tv = np.zeros((3, 10))
@@ -107,8 +105,8 @@ class MasterSlaveController(ControllerBase):
         grad = gamma[:, None] * self.tick.trace_contractions(t)
         qp.q[3:17] = c.manipulability_gain * grad.ravel()
         x, ok, status = qp.solve()
-        gamma_v = -t.det / t.det_tv2
-        errs = (err_t, err_o, err_rp, err_ro)
+        gamma_v = tuple(-t.det / t.det_tv2)
+        errs = [*err_t, *err_o, *err_rp, *err_ro]
         if not ok:
             qdot, chi_dot = self._fallback(lo, hi)
             msg = f"qp failed ({status}): last command × {c.fallback_scale:g}"

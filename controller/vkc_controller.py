@@ -33,7 +33,17 @@ from controller.errors import ConfigError, InputError, TaskError
 from controller.kinematics import BASE, LEFT_ARM, NQ, RIGHT_ARM, RobotKinematics
 from controller.qp import QPWorkspace
 from controller.tasks import TASK_TYPES, AdmittanceTask, PoseTask, RelativePose, VelocityTask
-from controller.tick import Tick, TickKinematics, qerror_fast, qerror_feedforward_times, quat_fast
+from controller.tick import (
+    Tick,
+    TickKinematics,
+    matmul3,
+    matvec3,
+    qerror_fast,
+    qerror_feedforward_times,
+    qerror_rows,
+    quat_fast,
+    trace_contraction,
+)
 from controller.vkc import VirtualKinematicChain, relative_pose
 
 
@@ -42,29 +52,27 @@ class ControlCommand:
     """One tick's output. Velocities are joint velocities [m/s, rad/s]; manipulabilities are positive magnitudes.
 
     Attributes:
-        base_velocity: base x, y (world-axis slide joints) [m/s] and yaw [rad/s] (3,).
-        left_arm_velocity, right_arm_velocity: (7,) each [rad/s].
+        qdot: all joint velocities in joint order (17,), read-only; ``base_velocity`` (3,: base x, y along the
+            world axes [m/s], yaw [rad/s]), ``left_arm_velocity`` and ``right_arm_velocity`` (7, [rad/s]) are views.
         vkc_velocity: ``χ̇`` from QP 1 (6,) [m/s ×3, rad/s ×3] (zeros for the master-slave controller).
-        qdot: all joint velocities in joint order (17,).
         ok: both QPs solved; status: ``"ok"`` or what failed and which fallback was used.
         qp1_status, qp2_status: OSQP status of each QP (``"ok"``, ``"not run"``, or OSQP's status text).
         solve_time_s: wall time of the whole step [s].
         manipulability_left/right: Yoshikawa ``|γ| = det(J_tei J_teiᵀ)^½`` of each arm at ``q``.
         vkc_manipulability_left/right: ``|γ_v1|, |γ_v2|`` of (13).
+        qp1_iterations, qp2_iterations: OSQP iterations of each solve.
+
+    Built on access (most callers read them once per many ticks):
         dual_arm_manipulability: :func:`~controller.manipulability.dual_arm_manipulability` of the two arms.
         translation_error: ``t_wv − *t_wv`` [m] (PoseTask; zeros for other tasks).
         orientation_error: ``Δε_tv`` of (5) (PoseTask; zeros otherwise).
         relative_translation_error: ``p_e1e2 − *p_e1e2`` [m]; relative_orientation_error: ``Δε_e1e2``.
         p_wv, R_wv, p_tv, R_tv: the measured pose of the virtual end-effector in the world and in the torso
-            (``T_wv``, ``T_tv``: the same as 4×4 homogeneous matrices, built on access).
-        qp1_iterations, qp2_iterations: OSQP iterations of each solve.
+            (``T_wv``, ``T_tv``: the same as 4×4 homogeneous matrices).
     """
 
-    base_velocity: np.ndarray
-    left_arm_velocity: np.ndarray
-    right_arm_velocity: np.ndarray
-    vkc_velocity: np.ndarray
     qdot: np.ndarray
+    vkc_velocity: np.ndarray
     ok: bool
     status: str
     qp1_status: str
@@ -74,24 +82,63 @@ class ControlCommand:
     manipulability_right: float
     vkc_manipulability_left: float
     vkc_manipulability_right: float
-    _dual_arm: object = field(default=math.nan, repr=False)  # a float, or the Tick to compute it from on access
-    translation_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    orientation_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    relative_translation_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    relative_orientation_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    p_wv: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    R_wv: np.ndarray = field(default_factory=lambda: np.eye(3))
-    p_tv: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    R_tv: np.ndarray = field(default_factory=lambda: np.eye(3))
     qp1_iterations: int = 0
     qp2_iterations: int = 0
+    _errors: np.ndarray = field(default_factory=lambda: np.zeros(12), repr=False)  # the four error vectors
+    _tick: Tick | None = field(default=None, repr=False)
+
+    @property
+    def base_velocity(self) -> np.ndarray:
+        return self.qdot[BASE]
+
+    @property
+    def left_arm_velocity(self) -> np.ndarray:
+        return self.qdot[LEFT_ARM]
+
+    @property
+    def right_arm_velocity(self) -> np.ndarray:
+        return self.qdot[RIGHT_ARM]
+
+    @property
+    def translation_error(self) -> np.ndarray:
+        return self._errors[0:3]
+
+    @property
+    def orientation_error(self) -> np.ndarray:
+        return self._errors[3:6]
+
+    @property
+    def relative_translation_error(self) -> np.ndarray:
+        return self._errors[6:9]
+
+    @property
+    def relative_orientation_error(self) -> np.ndarray:
+        return self._errors[9:12]
 
     @functools.cached_property
     def dual_arm_manipulability(self) -> float:
-        """:func:`~controller.manipulability.dual_arm_manipulability` of the two arms at ``q`` (computed on first
-        access from this tick's Cholesky factors: most callers read it once per many ticks)."""
-        d = self._dual_arm
-        return float(d) if isinstance(d, (int, float)) else TickKinematics.dual_arm(d)
+        return math.nan if self._tick is None else TickKinematics.dual_arm(self._tick)
+
+    @functools.cached_property
+    def p_wv(self) -> np.ndarray:
+        return self._pose("p_wv", np.zeros(3))
+
+    @functools.cached_property
+    def R_wv(self) -> np.ndarray:
+        return self._pose("R_wv", np.eye(3))
+
+    @functools.cached_property
+    def p_tv(self) -> np.ndarray:
+        return self._pose("p_tv", np.zeros(3))
+
+    @functools.cached_property
+    def R_tv(self) -> np.ndarray:
+        return self._pose("R_tv", np.eye(3))
+
+    def _pose(self, name: str, default: np.ndarray) -> np.ndarray:
+        value = default if self._tick is None else getattr(self._tick, name).copy()
+        value.setflags(write=False)
+        return value
 
     @property
     def T_wv(self) -> np.ndarray:
@@ -117,20 +164,26 @@ def solver_settings(config: ControllerConfig) -> dict:
     Tolerances and the iteration cap come from the config (1e-6, see :mod:`controller.qp`). Ruiz scaling is off:
     the rows are velocities of order 1, and measured with scaling off OSQP needs fewer iterations both on the
     Sec. 6.3 reference (15/24 vs 18/20 per QP, 87 vs 129 µs of OSQP time per tick) and in the hard cases of the
-    random near-limit test (mean 31/132 vs 44/251 iterations, 0 vs 1 failure in 1,500 ticks). Adaptive ρ stays on:
-    without it those hard cases hit the iteration cap almost every tick. Termination is checked every 5
+    random near-limit test (mean 31/132 vs 44/251 iterations, 0 vs 1 failure in 1,500 ticks). Initial ρ = 0.01
+    (OSQP's default 0.1): measured over 3,000 ticks of the Sec. 6.3 reference it cuts the mean iterations from
+    15.1/15.4 to 10.3/10.5 per QP (commands within 2e-6 of ρ = 0.1), and over 3,000 random near-limit ticks it
+    gives 27/232 iterations and 0 failures (ρ = 0.1: 28/221, 2 failures; 0.03: 3 failures; 0.003: 1 failure).
+    Adaptive ρ stays on (every 50 iterations, OSQP 1.x's iteration-based default, so solves are deterministic):
+    without it the hard cases hit the iteration cap almost every tick. Termination is checked every 5
     iterations; no polishing (warm-started ADMM at 1e-6 is accurate enough for velocities).
     """
     return {
         "eps_abs": config.eps_abs,
         "eps_rel": config.eps_rel,
         "max_iter": config.max_iter,
+        "rho": 0.01,
         "polishing": False,
         "warm_starting": True,
         "verbose": False,
         "check_termination": 5,
         "scaling": 0,
         "adaptive_rho": True,
+        "adaptive_rho_interval": 50,
     }
 
 
@@ -184,25 +237,82 @@ def task_rows(task, config: ControllerConfig, J_v, J_omega_tv, p_wv, R_wv, Q_tv,
 
 _ZERO3 = np.zeros(3)
 _ZERO3.setflags(write=False)
+_ZEROS = (0.0, 0.0, 0.0)
 
 
-def relative_rows(t: Tick, p_des: np.ndarray, Q_des, gain_translation: float, gain_orientation: float):
+def vkc_task_rows(task, config: ControllerConfig, t: Tick):
+    """The six task rows of QP 1 over ``[q̇_b, χ̇]`` as Python row lists, from a :class:`~controller.tick.Tick`:
+    the VKC controller's fast path of :func:`task_rows` with ``J_v = C`` and ``J_ω = [0 | 0 | J_ang]`` (equal to it,
+    tested). Returns ``(A 6×9, b 6, translation error, orientation error)``.
+
+    With ``R_wt = R_wb R_bt`` the velocity task's ``blockdiag(R_bw) C`` has the closed form
+    ``[R_bw e_x, R_bw e_y, R_bw (e_z × (t_wv − t_wb)) | R_bt | 0 ; 0, 0, e_z | 0 | R_bt J_ang]``.
+    """
+    if isinstance(task, PoseTask):
+        A = t.C_rows()
+        Q_des = quat_fast(task.R_tv.tolist())
+        err_o, M, Q_des = qerror_rows(t.Q_tv, Q_des)
+        MJ = matmul3(M, t.J_ang)
+        A[3] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *MJ[0]]
+        A[4] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *MJ[1]]
+        A[5] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *MJ[2]]
+        px, py, pz = t.p_wv_t
+        dx, dy, dz = task.p_wv.tolist()
+        err_t = (px - dx, py - dy, pz - dz)
+        kt, ko = config.gain_translation, config.gain_orientation
+        b = [-kt * err_t[0], -kt * err_t[1], -kt * err_t[2], -ko * err_o[0], -ko * err_o[1], -ko * err_o[2]]
+        if config.feedforward:
+            v = task.v_wv.tolist()
+            n = qerror_feedforward_times(t.Q_tv, Q_des, task.omega_tv.tolist())
+            b = [b[0] + v[0], b[1] + v[1], b[2] + v[2], b[3] - n[0], b[4] - n[1], b[5] - n[2]]
+        return A, b, err_t, err_o
+    if isinstance(task, VelocityTask):
+        x, y, c, s = t.base
+        px, py, _ = t.p_wv_t
+        c02, c12 = y - py, px - x
+        R_bt = t.R_bt_rows
+        RJ = matmul3(R_bt, t.J_ang)
+        A = [
+            [c, s, c * c02 + s * c12, *R_bt[0], 0.0, 0.0, 0.0],
+            [-s, c, c * c12 - s * c02, *R_bt[1], 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, *R_bt[2], 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *RJ[0]],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *RJ[1]],
+            [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, *RJ[2]],
+        ]
+        return A, task.V_bv.tolist(), _ZEROS, _ZEROS
+    if isinstance(task, AdmittanceTask):
+        h = task.h_v.tolist()
+        D = config.admittance_damping
+        V = [h[i] / D[i] for i in range(6)]
+        R_wv = matmul3(t.R_wt_rows, t.Rv)
+        b = [*matvec3(R_wv, V[:3]), *matvec3(R_wv, V[3:])]
+        return t.C_rows(), b, _ZEROS, _ZEROS
+    raise TaskError(
+        f"unknown task type {type(task).__name__!r}; valid task types: {', '.join(t.__name__ for t in TASK_TYPES)}"
+    )
+
+
+def relative_rows(t: Tick, p_des, Q_des, gain_translation: float, gain_orientation: float):
     """The relative-pose rows (9-10) over ``[q̇_1; q̇_2]`` from a :class:`~controller.tick.Tick` (fast path of
-    :func:`~controller.vkc.relative_pose_rows`, equal to it): ``(A 6×14, b 6, Δp_12, Δε_12)``."""
-    X = t.R_te1.T @ t.J_arms.reshape(2, 3, 14)  # R_1ᵀ [v_1 v_2], R_1ᵀ [ω_1 ω_2]
-    err_o, M, _ = qerror_fast(t.Q12, Q_des)
-    p12 = t.p12
-    x, y, z = p12.tolist()
-    S = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    A = np.empty((6, 14))
-    A[:3, :7] = S @ X[1, :, :7] - X[0, :, :7]
-    A[:3, 7:] = X[0, :, 7:]
-    A[3:] = M @ X[1]
-    A[3:, :7] *= -1.0
-    err_p = p12 - p_des
-    b = np.empty(6)
-    b[:3] = -gain_translation * err_p
-    b[3:] = -gain_orientation * err_o
+    :func:`~controller.vkc.relative_pose_rows`, equal to it): ``(A 6×14, b 6, Δp_12, Δε_12)``.
+
+    ``A = G · blockdiag(J_te1, J_te2)`` with ``G = [[−R_1ᵀ, S(p_12) R_1ᵀ, R_1ᵀ, 0], [0, −M R_1ᵀ, 0, M R_1ᵀ]]``
+    (6×12, from ``ṗ_12 = R_1ᵀ(v_2 − v_1) + S(p_12) R_1ᵀ ω_1`` and ``Δε̇ = M R_1ᵀ(ω_2 − ω_1)``).
+    """
+    err_o, M, _ = qerror_rows(t.Q12, Q_des)
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = t.R1
+    rt = ((a0, b0, c0), (a1, b1, c1), (a2, b2, c2))  # R_1ᵀ
+    x, y, z = t.p12_list
+    SR = matmul3(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)), rt)
+    MR = matmul3(M, rt)
+    G = [[-r[0], -r[1], -r[2], *sr, *r, 0.0, 0.0, 0.0] for r, sr in zip(rt, SR, strict=True)]
+    G += [[0.0, 0.0, 0.0, -m[0], -m[1], -m[2], 0.0, 0.0, 0.0, *m] for m in MR]
+    A = np.array(G) @ t.Jbd
+    d0, d1, d2 = p_des
+    err_p = (x - d0, y - d1, z - d2)
+    kt, ko = gain_translation, gain_orientation
+    b = [-kt * err_p[0], -kt * err_p[1], -kt * err_p[2], -ko * err_o[0], -ko * err_o[1], -ko * err_o[2]]
     return A, b, err_p, err_o
 
 
@@ -305,6 +415,8 @@ class ControllerBase:
         self._base_max = self.kin.v_max[BASE] * c.velocity_limit_scale
         self._arm_v_max = self.kin.v_max[3:] * c.velocity_limit_scale
         self._vkc_max = np.asarray(c.vkc_velocity_limit, dtype=float)
+        self._base_max_list = self._base_max.tolist()
+        self._vkc_max_list = self._vkc_max.tolist()
         self._write_constant_bounds()
 
     def _write_constant_bounds(self) -> None:
@@ -313,6 +425,7 @@ class ControllerBase:
     def _set_relative(self, rel: RelativePose) -> None:
         self._relative = rel
         self._relative_Q = quat_fast(rel.R_e1e2.tolist())
+        self._relative_p = rel.p_e1e2.tolist()
 
     def _check_inputs(self, q, task, dt) -> tuple[np.ndarray, float]:
         q = self.kin.check_configuration(q)
@@ -346,39 +459,33 @@ class ControllerBase:
     def _relative_rows(self, t: Tick):
         c = self._config
         return relative_rows(
-            t, self._relative.p_e1e2, self._relative_Q, c.gain_relative_translation, c.gain_relative_orientation
+            t, self._relative_p, self._relative_Q, c.gain_relative_translation, c.gain_relative_orientation
         )
 
     def _command(self, qdot, chi_dot, ok, status, s1, s2, t0, t: Tick, gamma_v, errs, its) -> ControlCommand:
+        """The command of this tick (``qdot`` and ``chi_dot`` become read-only; ``gamma_v`` = (γ_v1, γ_v2) negative
+        as in (13); ``errs`` the twelve error components)."""
+        qdot.setflags(write=False)
+        chi_dot.setflags(write=False)
         self._last_qdot = qdot
         self._last_chi_dot = chi_dot
-        d1, d2 = t.det.tolist()
+        d1, d2 = t.det_list
         return ControlCommand(
-            base_velocity=qdot[BASE].copy(),
-            left_arm_velocity=qdot[LEFT_ARM].copy(),
-            right_arm_velocity=qdot[RIGHT_ARM].copy(),
-            vkc_velocity=chi_dot.copy(),
-            qdot=qdot,
-            ok=ok,
-            status=status,
-            qp1_status=s1,
-            qp2_status=s2,
-            solve_time_s=time.perf_counter() - t0,
-            manipulability_left=math.sqrt(d1),
-            manipulability_right=math.sqrt(d2),
-            vkc_manipulability_left=-float(gamma_v[0]),
-            vkc_manipulability_right=-float(gamma_v[1]),
-            _dual_arm=t,
-            translation_error=errs[0],
-            orientation_error=errs[1],
-            relative_translation_error=errs[2],
-            relative_orientation_error=errs[3],
-            p_wv=t.p_wv,
-            R_wv=t.R_wv,
-            p_tv=t.p_tv,
-            R_tv=t.R_tv,
-            qp1_iterations=its[0],
-            qp2_iterations=its[1],
+            qdot,
+            chi_dot,
+            ok,
+            status,
+            s1,
+            s2,
+            time.perf_counter() - t0,
+            math.sqrt(d1),
+            math.sqrt(d2),
+            -gamma_v[0],
+            -gamma_v[1],
+            its[0],
+            its[1],
+            np.array(errs),
+            t,
         )
 
     def _fallback(self, lo, hi) -> tuple[np.ndarray, np.ndarray]:
@@ -432,7 +539,16 @@ class VKCController(ControllerBase):
         pat2.data[pat2.entries(18 + np.arange(14), np.arange(14))] = 1.0
         self._write_weights()
         self._write_constant_bounds()
-        self._J_omega_tv = np.zeros((3, 9))  # ω_tv^t over [q̇_b, χ̇]: the base does not turn v relative to the torso
+        # CSC data is column-major: column j of QP 1 holds rows (0-5 task, 6+j bound), column j of QP 2 holds
+        # rows (its arm's six VKC rows, 12-17 relative, 18+j bound). So the first 63 (126+56) data entries, read as
+        # 7×9 (13×14) column-major views, are the task block (the VKC + relative blocks) in place: a tick writes
+        # its rows straight into OSQP's data vector.
+        self._D1 = _column_major_view(pat1, rows_per_column=7, columns=9)
+        self._D2 = _column_major_view(pat2, rows_per_column=13, columns=14)
+        expect1 = [[*range(6), 6 + j] for j in range(9)]
+        expect2 = [[*(range(6) if j < 7 else range(6, 12)), *range(12, 18), 18 + j] for j in range(14)]
+        _check_column_rows(pat1, expect1)
+        _check_column_rows(pat2, expect2)
 
     def _workspaces(self):
         return (self._qp1, self._qp2)
@@ -452,7 +568,7 @@ class VKCController(ControllerBase):
         )
         self._qp2.P.data[:] = 2.0 * P2
         self._qp2.P_changed = True
-        self._posture_scale = -2.0 * c.vkc_posture_gain * np.asarray(c.vkc_weight)
+        self._posture_scale = [-2.0 * c.vkc_posture_gain * w for w in c.vkc_weight]
         self._posture_on = getattr(self, "_posture_on", False)
 
     # ------------------------------------------------------------------ the tick
@@ -464,59 +580,64 @@ class VKCController(ControllerBase):
         t = self.tick.compute(q)
 
         # ---- QP 1 (Table 1) over [q̇_b, χ̇, ν]; the base does not turn v relative to the torso
-        J_omega_tv = self._J_omega_tv
-        J_omega_tv[:, 6:] = t.J_tv_ang
-        A_task, b_task, err_t, err_o = task_rows(task, c, t.C, J_omega_tv, t.p_wv, t.R_wv, t.Q_tv, t.R_wb)
+        A_task, b_task, err_t, err_o = vkc_task_rows(task, c, t)
         qp1 = self._qp1
-        qp1.A.data[self._i1_task] = A_task.ravel()
+        self._D1[:6] = A_task
         qp1.A_changed = True
         qp1.l[:6] = b_task
         qp1.u[:6] = b_task
         k_p = c.vkc_posture_gain
         if k_p > 0.0:
-            # ‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ} = χ̇ᵀQ_χ χ̇ − 2 k_p (χ_0 − χ)ᵀQ_χ χ̇ + const (angles wrapped to (−π, π])
-            d = self._chi0 - t.chi
-            d[3:] = np.mod(d[3:] + np.pi, 2.0 * np.pi) - np.pi
-            qp1.q[3:9] = self._posture_scale * d
+            # ‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ} = χ̇ᵀQ_χ χ̇ − 2 k_p (χ_0 − χ)ᵀQ_χ χ̇ + const (angles wrapped to [−π, π))
+            chi, chi0, w = t.chi_list, self._chi0.tolist(), self._posture_scale
+            d = [chi0[i] - chi[i] for i in range(6)]
+            for i in (3, 4, 5):
+                d[i] = (d[i] + math.pi) % _TWO_PI - math.pi
+            qp1.q[3:9] = [w[i] * d[i] for i in range(6)]
         elif self._posture_on:
             qp1.q[3:9] = 0.0
         self._posture_on = k_p > 0.0
         lo, hi = self._arm_limits(q, dt)
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
-        errs = (err_t, err_o, err_rp, err_ro)
-        # manipulability (13) and its gradient (14) for both arms: γ_vi = −det(J_i J_iᵀ)/det(J_tv)²
-        gamma_v = -t.det / t.det_tv2
-        grad_v = (2.0 * gamma_v)[:, None] * self.tick.trace_contractions(t)
+        errs = [*err_t, *err_o, *err_rp, *err_ro]
+        # manipulability (13) of both arms: γ_vi = −det(J_i J_iᵀ)/det(J_tv)² (its gradient (14) below)
+        d1, d2 = t.det_list
+        gamma_v = (-d1 / t.det_tv2, -d2 / t.det_tv2)
         x1, ok1, s1 = qp1.solve()
         if not ok1:
             qdot, chi_dot = self._fallback(lo, hi)
             status = f"qp1 failed ({s1}): last command × {c.fallback_scale:g}"
             return self._command(qdot, chi_dot, False, status, s1, "not run", t0, t, gamma_v, errs, (qp1.iterations, 0))
-        qdot_b = np.minimum(np.maximum(x1[0:3], -self._base_max), self._base_max)
-        chi_dot = np.minimum(np.maximum(x1[3:9], -self._vkc_max), self._vkc_max)
+        u = x1[:9].tolist()
+        bm, vm = self._base_max_list, self._vkc_max_list
+        qdot_b = [min(max(u[i], -bm[i]), bm[i]) for i in range(3)]
+        chi_dot = [min(max(u[3 + i], -vm[i]), vm[i]) for i in range(6)]
 
         # ---- QP 2 (Table 2) over [q̇_1, q̇_2, ν_vkc, ν_rel]
         # (8): V_tv = J_tv χ̇ moved to each tool origin, V_tei = [v_tv + ω_tv × (t_tei − t_tv); ω_tv]
-        w_tv = t.J_tv_ang @ chi_dot[3:]
-        wx, wy, wz = w_tv.tolist()
-        r = np.array((t.p_te1, t.p_te2)) - t.p_tv  # rows: t_tei − t_tv
-        v_tools = r @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]]) + chi_dot[:3]  # rows: v + ω × r
+        wx, wy, wz = matvec3(t.J_ang, chi_dot[3:])
+        vx, vy, vz = chi_dot[:3]
+        cx, cy, cz = t.tv
+        rows = []
+        for px, py, pz in (t.t1, t.t2):
+            rx, ry, rz = px - cx, py - cy, pz - cz
+            rows += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx, wx, wy, wz)
+        rows += b_rel
         qp2 = self._qp2
-        data = qp2.A.data
-        data[self._i2_J1] = t.J_te1.ravel()
-        data[self._i2_J2] = t.J_te2.ravel()
-        data[self._i2_rel] = A_rel.ravel()
+        D2 = self._D2
+        D2[0:6] = t.J_arms
+        D2[6:12] = A_rel
         qp2.A_changed = True
         l2, u2 = qp2.l, qp2.u
-        l2[0:3] = v_tools[0]
-        l2[3:6] = w_tv
-        l2[6:9] = v_tools[1]
-        l2[9:12] = w_tv
-        l2[12:18] = b_rel
-        u2[0:18] = l2[0:18]
+        l2[0:18] = rows
+        u2[0:18] = rows
         l2[18:32] = lo
         u2[18:32] = hi
-        qp2.q[0:14] = c.manipulability_gain * grad_v.ravel()
+        # (14): ∂γ_vi/∂q = 2 γ_vi g_i, in the objective with weight λ
+        q2 = qp2.q
+        q2[0:14] = trace_contraction(t.Z)
+        q2[0:7] *= 2.0 * c.manipulability_gain * gamma_v[0]
+        q2[7:14] *= 2.0 * c.manipulability_gain * gamma_v[1]
         x2, ok2, s2 = qp2.solve()
         if not ok2:
             qdot, chi_fb = self._fallback(lo, hi)
@@ -524,6 +645,25 @@ class VKCController(ControllerBase):
             its = (qp1.iterations, qp2.iterations)
             return self._command(qdot, chi_fb, False, status, s1, s2, t0, t, gamma_v, errs, its)
         qdot = np.empty(NQ)
-        qdot[BASE] = qdot_b
-        qdot[3:] = np.minimum(np.maximum(x2[:14], lo), hi)
-        return self._command(qdot, chi_dot, True, "ok", s1, s2, t0, t, gamma_v, errs, (qp1.iterations, qp2.iterations))
+        qdot[0:3] = qdot_b
+        np.minimum(np.maximum(x2[:14], lo), hi, out=qdot[3:])
+        its = (qp1.iterations, qp2.iterations)
+        return self._command(qdot, np.array(chi_dot), True, "ok", s1, s2, t0, t, gamma_v, errs, its)
+
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _column_major_view(pattern, rows_per_column: int, columns: int) -> np.ndarray:
+    """The first ``rows_per_column × columns`` entries of a CSC data vector as a (rows × columns) view."""
+    return pattern.data[: rows_per_column * columns].reshape(columns, rows_per_column).T
+
+
+def _check_column_rows(pattern, expected_rows) -> None:
+    """Assert that column ``j`` of ``pattern`` starts its data with the rows ``expected_rows[j]``, contiguously."""
+    k = 0
+    for j, rows in enumerate(expected_rows):
+        for i in rows:
+            if pattern._position[i, j] != k:
+                raise AssertionError(f"QP pattern: entry ({i}, {j}) is not at data position {k}")
+            k += 1

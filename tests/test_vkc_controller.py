@@ -335,7 +335,7 @@ def test_fast_tick_path_equals_the_reference_functions(kin):
     rng = np.random.default_rng(99)
     for _ in range(10):
         q = kin.random_configuration(rng)
-        t = tk.compute(q, need_world=True)
+        t = tk.compute(q)
         s = kin.compute(q, hessians=True)
         T_tv = virtual_end_effector(s.T_te1, s.T_te2)
         st = vkc.compute(q[:3], T_tv)
