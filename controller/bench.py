@@ -1,21 +1,26 @@
 """Benchmark: microseconds per controller ``step`` on the PR2 (kinematics + QP 1 + QP 2 + manipulability gradient).
 
-    python -m controller.bench [--ticks N] [--warmup N]
+    python -m controller.bench [--ticks N] [--warmup N] [--json out.json]
 
 Runs each controller in closed loop on the kinematic model (``q += q̇ dt``, dt = 5 ms) tracking the Sec. 6.3
-Lissajous reference, and prints the median and 99th percentile of the wall time of the whole ``step`` call,
-plus the OSQP iteration counts, and the same statistics of the calling thread's CPU time (``time.thread_time``),
-which excludes time the thread spent preempted on a busy machine. Target: VKC median ≤ 250 µs on the project's
-2-core machine. The figures depend on machine load: the load average and the time of one small numpy call (a 6×7 by
-7×6 matrix product, ≈1 µs on an idle modern core) are printed with them, since numpy's per-call overhead, not
-arithmetic, dominates a tick.
+Lissajous reference with the default :class:`ControllerConfig` (the paper's setting, feed-forward off; the VKC
+controller once more with feed-forward on), and prints the median and 99th percentile of the wall time of the
+whole ``step`` call, the mean OSQP iterations of each QP, and the same statistics of the calling thread's CPU time
+(``time.thread_time``), which excludes time the thread spent preempted on a busy machine. Target: VKC median
+≤ 250 µs on the project's 2-core machine. The figures depend on the machine's state: on this VM a busy process
+on the other core slows a tick by up to 1.5-2× (measured), so run it on an otherwise idle machine; the load average
+and the time of one small numpy call (a 6×7 by 7×6 matrix product, ≈1 µs on an idle modern core) are printed with
+them, since numpy's per-call overhead, not arithmetic, dominates a tick.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -84,15 +89,15 @@ def run(controller, kin: RobotKinematics, ticks: int, warmup: int) -> dict:
     }
 
 
-def main(argv=None) -> None:
+def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=4000, help="timed ticks per controller (default 4000)")
     parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first (default 200)")
+    parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     if args.ticks < 1 or args.warmup < 0:
         parser.error("--ticks must be ≥ 1 and --warmup ≥ 0")
     kin = RobotKinematics.from_mjcf()
-    cfg = ControllerConfig(feedforward=True)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"controller.bench: {args.ticks} ticks per controller, dt = {DT * 1e3:g} ms, Sec. 6.3 Lissajous reference")
     J = np.ones((6, 7))
@@ -104,11 +109,14 @@ def main(argv=None) -> None:
     print(f"machine: {os.cpu_count()} CPUs, load average {load:.2f} at start, one 6×7 numpy matmul {matmul_us:.2f} µs")
     t0 = time.perf_counter()
     cpu0 = _cpu_times()
+    results = {}
     for name, ctrl in (
-        ("VKC (two QPs)", VKCController(kin, cfg)),
-        ("master-slave (one QP)", MasterSlaveController(kin, cfg)),
+        ("VKC (two QPs)", VKCController(kin, ControllerConfig())),
+        ("VKC, feed-forward on", VKCController(kin, ControllerConfig(feedforward=True))),
+        ("master-slave (one QP)", MasterSlaveController(kin, ControllerConfig())),
     ):
         r = run(ctrl, kin, args.ticks, args.warmup)
+        results[name] = r
         print(
             f"  {name:22s} median {r['median_us']:7.1f} µs   p99 {r['p99_us']:7.1f} µs   mean {r['mean_us']:7.1f} µs"
             f"   OSQP iterations {r['qp1_iterations']:.1f} / {r['qp2_iterations']:.1f}   failures {r['failures']}"
@@ -124,7 +132,11 @@ def main(argv=None) -> None:
         )
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"target: VKC median ≤ 250 µs; load average {load:.2f} at end; total {time.perf_counter() - t0:.1f} s")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"matmul_us": matmul_us, "load_average": load, **results}, indent=2))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -215,6 +215,8 @@ def trace_contraction(Z: np.ndarray) -> np.ndarray:
 
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: [I I 0 0; 0 0 I I] (12×24): folds [blockdiag(J_1, J_2); blockdiag(B_1, B_2)] onto [J_1 J_2; B_1 B_2] exactly
+_FOLD = np.kron(np.eye(2), np.hstack((np.eye(6), np.eye(6))))
 
 
 class Tick:
@@ -464,8 +466,6 @@ class TickKinematics:
             p_wt[2] + b20 * u0 + b21 * u1 + b22 * u2,
         )
         # manipulability of both arms: one Cholesky of blockdiag(J_1J_1ᵀ, J_2J_2ᵀ) and one solve for (JJᵀ)⁻¹J
-        Jc = Jbd[:6] + Jbd[6:]
-        t.J_arms = Jc
         L, info = _dpotrf(Jbd @ Jbd.T, lower=1, clean=1)
         B = None
         if info == 0:
@@ -475,18 +475,20 @@ class TickKinematics:
             d1 = dg[0] * dg[1] * dg[2] * dg[3] * dg[4] * dg[5]
             d2 = dg[6] * dg[7] * dg[8] * dg[9] * dg[10] * dg[11]
             t.det_list = (d1 * d1, d2 * d2)
-            Bc = B[:6] + B[6:]
+            # Z = [J_arms; B]: each arm's block rows folded onto one another (the other arm's entries are exact 0)
+            Z = _FOLD @ np.concatenate((Jbd, B))
         else:  # a singular arm (J Jᵀ not positive definite): that arm's measure is 0 and its gradient term dropped
+            Jc = Jbd[:6] + Jbd[6:]
             L1, B1 = _cholesky_solve(Jc[:, :7])
             L2, B2 = _cholesky_solve(Jc[:, 7:])
             L = np.zeros((12, 12))
             L[:6, :6], L[6:, 6:] = L1, L2
-            d = [float(np.prod(Lk.diagonal())) ** 2 for Lk in (L1, L2)]
-            t.det_list = tuple(d)
-            Bc = np.concatenate((B1, B2), axis=1)
+            t.det_list = tuple(float(np.prod(Lk.diagonal())) ** 2 for Lk in (L1, L2))
+            Z = np.concatenate((Jc, np.concatenate((B1, B2), axis=1)))
         t._L12 = L
-        t.B = Bc
-        t.Z = np.concatenate((Jc, Bc))
+        t.Z = Z
+        t.J_arms = Z[:6]
+        t.B = Z[6:]
         return t
 
     @staticmethod
