@@ -304,3 +304,25 @@ def test_velocity_wave_realises_the_desired_twist(controller):
     assert max(speeds) > 0.1  # a real wave: 0.1 m/s and more
     assert e[:, 0].max() < 0.1 * max(speeds) and e[:, 1].max() < 0.01  # [m/s], [rad/s]
     assert e[:, 2].max() < 0.02  # [m]
+
+
+def test_quaternion_orientation_error_equals_the_matrix_one(rng):
+    """quat_error_vector (TableCarry's stretch rotation, the hands' relative error) == orientation_error."""
+    from controller.rotations import matrix_from_quat
+    from vkc_gym.envs.base import orientation_error, quat_error_vector
+
+    for _ in range(50):
+        Q, Q_des = (q / np.linalg.norm(q) for q in rng.normal(size=(2, 4)))
+        expected = orientation_error(matrix_from_quat(Q), matrix_from_quat(Q_des))
+        np.testing.assert_allclose(quat_error_vector(Q_des.tolist(), Q.tolist()), expected, atol=1e-12)
+
+
+def test_the_wrench_read_at_a_steps_end_is_the_next_first_ticks():
+    """The cached end-of-step reading equals a fresh one (nothing moves between steps)."""
+    env = gym.make("vkc_gym/TableCarry-v0", disable_env_checker=True)
+    u = env.unwrapped
+    env.reset(seed=2)
+    for _ in range(3):
+        env.step(_zeros(env))
+        assert u._h_v is not None
+        np.testing.assert_array_equal(u._h_v, u.sensing.wrench_v())

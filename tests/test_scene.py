@@ -96,3 +96,33 @@ def test_joint_present_in_one_model_only_is_named(tmp_path):
     model = load_model(scene_xml)
     with pytest.raises(JointMismatchError, match="r_wrist_flex_joint"):
         JointMap.build(model)
+
+
+def test_sensors_on_the_last_step_only_is_the_same_trajectory(scene):
+    """advance_physics (sensors off for all but the last step) == mj_step(m, d, n), bitwise, sensors included."""
+    from vkc_gym.envs.base import advance_physics
+
+    m = scene.model
+    rng = np.random.default_rng(3)
+    scene.reset()
+    a, b = mujoco.MjData(m), mujoco.MjData(m)
+    for d in (a, b):
+        mujoco.mj_copyData(d, m, scene.data)
+    for _ in range(20):
+        ctrl = rng.uniform(-0.2, 0.2, m.nu)
+        a.ctrl[:] = b.ctrl[:] = ctrl
+        mujoco.mj_step(m, a, 5)
+        advance_physics(m, b, 5)
+        for name in ("qpos", "qvel", "qacc_warmstart", "sensordata"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert np.abs(b.sensordata).max() > 1.0  # the wrist sensors do carry the table
+    assert m.opt.disableflags == 0  # the sensor flag is restored
+
+
+def test_grasp_drift_max_equals_the_array_version(scene):
+    scene.reset()
+    d = scene.data
+    d.ctrl[:] = 0.3
+    mujoco.mj_step(scene.model, d, 200)
+    assert scene.grasp_drift().max() > 0
+    assert scene.grasp_drift_max() == pytest.approx(scene.grasp_drift().max(), rel=1e-9, abs=1e-15)

@@ -6,6 +6,7 @@ with Pinocchio; joints are matched by name, so both sides agree on what ``q`` me
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -130,6 +131,22 @@ class TableCarryScene:
     def grasp_drift(self) -> np.ndarray:
         """How far [m] each handle has slipped in its gripper since reset (2,): 0 for a rigid grasp."""
         return np.linalg.norm(self._grasp_offsets() - self._grasp_offsets0, axis=1)
+
+    def grasp_drift_max(self) -> float:
+        """``grasp_drift().max()`` in Python floats (read once per agent step); NaN if the state is not finite."""
+        d = self.data
+        xm, xp = d.site_xmat.tolist(), d.site_xpos.tolist()
+        drifts = []
+        for t, h, (o0, o1, o2) in zip(self.tool_sites, self.handle_sites, self._grasp_offsets0.tolist()):
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = xm[t]
+            (tx, ty, tz), (hx, hy, hz) = xp[t], xp[h]
+            dx, dy, dz = hx - tx, hy - ty, hz - tz
+            e0 = r00 * dx + r10 * dy + r20 * dz - o0  # R_wtᵀ (p_h − p_t) − offset at reset
+            e1 = r01 * dx + r11 * dy + r21 * dz - o1
+            e2 = r02 * dx + r12 * dy + r22 * dz - o2
+            drifts.append(math.sqrt(e0 * e0 + e1 * e1 + e2 * e2))
+        a, b = drifts
+        return a if a >= b else (b if b >= a else math.nan)
 
     def wrist_wrenches(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Each wrist sensor's (force [N], torque [N m]) in its site frame, as MuJoCo's force/torque sensors give it."""

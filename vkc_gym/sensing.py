@@ -128,9 +128,18 @@ class WristWrenchSensing:
     def measure(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(h^v, p_wv, R_wv)``: the tared wrench at ``v`` in ``v``'s frame [N, N·m] (6,), and ``v``'s pose.
 
-        The per-tick path: the same formulas as :meth:`measure_reference` (:meth:`v_pose`, :meth:`raw_world`, the
-        tare in ``g``) in Python floats from three ``tolist`` reads, since numpy's per-call overhead would dominate
-        these 3-vectors (tested equal)."""
+        The same formulas as :meth:`measure_reference` (:meth:`v_pose`, :meth:`raw_world`, the tare in ``g``) in
+        Python floats (:meth:`wrench_v`), since numpy's per-call overhead would dominate these 3-vectors (tested
+        equal)."""
+        h, pv, Rv = self._measure_floats()
+        return np.array(h), np.array(pv), np.array(Rv)
+
+    def wrench_v(self) -> list[float]:
+        """The tared wrench ``h^v`` of :meth:`measure` as 6 Python floats: the per-tick path."""
+        return self._measure_floats()[0]
+
+    def _measure_floats(self):
+        """:meth:`measure` in Python floats, straight-line (no comprehensions: each costs a frame per tick)."""
         sc = self.scene
         d = sc.data
         (ia, ib), (sa, sb) = sc.tool_sites, sc.ft_sites
@@ -139,34 +148,37 @@ class WristWrenchSensing:
         xp = d.site_xpos.tolist()
         sd = d.sensordata.tolist()
         pv, Rv = _v_pose_floats(xp[ia], xm[ia], xp[ib], xm[ib])
+        pvx, pvy, pvz = pv
         # wrench on the robot at v, world axes: f = −Σ R_si f_i, τ = −Σ (R_si τ_i + (p_si − p_v) × R_si f_i)
-        F = [0.0, 0.0, 0.0]
-        T = [0.0, 0.0, 0.0]
+        Fx = Fy = Fz = Tx = Ty = Tz = 0.0
         for site, f0, t0 in ((sa, fa, ta), (sb, fb, tb)):
-            R = xm[site]
-            f = sd[f0 : f0 + 3]
-            t = sd[t0 : t0 + 3]
-            fw = [R[3 * i] * f[0] + R[3 * i + 1] * f[1] + R[3 * i + 2] * f[2] for i in range(3)]
-            ps = xp[site]
-            rx, ry, rz = ps[0] - pv[0], ps[1] - pv[1], ps[2] - pv[2]
-            cx = ry * fw[2] - rz * fw[1]
-            cy = rz * fw[0] - rx * fw[2]
-            cz = rx * fw[1] - ry * fw[0]
-            for i, c in enumerate((cx, cy, cz)):
-                F[i] -= fw[i]
-                T[i] -= R[3 * i] * t[0] + R[3 * i + 1] * t[1] + R[3 * i + 2] * t[2] + c
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = xm[site]
+            f1, f2, f3 = sd[f0 : f0 + 3]
+            t1, t2, t3 = sd[t0 : t0 + 3]
+            wx = r00 * f1 + r01 * f2 + r02 * f3
+            wy = r10 * f1 + r11 * f2 + r12 * f3
+            wz = r20 * f1 + r21 * f2 + r22 * f3
+            px, py, pz = xp[site]
+            rx, ry, rz = px - pvx, py - pvy, pz - pvz
+            Fx -= wx
+            Fy -= wy
+            Fz -= wz
+            Tx -= r00 * t1 + r01 * t2 + r02 * t3 + (ry * wz - rz * wy)
+            Ty -= r10 * t1 + r11 * t2 + r12 * t3 + (rz * wx - rx * wz)
+            Tz -= r20 * t1 + r21 * t2 + r22 * t3 + (rx * wy - ry * wx)
         # g: yaw frame of v's x axis; h^g = blkdiag(R_wgᵀ) h_w − h^g_0; h^v = blkdiag(R_vg) h^g, R_vg = R_wvᵀ R_wg
-        n = math.hypot(Rv[0][0], Rv[1][0])
-        c, s = Rv[0][0] / n, Rv[1][0] / n
-        g0 = self.h_g0.tolist()
+        (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = Rv
+        n = math.hypot(v00, v10)
+        c, s = v00 / n, v10 / n
+        g0, g1, g2, g3, g4, g5 = self.h_g0.tolist()
         out = []
-        for V, off in ((F, 0), (T, 3)):
-            gx = c * V[0] + s * V[1] - g0[off]
-            gy = -s * V[0] + c * V[1] - g0[off + 1]
-            gz = V[2] - g0[off + 2]
+        for X, Y, Z, o0, o1, o2 in ((Fx, Fy, Fz, g0, g1, g2), (Tx, Ty, Tz, g3, g4, g5)):
+            gx = c * X + s * Y - o0
+            gy = -s * X + c * Y - o1
+            gz = Z - o2
             wx, wy = c * gx - s * gy, s * gx + c * gy  # back to world axes (R_wg h^g), then into v: R_wvᵀ
-            out.extend(Rv[0][k] * wx + Rv[1][k] * wy + Rv[2][k] * gz for k in range(3))
-        return np.array(out), np.array(pv), np.array(Rv)
+            out += (v00 * wx + v10 * wy + v20 * gz, v01 * wx + v11 * wy + v21 * gz, v02 * wx + v12 * wy + v22 * gz)
+        return out, pv, Rv
 
     def measure_reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`measure` with numpy, from :meth:`v_pose` and :meth:`raw_world` (the readable reference)."""

@@ -31,7 +31,8 @@ from controller import ControllerConfig, VKCController
 from controller.errors import InputError
 from controller.kinematics import ARMS, RobotKinematics
 from controller.manipulability import dual_arm_manipulability, yoshikawa
-from controller.rotations import quat_from_matrix, rotation_z
+from controller.rotations import quat_from_matrix
+from controller.tick import quat_from_elements
 from vkc_gym.residual import ResidualMapping
 from vkc_gym.scene import TABLE_CARRY_XML, TableCarryScene
 from vkc_gym.sensing import WristWrenchSensing
@@ -61,10 +62,60 @@ def relative_pose(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray]:
     return R_w1.T @ (p_w2 - p_w1), R_w1.T @ R_w2
 
 
+def quat_error_vector(Q_des, Q) -> tuple[float, float, float]:
+    """Vector part of ``Q_des⁻¹ ⊗ Q`` taken with scalar part ≥ 0, for unit (w-first) quaternions given as 4 floats:
+    :func:`orientation_error` of their rotations, without the matrices."""
+    w0, x0, y0, z0 = Q_des
+    w1, x1, y1, z1 = Q
+    w = w0 * w1 + x0 * x1 + y0 * y1 + z0 * z1
+    x = w0 * x1 - x0 * w1 - y0 * z1 + z0 * y1
+    y = w0 * y1 - y0 * w1 - z0 * x1 + x0 * z1
+    z = w0 * z1 - z0 * w1 - x0 * y1 + y0 * x1
+    return (-x, -y, -z) if w < 0.0 else (x, y, z)
+
+
 def _norm3(v: np.ndarray) -> float:
     """Euclidean norm of a 3-vector as a float (``np.linalg.norm`` costs several µs of call overhead)."""
     x, y, z = v.tolist()
     return math.sqrt(x * x + y * y + z * z)
+
+
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """``idx`` as a slice when it is a contiguous increasing range (indexing by a slice is a cheap view)."""
+    idx = np.asarray(idx)
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
+
+
+def advance_physics(m: mujoco.MjModel, d: mujoco.MjData, nstep: int) -> None:
+    """``nstep`` physics steps, the sensors evaluated on the last one only.
+
+    Nothing reads ``sensordata`` between control ticks and sensors do not act on the dynamics, so this is the same
+    trajectory as ``mj_step(m, d, nstep)`` (tested bitwise), without 4 of 5 wrist force/torque evaluations (each
+    needs ``mj_rnePostConstraint``).
+    """
+    if nstep > 1:
+        flags = m.opt.disableflags
+        m.opt.disableflags = flags | _SENSOR_OFF
+        try:
+            mujoco.mj_step(m, d, nstep - 1)
+        finally:
+            m.opt.disableflags = flags
+        nstep = 1
+    mujoco.mj_step(m, d, nstep)
+
+
+_SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
+def _quat_between(R1_rows, R2_rows) -> tuple[float, float, float, float]:
+    """The quaternion of ``R_1ᵀ R_2`` (scalar part ≥ 0) for rotations given as 9 row-major floats each."""
+    Q1, Q2 = quat_from_elements(*R1_rows), quat_from_elements(*R2_rows)
+    x, y, z = quat_error_vector(Q1, Q2)
+    w0, x0, y0, z0 = Q1
+    w1, x1, y1, z1 = Q2
+    return abs(w0 * w1 + x0 * x1 + y0 * y1 + z0 * z1), x, y, z
 
 
 def _display_available() -> bool:
@@ -250,6 +301,9 @@ class VKCEnv(gym.Env, EzPickle):
         self._qpos_idx = self.scene.joints.qpos
         self._qvel_idx = self.scene.joints.qvel
         self._act_idx = self.scene.joints.actuator
+        # per tick: a slice (one memcpy) where the robot's joints / servos are contiguous, as in table_carry.xml
+        self._qpos_sel = _as_slice(self._qpos_idx)
+        self._act_sel = _as_slice(self._act_idx)
         lo, hi = m.jnt_range[[m.dof_jntid[i] for i in self._qvel_idx[ARMS]]].T
         limited = m.jnt_limited[[m.dof_jntid[i] for i in self._qvel_idx[ARMS]]].astype(bool)
         self._arm_mid = np.where(limited, 0.5 * (lo + hi), 0.0)
@@ -293,6 +347,7 @@ class VKCEnv(gym.Env, EzPickle):
         self._episode_analytic = self.analytic
         self.time_s = 0.0
         self._physics_step = 0
+        self._h_v = None
 
     def _check_task_arguments(self, task_kwargs: dict) -> None:
         """Refuse a constructor argument no class in this env's hierarchy declares (a typo must not pass silently).
@@ -372,11 +427,13 @@ class VKCEnv(gym.Env, EzPickle):
         d.ctrl[:] = 0.0
         self.sensing.reset_tare()
         tare_from = self.settle_steps // 2
-        for i in range(self.settle_steps):
+        if tare_from > 0:
+            advance_physics(m, d, tare_from)
+        for _ in range(tare_from, self.settle_steps):
             mujoco.mj_step(m, d)
-            if i >= tare_from:
-                self.sensing.tare_sample()
+            self.sensing.tare_sample()
         self.sensing.tare()
+        self._h_v = None
         self._warnings0 = int(d.warning.number.sum())
         q0 = d.qpos[self._qpos_idx].copy()
         # one controller for all episodes: reset() restores the solvers' initial state (OSQP set up anew on the
@@ -395,6 +452,8 @@ class VKCEnv(gym.Env, EzPickle):
         # reference relative pose of the hands: the one the grasp has after settling
         p1, R1, p2, R2 = self._tool_poses()
         self.p_e1e2_0, self.R_e1e2_0 = relative_pose(p1, R1, p2, R2)
+        self._p_e1e2_0 = self.p_e1e2_0.tolist()
+        self._Q_e1e2_0 = _quat_between(d.site_xmat[sc.tool_sites[0]].tolist(), d.site_xmat[sc.tool_sites[1]].tolist())
         self._after_reset()
         info = self._info(self._tracking())
         # the same keys as a step's info (no reward yet), so recorders can stack reset and step infos
@@ -422,18 +481,22 @@ class VKCEnv(gym.Env, EzPickle):
         solve_time = 0.0
         not_ok = 0
         force_max = 0.0
+        qpos_sel, act_sel = self._qpos_sel, self._act_sel
+        controller, dt_control = self.controller, self.control_dt
         for _ in range(self.control_ticks_per_action):
-            q = d.qpos[self._qpos_idx]
+            q = d.qpos[qpos_sel].copy()  # the controller may keep it
             task = self._task()
-            cmd = self.controller.step(q, task, self.control_dt)
-            d.ctrl[self._act_idx] = cmd.qdot
-            qdot_sq += float(cmd.qdot @ cmd.qdot)
+            cmd = controller.step(q, task, dt_control)
+            qdot = cmd.qdot
+            d.ctrl[act_sel] = qdot
+            qdot_sq += float(qdot @ qdot)
             solve_time += cmd.solve_time_s
             not_ok += not cmd.ok
             if self.uses_wrench:
                 force_max = max(force_max, self._last_force)
             self._before_physics()
-            mujoco.mj_step(m, d, n_phys)
+            advance_physics(m, d, n_phys)
+            self._h_v = None
             self._physics_step += n_phys
             self.time_s = self._physics_step * self.physics_dt
             self._cmd = cmd
@@ -444,7 +507,8 @@ class VKCEnv(gym.Env, EzPickle):
         self._ticks_not_ok = not_ok
         self._force_max = force_max
 
-        unstable = not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))) or (
+        # a sum is finite exactly when every term is (short of overflow, which MuJoCo's 1e10 limits rule out)
+        unstable = not (math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())) or (
             int(d.warning.number.sum()) > self._warnings0
         )
         tracking = self._tracking() if not unstable else None
@@ -477,20 +541,39 @@ class VKCEnv(gym.Env, EzPickle):
         """World pose ``(p_wv, R_wv)`` of the virtual end-effector, from the simulated tool frames."""
         return self.sensing.v_pose()
 
+    def _wrench_v(self) -> list[float]:
+        """The tared wrench at ``v`` in ``v``'s frame (6 floats, :meth:`WristWrenchSensing.wrench_v`) of the current
+        physics state, read once per state: the reading at the end of a step serves the next step's first tick
+        (the environment steps the physics only through :func:`advance_physics` and reset, which clear it)."""
+        h = self._h_v
+        if h is None:
+            h = self._h_v = self.sensing.wrench_v()
+        return h
+
     def _info(self, tracking: dict | None, unstable: bool = False) -> dict:
         sc = self.scene
         d = sc.data
         if tracking is None:  # the simulation blew up: report what can be reported, finite
             tracking = {"translation_error": np.inf, "orientation_error": np.inf, "tracking_error_vec": np.zeros(6)}
-        p1, R1, p2, R2 = self._tool_poses()
-        p12, R12 = relative_pose(p1, R1, p2, R2)
-        rel_t = p12 - self.p_e1e2_0  # in e1
-        rel_o = orientation_error(R12, self.R_e1e2_0)
-        _, R_table = sc.table_pose()
-        qb = d.qpos[self._qpos_idx[:3]]
-        vb_world = d.qvel[self._qvel_idx[:3]]
-        R_wb = rotation_z(float(qb[2]))
-        base_velocity = np.array([*(R_wb[:2, :2].T @ vb_world[:2]), vb_world[2]])
+        # the hands' relative pose (relative_pose, orientation_error) against the one at reset, in Python floats
+        a, b = sc.tool_sites
+        p1, p2 = d.site_xpos[a].tolist(), d.site_xpos[b].tolist()
+        R1 = d.site_xmat[a].tolist()
+        dx, dy, dz = p2[0] - p1[0], p2[1] - p1[1], p2[2] - p1[2]
+        t0, t1, t2 = self._p_e1e2_0
+        rel_t = np.array(  # R_w1ᵀ (p_w2 − p_w1) − p_e1e2_0, in e1
+            [
+                R1[0] * dx + R1[3] * dy + R1[6] * dz - t0,
+                R1[1] * dx + R1[4] * dy + R1[7] * dz - t1,
+                R1[2] * dx + R1[5] * dy + R1[8] * dz - t2,
+            ]
+        )
+        rel_o = np.array(quat_error_vector(self._Q_e1e2_0, _quat_between(R1, d.site_xmat[b].tolist())))
+        tilt_cos = float(d.xmat[sc.table_body, 8])  # (R_table)_zz
+        x, y, yaw = d.qpos[self._qpos_idx[:3]].tolist()
+        vx, vy, wz = d.qvel[self._qvel_idx[:3]].tolist()
+        c, s = math.cos(yaw), math.sin(yaw)
+        base_velocity = np.array([c * vx + s * vy, -s * vx + c * vy, wz])  # R_wbᵀ v, in the base frame
         cmd = self._cmd
         manip0 = self._home_manip if cmd is None else None
         info = {
@@ -512,11 +595,12 @@ class VKCEnv(gym.Env, EzPickle):
             "controller_ok": bool(cmd.ok) if cmd else True,
             "controller_ticks_not_ok": self._ticks_not_ok,
             "solve_time_s": self._solve_time if self.timing_in_info else 0.0,
-            "table_tilt_rad": float(np.arccos(np.clip(R_table[2, 2], -1.0, 1.0))),
-            "grasp_drift_m": float(sc.grasp_drift().max()),
-            "base_pose": qb.copy(),
+            "table_tilt_rad": math.acos(min(max(tilt_cos, -1.0), 1.0)) if tilt_cos == tilt_cos else math.nan,
+            "grasp_drift_m": sc.grasp_drift_max(),
+            "base_pose": np.array([x, y, yaw]),
             "base_velocity": base_velocity,
-            "p_wv": 0.5 * (p1 + p2),  # v's position is the tools' midpoint (v_pose()[0], without the rotation)
+            # v's position is the tools' midpoint (v_pose()[0], without the rotation)
+            "p_wv": np.array([0.5 * (p1[0] + p2[0]), 0.5 * (p1[1] + p2[1]), 0.5 * (p1[2] + p2[2])]),
             "relative_translation_error_vec": rel_t,
             "relative_orientation_error_vec": rel_o,
             "tracking_error_vec": np.asarray(tracking["tracking_error_vec"], dtype=float),
@@ -530,7 +614,7 @@ class VKCEnv(gym.Env, EzPickle):
             if k not in info:
                 info[k] = v
         if "wrench_v" not in info:
-            info["wrench_v"] = self.sensing.measure()[0]
+            info["wrench_v"] = np.array(self._wrench_v())
         if "interaction_force" not in tracking:  # the tasks without a person: what the table's inertia pushes with
             tracking["interaction_force"] = float(np.linalg.norm(info["wrench_v"][:3]))
         info["interaction_force"] = float(tracking.get("interaction_force", 0.0))
@@ -561,7 +645,7 @@ class VKCEnv(gym.Env, EzPickle):
             / HOME_MANIPULABILITY,
             "effort": -w["effort"] * info["commanded_speed_sq"],
         }
-        terms = {k: float(v) if np.isfinite(v) else -1e3 for k, v in terms.items()}
+        terms = {k: float(v) if math.isfinite(v) else -1e3 for k, v in terms.items()}
         return float(sum(terms.values())), terms
 
     def _termination(self, info: dict, unstable: bool) -> tuple[bool, str]:

@@ -9,7 +9,7 @@ import numpy as np
 from controller import ControllerConfig
 from controller.errors import InputError
 from controller.tasks import AdmittanceTask, trusted_admittance_task
-from vkc_gym.envs.base import VKCEnv, _norm3, orientation_error
+from vkc_gym.envs.base import VKCEnv, _norm3, quat_error_vector
 from vkc_gym.person import PATH_FAMILIES, PersonPath, draw_path
 from vkc_gym.residual import COMMON_GROUPS
 
@@ -150,7 +150,7 @@ class TableCarryEnv(VKCEnv):
             raise InputError(f"admittance_mass must be 6 non-negative numbers, got {admittance_mass!r}")
         self.admittance_mass = mass
         self.path_duration_s = float(path_duration_s)
-        self._h_filtered = np.zeros(6)
+        self._h_filtered = [0.0] * 6  # the virtual-mass filter's state, 6 floats
         self._alpha_for = None
         self._last_force = 0.0
         self.path: PersonPath | None = None
@@ -172,7 +172,7 @@ class TableCarryEnv(VKCEnv):
         half = 0.5 * self.path.yaw
         self._path_quat = np.stack([np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)], axis=1)
         self._person_z = float(p0[2])
-        self._h_filtered[:] = 0.0
+        self._h_filtered = [0.0] * 6
         self._last_force = 0.0
 
     def _before_physics(self) -> None:
@@ -189,21 +189,24 @@ class TableCarryEnv(VKCEnv):
         sustained walk extends the arms by half the distance walked (out of reach within 2 s at 0.4 m/s)."""
         return ControllerConfig(vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN)
 
-    def _filter_gain(self) -> np.ndarray:
-        """Per-axis gain of the virtual-mass filter, ``α = dt / (M/D + dt)`` with the current damping ``D``."""
+    def _filter_gain(self) -> list[float]:
+        """Per-axis gain of the virtual-mass filter, ``α = dt / (M/D + dt)`` with the current damping ``D``
+        (6 floats, recomputed only when the configuration changes)."""
         if self._alpha_for is not self._config:
             tau = self.admittance_mass / np.asarray(self._config.admittance_damping)
-            self._alpha = self.control_dt / (tau + self.control_dt)
+            self._alpha = (self.control_dt / (tau + self.control_dt)).tolist()
             self._alpha_for = self._config
         return self._alpha
 
     def _task(self):
-        h_v, _, _ = self.sensing.measure()
-        self._h_filtered += self._filter_gain() * (h_v - self._h_filtered)
-        fx, fy, fz = h_v[:3].tolist()
+        h_v = self._wrench_v()
+        # h_f ← h_f + α (h − h_f) per axis, in Python floats (a 6-vector: numpy's call overhead would dominate)
+        hf = [f + a * (h - f) for f, a, h in zip(self._h_filtered, self._filter_gain(), h_v)]
+        self._h_filtered = hf
+        fx, fy, fz = h_v[0], h_v[1], h_v[2]
         self._last_force = math.sqrt(fx * fx + fy * fy + fz * fz)
-        h = self._h_filtered.copy()
-        if not math.isfinite(h.sum()):
+        h = np.array(hf)
+        if not math.isfinite(sum(hf)):
             return AdmittanceTask(h)  # the checked constructor names the non-finite value
         return trusted_admittance_task(h)  # valid by construction: the checked one costs ~20 µs per tick
 
@@ -212,32 +215,28 @@ class TableCarryEnv(VKCEnv):
         d = sc.data
         mid = sc.person_mocap
         p_hands = d.mocap_pos[mid].copy()
-        p_bar = d.site_xpos[sc.person_site].copy()
-        R_hands = np.empty(9)
-        import mujoco
-
-        mujoco.mju_quat2Mat(R_hands, d.mocap_quat[mid])
-        p_table, R_table = sc.table_pose()
-        rot_err = orientation_error(R_table, R_hands.reshape(3, 3))
-        stretch = p_hands - p_bar
-        h_v, _, _ = self.sensing.measure()
+        stretch = p_hands - d.site_xpos[sc.person_site]
+        # the table's rotation error from the hands': the vector part of q_hands⁻¹ ⊗ q_table (scalar part ≥ 0)
+        rot_err = np.array(quat_error_vector(d.mocap_quat[mid].tolist(), d.xquat[sc.table_body].tolist()))
+        h_v = self._wrench_v()
+        fx, fy, fz, tx, ty, tz = h_v
         k = min(self._physics_step, len(self.path) - 1)
         vx, vy = self.path.velocity[k].tolist()
         return {
             "translation_error": _norm3(stretch),
             "orientation_error": _norm3(rot_err),
             "tracking_error_vec": np.concatenate([stretch, rot_err]),
-            "interaction_force": _norm3(h_v[:3]),
-            "interaction_torque": _norm3(h_v[3:]),
-            "wrench_v": h_v,
-            "wrench_v_filtered": self._h_filtered.copy(),
+            "interaction_force": math.sqrt(fx * fx + fy * fy + fz * fz),
+            "interaction_torque": math.sqrt(tx * tx + ty * ty + tz * tz),
+            "wrench_v": np.array(h_v),
+            "wrench_v_filtered": np.array(self._h_filtered),
             "p_person": p_hands,
             "person_yaw": float(self.path.yaw[k]),
             "person_velocity": np.asarray(self.path.velocity[k], dtype=float).copy(),
             "person_speed": math.hypot(vx, vy),
             "path_family": self.path.spec.family,
             "path_speed": self.path.spec.speed,
-            "table_position": p_table,
+            "table_position": d.xpos[sc.table_body].copy(),
         }
 
     def _phase(self) -> np.ndarray:
