@@ -96,6 +96,7 @@ class QPWorkspace:
         self.u = np.zeros(m)
         self.settings = dict(settings)
         self._solver: osqp.OSQP | None = None
+        self._raw = None  # the extension object of _solver
         self.P_changed = True
         self.A_changed = True
         self.iterations = 0
@@ -133,10 +134,11 @@ class QPWorkspace:
 
     def solve(self) -> tuple[np.ndarray, bool, str]:
         """Push the changed data into the workspace and solve; ``(x, ok, status)``, ``x`` zeros when not ok."""
-        if self._solver is None:
+        raw = self._raw
+        if raw is None:
             self._setup()
-        else:
             raw = self._raw
+        else:
             raw.update_data_vec(q=self.q, l=self.l, u=self.u)
             if self.P_changed or self.A_changed:
                 raw.update_data_mat(
@@ -145,15 +147,13 @@ class QPWorkspace:
                     A_x=self.A.data if self.A_changed else None,
                     A_i=None,
                 )
-            self.P_changed = self.A_changed = False
-        raw = self._raw
+                self.P_changed = self.A_changed = False
         raw.solve()
         info = raw.info
-        self.iterations = int(info.iter)
+        self.iterations = info.iter
         x = raw.solution.x
-        ok = info.status_val == _SOLVED and x is not None and math.isfinite(x.sum())
-        status = "ok" if ok else str(info.status)
-        if not ok:
-            self.reset_warm_start()
-            return np.zeros(self.n), False, status if status != "solved" else "non-finite solution"
-        return x, True, status
+        if info.status_val == _SOLVED and x is not None and math.isfinite(x.sum()):
+            return x, True, "ok"
+        status = str(info.status)
+        self.reset_warm_start()
+        return np.zeros(self.n), False, status if status != "solved" else "non-finite solution"
