@@ -164,12 +164,26 @@ def solver_settings(config: ControllerConfig) -> dict:
     Tolerances and the iteration cap come from the config (1e-6, see :mod:`controller.qp`). Ruiz scaling is off:
     the rows are velocities of order 1, and measured with scaling off OSQP needs fewer iterations both on the
     Sec. 6.3 reference (15/24 vs 18/20 per QP, 87 vs 129 µs of OSQP time per tick) and in the hard cases of the
-    random near-limit test (mean 31/132 vs 44/251 iterations, 0 vs 1 failure in 1,500 ticks). Initial ρ = 0.01
-    (OSQP's default 0.1): measured over 3,000 ticks of the Sec. 6.3 reference it cuts the mean iterations from
-    15.1/15.4 to 10.3/10.5 per QP (commands within 2e-6 of ρ = 0.1), and over 3,000 random near-limit ticks it
-    gives 27/232 iterations and 0 failures (ρ = 0.1: 28/221, 2 failures; 0.03: 3 failures; 0.003: 1 failure).
-    Adaptive ρ stays on (every 50 iterations, OSQP 1.x's iteration-based default, so solves are deterministic):
-    without it the hard cases hit the iteration cap almost every tick. Termination is checked every 5
+    random near-limit test (mean 31/132 vs 44/251 iterations, 0 vs 1 failure in 1,500 ticks).
+
+    Initial ρ = 0.01 and relaxation α = 1.2 (OSQP's defaults: 0.1 and 1.6), measured over 3,000 ticks each of the
+    Sec. 6.3 reference (kinematic loop), of a TableCarry episode (its recorded (q, task) sequence replayed) and of
+    the random near-limit stress test (mean iterations QP 1 / QP 2, failures):
+
+    ============  ==============  ==============  ====================
+    ρ, α          Sec. 6.3        TableCarry      near-limit stress
+    ============  ==============  ==============  ====================
+    0.1, 1.6      15.1 / 15.4     17.7 / 26.7     28 / 221, 2 failed
+    0.01, 1.6     10.3 / 10.5     12.9 / 26.5     27 / 232, 0 failed
+    0.01, 1.2     5.0 / 6.2       7.4 / 11.6      19 / 300, 2 failed
+    0.01, 1.0     5.0 / 6.6       5.0 / 8.5       19 / 596, 199 failed
+    ============  ==============  ==============  ====================
+
+    so α = 1.2 halves the iterations of normal operation (commands within 4e-6 of the defaults') at the price of
+    2 in 3,000 stress-test ticks ending in the documented fallback (random configurations at the joint limits with
+    nearly singular arms, where even the defaults need hundreds of iterations). Adaptive ρ stays on (every 50
+    iterations, OSQP 1.x's iteration-based default, so solves are deterministic): without it the hard cases hit
+    the iteration cap almost every tick. Termination is checked every 5
     iterations; no polishing (warm-started ADMM at 1e-6 is accurate enough for velocities).
     """
     return {
@@ -177,6 +191,7 @@ def solver_settings(config: ControllerConfig) -> dict:
         "eps_rel": config.eps_rel,
         "max_iter": config.max_iter,
         "rho": 0.01,
+        "alpha": 1.2,
         "polishing": False,
         "warm_starting": True,
         "verbose": False,
