@@ -116,7 +116,7 @@ def test_sensors_on_the_last_step_only_is_the_same_trajectory(scene):
         for name in ("qpos", "qvel", "qacc_warmstart", "sensordata"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     assert np.abs(b.sensordata).max() > 1.0  # the wrist sensors do carry the table
-    assert m.opt.disableflags == 0  # the sensor flag is restored
+    assert m.opt.disableflags == mujoco.mjtDisableBit.mjDSBL_ISLAND  # the scene's flags, the sensor one restored
 
 
 def test_grasp_drift_max_equals_the_array_version(scene):
@@ -126,3 +126,23 @@ def test_grasp_drift_max_equals_the_array_version(scene):
     mujoco.mj_step(scene.model, d, 200)
     assert scene.grasp_drift().max() > 0
     assert scene.grasp_drift_max() == pytest.approx(scene.grasp_drift().max(), rel=1e-9, abs=1e-15)
+
+
+def test_the_shoulder_pan_links_gravity_compensation_would_be_exactly_zero(scene, rng):
+    """pr2.xml leaves gravcomp off l/r_shoulder_pan_link: every joint above them is horizontal or turns about a
+    vertical axis, so their compensation is exactly zero whatever the configuration."""
+    m = scene.model
+    d = mujoco.MjData(m)
+    pan = [m.body(f"{side}_shoulder_pan_link").id for side in "lr"]
+    assert m.body_gravcomp[pan].tolist() == [0.0, 0.0]
+    assert m.body_gravcomp[[m.body(f"{side}_shoulder_lift_link").id for side in "lr"]].tolist() == [1.0, 1.0]
+    for _ in range(10):
+        d.qpos[scene.joints.qpos] = scene.kin.home + rng.uniform(-0.5, 0.5, len(scene.joints.qpos))
+        mujoco.mj_forward(m, d)
+        without = d.qfrc_gravcomp.copy()
+        m.body_gravcomp[pan] = 1.0
+        try:
+            mujoco.mj_forward(m, d)
+        finally:
+            m.body_gravcomp[pan] = 0.0
+        np.testing.assert_array_equal(d.qfrc_gravcomp, without)

@@ -13,8 +13,11 @@
   base_link + (-0.05, 0, 0.739675 + 0.2) and base_link at base_footprint + (0, 0, 0.051).
   Units: m, rad, kg, kg m^2, N, N m, s.
   One joint per body, so that Pinocchio keeps every joint a simple 1-DoF joint.
-  Arm bodies have gravcomp="1": the real PR2's arms are spring counterbalanced, and velocity servos
-  alone let them sag.
+  Arm bodies from shoulder_lift_link outwards have gravcomp="1": the real PR2's arms are spring
+  counterbalanced, and velocity servos alone let them sag. shoulder_pan_link has none: its weight is
+  vertical and every joint above it (base x, y, yaw, shoulder pan) moves horizontally or turns about a
+  vertical axis, so its compensation is exactly zero (tested); dropping it saves two of MuJoCo's
+  per-body gravcomp Jacobians per step.
   Collision filtering: robot geoms have contype=2, conaffinity=0: they never collide with each
   other (arm primitives of links two steps apart overlap) nor with the floor (the base slides on
   planar joints), but they do collide with scene objects whose conaffinity has bit 2 set.
@@ -75,7 +78,7 @@
               <geom name="torso_column" class="dark" type="box" size="0.135 0.208 0.2305" pos="-0.152 0 -0.2755"/>
 
               <!-- ============================ left arm ============================ -->
-              <body name="l_shoulder_pan_link" pos="0 0.188 0" gravcomp="1">
+              <body name="l_shoulder_pan_link" pos="0 0.188 0">
                 <joint name="l_shoulder_pan_joint" class="arm_joint" axis="0 0 1" range="-0.7146 2.2854" damping="10"/>
                 <inertial pos="-0.001201 0.024513 -0.098231" mass="25.799322"
                           fullinertia="0.86617914248 0.87421714893 0.27353821674 -0.06086507933 -0.12118061183 -0.05886609911"/>
@@ -132,7 +135,7 @@
               </body>
 
               <!-- ============================ right arm =========================== -->
-              <body name="r_shoulder_pan_link" pos="0 -0.188 0" gravcomp="1">
+              <body name="r_shoulder_pan_link" pos="0 -0.188 0">
                 <joint name="r_shoulder_pan_joint" class="arm_joint" axis="0 0 1" range="-2.2854 0.7146" damping="10"/>
                 <inertial pos="-0.001201 0.024513 -0.098231" mass="25.799322"
                           fullinertia="0.86617914248 0.87421714893 0.27353821674 -0.06086507933 -0.12118061183 -0.05886609911"/>

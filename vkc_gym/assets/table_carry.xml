@@ -18,6 +18,12 @@
 <mujoco model="pr2_table_carry">
   <include file="pr2.xml"/>
 
+  <!-- One constraint island (the welds join the robot and the table): MuJoCo's island decomposition only adds
+       gather/scatter work here (measured -2.5 us per step; the same trajectory bitwise). -->
+  <option>
+    <flag island="disable"/>
+  </option>
+
   <statistic center="0.8 0 0.7" extent="2.5"/>
   <visual>
     <global offwidth="1280" offheight="960" azimuth="135" elevation="-25"/>
