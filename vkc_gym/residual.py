@@ -82,10 +82,13 @@ class ResidualMapping:
 
     def check(self, action) -> tuple[np.ndarray, bool]:
         """The action as float64 clipped to [−1, 1] and whether it was clipped; NaN/inf or a wrong shape → error."""
-        a = np.asarray(action, dtype=np.float64)
+        a = np.array(action, dtype=np.float64)
         if a.shape != (self.size,):
             raise InputError(f"action must have shape ({self.size},) (groups {self.groups}), got {a.shape}")
-        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):  # one cheap call per step when finite
+        lo, hi = (a.min(), a.max()) if a.size else (0.0, 0.0)
+        if -1.0 <= lo and hi <= 1.0:  # the common case (False for NaN): two cheap calls per step, no clipping
+            return a, False
+        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
             bad = int(np.flatnonzero(~np.isfinite(a))[0])
             raise InputError(f"action[{bad}] ({self.groups[bad]}) is not finite: {a[bad]}")
         clipped = np.minimum(np.maximum(a, -1.0), 1.0)

@@ -73,9 +73,13 @@ class WristWrenchSensing:
 
     def __init__(self, scene):
         self.scene = scene
-        self.h_g0 = np.zeros(6)
         self._tare_sum = np.zeros(6)
         self._tare_n = 0
+        self.h_g0 = np.zeros(6)
+        self._tool_sites = tuple(int(i) for i in scene.tool_sites)
+        self._ft_sites = tuple(int(i) for i in scene.ft_sites)
+        self._ft_adr = tuple(int(a) for pair in scene.ft_adr for a in pair)
+        self._data = None
 
     def v_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """World pose ``(p_wv, R_wv)`` of ``v`` from the simulated tool frames."""
@@ -139,26 +143,32 @@ class WristWrenchSensing:
         return self._measure_floats()[0]
 
     def _measure_floats(self):
-        """:meth:`measure` in Python floats, straight-line (no comprehensions: each costs a frame per tick)."""
-        sc = self.scene
-        d = sc.data
-        (ia, ib), (sa, sb) = sc.tool_sites, sc.ft_sites
-        (fa, ta), (fb, tb) = sc.ft_adr
-        xm = d.site_xmat.tolist()
-        xp = d.site_xpos.tolist()
-        sd = d.sensordata.tolist()
-        pv, Rv = _v_pose_floats(xp[ia], xm[ia], xp[ib], xm[ib])
+        """:meth:`measure` in Python floats, straight-line: ``(h^v (6 floats), p_wv (3), R_wv (3 rows))``."""
+        d = self.scene.data
+        if d is not self._data:  # the views into MjData's buffers, fetched once (each attribute access costs)
+            self._data = d
+            self._views = (d.site_xpos, d.site_xmat, d.sensordata)
+        xpos, xmat, sdata = self._views
+        (ia, ib), (sa, sb) = self._tool_sites, self._ft_sites
+        fa, ta, fb, tb = self._ft_adr
+        sd = sdata.tolist()
+        pa, pb = xpos[ia].tolist(), xpos[ib].tolist()
+        # v: the tools' midpoint and half-way rotation (from the site matrices, as virtual_end_effector: the palms'
+        # xquat would save two conversions but differ in the last bit, which OSQP's stopping test can amplify)
+        Q1, Q2 = quat_from_elements(*xmat[ia].tolist()), quat_from_elements(*xmat[ib].tolist())
+        _, (qw, qx, qy, qz) = half_way_quat(Q1, Q2)
+        pv = (0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1]), 0.5 * (pa[2] + pb[2]))
         pvx, pvy, pvz = pv
         # wrench on the robot at v, world axes: f = −Σ R_si f_i, τ = −Σ (R_si τ_i + (p_si − p_v) × R_si f_i)
         Fx = Fy = Fz = Tx = Ty = Tz = 0.0
         for site, f0, t0 in ((sa, fa, ta), (sb, fb, tb)):
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = xm[site]
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat[site].tolist()
             f1, f2, f3 = sd[f0 : f0 + 3]
             t1, t2, t3 = sd[t0 : t0 + 3]
             wx = r00 * f1 + r01 * f2 + r02 * f3
             wy = r10 * f1 + r11 * f2 + r12 * f3
             wz = r20 * f1 + r21 * f2 + r22 * f3
-            px, py, pz = xp[site]
+            px, py, pz = xpos[site].tolist()
             rx, ry, rz = px - pvx, py - pvy, pz - pvz
             Fx -= wx
             Fy -= wy
@@ -166,6 +176,7 @@ class WristWrenchSensing:
             Tx -= r00 * t1 + r01 * t2 + r02 * t3 + (ry * wz - rz * wy)
             Ty -= r10 * t1 + r11 * t2 + r12 * t3 + (rz * wx - rx * wz)
             Tz -= r20 * t1 + r21 * t2 + r22 * t3 + (rx * wy - ry * wx)
+        Rv = matrix_rows_from_quat((qw, qx, qy, qz))
         # g: yaw frame of v's x axis; h^g = blkdiag(R_wgᵀ) h_w − h^g_0; h^v = blkdiag(R_vg) h^g, R_vg = R_wvᵀ R_wg
         (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = Rv
         n = math.hypot(v00, v10)

@@ -304,6 +304,9 @@ class VKCEnv(gym.Env, EzPickle):
         # per tick: a slice (one memcpy) where the robot's joints / servos are contiguous, as in table_carry.xml
         self._qpos_sel = _as_slice(self._qpos_idx)
         self._act_sel = _as_slice(self._act_idx)
+        self._base_qpos_sel = _as_slice(self._qpos_idx[:3])
+        self._base_qvel_sel = _as_slice(self._qvel_idx[:3])
+        self._arm_qpos_sel = _as_slice(self._qpos_idx[ARMS])
         lo, hi = m.jnt_range[[m.dof_jntid[i] for i in self._qvel_idx[ARMS]]].T
         limited = m.jnt_limited[[m.dof_jntid[i] for i in self._qvel_idx[ARMS]]].astype(bool)
         self._arm_mid = np.where(limited, 0.5 * (lo + hi), 0.0)
@@ -570,8 +573,8 @@ class VKCEnv(gym.Env, EzPickle):
         )
         rel_o = np.array(quat_error_vector(self._Q_e1e2_0, _quat_between(R1, d.site_xmat[b].tolist())))
         tilt_cos = float(d.xmat[sc.table_body, 8])  # (R_table)_zz
-        x, y, yaw = d.qpos[self._qpos_idx[:3]].tolist()
-        vx, vy, wz = d.qvel[self._qvel_idx[:3]].tolist()
+        x, y, yaw = d.qpos[self._base_qpos_sel].tolist()
+        vx, vy, wz = d.qvel[self._base_qvel_sel].tolist()
         c, s = math.cos(yaw), math.sin(yaw)
         base_velocity = np.array([c * vx + s * vy, -s * vx + c * vy, wz])  # R_wbᵀ v, in the base frame
         cmd = self._cmd
@@ -663,7 +666,7 @@ class VKCEnv(gym.Env, EzPickle):
     def _observation(self, info: dict) -> np.ndarray:
         o, st = self._obs, self.observation_structure
         d = self.scene.data
-        qb_yaw = float(d.qpos[self._qpos_idx[2]])
+        qb_yaw = info["base_pose"][2]
         c, s = math.cos(qb_yaw), math.sin(qb_yaw)
         sc = self.scales
         e0, e1, e2, e3, e4, e5 = info["tracking_error_vec"].tolist()
@@ -678,9 +681,9 @@ class VKCEnv(gym.Env, EzPickle):
             e5 / 0.1,
         )
         rm, rr = sc["relative_m"], sc["relative_rot"]
-        o[st["relative_pose_error"]] = [x / rm for x in info["relative_translation_error_vec"].tolist()] + [
-            x / rr for x in info["relative_orientation_error_vec"].tolist()
-        ]
+        t0, t1, t2 = info["relative_translation_error_vec"].tolist()
+        r0, r1, r2 = info["relative_orientation_error_vec"].tolist()
+        o[st["relative_pose_error"]] = (t0 / rm, t1 / rm, t2 / rm, r0 / rr, r1 / rr, r2 / rr)
         h = info["wrench_v"].tolist() if "wrench_v" in info else [0.0] * 6
         fn = sc["interaction_n"]
         o[st["wrench_v"]] = (h[0] / fn, h[1] / fn, h[2] / fn, h[3] / 10.0, h[4] / 10.0, h[5] / 10.0)
@@ -690,7 +693,7 @@ class VKCEnv(gym.Env, EzPickle):
             info["dual_arm_manipulability"] / HOME_MANIPULABILITY,
         )
         o[st["base_velocity"]] = info["base_velocity"]
-        q_arm = d.qpos[self._qpos_idx[ARMS]]
+        q_arm = d.qpos[self._arm_qpos_sel]
         q_arm = np.where(self._arm_wrap, np.mod(q_arm + np.pi, 2 * np.pi) - np.pi, q_arm)
         o[st["arm_joint_positions"]] = (q_arm - self._arm_mid) / self._arm_half
         o[st["weight_multipliers"]] = self._log_action

@@ -172,6 +172,7 @@ class TableCarryEnv(VKCEnv):
         half = 0.5 * self.path.yaw
         self._path_quat = np.stack([np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)], axis=1)
         self._person_z = float(p0[2])
+        self._mocap_views = (d.mocap_pos[mid], d.mocap_quat[mid])  # row views, written every tick
         self._h_filtered = [0.0] * 6
         self._last_force = 0.0
 
@@ -179,10 +180,9 @@ class TableCarryEnv(VKCEnv):
         """The person's hands, held for the tick at their pose at its midpoint (a 200 Hz zero-order hold, smoothed
         by the compliant weld's 50 ms time constant)."""
         k = min(self._physics_step + self.physics_steps_per_control // 2, len(self._path_quat) - 1)
-        d = self.scene.data
-        mid = self.scene.person_mocap
-        d.mocap_pos[mid, :2] = self.path.xy[k]
-        d.mocap_quat[mid] = self._path_quat[k]
+        pos, quat = self._mocap_views
+        pos[:2] = self.path.xy[k]
+        quat[:] = self._path_quat[k]
 
     def default_config(self, task_kwargs: dict) -> ControllerConfig:
         """The paper's weights plus the VKC posture term (:data:`TABLE_CARRY_POSTURE_GAIN`): without it a
