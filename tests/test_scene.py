@@ -146,3 +146,33 @@ def test_the_shoulder_pan_links_gravity_compensation_would_be_exactly_zero(scene
         finally:
             m.body_gravcomp[pan] = 0.0
         np.testing.assert_array_equal(d.qfrc_gravcomp, without)
+
+
+def test_the_table_collides_with_the_floor_and_every_robot_geom_through_explicit_pairs(scene):
+    """table_carry.xml lists table × (floor + every pr2.xml geom) as <pair>s; nothing else is collidable."""
+    m = scene.model
+    name = lambda g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)  # noqa: E731
+    robot_root = m.body_rootid[m.body("base_x").id]
+    robot = {name(g) for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == robot_root}
+    table = {"table_top", "table_leg_1", "table_leg_2", "table_leg_3", "table_leg_4"}
+    pairs = {frozenset((name(a), name(b))) for a, b in zip(m.pair_geom1, m.pair_geom2)}
+    assert len(robot) == 27
+    assert m.npair == len(pairs) == 5 * 28
+    assert pairs == {frozenset((t, g)) for t in table for g in robot | {"floor"}}
+    assert not (m.geom_contype | m.geom_conaffinity).any()
+
+
+def test_a_dropped_table_lands_on_the_robot_and_the_floor():
+    """The pairs make real contacts: with the grasps released, the table falls onto the base and the floor."""
+    sc = TableCarryScene()
+    m, d = sc.model, sc.data
+    sc.reset()
+    d.eq_active[:] = 0
+    d.ctrl[:3] = [0.8, 0.0, 0.3]  # drive forward and turn under the falling table
+    touched = set()
+    for _ in range(3000):
+        mujoco.mj_step(m, d)
+        touched |= {frozenset((m.geom(c.geom1).name, m.geom(c.geom2).name)) for c in d.contact[: d.ncon]}
+    names = set().union(*touched)
+    assert "floor" in names
+    assert names & {"base_slab", "base_spine", "base_deck"}

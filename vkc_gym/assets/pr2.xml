@@ -18,9 +18,11 @@
   vertical and every joint above it (base x, y, yaw, shoulder pan) moves horizontally or turns about a
   vertical axis, so its compensation is exactly zero (tested); dropping it saves two of MuJoCo's
   per-body gravcomp Jacobians per step.
-  Collision filtering: robot geoms have contype=2, conaffinity=0: they never collide with each
-  other (arm primitives of links two steps apart overlap) nor with the floor (the base slides on
-  planar joints), but they do collide with scene objects whose conaffinity has bit 2 set.
+  Collisions: robot geoms have contype=0, conaffinity=0, so MuJoCo's broadphase never looks at them;
+  a scene that includes this file lists the robot's contacts explicitly as <contact><pair>
+  (table_carry.xml: every robot geom against every table geom). The robot never collides with itself
+  (arm primitives of links two steps apart overlap) nor with the floor (the base slides on planar
+  joints).
 -->
 <mujoco model="pr2">
   <compiler angle="radian" autolimits="true"/>
@@ -32,7 +34,7 @@
 
   <default>
     <default class="pr2">
-      <geom contype="2" conaffinity="0" condim="3" density="0" rgba="0.55 0.57 0.6 1"/>
+      <geom contype="0" conaffinity="0" condim="3" density="0" rgba="0.55 0.57 0.6 1"/>
       <site group="4" size="0.01"/>
       <default class="base_joint">
         <joint damping="0" armature="0"/>

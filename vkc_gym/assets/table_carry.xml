@@ -12,8 +12,13 @@
   the far handle with a compliant 50 ms time constant, so moving the mocap body pulls the table.
   All three are active from reset; their relative poses (eq_data) are set at reset from the grasp pose
   by vkc_gym.scene, since the values compiled from qpos0 would be wrong.
-  Contacts: table geoms collide with the floor and with the robot (conaffinity 3); the handles and the
-  grippers never collide (the weld holds them).
+  Contacts: each table geom (top, four legs) collides with the floor and with every robot geom; the
+  handles and the person never collide (the welds hold them). These are listed as explicit <pair>s
+  below, with every geom's contype = conaffinity = 0: the same pairs, with the same (default) contact
+  parameters, that contype/conaffinity filtering gave before (a table dropped onto the robot and the
+  floor makes the same contacts step for step), without MuJoCo's broadphase over the 20 robot bodies,
+  which cost about 3 us of a 45 us physics step. In normal operation nothing touches (ncon = 0 over
+  20 s of every path family at 1 m/s).
 -->
 <mujoco model="pr2_table_carry">
   <include file="pr2.xml"/>
@@ -42,15 +47,15 @@
 
   <worldbody>
     <light name="sun" pos="0 0 6" dir="0 0 -1" directional="true" castshadow="false"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="1" conaffinity="1"/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="0" conaffinity="0"/>
 
     <body name="table" pos="1.23 0 0.74">
       <freejoint name="table_joint"/>
-      <geom name="table_top" type="box" size="0.6 0.4 0.015" mass="7" material="wood" contype="1" conaffinity="3"/>
-      <geom name="table_leg_1" type="box" size="0.02 0.02 0.25" pos="0.55 0.35 -0.265" mass="0.75" material="metal" contype="1" conaffinity="3"/>
-      <geom name="table_leg_2" type="box" size="0.02 0.02 0.25" pos="0.55 -0.35 -0.265" mass="0.75" material="metal" contype="1" conaffinity="3"/>
-      <geom name="table_leg_3" type="box" size="0.02 0.02 0.25" pos="-0.55 0.35 -0.265" mass="0.75" material="metal" contype="1" conaffinity="3"/>
-      <geom name="table_leg_4" type="box" size="0.02 0.02 0.25" pos="-0.55 -0.35 -0.265" mass="0.75" material="metal" contype="1" conaffinity="3"/>
+      <geom name="table_top" type="box" size="0.6 0.4 0.015" mass="7" material="wood" contype="0" conaffinity="0"/>
+      <geom name="table_leg_1" type="box" size="0.02 0.02 0.25" pos="0.55 0.35 -0.265" mass="0.75" material="metal" contype="0" conaffinity="0"/>
+      <geom name="table_leg_2" type="box" size="0.02 0.02 0.25" pos="0.55 -0.35 -0.265" mass="0.75" material="metal" contype="0" conaffinity="0"/>
+      <geom name="table_leg_3" type="box" size="0.02 0.02 0.25" pos="-0.55 0.35 -0.265" mass="0.75" material="metal" contype="0" conaffinity="0"/>
+      <geom name="table_leg_4" type="box" size="0.02 0.02 0.25" pos="-0.55 -0.35 -0.265" mass="0.75" material="metal" contype="0" conaffinity="0"/>
       <!-- robot-side handles: a stem from the edge and a vertical grip between the fingers -->
       <geom name="handle_left_stem" type="capsule" size="0.012" fromto="-0.6 0.2 0 -0.66 0.2 0" mass="0.05" material="metal" contype="0" conaffinity="0"/>
       <geom name="handle_left_grip" type="capsule" size="0.012" fromto="-0.67 0.2 -0.04 -0.67 0.2 0.04" mass="0.05" material="metal" contype="0" conaffinity="0"/>
@@ -76,4 +81,148 @@
     <weld name="grasp_right" body1="r_gripper_palm_link" body2="table" solref="0.004 1" solimp="0.95 0.99 0.001"/>
     <weld name="person_grip" body1="person_hands" body2="table" solref="0.05 1" solimp="0.9 0.95 0.001"/>
   </equality>
+
+  <contact>
+    <!-- the table against the floor and the robot (pr2.xml's 27 geoms) -->
+    <pair geom1="table_top" geom2="floor"/>
+    <pair geom1="table_top" geom2="base_slab"/>
+    <pair geom1="table_top" geom2="base_deck"/>
+    <pair geom1="table_top" geom2="base_spine"/>
+    <pair geom1="table_top" geom2="caster_fl"/>
+    <pair geom1="table_top" geom2="caster_fr"/>
+    <pair geom1="table_top" geom2="caster_rl"/>
+    <pair geom1="table_top" geom2="caster_rr"/>
+    <pair geom1="table_top" geom2="torso_body"/>
+    <pair geom1="table_top" geom2="torso_column"/>
+    <pair geom1="table_top" geom2="l_shoulder_pan_geom"/>
+    <pair geom1="table_top" geom2="l_shoulder_lift_geom"/>
+    <pair geom1="table_top" geom2="l_upper_arm_geom"/>
+    <pair geom1="table_top" geom2="l_elbow_flex_geom"/>
+    <pair geom1="table_top" geom2="l_forearm_geom"/>
+    <pair geom1="table_top" geom2="l_wrist_flex_geom"/>
+    <pair geom1="table_top" geom2="l_palm_geom"/>
+    <pair geom1="table_top" geom2="l_finger_l_geom"/>
+    <pair geom1="table_top" geom2="l_finger_r_geom"/>
+    <pair geom1="table_top" geom2="r_shoulder_pan_geom"/>
+    <pair geom1="table_top" geom2="r_shoulder_lift_geom"/>
+    <pair geom1="table_top" geom2="r_upper_arm_geom"/>
+    <pair geom1="table_top" geom2="r_elbow_flex_geom"/>
+    <pair geom1="table_top" geom2="r_forearm_geom"/>
+    <pair geom1="table_top" geom2="r_wrist_flex_geom"/>
+    <pair geom1="table_top" geom2="r_palm_geom"/>
+    <pair geom1="table_top" geom2="r_finger_l_geom"/>
+    <pair geom1="table_top" geom2="r_finger_r_geom"/>
+    <pair geom1="table_leg_1" geom2="floor"/>
+    <pair geom1="table_leg_1" geom2="base_slab"/>
+    <pair geom1="table_leg_1" geom2="base_deck"/>
+    <pair geom1="table_leg_1" geom2="base_spine"/>
+    <pair geom1="table_leg_1" geom2="caster_fl"/>
+    <pair geom1="table_leg_1" geom2="caster_fr"/>
+    <pair geom1="table_leg_1" geom2="caster_rl"/>
+    <pair geom1="table_leg_1" geom2="caster_rr"/>
+    <pair geom1="table_leg_1" geom2="torso_body"/>
+    <pair geom1="table_leg_1" geom2="torso_column"/>
+    <pair geom1="table_leg_1" geom2="l_shoulder_pan_geom"/>
+    <pair geom1="table_leg_1" geom2="l_shoulder_lift_geom"/>
+    <pair geom1="table_leg_1" geom2="l_upper_arm_geom"/>
+    <pair geom1="table_leg_1" geom2="l_elbow_flex_geom"/>
+    <pair geom1="table_leg_1" geom2="l_forearm_geom"/>
+    <pair geom1="table_leg_1" geom2="l_wrist_flex_geom"/>
+    <pair geom1="table_leg_1" geom2="l_palm_geom"/>
+    <pair geom1="table_leg_1" geom2="l_finger_l_geom"/>
+    <pair geom1="table_leg_1" geom2="l_finger_r_geom"/>
+    <pair geom1="table_leg_1" geom2="r_shoulder_pan_geom"/>
+    <pair geom1="table_leg_1" geom2="r_shoulder_lift_geom"/>
+    <pair geom1="table_leg_1" geom2="r_upper_arm_geom"/>
+    <pair geom1="table_leg_1" geom2="r_elbow_flex_geom"/>
+    <pair geom1="table_leg_1" geom2="r_forearm_geom"/>
+    <pair geom1="table_leg_1" geom2="r_wrist_flex_geom"/>
+    <pair geom1="table_leg_1" geom2="r_palm_geom"/>
+    <pair geom1="table_leg_1" geom2="r_finger_l_geom"/>
+    <pair geom1="table_leg_1" geom2="r_finger_r_geom"/>
+    <pair geom1="table_leg_2" geom2="floor"/>
+    <pair geom1="table_leg_2" geom2="base_slab"/>
+    <pair geom1="table_leg_2" geom2="base_deck"/>
+    <pair geom1="table_leg_2" geom2="base_spine"/>
+    <pair geom1="table_leg_2" geom2="caster_fl"/>
+    <pair geom1="table_leg_2" geom2="caster_fr"/>
+    <pair geom1="table_leg_2" geom2="caster_rl"/>
+    <pair geom1="table_leg_2" geom2="caster_rr"/>
+    <pair geom1="table_leg_2" geom2="torso_body"/>
+    <pair geom1="table_leg_2" geom2="torso_column"/>
+    <pair geom1="table_leg_2" geom2="l_shoulder_pan_geom"/>
+    <pair geom1="table_leg_2" geom2="l_shoulder_lift_geom"/>
+    <pair geom1="table_leg_2" geom2="l_upper_arm_geom"/>
+    <pair geom1="table_leg_2" geom2="l_elbow_flex_geom"/>
+    <pair geom1="table_leg_2" geom2="l_forearm_geom"/>
+    <pair geom1="table_leg_2" geom2="l_wrist_flex_geom"/>
+    <pair geom1="table_leg_2" geom2="l_palm_geom"/>
+    <pair geom1="table_leg_2" geom2="l_finger_l_geom"/>
+    <pair geom1="table_leg_2" geom2="l_finger_r_geom"/>
+    <pair geom1="table_leg_2" geom2="r_shoulder_pan_geom"/>
+    <pair geom1="table_leg_2" geom2="r_shoulder_lift_geom"/>
+    <pair geom1="table_leg_2" geom2="r_upper_arm_geom"/>
+    <pair geom1="table_leg_2" geom2="r_elbow_flex_geom"/>
+    <pair geom1="table_leg_2" geom2="r_forearm_geom"/>
+    <pair geom1="table_leg_2" geom2="r_wrist_flex_geom"/>
+    <pair geom1="table_leg_2" geom2="r_palm_geom"/>
+    <pair geom1="table_leg_2" geom2="r_finger_l_geom"/>
+    <pair geom1="table_leg_2" geom2="r_finger_r_geom"/>
+    <pair geom1="table_leg_3" geom2="floor"/>
+    <pair geom1="table_leg_3" geom2="base_slab"/>
+    <pair geom1="table_leg_3" geom2="base_deck"/>
+    <pair geom1="table_leg_3" geom2="base_spine"/>
+    <pair geom1="table_leg_3" geom2="caster_fl"/>
+    <pair geom1="table_leg_3" geom2="caster_fr"/>
+    <pair geom1="table_leg_3" geom2="caster_rl"/>
+    <pair geom1="table_leg_3" geom2="caster_rr"/>
+    <pair geom1="table_leg_3" geom2="torso_body"/>
+    <pair geom1="table_leg_3" geom2="torso_column"/>
+    <pair geom1="table_leg_3" geom2="l_shoulder_pan_geom"/>
+    <pair geom1="table_leg_3" geom2="l_shoulder_lift_geom"/>
+    <pair geom1="table_leg_3" geom2="l_upper_arm_geom"/>
+    <pair geom1="table_leg_3" geom2="l_elbow_flex_geom"/>
+    <pair geom1="table_leg_3" geom2="l_forearm_geom"/>
+    <pair geom1="table_leg_3" geom2="l_wrist_flex_geom"/>
+    <pair geom1="table_leg_3" geom2="l_palm_geom"/>
+    <pair geom1="table_leg_3" geom2="l_finger_l_geom"/>
+    <pair geom1="table_leg_3" geom2="l_finger_r_geom"/>
+    <pair geom1="table_leg_3" geom2="r_shoulder_pan_geom"/>
+    <pair geom1="table_leg_3" geom2="r_shoulder_lift_geom"/>
+    <pair geom1="table_leg_3" geom2="r_upper_arm_geom"/>
+    <pair geom1="table_leg_3" geom2="r_elbow_flex_geom"/>
+    <pair geom1="table_leg_3" geom2="r_forearm_geom"/>
+    <pair geom1="table_leg_3" geom2="r_wrist_flex_geom"/>
+    <pair geom1="table_leg_3" geom2="r_palm_geom"/>
+    <pair geom1="table_leg_3" geom2="r_finger_l_geom"/>
+    <pair geom1="table_leg_3" geom2="r_finger_r_geom"/>
+    <pair geom1="table_leg_4" geom2="floor"/>
+    <pair geom1="table_leg_4" geom2="base_slab"/>
+    <pair geom1="table_leg_4" geom2="base_deck"/>
+    <pair geom1="table_leg_4" geom2="base_spine"/>
+    <pair geom1="table_leg_4" geom2="caster_fl"/>
+    <pair geom1="table_leg_4" geom2="caster_fr"/>
+    <pair geom1="table_leg_4" geom2="caster_rl"/>
+    <pair geom1="table_leg_4" geom2="caster_rr"/>
+    <pair geom1="table_leg_4" geom2="torso_body"/>
+    <pair geom1="table_leg_4" geom2="torso_column"/>
+    <pair geom1="table_leg_4" geom2="l_shoulder_pan_geom"/>
+    <pair geom1="table_leg_4" geom2="l_shoulder_lift_geom"/>
+    <pair geom1="table_leg_4" geom2="l_upper_arm_geom"/>
+    <pair geom1="table_leg_4" geom2="l_elbow_flex_geom"/>
+    <pair geom1="table_leg_4" geom2="l_forearm_geom"/>
+    <pair geom1="table_leg_4" geom2="l_wrist_flex_geom"/>
+    <pair geom1="table_leg_4" geom2="l_palm_geom"/>
+    <pair geom1="table_leg_4" geom2="l_finger_l_geom"/>
+    <pair geom1="table_leg_4" geom2="l_finger_r_geom"/>
+    <pair geom1="table_leg_4" geom2="r_shoulder_pan_geom"/>
+    <pair geom1="table_leg_4" geom2="r_shoulder_lift_geom"/>
+    <pair geom1="table_leg_4" geom2="r_upper_arm_geom"/>
+    <pair geom1="table_leg_4" geom2="r_elbow_flex_geom"/>
+    <pair geom1="table_leg_4" geom2="r_forearm_geom"/>
+    <pair geom1="table_leg_4" geom2="r_wrist_flex_geom"/>
+    <pair geom1="table_leg_4" geom2="r_palm_geom"/>
+    <pair geom1="table_leg_4" geom2="r_finger_l_geom"/>
+    <pair geom1="table_leg_4" geom2="r_finger_r_geom"/>
+  </contact>
 </mujoco>
