@@ -96,12 +96,13 @@ def advance_physics(m: mujoco.MjModel, d: mujoco.MjData, nstep: int) -> None:
     needs ``mj_rnePostConstraint``).
     """
     if nstep > 1:
-        flags = m.opt.disableflags
-        m.opt.disableflags = flags | _SENSOR_OFF
+        opt = m.opt
+        flags = opt.disableflags
+        opt.disableflags = flags | _SENSOR_OFF
         try:
             mujoco.mj_step(m, d, nstep - 1)
         finally:
-            m.opt.disableflags = flags
+            opt.disableflags = flags
         nstep = 1
     mujoco.mj_step(m, d, nstep)
 

@@ -199,9 +199,10 @@ class TableCarryEnv(VKCEnv):
         return self._alpha
 
     def _task(self):
-        h_v = self._wrench_v()
+        h_v = self._h_v or self._wrench_v()
         # h_f ← h_f + α (h − h_f) per axis, in Python floats (a 6-vector: numpy's call overhead would dominate)
-        hf = [f + a * (h - f) for f, a, h in zip(self._h_filtered, self._filter_gain(), h_v)]
+        alpha = self._alpha if self._alpha_for is self._config else self._filter_gain()
+        hf = [f + a * (h - f) for f, a, h in zip(self._h_filtered, alpha, h_v)]
         self._h_filtered = hf
         fx, fy, fz = h_v[0], h_v[1], h_v[2]
         self._last_force = math.sqrt(fx * fx + fy * fy + fz * fz)
