@@ -498,15 +498,19 @@ class TickKinematics:
 
     @staticmethod
     def dual_arm(t: Tick) -> float:
-        """:func:`dual_arm_manipulability` from the Cholesky factors already computed."""
-        L1, L2 = t.L
+        """:func:`dual_arm_manipulability` from the Cholesky factors already computed:
+        ``det(A_2)^½ Π_k min(√λ_k, 1)`` with ``λ`` the eigenvalues of ``L_2⁻¹ A_1 L_2⁻ᵀ = (L_2⁻¹L_1)(L_2⁻¹L_1)ᵀ``."""
         d1, d2 = t.det_list
         if d1 == 0.0 or d2 == 0.0:
             return 0.0
-        Li, _ = _dtrtri(L2, lower=1)
-        X = Li @ L1
+        L = t._L12
+        Li, _ = _dtrtri(L[6:, 6:], lower=1)
+        X = Li @ L[:6, :6]
         lam, _, _ = _dsyev(X @ X.T, compute_v=0)
-        return float(math.sqrt(d2) * np.sqrt(np.minimum(np.maximum(lam, 0.0), 1.0)).prod())
+        m = math.sqrt(d2)
+        for x in lam.tolist():
+            m *= math.sqrt(min(max(x, 0.0), 1.0))
+        return m
 
 
 def matmul3(A, B) -> list[list[float]]:

@@ -339,13 +339,33 @@ def joint_velocity_bounds(q, q_lower, q_upper, v_max, margin, gain, dt):
     a joint already outside its limits gets bounds that move it back; where the bounds would cross (a range
     narrower than the margins) the lower bound collapses onto the upper one, so always ``lower ≤ upper``.
     """
-    room_up = q_upper - margin - q
-    room_lo = q_lower + margin - q
-    hi = np.minimum(gain * room_up, room_up / dt)
-    lo = np.maximum(gain * room_lo, room_lo / dt)
-    hi = np.minimum(np.maximum(hi, -v_max), v_max)
-    lo = np.minimum(np.maximum(lo, -v_max), hi)
-    return lo, hi
+    return JointVelocityBounds(q_lower, q_upper, v_max, margin, gain)(q, dt)
+
+
+class JointVelocityBounds:
+    """:func:`joint_velocity_bounds` with the limits, margin, gain and velocity limits fixed (the per-tick path).
+
+    With ``r = q_max − m − q`` (upper) and ``r = q_min + m − q`` (lower), both rows at once:
+    ``min(k r, r/dt) = r · (min(k, 1/dt) if r ≥ 0 else max(k, 1/dt))`` and
+    ``max(k r, r/dt) = r · (min(k, 1/dt) if r ≤ 0 else max(k, 1/dt))``.
+    """
+
+    _SIGN = np.array([[1.0], [-1.0]])
+
+    def __init__(self, q_lower, q_upper, v_max, margin: float, gain: float):
+        self._limits = np.array((np.asarray(q_upper) - margin, np.asarray(q_lower) + margin))  # (2, n)
+        self._v_max = np.asarray(v_max, dtype=float)
+        self._neg_v_max = -self._v_max
+        self._gain = float(gain)
+
+    def __call__(self, q, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        room = self._limits - q  # [room up; room down]
+        inv_dt = 1.0 / dt
+        slow, fast = min(self._gain, inv_dt), max(self._gain, inv_dt)
+        X = room * np.where(room * self._SIGN >= 0.0, slow, fast)
+        X = np.minimum(np.maximum(X, self._neg_v_max), self._v_max)
+        hi = X[0]
+        return np.minimum(X[1], hi), hi
 
 
 class ControllerBase:
@@ -431,6 +451,9 @@ class ControllerBase:
         self._arm_v_max = self.kin.v_max[3:] * c.velocity_limit_scale
         self._vkc_max = np.asarray(c.vkc_velocity_limit, dtype=float)
         self._base_max_list = self._base_max.tolist()
+        self._joint_bounds = JointVelocityBounds(
+            self._q_lo, self._q_hi, self._arm_v_max, c.position_limit_margin, c.position_limit_gain
+        )
         self._vkc_max_list = self._vkc_max.tolist()
         self._write_constant_bounds()
 
@@ -466,10 +489,7 @@ class ControllerBase:
 
     def _arm_limits(self, q, dt):
         """Velocity bounds of the 14 arm joints (:func:`joint_velocity_bounds`)."""
-        c = self._config
-        return joint_velocity_bounds(
-            q[3:], self._q_lo, self._q_hi, self._arm_v_max, c.position_limit_margin, c.position_limit_gain, dt
-        )
+        return self._joint_bounds(q[3:], dt)
 
     def _relative_rows(self, t: Tick):
         c = self._config
