@@ -92,8 +92,9 @@ class QPWorkspace:
             raise ValueError(f"A has {A_mask.shape[1]} columns for {n} variables")
         self.n, self.m = n, m
         self.q = np.zeros(n)
-        self.l = np.zeros(m)
-        self.u = np.zeros(m)
+        self.lu = np.zeros((2, m))  # [l; u]: an equality row is written once, broadcast to both
+        self.l = self.lu[0]
+        self.u = self.lu[1]
         self.settings = dict(settings)
         self._solver: osqp.OSQP | None = None
         self._raw = None  # the extension object of _solver

@@ -401,15 +401,17 @@ class TickKinematics:
         else:
             qp[self._arm_q] = q[3:]
         pin.computeJointJacobians(model, data, qp)
-        J1 = pin.getFrameJacobian(model, data, self.fid_1, _LWA)  # (updates data.oMf of that frame)
+        J1 = pin.getFrameJacobian(model, data, self.fid_1, _LWA)
         J2 = pin.getFrameJacobian(model, data, self.fid_2, _LWA)
         if self._order is not None:
             J1, J2 = J1[:, self._order], J2[:, self._order]
         t = Tick(self, q)
         # torso-relative arm Jacobians: the arm columns in base axes (the other arm's columns are exactly zero)
         Jbd = np.concatenate((J1[:, 3:], J2[:, 3:]))
-        (r00, r01, r02, x1), (r10, r11, r12, y1), (r20, r21, r22, z1), _ = data.oMf[self.fid_1].homogeneous.tolist()
-        (s00, s01, s02, x2), (s10, s11, s12, y2), (s20, s21, s22, z2), _ = data.oMf[self.fid_2].homogeneous.tolist()
+        H1 = pin.updateFramePlacement(model, data, self.fid_1).homogeneous.tolist()
+        H2 = pin.updateFramePlacement(model, data, self.fid_2).homogeneous.tolist()
+        (r00, r01, r02, x1), (r10, r11, r12, y1), (r20, r21, r22, z1), _ = H1
+        (s00, s01, s02, x2), (s10, s11, s12, y2), (s20, s21, s22, z2), _ = H2
         bx, by, bz = self._p_bt
         R_tb = self._R_tb
         if R_tb is None:

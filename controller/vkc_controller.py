@@ -358,14 +358,18 @@ class JointVelocityBounds:
         self._neg_v_max = -self._v_max
         self._gain = float(gain)
 
-    def __call__(self, q, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, q, dt: float, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` at ``q``; with ``out`` (2×n, e.g. a QP's ``lu`` columns) written there as its rows."""
         room = self._limits - q  # [room up; room down]
         inv_dt = 1.0 / dt
         slow, fast = min(self._gain, inv_dt), max(self._gain, inv_dt)
-        X = room * np.where(room * self._SIGN >= 0.0, slow, fast)
-        X = np.minimum(np.maximum(X, self._neg_v_max), self._v_max)
-        hi = X[0]
-        return np.minimum(X[1], hi), hi
+        X = room * np.where(room * self._SIGN >= 0.0, slow, fast)  # [upper; lower] before the velocity limits
+        if out is None:
+            out = np.empty_like(X)
+        np.minimum(np.maximum(X, self._neg_v_max), self._v_max, out=out[::-1])
+        lo, hi = out[0], out[1]
+        np.minimum(lo, hi, out=lo)
+        return lo, hi
 
 
 class ControllerBase:
@@ -487,9 +491,9 @@ class ControllerBase:
             self._chi0 = self.tick.compute(q).chi.copy()
         return q, dt
 
-    def _arm_limits(self, q, dt):
-        """Velocity bounds of the 14 arm joints (:func:`joint_velocity_bounds`)."""
-        return self._joint_bounds(q[3:], dt)
+    def _arm_limits(self, q, dt, out=None):
+        """Velocity bounds of the 14 arm joints (:func:`joint_velocity_bounds`), written into ``out`` if given."""
+        return self._joint_bounds(q[3:], dt, out)
 
     def _relative_rows(self, t: Tick):
         c = self._config
@@ -619,8 +623,7 @@ class VKCController(ControllerBase):
         qp1 = self._qp1
         self._D1[:6] = A_task
         qp1.A_changed = True
-        qp1.l[:6] = b_task
-        qp1.u[:6] = b_task
+        qp1.lu[:, :6] = b_task
         k_p = c.vkc_posture_gain
         if k_p > 0.0:
             # ‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ} = χ̇ᵀQ_χ χ̇ − 2 k_p (χ_0 − χ)ᵀQ_χ χ̇ + const (angles wrapped to [−π, π))
@@ -632,7 +635,8 @@ class VKCController(ControllerBase):
         elif self._posture_on:
             qp1.q[3:9] = 0.0
         self._posture_on = k_p > 0.0
-        lo, hi = self._arm_limits(q, dt)
+        qp2 = self._qp2
+        lo, hi = self._arm_limits(q, dt, qp2.lu[:, 18:32])
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
         errs = [*err_t, *err_o, *err_rp, *err_ro]
         # manipulability (13) of both arms: γ_vi = −det(J_i J_iᵀ)/det(J_tv)² (its gradient (14) below)
@@ -658,16 +662,11 @@ class VKCController(ControllerBase):
             rx, ry, rz = px - cx, py - cy, pz - cz
             rows += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx, wx, wy, wz)
         rows += b_rel
-        qp2 = self._qp2
         D2 = self._D2
         D2[0:6] = t.J_arms
         D2[6:12] = A_rel
         qp2.A_changed = True
-        l2, u2 = qp2.l, qp2.u
-        l2[0:18] = rows
-        u2[0:18] = rows
-        l2[18:32] = lo
-        u2[18:32] = hi
+        qp2.lu[:, 0:18] = rows
         # (14): ∂γ_vi/∂q = 2 γ_vi g_i, in the objective with weight λ
         q2 = qp2.q
         q2[0:14] = trace_contraction(t.Z)
