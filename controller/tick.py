@@ -468,7 +468,7 @@ class TickKinematics:
             p_wt[2] + b20 * u0 + b21 * u1 + b22 * u2,
         )
         # manipulability of both arms: one Cholesky of blockdiag(J_1J_1ᵀ, J_2J_2ᵀ) and one solve for (JJᵀ)⁻¹J
-        L, info = _dpotrf(Jbd @ Jbd.T, lower=1, clean=1)
+        L, info = _dpotrf(Jbd @ Jbd.T, 1, 1)  # (lower, clean): positional, keyword parsing costs ~1 µs
         B = None
         if info == 0:
             B, info = _dpotrs(L, Jbd, lower=1)
