@@ -140,14 +140,12 @@ class QPWorkspace:
             self._setup()
             raw = self._raw
         else:
-            raw.update_data_vec(q=self.q, l=self.l, u=self.u)
+            # positional arguments: pybind11's keyword matching costs ~1-2 µs a call at these sizes
+            raw.update_data_vec(self.q, self.l, self.u)  # (q, l, u)
             if self.P_changed or self.A_changed:
-                raw.update_data_mat(
-                    P_x=self.P.data if self.P_changed else None,
-                    P_i=None,
-                    A_x=self.A.data if self.A_changed else None,
-                    A_i=None,
-                )
+                P_x = self.P.data if self.P_changed else None
+                A_x = self.A.data if self.A_changed else None
+                raw.update_data_mat(P_x, None, A_x, None)  # (P_x, P_i, A_x, A_i)
                 self.P_changed = self.A_changed = False
         raw.solve()
         info = raw.info

@@ -471,7 +471,7 @@ class TickKinematics:
         L, info = _dpotrf(Jbd @ Jbd.T, 1, 1)  # (lower, clean): positional, keyword parsing costs ~1 µs
         B = None
         if info == 0:
-            B, info = _dpotrs(L, Jbd, lower=1)
+            B, info = _dpotrs(L, Jbd, 1)  # lower
         if info == 0:
             dg = L.diagonal().tolist()
             d1 = dg[0] * dg[1] * dg[2] * dg[3] * dg[4] * dg[5]
@@ -506,9 +506,9 @@ class TickKinematics:
         if d1 == 0.0 or d2 == 0.0:
             return 0.0
         L = t._L12
-        Li, _ = _dtrtri(L[6:, 6:], lower=1)
+        Li, _ = _dtrtri(L[6:, 6:], 1)  # lower
         X = Li @ L[:6, :6]
-        lam, _, _ = _dsyev(X @ X.T, compute_v=0)
+        lam, _, _ = _dsyev(X @ X.T, 0)  # eigenvalues only
         m = math.sqrt(d2)
         for x in lam.tolist():
             m *= math.sqrt(min(max(x, 0.0), 1.0))
