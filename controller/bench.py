@@ -89,6 +89,15 @@ def run(controller, kin: RobotKinematics, ticks: int, warmup: int) -> dict:
     }
 
 
+def matmul_time_us(n: int = 20000) -> float:
+    """Time of one 6×7 by 7×6 numpy matrix product [µs]: a gauge of the machine's speed right now."""
+    J = np.ones((6, 7))
+    c0 = time.perf_counter()
+    for _ in range(n):
+        J @ J.T
+    return (time.perf_counter() - c0) / n * 1e6
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=4000, help="timed ticks per controller (default 4000)")
@@ -100,12 +109,7 @@ def main(argv=None) -> int:
     kin = RobotKinematics.from_mjcf()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"controller.bench: {args.ticks} ticks per controller, dt = {DT * 1e3:g} ms, Sec. 6.3 Lissajous reference")
-    J = np.ones((6, 7))
-    n = 20000
-    c0 = time.perf_counter()
-    for _ in range(n):
-        J @ J.T
-    matmul_us = (time.perf_counter() - c0) / n * 1e6
+    matmul_us = matmul_time_us()
     print(f"machine: {os.cpu_count()} CPUs, load average {load:.2f} at start, one 6×7 numpy matmul {matmul_us:.2f} µs")
     t0 = time.perf_counter()
     cpu0 = _cpu_times()
@@ -131,10 +135,15 @@ def main(argv=None) -> int:
             f" hypervisor {100 * d[7] / total:.0f} % and other niced processes {100 * d[1] / total:.0f} %"
         )
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"target: VKC median ≤ 250 µs; load average {load:.2f} at end; total {time.perf_counter() - t0:.1f} s")
+    matmul_end_us = matmul_time_us()
+    print(
+        f"target: VKC median ≤ 250 µs; load average {load:.2f} and one matmul {matmul_end_us:.2f} µs at end;"
+        f" total {time.perf_counter() - t0:.1f} s"
+    )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"matmul_us": matmul_us, "load_average": load, **results}, indent=2))
+        figures = {"matmul_us": matmul_us, "matmul_end_us": matmul_end_us, "load_average": load, **results}
+        args.json.write_text(json.dumps(figures, indent=2))
     return 0
 
 
