@@ -170,7 +170,8 @@ class RobotKinematics:
 
     def check_configuration(self, q) -> np.ndarray:
         """Return ``q`` as a float (17,) array, or raise :class:`InputError` naming the bad value."""
-        q = np.asarray(q, dtype=float)
+        if type(q) is not np.ndarray or q.dtype != np.float64:  # (the per-tick caller passes a float array)
+            q = np.asarray(q, dtype=float)
         if q.shape != (NQ,):
             raise InputError(f"configuration must have shape ({NQ},), got {q.shape}")
         if not math.isfinite(q.sum()) and not np.all(np.isfinite(q)):  # one cheap call on the per-tick path

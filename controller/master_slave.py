@@ -106,7 +106,7 @@ class MasterSlaveController(ControllerBase):
         qp.q[3:17] = c.manipulability_gain * grad.ravel()
         x, ok, status = qp.solve()
         gamma_v = tuple(-t.det / t.det_tv2)
-        errs = [*err_t, *err_o, *err_rp, *err_ro]
+        errs = (*err_t, *err_o, *err_rp, *err_ro)
         if not ok:
             qdot, chi_dot = self._fallback(lo, hi)
             msg = f"qp failed ({status}): last command × {c.fallback_scale:g}"

@@ -24,7 +24,15 @@ from scipy.linalg.lapack import dsyev as _dsyev
 from scipy.linalg.lapack import dtrtri as _dtrtri
 
 from controller.errors import ModelError
-from controller.kinematics import BASE_FRAME, LEFT_TOOL_FRAME, NQ, RIGHT_TOOL_FRAME, RobotKinematics
+from controller.kinematics import (
+    BASE_FRAME,
+    BASE_JOINT_NAMES,
+    JOINT_NAMES,
+    LEFT_TOOL_FRAME,
+    NQ,
+    RIGHT_TOOL_FRAME,
+    RobotKinematics,
+)
 
 
 # ---------------------------------------------------------------------------------------------- the per-tick path
@@ -373,13 +381,21 @@ class TickKinematics:
 
     def __init__(self, kin: RobotKinematics, T_bt: np.ndarray):
         self.kin = kin
-        self.model, self.data = kin.model, kin.model.createData()
-        self.fid_1 = kin._fid[LEFT_TOOL_FRAME]
-        self.fid_2 = kin._fid[RIGHT_TOOL_FRAME]
-        identity_order = np.array_equal(kin.idx_v, np.arange(NQ)) and np.array_equal(kin.idx_q, np.arange(NQ))
-        self._order = None if identity_order else kin.idx_v
-        self._arm_q = None if identity_order else kin.idx_q[3:]
-        self._q = kin._to_pin(np.zeros(NQ))  # Pinocchio configuration, base joints held at zero
+        # the arms alone: the robot model with its base joints locked at zero (world frame = base frame)
+        base_joints = [kin.model.getJointId(n) for n in BASE_JOINT_NAMES]
+        self.model = pin.buildReducedModel(kin.model, base_joints, kin._to_pin(np.zeros(NQ)))
+        self.data = self.model.createData()
+        model = self.model
+        arm_joints = [model.getJointId(n) for n in JOINT_NAMES[3:]]
+        idx_q = np.array([model.joints[j].idx_q for j in arm_joints])
+        idx_v = np.array([model.joints[j].idx_v for j in arm_joints])
+        identity_order = model.nq == model.nv == 14 and np.array_equal(idx_q, np.arange(14))
+        identity_order = identity_order and np.array_equal(idx_v, np.arange(14))
+        self._arm_q = None if identity_order else idx_q
+        self._order = None if identity_order else idx_v  # column i of a Jacobian = Pinocchio column idx_v[i]
+        self._q = np.zeros(model.nq)
+        self.fid_1 = model.getFrameId(LEFT_TOOL_FRAME)
+        self.fid_2 = model.getFrameId(RIGHT_TOOL_FRAME)
         T_bt = np.asarray(T_bt, dtype=float)
         self.T_bt = T_bt
         R_bt = T_bt[:3, :3]
@@ -387,27 +403,27 @@ class TickKinematics:
         self._p_bt = T_bt[:3, 3].tolist()
         # torso axes ≠ base axes: rotate the base-frame results into the torso (identity for the PR2)
         self._R_tb = None if np.array_equal(R_bt, np.eye(3)) else R_bt.T.copy()
-        pin.framesForwardKinematics(self.model, self.data, self._q)
-        base = self.data.oMf[kin._fid[BASE_FRAME]].homogeneous
+        pin.framesForwardKinematics(model, self.data, self._q)
+        base = self.data.oMf[model.getFrameId(BASE_FRAME)].homogeneous
         if np.abs(base - np.eye(4)).max() > 1e-12:
             raise ModelError("the base frame is not the world frame at zero base joints")
 
     def compute(self, q: np.ndarray) -> Tick:
         """Evaluate the :class:`Tick` at ``q`` (a checked (17,) configuration)."""
         model, data = self.model, self.data
-        qp = self._q
         if self._arm_q is None:
-            qp[3:] = q[3:]
+            qa = q[3:]
         else:
-            qp[self._arm_q] = q[3:]
-        pin.computeJointJacobians(model, data, qp)
+            qa = self._q
+            qa[self._arm_q] = q[3:]
+        pin.computeJointJacobians(model, data, qa)
         J1 = pin.getFrameJacobian(model, data, self.fid_1, _LWA)
         J2 = pin.getFrameJacobian(model, data, self.fid_2, _LWA)
-        if self._order is not None:
-            J1, J2 = J1[:, self._order], J2[:, self._order]
         t = Tick(self, q)
-        # torso-relative arm Jacobians: the arm columns in base axes (the other arm's columns are exactly zero)
-        Jbd = np.concatenate((J1[:, 3:], J2[:, 3:]))
+        # torso-relative arm Jacobians: base axes, arm columns (the other arm's columns are exactly zero)
+        Jbd = np.concatenate((J1, J2))
+        if self._order is not None:
+            Jbd = Jbd[:, self._order]
         H1 = pin.updateFramePlacement(model, data, self.fid_1).homogeneous.tolist()
         H2 = pin.updateFramePlacement(model, data, self.fid_2).homogeneous.tolist()
         (r00, r01, r02, x1), (r10, r11, r12, y1), (r20, r21, r22, z1), _ = H1

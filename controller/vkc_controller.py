@@ -84,7 +84,7 @@ class ControlCommand:
     vkc_manipulability_right: float
     qp1_iterations: int = 0
     qp2_iterations: int = 0
-    _errors: np.ndarray = field(default_factory=lambda: np.zeros(12), repr=False)  # the four error vectors
+    _errors: tuple = field(default=(0.0,) * 12, repr=False)  # the four error vectors' components, Python floats
     _tick: Tick | None = field(default=None, repr=False)
 
     @property
@@ -99,21 +99,26 @@ class ControlCommand:
     def right_arm_velocity(self) -> np.ndarray:
         return self.qdot[RIGHT_ARM]
 
-    @property
+    @functools.cached_property
     def translation_error(self) -> np.ndarray:
-        return self._errors[0:3]
+        return self._vector(0)
 
-    @property
+    @functools.cached_property
     def orientation_error(self) -> np.ndarray:
-        return self._errors[3:6]
+        return self._vector(3)
 
-    @property
+    @functools.cached_property
     def relative_translation_error(self) -> np.ndarray:
-        return self._errors[6:9]
+        return self._vector(6)
 
-    @property
+    @functools.cached_property
     def relative_orientation_error(self) -> np.ndarray:
-        return self._errors[9:12]
+        return self._vector(9)
+
+    def _vector(self, start: int) -> np.ndarray:
+        v = np.array(self._errors[start : start + 3])
+        v.setflags(write=False)
+        return v
 
     @functools.cached_property
     def dual_arm_manipulability(self) -> float:
@@ -523,7 +528,7 @@ class ControllerBase:
             -gamma_v[1],
             its[0],
             its[1],
-            np.array(errs),
+            errs,
             t,
         )
 
@@ -638,7 +643,7 @@ class VKCController(ControllerBase):
         qp2 = self._qp2
         lo, hi = self._arm_limits(q, dt, qp2.lu[:, 18:32])
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
-        errs = [*err_t, *err_o, *err_rp, *err_ro]
+        errs = (*err_t, *err_o, *err_rp, *err_ro)
         # manipulability (13) of both arms: γ_vi = −det(J_i J_iᵀ)/det(J_tv)² (its gradient (14) below)
         d1, d2 = t.det_list
         gamma_v = (-d1 / t.det_tv2, -d2 / t.det_tv2)
