@@ -15,6 +15,11 @@ from controller.vkc import VirtualKinematicChain, virtual_end_effector
 from controller.vkc_controller import task_rows, vkc_task_rows
 
 
+@pytest.fixture
+def tk(kin) -> TickKinematics:
+    return TickKinematics(kin, VirtualKinematicChain.from_kinematics(kin).T_bt)
+
+
 def _tasks(rng, T_wv, T_tv):
     yield PoseTask(
         T_wv[:3, 3] + rng.normal(scale=0.2, size=3),
@@ -27,12 +32,10 @@ def _tasks(rng, T_wv, T_tv):
 
 
 @pytest.mark.parametrize("feedforward", [False, True])
-def test_vkc_task_rows_equal_the_generic_rows_with_C(kin, feedforward):
+def test_vkc_task_rows_equal_the_generic_rows_with_C(kin, tk, feedforward):
     """The VKC controller's closed-form task rows (Python lists) equal :func:`task_rows` with ``J_v = C`` and
     ``J_ω = [0 | 0 | J_ang]`` for every task type."""
     config = ControllerConfig(feedforward=feedforward, gain_translation=2.0, gain_orientation=3.0)
-    vkc = VirtualKinematicChain.from_kinematics(kin)
-    tk = TickKinematics(kin, vkc.T_bt)
     rng = np.random.default_rng(5)
     for _ in range(10):
         q = kin.random_configuration(rng)
@@ -94,12 +97,10 @@ def test_tick_with_a_rotated_torso_equals_the_reference(tmp_path):
         np.testing.assert_allclose(t.p_we(1), s.T_we1[:3, 3], atol=1e-13)
 
 
-def test_trace_contraction_is_the_per_arm_closed_form(kin):
+def test_trace_contraction_is_the_per_arm_closed_form(kin, tk):
     """Both arms at once (one batched product) equal ``manipulability._trace_contraction`` arm by arm."""
     from controller.manipulability import _trace_contraction
 
-    vkc = VirtualKinematicChain.from_kinematics(kin)
-    tk = TickKinematics(kin, vkc.T_bt)
     rng = np.random.default_rng(11)
     for _ in range(10):
         t = tk.compute(kin.random_configuration(rng))
@@ -113,3 +114,58 @@ def test_small_python_products_equal_numpy():
     A, B, x = rng.normal(size=(3, 3)), rng.normal(size=(3, 3)), rng.normal(size=3)
     np.testing.assert_allclose(matmul3(A.tolist(), B.tolist()), A @ B, atol=1e-15)
     np.testing.assert_allclose(matvec3(A.tolist(), x.tolist()), A @ x, atol=1e-15)
+
+
+def test_fast_tick_path_equals_the_reference_functions(kin, tk):
+    """controller.tick (the per-tick path) agrees with kinematics + vkc + manipulability + rotations."""
+    from controller.manipulability import (
+        dual_arm_manipulability,
+        vkc_manipulability,
+        vkc_manipulability_gradient,
+        yoshikawa,
+    )
+    from controller.rotations import quat_from_matrix, quaternion_error, quaternion_error_jacobian
+    from controller.tick import qerror_fast, qerror_feedforward_fast, qerror_feedforward_times
+    from controller.vkc import relative_pose_rows
+    from controller.vkc_controller import relative_rows
+
+    vkc = VirtualKinematicChain.from_kinematics(kin)
+    rng = np.random.default_rng(99)
+    for _ in range(10):
+        q = kin.random_configuration(rng)
+        t = tk.compute(q)
+        s = kin.compute(q, hessians=True)
+        T_tv = virtual_end_effector(s.T_te1, s.T_te2)
+        st = vkc.compute(q[:3], T_tv)
+        np.testing.assert_allclose(t.J_te1, s.J_te1, atol=1e-13)
+        np.testing.assert_allclose(t.J_te2, s.J_te2, atol=1e-13)
+        np.testing.assert_allclose(t.J_we1, s.J_we1, atol=1e-13)
+        np.testing.assert_allclose(t.R_tv, T_tv[:3, :3], atol=1e-12)
+        np.testing.assert_allclose(t.p_wv, st.T_wv[:3, 3], atol=1e-12)
+        np.testing.assert_allclose(t.R_wv, st.T_wv[:3, :3], atol=1e-12)
+        np.testing.assert_allclose(t.chi, st.chi, atol=1e-12)
+        np.testing.assert_allclose(t.C, st.C, atol=1e-12)  # the closed form equals the Pinocchio extended chain
+        np.testing.assert_allclose(t.J_tv_ang, st.J_tv[3:, 3:], atol=1e-12)
+        assert t.det_tv2 == pytest.approx(np.linalg.det(st.J_tv) ** 2, rel=1e-10)
+        gv = -t.det / t.det_tv2
+        assert gv[0] == pytest.approx(vkc_manipulability(s.J_te1, st.J_tv), rel=1e-10)
+        assert np.sqrt(t.det[1]) == pytest.approx(-yoshikawa(s.J_te2), rel=1e-10)
+        grad = (2 * gv)[:, None] * tk.trace_contractions(t)
+        np.testing.assert_allclose(grad[0], vkc_manipulability_gradient(s.J_te1, s.H_te1, st.J_tv), atol=1e-14)
+        np.testing.assert_allclose(grad[1], vkc_manipulability_gradient(s.J_te2, s.H_te2, st.J_tv), atol=1e-14)
+        assert tk.dual_arm(t) == pytest.approx(dual_arm_manipulability(s.J_te1, s.J_te2), rel=1e-10)
+        # quaternion error, its propagation matrices, the relative rows
+        R_des = exp_map(rng.normal(size=3))
+        Q, Qd = quat_from_matrix(T_tv[:3, :3]), quat_from_matrix(R_des)
+        err, M, _ = qerror_fast(tuple(Q), tuple(Qd))
+        M_ref, N_ref = quaternion_error_jacobian(Q, Qd)
+        np.testing.assert_allclose(err, quaternion_error(Q, Qd), atol=1e-14)
+        np.testing.assert_allclose(M, M_ref, atol=1e-14)
+        np.testing.assert_allclose(qerror_feedforward_fast(tuple(Q), tuple(Qd)), N_ref, atol=1e-14)
+        w = rng.normal(size=3)
+        np.testing.assert_allclose(qerror_feedforward_times(tuple(Q), tuple(Qd), w.tolist()), N_ref @ w, atol=1e-14)
+        p_des = rng.normal(size=3)
+        A_ref, b_ref, _, _ = relative_pose_rows(s.J_te1, s.J_te2, s.T_te1, s.T_te2, p_des, R_des, 3.0, 4.0)
+        A, b, _, _ = relative_rows(t, p_des, tuple(quat_from_matrix(R_des)), 3.0, 4.0)
+        np.testing.assert_allclose(A, A_ref, atol=1e-13)
+        np.testing.assert_allclose(b, b_ref, atol=1e-13)

@@ -317,62 +317,6 @@ def test_task_relative_pose_overrides_the_held_one(kin, ctrl):
     assert np.all(np.abs(cmd.base_velocity) < 1e-6)
 
 
-def test_fast_tick_path_equals_the_reference_functions(kin):
-    """controller.tick (the per-tick path) agrees with kinematics + vkc + manipulability + rotations."""
-    from controller.manipulability import (
-        dual_arm_manipulability,
-        vkc_manipulability,
-        vkc_manipulability_gradient,
-        yoshikawa,
-    )
-    from controller.rotations import quat_from_matrix, quaternion_error, quaternion_error_jacobian
-    from controller.tick import TickKinematics, qerror_fast, qerror_feedforward_fast, qerror_feedforward_times
-    from controller.vkc import VirtualKinematicChain, relative_pose_rows
-    from controller.vkc_controller import relative_rows
-
-    vkc = VirtualKinematicChain.from_kinematics(kin)
-    tk = TickKinematics(kin, vkc.T_bt)
-    rng = np.random.default_rng(99)
-    for _ in range(10):
-        q = kin.random_configuration(rng)
-        t = tk.compute(q)
-        s = kin.compute(q, hessians=True)
-        T_tv = virtual_end_effector(s.T_te1, s.T_te2)
-        st = vkc.compute(q[:3], T_tv)
-        np.testing.assert_allclose(t.J_te1, s.J_te1, atol=1e-13)
-        np.testing.assert_allclose(t.J_te2, s.J_te2, atol=1e-13)
-        np.testing.assert_allclose(t.J_we1, s.J_we1, atol=1e-13)
-        np.testing.assert_allclose(t.R_tv, T_tv[:3, :3], atol=1e-12)
-        np.testing.assert_allclose(t.p_wv, st.T_wv[:3, 3], atol=1e-12)
-        np.testing.assert_allclose(t.R_wv, st.T_wv[:3, :3], atol=1e-12)
-        np.testing.assert_allclose(t.chi, st.chi, atol=1e-12)
-        np.testing.assert_allclose(t.C, st.C, atol=1e-12)  # the closed form equals the Pinocchio extended chain
-        np.testing.assert_allclose(t.J_tv_ang, st.J_tv[3:, 3:], atol=1e-12)
-        assert t.det_tv2 == pytest.approx(np.linalg.det(st.J_tv) ** 2, rel=1e-10)
-        gv = -t.det / t.det_tv2
-        assert gv[0] == pytest.approx(vkc_manipulability(s.J_te1, st.J_tv), rel=1e-10)
-        assert np.sqrt(t.det[1]) == pytest.approx(-yoshikawa(s.J_te2), rel=1e-10)
-        grad = (2 * gv)[:, None] * tk.trace_contractions(t)
-        np.testing.assert_allclose(grad[0], vkc_manipulability_gradient(s.J_te1, s.H_te1, st.J_tv), atol=1e-14)
-        np.testing.assert_allclose(grad[1], vkc_manipulability_gradient(s.J_te2, s.H_te2, st.J_tv), atol=1e-14)
-        assert tk.dual_arm(t) == pytest.approx(dual_arm_manipulability(s.J_te1, s.J_te2), rel=1e-10)
-        # quaternion error, its propagation matrices, the relative rows
-        R_des = exp_map(rng.normal(size=3))
-        Q, Qd = quat_from_matrix(T_tv[:3, :3]), quat_from_matrix(R_des)
-        err, M, _ = qerror_fast(tuple(Q), tuple(Qd))
-        M_ref, N_ref = quaternion_error_jacobian(Q, Qd)
-        np.testing.assert_allclose(err, quaternion_error(Q, Qd), atol=1e-14)
-        np.testing.assert_allclose(M, M_ref, atol=1e-14)
-        np.testing.assert_allclose(qerror_feedforward_fast(tuple(Q), tuple(Qd)), N_ref, atol=1e-14)
-        w = rng.normal(size=3)
-        np.testing.assert_allclose(qerror_feedforward_times(tuple(Q), tuple(Qd), w.tolist()), N_ref @ w, atol=1e-14)
-        p_des = rng.normal(size=3)
-        A_ref, b_ref, _, _ = relative_pose_rows(s.J_te1, s.J_te2, s.T_te1, s.T_te2, p_des, R_des, 3.0, 4.0)
-        A, b, _, _ = relative_rows(t, p_des, tuple(quat_from_matrix(R_des)), 3.0, 4.0)
-        np.testing.assert_allclose(A, A_ref, atol=1e-13)
-        np.testing.assert_allclose(b, b_ref, atol=1e-13)
-
-
 @pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
 def test_singular_arms_give_finite_commands_and_measures(kin, cls):
     """At q = 0 both arms are stretched (J Jᵀ singular): no NaN anywhere, manipulability exactly 0."""
