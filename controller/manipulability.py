@@ -68,21 +68,6 @@ def _trace_contraction(J: np.ndarray, B: np.ndarray) -> np.ndarray:
     return np.einsum("aj,aj->j", w, after) + np.einsum("aj,aj->j", v, prefix)
 
 
-def vkc_manipulability_and_gradient(J_i: np.ndarray, J_tv: np.ndarray) -> tuple[float, np.ndarray]:
-    """``(γ_vi, ∂γ_vi/∂q)`` of (13)-(14) for an arm of revolute joints from its Jacobian alone (no Hessian tensor):
-    the per-tick path of the controllers; equal to :func:`vkc_manipulability_gradient` (tested)."""
-    A = J_i @ J_i.T
-    gamma = -float(np.linalg.det(A)) / float(np.linalg.det(J_tv)) ** 2
-    return gamma, 2.0 * gamma * _trace_contraction(J_i, np.linalg.solve(A, J_i))
-
-
-def yoshikawa_and_gradient(J: np.ndarray) -> tuple[float, np.ndarray]:
-    """``(γ, ∂γ/∂q)`` of (12) for a revolute chain from its Jacobian alone (the master-slave per-tick path)."""
-    A = J @ J.T
-    gamma = -float(np.sqrt(max(np.linalg.det(A), 0.0)))
-    return gamma, gamma * _trace_contraction(J, np.linalg.solve(A, J))
-
-
 def dual_arm_manipulability(J_1: np.ndarray, J_2: np.ndarray) -> float:
     """Approximate volume of the intersection of the two arms' velocity ellipsoids ``Vᵀ(J_i J_iᵀ)⁻¹V ≤ 1``.
 

@@ -60,14 +60,6 @@ class SparsePattern:
             raise ValueError("entry outside the sparsity pattern")
         return idx
 
-    def diagonal_index(self, start: int, n: int) -> np.ndarray:
-        """Data positions of the diagonal entries ``(start+i, start+i)``, ``i < n``."""
-        i = np.arange(start, start + n)
-        idx = self._position[i, i]
-        if np.any(idx < 0):
-            raise ValueError("diagonal outside the sparsity pattern")
-        return idx
-
     def matrix(self) -> sp.csc_matrix:
         """The CSC matrix with the current ``data`` (explicit zeros kept)."""
         return sp.csc_matrix((self.data.copy(), self._indices.copy(), self._indptr.copy()), shape=self.shape)
@@ -102,10 +94,6 @@ class QPWorkspace:
         self.A_changed = True
         self.iterations = 0
         self._warm = False
-
-    @property
-    def is_setup(self) -> bool:
-        return self._solver is not None
 
     def _setup(self) -> None:
         solver = osqp.OSQP()

@@ -5,7 +5,7 @@ At these sizes (6×7 Jacobians, 3×3 rotations) numpy's per-call overhead, not a
 torso-relative Jacobians, the virtual end-effector, the re-anchored ``χ``, ``J_tv``, ``C``, and the Cholesky factors
 behind every manipulability measure — with scalar Python for quaternions and batched numpy for the rest.
 
-It is equal (tested in ``tests/test_vkc_controller.py``) to the readable reference path:
+It is equal (tested in ``tests/test_tick.py``) to the readable reference path:
 :meth:`RobotKinematics.compute` + :func:`~controller.vkc.virtual_end_effector` +
 :meth:`~controller.vkc.VirtualKinematicChain.compute` (the Pinocchio model of the extended chain) + the functions of
 :mod:`controller.manipulability` and :mod:`controller.rotations`.
@@ -137,12 +137,8 @@ def qerror_fast(Q, Qd):
     return np.array(err), np.array(M), Qd
 
 
-def qerror_feedforward_fast(Q, Qd) -> np.ndarray:
-    """``N = ½(ε *εᵀ + (ηI − S(ε))(*ηI − S(*ε)))`` of :func:`~controller.rotations.quaternion_error_jacobian`."""
-    return np.array(_feedforward_rows(Q, Qd))
-
-
 def _feedforward_rows(Q, Qd) -> list[list[float]]:
+    """``N = ½(ε *εᵀ + (ηI − S(ε))(*ηI − S(*ε)))`` of :func:`~controller.rotations.quaternion_error_jacobian`."""
     if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
         Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
     e, x, y, z = Q
@@ -243,10 +239,6 @@ class Tick:
     ``det(J_tv)²``, ``R_wt_rows``, ``p_wt_t``, ``p_wv_t``, ``base`` = (x, y, cos yaw, sin yaw)). Everything else
     (``J_te1``, ``R_te1``, ``p_wv``, ``R_wv``, ``C``, ``L`` ...) is a numpy array built on first access.
     """
-
-    def __init__(self, kinematics: TickKinematics, q: np.ndarray):
-        self._k = kinematics
-        self.q = q
 
     # ---- arrays built on access (tests, reporting, the master-slave controller, the optimisation)
     @functools.cached_property
@@ -362,14 +354,6 @@ class Tick:
         """World position of tool frame ``arm`` (1 or 2)."""
         return self.p_wt + self.R_wt @ (self.p_te1 if arm == 1 else self.p_te2)
 
-    @functools.cached_property
-    def J_we1(self) -> np.ndarray:
-        return self.world_jacobian(1)
-
-    @functools.cached_property
-    def J_we2(self) -> np.ndarray:
-        return self.world_jacobian(2)
-
 
 class TickKinematics:
     """The fast per-tick evaluator shared by both controllers (see :class:`Tick`).
@@ -419,7 +403,7 @@ class TickKinematics:
         pin.computeJointJacobians(model, data, qa)
         J1 = pin.getFrameJacobian(model, data, self.fid_1, _LWA)
         J2 = pin.getFrameJacobian(model, data, self.fid_2, _LWA)
-        t = Tick(self, q)
+        t = Tick()
         # torso-relative arm Jacobians: base axes, arm columns (the other arm's columns are exactly zero)
         Jbd = np.concatenate((J1, J2))
         if self._order is not None:

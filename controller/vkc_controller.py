@@ -44,7 +44,7 @@ from controller.tick import (
     quat_fast,
     trace_contraction,
 )
-from controller.vkc import VirtualKinematicChain, relative_pose
+from controller.vkc import VirtualKinematicChain
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,7 +141,7 @@ class ControlCommand:
         return self._pose("R_tv", np.eye(3))
 
     def _pose(self, name: str, default: np.ndarray) -> np.ndarray:
-        value = default if self._tick is None else getattr(self._tick, name).copy()
+        value = default if self._tick is None else getattr(self._tick, name)  # a fresh array per tick
         value.setflags(write=False)
         return value
 
@@ -243,21 +243,19 @@ def task_rows(task, config: ControllerConfig, J_v, J_omega_tv, p_wv, R_wv, Q_tv,
         R_bw = R_wb.T
         A[:3] = R_bw @ J_v[:3]
         A[3:] = R_bw @ J_v[3:]
-        return A, task.V_bv, _ZERO3, _ZERO3
+        return A, task.V_bv, _ZEROS, _ZEROS
     if isinstance(task, AdmittanceTask):
         V_v = task.h_v / np.asarray(config.admittance_damping)
         b = np.empty(6)
         b[:3] = R_wv @ V_v[:3]
         b[3:] = R_wv @ V_v[3:]
-        return J_v, b, _ZERO3, _ZERO3
+        return J_v, b, _ZEROS, _ZEROS
     raise TaskError(
         f"unknown task type {type(task).__name__!r}; valid task types: {', '.join(t.__name__ for t in TASK_TYPES)}"
     )
 
 
-_ZERO3 = np.zeros(3)
-_ZERO3.setflags(write=False)
-_ZEROS = (0.0, 0.0, 0.0)
+_ZEROS = (0.0, 0.0, 0.0)  # the error of a task that has none
 
 
 def vkc_task_rows(task, config: ControllerConfig, t: Tick):
@@ -414,10 +412,9 @@ class ControllerBase:
         and take the VKC's nominal coordinates ``χ_0`` (``vkc_posture_gain``) there. After ``reset`` the same
         inputs give bitwise the same commands as a new controller with the same configuration."""
         q0 = self.kin.check_configuration(q0)
-        s = self.kin.compute(q0)
-        p12, R12 = relative_pose(s.T_te1, s.T_te2)
-        self._set_relative(RelativePose(p12, R12))
-        self._chi0 = self.tick.compute(q0).chi.copy()
+        t = self.tick.compute(q0)
+        self._set_relative(RelativePose(t.p12, t.R_te1.T @ t.R_te2))
+        self._set_chi0(t)
         self._last_qdot = np.zeros(NQ)
         self._last_chi_dot = np.zeros(6)
         for qp in self._workspaces():
@@ -469,6 +466,10 @@ class ControllerBase:
     def _write_constant_bounds(self) -> None:
         """Bounds that change only with the configuration (base and VKC velocity limits)."""
 
+    def _set_chi0(self, t: Tick) -> None:
+        self._chi0 = t.chi.copy()
+        self._chi0_list = t.chi_list
+
     def _set_relative(self, rel: RelativePose) -> None:
         self._relative = rel
         self._relative_Q = quat_fast(rel.R_e1e2.tolist())
@@ -493,7 +494,7 @@ class ControllerBase:
         elif self._relative is None:
             self.reset(q)
         if self._chi0 is None:
-            self._chi0 = self.tick.compute(q).chi.copy()
+            self._set_chi0(self.tick.compute(q))
         return q, dt
 
     def _arm_limits(self, q, dt, out=None):
@@ -562,7 +563,6 @@ class VKCController(ControllerBase):
         A1[6:15, :9] = np.eye(9, dtype=bool)
         self._qp1 = QPWorkspace(np.eye(self.N1, dtype=bool), A1, settings)
         pat1 = self._qp1.A
-        self._i1_task = pat1.index(slice(0, 6), slice(0, 9))
         pat1.data[pat1.entries(np.arange(6), 9 + np.arange(6))] = -1.0
         pat1.data[pat1.entries(6 + np.arange(9), np.arange(9))] = 1.0
         # ---- QP 2: rows 0-11 VKC (8), rows 12-17 relative (9-10), rows 18-31 joint bounds; slacks are free
@@ -575,16 +575,13 @@ class VKCController(ControllerBase):
         A2[18:32, 0:14] = np.eye(14, dtype=bool)
         self._qp2 = QPWorkspace(np.eye(self.N2, dtype=bool), A2, settings)
         pat2 = self._qp2.A
-        self._i2_J1 = pat2.index(slice(0, 6), slice(0, 7))
-        self._i2_J2 = pat2.index(slice(6, 12), slice(7, 14))
-        self._i2_rel = pat2.index(slice(12, 18), slice(0, 14))
         pat2.data[pat2.entries(np.arange(12), 14 + np.arange(12))] = -1.0
         pat2.data[pat2.entries(12 + np.arange(6), 26 + np.arange(6))] = -1.0
         pat2.data[pat2.entries(18 + np.arange(14), np.arange(14))] = 1.0
         self._write_weights()
         self._write_constant_bounds()
         # CSC data is column-major: column j of QP 1 holds rows (0-5 task, 6+j bound), column j of QP 2 holds
-        # rows (its arm's six VKC rows, 12-17 relative, 18+j bound). So the first 63 (126+56) data entries, read as
+        # rows (its arm's six VKC rows, 12-17 relative, 18+j bound). So the first 63 (182) data entries, read as
         # 7×9 (13×14) column-major views, are the task block (the VKC + relative blocks) in place: a tick writes
         # its rows straight into OSQP's data vector.
         self._D1 = _column_major_view(pat1, rows_per_column=7, columns=9)
@@ -613,7 +610,8 @@ class VKCController(ControllerBase):
         self._qp2.P.data[:] = 2.0 * P2
         self._qp2.P_changed = True
         self._posture_scale = [-2.0 * c.vkc_posture_gain * w for w in c.vkc_weight]
-        self._posture_on = getattr(self, "_posture_on", False)
+        if c.vkc_posture_gain == 0.0:
+            self._qp1.q[3:9] = 0.0  # no posture term: the linear cost on χ̇ stays zero (written per tick otherwise)
 
     # ------------------------------------------------------------------ the tick
     def step(self, q, task, dt: float) -> ControlCommand:
@@ -632,14 +630,11 @@ class VKCController(ControllerBase):
         k_p = c.vkc_posture_gain
         if k_p > 0.0:
             # ‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ} = χ̇ᵀQ_χ χ̇ − 2 k_p (χ_0 − χ)ᵀQ_χ χ̇ + const (angles wrapped to [−π, π))
-            chi, chi0, w = t.chi_list, self._chi0.tolist(), self._posture_scale
+            chi, chi0, w = t.chi_list, self._chi0_list, self._posture_scale
             d = [chi0[i] - chi[i] for i in range(6)]
             for i in (3, 4, 5):
                 d[i] = (d[i] + math.pi) % _TWO_PI - math.pi
             qp1.q[3:9] = [w[i] * d[i] for i in range(6)]
-        elif self._posture_on:
-            qp1.q[3:9] = 0.0
-        self._posture_on = k_p > 0.0
         qp2 = self._qp2
         lo, hi = self._arm_limits(q, dt, qp2.lu[:, 18:32])
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)

@@ -85,8 +85,8 @@ def test_tick_with_a_rotated_torso_equals_the_reference(tmp_path):
         st = vkc.compute(q[:3], T_tv)
         np.testing.assert_allclose(t.J_te1, s.J_te1, atol=1e-13)
         np.testing.assert_allclose(t.J_te2, s.J_te2, atol=1e-13)
-        np.testing.assert_allclose(t.J_we1, s.J_we1, atol=1e-13)
-        np.testing.assert_allclose(t.J_we2, s.J_we2, atol=1e-13)
+        np.testing.assert_allclose(t.world_jacobian(1), s.J_we1, atol=1e-13)
+        np.testing.assert_allclose(t.world_jacobian(2), s.J_we2, atol=1e-13)
         np.testing.assert_allclose(t.R_te1, s.T_te1[:3, :3], atol=1e-13)
         np.testing.assert_allclose(t.p_te2, s.T_te2[:3, 3], atol=1e-13)
         np.testing.assert_allclose(t.R_tv, T_tv[:3, :3], atol=1e-12)
@@ -125,7 +125,7 @@ def test_fast_tick_path_equals_the_reference_functions(kin, tk):
         yoshikawa,
     )
     from controller.rotations import quat_from_matrix, quaternion_error, quaternion_error_jacobian
-    from controller.tick import qerror_fast, qerror_feedforward_fast, qerror_feedforward_times
+    from controller.tick import qerror_fast, qerror_feedforward_times
     from controller.vkc import relative_pose_rows
     from controller.vkc_controller import relative_rows
 
@@ -139,7 +139,7 @@ def test_fast_tick_path_equals_the_reference_functions(kin, tk):
         st = vkc.compute(q[:3], T_tv)
         np.testing.assert_allclose(t.J_te1, s.J_te1, atol=1e-13)
         np.testing.assert_allclose(t.J_te2, s.J_te2, atol=1e-13)
-        np.testing.assert_allclose(t.J_we1, s.J_we1, atol=1e-13)
+        np.testing.assert_allclose(t.world_jacobian(1), s.J_we1, atol=1e-13)
         np.testing.assert_allclose(t.R_tv, T_tv[:3, :3], atol=1e-12)
         np.testing.assert_allclose(t.p_wv, st.T_wv[:3, 3], atol=1e-12)
         np.testing.assert_allclose(t.R_wv, st.T_wv[:3, :3], atol=1e-12)
@@ -161,7 +161,8 @@ def test_fast_tick_path_equals_the_reference_functions(kin, tk):
         M_ref, N_ref = quaternion_error_jacobian(Q, Qd)
         np.testing.assert_allclose(err, quaternion_error(Q, Qd), atol=1e-14)
         np.testing.assert_allclose(M, M_ref, atol=1e-14)
-        np.testing.assert_allclose(qerror_feedforward_fast(tuple(Q), tuple(Qd)), N_ref, atol=1e-14)
+        N = np.array([qerror_feedforward_times(tuple(Q), tuple(Qd), e) for e in np.eye(3).tolist()]).T
+        np.testing.assert_allclose(N, N_ref, atol=1e-14)
         w = rng.normal(size=3)
         np.testing.assert_allclose(qerror_feedforward_times(tuple(Q), tuple(Qd), w.tolist()), N_ref @ w, atol=1e-14)
         p_des = rng.normal(size=3)
