@@ -26,6 +26,11 @@ def _run(capsys, *argv) -> tuple[int, str, str]:
     return code, out, err
 
 
+def _run_short(capsys, experiment: str, out: Path, *argv: str, jobs: int = 1) -> tuple[int, str, str]:
+    """``vkc-eval <experiment> --out <out> <argv> --jobs <jobs> --no-progress``: a short run without progress bars."""
+    return _run(capsys, experiment, "--out", str(out), *argv, "--jobs", str(jobs), "--no-progress")
+
+
 def _one_clear_line(err: str, *needles: str) -> None:
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1, f"expected one line, got:\n{err}"
@@ -132,19 +137,7 @@ def results(tmp_path_factory):
 
 
 def test_lissajous_short(results, capsys):
-    code, out, err = _run(
-        capsys,
-        "lissajous",
-        "--out",
-        str(results),
-        "--duration",
-        "2",
-        "--settle-time",
-        "1",
-        "--jobs",
-        "1",
-        "--no-progress",
-    )
+    code, out, err = _run_short(capsys, "lissajous", results, "--duration", "2", "--settle-time", "1")
     assert code == 0, err
     m = eio.read_metrics(results, "lissajous")
     assert m["feedforward"] is False and [r["feedforward"] for r in m["runs"]] == [False, True]
@@ -170,7 +163,7 @@ def test_lissajous_short(results, capsys):
 
 
 def test_comparison_short(results, capsys):
-    code, _, err = _run(capsys, "comparison", "--out", str(results), "--duration", "1", "--jobs", "2", "--no-progress")
+    code, _, err = _run_short(capsys, "comparison", results, "--duration", "1", jobs=2)
     assert code == 0, err
     m = eio.read_metrics(results, "comparison")
     assert {(r["controller"], r["amplitude"]) for r in m["runs"]} == {
@@ -195,19 +188,7 @@ def test_optimization_short(results, capsys):
 
 
 def test_table_carry_short(results, capsys):
-    code, out, err = _run(
-        capsys,
-        "table-carry",
-        "--out",
-        str(results),
-        "--duration",
-        "1",
-        "--episodes",
-        "1",
-        "--jobs",
-        "2",
-        "--no-progress",
-    )
+    code, out, err = _run_short(capsys, "table-carry", results, "--duration", "1", "--episodes", "1", jobs=2)
     assert code == 0, err
     m = eio.read_metrics(results, "table-carry")
     assert [e["family"] for e in m["episodes"]] == m["families"]
@@ -266,8 +247,8 @@ def test_table_carry_policy_comparison_is_paired_by_seed(tmp_path, capsys, monke
 
     (tmp_path / "run").mkdir()
     monkeypatch.setattr(exp_common, "load_policy", lambda run_dir: ZeroResidual())
-    argv = ["table-carry", "--out", str(tmp_path), "--duration", "1", "--episodes", "2", "--families", "turn"]
-    code, out, err = _run(capsys, *argv, "--jobs", "1", "--no-progress", "--policy", str(tmp_path / "run"))
+    argv = ["--duration", "1", "--episodes", "2", "--families", "turn", "--policy", str(tmp_path / "run")]
+    code, out, err = _run_short(capsys, "table-carry", tmp_path, *argv)
     assert code == 0, err
     m = eio.read_metrics(tmp_path, "table-carry")
     assert {(e["controller"], e["seed"]) for e in m["episodes"]} == {
