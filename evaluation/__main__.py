@@ -18,6 +18,7 @@ no half-written file.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -135,14 +136,17 @@ def _finish(out: Path, experiment: str, quiet: bool) -> None:
 
 
 def _summary(experiment: str, m: dict) -> str:
+    from evaluation.report import PAPER_GAMMA_V_RATIO, PAPER_LISSAJOUS
+
     if experiment == "lissajous":
-        on = m["runs"][1]
+        on, paper = m["runs"][1], PAPER_LISSAJOUS
         return (
             f"lissajous: after {m['settle_time_s']:g} s, ff off: translation {m['translation_error_mean_m']:.4f} m "
-            f"(paper 0.0167), orientation {m['orientation_error_mean']:.4f} (0.0362), relative "
-            f"{m['relative_translation_error_mean_m']:.2e} m (0.0204) / {m['relative_orientation_error_mean']:.2e} "
-            f"(0.0096); ff on: translation {on['translation_error_mean_m']:.2e} m, orientation "
-            f"{on['orientation_error_mean']:.2e}"
+            f"(paper {paper['translation_error']}), orientation {m['orientation_error_mean']:.4f} "
+            f"({paper['orientation_error']}), relative {m['relative_translation_error_mean_m']:.2e} m "
+            f"({paper['relative_translation_error']}) / {m['relative_orientation_error_mean']:.2e} "
+            f"({paper['relative_orientation_error']}); ff on: translation {on['translation_error_mean_m']:.2e} m, "
+            f"orientation {on['orientation_error_mean']:.2e}"
         )
     if experiment == "comparison":
         return f"comparison: the paper's claim {m['claim']['statement']}"
@@ -150,14 +154,14 @@ def _summary(experiment: str, m: dict) -> str:
         return (
             f"optimization: γ_v1 {m['gamma_v_left_before']:.4f} → {m['gamma_v_left_after']:.4f} "
             f"(×{m['gamma_v_left_ratio']:.2f}), γ_v2 {m['gamma_v_right_before']:.4f} → {m['gamma_v_right_after']:.4f} "
-            f"(×{m['gamma_v_right_ratio']:.2f}; paper ×3.72), relative pose moved "
+            f"(×{m['gamma_v_right_ratio']:.2f}; paper ×{PAPER_GAMMA_V_RATIO}), relative pose moved "
             f"{m['relative_translation_change_m']:.1e} m"
         )
     a = m["summary"]["analytic"]["all"]
     line = (
         f"table-carry: {a['episodes']} episodes, success {a['success_rate']:.0%}, interaction force mean "
         f"{a['interaction_force_mean_n_mean']:.1f} N, max {a['interaction_force_max_n_mean']:.1f} N, tilt max "
-        f"{57.2958 * a['table_tilt_max_rad_mean']:.2f} deg"
+        f"{math.degrees(a['table_tilt_max_rad_mean']):.2f} deg"
     )
     if "policy_vs_analytic" in m:
         d = m["policy_vs_analytic"]["interaction_force_mean_n"]

@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from evaluation.io import EXPERIMENTS, EvaluationError, atomic_save_figure, read_metrics, read_npz
+from evaluation.report import PAPER_GAMMA_V_RATIO, PAPER_LISSAJOUS
 
 COLORS = {"vkc": "tab:blue", "master_slave": "tab:red", "analytic": "tab:blue", "policy": "tab:orange"}
 FF_STYLE = {
@@ -66,22 +67,23 @@ def lissajous(out: Path, metrics: dict) -> list[Path]:
         (
             "fig6_tracking_errors.png",
             (
-                ("translation_error", "$\\|\\Delta t_{wv}^w\\|$ [m]", 0.0167),
-                ("orientation_error", "$\\|\\Delta\\epsilon_{tv}^t\\|$", 0.0362),
+                ("translation_error", "$\\|\\Delta t_{wv}^w\\|$ [m]"),
+                ("orientation_error", "$\\|\\Delta\\epsilon_{tv}^t\\|$"),
             ),
             "Fig. 6: world translation and torso-frame orientation error of v",
         ),
         (
             "fig7_relative_errors.png",
             (
-                ("relative_translation_error", "$\\|\\Delta t_{e_1e_2}^{e_1}\\|$ [m]", 0.0204),
-                ("relative_orientation_error", "$\\|\\Delta\\epsilon_{e_1e_2}^{e_1}\\|$", 0.0096),
+                ("relative_translation_error", "$\\|\\Delta t_{e_1e_2}^{e_1}\\|$ [m]"),
+                ("relative_orientation_error", "$\\|\\Delta\\epsilon_{e_1e_2}^{e_1}\\|$"),
             ),
             "Fig. 7: relative pose error of the hands",
         ),
     ):
         fig, axes = plt.subplots(2, 1, figsize=(7.0, 5.0), sharex=True)
-        for ax, (key, label, paper) in zip(axes, keys):
+        for ax, (key, label) in zip(axes, keys):
+            paper = PAPER_LISSAJOUS[key]
             for r, s in runs:
                 st = FF_STYLE[r["feedforward"]]
                 ax.semilogy(s["t"], np.maximum(s[key], 1e-9), color=st["color"], lw=1.0, label=st["label"])
@@ -167,7 +169,7 @@ def optimization(out: Path, metrics: dict) -> list[Path]:
     # absolute γ_v depends on the VKC's Jacobian (J_tv), so only the ratio compares with the paper's
     ax.set_title(
         f"Fig. 4: γ_v along the gradient (14): ×{metrics['gamma_v_left_ratio']:.2f} / "
-        f"×{metrics['gamma_v_right_ratio']:.2f} (paper ×3.72)",
+        f"×{metrics['gamma_v_right_ratio']:.2f} (paper ×{PAPER_GAMMA_V_RATIO})",
         fontsize=10,
     )
     ax.grid(alpha=0.3)

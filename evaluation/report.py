@@ -8,13 +8,25 @@ the output folder every time the report is built — never typed in. An experime
 from __future__ import annotations
 
 import datetime as _dt
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from evaluation.io import EXPERIMENTS, REPORT_FILE, atomic_write_text, read_metrics
+from evaluation.metrics import SETTLE_TIME_S
 
 PAPER = "Wang, Smith, Karayiannidis & Ögren, Int. J. Humanoid Robotics (2016)"
+#: The paper's Sec. 6.3 means after the first 10 s (Figs. 6-7) of each error (the ``info`` key); the figures and
+#: the command-line summary quote them too.
+PAPER_LISSAJOUS = {
+    "translation_error": 0.0167,
+    "orientation_error": 0.0362,
+    "relative_translation_error": 0.0204,
+    "relative_orientation_error": 0.0096,
+}
+#: The paper's Sec. 6.2 improvement of γ_v by the configuration optimisation (both arms).
+PAPER_GAMMA_V_RATIO = 3.72
 
 
 @dataclass(frozen=True)
@@ -100,20 +112,25 @@ ROWS: tuple[Row, ...] = (
     Row(
         "lissajous",
         "Sec. 6.3 world translation error ‖Δt_wv^w‖, mean after 10 s [m]",
-        "0.0167",
+        str(PAPER_LISSAJOUS["translation_error"]),
         _num("translation_error_mean_m"),
     ),
-    Row("lissajous", "Sec. 6.3 orientation error ‖Δε_tv^t‖, mean after 10 s", "0.0362", _num("orientation_error_mean")),
+    Row(
+        "lissajous",
+        "Sec. 6.3 orientation error ‖Δε_tv^t‖, mean after 10 s",
+        str(PAPER_LISSAJOUS["orientation_error"]),
+        _num("orientation_error_mean"),
+    ),
     Row(
         "lissajous",
         "Sec. 6.3 relative translation error ‖Δt_e1e2^e1‖, mean after 10 s [m]",
-        "0.0204",
+        str(PAPER_LISSAJOUS["relative_translation_error"]),
         _num("relative_translation_error_mean_m", ".2e"),
     ),
     Row(
         "lissajous",
         "Sec. 6.3 relative orientation error ‖Δε_e1e2^e1‖, mean after 10 s",
-        "0.0096",
+        str(PAPER_LISSAJOUS["relative_orientation_error"]),
         _num("relative_orientation_error_mean", ".2e"),
     ),
     Row(
@@ -135,8 +152,18 @@ ROWS: tuple[Row, ...] = (
         lambda m: f"×{m['feedforward_translation_error_ratio']:.1f}",
     ),
     # Sec. 6.2
-    Row("optimization", "Sec. 6.2 γ_v1 (left arm) before → after", "−0.0220 → −0.0820 (×3.72)", _ratio("left")),
-    Row("optimization", "Sec. 6.2 γ_v2 (right arm) before → after", "−0.0220 → −0.0821 (×3.72)", _ratio("right")),
+    Row(
+        "optimization",
+        "Sec. 6.2 γ_v1 (left arm) before → after",
+        f"−0.0220 → −0.0820 (×{PAPER_GAMMA_V_RATIO})",
+        _ratio("left"),
+    ),
+    Row(
+        "optimization",
+        "Sec. 6.2 γ_v2 (right arm) before → after",
+        f"−0.0220 → −0.0821 (×{PAPER_GAMMA_V_RATIO})",
+        _ratio("right"),
+    ),
     Row(
         "optimization",
         "Sec. 6.2 change of the hands' relative pose [m]",
@@ -179,7 +206,7 @@ ROWS: tuple[Row, ...] = (
         _tc("interaction_force_mean_n", ".1f"),
     ),
     Row("table-carry", "Sec. 6.4 max interaction force [N]", "—", _tc("interaction_force_max_n", ".1f")),
-    Row("table-carry", "Sec. 6.4 max table tilt [deg]", "—", _tc("table_tilt_max_rad", ".2f", 57.29577951308232)),
+    Row("table-carry", "Sec. 6.4 max table tilt [deg]", "—", _tc("table_tilt_max_rad", ".2f", math.degrees(1.0))),
     Row("table-carry", "Sec. 6.4 max grasp drift [mm]", "—", _tc("grasp_drift_max_m", ".2f", 1e3)),
     Row(
         "table-carry",
@@ -220,9 +247,8 @@ def build(out: str | Path) -> str:
             except (KeyError, IndexError, TypeError) as exc:
                 ours = f"missing in metrics ({exc})"
             cmd = f"`{m['command']}`"
-            settle = m.get("settle_time_s", 10.0)
-            if row.experiment == "lissajous" and settle != 10.0 and "after 10 s" in row.metric:
-                ours += f" (after {settle:g} s)"
+            if row.experiment == "lissajous" and m["settle_time_s"] != SETTLE_TIME_S and "after 10 s" in row.metric:
+                ours += f" (after {m['settle_time_s']:g} s)"
         shown = cmd if row.experiment != previous else "″"
         previous = row.experiment
         lines.append(f"| {_cell(row.metric)} | {_cell(row.paper)} | {_cell(ours)} | {shown} |")
