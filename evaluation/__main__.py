@@ -170,10 +170,9 @@ def _summary(experiment: str, m: dict) -> str:
     return line
 
 
-def run_experiment(name: str, args: argparse.Namespace, command: str | None = None) -> dict:
+def run_experiment(name: str, args: argparse.Namespace) -> dict:
     """Run one experiment from parsed arguments; returns its metrics (already written)."""
     from evaluation.experiments import comparison, lissajous, optimization, table_carry
-    from evaluation.experiments.common import check_policy_dir
 
     progress = not getattr(args, "no_progress", False)
     jobs = getattr(args, "jobs", 1)
@@ -191,8 +190,7 @@ def run_experiment(name: str, args: argparse.Namespace, command: str | None = No
         unknown = [f for f in args.families if f not in table_carry.FAMILIES]
         if unknown:
             raise EvaluationError(f"unknown path family {unknown[0]!r}; choose from {', '.join(table_carry.FAMILIES)}")
-        check_policy_dir(args.policy)
-        return table_carry.run(
+        return table_carry.run(  # loads --policy (or fails on it) before any simulation
             args.out,
             args.duration,
             args.seed,
@@ -241,9 +239,9 @@ def main(argv: list[str] | None = None) -> int:
             else (args.experiment,)
         )
         if args.experiment == "all" and args.policy is not None:
-            from evaluation.experiments.common import check_policy_dir
+            from evaluation.experiments.common import load_policy
 
-            check_policy_dir(args.policy)
+            load_policy(args.policy)  # fail fast, before the other experiments' simulations
         start = time.perf_counter()
         for name in names:
             sub_argv = _defaults_argv(name, args) if args.experiment == "all" else argv

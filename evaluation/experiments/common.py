@@ -51,8 +51,7 @@ class TrainedPolicy:
         self._policy = load_policy(self.run_dir)
 
     def __call__(self, obs) -> np.ndarray:
-        out = self._policy.predict(obs, deterministic=True)
-        return out[0] if isinstance(out, tuple) else out
+        return self._policy.predict(obs, deterministic=True)[0]  # (action, state)
 
 
 def load_policy(run_dir: str | Path):
@@ -64,20 +63,11 @@ def load_policy(run_dir: str | Path):
         import training
     except ImportError as exc:  # pragma: no cover - depends on the install
         raise EvaluationError(f"--policy needs the training extras (pip install -e '.[train]'): {exc}") from None
-    loader = getattr(training, "load_policy", None)
-    if loader is None:
-        raise EvaluationError("this install's training package has no load_policy(run_dir)")
     try:
-        return loader(run_dir)
+        return training.load_policy(run_dir)
     except Exception as exc:  # the training package's own errors and whatever a corrupt file raises
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise EvaluationError(f"cannot load the policy in {str(run_dir)!r}: {msg}") from None
-
-
-def check_policy_dir(run_dir: str | Path | None) -> None:
-    """Fail fast (before any simulation) on a missing or unloadable policy run folder."""
-    if run_dir is not None:
-        load_policy(run_dir)
 
 
 # ---------------------------------------------------------------------------------------------------- rollouts
@@ -147,19 +137,8 @@ def make_env(env_id: str, max_episode_steps: int | None = None, **kwargs):
         raise EvaluationError(f"cannot make {env_id}: {exc}") from None
 
 
-def _env_dt(env) -> float:
-    u = env.unwrapped
-    for name in ("dt", "agent_dt", "control_dt"):
-        v = getattr(u, name, None)
-        if isinstance(v, (int, float)) and v > 0:
-            return float(v)
-    raise EvaluationError(f"{env.spec.id if env.spec else env} does not say its agent time step (env.unwrapped.dt)")
-
-
 def _numeric(value) -> np.ndarray | None:
-    if isinstance(value, (bool, np.bool_)):
-        return np.asarray(float(value))
-    if isinstance(value, (int, float, np.integer, np.floating)):
+    if isinstance(value, (bool, int, float, np.bool_, np.integer, np.floating)):
         return np.asarray(float(value))
     if isinstance(value, np.ndarray) and value.dtype.kind in "biuf" and value.size <= 64:
         return value.astype(float)
@@ -173,8 +152,7 @@ def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
     # The registered time limit is lifted: the experiment's duration decides the episode length.
     env = make_env(spec.env_id, max_episode_steps=_NO_TIME_LIMIT, **dict(spec.make_kwargs))
     try:
-        dt = _env_dt(env)
-        n_steps = max(1, int(np.ceil(spec.duration_s / dt - 1e-9)))
+        n_steps = max(1, int(np.ceil(spec.duration_s / env.unwrapped.dt - 1e-9)))  # dt: the agent step [s]
         policy = TrainedPolicy(spec.policy_dir) if spec.policy_dir else ZeroPolicy(env.action_space)
         start = time.perf_counter()
         obs, info = env.reset(seed=spec.seed, options=dict(spec.reset_options) if spec.reset_options else None)
@@ -182,7 +160,7 @@ def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
         shapes: dict[str, tuple] = {}
 
         def record(info_: Mapping, k: int) -> None:
-            row = {"t": np.asarray(float(info_.get("time_s", k * dt)))}
+            row = {"t": np.asarray(float(info_["time_s"]))}
             for key, value in info_.items():
                 a = _numeric(value)
                 if a is not None:
@@ -223,7 +201,7 @@ def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
                 record(info, k)
                 bar.update(1)
                 if terminated or truncated:
-                    reason = str(info.get("termination_reason", info.get("termination", "")))
+                    reason = str(info["termination_reason"])
                     break
         wall = time.perf_counter() - start
         extras = spec.extras(env.unwrapped) if spec.extras is not None else {}

@@ -26,15 +26,16 @@ ENV_ID = "vkc_gym/LissajousTrace-v0"
 #: chosen for the few-minutes budget of ``vkc-eval all``. The whole figure repeats every 2π/0.006 ≈ 1047 s.
 DEFAULT_DURATION_S = 120.0
 
-#: The errors of Figs. 6-7: (info key, metrics-file stem).
+#: The errors of Figs. 6-7: (info key, unit suffix of its metrics-file keys, e.g. ``translation_error_mean_m``).
 ERRORS = (
-    ("translation_error", "translation_error", "_m"),
-    ("orientation_error", "orientation_error", ""),
-    ("relative_translation_error", "relative_translation_error", "_m"),
-    ("relative_orientation_error", "relative_orientation_error", ""),
+    ("translation_error", "_m"),
+    ("orientation_error", ""),
+    ("relative_translation_error", "_m"),
+    ("relative_orientation_error", ""),
 )
-#: Positions recorded for Fig. 5 when the environment reports them: achieved and desired world position of v.
-POSITION_KEYS = {"p_wv": ("p_wv", "position_v", "virtual_ee_position"), "p_wv_ref": ("p_wv_ref", "p_wv_desired")}
+#: The raw poses of v the environment reports: achieved and desired world position (Fig. 5), achieved and desired
+#: orientation in the torso frame; the errors are recomputed from them (:func:`definition_check`).
+POSES = ("p_wv", "p_wv_ref", "R_tv", "R_tv_ref")
 
 
 def reference_curve(env) -> dict[str, np.ndarray]:
@@ -66,44 +67,32 @@ def specs(duration_s: float, seed: int) -> list[RunSpec]:
 
 
 def timeseries(trace: Trace) -> dict[str, np.ndarray]:
-    """The arrays saved for one run: ``t``, the four errors, the positions of v and the whole reference curve."""
-    out = {"t": trace.t}
-    for key, _, _ in ERRORS:
-        out[key] = trace.get(key)
-    for name, candidates in POSITION_KEYS.items():
-        for c in candidates:
-            if c in trace.signals and trace.signals[c].shape[1:] == (3,):
-                out[name] = trace.signals[c]
-                break
-    for name in ("R_tv", "R_tv_ref"):
-        if name in trace.signals and trace.signals[name].shape[1:] == (3, 3):
-            out[name] = trace.signals[name]
+    """The arrays saved for one run: ``t``, the four errors, the poses of v and the whole reference curve."""
+    out = {"t": trace.t, **{key: trace.get(key) for key, _ in ERRORS}, **{key: trace.get(key) for key in POSES}}
     out.update(trace.extras)
     return out
 
 
 def definition_check(series: dict[str, np.ndarray]) -> dict[str, float]:
     """Largest difference between the environment's reported errors and the paper's definitions recomputed here
-    from the raw poses (:mod:`evaluation.metrics`), where the poses were recorded."""
-    out = {}
-    if "p_wv" in series and "p_wv_ref" in series:
-        ours = M.translation_error(series["p_wv_ref"], series["p_wv"])
-        out["translation_error_max_abs_diff"] = float(np.max(np.abs(ours - series["translation_error"])))
-    if "R_tv" in series and "R_tv_ref" in series:
-        ours = M.quaternion_vector_error(series["R_tv_ref"], series["R_tv"])
-        out["orientation_error_max_abs_diff"] = float(np.max(np.abs(ours - series["orientation_error"])))
-    return out
+    from the raw poses (:mod:`evaluation.metrics`)."""
+    translation = M.translation_error(series["p_wv_ref"], series["p_wv"])
+    orientation = M.quaternion_vector_error(series["R_tv_ref"], series["R_tv"])
+    return {
+        "translation_error_max_abs_diff": float(np.max(np.abs(translation - series["translation_error"]))),
+        "orientation_error_max_abs_diff": float(np.max(np.abs(orientation - series["orientation_error"]))),
+    }
 
 
 def score(series: dict[str, np.ndarray], feedforward: bool, settle_time_s: float = M.SETTLE_TIME_S) -> dict:
     """One run's metrics entry: mean and max of each error after ``settle_time_s``, the initial offset."""
     t = series["t"]
     entry: dict = {"feedforward": bool(feedforward), "duration_s": float(t[-1] - t[0])}
-    for key, stem, unit in ERRORS:
+    for key, unit in ERRORS:
         s = M.summarize_after(t, series[key], settle_time_s)
-        entry[f"{stem}_mean{unit}"] = s["mean"]
-        entry[f"{stem}_max{unit}"] = s["max"]
-        entry[f"{stem}_rms{unit}"] = s["rms"]
+        entry[f"{key}_mean{unit}"] = s["mean"]
+        entry[f"{key}_max{unit}"] = s["max"]
+        entry[f"{key}_rms{unit}"] = s["rms"]
     entry["initial_translation_error_m"] = float(series["translation_error"][0])
     return entry
 

@@ -33,7 +33,15 @@ FAMILIES = ("straight", "turn", "s_curve", "sidestep", "stop_and_go")
 DEFAULT_EPISODES = 3
 DEFAULT_DURATION_S = 20.0
 HELD_OUT_SEED = 10_000
-SIGNALS = ("interaction_force", "table_tilt_rad", "grasp_drift_m", "dual_arm_manipulability")
+#: The ``info`` entries saved per episode: the four scored ones, then the person's hands and the base velocity.
+SIGNALS = (
+    "interaction_force",
+    "table_tilt_rad",
+    "grasp_drift_m",
+    "dual_arm_manipulability",
+    "p_person",
+    "base_velocity",
+)
 #: Per-episode metrics compared between controllers: (key, lower is better).
 EPISODE_METRICS = (
     ("interaction_force_mean_n", True),
@@ -82,11 +90,7 @@ def specs(
 
 
 def timeseries(trace: Trace) -> dict[str, np.ndarray]:
-    out = {"t": trace.t, **{k: trace.get(k) for k in SIGNALS}}
-    for k in ("p_person", "person_position", "base_velocity"):
-        if k in trace.signals:
-            out[k] = trace.signals[k]
-    return out
+    return {"t": trace.t, **{k: trace.get(k) for k in SIGNALS}}
 
 
 def score(series: dict[str, np.ndarray], success: bool) -> dict:
@@ -182,8 +186,8 @@ def run(
         atomic_write_npz(folder / episode_file(controller, family, s), **series)
         entry = {"family": family, "seed": s, "controller": controller}
         entry.update(score(series, success=not trace.terminated and trace.steps > 0))
-        if "path_speed" in trace.signals:
-            entry["speed_mps"] = float(trace.signals["path_speed"][-1])
+        # the path's speed is fixed per episode; the first sample is finite even when the simulation blew up
+        entry["speed_mps"] = float(trace.get("path_speed")[0])
         entry["termination_reason"] = trace.termination_reason
         entry["controller_failures"] = failures(trace)
         entry["timeseries"] = episode_file(controller, family, s)
