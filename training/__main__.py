@@ -92,9 +92,8 @@ def resolve_resume(args: argparse.Namespace, saved):
             )
     if args.hyperparams is not None:
         raise RunDirError("--hyperparams cannot be combined with --resume (the run folder's config.yml is used)")
-    block = hyperparams.apply_overrides(saved.hyperparams_block(), [hyperparams.parse_override(o) for o in args.hp])
-    block = hyperparams._coerce_integers(saved.algo, block)
-    hyperparams.validate(saved.algo, block)
+    overrides = [hyperparams.parse_override(o) for o in args.hp]
+    block = hyperparams.with_overrides(saved.algo, saved.hyperparams_block(), overrides)
     requested = config_mod.from_block(
         saved.algo,
         saved.env_id,

@@ -13,21 +13,8 @@ from training.errors import ConfigError
 
 DEFAULT_ENV_ID = "vkc_gym/TableCarry-v0"
 
-# Run-key defaults used when neither the file nor the command line sets them.
-_RUN_DEFAULTS: dict[str, Any] = {
-    "n_timesteps": 100_000,
-    "n_envs": 1,
-    "policy": "MlpPolicy",
-    "normalize": False,
-    "eval_freq": 10_000,
-    "n_eval_episodes": 5,
-    "checkpoint_freq": 10_000,
-    "residual_init_std": None,
-    "action_noise_std": None,
-    "env_kwargs": {},
-    "max_episode_steps": None,
-    "action_rate_limit": None,
-}
+#: The run keys (``hyperparams.RUN_KEYS``) that ``TrainConfig`` names differently; the others are field names.
+_FIELD_OF_RUN_KEY = {"n_timesteps": "total_timesteps"}
 _NORMALIZE_DEFAULTS = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, "clip_reward": 10.0}
 
 
@@ -99,20 +86,10 @@ class TrainConfig:
     def hyperparams_block(self) -> dict[str, Any]:
         """This config as a hyperparameter block (the inverse of ``from_hyperparams``), for validation."""
         block = dict(self.algo_kwargs)
-        block.update(
-            n_timesteps=self.total_timesteps,
-            n_envs=self.n_envs,
-            policy=self.policy,
-            normalize=False if self.normalize is None else dict(self.normalize),
-            env_kwargs=dict(self.env_kwargs),
-            max_episode_steps=self.max_episode_steps,
-            eval_freq=self.eval_freq,
-            n_eval_episodes=self.n_eval_episodes,
-            checkpoint_freq=self.checkpoint_freq,
-            residual_init_std=self.residual_init_std,
-            action_noise_std=self.action_noise_std,
-            action_rate_limit=self.action_rate_limit,
-        )
+        for key in hyperparams.RUN_KEYS:
+            block[key] = copy.deepcopy(getattr(self, _FIELD_OF_RUN_KEY.get(key, key)))
+        if self.normalize is None:
+            block["normalize"] = False  # the file's spelling of "no VecNormalize"
         return block
 
     def differences(self, other: TrainConfig, ignore: Sequence[str] = ("total_timesteps",)) -> list[str]:
@@ -130,6 +107,17 @@ class TrainConfig:
             else:
                 out.append(f"{name}: {mine[name]!r} → {theirs[name]!r}")
         return out
+
+
+def _field_default(name: str) -> Any:
+    f = TrainConfig.__dataclass_fields__[name]
+    return f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+
+
+#: Run-key defaults used when neither the file nor the command line sets them: ``TrainConfig``'s own defaults
+#: (``normalize: false`` is the file's spelling of ``normalize=None``).
+_RUN_DEFAULTS: dict[str, Any] = {key: _field_default(_FIELD_OF_RUN_KEY.get(key, key)) for key in hyperparams.RUN_KEYS}
+_RUN_DEFAULTS["normalize"] = False
 
 
 def from_hyperparams(

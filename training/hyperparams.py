@@ -51,7 +51,16 @@ RUN_KEYS: dict[str, tuple[type, ...]] = {
 }
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward")
 MERGED_MAPPINGS = ("policy_kwargs", "env_kwargs", "normalize")
-ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu", "gelu", "silu")
+#: ``policy_kwargs.activation_fn`` names and the ``torch.nn`` classes they stand for.
+_ACTIVATION_CLASSES = {
+    "relu": "ReLU",
+    "tanh": "Tanh",
+    "elu": "ELU",
+    "leaky_relu": "LeakyReLU",
+    "gelu": "GELU",
+    "silu": "SiLU",
+}
+ACTIVATIONS = tuple(_ACTIVATION_CLASSES)
 
 # Constructor arguments the run owns (set from the config or the run folder), never from a hyperparameter file.
 _RESERVED_ALGO_ARGS = frozenset(
@@ -172,8 +181,12 @@ def resolve(
     """The merged, validated hyperparameters of ``algo`` on ``env_id`` (see the module docstring for the order)."""
     check_algorithm(algo)
     data = load_file(path if path is not None else hyperparams_path(algo))
-    block = _merge(data["default"], data.get(env_id, {}))
-    block = _coerce_integers(algo, apply_overrides(block, overrides))
+    return with_overrides(algo, _merge(data["default"], data.get(env_id, {})), overrides)
+
+
+def with_overrides(algo: str, block: Mapping[str, Any], overrides: Iterable[tuple[str, Any]] = ()) -> dict[str, Any]:
+    """``block`` with the overrides applied and ``1e6``-style integers coerced, validated (the end of ``resolve``)."""
+    block = _coerce_integers(algo, apply_overrides(dict(block), overrides))
     validate(algo, block)
     return block
 
@@ -265,14 +278,7 @@ class _LinearSchedule:
 def activation_class(name: str):
     import torch.nn as nn
 
-    return {
-        "relu": nn.ReLU,
-        "tanh": nn.Tanh,
-        "elu": nn.ELU,
-        "leaky_relu": nn.LeakyReLU,
-        "gelu": nn.GELU,
-        "silu": nn.SiLU,
-    }[name]
+    return getattr(nn, _ACTIVATION_CLASSES[name])
 
 
 def _coerce_integers(algo: str, block: dict[str, Any]) -> dict[str, Any]:
