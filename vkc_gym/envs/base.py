@@ -6,8 +6,8 @@ Timing (constructor arguments, all three configurable):
 
 - physics: ``physics_timestep`` [s] (default: the model's 0.001 s, 1 kHz);
 - controller: every ``physics_steps_per_control`` physics steps (default 5 → 200 Hz, as in the paper); each tick
-  reads the measured ``q``, runs both QPs and writes the 17 joint velocities to the velocity servos
-  (:meth:`vkc_gym.scene.TableCarryScene.set_command`), held until the next tick;
+  reads the measured ``q``, runs both QPs and writes the 17 joint velocities to the velocity servos (``ctrl``, as
+  :meth:`vkc_gym.scene.TableCarryScene.set_command`), held until the next tick;
 - agent: every ``control_ticks_per_action`` controller ticks (default 10 → 20 Hz). One :meth:`step` is
   ``physics_steps_per_control × control_ticks_per_action`` physics steps (default 50 ms of simulated time).
 """
@@ -32,7 +32,7 @@ from controller.errors import InputError
 from controller.kinematics import ARMS, RobotKinematics
 from controller.manipulability import dual_arm_manipulability, yoshikawa
 from controller.rotations import quat_from_matrix
-from controller.tick import quat_from_elements
+from controller.tick import half_way_quat, quat_from_elements
 from vkc_gym.residual import ResidualMapping
 from vkc_gym.scene import TABLE_CARRY_XML, TableCarryScene
 from vkc_gym.sensing import WristWrenchSensing
@@ -40,6 +40,10 @@ from vkc_gym.sensing import WristWrenchSensing
 #: Yoshikawa manipulability of each arm at the home posture (sqrt det JJᵀ, controller/kinematics.py): the scale of
 #: the manipulability observation and reward.
 HOME_MANIPULABILITY = 0.082
+#: Observation scales of the orientation error vector [–] and of the torque at ``v`` [N·m] (the translation and the
+#: force use ``tracking_scale_m`` and ``interaction_scale_n``).
+OBS_ROTATION_SCALE = 0.1
+OBS_TORQUE_SCALE_NM = 10.0
 CONTROLLERS = ("vkc", "master_slave")
 _KINEMATICS: dict[str, RobotKinematics] = {}
 
@@ -55,11 +59,6 @@ def _kinematics() -> RobotKinematics:
 def orientation_error(R: np.ndarray, R_des: np.ndarray) -> np.ndarray:
     """Vector part of the quaternion of ``R_desᵀ R`` (scalar part ≥ 0), (3,): norm ``sin(θ/2)`` for an error of θ."""
     return quat_from_matrix(R_des.T @ R)[1:]
-
-
-def relative_pose(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray]:
-    """``(p_e1e2^e1, R_e1e2)``: the right tool frame in the left one."""
-    return R_w1.T @ (p_w2 - p_w1), R_w1.T @ R_w2
 
 
 def quat_error_vector(Q_des, Q) -> tuple[float, float, float]:
@@ -111,12 +110,9 @@ _SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 
 def _quat_between(R1_rows, R2_rows) -> tuple[float, float, float, float]:
-    """The quaternion of ``R_1ᵀ R_2`` (scalar part ≥ 0) for rotations given as 9 row-major floats each."""
-    Q1, Q2 = quat_from_elements(*R1_rows), quat_from_elements(*R2_rows)
-    x, y, z = quat_error_vector(Q1, Q2)
-    w0, x0, y0, z0 = Q1
-    w1, x1, y1, z1 = Q2
-    return abs(w0 * w1 + x0 * x1 + y0 * y1 + z0 * z1), x, y, z
+    """The quaternion of ``R_1ᵀ R_2`` (scalar part ≥ 0) for rotations given as 9 row-major floats each: the ``Q_12``
+    of :func:`controller.tick.half_way_quat`."""
+    return half_way_quat(quat_from_elements(*R1_rows), quat_from_elements(*R2_rows))[0]
 
 
 def _display_available() -> bool:
@@ -176,7 +172,6 @@ class VKCEnv(gym.Env, EzPickle):
     phase_size: int = 0
     reset_option_names: tuple[str, ...] = ("analytic",)
     uses_person: bool = False
-    uses_wrench: bool = False
 
     def __init__(
         self,
@@ -256,7 +251,7 @@ class VKCEnv(gym.Env, EzPickle):
                 raise InputError(f"{name} must be a positive integer, got {v!r}")
         self.controller_name = controller
         self.timing_in_info = bool(timing_in_info)
-        self.base_config = controller_config if controller_config is not None else self.default_config(task_kwargs)
+        self.base_config = controller_config if controller_config is not None else self.default_config()
         self.analytic = bool(analytic)
         self.limits = limits if limits is not None else Limits()
         self.render_mode = render_mode
@@ -352,6 +347,8 @@ class VKCEnv(gym.Env, EzPickle):
         self.time_s = 0.0
         self._physics_step = 0
         self._h_v = None
+        #: ‖f_v‖ [N] read by the last tick's :meth:`_task` (TableCarry sets it), the source of interaction_force_max
+        self._last_force = 0.0
 
     def _check_task_arguments(self, task_kwargs: dict) -> None:
         """Refuse a constructor argument no class in this env's hierarchy declares (a typo must not pass silently).
@@ -384,7 +381,7 @@ class VKCEnv(gym.Env, EzPickle):
         return MasterSlaveController(self.kin, self.base_config, master="left")
 
     # ------------------------------------------------------------------------------------------- hooks
-    def default_config(self, task_kwargs: dict) -> ControllerConfig:
+    def default_config(self) -> ControllerConfig:
         return ControllerConfig()
 
     def _reset_task(self, options: dict) -> None:
@@ -451,13 +448,14 @@ class VKCEnv(gym.Env, EzPickle):
         self._cmd = None
         self._qdot_cmd_sq = 0.0
         self._force_max = 0.0
+        self._last_force = 0.0
         self._solve_time = 0.0
         self._ticks_not_ok = 0
-        # reference relative pose of the hands: the one the grasp has after settling
-        p1, R1, p2, R2 = self._tool_poses()
-        self.p_e1e2_0, self.R_e1e2_0 = relative_pose(p1, R1, p2, R2)
-        self._p_e1e2_0 = self.p_e1e2_0.tolist()
-        self._Q_e1e2_0 = _quat_between(d.site_xmat[sc.tool_sites[0]].tolist(), d.site_xmat[sc.tool_sites[1]].tolist())
+        # reference relative pose of the hands, the one the grasp has after settling: p_e1e2 = R_w1ᵀ (p_w2 − p_w1)
+        # and the quaternion of R_e1e2 = R_w1ᵀ R_w2 (controller.vkc.relative_pose)
+        a, b = sc.tool_sites
+        self._p_e1e2_0 = (d.site_xmat[a].reshape(3, 3).T @ (d.site_xpos[b] - d.site_xpos[a])).tolist()
+        self._Q_e1e2_0 = _quat_between(d.site_xmat[a].tolist(), d.site_xmat[b].tolist())
         self._after_reset()
         info = self._info(self._tracking())
         # the same keys as a step's info (no reward yet), so recorders can stack reset and step infos
@@ -496,8 +494,7 @@ class VKCEnv(gym.Env, EzPickle):
             qdot_sq += float(qdot @ qdot)
             solve_time += cmd.solve_time_s
             not_ok += not cmd.ok
-            if self.uses_wrench:
-                force_max = max(force_max, self._last_force)
+            force_max = max(force_max, self._last_force)
             self._before_physics()
             advance_physics(m, d, n_phys)
             self._h_v = None
@@ -527,16 +524,6 @@ class VKCEnv(gym.Env, EzPickle):
         return obs, reward, terminated, False, info
 
     # ------------------------------------------------------------------------------------------- metrics
-    def _tool_poses(self):
-        d = self.scene.data
-        a, b = self.scene.tool_sites
-        return (
-            d.site_xpos[a].copy(),
-            d.site_xmat[a].reshape(3, 3).copy(),
-            d.site_xpos[b].copy(),
-            d.site_xmat[b].reshape(3, 3).copy(),
-        )
-
     def _torso_pose(self):
         d = self.scene.data
         return d.xpos[self._torso_body].copy(), d.xmat[self._torso_body].reshape(3, 3).copy()
@@ -559,7 +546,7 @@ class VKCEnv(gym.Env, EzPickle):
         d = sc.data
         if tracking is None:  # the simulation blew up: report what can be reported, finite
             tracking = {"translation_error": np.inf, "orientation_error": np.inf, "tracking_error_vec": np.zeros(6)}
-        # the hands' relative pose (relative_pose, orientation_error) against the one at reset, in Python floats
+        # the hands' relative pose (translation, quaternion error) against the one at reset, in Python floats
         a, b = sc.tool_sites
         p1, p2 = d.site_xpos[a].tolist(), d.site_xpos[b].tolist()
         R1 = d.site_xmat[a].tolist()
@@ -591,7 +578,6 @@ class VKCEnv(gym.Env, EzPickle):
             "vkc_manipulability_left": float(cmd.vkc_manipulability_left) if cmd else np.nan,
             "vkc_manipulability_right": float(cmd.vkc_manipulability_right) if cmd else np.nan,
             "dual_arm_manipulability": float(cmd.dual_arm_manipulability) if cmd else manip0[2],
-            "interaction_force": 0.0,
             "interaction_force_max": self._force_max,
             "qp1_status": str(cmd.qp1_status) if cmd else "not_run",
             "qp2_status": str(cmd.qp2_status) if cmd else "not_run",
@@ -619,9 +605,10 @@ class VKCEnv(gym.Env, EzPickle):
                 info[k] = v
         if "wrench_v" not in info:
             info["wrench_v"] = np.array(self._wrench_v())
-        if "interaction_force" not in tracking:  # the tasks without a person: what the table's inertia pushes with
-            tracking["interaction_force"] = float(np.linalg.norm(info["wrench_v"][:3]))
-        info["interaction_force"] = float(tracking.get("interaction_force", 0.0))
+        force = tracking.get("interaction_force")
+        if force is None:  # the tasks without a person: the force the table's inertia pushes with
+            force = np.linalg.norm(info["wrench_v"][:3])
+        info["interaction_force"] = float(force)
         return info
 
     @property
@@ -671,23 +658,16 @@ class VKCEnv(gym.Env, EzPickle):
         c, s = math.cos(qb_yaw), math.sin(qb_yaw)
         sc = self.scales
         e0, e1, e2, e3, e4, e5 = info["tracking_error_vec"].tolist()
-        # R_wbᵀ e[:3] / tracking_m, e[3:] / 0.1 ; then the relative errors, the wrench and the manipulabilities
-        tm = sc["tracking_m"]
-        o[st["tracking_error"]] = (
-            (c * e0 + s * e1) / tm,
-            (-s * e0 + c * e1) / tm,
-            e2 / tm,
-            e3 / 0.1,
-            e4 / 0.1,
-            e5 / 0.1,
-        )
+        # R_wbᵀ e[:3] / tracking_m, e[3:] / OBS_ROTATION_SCALE; then the relative errors, wrench, manipulabilities
+        tm, rot = sc["tracking_m"], OBS_ROTATION_SCALE
+        o[st["tracking_error"]] = (c * e0 + s * e1) / tm, (-s * e0 + c * e1) / tm, e2 / tm, e3 / rot, e4 / rot, e5 / rot
         rm, rr = sc["relative_m"], sc["relative_rot"]
         t0, t1, t2 = info["relative_translation_error_vec"].tolist()
         r0, r1, r2 = info["relative_orientation_error_vec"].tolist()
         o[st["relative_pose_error"]] = (t0 / rm, t1 / rm, t2 / rm, r0 / rr, r1 / rr, r2 / rr)
-        h = info["wrench_v"].tolist() if "wrench_v" in info else [0.0] * 6
-        fn = sc["interaction_n"]
-        o[st["wrench_v"]] = (h[0] / fn, h[1] / fn, h[2] / fn, h[3] / 10.0, h[4] / 10.0, h[5] / 10.0)
+        h = info["wrench_v"].tolist()
+        fn, tn = sc["interaction_n"], OBS_TORQUE_SCALE_NM
+        o[st["wrench_v"]] = (h[0] / fn, h[1] / fn, h[2] / fn, h[3] / tn, h[4] / tn, h[5] / tn)
         o[st["manipulability"]] = (
             info["manipulability_left"] / HOME_MANIPULABILITY,
             info["manipulability_right"] / HOME_MANIPULABILITY,

@@ -117,7 +117,6 @@ class TableCarryEnv(VKCEnv):
     phase_size = 1
     reset_option_names = ("analytic", "family", "speed")
     uses_person = True
-    uses_wrench = True
 
     def __init__(
         self,
@@ -152,7 +151,6 @@ class TableCarryEnv(VKCEnv):
         self.path_duration_s = float(path_duration_s)
         self._h_filtered = [0.0] * 6  # the virtual-mass filter's state, 6 floats
         self._alpha_for = None
-        self._last_force = 0.0
         self.path: PersonPath | None = None
 
     def _reset_task(self, options: dict) -> None:
@@ -171,10 +169,8 @@ class TableCarryEnv(VKCEnv):
         self.path = PersonPath.sample(spec, p0[:2], yaw0, self.path_duration_s, self.physics_dt)
         half = 0.5 * self.path.yaw
         self._path_quat = np.stack([np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)], axis=1)
-        self._person_z = float(p0[2])
         self._mocap_views = (d.mocap_pos[mid], d.mocap_quat[mid])  # row views, written every tick
         self._h_filtered = [0.0] * 6
-        self._last_force = 0.0
 
     def _before_physics(self) -> None:
         """The person's hands, held for the tick at their pose at its midpoint (a 200 Hz zero-order hold, smoothed
@@ -184,7 +180,7 @@ class TableCarryEnv(VKCEnv):
         pos[:2] = self.path.xy[k]
         quat[:] = self._path_quat[k]
 
-    def default_config(self, task_kwargs: dict) -> ControllerConfig:
+    def default_config(self) -> ControllerConfig:
         """The paper's weights plus the VKC posture term (:data:`TABLE_CARRY_POSTURE_GAIN`): without it a
         sustained walk extends the arms by half the distance walked (out of reach within 2 s at 0.4 m/s)."""
         return ControllerConfig(vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN)
@@ -199,10 +195,9 @@ class TableCarryEnv(VKCEnv):
         return self._alpha
 
     def _task(self):
-        h_v = self._h_v or self._wrench_v()
+        h_v = self._wrench_v()
         # h_f ← h_f + α (h − h_f) per axis, in Python floats (a 6-vector: numpy's call overhead would dominate)
-        alpha = self._alpha if self._alpha_for is self._config else self._filter_gain()
-        hf = [f + a * (h - f) for f, a, h in zip(self._h_filtered, alpha, h_v)]
+        hf = [f + a * (h - f) for f, a, h in zip(self._h_filtered, self._filter_gain(), h_v)]
         self._h_filtered = hf
         fx, fy, fz = h_v[0], h_v[1], h_v[2]
         self._last_force = math.sqrt(fx * fx + fy * fy + fz * fz)
