@@ -189,13 +189,3 @@ class PersonPath:
     def index(self, t: float) -> int:
         """Sample index at time ``t`` [s] (the last sample beyond the end: the person stops there)."""
         return min(round(t / self.dt), len(self.yaw) - 1)
-
-    def pose(self, k: int) -> tuple[np.ndarray, float]:
-        """(xy [m], yaw [rad]) at sample ``k``."""
-        k = min(k, len(self.yaw) - 1)
-        return self.xy[k], float(self.yaw[k])
-
-    @property
-    def length_m(self) -> float:
-        """Distance walked over the sampled duration [m]."""
-        return float(np.sum(np.linalg.norm(np.diff(self.xy, axis=0), axis=1)))
