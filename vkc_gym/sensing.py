@@ -152,12 +152,9 @@ class WristWrenchSensing:
         (ia, ib), (sa, sb) = self._tool_sites, self._ft_sites
         fa, ta, fb, tb = self._ft_adr
         sd = sdata.tolist()
-        pa, pb = xpos[ia].tolist(), xpos[ib].tolist()
         # v: the tools' midpoint and half-way rotation (from the site matrices, as virtual_end_effector: the palms'
         # xquat would save two conversions but differ in the last bit, which OSQP's stopping test can amplify)
-        Q1, Q2 = quat_from_elements(*xmat[ia].tolist()), quat_from_elements(*xmat[ib].tolist())
-        _, (qw, qx, qy, qz) = half_way_quat(Q1, Q2)
-        pv = (0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1]), 0.5 * (pa[2] + pb[2]))
+        pv, Rv = _v_pose_floats(xpos[ia].tolist(), xmat[ia].tolist(), xpos[ib].tolist(), xmat[ib].tolist())
         pvx, pvy, pvz = pv
         # wrench on the robot at v, world axes: f = −Σ R_si f_i, τ = −Σ (R_si τ_i + (p_si − p_v) × R_si f_i)
         Fx = Fy = Fz = Tx = Ty = Tz = 0.0
@@ -176,7 +173,6 @@ class WristWrenchSensing:
             Tx -= r00 * t1 + r01 * t2 + r02 * t3 + (ry * wz - rz * wy)
             Ty -= r10 * t1 + r11 * t2 + r12 * t3 + (rz * wx - rx * wz)
             Tz -= r20 * t1 + r21 * t2 + r22 * t3 + (rx * wy - ry * wx)
-        Rv = matrix_rows_from_quat((qw, qx, qy, qz))
         # g: yaw frame of v's x axis; h^g = blkdiag(R_wgᵀ) h_w − h^g_0; h^v = blkdiag(R_vg) h^g, R_vg = R_wvᵀ R_wg
         (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = Rv
         n = math.hypot(v00, v10)
