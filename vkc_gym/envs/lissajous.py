@@ -179,7 +179,8 @@ class LissajousTraceEnv(VKCEnv):
         p_ref, _, R_ref, _ = self.reference(self.time_s)
         p_wv, R_wv = self.v_pose()
         _, R_wt = self._torso_pose()
-        rot_err = orientation_error(R_wt.T @ R_wv, R_ref)
+        R_tv = R_wt.T @ R_wv
+        rot_err = orientation_error(R_tv, R_ref)
         err = p_ref - p_wv
         return {
             "translation_error": float(np.linalg.norm(err)),
@@ -187,7 +188,7 @@ class LissajousTraceEnv(VKCEnv):
             "tracking_error_vec": np.concatenate([err, rot_err]),
             "p_wv_ref": p_ref,
             "R_tv_ref": R_ref,
-            "R_tv": R_wt.T @ R_wv,
+            "R_tv": R_tv,
         }
 
     def _phase(self) -> np.ndarray:
