@@ -50,22 +50,16 @@ def bench_env(env_id: str, steps: int = 200, **make_kwargs) -> dict:
         env.step(zero)
     ctrl_time = [0.0, 0]
 
-    def wrap(controller) -> None:  # time the controller's step (once per controller object)
-        if getattr(controller, "_bench_wrapped", False):
-            return
-        controller._bench_wrapped = True
-        step = controller.step
+    controller_step = u.controller.step  # the environment keeps one controller across resets
 
-        def timed_step(*args, **kwargs):
-            t = time.perf_counter()
-            out = step(*args, **kwargs)
-            ctrl_time[0] += time.perf_counter() - t
-            ctrl_time[1] += 1
-            return out
+    def timed_step(*args, **kwargs):  # the controller's step, timed
+        t = time.perf_counter()
+        out = controller_step(*args, **kwargs)
+        ctrl_time[0] += time.perf_counter() - t
+        ctrl_time[1] += 1
+        return out
 
-        controller.step = timed_step
-
-    wrap(u.controller)
+    u.controller.step = timed_step
     phys_time = [0.0, 0]
     mj_step = mujoco.mj_step
 
@@ -84,7 +78,6 @@ def bench_env(env_id: str, steps: int = 200, **make_kwargs) -> dict:
             if term or trunc:
                 terminated += 1
                 env.reset(seed=0)
-                wrap(u.controller)
         wall = time.perf_counter() - t0
     finally:
         mujoco.mj_step = mj_step
