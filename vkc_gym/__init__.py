@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-ENV_IDS = ("vkc_gym/TableCarry-v0", "vkc_gym/LissajousTrace-v0", "vkc_gym/VelocityWave-v0")
 _ENTRY_POINTS = {
     "vkc_gym/TableCarry-v0": ("vkc_gym.envs.table_carry:TableCarryEnv", 1200),
     "vkc_gym/LissajousTrace-v0": ("vkc_gym.envs.lissajous:LissajousTraceEnv", 2400),
     "vkc_gym/VelocityWave-v0": ("vkc_gym.envs.velocity_wave:VelocityWaveEnv", 1200),
 }
+ENV_IDS = tuple(_ENTRY_POINTS)
 
 
 def register_envs() -> None:
