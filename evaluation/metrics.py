@@ -144,22 +144,24 @@ def arm_measure_gap(gamma_1, gamma_2) -> float:
     return float(np.mean(np.abs(g1 - g2)) / scale)
 
 
+def _mean_magnitude(x: np.ndarray, what: str) -> float:
+    """``|mean(x)|``, the denominator of a relative measure ``what``; a zero mean leaves it undefined."""
+    m = float(np.mean(x))
+    if m == 0.0:
+        raise EvaluationError(f"the signal's mean is zero: its {what} is undefined")
+    return abs(m)
+
+
 def coefficient_of_variation(x) -> float:
     """``std(x) / |mean(x)|`` (population std): how much a measure varies over time relative to its size."""
     x = _signal("signal", x)
-    m = float(np.mean(x))
-    if m == 0.0:
-        raise EvaluationError("the signal's mean is zero: its coefficient of variation is undefined")
-    return float(np.std(x) / abs(m))
+    return float(np.std(x) / _mean_magnitude(x, "coefficient of variation"))
 
 
 def relative_range(x) -> float:
     """``(max(x) − min(x)) / |mean(x)|``: the peak-to-peak variation relative to the mean."""
     x = _signal("signal", x)
-    m = float(np.mean(x))
-    if m == 0.0:
-        raise EvaluationError("the signal's mean is zero: its relative range is undefined")
-    return float((np.max(x) - np.min(x)) / abs(m))
+    return float((np.max(x) - np.min(x)) / _mean_magnitude(x, "relative range"))
 
 
 # ---------------------------------------------------------------------------------------------------- statistics
