@@ -152,6 +152,7 @@ def test_lissajous_short(results, capsys):
     assert m["command"].startswith("vkc-eval lissajous --out")
     # the error the env reports is the paper's definition recomputed from the raw poses
     for r in m["runs"]:
+        assert set(r["definition_check"]) == {"translation_error_max_abs_diff", "orientation_error_max_abs_diff"}
         for diff in r["definition_check"].values():
             assert diff < 1e-9
     folder = results / "lissajous"
