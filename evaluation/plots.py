@@ -18,6 +18,8 @@ from evaluation.io import EXPERIMENTS, EvaluationError, atomic_save_figure, read
 from evaluation.report import PAPER_GAMMA_V_RATIO, PAPER_LISSAJOUS
 
 COLORS = {"vkc": "tab:blue", "master_slave": "tab:red", "analytic": "tab:blue", "policy": "tab:orange"}
+#: Sec. 6.1's controllers in drawing order (VKC left of the separation line), with their legend names.
+COMPARISON_LABELS = {"vkc": "VKC", "master_slave": "master-slave"}
 FF_STYLE = {
     False: dict(color="tab:blue", label="feed-forward off (paper)"),
     True: dict(color="tab:green", label="feed-forward on"),
@@ -106,7 +108,7 @@ def comparison(out: Path, metrics: dict) -> list[Path]:
     fig, axes = plt.subplots(len(amplitudes), 2, figsize=(10, 2.4 * len(amplitudes)), squeeze=False)
     for row, a in enumerate(amplitudes):
         offset = 0.0
-        for c, label in (("vkc", "VKC"), ("master_slave", "master-slave")):
+        for c, label in COMPARISON_LABELS.items():
             r = by[(c, a)]
             s = {k: v[1:] for k, v in read_npz(folder / r["timeseries"]).items()}  # controller steps only
             t = s["t"] + offset
@@ -140,7 +142,7 @@ def comparison(out: Path, metrics: dict) -> list[Path]:
             ("dual_arm_cv", "variation of the dual-arm measure\nstd / mean over time (lower = steadier)"),
         )
     ):
-        for j, (c, label) in enumerate((("vkc", "VKC"), ("master_slave", "master-slave"))):
+        for j, (c, label) in enumerate(COMPARISON_LABELS.items()):
             axes[k].bar(x + (j - 0.5) * w, [by[(c, a)][key] for a in amplitudes], w, color=COLORS[c], label=label)
         axes[k].set_xticks(x, [f"{a:g}" for a in amplitudes])
         axes[k].set_xlabel("wave amplitude")
@@ -159,9 +161,7 @@ def optimization(out: Path, metrics: dict) -> list[Path]:
     h = read_npz(folder / metrics["timeseries"])
     paths = []
     fig, ax = plt.subplots(figsize=(6, 3.4))
-    g = np.atleast_2d(h["gamma_v"])
-    if g.shape[0] != h["iteration"].shape[0]:
-        g = g.T
+    g = h["gamma_v"]  # (iterations + 1) × 2: left, right
     ax.plot(h["iteration"], g[:, 0], label="left arm γ_v1")
     ax.plot(h["iteration"], g[:, 1], "--", label="right arm γ_v2")
     ax.set_xlabel("iteration")
