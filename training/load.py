@@ -13,9 +13,7 @@ from training.config import TrainConfig
 from training.envs import rate_limited_action
 from training.errors import RunDirError
 from training.hyperparams import algorithm_class
-from training.run_dir import RunDir
-
-WHICH = ("best", "last")
+from training.run_dir import SNAPSHOT_KINDS, RunDir
 
 
 class ResidualPolicy:
@@ -82,8 +80,8 @@ def load_policy(run_dir: str | Path, which: str = "best") -> ResidualPolicy:
     ``best`` falls back to ``last`` only when the run never evaluated (``eval_freq: 0``) — a run always publishes a
     ``best`` snapshot at the end, so this matters only for interrupted runs.
     """
-    if which not in WHICH:
-        raise ValueError(f"unknown snapshot {which!r} (valid: {', '.join(WHICH)})")
+    if which not in SNAPSHOT_KINDS:
+        raise ValueError(f"unknown snapshot {which!r} (valid: {', '.join(SNAPSHOT_KINDS)})")
     run = RunDir.open(run_dir)
     config = run.read_config()
     snapshot = run.snapshot(which)
