@@ -152,12 +152,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _extend_target(run, config) -> None:
-    import yaml
-
-    from training.run_dir import CONFIG_FILE, atomic_write_text
-
     run.acquire_lock()
-    atomic_write_text(run.path / CONFIG_FILE, yaml.safe_dump(config.to_dict(), sort_keys=False))
+    run.write_config(config)
     run.release_lock()
 
 

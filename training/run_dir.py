@@ -112,7 +112,7 @@ class RunDir:
         except OSError as err:
             raise RunDirError(f"cannot create run folder {str(run.path)!r}: {err.strerror or err}") from err
         run.acquire_lock()
-        atomic_write_text(run.path / CONFIG_FILE, yaml.safe_dump(config.to_dict(), sort_keys=False))
+        run.write_config(config)
         info = {"seed": config.seed, "created_utc": _utc_now(), "versions": _versions(), "invocations": []}
         atomic_write_text(run.path / RUN_FILE, json.dumps(info, indent=2) + "\n")
         return run
@@ -147,6 +147,10 @@ class RunDir:
             self._lock_fd = None
 
     # --- config and metadata --------------------------------------------------------------------------------------
+
+    def write_config(self, config: TrainConfig) -> None:
+        """Write ``config.yml`` (at creation; again only when ``--resume --timesteps`` extends the target)."""
+        atomic_write_text(self.path / CONFIG_FILE, yaml.safe_dump(config.to_dict(), sort_keys=False))
 
     def read_config(self) -> TrainConfig:
         path = self.path / CONFIG_FILE
