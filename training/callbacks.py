@@ -28,6 +28,11 @@ INFO_METRICS = (
 )
 
 
+def scalar_info_metrics(info: dict) -> dict[str, float]:
+    """The ``INFO_METRICS`` entries of one step's ``info`` that are scalars (vectors are not averaged)."""
+    return {key: float(info[key]) for key in INFO_METRICS if key in info and np.ndim(info[key]) == 0}
+
+
 def save_snapshot(run: RunDir, model, kind: str, meta: dict | None = None):
     """Publish ``model`` (+ its VecNormalize statistics, + the replay buffer for ``last`` off-policy snapshots)."""
     writers = {MODEL_FILE: lambda p: model.save(p)}
@@ -73,9 +78,8 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
             obs, reward, terminated, truncated, info = env.step(predict(obs))
             total += float(reward)
             steps += 1
-            for key in INFO_METRICS:
-                if key in info and np.ndim(info[key]) == 0:
-                    sums[key] = sums.get(key, 0.0) + float(info[key])
+            for key, value in scalar_info_metrics(info).items():
+                sums[key] = sums.get(key, 0.0) + value
             if terminated or truncated:
                 break
         returns.append(total)
@@ -152,7 +156,6 @@ class InfoMetricsCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         for info in self.locals.get("infos", ()):
-            for key in INFO_METRICS:
-                if key in info and np.ndim(info[key]) == 0:
-                    self.logger.record_mean(f"rollout/{key}", float(info[key]))
+            for key, value in scalar_info_metrics(info).items():
+                self.logger.record_mean(f"rollout/{key}", value)
         return True

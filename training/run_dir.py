@@ -114,7 +114,7 @@ class RunDir:
         run.acquire_lock()
         run.write_config(config)
         info = {"seed": config.seed, "created_utc": _utc_now(), "versions": _versions(), "invocations": []}
-        atomic_write_text(run.path / RUN_FILE, json.dumps(info, indent=2) + "\n")
+        run._write_info(info)
         return run
 
     @classmethod
@@ -166,13 +166,16 @@ class RunDir:
         except (OSError, ValueError) as err:
             raise RunDirError(f"corrupt run folder {str(self.path)!r}: {RUN_FILE} is unreadable ({err})") from err
 
+    def _write_info(self, info: Mapping[str, Any]) -> None:
+        atomic_write_text(self.path / RUN_FILE, json.dumps(info, indent=2) + "\n")
+
     def record_invocation(self, argv: Sequence[str], start_timesteps: int) -> None:
         """Append this command line to ``run.json`` and ``command.txt``."""
         info = self.read_info()
         info.setdefault("invocations", []).append(
             {"argv": list(argv), "utc": _utc_now(), "start_timesteps": int(start_timesteps)}
         )
-        atomic_write_text(self.path / RUN_FILE, json.dumps(info, indent=2) + "\n")
+        self._write_info(info)
         lines = [shlex.join(inv["argv"]) for inv in info["invocations"]]
         atomic_write_text(self.path / COMMAND_FILE, "\n".join(lines) + "\n")
 
@@ -180,7 +183,7 @@ class RunDir:
         """Add ``fields`` to ``run.json``."""
         info = self.read_info()
         info.update(fields)
-        atomic_write_text(self.path / RUN_FILE, json.dumps(info, indent=2) + "\n")
+        self._write_info(info)
 
     @property
     def tensorboard_dir(self) -> Path:
