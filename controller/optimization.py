@@ -175,7 +175,8 @@ def optimize_configuration(
 
 #: Arm perturbation of the documented Fig. 4 start (left arm [rad]; the right arm gets the mirror image).
 FIG4_PERTURBATION = np.array([0.3, 0.2, -0.6, 0.5, 0.4, -0.3, 0.2])
-_MIRROR = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+#: Sign of each arm joint under the mirror image in the torso's x-z plane (left arm ↔ right arm).
+ARM_MIRROR = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
 
 
 def fig4_start_configuration(kin: RobotKinematics, config: ControllerConfig | None = None) -> np.ndarray:
@@ -187,5 +188,5 @@ def fig4_start_configuration(kin: RobotKinematics, config: ControllerConfig | No
     """
     q = kin.home.copy()
     q[3:10] += FIG4_PERTURBATION
-    q[10:17] += _MIRROR * FIG4_PERTURBATION
+    q[10:17] += ARM_MIRROR * FIG4_PERTURBATION
     return optimize_configuration(kin, q, config, improve=False).q_final

@@ -35,16 +35,15 @@ def optimize(seed: int = 0, max_iterations: int | None = None):
     perturbation (N(0, 0.05 rad)) to the arms of that start.
     """
     from controller.kinematics import LEFT_ARM, RIGHT_ARM, RobotKinematics
-    from controller.optimization import fig4_start_configuration, optimize_configuration
+    from controller.optimization import ARM_MIRROR, fig4_start_configuration, optimize_configuration
 
     kin = RobotKinematics.from_mjcf()
     q0 = fig4_start_configuration(kin)
     if seed:
-        mirror = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
         d = np.random.default_rng(seed).normal(scale=0.05, size=7)
         q0 = q0.copy()
         q0[LEFT_ARM] += d
-        q0[RIGHT_ARM] += mirror * d
+        q0[RIGHT_ARM] += ARM_MIRROR * d
         q0 = np.clip(q0, kin.q_lower + 0.05, kin.q_upper - 0.05)
     kwargs = {} if max_iterations is None else {"iterations": max_iterations}
     return kin, optimize_configuration(kin, q0, **kwargs)
