@@ -70,3 +70,24 @@ def test_unknown_or_repeated_group():
         ResidualMapping(("gain_everything",), ControllerConfig())
     with pytest.raises(InputError, match="repeat"):
         ResidualMapping(("qp1_slack", "qp1_slack"), ControllerConfig())
+
+
+def test_env_groups_leave_the_controller_config_and_give_their_multiplier():
+    groups = ("admittance_damping", "admittance_mass")
+    mapping = ResidualMapping(groups, ControllerConfig())
+    a = np.array([0.0, 0.5])
+    assert mapping.config(a) is mapping.base_config  # the mass is not a controller field
+    assert mapping.env_multiplier("admittance_mass", a) == pytest.approx(WEIGHT_GROUPS["admittance_mass"].range ** 0.5)
+    assert mapping.env_multiplier("not_in_action", a) == 1.0
+    c = mapping.config(np.array([-1.0, 1.0]))
+    np.testing.assert_allclose(c.admittance_damping, np.array(ControllerConfig().admittance_damping) / 3.0)
+
+
+def test_action_for_inverts_the_multipliers():
+    mapping = ResidualMapping(("admittance_damping", "admittance_mass"), ControllerConfig())
+    a = mapping.action_for({"admittance_damping": 1 / 3, "admittance_mass": 2.0})
+    np.testing.assert_allclose(mapping.multipliers(a), [1 / 3, 2.0])
+    with pytest.raises(InputError, match="outside its range"):
+        mapping.action_for({"admittance_mass": 10.0})
+    with pytest.raises(InputError, match="not in this action"):
+        mapping.action_for({"tracking_gain": 2.0})

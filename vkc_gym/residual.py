@@ -14,8 +14,19 @@ qp1_slack              ``Q_1 = Q_2`` (``qp1_slack_weight``) × m                
 qp2_slack              ``vkc_slack_weight`` and ``relative_slack_weight`` × m                            10
 manipulability         ``λ`` (``manipulability_gain``) × m                                               10
 admittance_damping     ``D`` (``admittance_damping``, all six) × m                                       3
+admittance_mass        the virtual mass ``M`` of TableCarry's admittance ``M V̇ + D V = h`` (the env's     4
+                       ``admittance_mass``, all six) × m: an *environment-side* group
 tracking_gain          ``gain_translation`` and ``gain_orientation`` × m                                 3
 =====================  ===========================================================================  ======
+
+Why these ranges: the four QP weight groups span two decades (they shift the QP's balance, and a factor of 10
+either way covers the settings that still solve); ``D`` and the tracking gains one factor of 3 either way around
+the analytic value (TableCarry's defaults are the best constant of the search, so the range brackets the
+per-condition optima; :mod:`training.search`); ``M`` a factor of 4, which reaches the mass floor a 3-tick delay sets
+(issue 13: ×4) and a quarter of the default for no delay.
+
+Controller groups change the :class:`~controller.ControllerConfig` (:meth:`ResidualMapping.config`); environment
+groups (``target="env"``) scale a parameter the environment owns, read with :meth:`ResidualMapping.env_multiplier`.
 """
 
 from __future__ import annotations
@@ -37,6 +48,7 @@ class WeightGroup:
     fields: tuple[tuple[str, float], ...]  # (field, power): field ← field · m**power
     range: float
     description: str
+    target: str = "controller"  # "controller": ControllerConfig fields; "env": a parameter of the environment
 
 
 WEIGHT_GROUPS: dict[str, WeightGroup] = {
@@ -49,6 +61,7 @@ WEIGHT_GROUPS: dict[str, WeightGroup] = {
         ),
         WeightGroup("manipulability", (("manipulability_gain", 1.0),), 10.0, "manipulability gradient gain λ"),
         WeightGroup("admittance_damping", (("admittance_damping", 1.0),), 3.0, "admittance damping D"),
+        WeightGroup("admittance_mass", (("admittance_mass", 1.0),), 4.0, "admittance virtual mass M", target="env"),
         WeightGroup(
             "tracking_gain", (("gain_translation", 1.0), ("gain_orientation", 1.0)), 3.0, "pose tracking gains k"
         ),
@@ -75,6 +88,8 @@ class ResidualMapping:
         self.groups = groups
         self.base_config = base_config
         self.log_ranges = np.log(np.array([WEIGHT_GROUPS[g].range for g in groups]))
+        self._controller_groups = [i for i, g in enumerate(groups) if WEIGHT_GROUPS[g].target == "controller"]
+        self._env_index = {g: i for i, g in enumerate(groups) if WEIGHT_GROUPS[g].target == "env"}
 
     @property
     def size(self) -> int:
@@ -100,11 +115,13 @@ class ResidualMapping:
 
     def config(self, action_clipped: np.ndarray) -> ControllerConfig:
         """The controller configuration for a (checked) action; ``base_config`` itself for the zero action."""
-        if not np.any(action_clipped):
+        idx = self._controller_groups
+        if not np.any(action_clipped[idx]):
             return self.base_config
         m = self.multipliers(action_clipped)
         changes: dict[str, object] = {}
-        for g, mk in zip(self.groups, m):
+        for i in idx:
+            g, mk = self.groups[i], m[i]
             for field, power in WEIGHT_GROUPS[g].fields:
                 value = changes.get(field, getattr(self.base_config, field))
                 scale = float(mk) ** power
@@ -113,3 +130,26 @@ class ResidualMapping:
                 else:
                     changes[field] = value * scale
         return self.base_config.replace(**changes)
+
+    def env_multiplier(self, group: str, action_clipped: np.ndarray) -> float:
+        """The multiplier of the environment group ``group`` for a (checked) action (1.0 if it is not in the action)."""
+        i = self._env_index.get(group)
+        if i is None:
+            return 1.0
+        return math.exp(self.log_ranges[i] * float(action_clipped[i]))
+
+    def action_for(self, multipliers: dict[str, float]) -> np.ndarray:
+        """The action (log_r of the multipliers) that gives ``multipliers`` {group: m} (groups not named: 0); raises
+        :class:`InputError` for a group not in this action or a multiplier outside its range."""
+        a = np.zeros(self.size)
+        for g, m in multipliers.items():
+            if g not in self.groups:
+                raise InputError(f"weight group {g!r} is not in this action (groups {self.groups})")
+            i = self.groups.index(g)
+            if not (math.isfinite(m) and m > 0):
+                raise InputError(f"the multiplier of {g!r} must be positive, got {m!r}")
+            a[i] = math.log(m) / self.log_ranges[i]
+            if abs(a[i]) > 1 + 1e-9:
+                r = WEIGHT_GROUPS[g].range
+                raise InputError(f"the multiplier {m:g} of {g!r} is outside its range [1/{r:g}, {r:g}]")
+        return np.clip(a, -1.0, 1.0)

@@ -19,6 +19,11 @@ i.e. ``v``'s yaw). :meth:`WristWrenchSensing.tare` averages the load in ``g`` ov
 
 so the tared load follows the robot as it turns (it is invariant to yaw, as gravity is) and is exact while the
 table stays level relative to ``v``.
+
+**Sensor errors.** :attr:`WristWrenchSensing.reading_error` (``None`` or 12 floats: left force, left torque, right
+force, right torque, each in its sensor frame [N, N·m]) is added to the simulated readings by :meth:`measure` and
+:meth:`wrench_v` (the noise and bias drift of :class:`vkc_gym.interaction.FTSensorNoise`); the tare and
+:meth:`measure_reference` read the noise-free sensors.
 """
 
 from __future__ import annotations
@@ -80,6 +85,8 @@ class WristWrenchSensing:
         self._ft_sites = tuple(int(i) for i in scene.ft_sites)
         self._ft_adr = tuple(int(a) for pair in scene.ft_adr for a in pair)
         self._data = None
+        #: added to the readings by :meth:`measure` / :meth:`wrench_v` (module docstring); None: exact sensors
+        self.reading_error: list[float] | None = None
 
     def v_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """World pose ``(p_wv, R_wv)`` of ``v`` from the simulated tool frames."""
@@ -152,6 +159,10 @@ class WristWrenchSensing:
         (ia, ib), (sa, sb) = self._tool_sites, self._ft_sites
         fa, ta, fb, tb = self._ft_adr
         sd = sdata.tolist()
+        err = self.reading_error
+        if err is not None:
+            for k, a in enumerate((fa, fa + 1, fa + 2, ta, ta + 1, ta + 2, fb, fb + 1, fb + 2, tb, tb + 1, tb + 2)):
+                sd[a] += err[k]
         # v: the tools' midpoint and half-way rotation (from the site matrices, as virtual_end_effector: the palms'
         # xquat would save two conversions but differ in the last bit, which OSQP's stopping test can amplify)
         pv, Rv = _v_pose_floats(xpos[ia].tolist(), xmat[ia].tolist(), xpos[ib].tolist(), xmat[ib].tolist())
