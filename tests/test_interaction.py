@@ -37,9 +37,9 @@ def test_draws_are_seeded_in_range_and_cover_the_delays():
 def test_bad_conditions_are_named():
     with pytest.raises(InputError, match="delay_ticks"):
         InteractionConditions(delay_ticks=-1)
-    with pytest.raises(InputError, match="arm_stiffness_n_per_m.*positive"):
+    with pytest.raises(InputError, match=r"arm_stiffness_n_per_m.*positive"):
         InteractionConditions(arm_stiffness_n_per_m=0.0)
-    with pytest.raises(InputError, match="ft_noise_force_n.*non-negative"):
+    with pytest.raises(InputError, match=r"ft_noise_force_n.*non-negative"):
         InteractionConditions(ft_noise_force_n=math.nan)
     with pytest.raises(InputError, match=r"table_mass_scale.*low ≤ high"):
         ConditionRanges(table_mass_scale=(2.0, 1.0))
