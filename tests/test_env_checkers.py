@@ -17,8 +17,10 @@ ENV_IDS = vkc_gym.ENV_IDS
 def test_gymnasium_check_env(env_id):
     from gymnasium.utils.env_checker import check_env
 
-    # the wall-clock solve time is the one info entry that differs between identical rollouts
-    env = gym.make(env_id, render_mode="rgb_array", width=64, height=48, timing_in_info=False).unwrapped
+    env = gym.make(env_id).unwrapped  # default arguments, as a user makes it
+    check_env(env)
+    env.close()
+    env = gym.make(env_id, render_mode="rgb_array", width=64, height=48).unwrapped
     check_env(env, skip_render_check=False)
     env.close()
 

@@ -90,7 +90,6 @@ def test_observation_structure_covers_the_observation(env_id):
         "qp1_status",
         "qp2_status",
         "controller_ok",
-        "solve_time_s",
         "time_s",
         "table_tilt_rad",
         "grasp_drift_m",
@@ -208,7 +207,7 @@ def test_unknown_options_name_themselves_and_the_valid_choices():
         gym.make("vkc_gym/VelocityWave-v0", controller="mpc")
     with pytest.raises(InputError, match=r"amplitude 4.*1, 2, 3"):
         gym.make("vkc_gym/VelocityWave-v0", amplitude=4)
-    with pytest.raises(InputError, match=r"render_mode 'video'.*rgb_array, human"):
+    with pytest.raises(InputError, match=r"render_mode 'video'.*rgb_array, depth_array, human"):
         gym.make("vkc_gym/VelocityWave-v0", render_mode="video")
     env2 = gym.make("vkc_gym/VelocityWave-v0").unwrapped
     with pytest.raises(InputError, match=r"amplitude 0.*1, 2, 3"):
@@ -328,18 +327,6 @@ def test_the_wrench_read_at_a_steps_end_is_the_next_first_ticks():
         np.testing.assert_array_equal(u._h_v, u.sensing.wrench_v())
 
 
-def test_the_quaternion_between_two_rotations_is_that_of_the_relative_rotation(rng):
-    """_quat_between (the hands' relative orientation in info) == quat_from_matrix(R_1ᵀ R_2), scalar part ≥ 0."""
-    from controller.rotations import matrix_from_quat, quat_from_matrix
-    from vkc_gym.envs.base import _quat_between
-
-    for _ in range(50):
-        R1, R2 = (matrix_from_quat(q) for q in rng.normal(size=(2, 4)))
-        Q = _quat_between(R1.ravel().tolist(), R2.ravel().tolist())
-        assert Q[0] >= 0.0
-        np.testing.assert_allclose(Q, quat_from_matrix(R1.T @ R2), atol=1e-12)
-
-
 def test_the_manipulability_scale_is_the_home_postures_measure():
     """HOME_MANIPULABILITY, the fixed scale of the manipulability observation and reward, is each arm's Yoshikawa
     measure at the home posture (rounded to two digits)."""
@@ -350,3 +337,68 @@ def test_the_manipulability_scale_is_the_home_postures_measure():
     s = kin.compute(kin.home)
     for J in (s.J_te1, s.J_te2):
         assert -yoshikawa(J) == pytest.approx(HOME_MANIPULABILITY, abs=1e-3)
+
+
+# ------------------------------------------------------------------------------------------------ v5 conventions
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_reset_noise_scale_seeds_differ_and_one_seed_repeats(env_id):
+    env = gym.make(env_id, reset_noise_scale=0.01).unwrapped
+    o1, _ = env.reset(seed=1)
+    o1b, _ = env.reset(seed=1)
+    o2, _ = env.reset(seed=2)
+    np.testing.assert_array_equal(o1, o1b)
+    assert (
+        np.abs(
+            o1[env.observation_structure["arm_joint_positions"]] - o2[env.observation_structure["arm_joint_positions"]]
+        ).max()
+        > 1e-4
+    )
+    quiet = gym.make(env_id, reset_noise_scale=0.0).unwrapped
+    q1, _ = quiet.reset(seed=1)
+    q2, _ = quiet.reset(seed=2)
+    st = quiet.observation_structure["arm_joint_positions"]
+    np.testing.assert_array_equal(q1[st], q2[st])  # no noise: the same start whatever the seed
+    with pytest.raises(InputError, match="reset_noise_scale"):
+        gym.make(env_id, reset_noise_scale=-1.0)
+
+
+def test_v5_arguments_and_attributes():
+    from vkc_gym.scene import TABLE_CARRY_XML
+
+    env = gym.make(
+        "vkc_gym/VelocityWave-v0", xml_file=str(TABLE_CARRY_XML), frame_skip=20, reset_noise_scale=0.0,
+        render_mode="depth_array", width=48, height=40,
+    ).unwrapped  # fmt: skip
+    assert env.frame_skip == 20 and env.dt == pytest.approx(0.02) and env.control_ticks_per_action == 4
+    assert env.model is env.scene.model and env.data is env.scene.data
+    env.reset(seed=0)
+    depth = env.render()
+    assert depth.shape == (40, 48) and depth.dtype == np.float32 and 0 <= depth.min() < depth.max() <= 1
+    env.close()
+    with pytest.raises(InputError, match=r"frame_skip.*multiple of physics_steps_per_control"):
+        gym.make("vkc_gym/VelocityWave-v0", frame_skip=12)
+    with pytest.raises(InputError, match="unknown camera_name 'nope'"):
+        gym.make("vkc_gym/VelocityWave-v0", camera_name="nope")
+    with pytest.warns(DeprecationWarning, match="scene_path"):
+        gym.make("vkc_gym/VelocityWave-v0", scene_path=str(TABLE_CARRY_XML))
+    assert gym.make("vkc_gym/TableCarry-v0").unwrapped.width == 480
+
+
+def test_default_info_has_no_wall_clock_and_timing_is_opt_in():
+    env = gym.make("vkc_gym/VelocityWave-v0").unwrapped
+    _, info = env.reset(seed=0)
+    assert "solve_time_s" not in info
+    timed = gym.make("vkc_gym/VelocityWave-v0", timing_in_info=True).unwrapped
+    timed.reset(seed=0)
+    _, _, _, _, info = timed.step(_zeros(timed))
+    assert info["solve_time_s"] > 0
+
+
+def test_the_sb3_predict_tuple_is_refused_naming_the_action():
+    env = gym.make("vkc_gym/VelocityWave-v0").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(InputError, match=r"action is a 2-tuple .*model\.predict returns \(action, state\)"):
+        env.step((_zeros(env), None))
+    with pytest.raises(InputError, match=r"action 'abc' is not an array of numbers"):
+        env.step("abc")
+    env.step(_zeros(env))  # and the env goes on

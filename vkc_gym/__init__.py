@@ -10,7 +10,7 @@ id                              task                                            
 ``vkc_gym/VelocityWave-v0``     6-D sinusoidal velocity of v, VKC vs master-slave (6.1)     1200 (60 s)
 ==============================  ==========================================================  ==================
 
-Step counts are at the default timing (20 Hz agent); with another ``control_ticks_per_action`` pass
+Step counts are at the default timing (20 Hz agent, ``frame_skip=50``); with another ``frame_skip`` pass
 ``max_episode_steps`` to ``gym.make``.
 """
 

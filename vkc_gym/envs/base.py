@@ -1,50 +1,53 @@
-"""The base class of the vkc-gym environments: timing, the controller loop, residual action, observation, reward,
-info, termination, rendering. The three tasks (TableCarry, LissajousTrace, VelocityWave) subclass it and write only
-their reference, their task per control tick and their task-specific terms.
+"""The base of the vkc-gym environments, in the manner of Gymnasium's ``MujocoEnv``: it owns the MuJoCo model
+(``xml_file``; ``env.model``, ``env.data``), ``reset(seed=)`` with ``reset_noise_scale``, the simulation and its
+timing (the controller loop), and rendering. Each task (TableCarry, LissajousTrace, VelocityWave) is a thin class
+that writes ``step``, ``reset_model``, ``_get_obs`` and ``_get_rew`` (→ ``reward, reward_info``) from the parts:
 
-Timing (constructor arguments, all three configurable):
-
-- physics: ``physics_timestep`` [s] (default: the model's 0.001 s, 1 kHz);
-- controller: every ``physics_steps_per_control`` physics steps (default 5 → 200 Hz, as in the paper); each tick
-  reads the measured ``q``, runs both QPs and writes the 17 joint velocities to the velocity servos (``ctrl``, as
-  :meth:`vkc_gym.scene.TableCarryScene.set_command`), held until the next tick;
-- agent: every ``control_ticks_per_action`` controller ticks (default 10 → 20 Hz). One :meth:`step` is
-  ``physics_steps_per_control × control_ticks_per_action`` physics steps (default 50 ms of simulated time).
+- :mod:`vkc_gym.envs.timing`: physics, controller and agent clocks (``frame_skip``);
+- :mod:`vkc_gym.residual`: the action → controller weights;
+- :mod:`vkc_gym.envs.observation`: the observation's slices and scales;
+- :mod:`vkc_gym.envs.reward`: the reward terms;
+- :meth:`VKCEnv._get_info`: the metrics every task reports;
+- :mod:`vkc_gym.envs.rendering`: cameras and render modes.
 """
 
 from __future__ import annotations
 
 import inspect
 import math
-import os
-import sys
 from dataclasses import dataclass
 from typing import ClassVar
 
 import gymnasium as gym
 import mujoco
 import numpy as np
-from gymnasium import spaces
-from gymnasium.utils import EzPickle
 
 from controller import ControllerConfig, VKCController
 from controller.errors import InputError
 from controller.kinematics import ARMS, RobotKinematics
 from controller.manipulability import dual_arm_manipulability, yoshikawa
 from controller.rotations import quat_from_matrix
-from controller.tick import half_way_quat, quat_from_elements
+from vkc_gym.envs.observation import ObservationLayout
+from vkc_gym.envs.rendering import (
+    RENDER_MODES,
+    VKCRenderer,
+    check_render_mode,
+    display_available,
+    resolve_camera_config,
+    warn_no_display_once,
+)
+from vkc_gym.envs.reward import HOME_MANIPULABILITY, TERMS, RewardScales, RewardWeights, reward_terms
+from vkc_gym.envs.timing import Timing
 from vkc_gym.residual import ResidualMapping
 from vkc_gym.scene import TABLE_CARRY_XML, TableCarryScene
 from vkc_gym.sensing import WristWrenchSensing
 
-#: Yoshikawa manipulability of each arm at the home posture (sqrt det JJᵀ, controller/kinematics.py): the scale of
-#: the manipulability observation and reward.
-HOME_MANIPULABILITY = 0.082
-#: Observation scales of the orientation error vector [–] and of the torque at ``v`` [N·m] (the translation and the
-#: force use ``tracking_scale_m`` and ``interaction_scale_n``).
-OBS_ROTATION_SCALE = 0.1
-OBS_TORQUE_SCALE_NM = 10.0
+__all__ = ["CONTROLLERS", "HOME_MANIPULABILITY", "Limits", "VKCEnv", "advance_physics", "orientation_error"]
+
 CONTROLLERS = ("vkc", "master_slave")
+#: ``reset_noise_scale`` by default: the half-width of the uniform noise on each robot joint at reset [rad or m]
+#: (Gymnasium's v5 value): enough that seeds give different starts, far below any joint's margin.
+DEFAULT_RESET_NOISE_SCALE = 5e-3
 _KINEMATICS: dict[str, RobotKinematics] = {}
 
 
@@ -109,17 +112,23 @@ def advance_physics(m: mujoco.MjModel, d: mujoco.MjData, nstep: int) -> None:
 _SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 
-def _quat_between(R1_rows, R2_rows) -> tuple[float, float, float, float]:
-    """The quaternion of ``R_1ᵀ R_2`` (scalar part ≥ 0) for rotations given as 9 row-major floats each: the ``Q_12``
-    of :func:`controller.tick.half_way_quat`."""
-    return half_way_quat(quat_from_elements(*R1_rows), quat_from_elements(*R2_rows))[0]
+def _check_action_value(action) -> None:
+    """Refuse, naming it, an action that is no array of numbers: above all SB3's ``model.predict`` tuple
+    ``(action, state)`` passed whole."""
+    if isinstance(action, tuple) and len(action) == 2 and (action[1] is None or isinstance(action[1], tuple)):
+        raise InputError(
+            f"action is a 2-tuple {_short_repr(action)}: SB3's model.predict returns (action, state); "
+            "pass its first element, action, _ = model.predict(obs)"
+        )
+    try:
+        np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"action {_short_repr(action)} is not an array of numbers ({exc})") from None
 
 
-def _display_available() -> bool:
-    """Whether an on-screen window can be opened (Linux: an X11 or Wayland display; macOS/Windows: yes)."""
-    if sys.platform.startswith("linux"):
-        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    return True
+def _short_repr(x, n: int = 120) -> str:
+    r = repr(x)
+    return r if len(r) <= n else r[: n - 3] + "..."
 
 
 @dataclass(frozen=True)
@@ -138,36 +147,45 @@ class Limits:
     interaction_force_n: float = 300.0
 
 
-class VKCEnv(gym.Env, EzPickle):
-    """Shared machinery; see the subclasses for the documentation of each task.
+class VKCEnv(gym.Env):
+    """The base: see the task classes for each task's documentation.
 
-    Common arguments (keyword-only):
+    Common arguments (keyword-only; the Gymnasium MuJoCo v5 names where they exist):
+        xml_file: the scene MJCF (default ``vkc_gym/assets/table_carry.xml``; another file needs the same names).
+            ``scene_path``: its former name, accepted with a ``DeprecationWarning``.
+        frame_skip: physics steps per agent step (50 → 20 Hz; ``env.dt = timestep × frame_skip``);
+            physics_steps_per_control: physics steps per controller tick (5 → 200 Hz); physics_timestep [s]
+            (the model's 0.001); ``control_ticks_per_action``: the former way to give ``frame_skip``
+            (:mod:`vkc_gym.envs.timing`).
+        reset_noise_scale: the half-width of the uniform noise added to each robot joint of the home configuration
+            at reset [rad or m] (5e-3; 0 starts every episode from home exactly); drawn after the task's own draws.
+        settle_time_s: zero-command settling at reset before time 0 [s] (0.2; the wrist sensors are tared over
+            its second half).
         controller: "vkc" (the paper's two QPs) or "master_slave" (the Table 3 baseline, left arm master).
         controller_config: the analytic :class:`controller.ControllerConfig` (default: the task's).
         analytic: ignore actions (they are still checked); a zero action is the same controller.
         weight_groups: the action's weight groups (:data:`vkc_gym.residual.WEIGHT_GROUPS`; default: the task's).
-        physics_timestep [s] (default: the model's 0.001), physics_steps_per_control (5),
-            control_ticks_per_action (10): the timing (module docstring).
-        settle_time_s: zero-command settling at reset before time 0 [s] (0.2; the wrist sensors are tared over
-            its second half).
         episode_duration_s: the nominal episode length [s], the scale of TableCarry's phase observation.
         alive_weight, tracking_weight, interaction_weight, relative_pose_weight, manipulability_weight,
             effort_weight: reward weights; tracking_scale_m, tracking_scale_rot, relative_scale_m,
-            relative_scale_rot, interaction_scale_n: the error that costs one unit of each term [m, –, m, –, N].
+            relative_scale_rot, interaction_scale_n: the error that costs one unit of each term [m, –, m, –, N]
+            (:mod:`vkc_gym.envs.reward`).
         limits: :class:`Limits` (episode end).
-        render_mode: None, "rgb_array" (offscreen, CPU-friendly, a camera following the robot) or "human"
-            (mujoco.viewer; draws nothing, with one warning, where there is no display); width, height [px].
-        scene_path: an alternative scene MJCF (the same names as ``assets/table_carry.xml``).
-        timing_in_info: report the controller's wall-clock ``solve_time_s`` (False: 0.0, so that identical
-            rollouts have identical ``info``, as Gymnasium's determinism check wants).
+        render_mode: None, "rgb_array", "depth_array" or "human"; width, height [px] (480 × 480); camera_id or
+            camera_name (a camera of the MJCF) or default_camera_config (:mod:`vkc_gym.envs.rendering`).
+        timing_in_info: add the controller's wall-clock ``solve_time_s`` (mean per tick [s]) to ``info``. Off by
+            default: a wall-clock time differs between identical rollouts, which Gymnasium's determinism check
+            (and any same-seed comparison of infos) rejects.
 
-    Pickling (``EzPickle``) rebuilds the environment from its arguments: reset the copy before use.
+    Attributes: ``model``, ``data`` (MuJoCo), ``scene`` (:class:`vkc_gym.scene.TableCarryScene`), ``timing``,
+    ``dt``, ``control_dt``, ``physics_dt``, ``controller``, ``residual``, ``observation_structure``.
 
-    Subclasses define ``weight_groups`` (default action groups), ``phase_size`` and implement
-    :meth:`_reset_task`, :meth:`_task`, :meth:`_tracking`, :meth:`_phase` and optionally :meth:`_before_physics`.
+    A task class sets ``weight_groups``, ``phase_size``, ``reset_option_names``, ``uses_person`` and writes
+    ``step``, ``reset_model``, ``_get_obs``, ``_get_rew``, ``_task`` (the controller task of a tick) and
+    ``_task_info`` (its metrics); optionally ``_before_physics``, ``_after_tick``, ``_markers``.
     """
 
-    metadata: ClassVar[dict] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    metadata: ClassVar[dict] = {"render_modes": list(RENDER_MODES), "render_fps": 20}
     weight_groups: tuple[str, ...] = ()
     phase_size: int = 0
     reset_option_names: tuple[str, ...] = ("analytic",)
@@ -176,14 +194,17 @@ class VKCEnv(gym.Env, EzPickle):
     def __init__(
         self,
         *,
+        xml_file=None,
+        frame_skip: int | None = None,
+        physics_steps_per_control: int = 5,
+        physics_timestep: float | None = None,
+        control_ticks_per_action: int | None = None,
+        reset_noise_scale: float = DEFAULT_RESET_NOISE_SCALE,
+        settle_time_s: float = 0.2,
         controller: str = "vkc",
         controller_config: ControllerConfig | None = None,
         analytic: bool = False,
         weight_groups: tuple[str, ...] | None = None,
-        physics_timestep: float | None = None,
-        physics_steps_per_control: int = 5,
-        control_ticks_per_action: int = 10,
-        settle_time_s: float = 0.2,
         episode_duration_s: float = 60.0,
         alive_weight: float = 1.0,
         tracking_weight: float = 1.0,
@@ -198,197 +219,204 @@ class VKCEnv(gym.Env, EzPickle):
         interaction_scale_n: float = 50.0,
         limits: Limits | None = None,
         render_mode: str | None = None,
-        width: int = 320,
-        height: int = 240,
-        scene_path=None,
-        timing_in_info: bool = True,
-        **task_kwargs,
+        width: int = 480,
+        height: int = 480,
+        camera_id: int | None = None,
+        camera_name: str | None = None,
+        default_camera_config: dict | None = None,
+        timing_in_info: bool = False,
+        **unknown,
     ):
-        EzPickle.__init__(
-            self,
-            controller=controller,
-            controller_config=controller_config,
-            analytic=analytic,
-            weight_groups=weight_groups,
-            physics_timestep=physics_timestep,
-            physics_steps_per_control=physics_steps_per_control,
-            control_ticks_per_action=control_ticks_per_action,
-            settle_time_s=settle_time_s,
-            episode_duration_s=episode_duration_s,
-            alive_weight=alive_weight,
-            tracking_weight=tracking_weight,
-            interaction_weight=interaction_weight,
-            relative_pose_weight=relative_pose_weight,
-            manipulability_weight=manipulability_weight,
-            effort_weight=effort_weight,
-            tracking_scale_m=tracking_scale_m,
-            tracking_scale_rot=tracking_scale_rot,
-            relative_scale_m=relative_scale_m,
-            relative_scale_rot=relative_scale_rot,
-            interaction_scale_n=interaction_scale_n,
-            limits=limits,
-            render_mode=render_mode,
-            width=width,
-            height=height,
-            scene_path=scene_path,
-            timing_in_info=timing_in_info,
-            **task_kwargs,
-        )
-        self._check_task_arguments(task_kwargs)
+        xml_file = self._check_arguments(xml_file, unknown)
         if controller not in CONTROLLERS:
             raise InputError(f"unknown controller {controller!r}; valid choices: {', '.join(CONTROLLERS)}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InputError(
-                f"unknown render_mode {render_mode!r}; valid choices: {', '.join(self.metadata['render_modes'])}"
-            )
-        for name, v in (
-            ("physics_steps_per_control", physics_steps_per_control),
-            ("control_ticks_per_action", control_ticks_per_action),
-            ("width", width),
-            ("height", height),
-        ):
-            if not (isinstance(v, (int, np.integer)) and v > 0):
-                raise InputError(f"{name} must be a positive integer, got {v!r}")
-        self.controller_name = controller
+        if not (isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale < math.inf):
+            raise InputError(f"reset_noise_scale must be a non-negative number, got {reset_noise_scale!r}")
+        self.reset_noise_scale = float(reset_noise_scale)
         self.timing_in_info = bool(timing_in_info)
-        self.base_config = controller_config if controller_config is not None else self.default_config()
+        self.controller_name = controller
         self.analytic = bool(analytic)
         self.limits = limits if limits is not None else Limits()
-        self.render_mode = render_mode
-        self.width, self.height = int(width), int(height)
-        self.reward_weights = {
-            "alive": float(alive_weight),
-            "tracking": float(tracking_weight),
-            "interaction": float(interaction_weight),
-            "relative_pose": float(relative_pose_weight),
-            "manipulability": float(manipulability_weight),
-            "effort": float(effort_weight),
-        }
-        self.scales = {
-            "tracking_m": tracking_scale_m,
-            "tracking_rot": tracking_scale_rot,
-            "relative_m": relative_scale_m,
-            "relative_rot": relative_scale_rot,
-            "interaction_n": interaction_scale_n,
-        }
-
-        # ---------------------------------------------------------------- scene and timing
-        self.kin = _kinematics()
-        self.scene = TableCarryScene(scene_path if scene_path is not None else TABLE_CARRY_XML, self.kin)
-        m = self.scene.model
-        if physics_timestep is not None:
-            if not (physics_timestep > 0 and np.isfinite(physics_timestep)):
-                raise InputError(f"physics_timestep must be positive, got {physics_timestep!r}")
-            m.opt.timestep = float(physics_timestep)
-        self.physics_dt = float(m.opt.timestep)
-        self.physics_steps_per_control = int(physics_steps_per_control)
-        self.control_ticks_per_action = int(control_ticks_per_action)
-        self.control_dt = self.physics_dt * self.physics_steps_per_control
-        self.dt = self.control_dt * self.control_ticks_per_action
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt)}
-        self.settle_steps = max(1, round(settle_time_s / self.physics_dt))
         self.episode_duration_s = float(episode_duration_s)
+        self._init_model(xml_file)
+        self._init_timing(
+            physics_timestep, frame_skip, physics_steps_per_control, control_ticks_per_action, settle_time_s
+        )
+        self._init_controller(controller_config, weight_groups)
+        self.reward_weights = RewardWeights(
+            float(alive_weight), float(tracking_weight), float(interaction_weight), float(relative_pose_weight),
+            float(manipulability_weight), float(effort_weight),
+        )  # fmt: skip
+        self.reward_scales = RewardScales(
+            tracking_scale_m, tracking_scale_rot, relative_scale_m, relative_scale_rot, interaction_scale_n
+        )
+        self._init_spaces()
+        self._init_rendering(render_mode, width, height, camera_id, camera_name, default_camera_config)
+        self._init_episode_state()
+
+    # ------------------------------------------------------------------------------------------- construction
+    def _check_arguments(self, xml_file, unknown: dict):
+        """Map the deprecated ``scene_path`` to ``xml_file``; refuse any other argument no class in this env's
+        hierarchy declares (a typo must not pass silently)."""
+        if "scene_path" in unknown:
+            import warnings
+
+            warnings.warn("scene_path is deprecated: use xml_file", DeprecationWarning, stacklevel=3)
+            path = unknown.pop("scene_path")
+            if xml_file is not None and path is not None:
+                raise InputError("give xml_file or its deprecated name scene_path, not both")
+            xml_file = path if xml_file is None else xml_file
+        if unknown:
+            declared: set[str] = set()
+            for cls in type(self).__mro__:
+                init = cls.__dict__.get("__init__")
+                if init is not None and issubclass(cls, VKCEnv):
+                    declared |= {
+                        name
+                        for name, p in inspect.signature(init).parameters.items()
+                        if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and name != "self"
+                    }
+            raise InputError(
+                f"unknown argument {sorted(unknown)[0]!r} for {type(self).__name__}; valid arguments: "
+                f"{', '.join(sorted(declared))}"
+            )
+        return xml_file
+
+    def _init_model(self, xml_file) -> None:
+        """Load the scene (model, data, the robot's joint map, the wrist sensing)."""
+        self.kin = _kinematics()
+        self.scene = TableCarryScene(xml_file if xml_file is not None else TABLE_CARRY_XML, self.kin)
+        self.fullpath = str(xml_file if xml_file is not None else TABLE_CARRY_XML)
+        m = self.scene.model
         if not self.uses_person:
             # the table is held without the person: her weld off, the table's weight compensated, her body hidden
             m.body_gravcomp[self.scene.table_body] = 1.0
             for g in range(m.ngeom):
                 if m.geom_bodyid[g] == self.scene.person_body:
                     m.geom_rgba[g, 3] = 0.0
-        self._qpos_idx = self.scene.joints.qpos
-        self._qvel_idx = self.scene.joints.qvel
-        self._act_idx = self.scene.joints.actuator
+        joints = self.scene.joints
+        self._qpos_idx, self._qvel_idx, self._act_idx = joints.qpos, joints.qvel, joints.actuator
         # per tick: a slice (one memcpy) where the robot's joints / servos are contiguous, as in table_carry.xml
         self._qpos_sel = _as_slice(self._qpos_idx)
         self._act_sel = _as_slice(self._act_idx)
         self._base_qpos_sel = _as_slice(self._qpos_idx[:3])
         self._base_qvel_sel = _as_slice(self._qvel_idx[:3])
         self._arm_qpos_sel = _as_slice(self._qpos_idx[ARMS])
-        lo, hi = m.jnt_range[[m.dof_jntid[i] for i in self._qvel_idx[ARMS]]].T
-        limited = m.jnt_limited[[m.dof_jntid[i] for i in self._qvel_idx[ARMS]]].astype(bool)
-        self._arm_mid = np.where(limited, 0.5 * (lo + hi), 0.0)
-        self._arm_half = np.where(limited, 0.5 * (hi - lo), np.pi)
-        self._arm_wrap = ~limited
+        jnt = [m.jnt_qposadr.tolist().index(a) for a in self._qpos_idx]  # the robot joints' ids, controller order
+        self._joint_limited = m.jnt_limited[jnt].astype(bool)
+        self._joint_range = m.jnt_range[jnt].copy()
         self._torso_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "torso_lift_link")
         self.sensing = WristWrenchSensing(self.scene)
 
-        # ---------------------------------------------------------------- controller and residual
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self.scene.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.scene.data
+
+    def _init_timing(self, physics_timestep, frame_skip, physics_steps_per_control, control_ticks_per_action,
+                     settle_time_s) -> None:  # fmt: skip
+        m = self.scene.model
+        self.timing = Timing.from_arguments(
+            m.opt.timestep, physics_timestep, frame_skip, physics_steps_per_control, control_ticks_per_action,
+            settle_time_s,
+        )  # fmt: skip
+        m.opt.timestep = self.timing.physics_dt
+        self.frame_skip = self.timing.frame_skip
+        self.physics_dt = self.timing.physics_dt
+        self.physics_steps_per_control = self.timing.physics_steps_per_control
+        self.control_ticks_per_action = self.timing.control_ticks_per_action
+        self.control_dt = self.timing.control_dt
+        self.settle_steps = self.timing.settle_steps
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt)}
+
+    @property
+    def dt(self) -> float:
+        """The agent step [s] (``physics_dt × frame_skip``)."""
+        return self.timing.dt
+
+    def _init_controller(self, controller_config, weight_groups) -> None:
+        """The analytic configuration, the residual mapping and one controller for all episodes."""
+        self.base_config = controller_config if controller_config is not None else self.default_config()
         groups = tuple(weight_groups) if weight_groups is not None else self.weight_groups
         self.residual = ResidualMapping(groups, self.base_config)
-        self.controller = self._make_controller()
+        if self.controller_name == "vkc":
+            self.controller = VKCController(self.kin, self.base_config)
+        else:
+            from controller import MasterSlaveController  # the baseline, imported only when asked for
+
+            self.controller = MasterSlaveController(self.kin, self.base_config, master="left")
         self._config = self.base_config
 
-        # ---------------------------------------------------------------- spaces
+    def _init_spaces(self) -> None:
         n = self.residual.size
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
-        sizes = [
-            ("tracking_error", 6),
-            ("relative_pose_error", 6),
-            ("wrench_v", 6),
-            ("manipulability", 3),
-            ("base_velocity", 3),
-            ("arm_joint_positions", 14),
-            ("weight_multipliers", n),
-            ("reference_phase", self.phase_size),
-        ]
-        self.observation_structure: dict[str, slice] = {}
-        k = 0
-        for name, size in sizes:
-            self.observation_structure[name] = slice(k, k + size)
-            k += size
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32)
-        self._obs = np.zeros(k, dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        self.observation = ObservationLayout(
+            n, self.phase_size, self.reward_scales, *self._joint_range[ARMS].T, self._joint_limited[ARMS]
+        )
+        self.observation_structure = self.observation.structure
+        self.observation_space = self.observation.space
+        self._obs = self.observation.buffer
 
-        self._renderer = None
-        self._camera = None
-        self._viewer = None
-        self._warned_no_display = False
-        self._log_action = np.zeros(n)
+    def _init_rendering(self, render_mode, width, height, camera_id, camera_name, default_camera_config) -> None:
+        check_render_mode(render_mode)
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or not (isinstance(v, (int, np.integer)) and v > 0):
+                raise InputError(f"{name} must be a positive integer, got {v!r}")
+        if camera_id is not None and camera_name is not None:
+            raise InputError("give camera_id or camera_name, not both")
+        m = self.scene.model
+        if camera_name is not None:
+            camera_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, camera_name)
+            if camera_id < 0:
+                names = [m.camera(i).name for i in range(m.ncam)]
+                raise InputError(f"unknown camera_name {camera_name!r}; the model's cameras: {names}")
+        if camera_id is not None and not (-1 <= camera_id < m.ncam):
+            raise InputError(f"camera_id {camera_id!r} out of range: the model has {m.ncam} cameras")
+        self.render_mode = render_mode
+        self.width, self.height = int(width), int(height)
+        self.camera_id, self.camera_name = camera_id, camera_name
+        self.mujoco_renderer = VKCRenderer(
+            m,
+            self.scene.data,
+            default_cam_config=resolve_camera_config(m, default_camera_config),
+            width=self.width,
+            height=self.height,
+            camera_id=camera_id if camera_id is not None else -1,
+            markers=self._markers,
+        )
+
+    def _init_episode_state(self) -> None:
+        self._log_action = np.zeros(self.residual.size)
         self._episode_analytic = self.analytic
+        self._reset_options: dict = {}
         self.time_s = 0.0
         self._physics_step = 0
         self._h_v = None
+        self._cmd = None
         #: ‖f_v‖ [N] read by the last tick's :meth:`_task` (TableCarry sets it), the source of interaction_force_max
         self._last_force = 0.0
+        self._warned_no_display = False
 
-    def _check_task_arguments(self, task_kwargs: dict) -> None:
-        """Refuse a constructor argument no class in this env's hierarchy declares (a typo must not pass silently).
-
-        The task's own arguments reach this base class through ``**task_kwargs``; the valid ones are the named
-        parameters of the subclasses' ``__init__``.
-        """
-        declared: set[str] = set()
-        for cls in type(self).__mro__:
-            init = cls.__dict__.get("__init__")
-            if init is None or cls is VKCEnv:
-                continue
-            declared |= {
-                name
-                for name, p in inspect.signature(init).parameters.items()
-                if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and name != "self"
-            }
-        unknown = sorted(set(task_kwargs) - declared)
-        if unknown:
-            valid = sorted(declared | set(inspect.signature(VKCEnv.__init__).parameters) - {"self", "task_kwargs"})
-            raise InputError(
-                f"unknown argument {unknown[0]!r} for {type(self).__name__}; valid arguments: {', '.join(valid)}"
-            )
-
-    def _make_controller(self):
-        if self.controller_name == "vkc":
-            return VKCController(self.kin, self.base_config)
-        from controller import MasterSlaveController  # the baseline, imported only when asked for
-
-        return MasterSlaveController(self.kin, self.base_config, master="left")
-
-    # ------------------------------------------------------------------------------------------- hooks
+    # ------------------------------------------------------------------------------------------- task hooks
     def default_config(self) -> ControllerConfig:
         return ControllerConfig()
 
-    def _reset_task(self, options: dict) -> None:
+    def reset_model(self) -> None:
+        """Put the task at its start: the task's own draws from ``self.np_random``, then
+        :meth:`_reset_robot`, then what is anchored to the settled pose. (Gymnasium's ``reset_model`` also returns
+        the observation; here :meth:`reset` builds it, from the reset ``info``.)"""
         raise NotImplementedError
 
     def _task(self):
         """The controller task for this tick (time ``self.time_s``)."""
+        raise NotImplementedError
+
+    def _task_info(self) -> dict:
+        """Task metrics: at least ``translation_error``, ``orientation_error`` and the tracking error vector
+        ``tracking_error_vec`` (6,) for the observation."""
         raise NotImplementedError
 
     def _before_physics(self) -> None:
@@ -397,13 +425,9 @@ class VKCEnv(gym.Env, EzPickle):
     def _after_tick(self) -> None:
         """Called after each control tick's physics steps."""
 
-    def _tracking(self) -> dict:
-        """Task metrics: at least ``translation_error``, ``orientation_error`` and the tracking error vector
-        ``tracking_error_vec`` (6,) for the observation."""
-        raise NotImplementedError
-
-    def _phase(self) -> np.ndarray:
-        return np.zeros(self.phase_size)
+    def _markers(self) -> list[dict]:
+        """Markers drawn into each rendered frame (``add_marker`` keyword dicts)."""
+        return []
 
     # ------------------------------------------------------------------------------------------- reset
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -416,15 +440,33 @@ class VKCEnv(gym.Env, EzPickle):
                     f"{', '.join(self.reset_option_names)}"
                 )
         self._episode_analytic = bool(options.pop("analytic", self.analytic))
+        self._reset_options = options
+        self.reset_model()
+        info = self._get_reset_info()
+        if self.render_mode == "human":
+            self.render()
+        return self._get_obs(info), info
+
+    def _reset_configuration(self) -> np.ndarray:
+        """Home plus uniform noise of half-width ``reset_noise_scale`` on each joint, within its limits."""
+        q = self.kin.home.copy()
+        if self.reset_noise_scale > 0:
+            s = self.reset_noise_scale
+            q += self.np_random.uniform(-s, s, size=q.shape)
+            lo, hi = self._joint_range.T
+            q = np.where(self._joint_limited, np.clip(q, lo, hi), q)
+        return q
+
+    def _reset_robot(self) -> None:
+        """The robot at :meth:`_reset_configuration` holding the table, settled with zero commands (the welds take
+        up the table's load; the wrist sensors are tared), the controller reset to the settled ``q``."""
         sc = self.scene
         m, d = sc.model, sc.data
-        sc.reset()
+        sc.reset(self._reset_configuration())
         if not self.uses_person:
             d.eq_active[sc.person_eq] = 0
         self.time_s = 0.0
         self._physics_step = 0
-        self._reset_task(options)  # draws the reference / the person's path from self.np_random
-        # settle with zero commands: the welds take up the table's load; TableCarry tares the wrist sensors
         d.ctrl[:] = 0.0
         self.sensing.reset_tare()
         tare_from = self.settle_steps // 2
@@ -452,22 +494,24 @@ class VKCEnv(gym.Env, EzPickle):
         self._solve_time = 0.0
         self._ticks_not_ok = 0
         # reference relative pose of the hands, the one the grasp has after settling: p_e1e2 = R_w1ᵀ (p_w2 − p_w1)
-        # and the quaternion of R_e1e2 = R_w1ᵀ R_w2 (controller.vkc.relative_pose)
+        # and R_e1e2 = R_w1ᵀ R_w2 (controller.vkc.relative_pose)
         a, b = sc.tool_sites
-        self._p_e1e2_0 = (d.site_xmat[a].reshape(3, 3).T @ (d.site_xpos[b] - d.site_xpos[a])).tolist()
-        self._Q_e1e2_0 = _quat_between(d.site_xmat[a].tolist(), d.site_xmat[b].tolist())
-        self._after_reset()
-        info = self._info(self._tracking())
-        # the same keys as a step's info (no reward yet), so recorders can stack reset and step infos
-        info.update({f"reward_{k}": 0.0 for k in self.reward_weights})
+        R1 = d.site_xmat[a].reshape(3, 3)
+        self._p_e1e2_0 = (R1.T @ (d.site_xpos[b] - d.site_xpos[a])).tolist()
+        self._R_e1e2_0 = R1.T @ d.site_xmat[b].reshape(3, 3)
+
+    def _get_reset_info(self) -> dict:
+        """The reset's ``info``: the same keys as a step's (no reward yet), so recorders can stack them."""
+        info = self._get_info(self._task_info())
+        info.update({f"reward_{k}": 0.0 for k in TERMS})
         info["termination_reason"] = ""
-        return self._observation(info), info
+        return info
 
-    def _after_reset(self) -> None:
-        """Called at the end of reset, after settling (the references anchored to the settled pose go here)."""
-
-    # ------------------------------------------------------------------------------------------- step
-    def step(self, action):
+    # ------------------------------------------------------------------------------------------- step parts
+    def _apply_action(self, action) -> None:
+        """Check the action (:meth:`ResidualMapping.check`) and, outside analytic mode, set the controller's
+        weights from it."""
+        _check_action_value(action)
         a, clipped = self.residual.check(action)
         if not self._episode_analytic:
             self._action_clipped = clipped
@@ -476,8 +520,11 @@ class VKCEnv(gym.Env, EzPickle):
             if config is not self._config:
                 self.controller.set_config(config)
                 self._config = config
-        sc = self.scene
-        m, d = sc.model, sc.data
+
+    def _simulate(self) -> bool:
+        """One agent step: ``control_ticks_per_action`` controller ticks, each ``physics_steps_per_control``
+        physics steps with the tick's joint velocities held. Returns whether the simulation went unstable."""
+        d, m = self.scene.data, self.scene.model
         n_phys = self.physics_steps_per_control
         qdot_sq = 0.0
         solve_time = 0.0
@@ -507,21 +554,39 @@ class VKCEnv(gym.Env, EzPickle):
         self._solve_time = solve_time / ticks
         self._ticks_not_ok = not_ok
         self._force_max = force_max
-
         # a sum is finite exactly when every term is (short of overflow, which MuJoCo's 1e10 limits rule out)
-        unstable = not (math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())) or (
+        return not (math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())) or (
             int(d.warning.number.sum()) > self._warnings0
         )
-        tracking = self._tracking() if not unstable else None
-        info = self._info(tracking, unstable=unstable)
-        reward, terms = self._reward(info)
-        info.update({f"reward_{k}": v for k, v in terms.items()})
-        terminated, reason = self._termination(info, unstable)
+
+    def _reward_terms(self, info: dict) -> tuple[float, dict]:
+        """The shared reward (:func:`vkc_gym.envs.reward.reward_terms`): ``(reward, reward_info)``."""
+        return reward_terms(info, self.reward_weights, self.reward_scales)
+
+    def _build_obs(self, info: dict, phase) -> np.ndarray:
+        """The shared observation (:class:`ObservationLayout`) with the task's phase features."""
+        return self.observation.build(info, self.scene.data.qpos[self._arm_qpos_sel], self._log_action, phase)
+
+    def _terminated(self, info: dict) -> tuple[bool, str]:
+        lim = self.limits
+        if info["unstable"]:
+            return True, "unstable"
+        if info["grasp_drift_m"] > lim.grasp_drift_m:
+            return True, "grasp_broken"
+        if info["table_tilt_rad"] > lim.table_tilt_rad:
+            return True, "table_tipped"
+        if self.uses_person and max(info["interaction_force"], info["interaction_force_max"]) > lim.interaction_force_n:
+            return True, "force_limit"
+        return False, ""
+
+    def _finish_step(self, info: dict, reward_info: dict) -> tuple[bool, dict]:
+        """Add the reward terms and the termination to ``info``; render in human mode. Returns ``terminated``."""
+        info.update(reward_info)
+        terminated, reason = self._terminated(info)
         info["termination_reason"] = reason
-        obs = self._observation(info)
         if self.render_mode == "human":
             self.render()
-        return obs, reward, terminated, False, info
+        return terminated, info
 
     # ------------------------------------------------------------------------------------------- metrics
     def _torso_pose(self):
@@ -541,12 +606,14 @@ class VKCEnv(gym.Env, EzPickle):
             h = self._h_v = self.sensing.wrench_v()
         return h
 
-    def _info(self, tracking: dict | None, unstable: bool = False) -> dict:
+    def _get_info(self, tracking: dict | None, unstable: bool = False) -> dict:
+        """The metrics every task reports, then the task's own (``tracking``: :meth:`_task_info`, None when the
+        simulation blew up)."""
         sc = self.scene
         d = sc.data
         if tracking is None:  # the simulation blew up: report what can be reported, finite
             tracking = {"translation_error": np.inf, "orientation_error": np.inf, "tracking_error_vec": np.zeros(6)}
-        # the hands' relative pose (translation, quaternion error) against the one at reset, in Python floats
+        # the hands' relative pose (translation, rotation error) against the one at reset
         a, b = sc.tool_sites
         p1, p2 = d.site_xpos[a].tolist(), d.site_xpos[b].tolist()
         R1 = d.site_xmat[a].tolist()
@@ -559,7 +626,8 @@ class VKCEnv(gym.Env, EzPickle):
                 R1[2] * dx + R1[5] * dy + R1[8] * dz - t2,
             ]
         )
-        rel_o = np.array(quat_error_vector(self._Q_e1e2_0, _quat_between(R1, d.site_xmat[b].tolist())))
+        R_e1e2 = d.site_xmat[a].reshape(3, 3).T @ d.site_xmat[b].reshape(3, 3)
+        rel_o = orientation_error(R_e1e2, self._R_e1e2_0)
         tilt_cos = float(d.xmat[sc.table_body, 8])  # (R_table)_zz
         x, y, yaw = d.qpos[self._base_qpos_sel].tolist()
         vx, vy, wz = d.qvel[self._base_qvel_sel].tolist()
@@ -584,7 +652,6 @@ class VKCEnv(gym.Env, EzPickle):
             "controller_status": str(cmd.status) if cmd else "not_run",
             "controller_ok": bool(cmd.ok) if cmd else True,
             "controller_ticks_not_ok": self._ticks_not_ok,
-            "solve_time_s": self._solve_time if self.timing_in_info else 0.0,
             "table_tilt_rad": math.acos(min(max(tilt_cos, -1.0), 1.0)) if tilt_cos == tilt_cos else math.nan,
             "grasp_drift_m": sc.grasp_drift_max(),
             "base_pose": np.array([x, y, yaw]),
@@ -600,6 +667,8 @@ class VKCEnv(gym.Env, EzPickle):
             "commanded_speed_sq": self._qdot_cmd_sq,
             "unstable": unstable,
         }
+        if self.timing_in_info:
+            info["solve_time_s"] = self._solve_time
         for k, v in tracking.items():
             if k not in info:
                 info[k] = v
@@ -617,101 +686,19 @@ class VKCEnv(gym.Env, EzPickle):
         s = self.kin.compute(self.scene.data.qpos[self._qpos_idx])
         return (-yoshikawa(s.J_te1), -yoshikawa(s.J_te2), dual_arm_manipulability(s.J_te1, s.J_te2))
 
-    def _reward(self, info: dict) -> tuple[float, dict]:
-        """Weighted named terms; ``reward_<term>`` in info. See the subclass docstrings ("Rewards")."""
-        w, s = self.reward_weights, self.scales
-        terms = {
-            "alive": w["alive"],
-            "tracking": -w["tracking"]
-            * min(info["translation_error"] / s["tracking_m"] + info["orientation_error"] / s["tracking_rot"], 1e3),
-            "interaction": -w["interaction"] * info["interaction_force"] / s["interaction_n"],
-            "relative_pose": -w["relative_pose"]
-            * (
-                info["relative_translation_error"] / s["relative_m"]
-                + info["relative_orientation_error"] / s["relative_rot"]
-            ),
-            "manipulability": w["manipulability"]
-            * 0.5
-            * (info["manipulability_left"] + info["manipulability_right"])
-            / HOME_MANIPULABILITY,
-            "effort": -w["effort"] * info["commanded_speed_sq"],
-        }
-        terms = {k: float(v) if math.isfinite(v) else -1e3 for k, v in terms.items()}
-        return float(sum(terms.values())), terms
-
-    def _termination(self, info: dict, unstable: bool) -> tuple[bool, str]:
-        lim = self.limits
-        if unstable:
-            return True, "unstable"
-        if info["grasp_drift_m"] > lim.grasp_drift_m:
-            return True, "grasp_broken"
-        if info["table_tilt_rad"] > lim.table_tilt_rad:
-            return True, "table_tipped"
-        if self.uses_person and max(info["interaction_force"], info["interaction_force_max"]) > lim.interaction_force_n:
-            return True, "force_limit"
-        return False, ""
-
-    def _observation(self, info: dict) -> np.ndarray:
-        o, st = self._obs, self.observation_structure
-        d = self.scene.data
-        qb_yaw = info["base_pose"][2]
-        c, s = math.cos(qb_yaw), math.sin(qb_yaw)
-        sc = self.scales
-        e0, e1, e2, e3, e4, e5 = info["tracking_error_vec"].tolist()
-        # R_wbᵀ e[:3] / tracking_m, e[3:] / OBS_ROTATION_SCALE; then the relative errors, wrench, manipulabilities
-        tm, rot = sc["tracking_m"], OBS_ROTATION_SCALE
-        o[st["tracking_error"]] = (c * e0 + s * e1) / tm, (-s * e0 + c * e1) / tm, e2 / tm, e3 / rot, e4 / rot, e5 / rot
-        rm, rr = sc["relative_m"], sc["relative_rot"]
-        t0, t1, t2 = info["relative_translation_error_vec"].tolist()
-        r0, r1, r2 = info["relative_orientation_error_vec"].tolist()
-        o[st["relative_pose_error"]] = (t0 / rm, t1 / rm, t2 / rm, r0 / rr, r1 / rr, r2 / rr)
-        h = info["wrench_v"].tolist()
-        fn, tn = sc["interaction_n"], OBS_TORQUE_SCALE_NM
-        o[st["wrench_v"]] = (h[0] / fn, h[1] / fn, h[2] / fn, h[3] / tn, h[4] / tn, h[5] / tn)
-        o[st["manipulability"]] = (
-            info["manipulability_left"] / HOME_MANIPULABILITY,
-            info["manipulability_right"] / HOME_MANIPULABILITY,
-            info["dual_arm_manipulability"] / HOME_MANIPULABILITY,
-        )
-        o[st["base_velocity"]] = info["base_velocity"]
-        q_arm = d.qpos[self._arm_qpos_sel]
-        q_arm = np.where(self._arm_wrap, np.mod(q_arm + np.pi, 2 * np.pi) - np.pi, q_arm)
-        o[st["arm_joint_positions"]] = (q_arm - self._arm_mid) / self._arm_half
-        o[st["weight_multipliers"]] = self._log_action
-        o[st["reference_phase"]] = self._phase()
-        if not math.isfinite(o.sum()):  # NaN → 0 (±inf is clipped below); nan_to_num only when needed
-            np.nan_to_num(o, copy=False, nan=0.0, posinf=1e6, neginf=-1e6)
-        np.maximum(o, -1e6, out=o)
-        np.minimum(o, 1e6, out=o)
-        return o.copy()
-
     # ------------------------------------------------------------------------------------------- render
     def render(self):
         if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            gym.logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array', 'depth_array' or 'human'"
+            )
             return None
-        if self.render_mode == "rgb_array":
-            if self._renderer is None:
-                self._renderer = self.scene.make_renderer(self.width, self.height)
-                self._camera = self.scene.follow_camera()
-            return self.scene.render(self._renderer, self._camera)
-        if self._viewer is None:
-            if not _display_available():
-                # mujoco.viewer would abort the whole process (GLFW init failure), so say so once and draw nothing
-                if not self._warned_no_display:
-                    gym.logger.warn("render_mode='human' needs a display (no DISPLAY/WAYLAND_DISPLAY); not drawing")
-                    self._warned_no_display = True
-                return None
-            import mujoco.viewer
-
-            self._viewer = mujoco.viewer.launch_passive(self.scene.model, self.scene.data)
-        self._viewer.sync()
-        return None
+        if self.render_mode == "human" and not display_available():
+            # GLFW would abort the whole process without a display: say so once and draw nothing
+            warn_no_display_once(self)
+            return None
+        return self.mujoco_renderer.render(self.render_mode)
 
     def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        if self.mujoco_renderer is not None:
+            self.mujoco_renderer.close()

@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
+from gymnasium.utils import EzPickle
 
 from controller import ControllerConfig
 from controller.errors import InputError
@@ -60,7 +62,7 @@ class LissajousCurve:
         return self.roll_amplitude * math.sin(w * t), self.roll_amplitude * w * math.cos(w * t)
 
 
-class LissajousTraceEnv(VKCEnv):
+class LissajousTraceEnv(VKCEnv, EzPickle):
     """
     ## Description
     The paper's Sec. 6.3: with the table held in both grippers (the person's weld off, the table's weight
@@ -91,7 +93,8 @@ class LissajousTraceEnv(VKCEnv):
     and no interaction term (``interaction_weight = 0``).
 
     ## Starting State
-    The PR2 at home holding the table, settled for ``settle_time_s``; the reference starts 0.8 m away.
+    The PR2 at home holding the table, with uniform noise of ``reset_noise_scale`` (5e-3 rad or m) on each joint,
+    settled for ``settle_time_s``; the reference starts 0.8 m away (the seed draws the direction, then the noise).
 
     ## Episode End
     Terminated as TableCarry (grasp drift, table tilt, instability). Truncated after 2400 steps (120 s at the
@@ -100,10 +103,11 @@ class LissajousTraceEnv(VKCEnv):
     ## Arguments
     ``feedforward`` (False: the paper), ``start_offset_m`` (0.8), ``offset_angle_rad`` (None: from the seed),
     ``curve`` (:class:`LissajousCurve`), and the common arguments of :class:`vkc_gym.envs.base.VKCEnv`.
-    Reset options: ``analytic``, ``offset_angle_rad``.
+    Reset options: ``analytic``, ``offset_angle_rad``. Rendered frames show the reference curve (one period).
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; since 0.2.0 the Gymnasium v5 argument names, reset noise (5e-3) on by default, 480×480
+      frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
     """
 
     weight_groups = (*COMMON_GROUPS, "tracking_gain")
@@ -120,6 +124,16 @@ class LissajousTraceEnv(VKCEnv):
         episode_duration_s: float = 120.0,
         **kwargs,
     ):
+        EzPickle.__init__(
+            self,
+            feedforward=feedforward,
+            start_offset_m=start_offset_m,
+            offset_angle_rad=offset_angle_rad,
+            curve=curve,
+            controller_config=controller_config,
+            episode_duration_s=episode_duration_s,
+            **kwargs,
+        )
         if not isinstance(feedforward, (bool, np.bool_)):
             raise InputError(f"feedforward must be a bool, got {feedforward!r}")
         base = (
@@ -128,32 +142,23 @@ class LissajousTraceEnv(VKCEnv):
             else ControllerConfig(vkc_posture_gain=LISSAJOUS_POSTURE_GAIN)
         )
         config = base.replace(feedforward=bool(feedforward))
-        super().__init__(
-            feedforward=feedforward,
-            start_offset_m=start_offset_m,
-            offset_angle_rad=offset_angle_rad,
-            curve=curve,
-            controller_config=config,
-            episode_duration_s=episode_duration_s,
-            **kwargs,
-        )
-        self.feedforward = bool(feedforward)
         self.curve = curve if curve is not None else LissajousCurve()
+        VKCEnv.__init__(self, controller_config=config, episode_duration_s=episode_duration_s, **kwargs)
+        self.feedforward = bool(feedforward)
         self.start_offset_m = float(start_offset_m)
         self.offset_angle_rad = offset_angle_rad
-        self._options: dict = {}
+        self.curve_center = None
 
-    def _reset_task(self, options: dict) -> None:
-        self._options = options
-
-    def _after_reset(self) -> None:
-        angle = self._options.get("offset_angle_rad", self.offset_angle_rad)
+    # ------------------------------------------------------------------------------------------- the task
+    def reset_model(self) -> None:
+        angle = self._reset_options.get("offset_angle_rad", self.offset_angle_rad)
         if angle is None:
             angle = float(self.np_random.uniform(0.0, 2.0 * np.pi))
         angle = float(angle)
         if not np.isfinite(angle):
             raise InputError(f"offset_angle_rad must be finite, got {angle!r}")
         self.offset_angle = angle
+        self._reset_robot()
         p_wv, R_wv = self.v_pose()
         _, R_wt = self._torso_pose()
         self.R_tv0 = R_wt.T @ R_wv
@@ -175,7 +180,7 @@ class LissajousTraceEnv(VKCEnv):
             return PoseTask(p_wv=p, R_tv=R, v_wv=v, omega_tv=w)  # the checked constructor names the bad value
         return trusted_pose_task(p, R, v, w)  # fresh arrays, R a product of rotations: valid by construction
 
-    def _tracking(self) -> dict:
+    def _task_info(self) -> dict:
         p_ref, _, R_ref, _ = self.reference(self.time_s)
         p_wv, R_wv = self.v_pose()
         _, R_wt = self._torso_pose()
@@ -191,7 +196,36 @@ class LissajousTraceEnv(VKCEnv):
             "R_tv": R_tv,
         }
 
-    def _phase(self) -> np.ndarray:
+    def step(self, action):
+        self._apply_action(action)
+        unstable = self._simulate()
+        info = self._get_info(None if unstable else self._task_info(), unstable=unstable)
+        reward, reward_info = self._get_rew(info)
+        terminated, info = self._finish_step(info, reward_info)
+        return self._get_obs(info), reward, terminated, False, info
+
+    def _get_obs(self, info: dict) -> np.ndarray:
         c, t = self.curve, self.time_s
         a1, a2, a3 = c.w_x * t - c.delta_x, c.w_y * t - c.delta_y, c.roll_frequency * t
-        return np.array([math.sin(a1), math.cos(a1), math.sin(a2), math.cos(a2), math.sin(a3), math.cos(a3)])
+        phase = (math.sin(a1), math.cos(a1), math.sin(a2), math.cos(a2), math.sin(a3), math.cos(a3))
+        return self._build_obs(info, phase)
+
+    def _get_rew(self, info: dict) -> tuple[float, dict]:
+        return self._reward_terms(info)
+
+    def _markers(self) -> list[dict]:
+        """The reference curve over one period of its x motion (from the episode's start), as small dots."""
+        if self.curve_center is None:
+            return []
+        c = self.curve
+        period = 2.0 * math.pi / min(c.w_x, c.w_y)
+        return [
+            {
+                "type": mujoco.mjtGeom.mjGEOM_SPHERE,
+                "size": np.full(3, 0.012),
+                "pos": self.curve_center + c.offset(t),
+                "rgba": np.array([0.95, 0.35, 0.1, 0.9]),
+                "label": "",
+            }
+            for t in np.linspace(0.0, period, 240, endpoint=False)
+        ]

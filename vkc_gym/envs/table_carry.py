@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from gymnasium.utils import EzPickle
 
 from controller import ControllerConfig
 from controller.errors import InputError
@@ -23,7 +24,7 @@ TABLE_CARRY_VKC_WEIGHT = (1e3, 1e3, 1.0, 1e3, 1.0, 1.0)
 TABLE_CARRY_POSTURE_GAIN = 20.0
 
 
-class TableCarryEnv(VKCEnv):
+class TableCarryEnv(VKCEnv, EzPickle):
     """
     ## Description
     The PR2 holds one end of a 10 kg table with both grippers (stiff welds); a simulated person holds the other end
@@ -90,9 +91,10 @@ class TableCarryEnv(VKCEnv):
     so ending an episode early never pays.
 
     ## Starting State
-    The PR2 at home (base at the origin), the table in its grippers, level; the person at the far bar. The scene
-    settles for ``settle_time_s`` with zero commands (the tare is taken there); then time starts at 0 with the
-    person at rest. Deterministic given the seed (the seed draws the path family, speed and shape).
+    The PR2 at home (base at the origin) with uniform noise of ``reset_noise_scale`` (5e-3 rad or m) on each joint,
+    the table in its grippers, level; the person at the far bar. The scene settles for ``settle_time_s`` with zero
+    commands (the tare is taken there); then time starts at 0 with the person at rest. Deterministic given the
+    seed (the seed draws the path family, speed and shape, then the joint noise).
 
     ## Episode End
     Terminated when a handle slips more than ``limits.grasp_drift_m`` (3 cm) in its gripper, the table tilts past
@@ -104,13 +106,15 @@ class TableCarryEnv(VKCEnv):
     ``family`` (None: drawn from the seed), ``speed`` [m/s] (None: drawn), ``ramp_time_s`` (2 s),
     ``admittance_mass`` (20 kg ×3, 5 kg·m² ×3; 0 gives the pure damper of the paper),
     ``path_duration_s`` (the person walks this long, then stops),
-    plus the common ones of :class:`vkc_gym.envs.base.VKCEnv`: ``controller`` ("vkc" | "master_slave"),
-    ``controller_config``, ``analytic``, ``weight_groups``, ``physics_timestep``, ``physics_steps_per_control``,
-    ``control_ticks_per_action``, reward weights and scales, ``limits``, ``render_mode``, ``width``, ``height``.
-    Reset options: ``family``, ``speed``, ``analytic``.
+    plus the common ones of :class:`vkc_gym.envs.base.VKCEnv`: ``xml_file``, ``frame_skip``,
+    ``physics_steps_per_control``, ``physics_timestep``, ``reset_noise_scale``, ``controller``
+    ("vkc" | "master_slave"), ``controller_config``, ``analytic``, ``weight_groups``, reward weights and scales,
+    ``limits``, ``render_mode``, ``width``, ``height``, ``camera_id``, ``camera_name``, ``default_camera_config``,
+    ``timing_in_info``. Reset options: ``family``, ``speed``, ``analytic``.
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; since 0.2.0 the Gymnasium v5 argument names, reset noise (5e-3) on by default, 480×480
+      frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
     """
 
     weight_groups = (*COMMON_GROUPS, "admittance_damping")
@@ -130,14 +134,22 @@ class TableCarryEnv(VKCEnv):
         interaction_scale_n: float = 100.0,
         **kwargs,
     ):
-        if family is not None and family not in PATH_FAMILIES:
-            raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
-        super().__init__(
+        EzPickle.__init__(
+            self,
             family=family,
             speed=speed,
             ramp_time_s=ramp_time_s,
             admittance_mass=admittance_mass,
             path_duration_s=path_duration_s,
+            tracking_weight=tracking_weight,
+            interaction_weight=interaction_weight,
+            interaction_scale_n=interaction_scale_n,
+            **kwargs,
+        )
+        if family is not None and family not in PATH_FAMILIES:
+            raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
+        VKCEnv.__init__(
+            self,
             tracking_weight=tracking_weight,
             interaction_weight=interaction_weight,
             interaction_scale_n=interaction_scale_n,
@@ -153,15 +165,18 @@ class TableCarryEnv(VKCEnv):
         self._alpha_for = None
         self.path: PersonPath | None = None
 
-    def _reset_task(self, options: dict) -> None:
-        sc = self.scene
-        d = sc.data
+    # ------------------------------------------------------------------------------------------- the task
+    def reset_model(self) -> None:
+        options = self._reset_options
         spec = draw_path(
             self.np_random,
             family=options.get("family", self.family),
             speed=options.get("speed", self.speed),
             ramp_time_s=self.ramp_time_s,
         )
+        self._reset_robot()
+        sc = self.scene
+        d = sc.data
         mid = sc.person_mocap
         p0 = d.mocap_pos[mid].copy()
         q0 = d.mocap_quat[mid]
@@ -171,6 +186,20 @@ class TableCarryEnv(VKCEnv):
         self._path_quat = np.stack([np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)], axis=1)
         self._mocap_views = (d.mocap_pos[mid], d.mocap_quat[mid])  # row views, written every tick
         self._h_filtered = [0.0] * 6
+
+    def step(self, action):
+        self._apply_action(action)
+        unstable = self._simulate()
+        info = self._get_info(None if unstable else self._task_info(), unstable=unstable)
+        reward, reward_info = self._get_rew(info)
+        terminated, info = self._finish_step(info, reward_info)
+        return self._get_obs(info), reward, terminated, False, info
+
+    def _get_obs(self, info: dict) -> np.ndarray:
+        return self._build_obs(info, (self.time_s / self.episode_duration_s,))
+
+    def _get_rew(self, info: dict) -> tuple[float, dict]:
+        return self._reward_terms(info)
 
     def _before_physics(self) -> None:
         """The person's hands, held for the tick at their pose at its midpoint (a 200 Hz zero-order hold, smoothed
@@ -206,7 +235,7 @@ class TableCarryEnv(VKCEnv):
             return AdmittanceTask(h)  # the checked constructor names the non-finite value
         return trusted_admittance_task(h)  # valid by construction: the checked one costs ~20 µs per tick
 
-    def _tracking(self) -> dict:
+    def _task_info(self) -> dict:
         sc = self.scene
         d = sc.data
         mid = sc.person_mocap
@@ -234,6 +263,3 @@ class TableCarryEnv(VKCEnv):
             "path_speed": self.path.spec.speed,
             "table_position": d.xpos[sc.table_body].copy(),
         }
-
-    def _phase(self) -> np.ndarray:
-        return np.array([self.time_s / self.episode_duration_s])

@@ -6,6 +6,7 @@ import math
 
 import mujoco
 import numpy as np
+from gymnasium.utils import EzPickle
 
 from controller.errors import InputError
 from controller.rotations import exp_map, rotation_z
@@ -22,7 +23,7 @@ WAVE_UNIT_AMPLITUDE = np.array([0.05, 0.05, 0.02, 0.02, 0.02, 0.02])
 WAVE_FREQUENCY = np.array([0.50, 0.42, 0.61, 0.46, 0.55, 0.38])
 
 
-class VelocityWaveEnv(VKCEnv):
+class VelocityWaveEnv(VKCEnv, EzPickle):
     """
     ## Description
     The paper's Sec. 6.1 comparison: the desired twist of ``v`` is a 6-D sine wave
@@ -47,8 +48,8 @@ class VelocityWaveEnv(VKCEnv):
     As TableCarry, with ``tracking`` on the integrated-reference pose error, and no interaction term.
 
     ## Starting State
-    The PR2 at home holding the table, settled; the wave starts at zero velocity (``sin 0``). The seed changes
-    nothing here: the task is deterministic.
+    The PR2 at home holding the table, with uniform noise of ``reset_noise_scale`` (5e-3 rad or m) on each joint
+    drawn from the seed (the wave itself is deterministic), settled; the wave starts at zero velocity (``sin 0``).
 
     ## Episode End
     Terminated as TableCarry (grasp drift, instability), with the table-tilt limit at 0.6 rad (the wave itself tilts
@@ -59,7 +60,8 @@ class VelocityWaveEnv(VKCEnv):
     arguments of :class:`vkc_gym.envs.base.VKCEnv`. Reset options: ``analytic``, ``amplitude``.
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; since 0.2.0 the Gymnasium v5 argument names, reset noise (5e-3) on by default, 480×480
+      frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
     """
 
     weight_groups = COMMON_GROUPS
@@ -67,10 +69,11 @@ class VelocityWaveEnv(VKCEnv):
     reset_option_names = ("analytic", "amplitude")
 
     def __init__(self, amplitude: int = 1, limits: Limits | None = None, **kwargs):
+        EzPickle.__init__(self, amplitude=amplitude, limits=limits, **kwargs)
         self._check_amplitude(amplitude)
         # the wave rolls and pitches v, and so the held table, by up to ~0.25 rad at level 3: allow 0.6 rad
         limits = limits if limits is not None else Limits(table_tilt_rad=0.6)
-        super().__init__(amplitude=amplitude, limits=limits, **kwargs)
+        VKCEnv.__init__(self, limits=limits, **kwargs)
         self.amplitude = int(amplitude)
         self.level = self.amplitude
         self._site_vel = np.zeros(6)
@@ -80,14 +83,30 @@ class VelocityWaveEnv(VKCEnv):
         if amplitude not in AMPLITUDE_LEVELS:
             raise InputError(f"unknown amplitude {amplitude!r}; valid choices: {', '.join(map(str, AMPLITUDE_LEVELS))}")
 
-    def _reset_task(self, options: dict) -> None:
-        level = options.get("amplitude", self.amplitude)
+    # ------------------------------------------------------------------------------------------- the task
+    def reset_model(self) -> None:
+        level = self._reset_options.get("amplitude", self.amplitude)
         self._check_amplitude(level)
         self.level = int(level)
-
-    def _after_reset(self) -> None:
+        self._reset_robot()
         self.p_ref, self.R_ref = self.v_pose()
         self._V_des = np.zeros(6)
+
+    def step(self, action):
+        self._apply_action(action)
+        unstable = self._simulate()
+        info = self._get_info(None if unstable else self._task_info(), unstable=unstable)
+        reward, reward_info = self._get_rew(info)
+        terminated, info = self._finish_step(info, reward_info)
+        return self._get_obs(info), reward, terminated, False, info
+
+    def _get_obs(self, info: dict) -> np.ndarray:
+        a = WAVE_FREQUENCY * self.time_s
+        phase = np.concatenate([np.sin(a), np.cos(a)]) if math.isfinite(self.time_s) else np.zeros(12)
+        return self._build_obs(info, phase)
+
+    def _get_rew(self, info: dict) -> tuple[float, dict]:
+        return self._reward_terms(info)
 
     def desired_twist(self, t: float) -> np.ndarray:
         """``*V_bv(t)`` [m/s ×3, rad/s ×3] (world twist of v in base axes)."""
@@ -120,7 +139,7 @@ class VelocityWaveEnv(VKCEnv):
             out[3:] += 0.5 * res[:3]
         return out
 
-    def _tracking(self) -> dict:
+    def _task_info(self) -> dict:
         p_wv, R_wv = self.v_pose()
         err = self.p_ref - p_wv
         rot_err = orientation_error(R_wv, self.R_ref)
@@ -140,7 +159,3 @@ class VelocityWaveEnv(VKCEnv):
             "velocity_error_angular": float(np.linalg.norm(V_b[3:] - V_des[3:])),
             "amplitude_level": self.level,
         }
-
-    def _phase(self) -> np.ndarray:
-        a = WAVE_FREQUENCY * self.time_s
-        return np.concatenate([np.sin(a), np.cos(a)]) if math.isfinite(self.time_s) else np.zeros(12)

@@ -1,0 +1,64 @@
+"""The reward shared by the vkc-gym tasks: weighted named terms, each reported as ``info["reward_<term>"]``.
+
+``reward = Σ reward_<term>``:
+``alive = alive_weight``;
+``tracking = −tracking_weight · min(translation_error / tracking_scale_m
++ orientation_error / tracking_scale_rot, 1e3)``;
+``interaction = −interaction_weight · interaction_force / interaction_scale_n``;
+``relative_pose = −relative_pose_weight · (‖Δt_e1e2‖ / relative_scale_m + ‖Δε_e1e2‖ / relative_scale_rot)``;
+``manipulability = manipulability_weight · mean(γ_1, γ_2) / HOME_MANIPULABILITY``;
+``effort = −effort_weight · mean over the step's ticks of ‖q̇_cmd‖²``.
+A non-finite term (a blown-up simulation) counts −1000.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+#: Yoshikawa manipulability of each arm at the home posture (sqrt det JJᵀ, controller/kinematics.py): the scale of
+#: the manipulability observation and reward.
+HOME_MANIPULABILITY = 0.082
+TERMS = ("alive", "tracking", "interaction", "relative_pose", "manipulability", "effort")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weight of each reward term [–] (the constructor's ``<term>_weight`` arguments)."""
+
+    alive: float = 1.0
+    tracking: float = 1.0
+    interaction: float = 0.0
+    relative_pose: float = 0.5
+    manipulability: float = 0.1
+    effort: float = 0.01
+
+
+@dataclass(frozen=True)
+class RewardScales:
+    """The error that costs one unit of a term: tracking [m] and [–], relative pose [m] and [–], force [N]."""
+
+    tracking_m: float = 0.05
+    tracking_rot: float = 0.05
+    relative_m: float = 0.01
+    relative_rot: float = 0.01
+    interaction_n: float = 50.0
+
+
+def reward_terms(info: dict, w: RewardWeights, s: RewardScales) -> tuple[float, dict[str, float]]:
+    """``(reward, {"reward_<term>": value})`` from a step's ``info`` (module docstring)."""
+    terms = {
+        "alive": w.alive,
+        "tracking": -w.tracking
+        * min(info["translation_error"] / s.tracking_m + info["orientation_error"] / s.tracking_rot, 1e3),
+        "interaction": -w.interaction * info["interaction_force"] / s.interaction_n,
+        "relative_pose": -w.relative_pose
+        * (info["relative_translation_error"] / s.relative_m + info["relative_orientation_error"] / s.relative_rot),
+        "manipulability": w.manipulability
+        * 0.5
+        * (info["manipulability_left"] + info["manipulability_right"])
+        / HOME_MANIPULABILITY,
+        "effort": -w.effort * info["commanded_speed_sq"],
+    }
+    terms = {k: float(v) if math.isfinite(v) else -1e3 for k, v in terms.items()}
+    return float(sum(terms.values())), {f"reward_{k}": v for k, v in terms.items()}
