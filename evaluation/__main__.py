@@ -5,7 +5,7 @@ files, draw the figures from them and build the report against the paper.
     vkc-eval comparison   [--out results] [--seed 0] [--duration 30] [--amplitudes 1 2 3]  Sec. 6.1, Fig. 3
     vkc-eval optimization [--out results] [--seed 0]                                       Sec. 6.2, Fig. 4
     vkc-eval table-carry  [--out results] [--seed 10000] [--duration 20] [--episodes 3]    Sec. 6.4 benchmark
-                          [--families ...] [--speed M_S] [--policy RUN_DIR]
+                          [--families ...] [--speed M_S] [--policy RUN_DIR] [--search F] [--oracle F]
     vkc-eval all          [--out results] [--policy RUN_DIR]                               all four, defaults
     vkc-eval report       [--out results]                                  redraw figures, rebuild report.md
 
@@ -18,7 +18,6 @@ no half-written file.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import time
@@ -122,6 +121,18 @@ def _table_carry_args(p):
     )
     p.add_argument("--speed", type=_positive(float), default=None, help="walking speed [m/s] (default: from the seed)")
     p.add_argument("--policy", type=Path, default=None, help="a training run folder: evaluate its residual policy too")
+    p.add_argument(
+        "--search",
+        type=Path,
+        default=table_carry.SEARCH_FILE,
+        help="the constant-weight search's result (python -m training.search tune; default: the shipped one)",
+    )
+    p.add_argument(
+        "--oracle",
+        type=Path,
+        default=table_carry.ORACLE_FILE,
+        help="the per-episode oracle (python -m training.search oracle; default: the shipped one) for the headroom",
+    )
 
 
 def _finish(out: Path, experiment: str, quiet: bool) -> None:
@@ -157,16 +168,15 @@ def _summary(experiment: str, m: dict) -> str:
             f"(×{m['gamma_v_right_ratio']:.2f}; paper ×{PAPER_GAMMA_V_RATIO}), relative pose moved "
             f"{m['relative_translation_change_m']:.1e} m"
         )
-    a = m["summary"]["analytic"]["all"]
-    line = (
-        f"table-carry: {a['episodes']} episodes, success {a['success_rate']:.0%}, interaction force mean "
-        f"{a['interaction_force_mean_n_mean']:.1f} N, max {a['interaction_force_max_n_mean']:.1f} N, tilt max "
-        f"{math.degrees(a['table_tilt_max_rad_mean']):.2f} deg"
+    c = m["controllers"]
+    line = f"table-carry: {c['analytic']['episodes']} episodes per controller; " + ", ".join(
+        f"{name} J {v['objective']:.1f} (force {v['interaction_force_mean_n']:.1f} N, osc {v['oscillation']:.2f} N, "
+        f"success {v['success_rate']:.0%})"
+        for name, v in c.items()
     )
-    if "policy_vs_analytic" in m:
-        d = m["policy_vs_analytic"]["interaction_force_mean_n"]
-        lo, hi = d["bootstrap_ci"]
-        line += f"; policy − analytic mean force {d['mean_diff']:+.2f} N [{lo:+.2f}, {hi:+.2f}] ({d['verdict']})"
+    h = m["headroom"]
+    if h.get("available"):
+        line += f"; headroom oracle − best_constant {h['mean']:+.2f} [{h['ci95'][0]:+.2f}, {h['ci95'][1]:+.2f}]"
     return line
 
 
@@ -200,6 +210,8 @@ def run_experiment(name: str, args: argparse.Namespace) -> dict:
             speed=args.speed,
             jobs=jobs,
             progress=progress,
+            search_file=getattr(args, "search", table_carry.SEARCH_FILE),
+            oracle_file=getattr(args, "oracle", table_carry.ORACLE_FILE),
         )
     raise EvaluationError(f"unknown experiment {name!r}")
 

@@ -213,20 +213,33 @@ FIELDS: dict[str, dict] = {
         "iterations": int,
         "timeseries": str,
     },
-    # Sec. 6.4 as a benchmark. "policy" is present only with --policy.
+    # Sec. 6.4 as a benchmark: every baseline (and --policy runs), paired against best_constant.
     "table-carry": {
         "duration_s": Number,
         "families": list,
         "seeds": list,
+        "controllers": {
+            name: {
+                "interaction_force_mean_n": Number,
+                "interaction_force_max_n": Number,
+                "oscillation": Number,
+                "success_rate": Number,
+                "episodes": int,
+            }
+            for name in ("analytic", "best_constant", "variable_admittance")
+        },
+        "paired": [{"controller": str, "metric": str, "mean": Number, "ci95": list}],
+        "headroom": dict,
         "episodes": [
             {
                 "family": str,
                 "seed": int,
                 "controller": str,
                 "success": bool,
-                "duration_s": Number,
                 "interaction_force_mean_n": Number,
                 "interaction_force_max_n": Number,
+                "oscillation": Number,
+                "objective": Number,
                 "table_tilt_max_rad": Number,
                 "grasp_drift_max_m": Number,
                 "dual_arm_mean": Number,

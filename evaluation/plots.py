@@ -192,58 +192,128 @@ def optimization(out: Path, metrics: dict) -> list[Path]:
 
 
 # ---------------------------------------------------------------------------------------------------- Sec. 6.4
+#: Table carrying's controllers: colour and line style (every line stays visible where they overlap).
+TC_STYLE = {
+    "analytic": dict(color="tab:blue", ls="-", lw=1.6),
+    "best_constant": dict(color="tab:cyan", ls=(0, (1, 1.5)), lw=2.2),
+    "variable_admittance": dict(color="tab:green", ls="--", lw=1.3),
+    "previous_defaults": dict(color="tab:gray", ls="-.", lw=1.1),
+}
+TC_POLICY_STYLE = dict(color="tab:orange", ls="-", lw=1.1)
+
+
+def _tc_style(name: str) -> dict:
+    return TC_STYLE.get(name, TC_POLICY_STYLE)
+
+
 def table_carry(out: Path, metrics: dict) -> list[Path]:
     folder = Path(out) / "table-carry"
     families = metrics["families"]
-    controllers = list(metrics["summary"])
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
+    names = list(metrics["controllers"])
+    n_seeds = len(metrics["seeds"])
+    paths = []
+
+    # per-family bars: ±std only with more than one seed
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     x = np.arange(len(families))
-    w = 0.8 / len(controllers)
-    for j, c in enumerate(controllers):
-        per = metrics["summary"][c]["per_family"]
-        for ax, (key, scale, label) in zip(
+    w = 0.8 / len(names)
+    for j, c in enumerate(names):
+        per = metrics["controllers"][c]["summary"]["per_family"]
+        for ax, (key, label) in zip(
             axes,
             (
-                ("interaction_force_mean_n", 1.0, "mean interaction force [N]"),
-                ("interaction_force_max_n", 1.0, "max interaction force [N]"),
-                ("table_tilt_max_rad", np.degrees(1.0), "max table tilt [deg]"),
+                ("objective", "objective J [N]"),
+                ("interaction_force_mean_n", "mean interaction force [N]"),
+                ("oscillation", "force oscillation above 2 Hz, RMS [N]"),
             ),
         ):
             ax.bar(
-                x + (j - (len(controllers) - 1) / 2) * w,
-                [per[f][f"{key}_mean"] * scale for f in families],
+                x + (j - (len(names) - 1) / 2) * w,
+                [per[f][key] for f in families],
                 w,
-                yerr=[per[f][f"{key}_std"] * scale for f in families],
-                color=COLORS.get(c, None),
+                yerr=[per[f][f"{key}_std"] for f in families] if n_seeds > 1 else None,
+                color=_tc_style(c)["color"],
                 label=c,
-                capsize=3,
+                capsize=2,
             )
             ax.set_title(label, fontsize=9)
             ax.set_xticks(x, families, rotation=20, fontsize=8)
             ax.grid(alpha=0.3, axis="y")
-    axes[0].legend(fontsize=8)
-    rate = metrics["summary"]["analytic"]["all"]["success_rate"]
-    n = len(metrics["seeds"])
+    axes[0].legend(fontsize=7)
+    bars = " (mean ± std over seeds)" if n_seeds > 1 else " (one seed: no error bars)"
     fig.suptitle(
-        f"Table carrying, {n} seed{'s' if n != 1 else ''} per path family, {metrics['duration_s']:g} s each "
-        f"(mean ± std over seeds) — analytic success rate {rate:.0%}",
+        f"Table carrying, {n_seeds} held-out seed{'s' if n_seeds != 1 else ''} per path family, "
+        f"{metrics['duration_s']:g} s each{bars}",
         fontsize=10,
     )
     fig.tight_layout()
-    paths = [_save(fig, folder / "table_carry_summary.png")]
+    paths.append(_save(fig, folder / "table_carry_summary.png"))
 
-    fig, ax = plt.subplots(figsize=(7, 3.4))
-    first_seed = metrics["seeds"][0]
-    for e in metrics["episodes"]:
-        if e["seed"] == first_seed and e["controller"] == "analytic":
-            s = read_npz(folder / e["timeseries"])
-            ax.plot(s["t"], s["interaction_force"], lw=1.0, label=e["family"])
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("interaction force [N]")
-    ax.set_title(f"Interaction force, analytic controller, seed {first_seed}")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    first = metrics["seeds"][0]
+    eps = {(e["controller"], e["family"]): e for e in metrics["episodes"] if e["seed"] == first}
+    series = {k: read_npz(folder / e["timeseries"]) for k, e in eps.items()}
+
+    # force over time: one panel per family, every controller
+    fig, axes = plt.subplots(len(families), 1, figsize=(8, 1.9 * len(families)), sharex=True, squeeze=False)
+    for ax, f in zip(axes[:, 0], families):
+        for c in names:
+            s = series.get((c, f))
+            if s is None:
+                continue
+            ax.plot(s["t"], s["interaction_force"], label=c, **_tc_style(c))
+        ax.set_ylabel(f"{f}\n‖f_v‖ [N]", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=len(names))
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(f"Interaction force over time, seed {first}, every controller", fontsize=10)
+    fig.tight_layout()
     paths.append(_save(fig, folder / "table_carry_force.png"))
+
+    # top view: the person's hands and the robot base, per family
+    fig, axes = plt.subplots(1, len(families), figsize=(3.2 * len(families), 3.4), squeeze=False)
+    for ax, f in zip(axes[0], families):
+        person_drawn = False
+        for c in names:
+            s = series.get((c, f))
+            if s is None:
+                continue
+            if not person_drawn:
+                p = s["p_person"]
+                ax.plot(p[:, 0], p[:, 1], color="black", lw=2.4, alpha=0.35, label="person (hands)")
+                person_drawn = True
+            b = s["base_pose"]
+            ax.plot(b[:, 0], b[:, 1], label=f"base, {c}", **_tc_style(c))
+        ax.set_title(f, fontsize=9)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.set_xlabel("x [m]")
+    axes[0, 0].set_ylabel("y [m]")
+    axes[0, 0].legend(fontsize=6)
+    fig.suptitle(f"Top view, seed {first}: the person's path and the robot base's", fontsize=10)
+    fig.tight_layout()
+    paths.append(_save(fig, folder / "table_carry_paths.png"))
+
+    # the search: mean J over the (D, M) grid, the best in a box
+    search = metrics.get("search")
+    if search:
+        ds, ms = search["damping_grid"], search["mass_grid"]
+        cells = {(r["damping_multiplier"], r["mass_multiplier"]): r["objective_mean"] for r in search["grid"]}
+        Z = np.array([[cells[(d, m)] for m in ms] for d in ds])
+        fig, ax = plt.subplots(figsize=(5, 3.8))
+        im = ax.imshow(Z, cmap="viridis_r", aspect="auto")
+        for a in range(len(ds)):
+            for b in range(len(ms)):
+                ax.text(b, a, f"{Z[a, b]:.1f}", ha="center", va="center", fontsize=8, color="white")
+        bd, bm = search["best"]["damping_multiplier"], search["best"]["mass_multiplier"]
+        ax.add_patch(plt.Rectangle((ms.index(bm) - 0.5, ds.index(bd) - 0.5), 1, 1, fill=False, ec="red", lw=2))
+        ax.set_xticks(range(len(ms)), [f"{m:g}" for m in ms])
+        ax.set_yticks(range(len(ds)), [f"{d:g}" for d in ds])
+        ax.set_xlabel("virtual mass M × 20 kg")
+        ax.set_ylabel("damping D × 40 N·s/m")
+        ax.set_title("Search (tuning seeds): mean objective J [N]", fontsize=9)
+        fig.colorbar(im, ax=ax)
+        fig.tight_layout()
+        paths.append(_save(fig, folder / "table_carry_search.png"))
     return paths
 
 

@@ -83,28 +83,40 @@ def _comparison_amp(key: str, a_index: int) -> Callable[[dict], str]:
 
 def _tc(key: str, fmt: str, scale: float = 1.0, unit: str = "") -> Callable[[dict], str]:
     def get(m: dict) -> str:
-        a = m["summary"]["analytic"]["all"]
-        return f"{a[f'{key}_mean'] * scale:{fmt}} ± {a[f'{key}_std'] * scale:{fmt}}{unit}"
+        a = m["controllers"]["analytic"]["summary"]
+        return f"{a[key] * scale:{fmt}} ± {a[f'{key}_std'] * scale:{fmt}}{unit}"
 
     return get
 
 
 def _tc_success(m: dict) -> str:
-    a = m["summary"]["analytic"]["all"]
+    a = m["controllers"]["analytic"]
     n = a["episodes"]
     return f"{a['success_rate']:.0%} of {n} episodes ({len(m['families'])} path families × {len(m['seeds'])} seeds)"
 
 
-def _tc_policy(key: str, fmt: str, scale: float = 1.0) -> Callable[[dict], str]:
+def _tc_paired(controller: str | None, metric: str, fmt: str) -> Callable[[dict], str]:
+    """``controller`` − best_constant on ``metric`` (``None``: the policy, when one was evaluated)."""
+
     def get(m: dict) -> str:
-        c = m.get("policy_vs_analytic")
-        if not c:
+        name = controller if controller is not None else m.get("policy_name")
+        if name is None:
             return "no policy evaluated (`--policy RUN_DIR`)"
-        d = c[key]
-        lo, hi = (v * scale for v in d["bootstrap_ci"])
-        return f"{d['mean_diff'] * scale:+{fmt}} [{lo:+{fmt}}, {hi:+{fmt}}] 95 % CI, {d['verdict']}"
+        for d in m["paired"]:
+            if d["controller"] == name and d["metric"] == metric:
+                lo, hi = d["ci95"]
+                return f"{d['mean']:+{fmt}} [{lo:+{fmt}}, {hi:+{fmt}}] 95 % CI, {d['verdict']}"
+        return f"no pairs for {name}"
 
     return get
+
+
+def _tc_headroom(m: dict) -> str:
+    h = m["headroom"]
+    if not h.get("available"):
+        return f"not measured ({h.get('reason', '?')})"
+    lo, hi = h["ci95"]
+    return f"{h['mean']:+.2f} N [{lo:+.2f}, {hi:+.2f}] 95 % CI over {h['episodes']} episodes"
 
 
 ROWS: tuple[Row, ...] = (
@@ -201,20 +213,43 @@ ROWS: tuple[Row, ...] = (
     ),
     Row(
         "table-carry",
-        "Sec. 6.4 mean interaction force [N] (mean ± std over episodes)",
+        "Sec. 6.4 mean interaction force [N] (mean ± std over episodes), analytic (= the best constant)",
         "—",
         _tc("interaction_force_mean_n", ".1f"),
     ),
     Row("table-carry", "Sec. 6.4 max interaction force [N]", "—", _tc("interaction_force_max_n", ".1f")),
+    Row("table-carry", "Sec. 6.4 force oscillation above 2 Hz, RMS [N]", "—", _tc("oscillation", ".2f")),
     Row("table-carry", "Sec. 6.4 max table tilt [deg]", "—", _tc("table_tilt_max_rad", ".2f", math.degrees(1.0))),
-    Row("table-carry", "Sec. 6.4 max grasp drift [mm]", "—", _tc("grasp_drift_max_m", ".2f", 1e3)),
     Row(
         "table-carry",
-        "Sec. 6.4 residual policy − analytic: mean interaction force [N]",
+        "Sec. 6.4 previous defaults (D 40, M 20) − best constant: objective J [N]",
         "—",
-        _tc_policy("interaction_force_mean_n", ".2f"),
+        _tc_paired("previous_defaults", "objective", ".2f"),
     ),
-    Row("table-carry", "Sec. 6.4 residual policy − analytic: success rate", "—", _tc_policy("success", ".2f")),
+    Row(
+        "table-carry",
+        "Sec. 6.4 variable admittance (Lecours et al. 2012) − best constant: objective J [N]",
+        "—",
+        _tc_paired("variable_admittance", "objective", ".2f"),
+    ),
+    Row(
+        "table-carry",
+        "Sec. 6.4 headroom: per-episode oracle − best constant, objective J",
+        "—",
+        _tc_headroom,
+    ),
+    Row(
+        "table-carry",
+        "Sec. 6.4 residual policy − best constant: objective J [N]",
+        "—",
+        _tc_paired(None, "objective", ".2f"),
+    ),
+    Row(
+        "table-carry",
+        "Sec. 6.4 residual policy − best constant: mean interaction force [N]",
+        "—",
+        _tc_paired(None, "interaction_force_mean_n", ".2f"),
+    ),
 )
 
 
@@ -272,24 +307,91 @@ def build(out: str | Path) -> str:
                 f"dual-arm CV {p['cv_vkc']:.3f} vs {p['cv_master_slave']:.3f}"
             )
     tc = found["table-carry"]
-    if tc is not None and tc.get("policy_vs_analytic"):
-        lines += [
-            "",
-            f"Sec. 6.4, residual policy `{tc.get('policy_dir', '?')}` − analytic, "
-            f"{tc['policy_vs_analytic']['pairs']} paired episodes (bootstrap and t 95 % intervals):",
-            "",
-        ]
-        for key, d in tc["policy_vs_analytic"].items():
-            if key == "pairs":
-                continue
-            lines.append(
-                f"- {key}: policy {d['policy_mean']:.4g}, analytic {d['analytic_mean']:.4g}, difference "
-                f"{d['mean_diff']:+.4g} (bootstrap [{d['bootstrap_ci'][0]:+.4g}, {d['bootstrap_ci'][1]:+.4g}], "
-                f"t [{d['t_ci'][0]:+.4g}, {d['t_ci'][1]:+.4g}]) — {d['verdict']}"
-            )
+    if tc is not None and "controllers" in tc:
+        lines += table_carry_section(tc)
     return "\n".join(lines) + "\n"
 
 
 def write(out: str | Path) -> Path:
     """Build the report and write it atomically to ``<out>/report.md``."""
     return atomic_write_text(Path(out) / REPORT_FILE, build(out))
+
+
+def table_carry_section(tc: dict) -> list[str]:
+    """Sec. 6.4's tables: every controller, the paired differences with verdicts, the headroom per condition and
+    the search's grid."""
+    lines = [
+        "",
+        f"## Sec. 6.4 table carrying: {tc['controllers']['analytic']['episodes']} held-out episodes per controller",
+        "",
+        f"Objective: {tc['objective']}.",
+        "",
+        "| controller | J [N] | mean force [N] | max force [N] | oscillation [N] | success |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, c in tc["controllers"].items():
+        same = f" (= {c['same_as']})" if c.get("same_as") else ""
+        lines.append(
+            f"| {name}{same} | {c['objective']:.2f} | {c['interaction_force_mean_n']:.2f} | "
+            f"{c['interaction_force_max_n']:.2f} | {c['oscillation']:.3f} | {c['success_rate']:.0%} |"
+        )
+    lines += [
+        "",
+        'Paired differences, controller − best_constant (bootstrap 95 % interval). "better"/"worse" only when the '
+        "interval excludes zero and |difference| exceeds the practical threshold:",
+        "",
+        "| controller | metric | difference | 95 % CI | threshold | verdict |",
+        "|---|---|---|---|---|---|",
+    ]
+    for d in tc["paired"]:
+        if d["controller"] == "analytic" and tc["controllers"]["best_constant"].get("same_as") == "analytic":
+            continue
+        lo, hi = d["ci95"]
+        lines.append(
+            f"| {d['controller']} | {d['metric']} | {d['mean']:+.4g} | [{lo:+.4g}, {hi:+.4g}] | "
+            f"{d['practical_threshold']:g} | {d['verdict']} |"
+        )
+    h = tc["headroom"]
+    lines += ["", "Headroom (per-episode oracle − best_constant on J, the oracle: the search's grid on each episode):"]
+    if not h.get("available"):
+        lines += ["", f"not measured: {h.get('reason', '?')}"]
+    else:
+        lo, hi = h["ci95"]
+        lines += [
+            "",
+            f"{h['mean']:+.3f} N [{lo:+.3f}, {hi:+.3f}] over {h['episodes']} episodes"
+            + (" (the interval excludes zero)." if h["excludes_zero"] else " (the interval includes zero)."),
+            "",
+            "| condition | value | episodes | headroom [N] | oracle D × (median) | oracle M × (median) |",
+            "|---|---|---|---|---|---|",
+        ]
+        for cond, rows in h["per_condition"].items():
+            for r in rows:
+                value = next(
+                    v for k, v in r.items() if k not in ("episodes",) and not k.startswith(("headroom", "oracle"))
+                )
+                lines.append(
+                    f"| {cond} | {value} | {r['episodes']} | {r['headroom_mean']:+.3f} | "
+                    f"{r['oracle_damping_multiplier_median']:g} | {r['oracle_mass_multiplier_median']:g} |"
+                )
+    s = tc.get("search")
+    if s:
+        b = s["best"]
+        lines += [
+            "",
+            f"The search (tuning seeds from {s['first_seed']}, {s['episodes_per_family']} per family, "
+            f"{s['duration_s']:g} s): mean J per (D × 40 N·s/m, M × 20 kg); best D × {b['damping_multiplier']:g}, "
+            f"M × {b['mass_multiplier']:g}; variable-admittance gain α = {s['variable_admittance']['best_gain']:g}.",
+            "",
+            "| D × \\ M × | " + " | ".join(f"{m:g}" for m in s["mass_grid"]) + " |",
+            "|---|" + "---|" * len(s["mass_grid"]),
+        ]
+        cells = {(r["damping_multiplier"], r["mass_multiplier"]): r for r in s["grid"]}
+        for d in s["damping_grid"]:
+            row = []
+            for m in s["mass_grid"]:
+                r = cells[(d, m)]
+                t = f"{r['objective_mean']:.2f} ({r['success_rate']:.0%})"
+                row.append(f"**{t}**" if (d, m) == (b["damping_multiplier"], b["mass_multiplier"]) else t)
+            lines.append(f"| {d:g} | " + " | ".join(row) + " |")
+    return lines

@@ -158,13 +158,14 @@ def test_zero_action_equals_analytic_mode_step_for_step(env_id):
 def test_a_nonzero_action_changes_the_controller_weights():
     env = gym.make("vkc_gym/TableCarry-v0", family="straight", speed=0.8).unwrapped
     env.reset(seed=0)
-    a = np.array([1.0, 0.0, 0.0, -1.0, 0.5], dtype=np.float32)
+    a = np.array([1.0, 0.0, 0.0, -1.0, 0.5, -0.5], dtype=np.float32)
     _, _, _, _, info = env.step(a)
     base = env.base_config
     c = env.controller.config
     assert c.manipulability_gain == pytest.approx(base.manipulability_gain / 10)
     np.testing.assert_allclose(c.admittance_damping, np.array(base.admittance_damping) * 3**0.5)
-    np.testing.assert_allclose(info["weight_multipliers"], [10, 1, 1, 0.1, 3**0.5], rtol=1e-6)
+    np.testing.assert_allclose(info["weight_multipliers"], [10, 1, 1, 0.1, 3**0.5, 0.5], rtol=1e-6)
+    assert info["admittance_mass_multiplier"] == pytest.approx(0.5)  # the virtual mass: 4**-0.5
     obs = env._obs
     np.testing.assert_allclose(obs[env.observation_structure["weight_multipliers"]], a)
 
@@ -353,7 +354,9 @@ def test_reset_noise_scale_seeds_differ_and_one_seed_repeats(env_id):
         ).max()
         > 1e-4
     )
-    quiet = gym.make(env_id, reset_noise_scale=0.0).unwrapped
+    # TableCarry's interaction conditions (the table's mass…) change the settled start per seed: fix them here
+    fixed = {"randomize_conditions": False} if env_id == "vkc_gym/TableCarry-v0" else {}
+    quiet = gym.make(env_id, reset_noise_scale=0.0, **fixed).unwrapped
     q1, _ = quiet.reset(seed=1)
     q2, _ = quiet.reset(seed=2)
     st = quiet.observation_structure["arm_joint_positions"]

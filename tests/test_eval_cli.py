@@ -192,12 +192,21 @@ def test_table_carry_short(results, capsys):
     code, out, err = _run_short(capsys, "table-carry", results, "--duration", "1", "--episodes", "1", jobs=2)
     assert code == 0, err
     m = eio.read_metrics(results, "table-carry")
-    assert [e["family"] for e in m["episodes"]] == m["families"]
+    assert [e["family"] for e in m["episodes"] if e["controller"] == "analytic"] == m["families"]
     for e in m["episodes"]:
         assert e["interaction_force_max_n"] >= e["interaction_force_mean_n"] >= 0.0
-    assert 0.0 <= m["summary"]["analytic"]["all"]["success_rate"] <= 1.0
-    _pngs(results / "table-carry", ("table_carry_summary.png", "table_carry_force.png"))
-    assert "table-carry: 5 episodes" in out
+        assert e["objective"] >= e["interaction_force_mean_n"]
+    assert set(m["controllers"]) >= {"analytic", "best_constant", "variable_admittance"}
+    for c in m["controllers"].values():
+        assert 0.0 <= c["success_rate"] <= 1.0 and c["episodes"] == 5
+    assert {d["controller"] for d in m["paired"]} >= {"variable_admittance", "previous_defaults"}
+    assert all(len(d["ci95"]) == 2 and d["ci95"][0] <= d["mean"] <= d["ci95"][1] for d in m["paired"])
+    assert "mean" in m["headroom"] and "ci95" in m["headroom"]
+    _pngs(
+        results / "table-carry",
+        ("table_carry_summary.png", "table_carry_force.png", "table_carry_paths.png", "table_carry_search.png"),
+    )
+    assert "table-carry: 5 episodes per controller" in out
 
 
 def test_report_rebuilds_from_files(results, capsys):
@@ -244,7 +253,7 @@ def test_table_carry_policy_comparison_is_paired_by_seed(tmp_path, capsys, monke
 
         def predict(self, obs, deterministic=True):
             assert deterministic
-            return np.zeros(5, dtype=np.float32), None
+            return np.zeros(6, dtype=np.float32), None
 
     (tmp_path / "run").mkdir()
     monkeypatch.setattr(exp_common, "load_policy", lambda run_dir: ZeroResidual())
@@ -252,11 +261,13 @@ def test_table_carry_policy_comparison_is_paired_by_seed(tmp_path, capsys, monke
     code, out, err = _run_short(capsys, "table-carry", tmp_path, *argv)
     assert code == 0, err
     m = eio.read_metrics(tmp_path, "table-carry")
-    assert {(e["controller"], e["seed"]) for e in m["episodes"]} == {
-        (c, s) for c in ("analytic", "policy") for s in m["seeds"]
+    assert {(e["controller"], e["seed"]) for e in m["episodes"] if e["controller"] in ("analytic", "run")} == {
+        (c, s) for c in ("analytic", "run") for s in m["seeds"]
     }
-    d = m["policy_vs_analytic"]["interaction_force_mean_n"]
-    assert m["policy_vs_analytic"]["pairs"] == 2
-    assert d["mean_diff"] == 0.0 and d["bootstrap_ci"] == [0.0, 0.0]
+    assert m["policy_name"] == "run" and "run" in m["controllers"]
+    # the shipped defaults are the best constant: the zero residual is it, exactly
+    assert m["controllers"]["best_constant"].get("same_as") == "analytic"
+    d = next(d for d in m["paired"] if d["controller"] == "run" and d["metric"] == "interaction_force_mean_n")
+    assert d["n"] == 2 and d["mean"] == 0.0 and d["ci95"] == [0.0, 0.0]
     assert d["verdict"] == "no significant difference"
-    assert "policy − analytic mean force +0.00 N" in out
+    assert "run J" in out

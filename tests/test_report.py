@@ -76,29 +76,40 @@ def _write_all(out, translation_mean=0.0123):
     eio.write_metrics(out, "optimization", m)
 
     rows = []
+    gains = {"analytic": 1.0, "best_constant": 1.0, "variable_admittance": 0.9, "previous_defaults": 1.5, "x": 0.8}
     for f in table_carry.FAMILIES:
         for seed in (1, 2):
-            for controller, gain in (("analytic", 1.0), ("policy", 0.8)):
+            for controller, gain in gains.items():
                 s = {
                     "t": t,
                     "interaction_force": gain * (10 + seed + np.sin(t)),
+                    "force_oscillation_n": np.full_like(t, 0.1),
+                    "base_jerk": np.full_like(t, 1.0),
                     "table_tilt_rad": np.full_like(t, 0.01),
                     "grasp_drift_m": np.full_like(t, 1e-4),
                     "dual_arm_manipulability": np.full_like(t, 0.05),
+                    "p_person": np.column_stack([1.9 + 0.5 * t, 0 * t, 0.74 + 0 * t]),
+                    "base_pose": np.column_stack([0.5 * t * gain, 0 * t, 0 * t]),
                 }
                 path = table_carry.episode_file(controller, f, seed)
                 eio.atomic_write_npz(out / "table-carry" / path, **s)
-                rows.append({"family": f, "seed": seed, "controller": controller, **table_carry.score(s, True)})
+                rows.append({"family": f, "seed": seed, "controller": controller, **table_carry.score(s, False, "")})
                 rows[-1]["timeseries"] = path
+    names = list(gains)
     m = header("table-carry", 1, 1.0, command="vkc-eval table-carry --policy runs/x")
+    controllers = table_carry.build_controllers(rows, names)
     m.update(
         duration_s=20.0,
         families=list(table_carry.FAMILIES),
         seeds=[1, 2],
         episodes=rows,
-        summary={"analytic": table_carry.summarize(rows, "analytic"), "policy": table_carry.summarize(rows, "policy")},
-        policy_vs_analytic=table_carry.compare(rows),
+        objective="J",
+        controllers=controllers,
+        paired=table_carry.paired(rows, names),
+        headroom={"mean": None, "ci95": None, "available": False, "reason": "no oracle file"},
+        summary={n: {"all": controllers[n]["summary"]} for n in names},
         policy_dir="runs/x",
+        policy_name="x",
     )
     eio.write_metrics(out, "table-carry", m)
 
@@ -123,7 +134,10 @@ def test_report_table_has_paper_and_ours_from_the_files(tmp_path):
     assert "×3.72" in _row(text, "Sec. 6.2 γ_v1")[1] and "×3.50" in _row(text, "Sec. 6.2 γ_v1")[2]
     assert _row(text, "Sec. 6.1 claim")[2].startswith("**holds**")
     assert "100% of 10 episodes" in _row(text, "Sec. 6.4 table carrying")[2]
-    assert "policy better" in _row(text, "Sec. 6.4 residual policy − analytic: mean interaction force")[2]
+    assert "better" in _row(text, "Sec. 6.4 residual policy − best constant: mean interaction force")[2]
+    assert "worse" in _row(text, "Sec. 6.4 previous defaults")[2]
+    assert "not measured" in _row(text, "Sec. 6.4 headroom")[2]
+    assert "| variable_admittance | objective |" in text
 
 
 def test_changing_a_metrics_file_changes_the_report(tmp_path):
@@ -170,6 +184,7 @@ def test_figures_are_drawn_from_the_files(tmp_path):
         "fig4_history.png",
         "table_carry_summary.png",
         "table_carry_force.png",
+        "table_carry_paths.png",
     } <= names
     for p in paths:
         data = p.read_bytes()

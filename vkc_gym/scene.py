@@ -92,6 +92,10 @@ class TableCarryScene:
         self.tool_sites = [_id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in TOOL_SITES]
         self.handle_sites = [_id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in HANDLE_SITES]
         self.person_site = _id(m, mujoco.mjtObj.mjOBJ_SITE, "table_handle_person")
+        #: whether :meth:`reset` activates the person's weld (TableCarry's arm model replaces it: False)
+        self.person_weld = True
+        #: called at the end of :meth:`reset`, the scene placed (TableCarry attaches the person's arm there)
+        self.after_reset = None
         self.ft_sites = [_id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in FT_SITES]
         self.ft_adr = [
             (m.sensor_adr[_id(m, mujoco.mjtObj.mjOBJ_SENSOR, f)], m.sensor_adr[_id(m, mujoco.mjtObj.mjOBJ_SENSOR, t)])
@@ -184,6 +188,9 @@ class TableCarryScene:
             self._set_weld_from_current(eq, anchor_local=m.site_pos[handle])
         self._set_weld_from_current(self.person_eq, anchor_local=m.site_pos[self.person_site])
         d.eq_active[:] = 1
+        d.eq_active[self.person_eq] = int(self.person_weld)
+        if self.after_reset is not None:
+            self.after_reset()
         mujoco.mj_forward(m, d)
         self._grasp_offsets0 = self._grasp_offsets()
 

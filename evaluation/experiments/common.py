@@ -85,6 +85,8 @@ class RunSpec:
         label: a short name for progress bars and file names.
         extras: a module-level function ``f(env) -> {name: array}`` called once after the episode (e.g. to sample
             the whole reference curve); its arrays are stored in :attr:`Trace.extras`.
+        baseline: a non-learned policy of :func:`vkc_gym.baselines.make_policy` (e.g. ``("constant", action)``),
+            used when ``policy_dir`` is ``None``.
     """
 
     env_id: str
@@ -95,6 +97,7 @@ class RunSpec:
     policy_dir: str | None = None
     label: str = ""
     extras: Callable[[Any], dict[str, np.ndarray]] | None = None
+    baseline: tuple | None = None
 
 
 @dataclass
@@ -153,7 +156,14 @@ def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
     env = make_env(spec.env_id, max_episode_steps=_NO_TIME_LIMIT, **dict(spec.make_kwargs))
     try:
         n_steps = max(1, int(np.ceil(spec.duration_s / env.unwrapped.dt - 1e-9)))  # dt: the agent step [s]
-        policy = TrainedPolicy(spec.policy_dir) if spec.policy_dir else ZeroPolicy(env.action_space)
+        if spec.policy_dir:
+            policy = TrainedPolicy(spec.policy_dir)
+        elif spec.baseline is not None:
+            from vkc_gym.baselines import make_policy
+
+            policy = make_policy(env.unwrapped, spec.baseline)
+        else:
+            policy = ZeroPolicy(env.action_space)
         start = time.perf_counter()
         obs, info = env.reset(seed=spec.seed, options=dict(spec.reset_options) if spec.reset_options else None)
         records: dict[str, list[np.ndarray]] = {}

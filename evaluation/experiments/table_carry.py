@@ -1,19 +1,41 @@
-"""Sec. 6.4 as a benchmark: carry the table with a person who walks a path, on every path family × several seeds.
+"""Sec. 6.4 as a benchmark: carry the table with a person on every path family × held-out seeds, for every
+non-learned baseline (and ``--policy`` runs), paired by seed, scored on one objective.
 
-Each episode runs ``vkc_gym/TableCarry-v0`` for a fixed time with the person's path family chosen by the reset
-option and the path (and walking speed) drawn from the seed. An episode succeeds when it runs the full duration
-without terminating (grasp broken, table tipped, force over the safety limit, unstable simulation).
+Controllers (``metrics["controllers"]``):
 
-Per episode: mean and max interaction force [N], max table tilt [rad], max grasp drift [m], mean dual-arm
-manipulability. With ``--policy RUN_DIR`` the trained residual runs on the same seeds and every metric's
-difference (policy − analytic) is reported with a bootstrap and a t confidence interval over the paired episodes.
+- ``analytic``: TableCarry's defaults, the zero action (retuned: the defaults are the search's best constant);
+- ``best_constant``: the best constant multipliers of the search (``python -m training.search tune``, on tuning
+  seeds only), read from ``--search`` (default: the shipped ``vkc_gym/data/table_carry_search.json``), as an action
+  relative to the defaults. When that action is zero (the defaults are the best constant), its episodes *are* the
+  analytic ones: they run once;
+- ``variable_admittance``: the Lecours et al. (ICRA 2012) damping schedule around the best constant, its gain tuned
+  by the same search (:class:`vkc_gym.baselines.VariableAdmittance`);
+- ``previous_defaults``: the defaults before the retune (D = 40 N·s/m, M = 20 kg), which the issue measured;
+- with ``--policy RUN_DIR``: the trained residual, under the run folder's name.
 
-Outputs in ``<out>/table-carry/``: ``metrics.json``, ``episodes/<controller>_<family>_s<seed>.npz``,
-``table_carry_summary.png`` (per-family bars) and ``table_carry_force.png`` (force over time, one seed per family).
+Every episode: held-out seed :data:`vkc_gym.baselines.HELD_OUT_SEED` + i per path family, TableCarry's randomised
+default conditions (drawn from the seed: never seen in tuning or training), ``--duration`` simulated seconds.
+Scores (:func:`vkc_gym.baselines.episode_scores`): mean and max interaction force [N], ``oscillation`` (RMS of the
+force above 2 Hz) [N], success, and the objective ``J`` = mean force + 2 × oscillation + 100 N × termination.
+
+``paired``: controller − ``best_constant`` per metric, paired by (family, seed), mean with a bootstrap 95 %
+interval; the verdict says "better"/"worse" only when the interval excludes zero *and* the mean difference exceeds
+the metric's practical threshold (:data:`PRACTICAL_THRESHOLDS`).
+
+``headroom``: per episode, the oracle (the grid point of the same search that scores best on that very episode,
+``python -m training.search oracle``, read from ``--oracle``) − ``best_constant``, on ``J``; mean with a bootstrap
+95 % interval, and per condition (delay, arm stiffness, walking speed, family) with where the oracle's D and M lie.
+
+Outputs in ``<out>/table-carry/``: ``metrics.json``, ``episodes/<controller>_<family>_s<seed>.npz`` (written as each
+finishes), ``table_carry_summary.png`` (per-family bars), ``table_carry_force.png`` (force over time, every
+controller), ``table_carry_paths.png`` (top view of the person's and the base's paths), ``table_carry_search.png``
+(the search's objective over D and M).
 """
 
 from __future__ import annotations
 
+import itertools
+import json
 import time
 from pathlib import Path
 
@@ -26,31 +48,45 @@ from evaluation.io import EvaluationError, atomic_write_npz, write_metrics
 
 EXPERIMENT = "table-carry"
 ENV_ID = "vkc_gym/TableCarry-v0"
-#: The person's path families (the environment's reset option ``family``).
 FAMILIES = ("straight", "turn", "s_curve", "sidestep", "stop_and_go")
-#: Default episodes per family, simulated time per episode [s], and the first benchmark seed. Training never sees
-#: these: its episodes use seeds ≥ 1 000 000 and its held-out validation 500 000 + i (``training.envs``).
 DEFAULT_EPISODES = 3
 DEFAULT_DURATION_S = 20.0
 HELD_OUT_SEED = 10_000
-#: The ``info`` entries saved per episode: the four scored ones, then the person's hands and the base velocity.
+DATA_DIR = Path(__file__).resolve().parents[2] / "vkc_gym" / "data"
+SEARCH_FILE = DATA_DIR / "table_carry_search.json"
+ORACLE_FILE = DATA_DIR / "table_carry_oracle.json"
+#: The ``info`` entries saved per episode.
 SIGNALS = (
     "interaction_force",
+    "force_oscillation_n",
+    "base_jerk",
     "table_tilt_rad",
     "grasp_drift_m",
     "dual_arm_manipulability",
     "p_person",
+    "base_pose",
     "base_velocity",
+    "weight_multipliers",
 )
 #: Per-episode metrics compared between controllers: (key, lower is better).
 EPISODE_METRICS = (
+    ("objective", True),
     ("interaction_force_mean_n", True),
     ("interaction_force_max_n", True),
+    ("oscillation", True),
     ("table_tilt_max_rad", True),
-    ("grasp_drift_max_m", True),
-    ("dual_arm_mean", False),
     ("success", False),
 )
+#: The smallest difference that counts as "better"/"worse" (besides an interval excluding zero), per metric.
+PRACTICAL_THRESHOLDS = {
+    "objective": 1.0,  # N of J
+    "interaction_force_mean_n": 1.0,  # N
+    "interaction_force_max_n": 2.0,  # N
+    "oscillation": 0.2,  # N RMS above 2 Hz
+    "table_tilt_max_rad": 0.0035,  # 0.2°
+    "success": 0.05,  # 5 % of episodes
+}
+BASELINES = ("analytic", "best_constant", "variable_admittance", "previous_defaults")
 
 
 def episode_file(controller: str, family: str, seed: int) -> str:
@@ -61,31 +97,68 @@ def seeds_for(first_seed: int, episodes: int) -> list[int]:
     return [int(first_seed) + i for i in range(episodes)]
 
 
-def specs(
-    duration_s: float,
-    seeds,
-    families=FAMILIES,
-    policy_dir: str | None = None,
-    speed: float | None = None,
-    env_kwargs: dict | None = None,
-) -> list[RunSpec]:
-    out = []
-    for family in families:
-        for s in seeds:
-            options = {"family": family}
-            if speed is not None:
-                options["speed"] = float(speed)
-            out.append(
-                RunSpec(
-                    ENV_ID,
-                    duration_s,
-                    seed=s,
-                    reset_options=options,
-                    make_kwargs=dict(env_kwargs or {}),
-                    policy_dir=str(policy_dir) if policy_dir else None,
-                    label=f"{'policy' if policy_dir else 'analytic'} {family} s{s}",
-                )
-            )
+def read_json(path: Path, what: str) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise EvaluationError(f"the {what} file {str(path)!r} does not exist (run `python -m training.search`)")
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise EvaluationError(f"cannot read the {what} file {str(path)!r}: {exc}") from None
+
+
+def controller_runs(search: dict, env_kwargs: dict) -> dict[str, dict]:
+    """Each baseline's ``make_kwargs`` and ``baseline`` policy (and ``same_as`` when it repeats another's runs)."""
+    import gymnasium as gym
+
+    import vkc_gym  # noqa: F401
+    from vkc_gym.baselines import REFERENCE_DAMPING, REFERENCE_MASS
+
+    env = gym.make(ENV_ID, **env_kwargs).unwrapped
+    try:
+        best = search["best"]
+        d_now = np.asarray(env.base_config.admittance_damping, dtype=float)
+        m_now = np.asarray(env.admittance_mass, dtype=float)
+        mult = {
+            "admittance_damping": float(np.mean(np.asarray(best["admittance_damping"]) / d_now)),
+            "admittance_mass": float(np.mean(np.asarray(best["admittance_mass"]) / m_now)),
+        }
+        groups = env.residual.groups
+        mult = {g: v for g, v in mult.items() if g in groups or abs(v - 1.0) > 1e-9}
+        action = env.residual.action_for(mult)
+        previous = dict(env_kwargs)
+        previous["controller_config"] = env.base_config.replace(admittance_damping=tuple(REFERENCE_DAMPING))
+        previous["admittance_mass"] = tuple(REFERENCE_MASS)
+    finally:
+        env.close()
+    zero = not np.any(np.abs(action) > 1e-12)
+    gain = float(search["variable_admittance"]["best_gain"])
+    return {
+        "analytic": {"make_kwargs": dict(env_kwargs), "baseline": None},
+        "best_constant": {
+            "make_kwargs": dict(env_kwargs),
+            "baseline": None if zero else ("constant", tuple(float(a) for a in action)),
+            "same_as": "analytic" if zero else None,
+            "action": [float(a) for a in action],
+        },
+        "variable_admittance": {
+            "make_kwargs": dict(env_kwargs),
+            "baseline": ("variable_admittance", gain, None if zero else tuple(float(a) for a in action)),
+            "gain": gain,
+        },
+        "previous_defaults": {"make_kwargs": previous, "baseline": None},
+    }
+
+
+def score(series: dict[str, np.ndarray], terminated: bool, reason: str) -> dict:
+    from vkc_gym.baselines import episode_scores
+
+    out = episode_scores(
+        series["interaction_force"], series["force_oscillation_n"], series["base_jerk"], terminated, reason
+    )
+    out["table_tilt_max_rad"] = float(np.nanmax(series["table_tilt_rad"]))
+    out["grasp_drift_max_m"] = float(np.nanmax(series["grasp_drift_m"]))
+    out["dual_arm_mean"] = float(np.nanmean(series["dual_arm_manipulability"]))
     return out
 
 
@@ -93,63 +166,166 @@ def timeseries(trace: Trace) -> dict[str, np.ndarray]:
     return {"t": trace.t, **{k: trace.get(k) for k in SIGNALS}}
 
 
-def score(series: dict[str, np.ndarray], success: bool) -> dict:
-    f = np.nan_to_num(series["interaction_force"], nan=0.0)
-    return {
-        "success": bool(success),
-        "duration_s": float(series["t"][-1] - series["t"][0]),
-        "interaction_force_mean_n": float(np.mean(f)),
-        "interaction_force_max_n": float(np.max(f)),
-        "table_tilt_max_rad": float(np.nanmax(series["table_tilt_rad"])),
-        "grasp_drift_max_m": float(np.nanmax(series["grasp_drift_m"])),
-        "dual_arm_mean": float(np.nanmean(series["dual_arm_manipulability"])),
-    }
+def _stats(rows: list[dict]) -> dict:
+    out = {"episodes": len(rows), "success_rate": float(np.mean([r["success"] for r in rows]))}
+    for key in (
+        "objective",
+        "interaction_force_mean_n",
+        "interaction_force_max_n",
+        "oscillation",
+        "table_tilt_max_rad",
+    ):
+        v = np.array([r[key] for r in rows], dtype=float)
+        out[key] = float(v.mean())
+        out[f"{key}_std"] = float(v.std(ddof=1)) if v.size > 1 else 0.0
+    return out
 
 
-def summarize(episodes: list[dict], controller: str) -> dict:
-    """Mean and std over episodes of each metric, overall and per family, and the success rate."""
-    eps = [e for e in episodes if e["controller"] == controller]
+def summarize(rows: list[dict], controller: str) -> dict:
+    eps = [e for e in rows if e["controller"] == controller]
+    fams = [f for f in FAMILIES if any(e["family"] == f for e in eps)]
+    return {**_stats(eps), "per_family": {f: _stats([e for e in eps if e["family"] == f]) for f in fams}}
 
-    def stats(rows):
-        out = {"episodes": len(rows), "success_rate": float(np.mean([r["success"] for r in rows]))}
-        for key, _ in EPISODE_METRICS:
-            if key == "success":
+
+def build_controllers(rows: list[dict], names: list[str], runs: dict | None = None) -> dict:
+    """``metrics["controllers"]``: per controller the contract's keys, J, and the per-family summary."""
+    controllers = {}
+    for name in names:
+        summary = summarize(rows, name)
+        controllers[name] = {
+            **{k: summary[k] for k in ("interaction_force_mean_n", "interaction_force_max_n", "oscillation")},
+            "objective": summary["objective"],
+            "success_rate": summary["success_rate"],
+            "episodes": summary["episodes"],
+            "summary": summary,
+            **{k: v for k, v in (runs or {}).get(name, {}).items() if k in ("same_as", "action", "gain")},
+        }
+    return controllers
+
+
+def verdict(mean: float, lo: float, hi: float, lower_better: bool, threshold: float) -> str:
+    """ "better"/"worse" only when the interval excludes zero and |mean| exceeds the practical threshold."""
+    if lo <= 0.0 <= hi:
+        return "no significant difference"
+    if abs(mean) <= threshold:
+        return f"no practical difference (|Δ| ≤ {threshold:g})"
+    good = (mean < 0) == lower_better
+    return "better" if good else "worse"
+
+
+def paired(rows: list[dict], controllers: list[str], seed: int = 0) -> list[dict]:
+    """Controller − best_constant per metric, paired by (family, seed)."""
+    key = lambda e: (e["family"], e["seed"])  # noqa: E731
+    base = {key(e): e for e in rows if e["controller"] == "best_constant"}
+    out = []
+    for c in controllers:
+        if c == "best_constant":
+            continue
+        mine = {key(e): e for e in rows if e["controller"] == c}
+        pairs = sorted(set(base) & set(mine))
+        if not pairs:
+            raise EvaluationError(f"no paired episodes between {c} and best_constant")
+        for name, lower_better in EPISODE_METRICS:
+            a = np.array([float(mine[p][name]) for p in pairs])
+            b = np.array([float(base[p][name]) for p in pairs])
+            boot = M.paired_difference(a, b, method="bootstrap", seed=seed)
+            lo, hi = boot["ci_low"], boot["ci_high"]
+            out.append(
+                {
+                    "controller": c,
+                    "metric": name,
+                    "mean": boot["mean_diff"],
+                    "ci95": [lo, hi],
+                    "n": len(pairs),
+                    "controller_mean": float(a.mean()),
+                    "best_constant_mean": float(b.mean()),
+                    "lower_is_better": lower_better,
+                    "practical_threshold": PRACTICAL_THRESHOLDS[name],
+                    "verdict": verdict(boot["mean_diff"], lo, hi, lower_better, PRACTICAL_THRESHOLDS[name]),
+                }
+            )
+    return out
+
+
+def _bins(values, edges, fmt) -> list[tuple[str, np.ndarray]]:
+    v = np.asarray(values, dtype=float)
+    out = []
+    for lo, hi in itertools.pairwise(edges):
+        sel = (v >= lo) & (v < hi)
+        out.append((fmt(lo, hi), sel))
+    return out
+
+
+def headroom(rows: list[dict], oracle: dict | None, duration_s: float, seed: int = 0) -> dict:
+    """Oracle − best_constant on J per held-out episode (module docstring)."""
+    if oracle is None:
+        return {"mean": None, "ci95": None, "available": False, "reason": "no oracle file"}
+    if abs(float(oracle["duration_s"]) - duration_s) > 1e-9:
+        return {
+            "mean": None,
+            "ci95": None,
+            "available": False,
+            "reason": f"the oracle ran {oracle['duration_s']:g} s episodes, this evaluation {duration_s:g} s",
+        }
+    bc = {(e["family"], e["seed"]): e for e in rows if e["controller"] == "best_constant"}
+    per = [(o, bc[(o["family"], o["seed"])]) for o in oracle["per_episode"] if (o["family"], o["seed"]) in bc]
+    if not per:
+        return {"mean": None, "ci95": None, "available": False, "reason": "the oracle has none of these episodes"}
+    gap = np.array([o["objective"] - e["objective"] for o, e in per])
+    boot = M.paired_difference(np.array([o["objective"] for o, _ in per]), np.array([e["objective"] for _, e in per]))
+    conds = [e["conditions"] for _, e in per]
+
+    def table(label, groups):
+        out = []
+        for name, sel in groups:
+            if not np.any(sel):
                 continue
-            v = np.array([r[key] for r in rows], dtype=float)
-            out[f"{key}_mean"] = float(v.mean())
-            out[f"{key}_std"] = float(v.std(ddof=1)) if v.size > 1 else 0.0
+            idx = np.flatnonzero(sel)
+            out.append(
+                {
+                    label: name,
+                    "episodes": len(idx),
+                    "headroom_mean": float(gap[idx].mean()),
+                    "oracle_damping_multiplier_median": float(
+                        np.median([per[i][0]["damping_multiplier"] for i in idx])
+                    ),
+                    "oracle_mass_multiplier_median": float(np.median([per[i][0]["mass_multiplier"] for i in idx])),
+                }
+            )
         return out
 
-    families = sorted({e["family"] for e in eps}, key=lambda f: FAMILIES.index(f) if f in FAMILIES else 99)
-    return {"all": stats(eps), "per_family": {f: stats([e for e in eps if e["family"] == f]) for f in families}}
-
-
-def compare(episodes: list[dict], seed: int = 0) -> dict:
-    """Policy − analytic on each metric, paired by (family, seed), with bootstrap and t 95 % intervals."""
-    key = lambda e: (e["family"], e["seed"])  # noqa: E731
-    base = {key(e): e for e in episodes if e["controller"] == "analytic"}
-    pol = {key(e): e for e in episodes if e["controller"] == "policy"}
-    pairs = sorted(set(base) & set(pol))
-    if not pairs:
-        raise EvaluationError("no paired episodes between the policy and the analytic controller")
-    out = {"pairs": len(pairs)}
-    for name, lower_better in EPISODE_METRICS:
-        a = np.array([float(pol[p][name]) for p in pairs])
-        b = np.array([float(base[p][name]) for p in pairs])
-        boot = M.paired_difference(a, b, method="bootstrap", seed=seed)
-        tint = M.paired_difference(a, b, method="t")
-        better = (boot["ci_high"] < 0) if lower_better else (boot["ci_low"] > 0)
-        worse = (boot["ci_low"] > 0) if lower_better else (boot["ci_high"] < 0)
-        out[name] = {
-            "policy_mean": float(a.mean()),
-            "analytic_mean": float(b.mean()),
-            "mean_diff": boot["mean_diff"],
-            "bootstrap_ci": [boot["ci_low"], boot["ci_high"]],
-            "t_ci": [tint["ci_low"], tint["ci_high"]],
-            "lower_is_better": lower_better,
-            "verdict": "policy better" if better else ("policy worse" if worse else "no significant difference"),
-        }
-    return out
+    delays = np.array([c["delay_ticks"] for c in conds])
+    stiff = np.array([c["arm_stiffness_n_per_m"] for c in conds])
+    speed = np.array([e.get("path_speed", np.nan) for _, e in per])
+    fams = np.array([o["family"] for o, _ in per])
+    return {
+        "available": True,
+        "mean": boot["mean_diff"],
+        "ci95": [boot["ci_low"], boot["ci_high"]],
+        "episodes": len(per),
+        "excludes_zero": bool(boot["ci_high"] < 0 or boot["ci_low"] > 0),
+        "per_condition": {
+            "delay": table("delay_ticks", [(str(k), delays == k) for k in range(4)]),
+            "arm_impedance": table(
+                "arm_stiffness_n_per_m",
+                _bins(
+                    stiff,
+                    [0, 600, 1000, 1e9],
+                    lambda lo, hi: f"< {hi:g}" if lo == 0 else (f"≥ {lo:g}" if hi > 1e8 else f"{lo:g}–{hi:g}"),
+                ),
+            ),
+            "speed": table(
+                "speed_mps",
+                _bins(
+                    speed,
+                    [0, 0.5, 0.8, 10],
+                    lambda lo, hi: f"< {hi:g}" if lo == 0 else (f"≥ {lo:g}" if hi > 5 else f"{lo:g}–{hi:g}"),
+                ),
+            ),
+            "family": table("family", [(f, fams == f) for f in FAMILIES]),
+        },
+        "oracle_file_first_seed": oracle["first_seed"],
+    }
 
 
 def run(
@@ -162,36 +338,95 @@ def run(
     speed: float | None = None,
     jobs: int = 1,
     progress=True,
+    search_file: Path = SEARCH_FILE,
+    oracle_file: Path | None = ORACLE_FILE,
 ) -> dict:
     start = time.perf_counter()
     folder = Path(out) / EXPERIMENT
     seeds = seeds_for(seed, episodes)
-    env_kwargs: dict = {}
+    search = read_json(search_file, "search")
+    oracle = read_json(oracle_file, "oracle") if oracle_file is not None and Path(oracle_file).is_file() else None
+    policy_env_kwargs: dict = {}
+    policy_name = None
     if policy_dir:
-        # both controllers run the environment exactly as the policy was trained on it (timing, weight groups…)
         config = getattr(common.load_policy(policy_dir), "config", None)
         trained_on = getattr(config, "env_id", ENV_ID)
         if trained_on != ENV_ID:
             raise EvaluationError(f"the policy in {str(policy_dir)!r} was trained on {trained_on}, not {ENV_ID}")
-        env_kwargs = dict(getattr(config, "env_kwargs", None) or {})
-    all_specs = specs(duration_s, seeds, families, None, speed, env_kwargs)
+        policy_env_kwargs = dict(getattr(config, "env_kwargs", None) or {})
+        policy_name = Path(policy_dir).resolve().name
+        if policy_name in BASELINES:
+            policy_name = f"policy_{policy_name}"
+    runs = controller_runs(search, {})
+    specs: list[tuple[str, RunSpec]] = []
+    for name, r in runs.items():
+        if r.get("same_as"):
+            continue
+        for family in families:
+            for s in seeds:
+                options = {"family": family}
+                if speed is not None:
+                    options["speed"] = float(speed)
+                specs.append(
+                    (
+                        name,
+                        RunSpec(
+                            ENV_ID,
+                            duration_s,
+                            seed=s,
+                            reset_options=options,
+                            make_kwargs=r["make_kwargs"],
+                            baseline=r["baseline"],
+                            label=f"{name} {family} s{s}",
+                        ),
+                    )
+                )
     if policy_dir:
-        all_specs += specs(duration_s, seeds, families, policy_dir, speed, env_kwargs)
-    traces = run_many(all_specs, jobs=jobs, progress=progress, desc="table-carry")
+        for family in families:
+            for s in seeds:
+                options = {"family": family} | ({"speed": float(speed)} if speed is not None else {})
+                specs.append(
+                    (
+                        policy_name,
+                        RunSpec(
+                            ENV_ID,
+                            duration_s,
+                            seed=s,
+                            reset_options=options,
+                            make_kwargs=policy_env_kwargs,
+                            policy_dir=str(policy_dir),
+                            label=f"{policy_name} {family} s{s}",
+                        ),
+                    )
+                )
+    traces = run_many([sp for _, sp in specs], jobs=jobs, progress=progress, desc="table-carry")
     rows = []
-    for trace in traces:
-        controller = "policy" if trace.spec.policy_dir else "analytic"
+    for (controller, _), trace in zip(specs, traces):
         family, s = trace.spec.reset_options["family"], trace.spec.seed
         series = timeseries(trace)
         atomic_write_npz(folder / episode_file(controller, family, s), **series)
         entry = {"family": family, "seed": s, "controller": controller}
-        entry.update(score(series, success=not trace.terminated and trace.steps > 0))
-        # the path's speed is fixed per episode; the first sample is finite even when the simulation blew up
-        entry["speed_mps"] = float(trace.get("path_speed")[0])
-        entry["termination_reason"] = trace.termination_reason
+        entry.update(score(series, trace.terminated, trace.termination_reason))
+        entry["speed_mps"] = entry["path_speed"] = float(trace.get("path_speed")[0])
+        entry["conditions"] = {
+            k: float(trace.get(k)[0])
+            for k in (
+                "delay_ticks",
+                "arm_stiffness_n_per_m",
+                "arm_damping_ns_per_m",
+                "table_mass_scale",
+                "ft_noise_force_n",
+                "base_accel_limit_mps2",
+            )
+        }
         entry["controller_failures"] = failures(trace)
         entry["timeseries"] = episode_file(controller, family, s)
         rows.append(entry)
+    for name, r in runs.items():  # a controller whose runs are another's: the same episodes under its name
+        if r.get("same_as"):
+            rows += [{**e, "controller": name} for e in rows if e["controller"] == r["same_as"]]
+    names = [*BASELINES, *([policy_name] if policy_name else [])]
+    controllers = build_controllers(rows, names, runs)
     metrics = header(EXPERIMENT, seed, time.perf_counter() - start)
     metrics.update(
         {
@@ -199,14 +434,29 @@ def run(
             "families": list(families),
             "seeds": seeds,
             "speed_mps": speed,
-            "env_kwargs": env_kwargs,
+            "objective": "J = mean interaction force [N] + 2 × oscillation (RMS above 2 Hz) [N] + 100 N × terminated",
+            "controllers": controllers,
+            "paired": paired(rows, names, seed),
+            "headroom": headroom(rows, oracle, float(duration_s), seed),
+            "search": {
+                k: search[k]
+                for k in (
+                    "grid",
+                    "best",
+                    "damping_grid",
+                    "mass_grid",
+                    "duration_s",
+                    "episodes_per_family",
+                    "first_seed",
+                )
+            }
+            | {"variable_admittance": search["variable_admittance"], "file": str(search_file)},
             "episodes": rows,
-            "summary": {"analytic": summarize(rows, "analytic")},
+            "summary": {name: {"all": controllers[name]["summary"]} for name in names},
         }
     )
     if policy_dir:
         metrics["policy_dir"] = str(policy_dir)
-        metrics["summary"]["policy"] = summarize(rows, "policy")
-        metrics["policy_vs_analytic"] = compare(rows, seed)
+        metrics["policy_name"] = policy_name
     write_metrics(out, EXPERIMENT, metrics)
     return metrics

@@ -10,8 +10,18 @@ from gymnasium.utils import EzPickle
 from controller import ControllerConfig
 from controller.errors import InputError
 from controller.tasks import AdmittanceTask, trusted_admittance_task
-from vkc_gym.envs.base import VKCEnv, _norm3, quat_error_vector
+from vkc_gym.envs.base import VKCEnv, _norm3
+from vkc_gym.interaction import (
+    BaseAccelerationLimit,
+    ConditionRanges,
+    DelayLine,
+    FTSensorNoise,
+    HighPassRMS,
+    InteractionConditions,
+    JerkMeter,
+)
 from vkc_gym.person import PATH_FAMILIES, PersonPath, draw_path
+from vkc_gym.person_arm import ArmImpedance, PersonArm
 from vkc_gym.residual import COMMON_GROUPS
 
 #: The former workaround (QP 1's ``Q_χ`` = 1000 Q_b on the VKC's x, y, yaw), kept for comparison runs: the default
@@ -28,9 +38,11 @@ class TableCarryEnv(VKCEnv, EzPickle):
     """
     ## Description
     The PR2 holds one end of a 10 kg table with both grippers (stiff welds); a simulated person holds the other end
-    and walks a path drawn from the seed. The person's hands are a mocap body attached to the table's far bar by a
-    compliant weld (50 ms time constant), so walking pulls the table; the hands' pose is set once per control tick
-    (200 Hz, the pose at the tick's midpoint). The robot senses the wrench at its two wrist
+    and walks a path drawn from the seed (or given: the reset option ``path``). The person holds the far bar with
+    their arms: an impedance on the relative motion of their intended hands (on the path) and the bar, stiffness
+    ``K`` and damping ``C`` of a human arm, plus their share of the table's weight (:mod:`vkc_gym.person_arm`), set
+    once per control tick. Their walk changes speed and heading within the episode (:mod:`vkc_gym.person`).
+    The robot senses the wrench at its two wrist
     force/torque sensors, moves both to the virtual end-effector ``v`` and sums them (:mod:`vkc_gym.sensing`), with
     the table's static load removed by a tare (the mean load over the second half of the settling window at reset,
     in a gravity-aligned frame at ``v``). It follows through the admittance law (19), ``V_bv^v = D⁻¹ h^v``
@@ -41,8 +53,18 @@ class TableCarryEnv(VKCEnv, EzPickle):
     is unstable here: the table's inertia feeds back through the wrist sensors (``h ≈ −m_table a``), a loop gain of
     ``m/(D·dt) = 50`` per 5 ms tick at D = 40 N·s/m. Measured: M = 4 kg (0.1 s) diverges within 0.25 s; 10 kg
     follows 0.8 m/s on every path family but chatters at 200 Hz when the base saturates at 1 m/s (the arms, faster
-    than the base, then carry the loop); 20 kg (0.5 s) also completes the 1 m/s turn. ``M`` stays fixed when the
-    residual changes ``D``.
+    than the base, then carry the loop); 20 kg (0.5 s) also completes the 1 m/s turn. (These figures are from the
+    earlier rigid person.) The residual group ``admittance_mass`` scales ``M`` (range 4).
+
+    **Interaction conditions** (:mod:`vkc_gym.interaction`): a sensing-to-command delay of 0–3 control ticks on the
+    wrench the admittance receives, F/T white noise and a bias random walk at each wrist, the person's arm
+    impedance, the table's mass and inertia, and the base's acceleration limits (applied to the base's velocity
+    command every tick). With ``randomize_conditions`` (default) each reset draws them from ``condition_ranges``;
+    otherwise ``conditions`` holds (default: :class:`~vkc_gym.interaction.InteractionConditions`, realistic values);
+    the reset option ``conditions`` fixes one episode's. ``info`` reports them (``delay_ticks``,
+    ``arm_stiffness_n_per_m``, …) and what makes low damping or low mass costly: ``force_oscillation_n`` (RMS over
+    the step of the true interaction force high-passed at 2 Hz), ``base_jerk`` (RMS base jerk over the step
+    [m/s³]) and ``person_force_n`` (the force the person's arms feel, without the weight they carry).
 
     Analytic weights: the paper's, plus the VKC posture term ``vkc_posture_gain = 20/s``
     (:data:`TABLE_CARRY_POSTURE_GAIN`): the paper's QP 1 has no term returning the VKC to its nominal pose, and with
@@ -56,24 +78,25 @@ class TableCarryEnv(VKCEnv, EzPickle):
     ramps up from rest over ``ramp_time_s`` (quintic smoothstep).
 
     ## Action Space
-    ``Box(-1, 1, (5,), float32)``: log-scale multipliers ``m = r**a`` on the controller weight groups
+    ``Box(-1, 1, (6,), float32)``: log-scale multipliers ``m = r**a`` on the controller weight groups
     ``base_vs_vkc`` (r = 10), ``qp1_slack`` (10), ``qp2_slack`` (10), ``manipulability`` (10),
-    ``admittance_damping`` (3) (:mod:`vkc_gym.residual`). Zero is the analytic controller. Components outside
-    [−1, 1] are clipped (``info["action_clipped"]``); NaN/inf or a wrong shape raises ``InputError``. With
-    ``analytic=True`` (or the reset option ``analytic``) actions are checked but ignored.
+    ``admittance_damping`` (3) and on the virtual mass ``admittance_mass`` (4) (:mod:`vkc_gym.residual`). Zero is
+    the analytic controller. Components outside [−1, 1] are clipped (``info["action_clipped"]``); NaN/inf or a
+    wrong shape raises ``InputError``. With ``analytic=True`` (or the reset option ``analytic``) actions are
+    checked but ignored.
 
     ## Observation Space
-    ``Box(-inf, inf, (44,), float32)``; ``env.observation_structure`` maps names to slices:
+    ``Box(-inf, inf, (45,), float32)``; ``env.observation_structure`` maps names to slices:
 
     | name | size | content |
     |---|---|---|
-    | tracking_error | 6 | stretch of the person's weld (hands − bar), base frame / 0.05 m; its rotation / 0.1 (*) |
+    | tracking_error | 6 | stretch of the arms (intended hands − bar), base frame / 0.05 m; rotation / 0.1 (*) |
     | relative_pose_error | 6 | ``t_e1e2^e1`` drift / 0.01 m; relative orientation error / 0.01 |
     | wrench_v | 6 | tared wrench at ``v`` in ``v``'s frame: force / interaction_scale_n, torque / 10 N·m |
     | manipulability | 3 | Yoshikawa left, right, dual-arm, / 0.082 (the home value) |
     | base_velocity | 3 | base ``ẋ, ẏ`` in the base frame [m/s], yaw rate [rad/s] |
     | arm_joint_positions | 14 | arm joints mapped to [−1, 1] over their limits (continuous joints: wrapped / π) |
-    | weight_multipliers | 5 | the applied ``a`` (log_r of the multipliers; 0 in analytic mode) |
+    | weight_multipliers | 6 | the applied ``a`` (log_r of the multipliers; 0 in analytic mode) |
     | reference_phase | 1 | elapsed time / ``episode_duration_s`` |
 
     (*) privileged: a simulation-only signal (a real robot does not see the person's hands); drop it with
@@ -105,21 +128,26 @@ class TableCarryEnv(VKCEnv, EzPickle):
     ## Arguments
     ``family`` (None: drawn from the seed), ``speed`` [m/s] (None: drawn), ``ramp_time_s`` (2 s),
     ``admittance_mass`` (20 kg ×3, 5 kg·m² ×3; 0 gives the pure damper of the paper),
-    ``path_duration_s`` (the person walks this long, then stops),
+    ``path_duration_s`` (the person walks this long, then stops), ``variation`` (the walk's speed and heading
+    changes, True), ``conditions``, ``randomize_conditions`` (True), ``condition_ranges``,
     plus the common ones of :class:`vkc_gym.envs.base.VKCEnv`: ``xml_file``, ``frame_skip``,
     ``physics_steps_per_control``, ``physics_timestep``, ``reset_noise_scale``, ``controller``
     ("vkc" | "master_slave"), ``controller_config``, ``analytic``, ``weight_groups``, reward weights and scales,
     ``limits``, ``render_mode``, ``width``, ``height``, ``camera_id``, ``camera_name``, ``default_camera_config``,
-    ``timing_in_info``. Reset options: ``family``, ``speed``, ``analytic``.
+    ``timing_in_info``. Reset options: ``family``, ``speed``, ``analytic``, ``path`` (a
+    :class:`~vkc_gym.person.PersonPath`, an ``(N, 4)`` array of ``(t, x, y, yaw)`` samples or a CSV file of them,
+    placed at the person's hands; it replaces the drawn path), ``conditions`` (an
+    :class:`~vkc_gym.interaction.InteractionConditions` for this episode).
 
     ## Version History
-    * v0: initial version; since 0.2.0 the Gymnasium v5 argument names, reset noise (5e-3) on by default, 480×480
-      frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
+    * v0: initial version; since 0.2.0 the person's arm impedance (no weld), the interaction conditions, the
+      virtual mass in the action, varying walks, custom paths; also since 0.2.0 the Gymnasium v5 argument names,
+      reset noise (5e-3) on by default, 480×480 frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
     """
 
-    weight_groups = (*COMMON_GROUPS, "admittance_damping")
+    weight_groups = (*COMMON_GROUPS, "admittance_damping", "admittance_mass")
     phase_size = 1
-    reset_option_names = ("analytic", "family", "speed")
+    reset_option_names = ("analytic", "family", "speed", "path", "conditions")
     uses_person = True
 
     def __init__(
@@ -129,6 +157,10 @@ class TableCarryEnv(VKCEnv, EzPickle):
         ramp_time_s: float = 2.0,
         admittance_mass: tuple[float, ...] = (20.0, 20.0, 20.0, 5.0, 5.0, 5.0),
         path_duration_s: float = 70.0,
+        variation: bool = True,
+        conditions: InteractionConditions | None = None,
+        randomize_conditions: bool = True,
+        condition_ranges: ConditionRanges | None = None,
         tracking_weight: float = 0.25,
         interaction_weight: float = 1.0,
         interaction_scale_n: float = 100.0,
@@ -141,6 +173,10 @@ class TableCarryEnv(VKCEnv, EzPickle):
             ramp_time_s=ramp_time_s,
             admittance_mass=admittance_mass,
             path_duration_s=path_duration_s,
+            variation=variation,
+            conditions=conditions,
+            randomize_conditions=randomize_conditions,
+            condition_ranges=condition_ranges,
             tracking_weight=tracking_weight,
             interaction_weight=interaction_weight,
             interaction_scale_n=interaction_scale_n,
@@ -148,6 +184,12 @@ class TableCarryEnv(VKCEnv, EzPickle):
         )
         if family is not None and family not in PATH_FAMILIES:
             raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
+        for name, v, kind in (
+            ("conditions", conditions, InteractionConditions),
+            ("condition_ranges", condition_ranges, ConditionRanges),
+        ):
+            if v is not None and not isinstance(v, kind):
+                raise InputError(f"{name} must be a {kind.__name__} or None, got {v!r}")
         VKCEnv.__init__(
             self,
             tracking_weight=tracking_weight,
@@ -161,31 +203,89 @@ class TableCarryEnv(VKCEnv, EzPickle):
             raise InputError(f"admittance_mass must be 6 non-negative numbers, got {admittance_mass!r}")
         self.admittance_mass = mass
         self.path_duration_s = float(path_duration_s)
+        self.variation = bool(variation)
+        self.conditions = conditions if conditions is not None else InteractionConditions()
+        self.randomize_conditions = bool(randomize_conditions)
+        self.condition_ranges = condition_ranges if condition_ranges is not None else ConditionRanges()
+        self.episode_conditions = self.conditions
         self._h_filtered = [0.0] * 6  # the virtual-mass filter's state, 6 floats
         self._alpha_for = None
         self.path: PersonPath | None = None
+        self._custom_path: PersonPath | None = None
+        self._path_spec = None
+        # the person's arms replace the weld to a (zero-velocity) mocap body; the mocap body only shows the hands
+        sc = self.scene
+        sc.person_weld = False
+        self.arm = PersonArm(sc)
+        m = sc.model
+        self._table_mass0 = float(m.body_mass[sc.table_body])
+        self._table_inertia0 = m.body_inertia[sc.table_body].copy()
+        self._base_act = [int(a) for a in self._act_idx[:3]]
+        self._base_qvel = [int(i) for i in self._qvel_idx[:2]]
 
     # ------------------------------------------------------------------------------------------- the task
     def reset_model(self) -> None:
         options = self._reset_options
-        spec = draw_path(
-            self.np_random,
-            family=options.get("family", self.family),
-            speed=options.get("speed", self.speed),
-            ramp_time_s=self.ramp_time_s,
-        )
-        self._reset_robot()
+        path = options.get("path")
+        self._custom_path = PersonPath.coerce(path, self.physics_dt) if path is not None else None
+        spec = None
+        if self._custom_path is None:
+            spec = draw_path(
+                self.np_random,
+                family=options.get("family", self.family),
+                speed=options.get("speed", self.speed),
+                ramp_time_s=self.ramp_time_s,
+                variation=self.variation,
+            )
+        self._path_spec = spec
+        # the conditions: a stream of their own (drawn whether used or not, so the rest of the episode's draws do not
+        # depend on the option), then the table's mass and inertia before the scene settles under them
+        rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+        c = options.get("conditions")
+        if c is not None and not isinstance(c, InteractionConditions):
+            raise InputError(f"reset option 'conditions' must be an InteractionConditions, got {c!r}")
+        drawn = self.condition_ranges.draw(rng)
+        c = c if c is not None else (drawn if self.randomize_conditions else self.conditions)
+        self.episode_conditions = c
         sc = self.scene
-        d = sc.data
-        mid = sc.person_mocap
+        m = sc.model
+        m.body_mass[sc.table_body] = self._table_mass0 * c.table_mass_scale
+        m.body_inertia[sc.table_body] = self._table_inertia0 * (c.table_mass_scale * c.table_inertia_scale)
+        self._noise = FTSensorNoise(c, self.control_dt, rng)
+        self._delay = DelayLine(c.delay_ticks)
+        self._base_limit = BaseAccelerationLimit(
+            c.base_accel_limit_mps2, c.base_yaw_accel_limit_radps2, self.control_dt
+        )
+        # the scene's reset calls _attach_person, then the scene settles with the arm holding the table (set here, not
+        # in __init__: EzPickle's unpickling builds another instance and takes over its attributes)
+        sc.after_reset = self._attach_person
+        self._reset_robot()
+        self._base_limit.reset()
+        self._oscillation = HighPassRMS(self.control_dt)
+        self._jerk = JerkMeter(self.control_dt)
+        self._oscillation_rms = 0.0
+        self._jerk_rms = 0.0
+        self._h_filtered = [0.0] * 6
+        self._alpha_for = None
+
+    def _attach_person(self) -> None:
+        """At the scene's reset (the table placed, before settling): place the person's path at their hands and
+        let their arms hold the table (:meth:`PersonArm.reset`)."""
+        d = self.scene.data
+        mid = self.scene.person_mocap
         p0 = d.mocap_pos[mid].copy()
         q0 = d.mocap_quat[mid]
         yaw0 = 2.0 * np.arctan2(q0[3], q0[0])
-        self.path = PersonPath.sample(spec, p0[:2], yaw0, self.path_duration_s, self.physics_dt)
-        half = 0.5 * self.path.yaw
-        self._path_quat = np.stack([np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)], axis=1)
+        if self._custom_path is not None:
+            self.path = self._custom_path.placed(p0[:2], yaw0)
+        elif self._path_spec is None:  # a scene reset outside reset_model: the person stands
+            self.path = PersonPath.from_samples([[0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]], self.physics_dt)
+            self.path = self.path.placed(p0[:2], yaw0)
+        else:
+            self.path = PersonPath.sample(self._path_spec, p0[:2], yaw0, self.path_duration_s, self.physics_dt)
+        c = self.episode_conditions
+        self.arm.reset(self.path, ArmImpedance(c.arm_stiffness_n_per_m, c.arm_damping_ns_per_m))
         self._mocap_views = (d.mocap_pos[mid], d.mocap_quat[mid])  # row views, written every tick
-        self._h_filtered = [0.0] * 6
 
     def step(self, action):
         self._apply_action(action)
@@ -202,12 +302,24 @@ class TableCarryEnv(VKCEnv, EzPickle):
         return self._reward_terms(info)
 
     def _before_physics(self) -> None:
-        """The person's hands, held for the tick at their pose at its midpoint (a 200 Hz zero-order hold, smoothed
-        by the compliant weld's 50 ms time constant)."""
-        k = min(self._physics_step + self.physics_steps_per_control // 2, len(self._path_quat) - 1)
+        """Every tick, after the controller's command is written: the base's acceleration limits on its velocity
+        command, and the person's arms' wrench on the table from their intended pose at this tick."""
+        d = self.scene.data
+        ctrl = d.ctrl
+        bx, by, bw = self._base_act
+        ctrl[bx], ctrl[by], ctrl[bw] = self._base_limit.limit(float(ctrl[bx]), float(ctrl[by]), float(ctrl[bw]))
+        k = self._physics_step
+        self.arm.apply(k)
+        (x, y, z), yaw = self.arm.intended_pose(k)
         pos, quat = self._mocap_views
-        pos[:2] = self.path.xy[k]
-        quat[:] = self._path_quat[k]
+        pos[:] = (x, y, z)
+        quat[:] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+
+    def _after_tick(self) -> None:
+        """The oscillation and jerk meters (true force of this tick, measured base velocity after it)."""
+        self._oscillation.push(self._last_force)
+        vx, vy = self.scene.data.qvel[self._base_qvel].tolist()
+        self._jerk.push(vx, vy)
 
     def default_config(self) -> ControllerConfig:
         """The paper's weights plus the VKC posture term (:data:`TABLE_CARRY_POSTURE_GAIN`): without it a
@@ -215,20 +327,31 @@ class TableCarryEnv(VKCEnv, EzPickle):
         return ControllerConfig(vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN)
 
     def _filter_gain(self) -> list[float]:
-        """Per-axis gain of the virtual-mass filter, ``α = dt / (M/D + dt)`` with the current damping ``D``
-        (6 floats, recomputed only when the configuration changes)."""
-        if self._alpha_for is not self._config:
-            tau = self.admittance_mass / np.asarray(self._config.admittance_damping)
+        """Per-axis gain of the virtual-mass filter, ``α = dt / (M/D + dt)`` with the current damping ``D`` and mass
+        ``M`` (the residual's ``admittance_mass`` multiplier on ``admittance_mass``; 6 floats, recomputed only when
+        either changes)."""
+        mass_scale = self.residual.env_multiplier("admittance_mass", self._log_action)
+        key = (self._config, mass_scale)
+        if self._alpha_for != key:
+            tau = mass_scale * self.admittance_mass / np.asarray(self._config.admittance_damping)
             self._alpha = (self.control_dt / (tau + self.control_dt)).tolist()
-            self._alpha_for = self._config
+            self._alpha_for = key
         return self._alpha
 
     def _task(self):
-        h_v = self._wrench_v()
+        true = self._wrench_v()
+        sensing = self.sensing
+        if self._noise.enabled:  # the sensors' reading: the true wrench plus this tick's noise and bias
+            sensing.reading_error = self._noise.sample()
+            measured = sensing.wrench_v()
+            sensing.reading_error = None
+        else:
+            measured = true
+        h_v = self._delay.push(measured)  # what the admittance receives: the reading of delay_ticks ticks ago
         # h_f ← h_f + α (h − h_f) per axis, in Python floats (a 6-vector: numpy's call overhead would dominate)
         hf = [f + a * (h - f) for f, a, h in zip(self._h_filtered, self._filter_gain(), h_v)]
         self._h_filtered = hf
-        fx, fy, fz = h_v[0], h_v[1], h_v[2]
+        fx, fy, fz = true[0], true[1], true[2]
         self._last_force = math.sqrt(fx * fx + fy * fy + fz * fz)
         h = np.array(hf)
         if not math.isfinite(sum(hf)):
@@ -238,16 +361,16 @@ class TableCarryEnv(VKCEnv, EzPickle):
     def _task_info(self) -> dict:
         sc = self.scene
         d = sc.data
-        mid = sc.person_mocap
-        p_hands = d.mocap_pos[mid].copy()
-        stretch = p_hands - d.site_xpos[sc.person_site]
-        # the table's rotation error from the hands': the vector part of q_hands⁻¹ ⊗ q_table (scalar part ≥ 0)
-        rot_err = np.array(quat_error_vector(d.mocap_quat[mid].tolist(), d.xquat[sc.table_body].tolist()))
+        arm = self.arm
+        stretch = np.array(arm.stretch)  # intended hands − bar
+        rot_err = np.array(arm.rotation_error)
         h_v = self._wrench_v()
         fx, fy, fz, tx, ty, tz = h_v
-        k = min(self._physics_step, len(self.path) - 1)
-        vx, vy = self.path.velocity[k].tolist()
-        return {
+        _, _, yaw, vx, vy, _ = self.path.state(self._physics_step)
+        (hx, hy, hz), _ = arm.intended_pose(self._physics_step)
+        pf = arm.force
+        c = self.episode_conditions
+        info = {
             "translation_error": _norm3(stretch),
             "orientation_error": _norm3(rot_err),
             "tracking_error_vec": np.concatenate([stretch, rot_err]),
@@ -255,11 +378,17 @@ class TableCarryEnv(VKCEnv, EzPickle):
             "interaction_torque": math.sqrt(tx * tx + ty * ty + tz * tz),
             "wrench_v": np.array(h_v),
             "wrench_v_filtered": np.array(self._h_filtered),
-            "p_person": p_hands,
-            "person_yaw": float(self.path.yaw[k]),
-            "person_velocity": np.asarray(self.path.velocity[k], dtype=float).copy(),
+            "force_oscillation_n": self._oscillation.rms_since() if self._cmd is not None else 0.0,
+            "base_jerk": self._jerk.rms_since() if self._cmd is not None else 0.0,
+            "person_force_n": math.sqrt(pf[0] * pf[0] + pf[1] * pf[1] + pf[2] * pf[2]),
+            "p_person": np.array([hx, hy, hz]),
+            "person_yaw": yaw,
+            "person_velocity": np.array([vx, vy]),
             "person_speed": math.hypot(vx, vy),
             "path_family": self.path.spec.family,
             "path_speed": self.path.spec.speed,
             "table_position": d.xpos[sc.table_body].copy(),
+            "admittance_mass_multiplier": self.residual.env_multiplier("admittance_mass", self._log_action),
         }
+        info.update(c.as_dict())
+        return info
