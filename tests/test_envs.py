@@ -405,3 +405,90 @@ def test_the_sb3_predict_tuple_is_refused_naming_the_action():
     with pytest.raises(InputError, match=r"action 'abc' is not an array of numbers"):
         env.step("abc")
     env.step(_zeros(env))  # and the env goes on
+
+
+# ------------------------------------------------------------------------------------------------ TableCarry's person
+def test_table_carry_takes_a_custom_path_as_samples_csv_or_person_path(tmp_path):
+    from vkc_gym.person import PersonPath
+
+    t = np.linspace(0.0, 3.0, 31)
+    walk = np.column_stack([t, 0.3 * t, 0.05 * t, 0.0 * t])  # 0.3 m/s, a little to the left
+    f = tmp_path / "walk.csv"
+    f.write_text("t,x,y,yaw\n" + "\n".join(",".join(f"{v:.6f}" for v in row) for row in walk) + "\n")
+    env = gym.make("vkc_gym/TableCarry-v0").unwrapped
+    finals = []
+    for path in (walk, str(f), PersonPath.from_samples(walk)):
+        _, info0 = env.reset(seed=3, options={"path": path})
+        assert env.path.spec.family == "custom" and info0["path_family"] == "custom"
+        np.testing.assert_allclose(env.path.xy[0], info0["p_person"][:2])
+        for _ in range(10):
+            _, _, term, _, info = env.step(_zeros(env))
+            assert not term
+        finals.append(info["p_person"])
+    np.testing.assert_allclose(finals[0], finals[1], atol=1e-5)
+    np.testing.assert_allclose(finals[0], finals[2], atol=1e-12)
+    # the person walked 0.5 s of it: 0.15 m forward of where they started (the table's yaw at reset is 0)
+    assert finals[0][0] - env.path.xy[0, 0] == pytest.approx(0.3 * 0.5, abs=0.01)
+    bad = walk.copy()
+    bad[5, 0] = bad[4, 0]
+    with pytest.raises(InputError, match="time must increase strictly"):
+        env.reset(seed=3, options={"path": bad})
+
+
+def test_table_carry_conditions_are_drawn_per_seed_reported_and_can_be_fixed():
+    from vkc_gym.interaction import InteractionConditions
+
+    env = gym.make("vkc_gym/TableCarry-v0").unwrapped
+    _, a = env.reset(seed=5)
+    _, a2 = env.reset(seed=5)
+    _, b = env.reset(seed=6)
+    keys = ("delay_ticks", "arm_stiffness_n_per_m", "table_mass_scale", "ft_noise_force_n", "base_accel_limit_mps2")
+    assert [a[k] for k in keys] == [a2[k] for k in keys]
+    assert [a[k] for k in keys] != [b[k] for k in keys]
+    fixed = InteractionConditions(delay_ticks=3, table_mass_scale=2.0)
+    _, c = env.reset(seed=5, options={"conditions": fixed})
+    assert c["delay_ticks"] == 3 and c["table_mass_scale"] == 2.0
+    assert env.scene.model.body_mass[env.scene.table_body] == pytest.approx(2.0 * env._table_mass0)
+    _, _, _, _, info = env.step(_zeros(env))
+    for k in ("force_oscillation_n", "base_jerk", "person_force_n", "admittance_mass_multiplier"):
+        assert np.isfinite(info[k])
+    with pytest.raises(InputError, match="conditions"):
+        env.reset(seed=5, options={"conditions": {"delay_ticks": 1}})
+    plain = gym.make("vkc_gym/TableCarry-v0", randomize_conditions=False).unwrapped
+    _, d = plain.reset(seed=6)
+    assert d["delay_ticks"] == InteractionConditions().delay_ticks
+
+
+def test_table_carry_delay_shifts_what_the_admittance_receives():
+    from vkc_gym.interaction import InteractionConditions
+
+    def filtered(delay):
+        env = gym.make("vkc_gym/TableCarry-v0", family="straight", speed=0.8).unwrapped
+        c = InteractionConditions.ideal().replace(delay_ticks=delay)
+        env.reset(seed=1, options={"conditions": c})
+        out = []
+        for _ in range(20):
+            _, _, _, _, info = env.step(_zeros(env))
+            out.append(info["wrench_v_filtered"][0])
+        return np.array(out)
+
+    # the person starts walking: the delayed admittance sees the pull later (its filtered force lags behind)
+    assert not np.allclose(filtered(0), filtered(3))
+
+
+def test_the_base_velocity_command_is_acceleration_limited():
+    from vkc_gym.interaction import InteractionConditions
+
+    env = gym.make("vkc_gym/TableCarry-v0", family="straight", speed=1.0).unwrapped
+    c = InteractionConditions.ideal().replace(base_accel_limit_mps2=0.5)
+    env.reset(seed=2, options={"conditions": c})
+    d = env.scene.data
+    prev = np.zeros(2)
+    worst = 0.0
+    for _ in range(40):
+        env.step(_zeros(env))
+        v = d.ctrl[env._base_act[:2]].copy()
+        worst = max(worst, float(np.hypot(*(v - prev))))
+        prev = v
+    # per agent step (10 ticks of 5 ms) the command changes by at most 0.5 m/s² × 50 ms
+    assert worst <= 0.5 * env.dt + 1e-9

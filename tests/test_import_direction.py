@@ -1,5 +1,6 @@
 """The layering rule: controller/ never imports gymnasium, mujoco, torch or stable_baselines3 (it can drive a real
-robot), vkc_gym/ never imports torch or SB3, evaluation/ never imports torch/SB3 except through training."""
+robot), vkc_gym/ never imports torch, SB3 or Ray, evaluation/ never imports torch/SB3 except through training and
+never Ray (it reads the search's files)."""
 
 from __future__ import annotations
 
@@ -12,9 +13,19 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 FORBIDDEN = {
-    "controller": {"gymnasium", "gym", "mujoco", "torch", "stable_baselines3", "vkc_gym", "training", "evaluation"},
-    "vkc_gym": {"torch", "stable_baselines3", "training", "evaluation"},
-    "evaluation": {"stable_baselines3", "torch"},
+    "controller": {
+        "gymnasium",
+        "gym",
+        "mujoco",
+        "torch",
+        "stable_baselines3",
+        "ray",
+        "vkc_gym",
+        "training",
+        "evaluation",
+    },
+    "vkc_gym": {"torch", "stable_baselines3", "ray", "training", "evaluation"},
+    "evaluation": {"stable_baselines3", "torch", "ray"},
 }
 
 

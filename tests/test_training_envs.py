@@ -92,8 +92,8 @@ def test_rate_limited_wrapper_reads_the_applied_residual_from_the_observation():
         assert isinstance(env, envs.RateLimitedResidual)
         obs, _ = env.reset(seed=1)
         where = env.residual_slice
-        assert np.array_equal(obs[where], np.zeros(5))
-        u = np.array([1.0, -1.0, 0.5, 0.0, -0.5], np.float32)
+        assert np.array_equal(obs[where], np.zeros(6))  # TableCarry's six groups (the virtual mass the sixth)
+        u = np.array([1.0, -1.0, 0.5, 0.0, -0.5, 0.25], np.float32)
         for step in (1, 2):
             obs, *_, info = env.step(u)
             np.testing.assert_allclose(obs[where], 0.1 * step * u, rtol=1e-6)
