@@ -5,7 +5,7 @@ One QP over ``[q̇_b (3), q̇_1 (7), q̇_2 (7), ν_task (6), ν_rel (6)]``:
 * task rows (18) ``B_m [q̇_b; q̇_m] = V*``: the master arm ``m`` and the base realise the task twist at ``v`` (v is
   rigidly attached to the master's tool frame, so ``B_m`` is the master's world Jacobian moved to v's origin). For
   :class:`PoseTask`/:class:`AdmittanceTask` the rows and feedback twists are exactly those of the VKC controller
-  (:func:`~controller.vkc_controller.task_rows`), so both controllers track the same references;
+  (:func:`~controller.rows.task_rows`), so both controllers track the same references;
 * relative-pose rows (9-10): the slave follows the master through the closed chain;
 * bounds: the same base velocity limits, joint velocity limits and position-limit velocity bounds;
 * objective ``q̇_bᵀQ_b q̇_b + q̇ᵀW q̇ + ν_taskᵀQ ν_task + ν_relᵀQ_r ν_rel + λ (∇γ_1·q̇_1 + ∇γ_2·q̇_2)``: Yoshikawa's
@@ -23,12 +23,14 @@ import time
 
 import numpy as np
 
+from controller.command import ControlCommand
 from controller.config import ControllerConfig
+from controller.controller_base import ControllerBase
 from controller.errors import InputError
 from controller.kinematics import BASE, LEFT_ARM, NQ, RIGHT_ARM, RobotKinematics
-from controller.qp import QPWorkspace
+from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import cross
-from controller.vkc_controller import ControlCommand, ControllerBase, solver_settings, task_rows
+from controller.rows import task_rows
 
 
 class MasterSlaveController(ControllerBase):

@@ -22,11 +22,11 @@ import numpy as np
 from controller.config import ControllerConfig
 from controller.errors import InputError
 from controller.kinematics import RobotKinematics
-from controller.qp import QPWorkspace
+from controller.limits import joint_velocity_bounds
+from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import log_map
 from controller.tick import TickKinematics
 from controller.vkc import VirtualKinematicChain, relative_pose
-from controller.vkc_controller import joint_velocity_bounds, solver_settings
 
 
 @dataclass(frozen=True, eq=False)

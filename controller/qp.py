@@ -25,6 +25,8 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
+from controller.config import ControllerConfig
+
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
 
 
@@ -144,3 +146,47 @@ class QPWorkspace:
         status = str(info.status)
         self.reset_warm_start()
         return np.zeros(self.n), False, status if status != "solved" else "non-finite solution"
+
+
+def solver_settings(config: ControllerConfig) -> dict:
+    """OSQP settings shared by every QP of both controllers.
+
+    Tolerances and the iteration cap come from the config (1e-6, see :mod:`controller.qp`). Ruiz scaling is off:
+    the rows are velocities of order 1, and measured with scaling off OSQP needs fewer iterations both on the
+    Sec. 6.3 reference (15/24 vs 18/20 per QP, 87 vs 129 µs of OSQP time per tick) and in the hard cases of the
+    random near-limit test (mean 31/132 vs 44/251 iterations, 0 vs 1 failure in 1,500 ticks).
+
+    Initial ρ = 0.01 and relaxation α = 1.2 (OSQP's defaults: 0.1 and 1.6), measured over 3,000 ticks each of the
+    Sec. 6.3 reference (kinematic loop), of a TableCarry episode (its recorded (q, task) sequence replayed) and of
+    the random near-limit stress test (mean iterations QP 1 / QP 2, failures):
+
+    ============  ==============  ==============  ====================
+    ρ, α          Sec. 6.3        TableCarry      near-limit stress
+    ============  ==============  ==============  ====================
+    0.1, 1.6      15.1 / 15.4     17.7 / 26.7     28 / 221, 2 failed
+    0.01, 1.6     10.3 / 10.5     12.9 / 26.5     27 / 232, 0 failed
+    0.01, 1.2     5.0 / 6.2       7.4 / 11.6      19 / 300, 2 failed
+    0.01, 1.0     5.0 / 6.6       5.0 / 8.5       19 / 596, 199 failed
+    ============  ==============  ==============  ====================
+
+    so α = 1.2 halves the iterations of normal operation (commands within 4e-6 of the defaults') at the price of
+    2 in 3,000 stress-test ticks ending in the documented fallback (random configurations at the joint limits with
+    nearly singular arms, where even the defaults need hundreds of iterations). Adaptive ρ stays on (every 50
+    iterations, OSQP 1.x's iteration-based default, so solves are deterministic): without it the hard cases hit
+    the iteration cap almost every tick. Termination is checked every 5
+    iterations; no polishing (warm-started ADMM at 1e-6 is accurate enough for velocities).
+    """
+    return {
+        "eps_abs": config.eps_abs,
+        "eps_rel": config.eps_rel,
+        "max_iter": config.max_iter,
+        "rho": 0.01,
+        "alpha": 1.2,
+        "polishing": False,
+        "warm_starting": True,
+        "verbose": False,
+        "check_termination": 5,
+        "scaling": 0,
+        "adaptive_rho": True,
+        "adaptive_rho_interval": 50,
+    }

@@ -9,6 +9,7 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from controller import ControllerConfig, VKCController
 from controller.kinematics import RobotKinematics
 
 
@@ -20,3 +21,11 @@ def kin() -> RobotKinematics:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@pytest.fixture
+def ctrl(kin) -> VKCController:
+    """A VKC controller with the default configuration, reset at the home configuration."""
+    c = VKCController(kin, ControllerConfig())
+    c.reset(kin.home)
+    return c

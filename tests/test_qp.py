@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from controller.config import ControllerConfig
-from controller.qp import QPWorkspace, SparsePattern
-from controller.vkc_controller import solver_settings
+from controller.qp import QPWorkspace, SparsePattern, solver_settings
 
 
 def test_pattern_keeps_explicit_zeros_and_maps_blocks():

@@ -1,4 +1,5 @@
-"""controller.tick: the per-tick fast path equals the readable reference path (kinematics + vkc + the generic rows)."""
+"""controller.tick: the per-tick fast path equals the readable reference functions (kinematics, vkc, manipulability,
+rotations)."""
 
 from __future__ import annotations
 
@@ -7,54 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from controller import AdmittanceTask, ControllerConfig, PoseTask, RobotKinematics, VelocityTask
+from controller import RobotKinematics
 from controller.kinematics import default_model_path
 from controller.rotations import exp_map
 from controller.tick import TickKinematics, matmul3, matvec3, trace_contraction
 from controller.vkc import VirtualKinematicChain, virtual_end_effector
-from controller.vkc_controller import task_rows, vkc_task_rows
 
 
 @pytest.fixture
 def tk(kin) -> TickKinematics:
     return TickKinematics(kin, VirtualKinematicChain.from_kinematics(kin).T_bt)
-
-
-def _tasks(rng, T_wv, T_tv):
-    yield PoseTask(
-        T_wv[:3, 3] + rng.normal(scale=0.2, size=3),
-        exp_map(rng.normal(scale=0.5, size=3)) @ T_tv[:3, :3],
-        v_wv=rng.normal(size=3),
-        omega_tv=rng.normal(size=3),
-    )
-    yield VelocityTask(rng.normal(size=6))
-    yield AdmittanceTask(rng.normal(scale=[20, 20, 20, 3, 3, 3]))
-
-
-@pytest.mark.parametrize("feedforward", [False, True])
-def test_vkc_task_rows_equal_the_generic_rows_with_C(kin, tk, feedforward):
-    """The VKC controller's closed-form task rows (Python lists) equal :func:`task_rows` with ``J_v = C`` and
-    ``J_ω = [0 | 0 | J_ang]`` for every task type."""
-    config = ControllerConfig(feedforward=feedforward, gain_translation=2.0, gain_orientation=3.0)
-    rng = np.random.default_rng(5)
-    for _ in range(10):
-        q = kin.random_configuration(rng)
-        t = tk.compute(q)
-        J_omega = np.zeros((3, 9))
-        J_omega[:, 6:] = t.J_tv_ang
-        for task in _tasks(rng, _T(t.R_wv, t.p_wv), _T(t.R_tv, t.p_tv)):
-            A_ref, b_ref, et_ref, eo_ref = task_rows(task, config, t.C, J_omega, t.p_wv, t.R_wv, t.Q_tv, t.R_wb)
-            A, b, et, eo = vkc_task_rows(task, config, t)
-            np.testing.assert_allclose(np.array(A), A_ref, atol=1e-13)
-            np.testing.assert_allclose(b, b_ref, atol=1e-12)
-            np.testing.assert_allclose(et, et_ref, atol=1e-14)
-            np.testing.assert_allclose(eo, eo_ref, atol=1e-14)
-
-
-def _T(R, p):
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, p
-    return T
 
 
 def _rotated_torso_model(tmp_path) -> RobotKinematics:
@@ -126,8 +89,6 @@ def test_fast_tick_path_equals_the_reference_functions(kin, tk):
     )
     from controller.rotations import quat_from_matrix, quaternion_error, quaternion_error_jacobian
     from controller.tick import qerror_fast, qerror_feedforward_times
-    from controller.vkc import relative_pose_rows
-    from controller.vkc_controller import relative_rows
 
     vkc = VirtualKinematicChain.from_kinematics(kin)
     rng = np.random.default_rng(99)
@@ -165,8 +126,3 @@ def test_fast_tick_path_equals_the_reference_functions(kin, tk):
         np.testing.assert_allclose(N, N_ref, atol=1e-14)
         w = rng.normal(size=3)
         np.testing.assert_allclose(qerror_feedforward_times(tuple(Q), tuple(Qd), w.tolist()), N_ref @ w, atol=1e-14)
-        p_des = rng.normal(size=3)
-        A_ref, b_ref, _, _ = relative_pose_rows(s.J_te1, s.J_te2, s.T_te1, s.T_te2, p_des, R_des, 3.0, 4.0)
-        A, b, _, _ = relative_rows(t, p_des, tuple(quat_from_matrix(R_des)), 3.0, 4.0)
-        np.testing.assert_allclose(A, A_ref, atol=1e-13)
-        np.testing.assert_allclose(b, b_ref, atol=1e-13)

@@ -8,11 +8,8 @@ import pytest
 from controller import (
     AdmittanceTask,
     ControllerConfig,
-    InputError,
-    MasterSlaveController,
     PoseTask,
     RelativePose,
-    TaskError,
     VelocityTask,
     VKCController,
 )
@@ -20,13 +17,6 @@ from controller.rotations import exp_map, log_map
 from controller.vkc import relative_pose, virtual_end_effector
 
 DT = 0.005
-
-
-@pytest.fixture
-def ctrl(kin):
-    c = VKCController(kin, ControllerConfig())
-    c.reset(kin.home)
-    return c
 
 
 def v_pose(kin, q):
@@ -40,32 +30,6 @@ def relative_error(kin, q, rel: RelativePose):
     s = kin.compute(q)
     p12, R12 = relative_pose(s.T_te1, s.T_te2)
     return np.linalg.norm(p12 - rel.p_e1e2), np.linalg.norm(log_map(rel.R_e1e2.T @ R12))
-
-
-def test_command_has_the_contracted_fields(kin, ctrl):
-    T_wv, T_tv = v_pose(kin, kin.home)
-    cmd = ctrl.step(kin.home, PoseTask(T_wv[:3, 3] + [0.05, 0, 0], T_tv[:3, :3]), DT)
-    assert cmd.ok and cmd.status == "ok" and cmd.qp1_status == "ok" and cmd.qp2_status == "ok"
-    for name, n in (("base_velocity", 3), ("left_arm_velocity", 7), ("right_arm_velocity", 7)):
-        assert getattr(cmd, name).shape == (n,)
-    assert cmd.vkc_velocity.shape == (6,) and cmd.qdot.shape == (17,)
-    np.testing.assert_array_equal(
-        cmd.qdot, np.concatenate((cmd.base_velocity, cmd.left_arm_velocity, cmd.right_arm_velocity))
-    )
-    assert cmd.solve_time_s > 0
-    s = kin.compute(kin.home)
-    assert cmd.manipulability_left == pytest.approx(np.sqrt(np.linalg.det(s.J_te1 @ s.J_te1.T)))
-    for name in (
-        "manipulability_right",
-        "vkc_manipulability_left",
-        "vkc_manipulability_right",
-        "dual_arm_manipulability",
-    ):
-        assert getattr(cmd, name) > 0
-    assert isinstance(ctrl.config, ControllerConfig)
-    p12, R12 = relative_pose(s.T_te1, s.T_te2)
-    np.testing.assert_allclose(ctrl.relative_pose.p_e1e2, p12)
-    np.testing.assert_allclose(ctrl.relative_pose.R_e1e2, R12)
 
 
 def test_task_already_satisfied_gives_zero_velocity(kin, ctrl):
@@ -247,27 +211,6 @@ def test_feedforward_removes_the_tracking_lag(kin):
     assert errs[True] < 0.1 * errs[False]
 
 
-def test_bad_input_raises_clear_errors(kin, ctrl):
-    T_wv, T_tv = v_pose(kin, kin.home)
-    task = PoseTask(T_wv[:3, 3], T_tv[:3, :3])
-    q = kin.home.copy()
-    q[5] = np.nan
-    with pytest.raises(InputError, match="non-finite"):
-        ctrl.step(q, task, DT)
-    with pytest.raises(InputError, match="shape"):
-        ctrl.step(kin.home[:16], task, DT)
-    with pytest.raises(TaskError, match=r"dict.*PoseTask, VelocityTask, AdmittanceTask"):
-        ctrl.step(kin.home, {"p": 1}, DT)
-    with pytest.raises(InputError, match="dt"):
-        ctrl.step(kin.home, task, 0.0)
-    with pytest.raises(InputError, match="dt"):
-        ctrl.step(kin.home, task, float("inf"))
-    with pytest.raises(InputError, match="non-finite"):
-        PoseTask([np.inf, 0, 0], np.eye(3))
-    with pytest.raises(InputError):
-        VelocityTask(np.zeros(5))
-
-
 def test_failed_qp_gives_the_documented_safe_command(kin):
     ctrl = VKCController(kin, ControllerConfig())
     q = kin.home.copy()
@@ -303,58 +246,6 @@ def test_inconsistent_data_fails_safely_in_qp2(kin):
     assert np.all(np.abs(cmd.qdot[3:]) <= kin.v_max[3:] * 1e-3 + 1e-12)
 
 
-def test_task_relative_pose_overrides_the_held_one(kin, ctrl):
-    s = kin.compute(kin.home)
-    p12, R12 = relative_pose(s.T_te1, s.T_te2)
-    target = RelativePose(p12 + np.array([0.0, 0.01, 0.0]), R12)
-    q = kin.home.copy()
-    for _ in range(400):
-        cmd = ctrl.step(q, VelocityTask(np.zeros(6), relative=target), DT)
-        q = q + cmd.qdot * DT
-    assert ctrl.relative_pose is target
-    ep, _ = relative_error(kin, q, target)
-    assert ep < 1e-5
-    assert np.all(np.abs(cmd.base_velocity) < 1e-6)
-
-
-@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
-def test_singular_arms_give_finite_commands_and_measures(kin, cls):
-    """At q = 0 both arms are stretched (J Jᵀ singular): no NaN anywhere, manipulability exactly 0."""
-    ctrl = cls(kin, ControllerConfig())
-    q = np.zeros(17)
-    ctrl.reset(q)
-    cmd = ctrl.step(q, VelocityTask(np.full(6, 0.1)), DT)
-    values = [cmd.manipulability_left, cmd.vkc_manipulability_left, cmd.dual_arm_manipulability]
-    assert np.all(np.isfinite(cmd.qdot)) and np.all(np.isfinite(values))
-    assert cmd.manipulability_left == pytest.approx(0.0, abs=1e-12)
-    assert isinstance(cmd.status, str)
-
-
-@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
-def test_reset_restores_the_initial_solver_state_bitwise(kin, cls):
-    """Two runs from one q0 with one controller object (reset between) equal a fresh controller's, bit for bit,
-    although the first run adapted OSQP's ρ and left warm starts."""
-    q0 = kin.home.copy()
-    T_wv0, T_tv0 = v_pose(kin, q0)
-
-    def run(c):
-        c.reset(q0)
-        q, out = q0.copy(), []
-        for i in range(150):
-            task = PoseTask(T_wv0[:3, 3] + [0.2 * np.sin(0.05 * i), 0.1, 0.0], T_tv0[:3, :3])
-            cmd = c.step(q, task, DT)
-            q = q + cmd.qdot * DT
-            out.append(cmd.qdot)
-        return np.array(out)
-
-    c = cls(kin, ControllerConfig())
-    first = run(c)
-    second = run(c)
-    fresh = run(cls(kin, ControllerConfig()))
-    np.testing.assert_array_equal(first, second)
-    np.testing.assert_array_equal(first, fresh)
-
-
 def test_vkc_posture_term_returns_chi_to_its_nominal_pose(kin):
     """With vkc_posture_gain the VKC returns towards χ_0 (taken at reset) while v holds still in the world (the base
     takes the motion over); without it χ stays where a walk left it (the paper's QP 1)."""
@@ -386,27 +277,3 @@ def test_vkc_posture_term_returns_chi_to_its_nominal_pose(kin):
 def test_vkc_posture_gain_is_validated():
     with pytest.raises(Exception, match="vkc_posture_gain"):
         ControllerConfig(vkc_posture_gain=-1.0)
-
-
-def test_joint_velocity_bounds_equal_the_readable_formula():
-    """The per-tick bounds (both rows at once) equal min(v, k r, r/dt) / max(−v, k r, r/dt) row by row, for joints
-    inside, at and outside their limits, with gains above and below 1/dt, and lower ≤ upper always."""
-    from controller.vkc_controller import JointVelocityBounds, joint_velocity_bounds
-
-    rng = np.random.default_rng(8)
-    n = 14
-    lo_q = rng.uniform(-2.0, 0.0, n)
-    hi_q = lo_q + rng.uniform(0.01, 3.0, n)  # some ranges narrower than twice the margin
-    v = rng.uniform(0.5, 3.0, n)
-    for gain, dt, margin in ((5.0, 0.005, 0.02), (500.0, 0.005, 0.02), (5.0, 0.5, 0.1)):
-        bounds = JointVelocityBounds(lo_q, hi_q, v, margin, gain)
-        for _ in range(50):
-            q = rng.uniform(lo_q - 0.2, hi_q + 0.2)
-            lo, hi = bounds(q, dt)
-            r_up, r_lo = hi_q - margin - q, lo_q + margin - q
-            hi_ref = np.clip(np.minimum(gain * r_up, r_up / dt), -v, v)
-            lo_ref = np.minimum(np.clip(np.maximum(gain * r_lo, r_lo / dt), -v, v), hi_ref)
-            np.testing.assert_allclose(hi, hi_ref, rtol=1e-14, atol=1e-14)
-            np.testing.assert_allclose(lo, lo_ref, rtol=1e-14, atol=1e-14)
-            assert np.all(lo <= hi)
-            np.testing.assert_array_equal(joint_velocity_bounds(q, lo_q, hi_q, v, margin, gain, dt)[1], hi)

@@ -1,0 +1,69 @@
+"""controller.rows: the VKC controller's fast task and relative rows equal the generic/readable forms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller import AdmittanceTask, ControllerConfig, PoseTask, VelocityTask
+from controller.rotations import exp_map, quat_from_matrix
+from controller.rows import relative_rows, task_rows, vkc_task_rows
+from controller.tick import TickKinematics
+from controller.vkc import VirtualKinematicChain, relative_pose_rows
+
+
+@pytest.fixture
+def tk(kin) -> TickKinematics:
+    return TickKinematics(kin, VirtualKinematicChain.from_kinematics(kin).T_bt)
+
+
+def _tasks(rng, T_wv, T_tv):
+    yield PoseTask(
+        T_wv[:3, 3] + rng.normal(scale=0.2, size=3),
+        exp_map(rng.normal(scale=0.5, size=3)) @ T_tv[:3, :3],
+        v_wv=rng.normal(size=3),
+        omega_tv=rng.normal(size=3),
+    )
+    yield VelocityTask(rng.normal(size=6))
+    yield AdmittanceTask(rng.normal(scale=[20, 20, 20, 3, 3, 3]))
+
+
+@pytest.mark.parametrize("feedforward", [False, True])
+def test_vkc_task_rows_equal_the_generic_rows_with_C(kin, tk, feedforward):
+    """The VKC controller's closed-form task rows (Python lists) equal :func:`task_rows` with ``J_v = C`` and
+    ``J_ω = [0 | 0 | J_ang]`` for every task type."""
+    config = ControllerConfig(feedforward=feedforward, gain_translation=2.0, gain_orientation=3.0)
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        q = kin.random_configuration(rng)
+        t = tk.compute(q)
+        J_omega = np.zeros((3, 9))
+        J_omega[:, 6:] = t.J_tv_ang
+        for task in _tasks(rng, _T(t.R_wv, t.p_wv), _T(t.R_tv, t.p_tv)):
+            A_ref, b_ref, et_ref, eo_ref = task_rows(task, config, t.C, J_omega, t.p_wv, t.R_wv, t.Q_tv, t.R_wb)
+            A, b, et, eo = vkc_task_rows(task, config, t)
+            np.testing.assert_allclose(np.array(A), A_ref, atol=1e-13)
+            np.testing.assert_allclose(b, b_ref, atol=1e-12)
+            np.testing.assert_allclose(et, et_ref, atol=1e-14)
+            np.testing.assert_allclose(eo, eo_ref, atol=1e-14)
+
+
+def test_relative_rows_equal_the_readable_relative_pose_rows(kin, tk):
+    """The relative-pose rows (9-10) from a Tick equal :func:`controller.vkc.relative_pose_rows`."""
+    rng = np.random.default_rng(99)
+    for _ in range(10):
+        q = kin.random_configuration(rng)
+        t = tk.compute(q)
+        s = kin.compute(q)
+        R_des = exp_map(rng.normal(size=3))
+        p_des = rng.normal(size=3)
+        A_ref, b_ref, _, _ = relative_pose_rows(s.J_te1, s.J_te2, s.T_te1, s.T_te2, p_des, R_des, 3.0, 4.0)
+        A, b, _, _ = relative_rows(t, p_des, tuple(quat_from_matrix(R_des)), 3.0, 4.0)
+        np.testing.assert_allclose(A, A_ref, atol=1e-13)
+        np.testing.assert_allclose(b, b_ref, atol=1e-13)
+
+
+def _T(R, p):
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return T
