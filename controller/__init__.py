@@ -6,7 +6,7 @@ chain", Int. J. Humanoid Robotics, 2016.
 
 from controller.config import ControllerConfig
 from controller.errors import ConfigError, InputError, JointMismatchError, ModelError, TaskError, VKCError
-from controller.kinematics import JOINT_NAMES, KinematicsState, RobotKinematics
+from controller.kinematics import KinematicsState, RobotDescription, RobotKinematics
 from controller.master_slave import MasterSlaveController
 from controller.tasks import AdmittanceTask, PoseTask, RelativePose, VelocityTask
 from controller.vkc_controller import ControlCommand, VKCController
@@ -24,9 +24,18 @@ __all__ = [
     "ModelError",
     "PoseTask",
     "RelativePose",
+    "RobotDescription",
     "RobotKinematics",
     "TaskError",
     "VKCController",
     "VKCError",
     "VelocityTask",
 ]
+
+
+def __getattr__(name: str):
+    if name == "JOINT_NAMES":  # the default robot's (PR2's) joint names, read from its MJCF on first access
+        from controller import kinematics
+
+        return kinematics.JOINT_NAMES
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controller.kinematics import BASE, LEFT_ARM, RIGHT_ARM
 from controller.tick import Tick, TickKinematics
 
 
@@ -17,8 +16,9 @@ class ControlCommand:
     """One tick's output. Velocities are joint velocities [m/s, rad/s]; manipulabilities are positive magnitudes.
 
     Attributes:
-        qdot: all joint velocities in joint order (17,), read-only; ``base_velocity`` (3,: base x, y along the
-            world axes [m/s], yaw [rad/s]), ``left_arm_velocity`` and ``right_arm_velocity`` (7, [rad/s]) are views.
+        qdot: all joint velocities in joint order (``3 + 2 n``,: the robot's ``nq``), read-only; ``base_velocity``
+            (3,: base x, y along the world axes [m/s], yaw [rad/s]), ``left_arm_velocity`` and
+            ``right_arm_velocity`` (n, [rad/s]) are views.
         vkc_velocity: ``χ̇`` from QP 1 (6,) [m/s ×3, rad/s ×3] (zeros for the master-slave controller).
         ok: both QPs solved; status: ``"ok"`` or what failed and which fallback was used.
         qp1_status, qp2_status: OSQP status of each QP (``"ok"``, ``"not run"``, or OSQP's status text).
@@ -54,15 +54,15 @@ class ControlCommand:
 
     @property
     def base_velocity(self) -> np.ndarray:
-        return self.qdot[BASE]
+        return self.qdot[:3]
 
     @property
     def left_arm_velocity(self) -> np.ndarray:
-        return self.qdot[LEFT_ARM]
+        return self.qdot[3 : 3 + (self.qdot.shape[0] - 3) // 2]
 
     @property
     def right_arm_velocity(self) -> np.ndarray:
-        return self.qdot[RIGHT_ARM]
+        return self.qdot[3 + (self.qdot.shape[0] - 3) // 2 :]
 
     @functools.cached_property
     def translation_error(self) -> np.ndarray:

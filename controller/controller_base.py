@@ -11,7 +11,7 @@ import numpy as np
 from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.errors import ConfigError, InputError, TaskError
-from controller.kinematics import BASE, NQ, RobotKinematics
+from controller.kinematics import RobotKinematics
 from controller.limits import JointVelocityBounds
 from controller.qp import QPWorkspace
 from controller.rows import relative_rows
@@ -34,7 +34,7 @@ class ControllerBase:
         self._config = config
         self._relative: RelativePose | None = None
         self._relative_Q = (1.0, 0.0, 0.0, 0.0)
-        self._last_qdot = np.zeros(NQ)
+        self._last_qdot = np.zeros(kin.nq)
         self._last_chi_dot = np.zeros(6)
         self._chi0: np.ndarray | None = None
         self._q_lo, self._q_hi = kin.q_lower[3:].copy(), kin.q_upper[3:].copy()
@@ -60,7 +60,7 @@ class ControllerBase:
         t = self.tick.compute(q0)
         self._set_relative(RelativePose(t.p12, t.R_te1.T @ t.R_te2))
         self._set_chi0(t)
-        self._last_qdot = np.zeros(NQ)
+        self._last_qdot = np.zeros(self.kin.nq)
         self._last_chi_dot = np.zeros(6)
         for qp in self._workspaces():
             qp.reset()
@@ -98,7 +98,7 @@ class ControllerBase:
 
     def _scale_limits(self) -> None:
         c = self._config
-        self._base_max = self.kin.v_max[BASE] * c.velocity_limit_scale
+        self._base_max = self.kin.v_max[:3] * c.velocity_limit_scale
         self._arm_v_max = self.kin.v_max[3:] * c.velocity_limit_scale
         self._vkc_max = np.asarray(c.vkc_velocity_limit, dtype=float)
         self._base_max_list = self._base_max.tolist()
@@ -181,6 +181,6 @@ class ControllerBase:
     def _fallback(self, lo, hi) -> tuple[np.ndarray, np.ndarray]:
         k = self._config.fallback_scale
         qdot = k * self._last_qdot
-        qdot[BASE] = np.minimum(np.maximum(qdot[BASE], -self._base_max), self._base_max)
+        qdot[:3] = np.minimum(np.maximum(qdot[:3], -self._base_max), self._base_max)
         qdot[3:] = np.minimum(np.maximum(qdot[3:], lo), hi)
         return qdot, k * self._last_chi_dot

@@ -5,15 +5,17 @@ velocity of the frame *origin* and the angular velocity, both expressed in a nam
 ``LOCAL_WORLD_ALIGNED`` when that frame is the world). Two points of one rigid body therefore have
 different linear velocities: ``v_b = v_a + ω × (p_b − p_a)``.
 
-Frames: ``w`` world, ``b`` base (``base_footprint``), ``t`` torso (``torso_lift_link``), ``e1`` left
-tool frame (``l_gripper_tool_frame``), ``e2`` right tool frame (``r_gripper_tool_frame``).
+Frames: ``w`` world, ``b`` base, ``t`` torso, ``e1`` left tool frame, ``e2`` right tool frame. Which frames of the
+model these are, which joints form the base and the two arms, and how the base drives, the robot's MJCF says in
+its ``<custom>`` element (:class:`RobotDescription`); nothing about a particular robot is written here.
 
-Joint order of a configuration ``q`` (17,): base x [m], base y [m], base yaw [rad], the seven left-arm
-joints, the seven right-arm joints (:data:`JOINT_NAMES`).
+Joint order of a configuration ``q`` (``3 + 2 n``,): base x [m], base y [m], base yaw [rad], the ``n`` left-arm
+joints, the ``n`` right-arm joints (:attr:`RobotKinematics.joint_names`; 17 for the PR2).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -24,42 +26,125 @@ import pinocchio as pin
 
 from controller.errors import InputError, JointMismatchError, ModelError
 
-ARM_JOINT_SUFFIXES = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "upper_arm_roll_joint",
-    "elbow_flex_joint",
-    "forearm_roll_joint",
-    "wrist_flex_joint",
-    "wrist_roll_joint",
-)
-BASE_JOINT_NAMES = ("base_x_joint", "base_y_joint", "base_yaw_joint")
-LEFT_ARM_JOINT_NAMES = tuple(f"l_{s}" for s in ARM_JOINT_SUFFIXES)
-RIGHT_ARM_JOINT_NAMES = tuple(f"r_{s}" for s in ARM_JOINT_SUFFIXES)
-JOINT_NAMES = BASE_JOINT_NAMES + LEFT_ARM_JOINT_NAMES + RIGHT_ARM_JOINT_NAMES
+#: Drives of a planar base whose three joints are world x and y slides followed by a yaw about z: ``holonomic``
+#: moves in any direction; ``differential`` only along its own x axis and about z (no sideways velocity).
+BASE_TYPES = ("holonomic", "differential")
 
-BASE_FRAME = "base_footprint"
-TORSO_FRAME = "torso_lift_link"
-LEFT_TOOL_FRAME = "l_gripper_tool_frame"
-RIGHT_TOOL_FRAME = "r_gripper_tool_frame"
 
-NQ = len(JOINT_NAMES)  # 17
-BASE = slice(0, 3)
-LEFT_ARM = slice(3, 10)
-RIGHT_ARM = slice(10, 17)
-ARMS = slice(3, 17)
+@dataclass(frozen=True)
+class RobotDescription:
+    """What the controller needs to know about a robot, read from ``<text>``/``<numeric>`` entries of the MJCF's
+    ``<custom>`` element (MuJoCo keeps them as model metadata, Pinocchio ignores them):
 
-#: Nominal table-carrying posture of the arms [rad], left arm then right arm (a task choice, not a robot
-#: fact): tool frames 0.60 m ahead of, 0.25 m below and ±0.20 m beside the torso lift link, grippers level
-#: and pointing forward, joints away from their limits. Found once by an offline IK that also maximised
-#: Yoshikawa's measure (sqrt det JJᵀ = 0.082 per arm); the right arm is the left arm mirrored in the x-z plane.
-HOME_ARM_CONFIGURATION = np.array(
-    [0.699, 0.343, 2.132, -1.874, -2.503, -1.392, 1.159, -0.699, 0.343, -2.132, -1.874, 2.503, -1.392, -1.159]
-)
+    ==============================  ===============================================================================
+    ``vkc_base_joints``             the three base joints: world x slide, world y slide, yaw hinge about z
+    ``vkc_base_type``               one of :data:`BASE_TYPES`
+    ``vkc_base_frame``              the base frame (a body or site; the world frame at zero base joints)
+    ``vkc_torso_frame``             the torso frame, fixed on the base, where both arms start
+    ``vkc_left_arm_joints``         the left arm's joints, shoulder to wrist (space-separated names)
+    ``vkc_right_arm_joints``        the right arm's joints, as many as the left arm's
+    ``vkc_left_tool_frame``         the left tool frame (``e1``), the right one ``vkc_right_tool_frame`` (``e2``)
+    ``vkc_home_arm_configuration``  (numeric) the nominal arm posture [rad], left arm then right arm
+    ==============================  ===============================================================================
+
+    The model's joints must be exactly these (one 1-DoF joint per body); velocity limits come from the ``ctrlrange``
+    of each joint's velocity actuator, position limits from the joints' ``range``.
+    """
+
+    base_joint_names: tuple[str, ...]
+    base_type: str
+    base_frame: str
+    torso_frame: str
+    left_arm_joint_names: tuple[str, ...]
+    right_arm_joint_names: tuple[str, ...]
+    left_tool_frame: str
+    right_tool_frame: str
+    home_arm_configuration: tuple[float, ...]
+
+    @classmethod
+    def from_mjcf(cls, root: ET.Element, path: Path) -> RobotDescription:
+        """Read the description from a parsed MJCF; :class:`ModelError` names a missing or bad entry."""
+        texts, numerics = {}, {}
+        for custom in root.iter("custom"):
+            texts.update({e.get("name"): e.get("data", "") for e in custom.iter("text")})
+            numerics.update({e.get("name"): e.get("data", "") for e in custom.iter("numeric")})
+
+        def text(name: str) -> str:
+            value = texts.get(f"vkc_{name}")
+            if value is None or not value.split():
+                raise ModelError(
+                    f'{path}: the robot description entry <text name="vkc_{name}"> is missing from <custom> '
+                    "(see controller.kinematics.RobotDescription)"
+                )
+            return value
+
+        def names(name: str) -> tuple[str, ...]:
+            return tuple(text(name).split())
+
+        def single(name: str) -> str:
+            value = names(name)
+            if len(value) != 1:
+                raise ModelError(f"{path}: vkc_{name} must be one name, got {text(name)!r}")
+            return value[0]
+
+        home = numerics.get("vkc_home_arm_configuration")
+        if home is None:
+            raise ModelError(
+                f'{path}: the robot description entry <numeric name="vkc_home_arm_configuration"> is missing '
+                "from <custom> (see controller.kinematics.RobotDescription)"
+            )
+        try:
+            home_values = tuple(float(x) for x in home.split())
+        except ValueError as exc:
+            raise ModelError(f"{path}: vkc_home_arm_configuration is not a list of numbers: {home!r}") from exc
+        desc = cls(
+            base_joint_names=names("base_joints"),
+            base_type=single("base_type"),
+            base_frame=single("base_frame"),
+            torso_frame=single("torso_frame"),
+            left_arm_joint_names=names("left_arm_joints"),
+            right_arm_joint_names=names("right_arm_joints"),
+            left_tool_frame=single("left_tool_frame"),
+            right_tool_frame=single("right_tool_frame"),
+            home_arm_configuration=home_values,
+        )
+        desc._check(path)
+        return desc
+
+    def _check(self, path: Path) -> None:
+        if len(self.base_joint_names) != 3:
+            raise ModelError(
+                f"{path}: vkc_base_joints must name three joints (x slide, y slide, yaw), got {self.base_joint_names}"
+            )
+        if self.base_type not in BASE_TYPES:
+            raise ModelError(f"{path}: vkc_base_type {self.base_type!r} is not one of {', '.join(BASE_TYPES)}")
+        n1, n2 = len(self.left_arm_joint_names), len(self.right_arm_joint_names)
+        if n1 != n2:
+            raise ModelError(f"{path}: the left arm has {n1} joints and the right arm {n2}; both must be equal")
+        if len(self.home_arm_configuration) != n1 + n2:
+            raise ModelError(
+                f"{path}: vkc_home_arm_configuration has {len(self.home_arm_configuration)} values for "
+                f"{n1 + n2} arm joints"
+            )
+        seen = set()
+        for n in self.joint_names:
+            if n in seen:
+                raise ModelError(f"{path}: joint {n!r} appears twice in the robot description")
+            seen.add(n)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """All joints in controller order: base, left arm, right arm."""
+        return self.base_joint_names + self.left_arm_joint_names + self.right_arm_joint_names
+
+    @property
+    def n_arm(self) -> int:
+        """Joints per arm."""
+        return len(self.left_arm_joint_names)
 
 
 def default_model_path() -> Path:
-    """The PR2 MJCF shipped in ``vkc_gym/assets`` (found without importing ``vkc_gym``)."""
+    """The default robot: the PR2 MJCF shipped in ``vkc_gym/assets`` (found without importing ``vkc_gym``)."""
     return Path(__file__).resolve().parent.parent / "vkc_gym" / "assets" / "pr2.xml"
 
 
@@ -118,22 +203,40 @@ class KinematicsState:
 
 
 class RobotKinematics:
-    """Pinocchio model of the robot MJCF, with joints in controller order and limits from the file."""
+    """Pinocchio model of the robot MJCF, with joints in controller order, limits and frames from the file.
 
-    def __init__(self, model: pin.Model, path: Path, velocity_limit: np.ndarray):
+    What the MJCF's :class:`RobotDescription` says is exposed as properties: ``joint_names``, ``nq``
+    (``3 + 2 n_arm``), the index slices ``base_slice``, ``left_arm``, ``right_arm``, ``arms`` into a configuration,
+    the frame names and ``base_type``.
+    """
+
+    def __init__(
+        self, model: pin.Model, path: Path, velocity_limit: np.ndarray, description: RobotDescription | None = None
+    ):
         self.model = model
         self.data = model.createData()
         self.path = Path(path)
+        if description is None:
+            description = RobotDescription.from_mjcf(_parse_mjcf(self.path), self.path)
+        self.description = description
+        joint_names = description.joint_names
         names = [model.names[i] for i in range(1, model.njoints)]
-        for n in JOINT_NAMES:
+        for n in joint_names:
             if n not in names:
                 raise JointMismatchError(f"{path}: joint {n!r} is missing from the robot model")
-        extra = [n for n in names if n not in JOINT_NAMES]
+        extra = [n for n in names if n not in joint_names]
         if extra:
             raise JointMismatchError(f"{path}: joint {extra[0]!r} is not one of the controller's joints")
-        self.joint_names = JOINT_NAMES
+        self.joint_names = joint_names
+        n = description.n_arm
+        self.n_arm = n
+        self.nq = 3 + 2 * n
+        self.base_slice = slice(0, 3)
+        self.left_arm = slice(3, 3 + n)
+        self.right_arm = slice(3 + n, 3 + 2 * n)
+        self.arms = slice(3, 3 + 2 * n)
         idx_q, idx_v = [], []
-        for n in JOINT_NAMES:
+        for n in joint_names:
             jm = model.joints[model.getJointId(n)]
             if jm.nq != 1 or jm.nv != 1:
                 raise ModelError(f"{path}: joint {n!r} is not a 1-DoF joint (nq={jm.nq}); one joint per body")
@@ -145,7 +248,7 @@ class RobotKinematics:
         self.q_upper = model.upperPositionLimit[self.idx_q].copy()
         self.v_max = np.asarray(velocity_limit, dtype=float)
         fid = {}
-        for frame in (BASE_FRAME, TORSO_FRAME, LEFT_TOOL_FRAME, RIGHT_TOOL_FRAME):
+        for frame in (self.base_frame, self.torso_frame, self.left_tool_frame, self.right_tool_frame):
             if not model.existFrame(frame):
                 raise ModelError(f"{path}: frame {frame!r} is missing from the robot model")
             fid[frame] = model.getFrameId(frame)
@@ -157,23 +260,63 @@ class RobotKinematics:
         """Load the MJCF at ``path`` (default: the PR2 in ``vkc_gym/assets``) with Pinocchio."""
         path = Path(path) if path is not None else default_model_path()
         root = _parse_mjcf(path)
+        description = RobotDescription.from_mjcf(root, path)
         try:
             model = pin.buildModelFromMJCF(str(path))
         except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
             raise ModelError(f"robot model file {path} could not be loaded by Pinocchio: {exc}") from exc
-        return cls(model, path, _velocity_limits(root, path, JOINT_NAMES))
+        return cls(model, path, _velocity_limits(root, path, description.joint_names), description)
+
+    # ------------------------------------------------------------------ the description
+    @property
+    def base_type(self) -> str:
+        """The base's drive, one of :data:`BASE_TYPES`."""
+        return self.description.base_type
+
+    @property
+    def base_joint_names(self) -> tuple[str, ...]:
+        return self.description.base_joint_names
+
+    @property
+    def left_arm_joint_names(self) -> tuple[str, ...]:
+        return self.description.left_arm_joint_names
+
+    @property
+    def right_arm_joint_names(self) -> tuple[str, ...]:
+        return self.description.right_arm_joint_names
+
+    @property
+    def base_frame(self) -> str:
+        return self.description.base_frame
+
+    @property
+    def torso_frame(self) -> str:
+        return self.description.torso_frame
+
+    @property
+    def left_tool_frame(self) -> str:
+        return self.description.left_tool_frame
+
+    @property
+    def right_tool_frame(self) -> str:
+        return self.description.right_tool_frame
+
+    @property
+    def home_arm_configuration(self) -> np.ndarray:
+        """The nominal arm posture [rad] (left arm, right arm) from the MJCF (a fresh array)."""
+        return np.array(self.description.home_arm_configuration)
 
     # ------------------------------------------------------------------ helpers
     def home_configuration(self, base=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """Base pose ``base`` = (x [m], y [m], yaw [rad]) with the arms in :data:`HOME_ARM_CONFIGURATION`."""
-        return np.concatenate([np.asarray(base, dtype=float), HOME_ARM_CONFIGURATION])
+        """Base pose ``base`` = (x [m], y [m], yaw [rad]) with the arms in :attr:`home_arm_configuration`."""
+        return np.concatenate([np.asarray(base, dtype=float), self.description.home_arm_configuration])
 
     def check_configuration(self, q) -> np.ndarray:
-        """Return ``q`` as a float (17,) array, or raise :class:`InputError` naming the bad value."""
+        """Return ``q`` as a float (nq,) array, or raise :class:`InputError` naming the bad value."""
         if type(q) is not np.ndarray or q.dtype != np.float64:  # (the per-tick caller passes a float array)
             q = np.asarray(q, dtype=float)
-        if q.shape != (NQ,):
-            raise InputError(f"configuration must have shape ({NQ},), got {q.shape}")
+        if q.shape != (self.nq,):
+            raise InputError(f"configuration must have shape ({self.nq},), got {q.shape}")
         if not math.isfinite(q.sum()) and not np.all(np.isfinite(q)):  # one cheap call on the per-tick path
             bad = int(np.flatnonzero(~np.isfinite(q))[0])
             raise InputError(f"configuration has a non-finite value {q[bad]} at {self.joint_names[bad]!r}")
@@ -204,22 +347,23 @@ class RobotKinematics:
         pin.computeJointJacobians(model, data, q_pin)  # also runs forward kinematics
         pin.updateFramePlacements(model, data)
         f = self._fid
-        T_wb = data.oMf[f[BASE_FRAME]].homogeneous
-        T_wt = data.oMf[f[TORSO_FRAME]].homogeneous
-        T_we1 = data.oMf[f[LEFT_TOOL_FRAME]].homogeneous
-        T_we2 = data.oMf[f[RIGHT_TOOL_FRAME]].homogeneous
+        fid_1, fid_2 = f[self.left_tool_frame], f[self.right_tool_frame]
+        T_wb = data.oMf[f[self.base_frame]].homogeneous
+        T_wt = data.oMf[f[self.torso_frame]].homogeneous
+        T_we1 = data.oMf[fid_1].homogeneous
+        T_we2 = data.oMf[fid_2].homogeneous
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        J_we1 = pin.getFrameJacobian(model, data, f[LEFT_TOOL_FRAME], lwa)[:, self.idx_v]
-        J_we2 = pin.getFrameJacobian(model, data, f[RIGHT_TOOL_FRAME], lwa)[:, self.idx_v]
+        J_we1 = pin.getFrameJacobian(model, data, fid_1, lwa)[:, self.idx_v]
+        J_we2 = pin.getFrameJacobian(model, data, fid_2, lwa)[:, self.idx_v]
         T_tw = np.linalg.inv(T_wt)
         R_tw = T_tw[:3, :3]
         # Arm columns of a world Jacobian give the tool velocity relative to the (fixed-on-base) torso.
-        J_te1 = _rotate_twist_rows(R_tw, J_we1[:, LEFT_ARM])
-        J_te2 = _rotate_twist_rows(R_tw, J_we2[:, RIGHT_ARM])
+        J_te1 = _rotate_twist_rows(R_tw, J_we1[:, self.left_arm])
+        J_te2 = _rotate_twist_rows(R_tw, J_we2[:, self.right_arm])
         H_te1 = H_te2 = None
         if hessians:
-            H_te1 = self._arm_jacobian_derivative(q_pin, f[LEFT_TOOL_FRAME], LEFT_ARM, R_tw)
-            H_te2 = self._arm_jacobian_derivative(q_pin, f[RIGHT_TOOL_FRAME], RIGHT_ARM, R_tw)
+            H_te1 = self._arm_jacobian_derivative(q_pin, fid_1, self.left_arm, R_tw)
+            H_te2 = self._arm_jacobian_derivative(q_pin, fid_2, self.right_arm, R_tw)
         return KinematicsState(
             q=q,
             T_wb=T_wb,
@@ -275,3 +419,36 @@ class RobotKinematics:
 def _rotate_twist_rows(R: np.ndarray, J: np.ndarray) -> np.ndarray:
     """Re-express the rows of a 6×n twist Jacobian ``[v; ω]`` in another frame: ``[R v; R ω]``."""
     return np.vstack((R @ J[:3], R @ J[3:]))
+
+
+# ---------------------------------------------------------------------------------- the default robot's names
+@functools.cache
+def _default_description() -> RobotDescription:
+    path = default_model_path()
+    return RobotDescription.from_mjcf(_parse_mjcf(path), path)
+
+
+#: Module names kept for code written against the PR2-only core (vkc_gym, evaluation, older scripts): the default
+#: robot's (the PR2's) description, read from its MJCF on first access. New code asks a :class:`RobotKinematics`.
+_DEFAULT_ROBOT_ALIASES = {
+    "JOINT_NAMES": lambda d: d.joint_names,
+    "BASE_JOINT_NAMES": lambda d: d.base_joint_names,
+    "LEFT_ARM_JOINT_NAMES": lambda d: d.left_arm_joint_names,
+    "RIGHT_ARM_JOINT_NAMES": lambda d: d.right_arm_joint_names,
+    "BASE_FRAME": lambda d: d.base_frame,
+    "TORSO_FRAME": lambda d: d.torso_frame,
+    "LEFT_TOOL_FRAME": lambda d: d.left_tool_frame,
+    "RIGHT_TOOL_FRAME": lambda d: d.right_tool_frame,
+    "NQ": lambda d: 3 + 2 * d.n_arm,
+    "BASE": lambda d: slice(0, 3),
+    "LEFT_ARM": lambda d: slice(3, 3 + d.n_arm),
+    "RIGHT_ARM": lambda d: slice(3 + d.n_arm, 3 + 2 * d.n_arm),
+    "ARMS": lambda d: slice(3, 3 + 2 * d.n_arm),
+    "HOME_ARM_CONFIGURATION": lambda d: np.array(d.home_arm_configuration),
+}
+
+
+def __getattr__(name: str):
+    if name in _DEFAULT_ROBOT_ALIASES:
+        return _DEFAULT_ROBOT_ALIASES[name](_default_description())
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

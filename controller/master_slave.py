@@ -1,6 +1,6 @@
 """The master-slave baseline (Table 3, Sec. 6.1): one QP, one arm chained to the base, the other closing the loop.
 
-One QP over ``[q̇_b (3), q̇_1 (7), q̇_2 (7), ν_task (6), ν_rel (6)]``:
+One QP over ``[q̇_b (3), q̇_1 (n), q̇_2 (n), ν_task (6), ν_rel (6)]`` (n joints per arm, 7 for the PR2):
 
 * task rows (18) ``B_m [q̇_b; q̇_m] = V*``: the master arm ``m`` and the base realise the task twist at ``v`` (v is
   rigidly attached to the master's tool frame, so ``B_m`` is the master's world Jacobian moved to v's origin). For
@@ -27,7 +27,7 @@ from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.controller_base import ControllerBase
 from controller.errors import InputError
-from controller.kinematics import BASE, LEFT_ARM, NQ, RIGHT_ARM, RobotKinematics
+from controller.kinematics import RobotKinematics
 from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import cross
 from controller.rows import task_rows
@@ -36,30 +36,30 @@ from controller.rows import task_rows
 class MasterSlaveController(ControllerBase):
     """Master-slave whole-body controller (Table 3). ``master`` is ``"left"`` or ``"right"``."""
 
-    N = 29
-
     def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None, master: str = "left"):
         if master not in ("left", "right"):
             raise InputError(f"master must be 'left' or 'right', got {master!r}")
         super().__init__(kin, config)
         self.master = master
-        self._arm = LEFT_ARM if master == "left" else RIGHT_ARM
-        A = np.zeros((29, self.N), dtype=bool)
-        master_cols = np.r_[0:3, (3 if master == "left" else 10) + np.arange(7)]
+        self._arm = kin.left_arm if master == "left" else kin.right_arm
+        n, nq = kin.n_arm, kin.nq
+        self.N = nq + 12  # [q̇_b 3, q̇_1 n, q̇_2 n, ν_task 6, ν_rel 6]
+        A = np.zeros((nq + 12, self.N), dtype=bool)
+        master_cols = np.r_[0:3, self._arm.start + np.arange(n)]
         A[np.ix_(np.arange(6), master_cols)] = True
-        A[0:6, 17:23] = np.eye(6, dtype=bool)
-        A[6:12, 3:17] = True
-        A[6:12, 23:29] = np.eye(6, dtype=bool)
-        A[12:29, 0:17] = np.eye(17, dtype=bool)
+        A[0:6, nq : nq + 6] = np.eye(6, dtype=bool)
+        A[6:12, 3:nq] = True
+        A[6:12, nq + 6 : nq + 12] = np.eye(6, dtype=bool)
+        A[12 : nq + 12, 0:nq] = np.eye(nq, dtype=bool)
         self._qp = QPWorkspace(np.eye(self.N, dtype=bool), A, solver_settings(self._config))
         pat = self._qp.A
         self._master_cols = master_cols
         self._i_task = pat.index(slice(0, 6), master_cols)
-        self._i_rel = pat.index(slice(6, 12), slice(3, 17))
+        self._i_rel = pat.index(slice(6, 12), slice(3, nq))
         pos = pat._position
-        pat.data[pos[np.arange(6), 17 + np.arange(6)]] = -1.0
-        pat.data[pos[6 + np.arange(6), 23 + np.arange(6)]] = -1.0
-        pat.data[pos[12 + np.arange(17), np.arange(17)]] = 1.0
+        pat.data[pos[np.arange(6), nq + np.arange(6)]] = -1.0
+        pat.data[pos[6 + np.arange(6), nq + 6 + np.arange(6)]] = -1.0
+        pat.data[pos[12 + np.arange(nq), np.arange(nq)]] = 1.0
         self._write_weights()
 
     def _workspaces(self):
@@ -70,7 +70,7 @@ class MasterSlaveController(ControllerBase):
         P = np.concatenate(
             (
                 c.base_weight,
-                np.full(14, c.joint_velocity_weight),
+                np.full(2 * self.kin.n_arm, c.joint_velocity_weight),
                 np.full(6, c.qp1_slack_weight),
                 np.full(6, c.relative_slack_weight),
             )
@@ -89,7 +89,7 @@ class MasterSlaveController(ControllerBase):
         J_te = t.J_te1 if arm == 1 else t.J_te2
         J_v = J_m.copy()
         J_v[:3] += cross(J_m[3:], (t.p_wv - p_we)[:, None])
-        J_omega_tv = np.zeros((3, 10))
+        J_omega_tv = np.zeros((3, 3 + t.n))
         J_omega_tv[:, 3:] = J_te[3:]  # v turns with the master's tool relative to the torso
         A_task, b_task, err_t, err_o = task_rows(task, c, J_v, J_omega_tv, t.p_wv, t.R_wv, t.Q_tv, t.R_wb)
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
@@ -101,11 +101,12 @@ class MasterSlaveController(ControllerBase):
         qp.l[0:6] = qp.u[0:6] = b_task
         qp.l[6:12] = qp.u[6:12] = b_rel
         qp.l[12:15], qp.u[12:15] = -self._base_max, self._base_max
-        qp.l[15:29], qp.u[15:29] = lo, hi
+        qp.l[15:], qp.u[15:] = lo, hi
         # Yoshikawa (12) of both arms and its gradient: ∂γ/∂q_j = γ Tr((JJᵀ)⁻¹ ∂J/∂q_j Jᵀ)
         gamma = -np.sqrt(t.det)
         grad = gamma[:, None] * self.tick.trace_contractions(t)
-        qp.q[3:17] = c.manipulability_gain * grad.ravel()
+        nq = 3 + 2 * t.n
+        qp.q[3:nq] = c.manipulability_gain * grad.ravel()
         x, ok, status = qp.solve()
         gamma_v = tuple(-t.det / t.det_tv2)
         errs = (*err_t, *err_o, *err_rp, *err_ro)
@@ -115,7 +116,7 @@ class MasterSlaveController(ControllerBase):
             return self._command(
                 qdot, chi_dot, False, msg, status, "not used", t0, t, gamma_v, errs, (qp.iterations, 0)
             )
-        qdot = np.empty(NQ)
-        qdot[BASE] = np.minimum(np.maximum(x[0:3], -self._base_max), self._base_max)
-        qdot[3:] = np.minimum(np.maximum(x[3:17], lo), hi)
+        qdot = np.empty(nq)
+        qdot[:3] = np.minimum(np.maximum(x[0:3], -self._base_max), self._base_max)
+        qdot[3:] = np.minimum(np.maximum(x[3:nq], lo), hi)
         return self._command(qdot, np.zeros(6), True, "ok", "ok", "not used", t0, t, gamma_v, errs, (qp.iterations, 0))

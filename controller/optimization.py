@@ -1,8 +1,9 @@
 """Configuration optimisation (Sec. 6.2, Fig. 4): improve the VKC-oriented manipulability of both arms in place.
 
 The base is still and ``v`` is held (``χ̇ = 0`` with respect to the torso), and so is the relative pose of the hands;
-together these fix both tool frames in the torso, so each 7-DoF arm can only move along its one-dimensional self
-motion. Each iteration solves one small QP (the structure of Table 2 with ``χ̇ = 0``) on a persistent OSQP workspace:
+together these fix both tool frames in the torso, so each 7-DoF arm (the PR2's) can only move along its
+one-dimensional self motion. Each iteration solves one small QP (the structure of Table 2 with ``χ̇ = 0``) on a
+persistent OSQP workspace:
 
     min_{q̇, ν}  W‖q̇‖² + Q_ν‖ν‖² + λ_k (∇γ_v1 · q̇_1 + ∇γ_v2 · q̇_2)
     s.t.        J_tei q̇_i − ν_i = V_tei^fb    (hold each tool frame; V^fb corrects integration drift at rate k)
@@ -20,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.config import ControllerConfig
-from controller.errors import InputError
+from controller.errors import InputError, ModelError
 from controller.kinematics import RobotKinematics
 from controller.limits import joint_velocity_bounds
 from controller.qp import QPWorkspace, solver_settings
@@ -87,19 +88,20 @@ def optimize_configuration(
     vkc = VirtualKinematicChain.from_kinematics(kin)
     tick = TickKinematics(kin, vkc.T_bt)
 
-    A = np.zeros((26, 26), dtype=bool)
-    A[0:6, 0:7] = True
-    A[6:12, 7:14] = True
-    A[0:12, 14:26] = np.eye(12, dtype=bool)
-    A[12:26, 0:14] = np.eye(14, dtype=bool)
-    qp = QPWorkspace(np.eye(26, dtype=bool), A, solver_settings(config))
+    n, m = kin.n_arm, 2 * kin.n_arm  # variables [q̇_1 n, q̇_2 n, ν 12]; rows 0-11 hold the tools, 12+ bounds
+    A = np.zeros((12 + m, m + 12), dtype=bool)
+    A[0:6, 0:n] = True
+    A[6:12, n:m] = True
+    A[0:12, m : m + 12] = np.eye(12, dtype=bool)
+    A[12 : 12 + m, 0:m] = np.eye(m, dtype=bool)
+    qp = QPWorkspace(np.eye(m + 12, dtype=bool), A, solver_settings(config))
     pat = qp.A
-    i_J1 = pat.index(slice(0, 6), slice(0, 7))
-    i_J2 = pat.index(slice(6, 12), slice(7, 14))
-    pat.data[pat.entries(np.arange(12), 14 + np.arange(12))] = -1.0
-    pat.data[pat.entries(12 + np.arange(14), np.arange(14))] = 1.0
+    i_J1 = pat.index(slice(0, 6), slice(0, n))
+    i_J2 = pat.index(slice(6, 12), slice(n, m))
+    pat.data[pat.entries(np.arange(12), m + np.arange(12))] = -1.0
+    pat.data[pat.entries(12 + np.arange(m), np.arange(m))] = 1.0
     qp.P.data[:] = 2.0 * np.concatenate(
-        (np.full(14, config.joint_velocity_weight), np.full(12, config.vkc_slack_weight))
+        (np.full(m, config.joint_velocity_weight), np.full(12, config.vkc_slack_weight))
     )
 
     t = tick.compute(q)
@@ -147,15 +149,15 @@ def optimize_configuration(
             config.position_limit_gain,
             dt,
         )
-        qp.l[12:26], qp.u[12:26] = lo, hi
+        qp.l[12:], qp.u[12:] = lo, hi
         pat.data[i_J1] = t.J_te1.ravel()
         pat.data[i_J2] = t.J_te2.ravel()
         qp.A_changed = True
-        qp.q[0:14] = lam * grad.ravel()
+        qp.q[0:m] = lam * grad.ravel()
         x, ok, status = qp.solve()
         if not ok:
             raise RuntimeError(f"configuration optimisation: QP failed at iteration {n} ({status})")
-        q[3:] += np.minimum(np.maximum(x[:14], lo), hi) * dt
+        q[3:] += np.minimum(np.maximum(x[:m], lo), hi) * dt
     g = np.array(history_g)
     return OptimizationResult(
         q_initial=np.asarray(q0, dtype=float).copy(),
@@ -173,20 +175,43 @@ def optimize_configuration(
     )
 
 
-#: Arm perturbation of the documented Fig. 4 start (left arm [rad]; the right arm gets the mirror image).
+#: Arm perturbation of the documented Fig. 4 start (a parameter of the paper's Sec. 6.2 experiment on a 7-joint arm,
+#: left arm [rad]; the right arm gets the mirror image).
 FIG4_PERTURBATION = np.array([0.3, 0.2, -0.6, 0.5, 0.4, -0.3, 0.2])
-#: Sign of each arm joint under the mirror image in the torso's x-z plane (left arm ↔ right arm).
-ARM_MIRROR = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+
+
+def arm_mirror(kin: RobotKinematics) -> np.ndarray:
+    """Sign of each arm joint under the mirror image in the torso's x-z plane (left arm ↔ right arm), from the model.
+
+    Reflecting a rotation by θ about ``a`` in a plane (matrix ``M``, det −1) gives the rotation by θ about ``−M a``.
+    So if the right arm is the left arm's mirror image, joint k of the right arm at ``s_k θ`` mirrors joint k of the
+    left arm at θ, with ``s_k = −a_r · M a_l`` (±1), the axes taken in the torso at zero arm angles. Raises
+    :class:`~controller.errors.ModelError` when the arms are not mirror images of each other.
+    """
+    s = kin.compute(np.zeros(kin.nq))
+    M = np.diag([1.0, -1.0, 1.0])
+    signs = -np.einsum("ik,ij,jk->k", s.J_te2[3:], M, s.J_te1[3:])
+    if not np.allclose(np.abs(signs), 1.0, atol=1e-9):
+        raise ModelError(f"{kin.path}: the right arm is not the left arm mirrored in the torso's x-z plane")
+    return np.sign(signs)
 
 
 def fig4_start_configuration(kin: RobotKinematics, config: ControllerConfig | None = None) -> np.ndarray:
-    """The documented starting configuration of the Sec. 6.2 experiment.
+    """The documented starting configuration of the Sec. 6.2 experiment (a robot with 7-joint mirrored arms).
 
-    :data:`~controller.kinematics.HOME_ARM_CONFIGURATION` with the left arm moved by :data:`FIG4_PERTURBATION` and
-    the right arm by its mirror image (so the grasp stays symmetric), then moved along its self motion (tool frames
-    held) to the *worst* VKC manipulability reachable that way (``optimize_configuration(..., improve=False)``).
+    The robot's home posture with the left arm moved by :data:`FIG4_PERTURBATION` and the right arm by its mirror
+    image (:func:`arm_mirror`, so the grasp stays symmetric), then moved along its self motion (tool frames held) to
+    the *worst* VKC manipulability reachable that way (``optimize_configuration(..., improve=False)``).
     """
+    if kin.n_arm != FIG4_PERTURBATION.size:
+        raise ModelError(f"the Sec. 6.2 start is defined for 7-joint arms; {kin.path} has {kin.n_arm}-joint arms")
     q = kin.home.copy()
-    q[3:10] += FIG4_PERTURBATION
-    q[10:17] += ARM_MIRROR * FIG4_PERTURBATION
+    q[kin.left_arm] += FIG4_PERTURBATION
+    q[kin.right_arm] += arm_mirror(kin) * FIG4_PERTURBATION
     return optimize_configuration(kin, q, config, improve=False).q_final
+
+
+def __getattr__(name: str):
+    if name == "ARM_MIRROR":  # the default robot's (the PR2's) mirror signs, for code written before arm_mirror(kin)
+        return arm_mirror(RobotKinematics.from_mjcf())
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

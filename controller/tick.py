@@ -24,15 +24,7 @@ from scipy.linalg.lapack import dsyev as _dsyev
 from scipy.linalg.lapack import dtrtri as _dtrtri
 
 from controller.errors import ModelError
-from controller.kinematics import (
-    BASE_FRAME,
-    BASE_JOINT_NAMES,
-    JOINT_NAMES,
-    LEFT_TOOL_FRAME,
-    NQ,
-    RIGHT_TOOL_FRAME,
-    RobotKinematics,
-)
+from controller.kinematics import RobotKinematics
 
 
 # ---------------------------------------------------------------------------------------------- the per-tick path
@@ -171,9 +163,10 @@ def _cholesky_solve(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 # ------------------------------------------------------------------------------------ the trace contraction (14)
-# Rows of Z = [v; ω; b; β] (12×14: J_arms over B, both arms side by side). The five 3-row blocks taken at once are
-# (v, ω, b) rotated (1,2,0), (b, β, ω) rotated (2,0,1), (v, ω, b) rotated (2,0,1), (b, β, ω) rotated (1,2,0) — so that
-# x × y = x₁₂₀ ∘ y₂₀₁ − x₂₀₁ ∘ y₁₂₀ gives v×b, ω×β, b×ω in one go — and (ω, ω, v), the vectors they are dotted with.
+# Rows of Z = [v; ω; b; β] (12×2n: J_arms over B, both n-joint arms side by side). The five 3-row blocks taken at
+# once are (v, ω, b) rotated (1,2,0), (b, β, ω) rotated (2,0,1), (v, ω, b) rotated (2,0,1), (b, β, ω) rotated
+# (1,2,0) — so that x × y = x₁₂₀ ∘ y₂₀₁ − x₂₀₁ ∘ y₁₂₀ gives v×b, ω×β, b×ω in one go — and (ω, ω, v), the vectors
+# they are dotted with.
 def _rot120(r):
     return [r[1], r[2], r[0]]
 
@@ -194,7 +187,8 @@ _CONTRACTION_ROWS = np.array(
 )
 
 
-def _contraction_masks(n: int = 7) -> np.ndarray:
+@functools.cache
+def _contraction_masks(n: int) -> np.ndarray:
     """``(U, U, L)`` (3×2n×2n): ``U[k, j] = 1`` for ``k > j``, ``L[k, j] = 1`` for ``k ≤ j``, within one arm."""
     k = np.arange(2 * n)
     same_arm = (k[:, None] // n) == (k[None, :] // n)
@@ -203,19 +197,18 @@ def _contraction_masks(n: int = 7) -> np.ndarray:
     return np.stack((U, U, L))
 
 
-_CONTRACTION_MASKS = _contraction_masks()
-
-
 def trace_contraction(Z: np.ndarray) -> np.ndarray:
-    """``g_j = Σ_{a,k} B[a,k] ∂J[a,k]/∂q_j`` (14,) for both 7-joint revolute arms at once, ``Z = [J_arms; B]`` (12×14).
+    """``g_j = Σ_{a,k} B[a,k] ∂J[a,k]/∂q_j`` (2n,) for both n-joint revolute arms at once, ``Z = [J_arms; B]``
+    (12×2n).
 
     The O(n) closed form of ``manipulability._trace_contraction``: with ``a_k = v_k × b_k + ω_k × β_k`` and
     ``c_k = b_k × ω_k``, ``g_j = ω_j · Σ_{k>j} a_k + v_j · Σ_{k≤j} c_k`` (sums within one arm), the partial sums as
     one batched product with the triangular masks. ``∂γ_v/∂q = 2 γ_v g`` (14), ``∂γ/∂q = γ g`` (12).
     """
-    P = Z.take(_CONTRACTION_ROWS, axis=0).reshape(5, 3, 3, 14)
-    X = P[0] * P[1] - P[2] * P[3]  # v×b, ω×β, b×ω (3 pairs × 3 × 14)
-    return (P[4] * np.matmul(X, _CONTRACTION_MASKS)).sum(axis=(0, 1))
+    m = Z.shape[1]
+    P = Z.take(_CONTRACTION_ROWS, axis=0).reshape(5, 3, 3, m)
+    X = P[0] * P[1] - P[2] * P[3]  # v×b, ω×β, b×ω (3 pairs × 3 × 2n)
+    return (P[4] * np.matmul(X, _contraction_masks(m // 2))).sum(axis=(0, 1))
 
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -228,9 +221,9 @@ class Tick:
 
     Arrays the QPs read every tick are built eagerly (names by frame, ``t`` torso, ``w`` world, ``b`` base):
 
-    * ``Jbd`` (12×14): ``blockdiag(J_te1, J_te2)``, the arm Jacobians relative to the torso in torso axes,
-      rows ``[v_1; ω_1; v_2; ω_2]``; ``J_arms = [J_te1 | J_te2]`` (6×14);
-    * ``B = [(J_1J_1ᵀ)⁻¹J_1 | (J_2J_2ᵀ)⁻¹J_2]`` (6×14), ``Z = [J_arms; B]`` (12×14), ``det_list`` =
+    * ``Jbd`` (12×2n, ``n`` joints per arm): ``blockdiag(J_te1, J_te2)``, the arm Jacobians relative to the torso
+      in torso axes, rows ``[v_1; ω_1; v_2; ω_2]``; ``J_arms = [J_te1 | J_te2]`` (6×2n);
+    * ``B = [(J_1J_1ᵀ)⁻¹J_1 | (J_2J_2ᵀ)⁻¹J_2]`` (6×2n), ``Z = [J_arms; B]`` (12×2n), ``det_list`` =
       ``(det J_1J_1ᵀ, det J_2J_2ᵀ)`` (0 for a singular arm, whose ``B`` is then 0);
 
     and the poses as Python floats (``R1``, ``R2`` torso-frame tool rotations as row lists, ``t1``, ``t2`` their
@@ -243,11 +236,11 @@ class Tick:
     # ---- arrays built on access (tests, reporting, the master-slave controller, the optimisation)
     @functools.cached_property
     def J_te1(self) -> np.ndarray:
-        return self.J_arms[:, :7]
+        return self.J_arms[:, : self.n]
 
     @functools.cached_property
     def J_te2(self) -> np.ndarray:
-        return self.J_arms[:, 7:]
+        return self.J_arms[:, self.n :]
 
     @functools.cached_property
     def R_te1(self) -> np.ndarray:
@@ -338,13 +331,14 @@ class Tick:
         return L[:6, :6], L[6:, 6:]
 
     def world_jacobian(self, arm: int) -> np.ndarray:
-        """World-aligned Jacobian (6×17) of tool frame ``arm`` (1 or 2) over all joints, in controller order:
+        """World-aligned Jacobian (6×nq) of tool frame ``arm`` (1 or 2) over all joints, in controller order:
         base columns ``[e_x; 0], [e_y; 0], [e_z × (t_we − t_wb); e_z]``, arm columns ``blockdiag(R_wt) J_tei``."""
         x, y, _, _ = self.base
-        J = np.zeros((6, NQ))
-        cols = slice(3, 10) if arm == 1 else slice(10, 17)
+        n = self.n
+        J = np.zeros((6, 3 + 2 * n))
+        cols = slice(3, 3 + n) if arm == 1 else slice(3 + n, 3 + 2 * n)
         J_t = self.J_te1 if arm == 1 else self.J_te2
-        J[:, cols] = (self.R_wt @ J_t.reshape(2, 3, 7)).reshape(6, 7)
+        J[:, cols] = (self.R_wt @ J_t.reshape(2, 3, n)).reshape(6, n)
         p = self.p_we(arm)
         J[0, 0] = J[1, 1] = J[5, 2] = 1.0
         J[0, 2], J[1, 2] = y - p[1], p[0] - x
@@ -366,20 +360,21 @@ class TickKinematics:
     def __init__(self, kin: RobotKinematics, T_bt: np.ndarray):
         self.kin = kin
         # the arms alone: the robot model with its base joints locked at zero (world frame = base frame)
-        base_joints = [kin.model.getJointId(n) for n in BASE_JOINT_NAMES]
-        self.model = pin.buildReducedModel(kin.model, base_joints, kin._to_pin(np.zeros(NQ)))
+        base_joints = [kin.model.getJointId(n) for n in kin.base_joint_names]
+        self.model = pin.buildReducedModel(kin.model, base_joints, kin._to_pin(np.zeros(kin.nq)))
         self.data = self.model.createData()
         model = self.model
-        arm_joints = [model.getJointId(n) for n in JOINT_NAMES[3:]]
+        arm_joints = [model.getJointId(n) for n in kin.joint_names[kin.arms]]
+        self.n = n = kin.n_arm
         idx_q = np.array([model.joints[j].idx_q for j in arm_joints])
         idx_v = np.array([model.joints[j].idx_v for j in arm_joints])
-        identity_order = model.nq == model.nv == 14 and np.array_equal(idx_q, np.arange(14))
-        identity_order = identity_order and np.array_equal(idx_v, np.arange(14))
+        identity_order = model.nq == model.nv == 2 * n and np.array_equal(idx_q, np.arange(2 * n))
+        identity_order = identity_order and np.array_equal(idx_v, np.arange(2 * n))
         self._arm_q = None if identity_order else idx_q
         self._order = None if identity_order else idx_v  # column i of a Jacobian = Pinocchio column idx_v[i]
         self._q = np.zeros(model.nq)
-        self.fid_1 = model.getFrameId(LEFT_TOOL_FRAME)
-        self.fid_2 = model.getFrameId(RIGHT_TOOL_FRAME)
+        self.fid_1 = model.getFrameId(kin.left_tool_frame)
+        self.fid_2 = model.getFrameId(kin.right_tool_frame)
         T_bt = np.asarray(T_bt, dtype=float)
         self.T_bt = T_bt
         R_bt = T_bt[:3, :3]
@@ -388,12 +383,12 @@ class TickKinematics:
         # torso axes ≠ base axes: rotate the base-frame results into the torso (identity for the PR2)
         self._R_tb = None if np.array_equal(R_bt, np.eye(3)) else R_bt.T.copy()
         pin.framesForwardKinematics(model, self.data, self._q)
-        base = self.data.oMf[model.getFrameId(BASE_FRAME)].homogeneous
+        base = self.data.oMf[model.getFrameId(kin.base_frame)].homogeneous
         if np.abs(base - np.eye(4)).max() > 1e-12:
             raise ModelError("the base frame is not the world frame at zero base joints")
 
     def compute(self, q: np.ndarray) -> Tick:
-        """Evaluate the :class:`Tick` at ``q`` (a checked (17,) configuration)."""
+        """Evaluate the :class:`Tick` at ``q`` (a checked (nq,) configuration)."""
         model, data = self.model, self.data
         if self._arm_q is None:
             qa = q[3:]
@@ -404,6 +399,7 @@ class TickKinematics:
         J1 = pin.getFrameJacobian(model, data, self.fid_1, _LWA)
         J2 = pin.getFrameJacobian(model, data, self.fid_2, _LWA)
         t = Tick()
+        t.n = self.n
         # torso-relative arm Jacobians: base axes, arm columns (the other arm's columns are exactly zero)
         Jbd = np.concatenate((J1, J2))
         if self._order is not None:
@@ -420,7 +416,7 @@ class TickKinematics:
             t1 = (x1 - bx, y1 - by, z1 - bz)
             t2 = (x2 - bx, y2 - by, z2 - bz)
         else:
-            Jbd = (R_tb @ Jbd.reshape(4, 3, 14)).reshape(12, 14)
+            Jbd = (R_tb @ Jbd.reshape(4, 3, 2 * self.n)).reshape(12, 2 * self.n)
             Rtb = R_tb.tolist()
             R1 = matmul3(Rtb, [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]])
             R2 = matmul3(Rtb, [[s00, s01, s02], [s10, s11, s12], [s20, s21, s22]])
@@ -481,8 +477,8 @@ class TickKinematics:
             Z = _FOLD @ np.concatenate((Jbd, B))
         else:  # a singular arm (J Jᵀ not positive definite): that arm's measure is 0 and its gradient term dropped
             Jc = Jbd[:6] + Jbd[6:]
-            L1, B1 = _cholesky_solve(Jc[:, :7])
-            L2, B2 = _cholesky_solve(Jc[:, 7:])
+            L1, B1 = _cholesky_solve(Jc[:, : self.n])
+            L2, B2 = _cholesky_solve(Jc[:, self.n :])
             L = np.zeros((12, 12))
             L[:6, :6], L[6:, 6:] = L1, L2
             t.det_list = tuple(float(np.prod(Lk.diagonal())) ** 2 for Lk in (L1, L2))
@@ -495,8 +491,8 @@ class TickKinematics:
 
     @staticmethod
     def trace_contractions(t: Tick) -> np.ndarray:
-        """``g[i, j] = Σ B_i ∘ ∂J_i/∂q_j`` for both arms (2×7); see :func:`trace_contraction`."""
-        return trace_contraction(t.Z).reshape(2, 7)
+        """``g[i, j] = Σ B_i ∘ ∂J_i/∂q_j`` for both arms (2×n); see :func:`trace_contraction`."""
+        return trace_contraction(t.Z).reshape(2, t.n)
 
     @staticmethod
     def dual_arm(t: Tick) -> float:

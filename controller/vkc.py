@@ -201,22 +201,23 @@ def relative_pose_rows(J_te1, J_te2, T_te1, T_te2, p_e1e2_des, R_e1e2_des, gain_
         ω_12 = R_1ᵀ(ω_2 − ω_1)    (angular velocity of e2 relative to e1, in e1),
         Δε_12 = vec(Q_12⁻¹ ⊗ *Q_12),  d/dt Δε_12 = M ω_12.
 
-    All quantities in the torso frame (the torso is common to both arms). Returns ``(A 6×14 over [q̇_1; q̇_2],
+    All quantities in the torso frame (the torso is common to both arms). Returns ``(A 6×2n over [q̇_1; q̇_2],
     b 6, translation error (3,), orientation error (3,))`` with rows ``[translation; orientation]`` and
     ``b = −k [Δp_12; Δε_12]``.
     """
     R1 = T_te1[:3, :3]
     p12, R12 = relative_pose(T_te1, T_te2)
     R1T = R1.T
-    A = np.empty((6, 14))
-    A[:3, :7] = -R1T @ J_te1[:3] + skew(p12) @ (R1T @ J_te1[3:])
-    A[:3, 7:] = R1T @ J_te2[:3]
+    n = J_te1.shape[1]
+    A = np.empty((6, 2 * n))
+    A[:3, :n] = -R1T @ J_te1[:3] + skew(p12) @ (R1T @ J_te1[3:])
+    A[:3, n:] = R1T @ J_te2[:3]
     Q, Q_des = quat_from_matrix(R12), quat_from_matrix(R_e1e2_des)
     err_o = quaternion_error(Q, Q_des)
     M, _ = quaternion_error_jacobian(Q, Q_des)
     MR = M @ R1T
-    A[3:, :7] = -MR @ J_te1[3:]
-    A[3:, 7:] = MR @ J_te2[3:]
+    A[3:, :n] = -MR @ J_te1[3:]
+    A[3:, n:] = MR @ J_te2[3:]
     err_p = p12 - p_e1e2_des
     b = np.concatenate((-gain_translation * err_p, -gain_orientation * err_o))
     return A, b, err_p, err_o

@@ -8,10 +8,11 @@ Per tick (:meth:`VKCController.step`):
 3. **QP 1** over ``[q̇_b (3), χ̇ (6), ν (6)]``: the task rows (pose (6-7), velocity ``C u = V_bv*``, or admittance
    (19)) with slack, base and VKC velocity bounds, objective ``q̇_bᵀQ_b q̇_b + χ̇ᵀQ_χ χ̇ + νᵀQ_ν ν`` (with
    ``vkc_posture_gain`` k_p > 0 the VKC term is ``‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ}``, χ_0 taken at :meth:`reset`);
-4. **QP 2** over ``[q̇_1 (7), q̇_2 (7), ν_vkc (12), ν_rel (6)]``: the VKC constraint (8) (each tool moves with v's
-   twist ``J_tv χ̇`` transferred to its origin), the relative-pose rows (9-10), joint velocity limits and joint
-   position limits as velocity bounds for the next tick, objective ``q̇ᵀW q̇ + ν_vkcᵀQ ν_vkc + ν_relᵀQ_r ν_rel
-   + λ ∇γ_v · q̇`` (``γ_v`` negative as in (13), so this enlarges the VKC-oriented ellipsoids).
+4. **QP 2** over ``[q̇_1 (n), q̇_2 (n), ν_vkc (12), ν_rel (6)]`` (n joints per arm, 7 for the PR2): the VKC
+   constraint (8) (each tool moves with v's twist ``J_tv χ̇`` transferred to its origin), the relative-pose rows
+   (9-10), joint velocity limits and joint position limits as velocity bounds for the next tick, objective ``q̇ᵀW q̇
+   + ν_vkcᵀQ ν_vkc + ν_relᵀQ_r ν_rel + λ ∇γ_v · q̇`` (``γ_v`` negative as in (13), so this enlarges the VKC-oriented
+   ellipsoids).
 
 Fallback (documented): if either QP fails (any OSQP status other than ``solved``, or a non-finite solution) the
 command is the last good command × ``config.fallback_scale``, clipped into this tick's limits; successive failures
@@ -29,7 +30,7 @@ import numpy as np
 from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.controller_base import ControllerBase
-from controller.kinematics import NQ, RobotKinematics
+from controller.kinematics import RobotKinematics
 from controller.qp import QPWorkspace, solver_settings
 from controller.rows import vkc_task_rows
 from controller.tick import matvec3, trace_contraction
@@ -38,18 +39,19 @@ from controller.tick import matvec3, trace_contraction
 class VKCController(ControllerBase):
     """The analytic two-QP VKC controller. ``step(q, task, dt)`` → :class:`ControlCommand`.
 
-    ``q`` (17,) is the measured configuration (base x, y, yaw, left arm, right arm), ``task`` a
+    ``q`` (nq,) is the measured configuration (base x, y, yaw, left arm, right arm), ``task`` a
     :class:`PoseTask`, :class:`VelocityTask` or :class:`AdmittanceTask`, ``dt`` the controller period [s] (used
     only to turn joint position limits into velocity bounds). The first ``step`` without a :meth:`reset` resets
     at that ``q``.
     """
 
     N1 = 15  # [q̇_b 3, χ̇ 6, ν 6]
-    N2 = 32  # [q̇_1 7, q̇_2 7, ν_vkc 12, ν_rel 6]
 
     def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None):
         super().__init__(kin, config)
         settings = solver_settings(self._config)
+        n, m = kin.n_arm, 2 * kin.n_arm
+        self.N2 = m + 18  # [q̇_1 n, q̇_2 n, ν_vkc 12, ν_rel 6]
         # ---- QP 1: rows 0-5 task (6×9 dense | −I slack), rows 6-14 bounds on q̇_b, χ̇; slacks are free
         A1 = np.zeros((15, self.N1), dtype=bool)
         A1[:6, :9] = True
@@ -59,29 +61,29 @@ class VKCController(ControllerBase):
         pat1 = self._qp1.A
         pat1.data[pat1.entries(np.arange(6), 9 + np.arange(6))] = -1.0
         pat1.data[pat1.entries(6 + np.arange(9), np.arange(9))] = 1.0
-        # ---- QP 2: rows 0-11 VKC (8), rows 12-17 relative (9-10), rows 18-31 joint bounds; slacks are free
-        A2 = np.zeros((32, self.N2), dtype=bool)
-        A2[0:6, 0:7] = True
-        A2[6:12, 7:14] = True
-        A2[0:12, 14:26] = np.eye(12, dtype=bool)
-        A2[12:18, 0:14] = True
-        A2[12:18, 26:32] = np.eye(6, dtype=bool)
-        A2[18:32, 0:14] = np.eye(14, dtype=bool)
+        # ---- QP 2: rows 0-11 VKC (8), rows 12-17 relative (9-10), rows 18-(17+2n) joint bounds; slacks are free
+        A2 = np.zeros((18 + m, self.N2), dtype=bool)
+        A2[0:6, 0:n] = True
+        A2[6:12, n:m] = True
+        A2[0:12, m : m + 12] = np.eye(12, dtype=bool)
+        A2[12:18, 0:m] = True
+        A2[12:18, m + 12 : m + 18] = np.eye(6, dtype=bool)
+        A2[18 : 18 + m, 0:m] = np.eye(m, dtype=bool)
         self._qp2 = QPWorkspace(np.eye(self.N2, dtype=bool), A2, settings)
         pat2 = self._qp2.A
-        pat2.data[pat2.entries(np.arange(12), 14 + np.arange(12))] = -1.0
-        pat2.data[pat2.entries(12 + np.arange(6), 26 + np.arange(6))] = -1.0
-        pat2.data[pat2.entries(18 + np.arange(14), np.arange(14))] = 1.0
+        pat2.data[pat2.entries(np.arange(12), m + np.arange(12))] = -1.0
+        pat2.data[pat2.entries(12 + np.arange(6), m + 12 + np.arange(6))] = -1.0
+        pat2.data[pat2.entries(18 + np.arange(m), np.arange(m))] = 1.0
         self._write_weights()
         self._write_constant_bounds()
         # CSC data is column-major: column j of QP 1 holds rows (0-5 task, 6+j bound), column j of QP 2 holds
-        # rows (its arm's six VKC rows, 12-17 relative, 18+j bound). So the first 63 (182) data entries, read as
-        # 7×9 (13×14) column-major views, are the task block (the VKC + relative blocks) in place: a tick writes
+        # rows (its arm's six VKC rows, 12-17 relative, 18+j bound). So the first 63 (13·2n) data entries, read as
+        # 7×9 (13×2n) column-major views, are the task block (the VKC + relative blocks) in place: a tick writes
         # its rows straight into OSQP's data vector.
         self._D1 = _column_major_view(pat1, rows_per_column=7, columns=9)
-        self._D2 = _column_major_view(pat2, rows_per_column=13, columns=14)
+        self._D2 = _column_major_view(pat2, rows_per_column=13, columns=m)
         expect1 = [[*range(6), 6 + j] for j in range(9)]
-        expect2 = [[*(range(6) if j < 7 else range(6, 12)), *range(12, 18), 18 + j] for j in range(14)]
+        expect2 = [[*(range(6) if j < n else range(6, 12)), *range(12, 18), 18 + j] for j in range(m)]
         _check_column_rows(pat1, expect1)
         _check_column_rows(pat2, expect2)
 
@@ -99,7 +101,11 @@ class VKCController(ControllerBase):
         self._qp1.P.data[:] = 2.0 * P1  # diagonal pattern: data order = diagonal order
         self._qp1.P_changed = True
         P2 = np.concatenate(
-            (np.full(14, c.joint_velocity_weight), np.full(12, c.vkc_slack_weight), np.full(6, c.relative_slack_weight))
+            (
+                np.full(2 * self.kin.n_arm, c.joint_velocity_weight),
+                np.full(12, c.vkc_slack_weight),
+                np.full(6, c.relative_slack_weight),
+            )
         )
         self._qp2.P.data[:] = 2.0 * P2
         self._qp2.P_changed = True
@@ -130,7 +136,7 @@ class VKCController(ControllerBase):
                 d[i] = (d[i] + math.pi) % _TWO_PI - math.pi
             qp1.q[3:9] = [w[i] * d[i] for i in range(6)]
         qp2 = self._qp2
-        lo, hi = self._arm_limits(q, dt, qp2.lu[:, 18:32])
+        lo, hi = self._arm_limits(q, dt, qp2.lu[:, 18:])
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
         errs = (*err_t, *err_o, *err_rp, *err_ro)
         # manipulability (13) of both arms: γ_vi = −det(J_i J_iᵀ)/det(J_tv)² (its gradient (14) below)
@@ -163,18 +169,19 @@ class VKCController(ControllerBase):
         qp2.lu[:, 0:18] = rows
         # (14): ∂γ_vi/∂q = 2 γ_vi g_i, in the objective with weight λ
         q2 = qp2.q
-        q2[0:14] = trace_contraction(t.Z)
-        q2[0:7] *= 2.0 * c.manipulability_gain * gamma_v[0]
-        q2[7:14] *= 2.0 * c.manipulability_gain * gamma_v[1]
+        n = t.n
+        q2[0 : 2 * n] = trace_contraction(t.Z)
+        q2[0:n] *= 2.0 * c.manipulability_gain * gamma_v[0]
+        q2[n : 2 * n] *= 2.0 * c.manipulability_gain * gamma_v[1]
         x2, ok2, s2 = qp2.solve()
         if not ok2:
             qdot, chi_fb = self._fallback(lo, hi)
             status = f"qp2 failed ({s2}): last command × {c.fallback_scale:g}"
             its = (qp1.iterations, qp2.iterations)
             return self._command(qdot, chi_fb, False, status, s1, s2, t0, t, gamma_v, errs, its)
-        qdot = np.empty(NQ)
+        qdot = np.empty(3 + 2 * n)
         qdot[0:3] = qdot_b
-        np.minimum(np.maximum(x2[:14], lo), hi, out=qdot[3:])
+        np.minimum(np.maximum(x2[: 2 * n], lo), hi, out=qdot[3:])
         its = (qp1.iterations, qp2.iterations)
         return self._command(qdot, np.array(chi_dot), True, "ok", s1, s2, t0, t, gamma_v, errs, its)
 

@@ -10,7 +10,7 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from controller import ControllerConfig, VKCController
-from controller.kinematics import RobotKinematics
+from controller.kinematics import RobotKinematics, default_model_path
 
 
 @pytest.fixture(scope="session")
@@ -29,3 +29,25 @@ def ctrl(kin) -> VKCController:
     c = VKCController(kin, ControllerConfig())
     c.reset(kin.home)
     return c
+
+
+def six_joint_arm_text() -> str:
+    """The PR2 MJCF with both wrist roll joints removed (their bodies welded on): a second robot, 6-joint arms, that
+    the controller must load from its description alone."""
+    text = default_model_path().read_text()
+    for side in "lr":
+        text = text.replace(
+            f'<joint name="{side}_wrist_roll_joint" class="arm_joint" axis="1 0 0" limited="false"/>', ""
+        )
+        text = "\n".join(line for line in text.splitlines() if f'joint="{side}_wrist_roll_joint"' not in line)
+        text = text.replace(f" {side}_wrist_roll_joint", "")
+    home = "0.699 0.343 2.132 -1.874 -2.503 -1.392 1.159 -0.699 0.343 -2.132 -1.874 2.503 -1.392 -1.159"
+    assert home in text
+    return text.replace(home, "0.699 0.343 2.132 -1.874 -2.503 -1.392 -0.699 0.343 -2.132 -1.874 2.503 -1.392")
+
+
+@pytest.fixture(scope="session")
+def kin6(tmp_path_factory) -> RobotKinematics:
+    path = tmp_path_factory.mktemp("robot6") / "pr2_six_joint_arms.xml"
+    path.write_text(six_joint_arm_text())
+    return RobotKinematics.from_mjcf(path)

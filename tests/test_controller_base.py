@@ -91,3 +91,23 @@ def test_reset_restores_the_initial_solver_state_bitwise(kin, cls):
     fresh = run(cls(kin, ControllerConfig()))
     np.testing.assert_array_equal(first, second)
     np.testing.assert_array_equal(first, fresh)
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_a_robot_with_six_joint_arms_is_controlled_without_code_changes(kin6, cls):
+    """The controllers size their QPs from the model: a second robot (6-joint arms) tracks a pose and holds its
+    hands' relative pose."""
+    ctrl = cls(kin6, ControllerConfig())
+    q = kin6.home.copy()
+    ctrl.reset(q)
+    T_wv, T_tv = v_pose(kin6, q)
+    task = PoseTask(T_wv[:3, 3] + [0.05, 0.02, 0.0], T_tv[:3, :3])
+    for _ in range(600):
+        cmd = ctrl.step(q, task, DT)
+        assert cmd.ok, cmd.status
+        q = q + cmd.qdot * DT
+    assert cmd.qdot.shape == (15,) and cmd.left_arm_velocity.shape == cmd.right_arm_velocity.shape == (6,)
+    k, e0 = ctrl.config.gain_translation, np.linalg.norm([0.05, 0.02, 0.0])
+    assert np.linalg.norm(cmd.translation_error) < 1.2 * e0 * np.exp(-k * 599 * DT)  # (7): decays at the rate k
+    ep, eo = relative_error(kin6, q, ctrl.relative_pose)
+    assert ep < 1e-4 and eo < 1e-4

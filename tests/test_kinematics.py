@@ -6,14 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from controller import kinematics
 from controller.errors import InputError, JointMismatchError, ModelError
-from controller.kinematics import (
-    JOINT_NAMES,
-    LEFT_ARM,
-    RIGHT_ARM,
-    RobotKinematics,
-    default_model_path,
-)
+from controller.kinematics import RobotDescription, RobotKinematics, default_model_path
 
 
 @pytest.fixture(scope="module")
@@ -23,8 +18,9 @@ def mj():
 
 
 def test_joint_order_and_limits_come_from_the_file(kin):
-    assert kin.joint_names == JOINT_NAMES
-    assert len(kin.joint_names) == 17
+    assert kin.joint_names[:4] == ("base_x_joint", "base_y_joint", "base_yaw_joint", "l_shoulder_pan_joint")
+    assert kin.joint_names[10] == "r_shoulder_pan_joint" and kin.joint_names[-1] == "r_wrist_roll_joint"
+    assert len(kin.joint_names) == kin.nq == 17 and kin.n_arm == 7
     np.testing.assert_array_equal(kin.q_lower[[0, 1, 2, 7, 9, 14, 16]], -np.inf)
     assert kin.v_max.shape == (17,) and np.all(kin.v_max > 0)
     assert np.all(np.isfinite(kin.v_max))
@@ -34,7 +30,7 @@ def test_joint_order_and_limits_come_from_the_file(kin):
 def test_pinocchio_matches_mujoco_poses_and_jacobians(kin, mj, site, rng):
     model, data = mj
     sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
-    jnt = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
+    jnt = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in kin.joint_names]
     qadr = model.jnt_qposadr[jnt]
     vadr = model.jnt_dofadr[jnt]
     jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
@@ -79,7 +75,7 @@ def test_torso_relative_jacobians_match_finite_differences(kin, rng):
     eps = 1e-6
     q = kin.random_configuration(rng)
     s = kin.compute(q)
-    for T_name, J_name, arm in (("T_te1", "J_te1", LEFT_ARM), ("T_te2", "J_te2", RIGHT_ARM)):
+    for T_name, J_name, arm in (("T_te1", "J_te1", kin.left_arm), ("T_te2", "J_te2", kin.right_arm)):
         J_fd = np.zeros((6, 7))
         for j in range(7):
             dq = np.zeros(17)
@@ -99,7 +95,7 @@ def test_arm_jacobian_derivatives_match_finite_differences(kin, rng):
     for _ in range(5):
         q = kin.random_configuration(rng)
         s = kin.compute(q, hessians=True)
-        for J_name, H_name, arm in (("J_te1", "H_te1", LEFT_ARM), ("J_te2", "H_te2", RIGHT_ARM)):
+        for J_name, H_name, arm in (("J_te1", "H_te1", kin.left_arm), ("J_te2", "H_te2", kin.right_arm)):
             H_fd = np.zeros((6, 7, 7))
             for j in range(7):
                 dq = np.zeros(17)
@@ -161,3 +157,79 @@ def test_joint_without_velocity_actuator_is_named(tmp_path):
     path.write_text(text)
     with pytest.raises(JointMismatchError, match="r_elbow_flex_joint"):
         RobotKinematics.from_mjcf(path)
+
+
+def test_the_description_comes_from_the_mjcf(kin):
+    """Frames, base joints and their drive, arms and the home posture are what the MJCF's <custom> entries say."""
+    d = kin.description
+    assert (d.base_type, d.base_frame, d.torso_frame) == ("holonomic", "base_footprint", "torso_lift_link")
+    assert (kin.left_tool_frame, kin.right_tool_frame) == ("l_gripper_tool_frame", "r_gripper_tool_frame")
+    assert (kin.base_slice, kin.left_arm, kin.right_arm, kin.arms) == (
+        slice(0, 3),
+        slice(3, 10),
+        slice(10, 17),
+        slice(3, 17),
+    )
+    np.testing.assert_array_equal(kin.home[kin.arms], kin.home_arm_configuration)
+
+
+def test_module_names_are_the_default_robots(kin):
+    """The module-level names kept for older code (vkc_gym, evaluation) are the default robot's (the PR2's)."""
+    assert kinematics.JOINT_NAMES == kin.joint_names
+    assert kinematics.NQ == kin.nq
+    assert (kinematics.BASE, kinematics.LEFT_ARM, kinematics.RIGHT_ARM, kinematics.ARMS) == (
+        kin.base_slice,
+        kin.left_arm,
+        kin.right_arm,
+        kin.arms,
+    )
+    assert kinematics.LEFT_TOOL_FRAME == kin.left_tool_frame and kinematics.TORSO_FRAME == kin.torso_frame
+    np.testing.assert_array_equal(kinematics.HOME_ARM_CONFIGURATION, kin.home_arm_configuration)
+    with pytest.raises(AttributeError, match="NOT_A_NAME"):
+        kinematics.NOT_A_NAME
+
+
+def test_a_robot_with_six_joint_arms_loads_from_its_description(kin6, rng):
+    """A second robot (the PR2 without wrist roll joints) loads with no code change; its Jacobians are right."""
+    assert kin6.nq == 15 and kin6.n_arm == 6 and kin6.right_arm == slice(9, 15)
+    assert "l_wrist_roll_joint" not in kin6.joint_names
+    q = kin6.random_configuration(rng)
+    s = kin6.compute(q, hessians=True)
+    assert s.J_te1.shape == (6, 6) and s.H_te2.shape == (6, 6, 6) and s.J_we1.shape == (6, 15)
+    eps = 1e-6
+    for j in range(6):
+        dq = np.zeros(15)
+        dq[kin6.right_arm.start + j] = eps
+        Tp, Tm = kin6.compute(q + dq).T_te2, kin6.compute(q - dq).T_te2
+        np.testing.assert_allclose(s.J_te2[:3, j], (Tp[:3, 3] - Tm[:3, 3]) / (2 * eps), atol=1e-7)
+
+
+def _with_custom(tmp_path, old: str, new: str):
+    text = default_model_path().read_text()
+    assert old in text
+    path = tmp_path / "pr2_description.xml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "match"),
+    [
+        ('<text name="vkc_torso_frame" data="torso_lift_link"/>', "", "vkc_torso_frame"),
+        ('data="holonomic"', 'data="omni"', "'omni'"),
+        ('data="base_footprint"/>', 'data="base_footprint base_link"/>', "vkc_base_frame"),
+        (" r_wrist_roll_joint", "", "left arm has 7 joints and the right arm 6"),
+        ("1.392 -1.159", "1.392", "13 values for 14 arm joints"),
+        ('data="base_x_joint base_y_joint base_yaw_joint"', 'data="base_x_joint base_yaw_joint"', "three joints"),
+        ('data="l_gripper_tool_frame"', 'data="l_gripper_tool_frme"', "l_gripper_tool_frme"),
+        ('name="vkc_home_arm_configuration"', 'name="home"', "vkc_home_arm_configuration"),
+    ],
+)
+def test_a_bad_description_is_named(tmp_path, old, new, match):
+    with pytest.raises(ModelError, match=match):
+        RobotKinematics.from_mjcf(_with_custom(tmp_path, old, new))
+
+
+def test_description_lists_joint_names_in_controller_order(kin):
+    d = RobotDescription.from_mjcf(kinematics._parse_mjcf(default_model_path()), default_model_path())
+    assert d == kin.description and d.joint_names == kin.joint_names

@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controller.kinematics import ARM_JOINT_SUFFIXES, LEFT_ARM, RIGHT_ARM, default_model_path
+from controller.kinematics import default_model_path
 
 # pr2-facts.md §2: (parent→joint origin xyz, axis, hard limits right, hard limits left, velocity limit)
 ARM_FACTS = {
@@ -51,7 +51,7 @@ def _joint_origin_in_parent_joint_frame(kin, name):
 
 
 @pytest.mark.parametrize("side", ["l", "r"])
-@pytest.mark.parametrize("suffix", ARM_JOINT_SUFFIXES)
+@pytest.mark.parametrize("suffix", ARM_FACTS)
 def test_arm_joint_origin_axis_limits_velocity(kin, side, suffix):
     xyz, axis, lim_r, lim_l, vel = ARM_FACTS[suffix]
     name = f"{side}_{suffix}"
@@ -127,8 +127,8 @@ def test_arm_chains_match_the_real_pr2_urdf(kin, rng):
         pin.framesForwardKinematics(ref, ref_data, q_ref)
         s = kin.compute(q)
         for tool, T_ours, arm in (
-            ("l_gripper_tool_frame", s.T_te1, LEFT_ARM),
-            ("r_gripper_tool_frame", s.T_te2, RIGHT_ARM),
+            ("l_gripper_tool_frame", s.T_te1, kin.left_arm),
+            ("r_gripper_tool_frame", s.T_te2, kin.right_arm),
         ):
             T_ref = (ref_data.oMf[torso_ref].actInv(ref_data.oMf[ref.getFrameId(tool)])).homogeneous
             np.testing.assert_allclose(T_ours, T_ref, atol=1e-6, err_msg=f"{tool} at {q[arm]}")

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.errors import InputError
+from controller.errors import InputError, ModelError
 from controller.manipulability import vkc_manipulability
-from controller.optimization import fig4_start_configuration, optimize_configuration
+from controller.optimization import arm_mirror, fig4_start_configuration, optimize_configuration
 from controller.rotations import log_map
 from controller.vkc import VirtualKinematicChain, relative_pose, virtual_end_effector
 
@@ -63,3 +63,22 @@ def test_bad_arguments(kin):
         optimize_configuration(kin, kin.home, iterations=0)
     with pytest.raises(InputError):
         optimize_configuration(kin, np.full(17, np.nan))
+
+
+def test_arm_mirror_signs_come_from_the_joint_axes(kin, rng):
+    """Right arm at ``s ∘ θ`` is the mirror image (torso x-z plane) of the left arm at θ, for random θ."""
+    s = arm_mirror(kin)
+    np.testing.assert_array_equal(s, [-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])  # pan, lift, roll, flex ... (PR2)
+    M = np.diag([1.0, -1.0, 1.0])
+    for _ in range(5):
+        q = np.zeros(17)
+        q[kin.left_arm] = rng.uniform(-1.0, 1.0, 7)
+        q[kin.right_arm] = s * q[kin.left_arm]
+        st = kin.compute(q)
+        np.testing.assert_allclose(M @ st.T_te1[:3, 3], st.T_te2[:3, 3], atol=1e-12)
+        np.testing.assert_allclose(M @ st.T_te1[:3, :3] @ M, st.T_te2[:3, :3], atol=1e-12)
+
+
+def test_fig4_start_needs_seven_joint_arms(kin6):
+    with pytest.raises(ModelError, match="6-joint arms"):
+        fig4_start_configuration(kin6)

@@ -81,6 +81,15 @@ def test_small_python_products_equal_numpy():
 
 def test_fast_tick_path_equals_the_reference_functions(kin, tk):
     """controller.tick (the per-tick path) agrees with kinematics + vkc + manipulability + rotations."""
+    _check_fast_path(kin, tk)
+
+
+def test_fast_tick_path_of_a_six_joint_arm_robot_equals_the_reference_functions(kin6):
+    """The same for a second robot (6-joint arms): the tick takes its sizes from the model."""
+    _check_fast_path(kin6, TickKinematics(kin6, VirtualKinematicChain.from_kinematics(kin6).T_bt))
+
+
+def _check_fast_path(kin, tk):
     from controller.manipulability import (
         dual_arm_manipulability,
         vkc_manipulability,

@@ -30,6 +30,22 @@
 
   <custom>
     <numeric name="torso_lift_height" data="0.2"/>
+    <!-- What the whole-body controller needs to know about this robot (controller/kinematics.py,
+         RobotDescription): its joints in controller order (base x, y, yaw, then each arm from shoulder to
+         wrist), the base's drive, the base, torso and tool frames. vkc_home_arm_configuration is the
+         nominal table-carrying posture of the arms [rad], left arm then right arm: tool frames 0.60 m ahead
+         of, 0.25 m below and ±0.20 m beside the torso lift link, grippers level and pointing forward, joints
+         away from their limits (found once by an offline IK that also maximised Yoshikawa's measure,
+         sqrt det JJ^T = 0.082 per arm; the right arm is the left arm mirrored in the x-z plane). -->
+    <text name="vkc_base_joints" data="base_x_joint base_y_joint base_yaw_joint"/>
+    <text name="vkc_base_type" data="holonomic"/>
+    <text name="vkc_base_frame" data="base_footprint"/>
+    <text name="vkc_torso_frame" data="torso_lift_link"/>
+    <text name="vkc_left_arm_joints" data="l_shoulder_pan_joint l_shoulder_lift_joint l_upper_arm_roll_joint l_elbow_flex_joint l_forearm_roll_joint l_wrist_flex_joint l_wrist_roll_joint"/>
+    <text name="vkc_right_arm_joints" data="r_shoulder_pan_joint r_shoulder_lift_joint r_upper_arm_roll_joint r_elbow_flex_joint r_forearm_roll_joint r_wrist_flex_joint r_wrist_roll_joint"/>
+    <text name="vkc_left_tool_frame" data="l_gripper_tool_frame"/>
+    <text name="vkc_right_tool_frame" data="r_gripper_tool_frame"/>
+    <numeric name="vkc_home_arm_configuration" data="0.699 0.343 2.132 -1.874 -2.503 -1.392 1.159 -0.699 0.343 -2.132 -1.874 2.503 -1.392 -1.159"/>
   </custom>
 
   <default>
