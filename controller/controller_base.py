@@ -1,5 +1,14 @@
 """What both controllers share (:class:`ControllerBase`): input guards, the held relative pose, limits, fallback
-and the command."""
+and the command.
+
+The base's drive comes from the robot model (:attr:`~controller.kinematics.RobotKinematics.base_type`). A holonomic
+base's QP variables are the world velocities ``q̇_b = (ẋ, ẏ, ψ̇)``, bounded by the base joints' velocity limits. A
+differential base cannot move sideways: its QP variables are ``u_b = (v_forward, v_sideways, ψ̇)`` in base axes,
+``q̇_b = T(ψ) u_b`` with ``T(ψ) = blockdiag(R_z(ψ)_{2×2}, 1)``, so the base columns of every task row are multiplied
+by ``T(ψ)`` (:meth:`ControllerBase._base_columns_to_base_axes`); ``v_forward`` is bounded by the x joint's
+velocity limit, ``ψ̇`` by the yaw joint's, and ``v_sideways`` by zero, and the command is ``T(ψ) u_b``: exactly
+no sideways velocity.
+"""
 
 from __future__ import annotations
 
@@ -38,6 +47,8 @@ class ControllerBase:
         self._last_chi_dot = np.zeros(6)
         self._chi0: np.ndarray | None = None
         self._q_lo, self._q_hi = kin.q_lower[3:].copy(), kin.q_upper[3:].copy()
+        self._differential = kin.base_type == "differential"
+        self._yaw_cs = (1.0, 0.0)  # (cos ψ, sin ψ) of this tick's base yaw (a differential base's axes)
         self._scale_limits()
 
     # ------------------------------------------------------------------ public
@@ -99,6 +110,8 @@ class ControllerBase:
     def _scale_limits(self) -> None:
         c = self._config
         self._base_max = self.kin.v_max[:3] * c.velocity_limit_scale
+        if self._differential:
+            self._base_max[1] = 0.0  # bounds in base axes: forward, sideways (none), yaw
         self._arm_v_max = self.kin.v_max[3:] * c.velocity_limit_scale
         self._vkc_max = np.asarray(c.vkc_velocity_limit, dtype=float)
         self._base_max_list = self._base_max.tolist()
@@ -140,7 +153,22 @@ class ControllerBase:
             self.reset(q)
         if self._chi0 is None:
             self._set_chi0(self.tick.compute(q))
+        if self._differential:
+            yaw = float(q[2])
+            self._yaw_cs = (math.cos(yaw), math.sin(yaw))
         return q, dt
+
+    def _base_columns_to_base_axes(self, A: np.ndarray) -> None:
+        """Differential base: ``A[:, :2] ← A[:, :2] R_z(ψ)`` in place (task rows over ``u_b`` instead of ``q̇_b``)."""
+        c, s = self._yaw_cs
+        a0 = A[:, 0].copy()
+        A[:, 0] = c * a0 + s * A[:, 1]
+        A[:, 1] = c * A[:, 1] - s * a0
+
+    def _base_velocity_to_world(self, u) -> list[float]:
+        """Differential base: ``q̇_b = T(ψ) u_b`` from the base-axes velocity ``u`` (3,)."""
+        c, s = self._yaw_cs
+        return [c * u[0] - s * u[1], s * u[0] + c * u[1], u[2]]
 
     def _arm_limits(self, q, dt, out=None):
         """Arm joint velocity bounds (:func:`~controller.limits.joint_velocity_bounds`), written into ``out``."""
@@ -181,6 +209,11 @@ class ControllerBase:
     def _fallback(self, lo, hi) -> tuple[np.ndarray, np.ndarray]:
         k = self._config.fallback_scale
         qdot = k * self._last_qdot
-        qdot[:3] = np.minimum(np.maximum(qdot[:3], -self._base_max), self._base_max)
+        if self._differential:  # clip in base axes at this tick's yaw (no sideways velocity), then back
+            c, s = self._yaw_cs
+            u = np.array([c * qdot[0] + s * qdot[1], c * qdot[1] - s * qdot[0], qdot[2]])
+            qdot[:3] = self._base_velocity_to_world(np.minimum(np.maximum(u, -self._base_max), self._base_max))
+        else:
+            qdot[:3] = np.minimum(np.maximum(qdot[:3], -self._base_max), self._base_max)
         qdot[3:] = np.minimum(np.maximum(qdot[3:], lo), hi)
         return qdot, k * self._last_chi_dot

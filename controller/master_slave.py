@@ -92,6 +92,9 @@ class MasterSlaveController(ControllerBase):
         J_omega_tv = np.zeros((3, 3 + t.n))
         J_omega_tv[:, 3:] = J_te[3:]  # v turns with the master's tool relative to the torso
         A_task, b_task, err_t, err_o = task_rows(task, c, J_v, J_omega_tv, t.p_wv, t.R_wv, t.Q_tv, t.R_wb)
+        if self._differential:
+            A_task = A_task.copy()  # (task_rows may return J_v itself)
+            self._base_columns_to_base_axes(A_task)
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
         lo, hi = self._arm_limits(q, dt)
         qp = self._qp
@@ -118,5 +121,7 @@ class MasterSlaveController(ControllerBase):
             )
         qdot = np.empty(nq)
         qdot[:3] = np.minimum(np.maximum(x[0:3], -self._base_max), self._base_max)
+        if self._differential:
+            qdot[:3] = self._base_velocity_to_world(qdot[:3])
         qdot[3:] = np.minimum(np.maximum(x[3:nq], lo), hi)
         return self._command(qdot, np.zeros(6), True, "ok", "ok", "not used", t0, t, gamma_v, errs, (qp.iterations, 0))

@@ -125,6 +125,8 @@ class VKCController(ControllerBase):
         A_task, b_task, err_t, err_o = vkc_task_rows(task, c, t)
         qp1 = self._qp1
         self._D1[:6] = A_task
+        if self._differential:
+            self._base_columns_to_base_axes(self._D1[:6])
         qp1.A_changed = True
         qp1.lu[:, :6] = b_task
         k_p = c.vkc_posture_gain
@@ -150,6 +152,8 @@ class VKCController(ControllerBase):
         u = x1[:9].tolist()
         bm, vm = self._base_max_list, self._vkc_max_list
         qdot_b = [min(max(u[i], -bm[i]), bm[i]) for i in range(3)]
+        if self._differential:
+            qdot_b = self._base_velocity_to_world(qdot_b)
         chi_dot = [min(max(u[3 + i], -vm[i]), vm[i]) for i in range(6)]
 
         # ---- QP 2 (Table 2) over [q̇_1, q̇_2, ν_vkc, ν_rel]

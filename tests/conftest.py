@@ -51,3 +51,14 @@ def kin6(tmp_path_factory) -> RobotKinematics:
     path = tmp_path_factory.mktemp("robot6") / "pr2_six_joint_arms.xml"
     path.write_text(six_joint_arm_text())
     return RobotKinematics.from_mjcf(path)
+
+
+@pytest.fixture(scope="session")
+def kin_differential(tmp_path_factory) -> RobotKinematics:
+    """The PR2 described as having a differential-drive base (no sideways motion)."""
+    text = default_model_path().read_text()
+    old = '<text name="vkc_base_type" data="holonomic"/>'
+    assert old in text
+    path = tmp_path_factory.mktemp("robot_dd") / "pr2_differential.xml"
+    path.write_text(text.replace(old, '<text name="vkc_base_type" data="differential"/>'))
+    return RobotKinematics.from_mjcf(path)

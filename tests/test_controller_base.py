@@ -111,3 +111,46 @@ def test_a_robot_with_six_joint_arms_is_controlled_without_code_changes(kin6, cl
     assert np.linalg.norm(cmd.translation_error) < 1.2 * e0 * np.exp(-k * 599 * DT)  # (7): decays at the rate k
     ep, eo = relative_error(kin6, q, ctrl.relative_pose)
     assert ep < 1e-4 and eo < 1e-4
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_a_differential_base_never_moves_sideways(kin, kin_differential, cls):
+    """A sideways twist of v at a turned base: the holonomic base slides sideways, the differential one never does
+    (to 1e-12), while v still gets the commanded twist (the arms, the yaw and forward motion make it)."""
+    sideways = {}
+    for robot in (kin, kin_differential):
+        ctrl = cls(robot, ControllerConfig())
+        q = robot.home_configuration((0.2, -0.1, 0.7))
+        ctrl.reset(q)
+        T_wv0, _ = v_pose(robot, q)
+        worst = 0.0
+        for _ in range(100):
+            cmd = ctrl.step(q, VelocityTask([0.0, 0.1, 0.0, 0.0, 0.0, 0.0]), DT)
+            assert cmd.ok, cmd.status
+            c, s = np.cos(q[2]), np.sin(q[2])
+            worst = max(worst, abs(-s * cmd.qdot[0] + c * cmd.qdot[1]))
+            q = q + cmd.qdot * DT
+        sideways[robot.base_type] = worst
+        T_wv, _ = v_pose(robot, q)
+        R_wb = np.array([[np.cos(0.7), -np.sin(0.7), 0.0], [np.sin(0.7), np.cos(0.7), 0.0], [0.0, 0.0, 1.0]])
+        np.testing.assert_allclose(R_wb.T @ (T_wv[:3, 3] - T_wv0[:3, 3]), [0.0, 0.05, 0.0], atol=2e-3)
+    assert sideways["holonomic"] > 1e-2
+    assert sideways["differential"] < 1e-12
+
+
+def test_a_differential_base_falls_back_without_sideways_velocity(kin_differential):
+    """The fallback (last command × fallback_scale) is clipped in the base axes of this tick's yaw."""
+    ctrl = VKCController(kin_differential, ControllerConfig())
+    q = kin_differential.home_configuration((0.0, 0.0, 0.3))
+    ctrl.reset(q)
+    good = ctrl.step(q, VelocityTask([0.2, 0.1, 0.0, 0.0, 0.0, 0.3]), DT)
+    assert good.ok and np.linalg.norm(good.base_velocity[:2]) > 1e-2
+    q = q.copy()
+    q[2] += 0.4  # the base has turned since the last good command
+    ctrl.set_config(ctrl.config.replace(max_iter=1))
+    bad = ctrl.step(q, VelocityTask([0.0, -0.2, 0.1, 0.0, 0.0, 0.0]), DT)
+    assert not bad.ok
+    c, s = np.cos(q[2]), np.sin(q[2])
+    assert abs(-s * bad.qdot[0] + c * bad.qdot[1]) < 1e-15
+    forward = c * good.qdot[0] + s * good.qdot[1]
+    assert c * bad.qdot[0] + s * bad.qdot[1] == pytest.approx(0.5 * forward, rel=1e-12)
