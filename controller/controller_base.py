@@ -23,9 +23,10 @@ from controller.errors import ConfigError, InputError, TaskError
 from controller.kinematics import RobotKinematics
 from controller.limits import JointVelocityBounds
 from controller.qp import QPWorkspace
+from controller.rotations import quat_fast
 from controller.rows import relative_rows
 from controller.tasks import TASK_TYPES, RelativePose
-from controller.tick import Tick, TickKinematics, quat_fast
+from controller.tick import Tick, TickKinematics
 from controller.vkc import VirtualKinematicChain
 
 

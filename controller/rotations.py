@@ -1,5 +1,6 @@
-"""Rotations: skew matrices, unit quaternions (scalar first, ``Q = (η, ε)``), the paper's quaternion error (5) with
-its propagation matrix, the SO(3) log/exp maps and the Z-Y-X Euler angles used by the VKC's spherical wrist.
+"""Rotations, the one module for the whole project: skew matrices, unit quaternions (scalar first, ``Q = (η, ε)``),
+the paper's quaternion error (5) with its propagation matrices, the SO(3) log/exp maps, the Z-Y-X Euler angles used
+by the VKC's spherical wrist, and the scalar (Python-float) versions of these that the per-tick path runs.
 
 Conventions:
     * quaternions are **w-first** ``(η, ε_x, ε_y, ε_z)``, unit norm, and returned with ``η ≥ 0``;
@@ -26,42 +27,19 @@ def cross(a, b) -> np.ndarray:
 
 
 def quat_from_matrix(R) -> np.ndarray:
-    """Unit quaternion ``(η, ε)`` (w first, ``η ≥ 0``) of a rotation matrix (Shepperd's method)."""
-    R = np.asarray(R, dtype=float)
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        Q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        Q = np.array([(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s])
-    elif R[1, 1] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        Q = np.array([(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s])
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        Q = np.array([(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s])
-    Q /= np.linalg.norm(Q)
-    return -Q if Q[0] < 0 else Q
+    """Unit quaternion ``(η, ε)`` (w first, ``η ≥ 0``) of a rotation matrix (Shepperd's method,
+    :func:`quat_from_elements`)."""
+    return np.array(quat_from_elements(*np.asarray(R, dtype=float).ravel().tolist()))
 
 
 def matrix_from_quat(Q) -> np.ndarray:
-    """Rotation matrix of a (w-first) quaternion; ``Q`` is normalised first."""
-    w, x, y, z = np.asarray(Q, dtype=float) / np.linalg.norm(Q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    """Rotation matrix of a (w-first) quaternion; ``Q`` is normalised first (:func:`matrix_rows_from_quat`)."""
+    return np.array(matrix_rows_from_quat((np.asarray(Q, dtype=float) / np.linalg.norm(Q)).tolist()))
 
 
 def quat_multiply(a, b) -> np.ndarray:
     """Hamilton product ``a ⊗ b`` (w first): ``(a0 b0 − a·b, a0 b + b0 a + a × b)``; ``R(a⊗b) = R(a) R(b)``."""
-    a0, av = a[0], np.asarray(a[1:], dtype=float)
-    b0, bv = b[0], np.asarray(b[1:], dtype=float)
-    return np.concatenate(([a0 * b0 - av @ bv], a0 * bv + b0 * av + cross(av, bv)))
+    return np.array(_qmul(np.asarray(a, dtype=float).tolist(), np.asarray(b, dtype=float).tolist()))
 
 
 def quat_conjugate(Q) -> np.ndarray:
@@ -153,8 +131,157 @@ def matrix_from_euler_zyx(angles) -> np.ndarray:
 
 def euler_zyx_from_matrix(R) -> np.ndarray:
     """``(a, b, c)`` with ``R = R_z(a) R_y(b) R_x(c)``, ``b ∈ [−π/2, π/2]``; singular (gimbal lock) at ``b = ±π/2``."""
-    R = np.asarray(R, dtype=float)
-    b = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    a = math.atan2(R[1, 0], R[0, 0])
-    c = math.atan2(R[2, 1], R[2, 2])
-    return np.array([a, b, c])
+    return np.array(euler_zyx_from_rows(np.asarray(R, dtype=float).tolist()))
+
+
+def euler_zyx_from_rows(R) -> tuple[float, float, float]:
+    """:func:`euler_zyx_from_matrix` of a rotation given as row lists, in Python floats."""
+    b = math.asin(max(-1.0, min(1.0, -R[2][0])))
+    a = math.atan2(R[1][0], R[0][0])
+    c = math.atan2(R[2][1], R[2][2])
+    return a, b, c
+
+
+# ------------------------------------------------------------------------------- scalar versions (the per-tick path)
+# For one 3×3 matrix or one quaternion numpy's per-call overhead costs more than the arithmetic, so the controllers'
+# per-tick path uses these Python-float versions of the functions above (tested equal in tests/test_rotations.py).
+def quat_fast(r) -> tuple[float, float, float, float]:
+    """(η, εx, εy, εz), η ≥ 0, of a rotation given as nested lists (``R.tolist()``): Shepperd, in Python floats."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+    return quat_from_elements(r00, r01, r02, r10, r11, r12, r20, r21, r22)
+
+
+def quat_from_elements(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> tuple[float, float, float, float]:
+    """(η, εx, εy, εz), η ≥ 0, of the rotation with these row-major elements (Shepperd's method, as ``mju_mat2Quat``).
+
+    Python floats throughout: for one 3×3 matrix numpy's per-call overhead costs more than the arithmetic.
+    """
+    tr = r00 + r11 + r22
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        w, x, y, z = 0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s
+    elif r00 > r11 and r00 > r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        w, x, y, z = (r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s
+    elif r11 > r22:
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        w, x, y, z = (r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+        w, x, y, z = (r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if w < 0:
+        n = -n
+    return w / n, x / n, y / n, z / n
+
+
+def _qmul(a, b):
+    """Hamilton product ``a ⊗ b`` of two w-first 4-sequences, in Python floats."""
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return (
+        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+        a0 * b1 + b0 * a1 + a2 * b3 - a3 * b2,
+        a0 * b2 + b0 * a2 + a3 * b1 - a1 * b3,
+        a0 * b3 + b0 * a3 + a1 * b2 - a2 * b1,
+    )
+
+
+def half_way_quat(Q1, Q2) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``(Q_12, Q_v)`` in Python floats: ``Q_12 = Q_1⁻¹ ⊗ Q_2`` taken the short way (``η ≥ 0``) and the virtual
+    end-effector's half-way rotation ``Q_v = Q_1 ⊗ √Q_12`` (``√Q = normalise(1 + η, ε)``), i.e. ``R_1 R(k, θ/2)``."""
+    Q12 = _qmul((Q1[0], -Q1[1], -Q1[2], -Q1[3]), Q2)
+    if Q12[0] < 0:
+        Q12 = (-Q12[0], -Q12[1], -Q12[2], -Q12[3])
+    h0 = 1.0 + Q12[0]
+    hn = math.sqrt(h0 * h0 + Q12[1] ** 2 + Q12[2] ** 2 + Q12[3] ** 2)
+    return Q12, _qmul(Q1, (h0 / hn, Q12[1] / hn, Q12[2] / hn, Q12[3] / hn))
+
+
+def matrix_rows_from_quat(Q) -> list[list[float]]:
+    """Rotation matrix rows of a unit (w-first) quaternion, in Python floats."""
+    w, x, y, z = Q
+    return [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+
+
+def qerror_rows(Q, Qd):
+    """``(Δε, M, *Q)`` of (5)-(6) in Python floats (``M`` as row lists; ``*Q`` flipped to the short way): the same
+    as :func:`~controller.rotations.quaternion_error` and :func:`~controller.rotations.quaternion_error_jacobian`."""
+    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
+        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
+    e, x, y, z = Q
+    ed, xd, yd, zd = Qd
+    err = (
+        e * xd - ed * x - (y * zd - z * yd),
+        e * yd - ed * y - (z * xd - x * zd),
+        e * zd - ed * z - (x * yd - y * xd),
+    )
+    # M = −½ (ε* εᵀ + (η*I − S(ε*)) (ηI − S(ε))) = −½ (ε* εᵀ + G_d G),  G = [[η, z, −y], [−z, η, x], [y, −x, η]]
+    M = [
+        [
+            -0.5 * (xd * x + ed * e - zd * z - yd * y),
+            -0.5 * (xd * y + ed * z + zd * e + yd * x),
+            -0.5 * (xd * z - ed * y + zd * x - yd * e),
+        ],
+        [
+            -0.5 * (yd * x - zd * e - ed * z + xd * y),
+            -0.5 * (yd * y - zd * z + ed * e - xd * x),
+            -0.5 * (yd * z + zd * y + ed * x + xd * e),
+        ],
+        [
+            -0.5 * (zd * x + yd * e + xd * z + ed * y),
+            -0.5 * (zd * y + yd * z - xd * e - ed * x),
+            -0.5 * (zd * z - yd * y - xd * x + ed * e),
+        ],
+    ]
+    return err, M, Qd
+
+
+def qerror_fast(Q, Qd):
+    """:func:`qerror_rows` with ``Δε`` and ``M`` as arrays."""
+    err, M, Qd = qerror_rows(Q, Qd)
+    return np.array(err), np.array(M), Qd
+
+
+def _feedforward_rows(Q, Qd) -> list[list[float]]:
+    """``N = ½(ε *εᵀ + (ηI − S(ε))(*ηI − S(*ε)))`` of :func:`~controller.rotations.quaternion_error_jacobian`."""
+    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
+        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
+    e, x, y, z = Q
+    ed, xd, yd, zd = Qd
+    G = ((e, z, -y), (-z, e, x), (y, -x, e))
+    Gd = ((ed, zd, -yd), (-zd, ed, xd), (yd, -xd, ed))
+    eps, epsd = (x, y, z), (xd, yd, zd)
+    return [
+        [0.5 * (eps[i] * epsd[j] + G[i][0] * Gd[0][j] + G[i][1] * Gd[1][j] + G[i][2] * Gd[2][j]) for j in range(3)]
+        for i in range(3)
+    ]
+
+
+def qerror_feedforward_times(Q, Qd, w) -> list[float]:
+    """``N *ω`` in Python floats (the feed-forward term of (6)), ``w`` a 3-sequence."""
+    N = _feedforward_rows(Q, Qd)
+    w0, w1, w2 = w
+    return [row[0] * w0 + row[1] * w1 + row[2] * w2 for row in N]
+
+
+def matmul3(A, B) -> list[list[float]]:
+    """``A B`` of two 3×3 row lists (Python floats)."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
+    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = B
+    return [
+        [a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22],
+        [a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22],
+        [a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22],
+    ]
+
+
+def matvec3(A, x) -> tuple[float, float, float]:
+    """``A x`` of a 3×3 row list and a 3-sequence (Python floats)."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
+    x0, x1, x2 = x
+    return (a00 * x0 + a01 * x1 + a02 * x2, a10 * x0 + a11 * x1 + a12 * x2, a20 * x0 + a21 * x1 + a22 * x2)

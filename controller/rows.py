@@ -11,16 +11,9 @@ import numpy as np
 
 from controller.config import ControllerConfig
 from controller.errors import TaskError
+from controller.rotations import matmul3, matvec3, qerror_fast, qerror_feedforward_times, qerror_rows, quat_fast
 from controller.tasks import TASK_TYPES, AdmittanceTask, PoseTask, VelocityTask
-from controller.tick import (
-    Tick,
-    matmul3,
-    matvec3,
-    qerror_fast,
-    qerror_feedforward_times,
-    qerror_rows,
-    quat_fast,
-)
+from controller.tick import Tick
 
 
 def task_rows(task, config: ControllerConfig, J_v, J_omega_tv, p_wv, R_wv, Q_tv, R_wb):

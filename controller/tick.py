@@ -3,7 +3,8 @@
 At these sizes (6×7 Jacobians, 3×3 rotations) numpy's per-call overhead, not arithmetic, dominates a control tick.
 :class:`TickKinematics` therefore computes, for one measured ``q``, everything both controllers need — tool poses and
 torso-relative Jacobians, the virtual end-effector, the re-anchored ``χ``, ``J_tv``, ``C``, and the Cholesky factors
-behind every manipulability measure — with scalar Python for quaternions and batched numpy for the rest.
+behind every manipulability measure — with the scalar quaternion functions of :mod:`controller.rotations` and
+batched numpy for the rest.
 
 It is equal (tested in ``tests/test_tick.py``) to the readable reference path:
 :meth:`RobotKinematics.compute` + :func:`~controller.vkc.virtual_end_effector` +
@@ -25,130 +26,18 @@ from scipy.linalg.lapack import dtrtri as _dtrtri
 
 from controller.errors import ModelError
 from controller.kinematics import RobotKinematics
+from controller.rotations import (
+    euler_zyx_from_rows,
+    half_way_quat,
+    matmul3,
+    matrix_rows_from_quat,
+    matvec3,
+    quat_fast,
+)
 
-
-# ---------------------------------------------------------------------------------------------- the per-tick path
-def quat_fast(r) -> tuple[float, float, float, float]:
-    """(η, εx, εy, εz), η ≥ 0, of a rotation given as nested lists (``R.tolist()``): Shepperd, in Python floats."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
-    return quat_from_elements(r00, r01, r02, r10, r11, r12, r20, r21, r22)
-
-
-def quat_from_elements(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> tuple[float, float, float, float]:
-    """(η, εx, εy, εz), η ≥ 0, of the rotation with these row-major elements (Shepperd's method, as ``mju_mat2Quat``).
-
-    Python floats throughout: for one 3×3 matrix numpy's per-call overhead costs more than the arithmetic.
-    """
-    tr = r00 + r11 + r22
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        w, x, y, z = 0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s
-    elif r00 > r11 and r00 > r22:
-        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
-        w, x, y, z = (r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s
-    elif r11 > r22:
-        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
-        w, x, y, z = (r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
-        w, x, y, z = (r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    if w < 0:
-        n = -n
-    return w / n, x / n, y / n, z / n
-
-
-def _qmul(a, b):
-    a0, a1, a2, a3 = a
-    b0, b1, b2, b3 = b
-    return (
-        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-        a0 * b1 + b0 * a1 + a2 * b3 - a3 * b2,
-        a0 * b2 + b0 * a2 + a3 * b1 - a1 * b3,
-        a0 * b3 + b0 * a3 + a1 * b2 - a2 * b1,
-    )
-
-
-def half_way_quat(Q1, Q2) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """``(Q_12, Q_v)`` in Python floats: ``Q_12 = Q_1⁻¹ ⊗ Q_2`` taken the short way (``η ≥ 0``) and the virtual
-    end-effector's half-way rotation ``Q_v = Q_1 ⊗ √Q_12`` (``√Q = normalise(1 + η, ε)``), i.e. ``R_1 R(k, θ/2)``."""
-    Q12 = _qmul((Q1[0], -Q1[1], -Q1[2], -Q1[3]), Q2)
-    if Q12[0] < 0:
-        Q12 = (-Q12[0], -Q12[1], -Q12[2], -Q12[3])
-    h0 = 1.0 + Q12[0]
-    hn = math.sqrt(h0 * h0 + Q12[1] ** 2 + Q12[2] ** 2 + Q12[3] ** 2)
-    return Q12, _qmul(Q1, (h0 / hn, Q12[1] / hn, Q12[2] / hn, Q12[3] / hn))
-
-
-def matrix_rows_from_quat(Q) -> list[list[float]]:
-    """Rotation matrix rows of a unit (w-first) quaternion, in Python floats."""
-    w, x, y, z = Q
-    return [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ]
-
-
-def qerror_rows(Q, Qd):
-    """``(Δε, M, *Q)`` of (5)-(6) in Python floats (``M`` as row lists; ``*Q`` flipped to the short way): the same
-    as :func:`~controller.rotations.quaternion_error` and :func:`~controller.rotations.quaternion_error_jacobian`."""
-    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
-        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
-    e, x, y, z = Q
-    ed, xd, yd, zd = Qd
-    err = (
-        e * xd - ed * x - (y * zd - z * yd),
-        e * yd - ed * y - (z * xd - x * zd),
-        e * zd - ed * z - (x * yd - y * xd),
-    )
-    # M = −½ (ε* εᵀ + (η*I − S(ε*)) (ηI − S(ε))) = −½ (ε* εᵀ + G_d G),  G = [[η, z, −y], [−z, η, x], [y, −x, η]]
-    M = [
-        [
-            -0.5 * (xd * x + ed * e - zd * z - yd * y),
-            -0.5 * (xd * y + ed * z + zd * e + yd * x),
-            -0.5 * (xd * z - ed * y + zd * x - yd * e),
-        ],
-        [
-            -0.5 * (yd * x - zd * e - ed * z + xd * y),
-            -0.5 * (yd * y - zd * z + ed * e - xd * x),
-            -0.5 * (yd * z + zd * y + ed * x + xd * e),
-        ],
-        [
-            -0.5 * (zd * x + yd * e + xd * z + ed * y),
-            -0.5 * (zd * y + yd * z - xd * e - ed * x),
-            -0.5 * (zd * z - yd * y - xd * x + ed * e),
-        ],
-    ]
-    return err, M, Qd
-
-
-def qerror_fast(Q, Qd):
-    """:func:`qerror_rows` with ``Δε`` and ``M`` as arrays."""
-    err, M, Qd = qerror_rows(Q, Qd)
-    return np.array(err), np.array(M), Qd
-
-
-def _feedforward_rows(Q, Qd) -> list[list[float]]:
-    """``N = ½(ε *εᵀ + (ηI − S(ε))(*ηI − S(*ε)))`` of :func:`~controller.rotations.quaternion_error_jacobian`."""
-    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
-        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
-    e, x, y, z = Q
-    ed, xd, yd, zd = Qd
-    G = ((e, z, -y), (-z, e, x), (y, -x, e))
-    Gd = ((ed, zd, -yd), (-zd, ed, xd), (yd, -xd, ed))
-    eps, epsd = (x, y, z), (xd, yd, zd)
-    return [
-        [0.5 * (eps[i] * epsd[j] + G[i][0] * Gd[0][j] + G[i][1] * Gd[1][j] + G[i][2] * Gd[2][j]) for j in range(3)]
-        for i in range(3)
-    ]
-
-
-def qerror_feedforward_times(Q, Qd, w) -> list[float]:
-    """``N *ω`` in Python floats (the feed-forward term of (6)), ``w`` a 3-sequence."""
-    N = _feedforward_rows(Q, Qd)
-    w0, w1, w2 = w
-    return [row[0] * w0 + row[1] * w1 + row[2] * w2 for row in N]
+# vkc_gym (sensing.py, envs/base.py) imports half_way_quat, matrix_rows_from_quat and quat_from_elements from here;
+# they live in controller.rotations, and stay importable here until vkc_gym imports them from there.
+from controller.rotations import quat_from_elements as quat_from_elements
 
 
 def _cholesky_solve(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -436,9 +325,7 @@ class TickKinematics:
         t.tv = tv
         t.p12_list = [r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz]
         # re-anchored χ (Z-Y-X wrist) and the wrist's angular Jacobian columns e_z, R_z e_y, R_z R_y e_x
-        b = math.asin(max(-1.0, min(1.0, -Rv[2][0])))
-        a = math.atan2(Rv[1][0], Rv[0][0])
-        c = math.atan2(Rv[2][1], Rv[2][2])
+        a, b, c = euler_zyx_from_rows(Rv)
         ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
         t.chi_list = [tv[0], tv[1], tv[2], a, b, c]
         t.J_ang = [[0.0, -sa, ca * cb], [0.0, ca, sa * cb], [1.0, 0.0, -sb]]
@@ -509,21 +396,3 @@ class TickKinematics:
         for x in lam.tolist():
             m *= math.sqrt(min(max(x, 0.0), 1.0))
         return m
-
-
-def matmul3(A, B) -> list[list[float]]:
-    """``A B`` of two 3×3 row lists (Python floats)."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
-    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = B
-    return [
-        [a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22],
-        [a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22],
-        [a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22],
-    ]
-
-
-def matvec3(A, x) -> tuple[float, float, float]:
-    """``A x`` of a 3×3 row list and a 3-sequence (Python floats)."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
-    x0, x1, x2 = x
-    return (a00 * x0 + a01 * x1 + a02 * x2, a10 * x0 + a11 * x1 + a12 * x2, a20 * x0 + a21 * x1 + a22 * x2)

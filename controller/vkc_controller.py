@@ -32,8 +32,9 @@ from controller.config import ControllerConfig
 from controller.controller_base import ControllerBase
 from controller.kinematics import RobotKinematics
 from controller.qp import QPWorkspace, solver_settings
+from controller.rotations import matvec3
 from controller.rows import vkc_task_rows
-from controller.tick import matvec3, trace_contraction
+from controller.tick import trace_contraction
 
 
 class VKCController(ControllerBase):

@@ -1,4 +1,5 @@
-"""controller.rotations: quaternion algebra, the paper's error (5) and its propagation matrix, log/exp, Euler ZYX."""
+"""controller.rotations: quaternion algebra, the paper's error (5) and its propagation matrix, log/exp, Euler ZYX, and
+the scalar (per-tick) versions equal to the array ones."""
 
 from __future__ import annotations
 
@@ -7,11 +8,21 @@ import pytest
 
 from controller.rotations import (
     euler_zyx_from_matrix,
+    euler_zyx_from_rows,
     exp_map,
+    half_way_quat,
     log_map,
+    matmul3,
     matrix_from_euler_zyx,
     matrix_from_quat,
+    matrix_rows_from_quat,
+    matvec3,
+    qerror_fast,
+    qerror_feedforward_times,
+    qerror_rows,
     quat_conjugate,
+    quat_fast,
+    quat_from_elements,
     quat_from_matrix,
     quat_multiply,
     quaternion_error,
@@ -113,3 +124,55 @@ def test_exp_map_matches_scipy_rotation_vectors(rng):
         axis /= np.linalg.norm(axis)
         angle = rng.uniform(-3.0, 3.0)
         np.testing.assert_allclose(exp_map(angle * axis), Rotation.from_rotvec(angle * axis).as_matrix(), atol=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------- scalar versions
+def test_scalar_quaternion_of_a_matrix_equals_the_array_version(rng):
+    for k in range(200):
+        R = random_rotation(rng)
+        if k < 4:  # each branch of Shepperd's method: trace > 0 and each largest diagonal element
+            R = [np.eye(3), exp_map([3.0, 0.1, 0.0]), exp_map([0.0, 3.0, 0.1]), exp_map([0.1, 0.0, 3.0])][k]
+        Q = quat_from_matrix(R)
+        np.testing.assert_array_equal(quat_fast(R.tolist()), Q)
+        np.testing.assert_array_equal(quat_from_elements(*R.ravel().tolist()), Q)
+        np.testing.assert_allclose(matrix_from_quat(Q), R, atol=1e-14)
+        np.testing.assert_allclose(matrix_rows_from_quat(tuple(Q)), R, atol=1e-14)
+        np.testing.assert_array_equal(euler_zyx_from_rows(R.tolist()), euler_zyx_from_matrix(R))
+
+
+def test_half_way_quaternion_is_the_slerp_midpoint(rng):
+    """``half_way_quat``: ``Q_12 = Q_1⁻¹ ⊗ Q_2`` (short way), ``Q_v = Q_1 ⊗ √Q_12`` = ``R_1 exp(½ log(R_1ᵀR_2))``."""
+    for _ in range(50):
+        R1, R2 = random_rotation(rng), random_rotation(rng, max_angle=3.0)
+        Q1, Q2 = quat_from_matrix(R1), quat_from_matrix(R2)
+        Q12, Qv = half_way_quat(tuple(Q1), tuple(Q2))
+        np.testing.assert_allclose(matrix_from_quat(Q12), R1.T @ R2, atol=1e-13)
+        assert Q12[0] >= 0
+        np.testing.assert_allclose(matrix_from_quat(Qv), R1 @ exp_map(0.5 * log_map(R1.T @ R2)), atol=1e-12)
+        P = quat_multiply(quat_conjugate(Q1), Q2)
+        np.testing.assert_allclose(Q12, P if P[0] >= 0 else -P, atol=1e-14)
+
+
+def test_scalar_quaternion_error_and_propagation_equal_the_array_versions(rng):
+    for _ in range(100):
+        Q, Qd = quat_from_matrix(random_rotation(rng)), quat_from_matrix(random_rotation(rng))
+        if rng.uniform() < 0.5:
+            Qd = -Qd  # the short way round is taken either way
+        err, M, Qd_short = qerror_fast(tuple(Q), tuple(Qd))
+        M_ref, N_ref = quaternion_error_jacobian(Q, Qd)
+        np.testing.assert_allclose(err, quaternion_error(Q, Qd), atol=1e-14)
+        np.testing.assert_allclose(M, M_ref, atol=1e-14)
+        assert np.dot(Q, Qd_short) >= 0
+        err_rows, M_rows, _ = qerror_rows(tuple(Q), tuple(Qd))
+        np.testing.assert_array_equal(err_rows, err)
+        np.testing.assert_array_equal(M_rows, M)
+        N = np.array([qerror_feedforward_times(tuple(Q), tuple(Qd), e) for e in np.eye(3).tolist()]).T
+        np.testing.assert_allclose(N, N_ref, atol=1e-14)
+        w = rng.normal(size=3)
+        np.testing.assert_allclose(qerror_feedforward_times(tuple(Q), tuple(Qd), w.tolist()), N_ref @ w, atol=1e-14)
+
+
+def test_small_python_products_equal_numpy(rng):
+    A, B, x = rng.normal(size=(3, 3)), rng.normal(size=(3, 3)), rng.normal(size=3)
+    np.testing.assert_allclose(matmul3(A.tolist(), B.tolist()), A @ B, atol=1e-15)
+    np.testing.assert_allclose(matvec3(A.tolist(), x.tolist()), A @ x, atol=1e-15)

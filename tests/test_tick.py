@@ -10,8 +10,7 @@ import pytest
 
 from controller import RobotKinematics
 from controller.kinematics import default_model_path
-from controller.rotations import exp_map
-from controller.tick import TickKinematics, matmul3, matvec3, trace_contraction
+from controller.tick import TickKinematics, trace_contraction
 from controller.vkc import VirtualKinematicChain, virtual_end_effector
 
 
@@ -72,13 +71,6 @@ def test_trace_contraction_is_the_per_arm_closed_form(kin, tk):
         np.testing.assert_allclose(g[7:], _trace_contraction(t.J_te2, t.B[:, 7:]), atol=1e-12)
 
 
-def test_small_python_products_equal_numpy():
-    rng = np.random.default_rng(0)
-    A, B, x = rng.normal(size=(3, 3)), rng.normal(size=(3, 3)), rng.normal(size=3)
-    np.testing.assert_allclose(matmul3(A.tolist(), B.tolist()), A @ B, atol=1e-15)
-    np.testing.assert_allclose(matvec3(A.tolist(), x.tolist()), A @ x, atol=1e-15)
-
-
 def test_fast_tick_path_equals_the_reference_functions(kin, tk):
     """controller.tick (the per-tick path) agrees with kinematics + vkc + manipulability + rotations."""
     _check_fast_path(kin, tk)
@@ -96,8 +88,6 @@ def _check_fast_path(kin, tk):
         vkc_manipulability_gradient,
         yoshikawa,
     )
-    from controller.rotations import quat_from_matrix, quaternion_error, quaternion_error_jacobian
-    from controller.tick import qerror_fast, qerror_feedforward_times
 
     vkc = VirtualKinematicChain.from_kinematics(kin)
     rng = np.random.default_rng(99)
@@ -124,14 +114,3 @@ def _check_fast_path(kin, tk):
         np.testing.assert_allclose(grad[0], vkc_manipulability_gradient(s.J_te1, s.H_te1, st.J_tv), atol=1e-14)
         np.testing.assert_allclose(grad[1], vkc_manipulability_gradient(s.J_te2, s.H_te2, st.J_tv), atol=1e-14)
         assert tk.dual_arm(t) == pytest.approx(dual_arm_manipulability(s.J_te1, s.J_te2), rel=1e-10)
-        # quaternion error, its propagation matrices, the relative rows
-        R_des = exp_map(rng.normal(size=3))
-        Q, Qd = quat_from_matrix(T_tv[:3, :3]), quat_from_matrix(R_des)
-        err, M, _ = qerror_fast(tuple(Q), tuple(Qd))
-        M_ref, N_ref = quaternion_error_jacobian(Q, Qd)
-        np.testing.assert_allclose(err, quaternion_error(Q, Qd), atol=1e-14)
-        np.testing.assert_allclose(M, M_ref, atol=1e-14)
-        N = np.array([qerror_feedforward_times(tuple(Q), tuple(Qd), e) for e in np.eye(3).tolist()]).T
-        np.testing.assert_allclose(N, N_ref, atol=1e-14)
-        w = rng.normal(size=3)
-        np.testing.assert_allclose(qerror_feedforward_times(tuple(Q), tuple(Qd), w.tolist()), N_ref @ w, atol=1e-14)
