@@ -1,6 +1,10 @@
 """Benchmark: microseconds per controller ``step`` on the PR2 (kinematics + QP 1 + QP 2 + manipulability gradient).
 
     python -m controller.bench [--ticks N] [--warmup N] [--json out.json]
+    python -m controller.bench --peers [--ticks N] [--block N] [--json out.json]
+
+With ``--peers`` it compares ours with pink and mink (DAQP and OSQP) on the same model and target instead
+(:mod:`controller.bench_peers`; needs the ``peers`` extra).
 
 Runs each controller in closed loop on the kinematic model (``q += q̇ dt``, dt = 5 ms) tracking the Sec. 6.3
 Lissajous reference with the default :class:`ControllerConfig` (the paper's setting, feed-forward off; the VKC
@@ -100,12 +104,18 @@ def matmul_time_us(n: int = 20000) -> float:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ticks", type=int, default=4000, help="timed ticks per controller (default 4000)")
+    parser.add_argument("--ticks", type=int, help="timed ticks per controller (default 4000; 2000 with --peers)")
     parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first (default 200)")
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    parser.add_argument("--peers", action="store_true", help="compare with pink and mink (the peers extra)")
+    parser.add_argument("--block", type=int, default=10, help="--peers: ticks per block of one solver (default 10)")
     args = parser.parse_args(argv)
-    if args.ticks < 1 or args.warmup < 0:
-        parser.error("--ticks must be ≥ 1 and --warmup ≥ 0")
+    if args.ticks is None:
+        args.ticks = 2000 if args.peers else 4000
+    if args.ticks < 1 or args.warmup < 0 or args.block < 1:
+        parser.error(f"--ticks and --block must be ≥ 1 and --warmup ≥ 0, got {args.ticks}, {args.block}, {args.warmup}")
+    if args.peers:
+        return _peers(args)
     kin = RobotKinematics.from_mjcf()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"controller.bench: {args.ticks} ticks per controller, dt = {DT * 1e3:g} ms, Sec. 6.3 Lissajous reference")
@@ -144,6 +154,25 @@ def main(argv=None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         figures = {"matmul_us": matmul_us, "matmul_end_us": matmul_end_us, "load_average": load, **results}
         args.json.write_text(json.dumps(figures, indent=2))
+    return 0
+
+
+def _peers(args) -> int:
+    from controller import bench_peers  # imports mujoco, pink and mink lazily: never on the controller's import path
+
+    missing = bench_peers.missing_packages()
+    if missing:
+        print(
+            f"controller.bench --peers needs {', '.join(missing)}: pip install 'vkc-gym[peers]'"
+            " (or pip install pin-pink mink daqp qpsolvers)",
+            file=sys.stderr,
+        )
+        return 2
+    results = bench_peers.run_peers(args.ticks, args.warmup, args.block, DT)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2))
+    bench_peers.print_peers(results, args.ticks, args.block)
     return 0
 
 
