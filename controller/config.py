@@ -7,15 +7,103 @@ value by naming the field and the value.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from controller.errors import ConfigError
 
+_VECTOR_LENGTHS = {
+    "base_weight": 3,
+    "vkc_weight": 6,
+    "admittance_damping": 6,
+    "vkc_velocity_limit": 6,
+    "reference_twist_limit": 2,
+}
 
-def _vec(values) -> tuple[float, ...]:
-    return tuple(float(v) for v in values)
+
+def _real(name: str, value) -> float:
+    """``value`` as a Python float if it is a real number (Python or numpy, not a bool), else :class:`ConfigError`."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ConfigError(f"ControllerConfig.{name} must be a number, got {value!r} ({type(value).__name__})")
+    return float(value)
+
+
+def _coerce(name: str, annotation, value):
+    """``value`` normalised to the field's annotated type (numpy scalars become Python ones), or ConfigError."""
+    kind = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", str(annotation))
+    if kind == "bool":
+        if not isinstance(value, (bool, np.bool_)):
+            raise ConfigError(f"ControllerConfig.{name} must be a bool, got {value!r} ({type(value).__name__})")
+        return bool(value)
+    if kind == "int":
+        v = _real(name, value)
+        if not (math.isfinite(v) and v == int(v)):
+            raise ConfigError(f"ControllerConfig.{name} must be an integer, got {value!r}")
+        return int(v)
+    if kind == "float":
+        return _real(name, value)
+    if kind.startswith("tuple"):
+        n = _VECTOR_LENGTHS.get(name)
+        if isinstance(value, (str, bytes)):
+            raise ConfigError(f"ControllerConfig.{name} must be a number or {n} numbers, got {value!r}")
+        items = list(value) if isinstance(value, (tuple, list, np.ndarray)) else [value]
+        if isinstance(value, np.ndarray) and value.ndim == 0:
+            items = [value[()]]
+        if n is not None and len(items) == 1:
+            items = items * n
+        if n is not None and len(items) != n:
+            raise ConfigError(f"ControllerConfig.{name} must be a number or {n} numbers, got {value!r}")
+        return tuple(_real(f"{name}[{i}]", v) for i, v in enumerate(items))
+    return value
+
+
+_WEIGHT_MAX = 1e12  # beyond this OSQP's double-precision KKT system is meaningless (and 2·P may overflow)
+# name → (lower, lower excluded, upper, upper excluded); a float field without an entry only has to be finite
+_RANGES = {
+    **{
+        name: (0.0, True, 1e6, False)
+        for name in (
+            "gain_translation",
+            "gain_orientation",
+            "gain_relative_translation",
+            "gain_relative_orientation",
+            "position_limit_gain",
+        )
+    },
+    **{
+        name: (0.0, True, _WEIGHT_MAX, False)
+        for name in (
+            "base_weight",
+            "vkc_weight",
+            "qp1_slack_weight",
+            "joint_velocity_weight",
+            "vkc_slack_weight",
+            "relative_slack_weight",
+        )
+    },
+    "vkc_posture_gain": (0.0, False, 1e6, False),
+    "manipulability_gain": (0.0, False, _WEIGHT_MAX, False),
+    "admittance_damping": (0.0, True, _WEIGHT_MAX, False),
+    "vkc_velocity_limit": (0.0, True, 1e6, False),
+    "reference_twist_limit": (0.0, True, 1e6, False),
+    "velocity_limit_scale": (0.0, True, 1.0, False),
+    "position_limit_margin": (0.0, False, 1.0, False),
+    "eps_abs": (0.0, True, 1.0, False),
+    "eps_rel": (0.0, True, 1.0, False),
+    "max_iter": (1, False, 10**9, False),
+    "fallback_scale": (0.0, False, 1.0, False),
+}
+
+
+def _describe(name: str) -> str:
+    lo, lo_open, hi, hi_open = _RANGES.get(name, (-math.inf, True, math.inf, True))
+    if math.isinf(lo) and math.isinf(hi):
+        return "finite"
+    return f"finite and in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
 
 
 @dataclass(frozen=True)
@@ -57,6 +145,11 @@ class ControllerConfig:
         velocity_limit_scale: fraction of each model velocity limit the controller may command.
         position_limit_margin: distance kept from joint position limits [rad].
         position_limit_gain: a joint may approach its limit at ``gain × distance`` per second [1/s].
+        reference_twist_limit: the largest twist a task may ask for, ``(linear [m/s], angular [rad/s])``: the
+            right-hand side of the task rows (6-7)/(18)/(19) and of the relative-pose rows (9-10) is scaled down,
+            direction kept, so that its linear and its angular part each stay within this norm (far out of reach
+            or huge-wrench references; ``cmd.status`` then says ``reference clipped``). The defaults are ten times
+            anything the PR2 can do, so normal operation never meets them; they keep OSQP's data well scaled.
 
     Solver (OSQP, one persistent workspace per QP):
         eps_abs, eps_rel: tolerances (1e-6: the 1e-3 default is too loose for millimetre tracking).
@@ -86,6 +179,7 @@ class ControllerConfig:
     velocity_limit_scale: float = 1.0
     position_limit_margin: float = 0.02
     position_limit_gain: float = 5.0
+    reference_twist_limit: tuple[float, ...] = (10.0, 10.0)
 
     eps_abs: float = 1e-6
     eps_rel: float = 1e-6
@@ -93,59 +187,27 @@ class ControllerConfig:
     fallback_scale: float = 0.5
 
     def __post_init__(self):
-        for name, n in (("base_weight", 3), ("vkc_weight", 6), ("admittance_damping", 6), ("vkc_velocity_limit", 6)):
-            value = getattr(self, name)
-            try:
-                vec = _vec(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
-            except (TypeError, ValueError) as exc:
-                raise ConfigError(f"ControllerConfig.{name} must be a number or {n} numbers, got {value!r}") from exc
-            object.__setattr__(self, name, vec)
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, _coerce(f.name, f.type, getattr(self, f.name)))
         self.validate()
 
     def validate(self) -> None:
-        """Raise :class:`ConfigError` naming the first invalid field and its value."""
-        positive = (
-            "gain_translation",
-            "gain_orientation",
-            "gain_relative_translation",
-            "gain_relative_orientation",
-            "qp1_slack_weight",
-            "joint_velocity_weight",
-            "vkc_slack_weight",
-            "relative_slack_weight",
-            "position_limit_gain",
-            "eps_abs",
-            "eps_rel",
-            "velocity_limit_scale",
-        )
-        for name in positive:
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ConfigError(f"ControllerConfig.{name} must be a positive finite number, got {v!r}")
-        for name in ("base_weight", "vkc_weight", "admittance_damping", "vkc_velocity_limit"):
-            vec = np.asarray(getattr(self, name))
-            if not (np.all(np.isfinite(vec)) and np.all(vec > 0)):
-                raise ConfigError(f"ControllerConfig.{name} must be positive and finite, got {tuple(vec)}")
-        if not (np.isfinite(self.manipulability_gain) and self.manipulability_gain >= 0):
-            raise ConfigError(f"ControllerConfig.manipulability_gain must be ≥ 0, got {self.manipulability_gain!r}")
-        if not (
-            isinstance(self.vkc_posture_gain, (int, float))
-            and np.isfinite(self.vkc_posture_gain)
-            and self.vkc_posture_gain >= 0
-        ):
-            raise ConfigError(f"ControllerConfig.vkc_posture_gain must be ≥ 0, got {self.vkc_posture_gain!r}")
-        if not (0 < self.velocity_limit_scale <= 1):
-            raise ConfigError(
-                f"ControllerConfig.velocity_limit_scale must be in (0, 1], got {self.velocity_limit_scale!r}"
-            )
-        if not (0 <= self.fallback_scale <= 1):
-            raise ConfigError(f"ControllerConfig.fallback_scale must be in [0, 1], got {self.fallback_scale!r}")
-        if not (np.isfinite(self.position_limit_margin) and self.position_limit_margin >= 0):
-            raise ConfigError(f"ControllerConfig.position_limit_margin must be ≥ 0, got {self.position_limit_margin!r}")
-        if not (isinstance(self.max_iter, int) and self.max_iter > 0):
-            raise ConfigError(f"ControllerConfig.max_iter must be a positive integer, got {self.max_iter!r}")
-        if not isinstance(self.feedforward, bool):
-            raise ConfigError(f"ControllerConfig.feedforward must be a bool, got {self.feedforward!r}")
+        """Raise :class:`ConfigError` naming the first invalid field and its value.
+
+        Every field is checked by its annotated type (:func:`_coerce`: a ``float`` field takes a Python or numpy
+        real number, never a bool or a string; an ``int`` field an integral number; a ``bool`` field a bool; a
+        ``tuple[float, ...]`` field one number or its length of numbers), then by its range in :data:`_RANGES`
+        (a field without an entry must be finite)."""
+        for f in dataclasses.fields(self):
+            value = _coerce(f.name, f.type, getattr(self, f.name))
+            lo, lo_open, hi, hi_open = _RANGES.get(f.name, (-math.inf, True, math.inf, True))
+            for v in value if isinstance(value, tuple) else (value,):
+                if isinstance(v, bool):
+                    continue
+                inside = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+                if not inside:
+                    shown = value if isinstance(value, tuple) else v
+                    raise ConfigError(f"ControllerConfig.{f.name} must be {_describe(f.name)}, got {shown!r}")
 
     def replace(self, **changes) -> ControllerConfig:
         """``dataclasses.replace`` that names an unknown field instead of a bare TypeError."""

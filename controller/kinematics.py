@@ -117,6 +117,22 @@ class KinematicsState:
     H_te2: np.ndarray | None = None
 
 
+def as_float_array(name: str, value) -> np.ndarray:
+    """``value`` as a float array; strings, bools, objects or ragged input raise :class:`InputError` naming it."""
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be an array of real numbers, got {_short(value)}") from exc
+    if a.dtype.kind not in "iuf":
+        raise InputError(f"{name} must be real numbers, got {_short(value)} (dtype {a.dtype})")
+    return a.astype(float, copy=False)
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 120 else text[:117] + "..."
+
+
 class RobotKinematics:
     """Pinocchio model of the robot MJCF, with joints in controller order and limits from the file."""
 
@@ -171,7 +187,7 @@ class RobotKinematics:
     def check_configuration(self, q) -> np.ndarray:
         """Return ``q`` as a float (17,) array, or raise :class:`InputError` naming the bad value."""
         if type(q) is not np.ndarray or q.dtype != np.float64:  # (the per-tick caller passes a float array)
-            q = np.asarray(q, dtype=float)
+            q = as_float_array("configuration q", q)
         if q.shape != (NQ,):
             raise InputError(f"configuration must have shape ({NQ},), got {q.shape}")
         if not math.isfinite(q.sum()) and not np.all(np.isfinite(q)):  # one cheap call on the per-tick path

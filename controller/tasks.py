@@ -12,14 +12,26 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.errors import InputError
+from controller.kinematics import as_float_array
+
+REFERENCE_MAGNITUDE_MAX = 1e6
+"""The largest absolute value of any task component: 1000 km, 1e6 m/s, 1e6 N, 1e6 N·m are no robot's reference.
+A larger value is refused by the task's constructor; the controller also scales every task twist down to
+``ControllerConfig.reference_twist_limit`` (saying so in ``cmd.status``), so a reference below this bound but far out
+of reach still reaches OSQP well scaled."""
 
 
 def _array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
-    a = np.array(value, dtype=float)
+    a = np.array(as_float_array(name, value), dtype=float)
     if a.shape != shape:
         raise InputError(f"{name} must have shape {shape}, got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise InputError(f"{name} has a non-finite value: {a.ravel()[~np.isfinite(a.ravel())][0]}")
+    big = np.abs(a) > REFERENCE_MAGNITUDE_MAX
+    if np.any(big):
+        raise InputError(
+            f"{name} has the absurd value {a[big][0]:g} (|value| > {REFERENCE_MAGNITUDE_MAX:g}; units m, m/s, N, N·m)"
+        )
     a.setflags(write=False)
     return a
 

@@ -130,6 +130,13 @@ def test_bad_configurations_are_refused(kin):
         kin.compute(q)
 
 
+@pytest.mark.parametrize("bad", [["0.1"] * 17, [True] * 17, [None] * 17, [[0.0, 1.0]] * 16 + [[0.0]]])
+def test_a_configuration_of_non_numbers_raises_input_error_naming_q(kin, bad):
+    """Issue 11, reproducer 3: q given as strings raised a bare ValueError."""
+    with pytest.raises(InputError, match=r"configuration q must be"):
+        kin.check_configuration(bad)
+
+
 def test_missing_model_file_names_the_file(tmp_path):
     missing = tmp_path / "nope.xml"
     with pytest.raises(ModelError, match=r"nope\.xml"):

@@ -1,0 +1,51 @@
+"""Task references: shape, finiteness, real numbers and a sane magnitude, each refused with the field named."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from controller.errors import InputError
+from controller.tasks import REFERENCE_MAGNITUDE_MAX, AdmittanceTask, PoseTask, RelativePose, VelocityTask
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda v: VelocityTask([v, 0, 0, 0, 0, 0]), "VelocityTask.V_bv"),
+        (lambda v: AdmittanceTask([0, 0, 0, 0, 0, v]), "AdmittanceTask.h_v"),
+        (lambda v: PoseTask([0, v, 0], np.eye(3)), "PoseTask.p_wv"),
+        (lambda v: PoseTask([0, 0, 0], np.eye(3), v_wv=[v, 0, 0]), "PoseTask.v_wv"),
+        (lambda v: RelativePose([0, 0, v], np.eye(3)), "RelativePose.p_e1e2"),
+    ],
+)
+def test_absurd_references_are_refused_naming_field_and_value(make, field):
+    """Issue 11, reproducer 2: VelocityTask([1e31, ...]) reached OSQP and raised OSQPException."""
+    for value in (1e31, -1e25, 2 * REFERENCE_MAGNITUDE_MAX):
+        with pytest.raises(InputError, match=re.escape(f"{field} has the absurd value {value:g}")):
+            make(value)
+    make(REFERENCE_MAGNITUDE_MAX)  # the bound itself is allowed (the controller clips it)
+
+
+@pytest.mark.parametrize("bad", [["1"] * 6, [True] * 6, [None] * 6, "abcdef"])
+def test_non_numbers_are_refused_naming_the_field(bad):
+    with pytest.raises(InputError, match=r"VelocityTask\.V_bv must be"):
+        VelocityTask(bad)
+
+
+def test_shape_and_non_finite_values_are_refused():
+    with pytest.raises(InputError, match=r"AdmittanceTask\.h_v must have shape \(6,\)"):
+        AdmittanceTask(np.zeros(5))
+    with pytest.raises(InputError, match=r"PoseTask\.p_wv has a non-finite value: nan"):
+        PoseTask([np.nan, 0, 0], np.eye(3))
+    with pytest.raises(InputError, match=r"PoseTask\.R_tv is not a rotation"):
+        PoseTask([0, 0, 0], 2 * np.eye(3))
+
+
+def test_task_arrays_are_frozen_copies():
+    v = np.zeros(6)
+    task = VelocityTask(v)
+    v[0] = 1.0
+    assert task.V_bv[0] == 0.0 and not task.V_bv.flags.writeable
