@@ -178,6 +178,19 @@ class ControllerBase:
             t,
         )
 
+    def _failed_status(self, name: str, status: str) -> str:
+        return f"{name} failed ({status}; relaxed attempts failed too): last command × {self._config.fallback_scale:g}"
+
+    def _ok_status(self, clipped_task: bool, clipped_rel: bool, solves) -> str:
+        """``"ok"``, or ``"ok: "`` + what was recovered or clipped this tick (``solves``: (name, workspace,
+        status) of each QP)."""
+        notes = [f"{name} recovered ({status})" for name, qp, status in solves if qp.attempt > 0]
+        if clipped_task or clipped_rel:
+            lin, ang = self._config.reference_twist_limit
+            which = " and ".join(n for n, f in (("task", clipped_task), ("relative-pose", clipped_rel)) if f)
+            notes.append(f"{which} reference clipped to {lin:g} m/s, {ang:g} rad/s")
+        return "ok: " + "; ".join(notes) if notes else "ok"
+
     def _fallback(self, lo, hi) -> tuple[np.ndarray, np.ndarray]:
         k = self._config.fallback_scale
         qdot = k * self._last_qdot

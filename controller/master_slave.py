@@ -30,7 +30,7 @@ from controller.errors import InputError
 from controller.kinematics import BASE, LEFT_ARM, NQ, RIGHT_ARM, RobotKinematics
 from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import cross
-from controller.rows import task_rows
+from controller.rows import clip_twist, task_rows
 
 
 class MasterSlaveController(ControllerBase):
@@ -51,7 +51,7 @@ class MasterSlaveController(ControllerBase):
         A[6:12, 3:17] = True
         A[6:12, 23:29] = np.eye(6, dtype=bool)
         A[12:29, 0:17] = np.eye(17, dtype=bool)
-        self._qp = QPWorkspace(np.eye(self.N, dtype=bool), A, solver_settings(self._config))
+        self._qp = QPWorkspace(np.eye(self.N, dtype=bool), A, solver_settings(self._config), slack=np.arange(17, 29))
         pat = self._qp.A
         self._master_cols = master_cols
         self._i_task = pat.index(slice(0, 6), master_cols)
@@ -92,7 +92,9 @@ class MasterSlaveController(ControllerBase):
         J_omega_tv = np.zeros((3, 10))
         J_omega_tv[:, 3:] = J_te[3:]  # v turns with the master's tool relative to the torso
         A_task, b_task, err_t, err_o = task_rows(task, c, J_v, J_omega_tv, t.p_wv, t.R_wv, t.Q_tv, t.R_wb)
+        b_task, clipped_task = clip_twist(b_task, c.reference_twist_limit)
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
+        b_rel, clipped_rel = clip_twist(b_rel, c.reference_twist_limit)
         lo, hi = self._arm_limits(q, dt)
         qp = self._qp
         qp.A.data[self._i_task] = A_task.ravel()
@@ -106,16 +108,17 @@ class MasterSlaveController(ControllerBase):
         gamma = -np.sqrt(t.det)
         grad = gamma[:, None] * self.tick.trace_contractions(t)
         qp.q[3:17] = c.manipulability_gain * grad.ravel()
-        x, ok, status = qp.solve()
+        x, ok, status = qp.solve_with_recovery()
         gamma_v = tuple(-t.det / t.det_tv2)
         errs = (*err_t, *err_o, *err_rp, *err_ro)
         if not ok:
             qdot, chi_dot = self._fallback(lo, hi)
-            msg = f"qp failed ({status}): last command × {c.fallback_scale:g}"
+            msg = self._failed_status("qp", status)
             return self._command(
                 qdot, chi_dot, False, msg, status, "not used", t0, t, gamma_v, errs, (qp.iterations, 0)
             )
         qdot = np.empty(NQ)
         qdot[BASE] = np.minimum(np.maximum(x[0:3], -self._base_max), self._base_max)
         qdot[3:] = np.minimum(np.maximum(x[3:17], lo), hi)
-        return self._command(qdot, np.zeros(6), True, "ok", "ok", "not used", t0, t, gamma_v, errs, (qp.iterations, 0))
+        msg = self._ok_status(clipped_task, clipped_rel, (("qp", qp, status),))
+        return self._command(qdot, np.zeros(6), True, msg, status, "not used", t0, t, gamma_v, errs, (qp.iterations, 0))

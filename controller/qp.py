@@ -14,7 +14,35 @@ slack weights up to 1e6; OSQP's default 1e-3 leaves residuals of ~1e-3 m/s on th
 squeeze drift per second on a rigid table. 1e-6 keeps the per-tick residual far below the 1e-4 m closed-chain budget.
 
 Every solve is checked: :meth:`QPWorkspace.solve` returns ``(x, ok, status)`` with ``ok`` only for OSQP's
-``solved`` status and a finite ``x``; the caller decides the fallback.
+``solved`` status and a finite ``x``; data OSQP would refuse never reaches it and OSQP's own errors become a failed
+solve, so no solver exception escapes and OSQP prints nothing.
+
+Recovery (:meth:`QPWorkspace.solve_with_recovery`, what both controllers call for every QP, every tick). OSQP stalls
+("solved inaccurate" or "maximum iterations reached" at ``max_iter``) when an arm nears a singularity or a joint
+limit: its ADMM iterations crawl on the ill-conditioned mix of unit joint weights and slack weights of 1e4-1e6, and a
+warm start from the previous tick no longer helps (issue 11: 1429 consecutive failures of QP 2 under a 20 N push).
+Softer slack weights make the same problem well conditioned. The ladder, a deterministic state machine per
+workspace and per tick:
+
+====  ======================================================  ===============================================
+step  attempt                                                 on failure
+====  ======================================================  ===============================================
+0     nominal: this tick's data, the configured weights,      go to 1 (the warm start is cleared)
+      warm-started from the last successful solution
+1     relaxed: every slack weight × ``RELAXATION[0]`` = 1e-2,  go to 2
+      cold start (x = y = 0, ρ back to its initial 0.01)
+2     relaxed more: slack weights × ``RELAXATION[1]`` = 1e-4,  fail: cold start for the next tick; the
+      cold start                                              controller falls back (its module docstring)
+====  ======================================================  ===============================================
+
+Each attempt may take ``max_iter`` iterations. The nominal slack weights are restored right after the ladder, so
+the next tick starts again at step 0, warm-started from whichever attempt succeeded. A relaxed solution is a true
+solution of the same rows with softer priorities: every hard bound (joint velocity and position-limit bounds, base
+and VKC limits) still holds; the tasks are tracked less tightly against the joint-velocity cost for that tick.
+Measured on 400 failed solves recorded in a 50 000-tick ``controller.soak`` (366 of the master-slave QP, 34 of QP
+2): a cold restart with unchanged weights solved 80 of 184 (median 2 400 iterations), slack × 1e-2 solved all 184
+(median 150-200 iterations, at most 2 185), slack × 1e-4 all of them in at most 145, added joint damping (W + 10)
+all in a median of 550-1 250, Ruiz scaling 177.
 """
 
 from __future__ import annotations
@@ -28,6 +56,8 @@ import scipy.sparse as sp
 from controller.config import ControllerConfig
 
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
+RELAXATION = (1e-2, 1e-4)
+"""Factors on the slack weights of the recovery attempts 1 and 2 (see the module docstring)."""
 
 
 class SparsePattern:
@@ -74,7 +104,9 @@ class QPWorkspace:
     ``u``; mark what changed with ``P_changed``/``A_changed``; call :meth:`solve`.
     """
 
-    def __init__(self, P_mask: np.ndarray, A_mask: np.ndarray, settings: dict):
+    def __init__(self, P_mask: np.ndarray, A_mask: np.ndarray, settings: dict, slack=None):
+        """``slack``: the indices of the slack variables (their ``P`` entries must be diagonal), which
+        :meth:`solve_with_recovery` relaxes; None disables the relaxed attempts."""
         P_mask = np.asarray(P_mask, dtype=bool)
         if np.any(np.tril(P_mask, -1)):
             raise ValueError("P_mask must be upper triangular (OSQP reads the upper triangle of P)")
@@ -96,6 +128,12 @@ class QPWorkspace:
         self.A_changed = True
         self.iterations = 0
         self._warm = False
+        if slack is None:
+            self._slack = None
+        else:
+            slack = np.asarray(slack, dtype=np.int64)
+            self._slack = self.P.entries(slack, slack)
+        self.attempt = 0  # which attempt of the last solve_with_recovery succeeded (see RELAXATION), −1: none
 
     def _setup(self) -> None:
         solver = osqp.OSQP()
@@ -123,21 +161,30 @@ class QPWorkspace:
         if self._solver is not None:
             self._solver.warm_start(x=np.zeros(self.n), y=np.zeros(self.m))
 
+    def cold_start(self) -> None:
+        """Forget the previous solution and OSQP's adapted ρ: the next solve starts from zero at the initial ρ
+        (cheaper than :meth:`reset`, which redoes OSQP's set-up)."""
+        if self._solver is not None:
+            self.reset_warm_start()
+            self._raw.update_rho(self.settings["rho"])
+
     def solve(self) -> tuple[np.ndarray, bool, str]:
-        """Push the changed data into the workspace and solve; ``(x, ok, status)``, ``x`` zeros when not ok."""
-        raw = self._raw
-        if raw is None:
-            self._setup()
+        """Push the changed data into the workspace and solve; ``(x, ok, status)``, ``x`` zeros when not ok.
+
+        Data OSQP would refuse (non-finite, or some ``l > u``) is not passed to it: the solve fails with that
+        status and OSQP prints nothing; an error raised by OSQP itself becomes a failed solve, never an exception
+        (the workspace is then set up afresh on the next solve)."""
+        lu, A_x, P_x = self.lu, self.A.data, self.P.data
+        if not math.isfinite(lu.sum() + A_x.sum() + P_x.sum() + self.q.sum()) or np.any(lu[0] > lu[1]):
+            self.iterations = 0
+            return np.zeros(self.n), False, "invalid QP data (non-finite, or a lower bound above its upper bound)"
+        try:
+            self._push()
             raw = self._raw
-        else:
-            # positional arguments: pybind11's keyword matching costs ~1-2 µs a call at these sizes
-            raw.update_data_vec(self.q, self.l, self.u)  # (q, l, u)
-            if self.P_changed or self.A_changed:
-                P_x = self.P.data if self.P_changed else None
-                A_x = self.A.data if self.A_changed else None
-                raw.update_data_mat(P_x, None, A_x, None)  # (P_x, P_i, A_x, A_i)
-                self.P_changed = self.A_changed = False
-        raw.solve()
+            raw.solve()
+        except Exception as exc:  # OSQP's own errors (e.g. OSQPException): a failed solve, never raised
+            self.reset()
+            return np.zeros(self.n), False, f"OSQP error: {type(exc).__name__}: {exc}"
         info = raw.info
         self.iterations = info.iter
         x = raw.solution.x
@@ -146,6 +193,54 @@ class QPWorkspace:
         status = str(info.status)
         self.reset_warm_start()
         return np.zeros(self.n), False, status if status != "solved" else "non-finite solution"
+
+    def _push(self) -> None:
+        raw = self._raw
+        if raw is None:
+            self._setup()
+            return
+        # positional arguments: pybind11's keyword matching costs ~1-2 µs a call at these sizes
+        raw.update_data_vec(self.q, self.l, self.u)  # (q, l, u)
+        if self.P_changed or self.A_changed:
+            P_x = self.P.data if self.P_changed else None
+            A_x = self.A.data if self.A_changed else None
+            raw.update_data_mat(P_x, None, A_x, None)  # (P_x, P_i, A_x, A_i)
+            self.P_changed = self.A_changed = False
+
+    def solve_with_recovery(self) -> tuple[np.ndarray, bool, str]:
+        """:meth:`solve`, then on failure the relaxed attempts of :data:`RELAXATION` (the recovery ladder of
+        :mod:`controller.qp`); ``(x, ok, status)`` of the first attempt that succeeds, or of the last one.
+
+        :attr:`attempt` is the index of the successful attempt (0 nominal, k ≥ 1 the slack weights × RELAXATION[k−1])
+        or −1; :attr:`iterations` sums all attempts. The nominal slack weights are back in ``P`` afterwards (pushed
+        with the next solve); after a total failure the workspace is cold-started for the next tick."""
+        x, ok, status = self.solve()
+        self.attempt = 0
+        if ok:
+            return x, ok, status
+        its = self.iterations
+        if self._slack is not None:
+            idx = self._slack
+            nominal = self.P.data[idx].copy()
+            try:
+                for k, factor in enumerate(RELAXATION, start=1):
+                    self.P.data[idx] = nominal * factor
+                    self.P_changed = True
+                    self.cold_start()
+                    x, ok, _ = self.solve()
+                    its += self.iterations
+                    if ok:
+                        self.attempt = k
+                        status = f"relaxed slack ×{factor:g} after {status}"
+                        break
+            finally:
+                self.P.data[idx] = nominal
+                self.P_changed = True
+        self.iterations = its
+        if not ok:
+            self.attempt = -1
+            self.cold_start()
+        return x, ok, status
 
 
 def solver_settings(config: ControllerConfig) -> dict:

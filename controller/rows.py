@@ -7,6 +7,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from controller.config import ControllerConfig
@@ -148,3 +150,18 @@ def relative_rows(t: Tick, p_des, Q_des, gain_translation: float, gain_orientati
     kt, ko = gain_translation, gain_orientation
     b = [-kt * err_p[0], -kt * err_p[1], -kt * err_p[2], -ko * err_o[0], -ko * err_o[1], -ko * err_o[2]]
     return A, b, err_p, err_o
+
+
+def clip_twist(b, limit) -> tuple:
+    """``(b, clipped)``: the 6 right-hand sides ``b = [linear; angular]`` of task or relative-pose rows, each half
+    scaled down (direction kept) to the norm ``limit = (linear, angular)``
+    (``ControllerConfig.reference_twist_limit``); ``b`` itself when both halves are within it."""
+    b0, b1, b2, b3, b4, b5 = (float(v) for v in b)
+    lin, ang = limit
+    n_lin = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+    n_ang = math.sqrt(b3 * b3 + b4 * b4 + b5 * b5)
+    if n_lin <= lin and n_ang <= ang:
+        return b, False
+    s = lin / n_lin if n_lin > lin else 1.0
+    r = ang / n_ang if n_ang > ang else 1.0
+    return [b0 * s, b1 * s, b2 * s, b3 * r, b4 * r, b5 * r], True

@@ -18,8 +18,9 @@ Each episode (20–1000 ticks) draws:
 
 Counted per tick: commands with a NaN/inf entry; exceptions raised by ``step``; joint position limit violations (a
 finite limit crossed by more than 10⁻⁹ in the integrated ``q``); velocity limit violations (a joint or base
-velocity beyond ``v_max × velocity_limit_scale``); failed ticks (``cmd.ok`` False); the longest run of
-consecutive failed ticks; ticks whose reference was clipped. The command prints them, with the wall time, and
+velocity beyond ``v_max × velocity_limit_scale``); failed ticks (``cmd.ok`` False: every attempt of a QP failed and
+the command is the fallback); the longest run of consecutive failed ticks; recovered ticks (a relaxed attempt
+solved, :mod:`controller.qp`); ticks whose reference was clipped. The command prints them, with the wall time, and
 exits 1 if any of the first four is non-zero.
 """
 
@@ -73,6 +74,7 @@ class SoakReport:
     failed_ticks: int = 0
     longest_failure_run: int = 0
     clipped_references: int = 0
+    recovered_ticks: int = 0
     wall_time_s: float = 0.0
     first_problems: list[str] = field(default_factory=list)
     by_kind: dict[str, list[int]] = field(default_factory=dict)  # "controller / task kind" → [ticks, failed ticks]
@@ -96,6 +98,7 @@ class SoakReport:
             f"velocity limit violations   {self.velocity_violations}",
             f"failed ticks                {self.failed_ticks} ({100.0 * self.failed_ticks / t:.4f} %)",
             f"longest failed-tick run     {self.longest_failure_run}",
+            f"recovered ticks             {self.recovered_ticks} (a relaxed QP attempt solved)",
             f"ticks with clipped reference {self.clipped_references}",
             "failed ticks by controller / task kind:",
             *(f"  {k:<36} {f:>7} of {n:>8}" for k, (n, f) in sorted(self.by_kind.items())),
@@ -218,6 +221,8 @@ def run_soak(ticks: int, seed: int, kin: RobotKinematics | None = None, progress
                 report.note(f"tick {report.ticks}: {kin.joint_names[j]} at {qdot[j]:.6g} ({cmd.status})")
             if "clipped" in cmd.status:
                 report.clipped_references += 1
+            if "recovered" in cmd.status:
+                report.recovered_ticks += 1
             tally[0] += 1
             if cmd.ok:
                 run = 0

@@ -31,7 +31,7 @@ from controller.config import ControllerConfig
 from controller.controller_base import ControllerBase
 from controller.kinematics import NQ, RobotKinematics
 from controller.qp import QPWorkspace, solver_settings
-from controller.rows import vkc_task_rows
+from controller.rows import clip_twist, vkc_task_rows
 from controller.tick import matvec3, trace_contraction
 
 
@@ -55,7 +55,7 @@ class VKCController(ControllerBase):
         A1[:6, :9] = True
         A1[:6, 9:] = np.eye(6, dtype=bool)
         A1[6:15, :9] = np.eye(9, dtype=bool)
-        self._qp1 = QPWorkspace(np.eye(self.N1, dtype=bool), A1, settings)
+        self._qp1 = QPWorkspace(np.eye(self.N1, dtype=bool), A1, settings, slack=np.arange(9, 15))
         pat1 = self._qp1.A
         pat1.data[pat1.entries(np.arange(6), 9 + np.arange(6))] = -1.0
         pat1.data[pat1.entries(6 + np.arange(9), np.arange(9))] = 1.0
@@ -67,7 +67,7 @@ class VKCController(ControllerBase):
         A2[12:18, 0:14] = True
         A2[12:18, 26:32] = np.eye(6, dtype=bool)
         A2[18:32, 0:14] = np.eye(14, dtype=bool)
-        self._qp2 = QPWorkspace(np.eye(self.N2, dtype=bool), A2, settings)
+        self._qp2 = QPWorkspace(np.eye(self.N2, dtype=bool), A2, settings, slack=np.arange(14, 32))
         pat2 = self._qp2.A
         pat2.data[pat2.entries(np.arange(12), 14 + np.arange(12))] = -1.0
         pat2.data[pat2.entries(12 + np.arange(6), 26 + np.arange(6))] = -1.0
@@ -117,6 +117,7 @@ class VKCController(ControllerBase):
 
         # ---- QP 1 (Table 1) over [q̇_b, χ̇, ν]; the base does not turn v relative to the torso
         A_task, b_task, err_t, err_o = vkc_task_rows(task, c, t)
+        b_task, clipped_task = clip_twist(b_task, c.reference_twist_limit)
         qp1 = self._qp1
         self._D1[:6] = A_task
         qp1.A_changed = True
@@ -132,14 +133,15 @@ class VKCController(ControllerBase):
         qp2 = self._qp2
         lo, hi = self._arm_limits(q, dt, qp2.lu[:, 18:32])
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
+        b_rel, clipped_rel = clip_twist(b_rel, c.reference_twist_limit)
         errs = (*err_t, *err_o, *err_rp, *err_ro)
         # manipulability (13) of both arms: γ_vi = −det(J_i J_iᵀ)/det(J_tv)² (its gradient (14) below)
         d1, d2 = t.det_list
         gamma_v = (-d1 / t.det_tv2, -d2 / t.det_tv2)
-        x1, ok1, s1 = qp1.solve()
+        x1, ok1, s1 = qp1.solve_with_recovery()
         if not ok1:
             qdot, chi_dot = self._fallback(lo, hi)
-            status = f"qp1 failed ({s1}): last command × {c.fallback_scale:g}"
+            status = self._failed_status("qp1", s1)
             return self._command(qdot, chi_dot, False, status, s1, "not run", t0, t, gamma_v, errs, (qp1.iterations, 0))
         u = x1[:9].tolist()
         bm, vm = self._base_max_list, self._vkc_max_list
@@ -166,17 +168,18 @@ class VKCController(ControllerBase):
         q2[0:14] = trace_contraction(t.Z)
         q2[0:7] *= 2.0 * c.manipulability_gain * gamma_v[0]
         q2[7:14] *= 2.0 * c.manipulability_gain * gamma_v[1]
-        x2, ok2, s2 = qp2.solve()
+        x2, ok2, s2 = qp2.solve_with_recovery()
         if not ok2:
             qdot, chi_fb = self._fallback(lo, hi)
-            status = f"qp2 failed ({s2}): last command × {c.fallback_scale:g}"
+            status = self._failed_status("qp2", s2)
             its = (qp1.iterations, qp2.iterations)
             return self._command(qdot, chi_fb, False, status, s1, s2, t0, t, gamma_v, errs, its)
         qdot = np.empty(NQ)
         qdot[0:3] = qdot_b
         np.minimum(np.maximum(x2[:14], lo), hi, out=qdot[3:])
         its = (qp1.iterations, qp2.iterations)
-        return self._command(qdot, np.array(chi_dot), True, "ok", s1, s2, t0, t, gamma_v, errs, its)
+        status = self._ok_status(clipped_task, clipped_rel, (("qp1", qp1, s1), ("qp2", qp2, s2)))
+        return self._command(qdot, np.array(chi_dot), True, status, s1, s2, t0, t, gamma_v, errs, its)
 
 
 _TWO_PI = 2.0 * math.pi
