@@ -30,7 +30,7 @@ from controller.errors import InputError
 from controller.kinematics import RobotKinematics
 from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import cross
-from controller.rows import task_rows
+from controller.rows import clip_twist, task_rows
 
 
 class MasterSlaveController(ControllerBase):
@@ -51,7 +51,9 @@ class MasterSlaveController(ControllerBase):
         A[6:12, 3:nq] = True
         A[6:12, nq + 6 : nq + 12] = np.eye(6, dtype=bool)
         A[12 : nq + 12, 0:nq] = np.eye(nq, dtype=bool)
-        self._qp = QPWorkspace(np.eye(self.N, dtype=bool), A, solver_settings(self._config))
+        self._qp = QPWorkspace(
+            np.eye(self.N, dtype=bool), A, solver_settings(self._config), slack=np.arange(nq, nq + 12)
+        )
         pat = self._qp.A
         self._master_cols = master_cols
         self._i_task = pat.index(slice(0, 6), master_cols)
@@ -95,7 +97,9 @@ class MasterSlaveController(ControllerBase):
         if self._differential:
             A_task = A_task.copy()  # (task_rows may return J_v itself)
             self._base_columns_to_base_axes(A_task)
+        b_task, clipped_task = clip_twist(b_task, c.reference_twist_limit)
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
+        b_rel, clipped_rel = clip_twist(b_rel, c.reference_twist_limit)
         lo, hi = self._arm_limits(q, dt)
         qp = self._qp
         qp.A.data[self._i_task] = A_task.ravel()
@@ -110,12 +114,12 @@ class MasterSlaveController(ControllerBase):
         grad = gamma[:, None] * self.tick.trace_contractions(t)
         nq = 3 + 2 * t.n
         qp.q[3:nq] = c.manipulability_gain * grad.ravel()
-        x, ok, status = qp.solve()
+        x, ok, status = qp.solve_with_recovery()
         gamma_v = tuple(-t.det / t.det_tv2)
         errs = (*err_t, *err_o, *err_rp, *err_ro)
         if not ok:
             qdot, chi_dot = self._fallback(lo, hi)
-            msg = f"qp failed ({status}): last command × {c.fallback_scale:g}"
+            msg = self._failed_status("qp", status)
             return self._command(
                 qdot, chi_dot, False, msg, status, "not used", t0, t, gamma_v, errs, (qp.iterations, 0)
             )
@@ -124,4 +128,5 @@ class MasterSlaveController(ControllerBase):
         if self._differential:
             qdot[:3] = self._base_velocity_to_world(qdot[:3])
         qdot[3:] = np.minimum(np.maximum(x[3:nq], lo), hi)
-        return self._command(qdot, np.zeros(6), True, "ok", "ok", "not used", t0, t, gamma_v, errs, (qp.iterations, 0))
+        msg = self._ok_status(clipped_task, clipped_rel, (("qp", qp, status),))
+        return self._command(qdot, np.zeros(6), True, msg, status, "not used", t0, t, gamma_v, errs, (qp.iterations, 0))
