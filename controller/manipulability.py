@@ -1,5 +1,5 @@
 """Manipulability measures (Sec. 5.2): Yoshikawa's (12), the VKC-oriented measure (13), its closed-form gradient (14),
-and a dual-arm measure (Lee 1989, used in Sec. 6.1).
+and a dual-arm measure (Lee 1989, used in Sec. 6.1), all from a singular value decomposition of the Jacobians.
 
 Sign convention: :func:`yoshikawa` and :func:`vkc_manipulability` return the paper's **negative** values
 (``γ = −det(JJᵀ)^½``, ``γ_v = −det((J_tv J_tvᵀ)⁻¹ J_i J_iᵀ)``) so that *minimising* them enlarges the velocity
@@ -7,8 +7,20 @@ ellipsoid, and their gradients are gradients of those negative values. Everythin
 command (``cmd.manipulability_*``) and everything plotted is the positive magnitude ``|γ|``.
 :func:`dual_arm_manipulability` is a volume and is positive.
 
+Numerics (issue 11, "stable measures"). With ``J = U Σ Vᵀ`` (thin SVD, singular values ``σ_1 ≥ … ≥ σ_6``):
+
+    |γ| = Π σ_k,      |γ| (JJᵀ)⁻¹J = U diag(p) Vᵀ  with  p_k = Π_{i≠k} σ_i   (:func:`scaled_pinv_transpose`),
+
+so ``∂γ/∂q_j = −Σ_{a,k} [U diag(p) Vᵀ]_{ak} ∂J_{ak}/∂q_j`` needs no inverse: it is finite, and exact, at a singular
+arm (only the column of the vanishing ``σ`` survives there). ``det(JJᵀ)`` squares the condition number; the SVD
+resolves ``σ_min`` to ``ε σ_max``, so the measures and gradients keep ~1e-8 relative accuracy at
+``σ_min/σ_max = 1e-8`` (tested against central differences in 50-digit arithmetic).
+
 ``det(JJᵀ)`` of a 6×n Jacobian does not change when the Jacobian is re-expressed in another frame or about another
-reference point (the 6×6 maps between those conventions have determinant ±1), so the measures are convention-free.
+reference point (the 6×6 maps between those conventions have determinant ±1), so γ and γ_v are convention-free. The
+dual-arm measure is not: the intersection of two ellipsoids depends on the point both twists are referred to, so
+:func:`dual_arm_manipulability` takes both Jacobians at one common point (v, the held object's frame) and frame
+(:func:`refer_to_point`).
 """
 
 from __future__ import annotations
@@ -18,25 +30,50 @@ import numpy as np
 from controller.rotations import cross
 
 
+def arm_svd(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Thin SVD ``J = U diag(σ) Vᵀ`` of one 6×n Jacobian (or a stack ``(..., 6, n)``): ``(U, σ, Vᵀ)``."""
+    return np.linalg.svd(J, full_matrices=False)
+
+
+def leave_one_out_products(s: np.ndarray) -> np.ndarray:
+    """``p_k = Π_{i≠k} s_i`` along the last axis, by prefix and suffix products (no division: exact at ``s_k = 0``)."""
+    s = np.asarray(s, dtype=float)
+    ones = np.ones((*s.shape[:-1], 1))
+    prefix = np.cumprod(np.concatenate((ones, s[..., :-1]), axis=-1), axis=-1)
+    suffix = np.cumprod(np.concatenate((ones, s[..., :0:-1]), axis=-1), axis=-1)[..., ::-1]
+    return prefix * suffix
+
+
+def scaled_pinv_transpose(U: np.ndarray, s: np.ndarray, Vt: np.ndarray) -> np.ndarray:
+    """``|γ| (JJᵀ)⁻¹ J = U diag(p) Vᵀ`` with ``p_k = Π_{i≠k} σ_i`` (:func:`leave_one_out_products`), from
+    :func:`arm_svd` (stacks too): the factor of every manipulability gradient, finite at a singular arm."""
+    return (U * leave_one_out_products(s)[..., None, :]) @ Vt
+
+
 def yoshikawa(J: np.ndarray) -> float:
-    """Yoshikawa's measure as in (12): ``γ = −det(J Jᵀ)^½`` (negative; the magnitude is the ellipsoid volume)."""
-    return -float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+    """Yoshikawa's measure as in (12): ``γ = −det(J Jᵀ)^½ = −Π σ_k`` (negative; the magnitude is the volume)."""
+    return -float(np.prod(np.linalg.svd(J, compute_uv=False)))
 
 
 def yoshikawa_gradient(J: np.ndarray, H: np.ndarray) -> np.ndarray:
-    """``∂γ/∂q_j`` of (12) with ``H[:, k, j] = ∂J_k/∂q_j``: ``∂γ/∂q_j = γ Tr((JJᵀ)⁻¹ ∂J/∂q_j Jᵀ)``."""
-    A = J @ J.T
-    B = np.linalg.solve(A, J)  # (JJᵀ)⁻¹ J
-    return yoshikawa(J) * np.einsum("ak,akj->j", B, H)
+    """``∂γ/∂q_j`` of (12) with ``H[:, k, j] = ∂J_k/∂q_j``: ``γ Tr((JJᵀ)⁻¹ ∂J/∂q_j Jᵀ)``, evaluated as
+    ``−Σ [U diag(p) Vᵀ] ∘ ∂J/∂q_j`` (:func:`scaled_pinv_transpose`)."""
+    return -np.einsum("ak,akj->j", scaled_pinv_transpose(*arm_svd(J)), H)
+
+
+def vkc_determinant(J_tv: np.ndarray) -> float:
+    """``|det J_tv|`` of the square VKC Jacobian, as the product of its singular values."""
+    return float(np.prod(np.linalg.svd(J_tv, compute_uv=False)))
 
 
 def vkc_manipulability(J_i: np.ndarray, J_tv: np.ndarray) -> float:
     """The VKC-oriented measure (13): ``γ_vi = −det((J_tv J_tvᵀ)⁻¹ (J_i J_iᵀ))`` (negative).
 
     ``J_i`` is the 6×n arm Jacobian relative to the torso, ``J_tv`` the 6×6 VKC Jacobian; with a square ``J_tv``
-    this is ``−det(J_i J_iᵀ) / det(J_tv)²``: the product of the generalized eigenvalues of ``(J_i J_iᵀ, J_tv J_tvᵀ)``.
+    this is ``−det(J_i J_iᵀ) / det(J_tv)² = −(Π σ_k(J_i) / |det J_tv|)²``: the product of the generalized
+    eigenvalues of ``(J_i J_iᵀ, J_tv J_tvᵀ)``.
     """
-    return -float(np.linalg.det(np.linalg.solve(J_tv @ J_tv.T, J_i @ J_i.T)))
+    return -(((-yoshikawa(J_i)) / vkc_determinant(J_tv)) ** 2)
 
 
 def vkc_manipulability_gradient(J_i: np.ndarray, H_i: np.ndarray, J_tv: np.ndarray) -> np.ndarray:
@@ -45,12 +82,13 @@ def vkc_manipulability_gradient(J_i: np.ndarray, H_i: np.ndarray, J_tv: np.ndarr
         ∂γ_vi/∂q_j = −det(μ) Tr(μ⁻¹ ∂μ/∂q_j),   μ = (J_tv J_tvᵀ)⁻¹ J_i J_iᵀ,
         ∂μ/∂q_j = (J_tv J_tvᵀ)⁻¹ (∂J_i/∂q_j J_iᵀ + J_i ∂J_i/∂q_jᵀ),
 
-    evaluated as ``γ_vi · 2 Tr((J_i J_iᵀ)⁻¹ ∂J_i/∂q_j J_iᵀ)`` (the ``(J_tv J_tvᵀ)`` factors cancel inside the trace).
+    i.e. ``γ_vi · 2 Tr((J_i J_iᵀ)⁻¹ ∂J_i/∂q_j J_iᵀ)`` (the ``(J_tv J_tvᵀ)`` factors cancel inside the trace),
+    evaluated as ``−2 |γ_i| / det(J_tv)² · Σ [U diag(p) Vᵀ] ∘ ∂J_i/∂q_j`` (:func:`scaled_pinv_transpose`).
     ``H_i[:, k, j] = ∂J_ik/∂q_j`` (6×n×n), e.g. ``KinematicsState.H_te1`` or :func:`jacobian_derivative`.
     """
-    A = J_i @ J_i.T
-    B = np.linalg.solve(A, J_i)
-    return 2.0 * vkc_manipulability(J_i, J_tv) * np.einsum("ak,akj->j", B, H_i)
+    U, s, Vt = arm_svd(J_i)
+    scale = 2.0 * float(np.prod(s)) / vkc_determinant(J_tv) ** 2
+    return -scale * np.einsum("ak,akj->j", scaled_pinv_transpose(U, s, Vt), H_i)
 
 
 def _trace_contraction(J: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -68,8 +106,36 @@ def _trace_contraction(J: np.ndarray, B: np.ndarray) -> np.ndarray:
     return np.einsum("aj,aj->j", w, after) + np.einsum("aj,aj->j", v, prefix)
 
 
+def refer_to_point(J: np.ndarray, p_tool: np.ndarray, p_common: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
+    """A tool Jacobian (rows ``[v; ω]``: the tool origin's velocity and the angular velocity) referred to another
+    point of the same rigid body, ``v_c = v + ω × (p_common − p_tool)``, and optionally re-expressed in other axes
+    (``R`` maps the Jacobian's axes to the new ones). All positions in the Jacobian's axes."""
+    r = np.asarray(p_common, dtype=float) - np.asarray(p_tool, dtype=float)
+    out = np.array(J, dtype=float, copy=True)
+    out[:3] += cross(J[3:], r[:, None])
+    if R is not None:
+        out = (np.asarray(R) @ out.reshape(2, 3, -1)).reshape(6, -1)
+    return out
+
+
+def dual_arm_from_svd(s_1: np.ndarray, U_1: np.ndarray, s_2: np.ndarray, U_2: np.ndarray) -> float:
+    """:func:`dual_arm_manipulability` from the two Jacobians' singular values and left singular vectors
+    (``A_i = J_i J_iᵀ = U_i diag(σ_i²) U_iᵀ``): the generalized eigenvalues of ``(A_1, A_2)`` are the squared
+    singular values ``s_k`` of ``diag(σ_2)⁻¹ U_2ᵀ U_1 diag(σ_1)``, and ``m_12 = Π σ_2 · Π min(s_k, 1)``.
+    0 when either arm is singular (its ellipsoid is flat, so is the intersection)."""
+    if s_1[-1] <= 0.0 or s_2[-1] <= 0.0:
+        return 0.0
+    X = (U_2.T @ U_1) * s_1[None, :] / s_2[:, None]
+    k = np.linalg.svd(X, compute_uv=False)
+    return float(np.prod(s_2) * np.prod(np.minimum(k, 1.0)))
+
+
 def dual_arm_manipulability(J_1: np.ndarray, J_2: np.ndarray) -> float:
     """Approximate volume of the intersection of the two arms' velocity ellipsoids ``Vᵀ(J_i J_iᵀ)⁻¹V ≤ 1``.
+
+    Both Jacobians must describe the twist of **one common point in one common frame** (Lee 1989): the held
+    object's frame v here (:func:`refer_to_point`; the controllers' ``cmd.dual_arm_manipulability`` does so).
+    Then the measure does not depend on the orientation of that common frame.
 
     Approximation (documented): with ``A_i = J_i J_iᵀ`` and the generalized eigen-decomposition
     ``A_1 w_k = λ_k A_2 w_k`` (``Wᵀ A_2 W = I``), the substitution ``V = W⁻ᵀ y`` maps ellipsoid 2 to the unit ball
@@ -79,14 +145,20 @@ def dual_arm_manipulability(J_1: np.ndarray, J_2: np.ndarray) -> float:
         m_12 = det(A_2)^½ · Π_k min(√λ_k, 1),
 
     symmetric in the two arms. It is exact when one ellipsoid contains the other (e.g. identical arms: ``m_12`` is
-    then Yoshikawa's ``det(JJᵀ)^½``), and a lower bound of the intersection volume otherwise. Positive.
+    then Yoshikawa's ``det(JJᵀ)^½``), and a lower bound of the intersection volume otherwise. Positive; 0 when
+    either arm is singular. Computed from SVDs (:func:`dual_arm_from_svd`), never from ``det(JJᵀ)``.
     """
-    A1 = J_1 @ J_1.T
-    A2 = J_2 @ J_2.T
-    L = np.linalg.cholesky(A2)
-    X = np.linalg.solve(L, np.linalg.solve(L, A1).T)  # L⁻¹ A1 L⁻ᵀ (symmetric)
-    lam = np.linalg.eigvalsh(0.5 * (X + X.T))
-    return float(np.prod(np.diag(L)) * np.prod(np.sqrt(np.clip(lam, 0.0, 1.0))))
+    U_1, s_1, _ = arm_svd(J_1)
+    U_2, s_2, _ = arm_svd(J_2)
+    return dual_arm_from_svd(s_1, U_1, s_2, U_2)
+
+
+def dual_arm_at_point(J_1, p_1, J_2, p_2, p_common=None) -> float:
+    """:func:`dual_arm_manipulability` of two tool Jacobians (same axes; tool origins ``p_1``, ``p_2`` in those
+    axes) referred to the common point ``p_common`` (default: the midpoint of the tools, v's origin)."""
+    p_1, p_2 = np.asarray(p_1, dtype=float), np.asarray(p_2, dtype=float)
+    p_c = 0.5 * (p_1 + p_2) if p_common is None else np.asarray(p_common, dtype=float)
+    return dual_arm_manipulability(refer_to_point(J_1, p_1, p_c), refer_to_point(J_2, p_2, p_c))
 
 
 def jacobian_derivative(J: np.ndarray) -> np.ndarray:

@@ -2,8 +2,8 @@
 
 At these sizes (6×7 Jacobians, 3×3 rotations) numpy's per-call overhead, not arithmetic, dominates a control tick.
 :class:`TickKinematics` therefore computes, for one measured ``q``, everything both controllers need — tool poses and
-torso-relative Jacobians, the virtual end-effector, the re-anchored ``χ``, ``J_tv``, ``C``, and the Cholesky factors
-behind every manipulability measure — with scalar Python for quaternions and batched numpy for the rest.
+torso-relative Jacobians, the virtual end-effector, the re-anchored ``χ``, ``J_tv``, ``C``, and the singular value
+decompositions behind every manipulability measure — with scalar Python for quaternions and batched numpy for the rest.
 
 It is equal (tested in ``tests/test_tick.py``) to the readable reference path:
 :meth:`RobotKinematics.compute` + :func:`~controller.vkc.virtual_end_effector` +
@@ -18,10 +18,7 @@ import math
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dpotrf as _dpotrf
-from scipy.linalg.lapack import dpotrs as _dpotrs
-from scipy.linalg.lapack import dsyev as _dsyev
-from scipy.linalg.lapack import dtrtri as _dtrtri
+from scipy.linalg.lapack import dgesvd as _dgesvd
 
 from controller.errors import ModelError
 from controller.kinematics import (
@@ -33,6 +30,7 @@ from controller.kinematics import (
     RIGHT_TOOL_FRAME,
     RobotKinematics,
 )
+from controller.manipulability import dual_arm_manipulability, refer_to_point
 
 
 # ---------------------------------------------------------------------------------------------- the per-tick path
@@ -159,17 +157,6 @@ def qerror_feedforward_times(Q, Qd, w) -> list[float]:
     return [row[0] * w0 + row[1] * w1 + row[2] * w2 for row in N]
 
 
-def _cholesky_solve(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``L`` with ``L Lᵀ = J Jᵀ`` and ``B = (J Jᵀ)⁻¹ J``; ``(0, 0)`` when ``J Jᵀ`` is singular (a singular arm)."""
-    L, info = _dpotrf(J @ J.T, lower=1, clean=1)
-    if info != 0:
-        return np.zeros((J.shape[0], J.shape[0])), np.zeros_like(J)
-    B, info = _dpotrs(L, J, lower=1)
-    if info != 0 or not math.isfinite(B.sum()):
-        return np.zeros((J.shape[0], J.shape[0])), np.zeros_like(J)
-    return L, B
-
-
 # ------------------------------------------------------------------------------------ the trace contraction (14)
 # Rows of Z = [v; ω; b; β] (12×14: J_arms over B, both arms side by side). The five 3-row blocks taken at once are
 # (v, ω, b) rotated (1,2,0), (b, β, ω) rotated (2,0,1), (v, ω, b) rotated (2,0,1), (b, β, ω) rotated (1,2,0) — so that
@@ -219,8 +206,6 @@ def trace_contraction(Z: np.ndarray) -> np.ndarray:
 
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-#: [I I 0 0; 0 0 I I] (12×24): folds [blockdiag(J_1, J_2); blockdiag(B_1, B_2)] onto [J_1 J_2; B_1 B_2] exactly
-_FOLD = np.kron(np.eye(2), np.hstack((np.eye(6), np.eye(6))))
 
 
 class Tick:
@@ -230,14 +215,18 @@ class Tick:
 
     * ``Jbd`` (12×14): ``blockdiag(J_te1, J_te2)``, the arm Jacobians relative to the torso in torso axes,
       rows ``[v_1; ω_1; v_2; ω_2]``; ``J_arms = [J_te1 | J_te2]`` (6×14);
-    * ``B = [(J_1J_1ᵀ)⁻¹J_1 | (J_2J_2ᵀ)⁻¹J_2]`` (6×14), ``Z = [J_arms; B]`` (12×14), ``det_list`` =
-      ``(det J_1J_1ᵀ, det J_2J_2ᵀ)`` (0 for a singular arm, whose ``B`` is then 0);
+    * each arm's SVD ``J_i = U_i diag(σ_i) V_iᵀ`` (LAPACK ``dgesvd``): ``sv = (σ_1, σ_2)``, ``U = (U_1, U_2)``,
+      ``gamma_list = (|γ_1|, |γ_2|)`` of (12) (``Π σ``) and ``det_list = (det J_1J_1ᵀ, det J_2J_2ᵀ) = |γ_i|²``;
+    * ``G = [|γ_1|(J_1J_1ᵀ)⁻¹J_1 | |γ_2|(J_2J_2ᵀ)⁻¹J_2]`` (6×14, ``U diag(p) Vᵀ`` with ``p_k = Π_{i≠k} σ_i`` as
+      :func:`~controller.manipulability.scaled_pinv_transpose`, finite at a singular arm) and ``ZG = [J_arms; G]``
+      (12×14): the factor of every manipulability gradient (:meth:`TickKinematics.scaled_trace_contractions`);
 
     and the poses as Python floats (``R1``, ``R2`` torso-frame tool rotations as row lists, ``t1``, ``t2`` their
     origins, ``Q_te1``, ``Q12``, ``Q_tv`` quaternions, ``Rv`` = ``R_tv`` rows, ``tv`` = ``t_tv``, ``p12_list`` =
     ``R_te1ᵀ(t_te2 − t_te1)``, ``chi_list``, ``J_ang`` = the VKC wrist's angular Jacobian rows, ``det_tv2`` =
     ``det(J_tv)²``, ``R_wt_rows``, ``p_wt_t``, ``p_wv_t``, ``base`` = (x, y, cos yaw, sin yaw)). Everything else
-    (``J_te1``, ``R_te1``, ``p_wv``, ``R_wv``, ``C``, ``L`` ...) is a numpy array built on first access.
+    (``J_te1``, ``R_te1``, ``p_wv``, ``R_wv``, ``C``, ``B`` = ``(J_iJ_iᵀ)⁻¹J_i`` side by side, ``Z = [J_arms; B]`` ...)
+    is a numpy array built on first access.
     """
 
     # ---- arrays built on access (tests, reporting, the master-slave controller, the optimisation)
@@ -286,6 +275,20 @@ class Tick:
         return np.array(self.J_ang)
 
     @functools.cached_property
+    def B(self) -> np.ndarray:
+        """``[(J_1J_1ᵀ)⁻¹J_1 | (J_2J_2ᵀ)⁻¹J_2] = G / |γ_i|`` (6×14; zero for a singular arm)."""
+        B = np.zeros((6, 14))
+        for i, g in enumerate(self.gamma_list):
+            if g > 0.0:
+                B[:, 7 * i : 7 * i + 7] = self.G[:, 7 * i : 7 * i + 7] / g
+        return B
+
+    @functools.cached_property
+    def Z(self) -> np.ndarray:
+        """``[J_arms; B]`` (12×14)."""
+        return np.concatenate((self.J_arms, self.B))
+
+    @functools.cached_property
     def det(self) -> np.ndarray:
         return np.array(self.det_list)
 
@@ -330,12 +333,6 @@ class Tick:
             [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *RJ[1]],
             [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, *RJ[2]],
         ]
-
-    @functools.cached_property
-    def L(self) -> tuple[np.ndarray, np.ndarray]:
-        """Cholesky factors of ``J_1J_1ᵀ`` and ``J_2J_2ᵀ`` (zeros for a singular arm)."""
-        L = self._L12
-        return L[:6, :6], L[6:, 6:]
 
     def world_jacobian(self, arm: int) -> np.ndarray:
         """World-aligned Jacobian (6×17) of tool frame ``arm`` (1 or 2) over all joints, in controller order:
@@ -467,30 +464,26 @@ class TickKinematics:
             p_wt[1] + R_wt[1][0] * u0 + R_wt[1][1] * u1 + R_wt[1][2] * u2,
             p_wt[2] + b20 * u0 + b21 * u1 + b22 * u2,
         )
-        # manipulability of both arms: one Cholesky of blockdiag(J_1J_1ᵀ, J_2J_2ᵀ) and one solve for (JJᵀ)⁻¹J
-        L, info = _dpotrf(Jbd @ Jbd.T, 1, 1)  # (lower, clean): positional, keyword parsing costs ~1 µs
-        B = None
-        if info == 0:
-            B, info = _dpotrs(L, Jbd, 1)  # lower
-        if info == 0:
-            dg = L.diagonal().tolist()
-            d1 = dg[0] * dg[1] * dg[2] * dg[3] * dg[4] * dg[5]
-            d2 = dg[6] * dg[7] * dg[8] * dg[9] * dg[10] * dg[11]
-            t.det_list = (d1 * d1, d2 * d2)
-            # Z = [J_arms; B]: each arm's block rows folded onto one another (the other arm's entries are exact 0)
-            Z = _FOLD @ np.concatenate((Jbd, B))
-        else:  # a singular arm (J Jᵀ not positive definite): that arm's measure is 0 and its gradient term dropped
-            Jc = Jbd[:6] + Jbd[6:]
-            L1, B1 = _cholesky_solve(Jc[:, :7])
-            L2, B2 = _cholesky_solve(Jc[:, 7:])
-            L = np.zeros((12, 12))
-            L[:6, :6], L[6:, 6:] = L1, L2
-            t.det_list = tuple(float(np.prod(Lk.diagonal())) ** 2 for Lk in (L1, L2))
-            Z = np.concatenate((Jc, np.concatenate((B1, B2), axis=1)))
-        t._L12 = L
-        t.Z = Z
-        t.J_arms = Z[:6]
-        t.B = Z[6:]
+        # manipulability of both arms: an SVD of each arm Jacobian (issue 11: never det(JJᵀ))
+        J1, J2 = Jbd[:6, :7], Jbd[6:, 7:]
+        u1, s1, vt1, i1 = _dgesvd(J1, 1, 0)  # (compute_uv, full_matrices): positional, keywords cost ~1 µs
+        u2, s2, vt2, i2 = _dgesvd(J2, 1, 0)
+        if i1 != 0 or i2 != 0:
+            raise ModelError(f"the SVD of an arm Jacobian did not converge (LAPACK info {i1}, {i2})")
+        t.sv = (s1, s2)
+        t.U = (u1, u2)
+        p1, p2 = leave_one_out_list(s1.tolist()), leave_one_out_list(s2.tolist())
+        g1, g2 = p1[0] * s1[0], p2[0] * s2[0]
+        t.gamma_list = (float(g1), float(g2))  # |γ_1|, |γ_2| of (12)
+        t.det_list = (float(g1 * g1), float(g2 * g2))  # det(J_i J_iᵀ)
+        J_arms = np.concatenate((J1, J2), axis=1)
+        t.J_arms = J_arms
+        ZG = np.empty((12, 14))
+        ZG[:6] = J_arms
+        np.matmul(u1 * p1, vt1, out=ZG[6:, :7])  # |γ_i| (J_iJ_iᵀ)⁻¹J_i = U diag(p) Vᵀ, finite at a singular arm
+        np.matmul(u2 * p2, vt2, out=ZG[6:, 7:])
+        t.ZG = ZG
+        t.G = ZG[6:]
         return t
 
     @staticmethod
@@ -499,20 +492,27 @@ class TickKinematics:
         return trace_contraction(t.Z).reshape(2, 7)
 
     @staticmethod
+    def scaled_trace_contractions(t: Tick) -> np.ndarray:
+        """``|γ_i| g[i, j]`` (2×7) from ``ZG = [J_arms; G]``: ``∂γ_i/∂q = −|γ_i| g_i`` (12) and
+        ``∂γ_vi/∂q = −2 |γ_i| / det(J_tv)² · |γ_i| g_i`` (14), finite at a singular arm."""
+        return trace_contraction(t.ZG).reshape(2, 7)
+
+    @staticmethod
     def dual_arm(t: Tick) -> float:
-        """:func:`dual_arm_manipulability` from the Cholesky factors already computed:
-        ``det(A_2)^½ Π_k min(√λ_k, 1)`` with ``λ`` the eigenvalues of ``L_2⁻¹ A_1 L_2⁻ᵀ = (L_2⁻¹L_1)(L_2⁻¹L_1)ᵀ``."""
-        d1, d2 = t.det_list
-        if d1 == 0.0 or d2 == 0.0:
-            return 0.0
-        L = t._L12
-        Li, _ = _dtrtri(L[6:, 6:], 1)  # lower
-        X = Li @ L[:6, :6]
-        lam, _, _ = _dsyev(X @ X.T, 0)  # eigenvalues only
-        m = math.sqrt(d2)
-        for x in lam.tolist():
-            m *= math.sqrt(min(max(x, 0.0), 1.0))
-        return m
+        """:func:`~controller.manipulability.dual_arm_manipulability` with both arms' Jacobians referred to v's
+        origin, in torso axes (the common point and frame)."""
+        J1 = refer_to_point(t.J_te1, t.t1, t.tv)
+        J2 = refer_to_point(t.J_te2, t.t2, t.tv)
+        return dual_arm_manipulability(J1, J2)
+
+
+def leave_one_out_list(s: list[float]) -> list[float]:
+    """:func:`~controller.manipulability.leave_one_out_products` of six Python floats (prefix × suffix products,
+    no division)."""
+    a, b, c, d, e, f = s
+    ab, de = a * b, d * e
+    abc, def_ = ab * c, de * f
+    return [b * c * def_, a * c * def_, ab * def_, abc * e * f, abc * d * f, abc * de]
 
 
 def matmul3(A, B) -> list[list[float]]:

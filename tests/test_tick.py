@@ -120,9 +120,11 @@ def test_fast_tick_path_equals_the_reference_functions(kin, tk):
     """controller.tick (the per-tick path) agrees with kinematics + vkc + manipulability + rotations."""
     from controller.manipulability import (
         dual_arm_manipulability,
+        refer_to_point,
         vkc_manipulability,
         vkc_manipulability_gradient,
         yoshikawa,
+        yoshikawa_gradient,
     )
     from controller.rotations import quat_from_matrix, quaternion_error, quaternion_error_jacobian
     from controller.tick import qerror_fast, qerror_feedforward_times
@@ -153,7 +155,18 @@ def test_fast_tick_path_equals_the_reference_functions(kin, tk):
         grad = (2 * gv)[:, None] * tk.trace_contractions(t)
         np.testing.assert_allclose(grad[0], vkc_manipulability_gradient(s.J_te1, s.H_te1, st.J_tv), atol=1e-14)
         np.testing.assert_allclose(grad[1], vkc_manipulability_gradient(s.J_te2, s.H_te2, st.J_tv), atol=1e-14)
-        assert tk.dual_arm(t) == pytest.approx(dual_arm_manipulability(s.J_te1, s.J_te2), rel=1e-10)
+        # the stable gradient factor: ∂γ_i/∂q = −|γ_i| g_i, ∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i
+        sg = tk.scaled_trace_contractions(t)
+        np.testing.assert_allclose(-sg[0], yoshikawa_gradient(s.J_te1, s.H_te1), atol=1e-14)
+        np.testing.assert_allclose(-sg[1], yoshikawa_gradient(s.J_te2, s.H_te2), atol=1e-14)
+        gvs = -2.0 * np.array(t.gamma_list) / t.det_tv2
+        np.testing.assert_allclose(gvs[0] * sg[0], vkc_manipulability_gradient(s.J_te1, s.H_te1, st.J_tv), atol=1e-14)
+        np.testing.assert_allclose(gvs[1] * sg[1], vkc_manipulability_gradient(s.J_te2, s.H_te2, st.J_tv), atol=1e-14)
+        # the dual-arm measure with both arms referred to v
+        p1, p2 = s.T_te1[:3, 3], s.T_te2[:3, 3]
+        J1v = refer_to_point(s.J_te1, p1, T_tv[:3, 3])
+        J2v = refer_to_point(s.J_te2, p2, T_tv[:3, 3])
+        assert tk.dual_arm(t) == pytest.approx(dual_arm_manipulability(J1v, J2v), rel=1e-10)
         # quaternion error, its propagation matrices, the relative rows
         R_des = exp_map(rng.normal(size=3))
         Q, Qd = quat_from_matrix(T_tv[:3, :3]), quat_from_matrix(R_des)

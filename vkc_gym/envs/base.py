@@ -30,7 +30,7 @@ from gymnasium.utils import EzPickle
 from controller import ControllerConfig, VKCController
 from controller.errors import InputError
 from controller.kinematics import ARMS, RobotKinematics
-from controller.manipulability import dual_arm_manipulability, yoshikawa
+from controller.manipulability import dual_arm_at_point, yoshikawa
 from controller.rotations import quat_from_matrix
 from controller.tick import half_way_quat, quat_from_elements
 from vkc_gym.residual import ResidualMapping
@@ -613,9 +613,11 @@ class VKCEnv(gym.Env, EzPickle):
 
     @property
     def _home_manip(self) -> tuple[float, float, float]:
-        """Yoshikawa left, right and the dual-arm measure at the measured ``q`` (before the first control tick)."""
+        """Yoshikawa left, right and the dual-arm measure (both arms referred to v) at the measured ``q`` (before the
+        first control tick)."""
         s = self.kin.compute(self.scene.data.qpos[self._qpos_idx])
-        return (-yoshikawa(s.J_te1), -yoshikawa(s.J_te2), dual_arm_manipulability(s.J_te1, s.J_te2))
+        dual = dual_arm_at_point(s.J_te1, s.T_te1[:3, 3], s.J_te2, s.T_te2[:3, 3])
+        return (-yoshikawa(s.J_te1), -yoshikawa(s.J_te2), dual)
 
     def _reward(self, info: dict) -> tuple[float, dict]:
         """Weighted named terms; ``reward_<term>`` in info. See the subclass docstrings ("Rewards")."""
