@@ -13,6 +13,9 @@ import numpy as np
 
 from controller.errors import ConfigError
 
+#: The choices of ``ControllerConfig.manipulability_gain_scaling``.
+MANIPULABILITY_GAIN_SCALINGS = ("reset", "paper")
+
 
 def _vec(values) -> tuple[float, ...]:
     return tuple(float(v) for v in values)
@@ -46,8 +49,21 @@ class ControllerConfig:
         vkc_slack_weight: slack of the VKC constraint (8).
         relative_slack_weight: slack of the relative-pose rows (9-10); must dominate vkc_slack_weight because
             drift there becomes internal force in a closed chain.
-        manipulability_gain: ``λ`` of the linear term along the VKC manipulability gradient (13-14) [cost / rad];
-            the master-slave controller applies the same ``λ`` to the gradient of Yoshikawa's (12) of both arms.
+        manipulability_gain: ``λ`` of the linear term along the VKC manipulability gradient (13-14); the
+            master-slave controller applies the same ``λ`` to the gradient of Yoshikawa's (12) of both arms. What
+            ``λ`` multiplies is chosen by ``manipulability_gain_scaling``.
+        manipulability_gain_scaling: ``"reset"`` (default) or ``"paper"``.
+            ``"paper"`` is the paper's literal term: ``λ ∇γ_v · q̇`` in QP 2 and ``λ ∇γ · q̇`` in master-slave
+            [λ: cost / (measure · s/rad)]. The two measures are scaled very differently (at home ``|γ_v| ≈ 0.0067``,
+            ``|γ| ≈ 0.082``, and ``γ_v ∝ γ²``), so the same ``λ`` pushes master-slave's arms ~20× harder than the
+            VKC's (issue 12, finding 2: 0.033 against 0.0017 rad/s from the gradient alone at home).
+            ``"reset"`` divides each arm's gradient by that arm's measure at :meth:`reset`, taking (13) as the
+            squared volume it is: ``λ ∇γ_vi / (2|γ_vi(q_0)|)`` and ``λ ∇γ_i / |γ_i(q_0)|``. Both are then
+            ``−λ (V_i/V_i0) ∇log V_i`` with ``V_i`` the arm's ellipsoid volume (``|γ_i|``, or ``|γ_vi|^½`` relative
+            to the VKC's): at reset exactly ``−λ ∇log V_i`` for both controllers [λ: cost / (rad/s)].
+            Measured (``vkc-eval comparison``'s sensitivity table, ``results/report.md``) and chosen as the default
+            because only then does Table 2's gradient term act at all under the VKC (λ = 0 and λ = 1 give the same
+            Sec. 6.1 gap with ``"paper"``); see the README "Results against the paper".
 
     Admittance (19):
         admittance_damping: ``D`` diagonal, ``V_bv^v = D⁻¹ h^v`` [N·s/m ×3, N·m·s/rad ×3].
@@ -78,7 +94,8 @@ class ControllerConfig:
     joint_velocity_weight: float = 1.0
     vkc_slack_weight: float = 1e4
     relative_slack_weight: float = 1e6
-    manipulability_gain: float = 1.0
+    manipulability_gain: float = 0.1
+    manipulability_gain_scaling: str = "reset"
 
     admittance_damping: tuple[float, ...] = (40.0, 40.0, 40.0, 10.0, 10.0, 10.0)
 
@@ -144,6 +161,11 @@ class ControllerConfig:
             raise ConfigError(f"ControllerConfig.position_limit_margin must be ≥ 0, got {self.position_limit_margin!r}")
         if not (isinstance(self.max_iter, int) and self.max_iter > 0):
             raise ConfigError(f"ControllerConfig.max_iter must be a positive integer, got {self.max_iter!r}")
+        if self.manipulability_gain_scaling not in MANIPULABILITY_GAIN_SCALINGS:
+            raise ConfigError(
+                f"ControllerConfig.manipulability_gain_scaling must be one of {MANIPULABILITY_GAIN_SCALINGS}, "
+                f"got {self.manipulability_gain_scaling!r}"
+            )
         if not isinstance(self.feedforward, bool):
             raise ConfigError(f"ControllerConfig.feedforward must be a bool, got {self.feedforward!r}")
 

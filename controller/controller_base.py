@@ -19,6 +19,9 @@ from controller.tasks import TASK_TYPES, RelativePose
 from controller.tick import Tick, TickKinematics, quat_fast
 from controller.vkc import VirtualKinematicChain
 
+#: Smallest ``|γ(q_0)|`` the ``"reset"`` gain scaling divides by (``|γ_v(q_0)|``: its square) [measure units].
+GAMMA_FLOOR = 1e-6
+
 
 class ControllerBase:
     """What both controllers share: input guards, the held relative pose, limits, fallback and the command."""
@@ -112,8 +115,32 @@ class ControllerBase:
         """Bounds that change only with the configuration (base and VKC velocity limits)."""
 
     def _set_chi0(self, t: Tick) -> None:
+        """The nominal values taken at reset: ``χ_0`` and each arm's ``|γ_i(q_0)|``, ``|γ_vi(q_0)|``."""
         self._chi0 = t.chi.copy()
         self._chi0_list = t.chi_list
+        self._gamma0 = t.gamma_list
+        self._gamma_v0 = tuple(d / t.det_tv2 for d in t.det_list)
+
+    def _gradient_coefficients(self, t: Tick, vkc: bool) -> tuple[float, float]:
+        """``(c_1, c_2)`` with the objective's manipulability term ``Σ_i c_i (|γ_i| g_i) · q̇_i``, ``|γ_i| g_i`` the
+        stable contraction :meth:`~controller.tick.TickKinematics.scaled_trace_contractions` (``∂γ_i/∂q = −|γ_i| g_i``,
+        ``∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i``), for ``config.manipulability_gain_scaling``:
+
+        * ``"paper"``: ``λ ∇γ_vi`` (VKC, (13)) or ``λ ∇γ_i`` (master-slave, (12));
+        * ``"reset"``: ``λ ∇γ_vi / (2|γ_vi(q_0)|)`` or ``λ ∇γ_i / |γ_i(q_0)|`` (each arm's value at reset, floored
+          at :data:`GAMMA_FLOOR` so that a reset at a singular arm gives a large but finite gain).
+        """
+        c = self._config
+        lam = c.manipulability_gain
+        paper = c.manipulability_gain_scaling == "paper"
+        if vkc:
+            base = [-2.0 * lam * g / t.det_tv2 for g in t.gamma_list]  # ∂γ_vi/∂q per unit of |γ_i| g_i, times λ
+            if paper:
+                return base[0], base[1]
+            return tuple(b / (2.0 * max(g0, GAMMA_FLOOR**2)) for b, g0 in zip(base, self._gamma_v0, strict=True))
+        if paper:
+            return -lam, -lam
+        return tuple(-lam / max(g0, GAMMA_FLOOR) for g0 in self._gamma0)
 
     def _set_relative(self, rel: RelativePose) -> None:
         self._relative = rel

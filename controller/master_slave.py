@@ -102,10 +102,9 @@ class MasterSlaveController(ControllerBase):
         qp.l[6:12] = qp.u[6:12] = b_rel
         qp.l[12:15], qp.u[12:15] = -self._base_max, self._base_max
         qp.l[15:29], qp.u[15:29] = lo, hi
-        # Yoshikawa (12) of both arms and its gradient: ∂γ/∂q_j = γ Tr((JJᵀ)⁻¹ ∂J/∂q_j Jᵀ)
-        gamma = -np.sqrt(t.det)
-        grad = gamma[:, None] * self.tick.trace_contractions(t)
-        qp.q[3:17] = c.manipulability_gain * grad.ravel()
+        # Yoshikawa (12) of both arms and its gradient: ∂γ/∂q_j = γ Tr((JJᵀ)⁻¹ ∂J/∂q_j Jᵀ) = −|γ| g_j (stable form)
+        k = self._gradient_coefficients(t, vkc=False)
+        qp.q[3:17] = (np.array(k)[:, None] * self.tick.scaled_trace_contractions(t)).ravel()
         x, ok, status = qp.solve()
         gamma_v = tuple(-t.det / t.det_tv2)
         errs = (*err_t, *err_o, *err_rp, *err_ro)

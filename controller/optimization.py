@@ -128,7 +128,8 @@ def optimize_configuration(
             gain_21 = np.sum(np.abs(history_g[-1])) - np.sum(np.abs(history_g[-21]))
             if (gain_21 if improve else -gain_21) < tol:
                 break
-        grad = (2.0 * gamma_v)[:, None] * tick.trace_contractions(t)
+        # ∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i (the stable form, finite at a singular arm)
+        grad = (-2.0 * np.array(t.gamma_list) / t.det_tv2)[:, None] * tick.scaled_trace_contractions(t)
         g_norm = float(np.abs(grad).max())
         if not np.isfinite(g_norm) or g_norm == 0.0:
             break

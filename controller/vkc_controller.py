@@ -161,11 +161,12 @@ class VKCController(ControllerBase):
         D2[6:12] = A_rel
         qp2.A_changed = True
         qp2.lu[:, 0:18] = rows
-        # (14): ∂γ_vi/∂q = 2 γ_vi g_i, in the objective with weight λ
+        # (14): ∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i, in the objective with weight λ (scaled, see the config)
         q2 = qp2.q
-        q2[0:14] = trace_contraction(t.Z)
-        q2[0:7] *= 2.0 * c.manipulability_gain * gamma_v[0]
-        q2[7:14] *= 2.0 * c.manipulability_gain * gamma_v[1]
+        q2[0:14] = trace_contraction(t.ZG)
+        k1, k2 = self._gradient_coefficients(t, vkc=True)
+        q2[0:7] *= k1
+        q2[7:14] *= k2
         x2, ok2, s2 = qp2.solve()
         if not ok2:
             qdot, chi_fb = self._fallback(lo, hi)

@@ -91,3 +91,67 @@ def test_reset_restores_the_initial_solver_state_bitwise(kin, cls):
     fresh = run(cls(kin, ControllerConfig()))
     np.testing.assert_array_equal(first, second)
     np.testing.assert_array_equal(first, fresh)
+
+
+# ---------------------------------------------------------------------- manipulability gain scaling (issue 12)
+def _linear_terms(kin, cls, config, q0, q):
+    """The arm joints' linear objective coefficients of the QP that carries the manipulability term, after one
+    hold-still tick at ``q`` (reset at ``q0``)."""
+    from controller.tasks import VelocityTask
+
+    c = cls(kin, config)
+    c.reset(q0)
+    c.step(q, VelocityTask(np.zeros(6)), 0.005)
+    return (c._qp2.q[0:14] if cls is VKCController else c._qp.q[3:17]).copy(), c
+
+
+def test_reset_scaling_gives_both_controllers_the_same_term_at_reset(kin):
+    """With ``manipulability_gain_scaling="reset"`` the two objectives carry ``−λ ∇log V_i`` at reset: the same
+    numbers for (12) and (13), ``−λ g`` with ``g = Tr((JJᵀ)⁻¹ ∂J/∂q J)`` (the gradient of log|γ|)."""
+    from controller.config import ControllerConfig
+
+    cfg = ControllerConfig(manipulability_gain=0.3, manipulability_gain_scaling="reset")
+    q0 = kin.home
+    a, c = _linear_terms(kin, VKCController, cfg, q0, q0)
+    b, _ = _linear_terms(kin, MasterSlaveController, cfg, q0, q0)
+    g = c.tick.trace_contractions(c.tick.compute(q0)).ravel()
+    np.testing.assert_allclose(a, -0.3 * g, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(b, -0.3 * g, rtol=1e-9, atol=1e-12)
+
+
+def test_paper_scaling_is_the_literal_gradient_of_each_measure(kin, rng):
+    from controller.config import ControllerConfig
+    from controller.manipulability import vkc_manipulability_gradient, yoshikawa_gradient
+    from controller.vkc import virtual_end_effector
+
+    cfg = ControllerConfig(manipulability_gain=2.0, manipulability_gain_scaling="paper")
+    q0 = kin.home
+    q = q0.copy()
+    q[3:] += rng.normal(scale=0.02, size=14)
+    a, c = _linear_terms(kin, VKCController, cfg, q0, q)
+    b, _ = _linear_terms(kin, MasterSlaveController, cfg, q0, q)
+    s = kin.compute(q, hessians=True)
+    J_tv = c.vkc.compute(q[:3], virtual_end_effector(s.T_te1, s.T_te2)).J_tv
+    gv = np.concatenate(
+        (vkc_manipulability_gradient(s.J_te1, s.H_te1, J_tv), vkc_manipulability_gradient(s.J_te2, s.H_te2, J_tv))
+    )
+    gy = np.concatenate((yoshikawa_gradient(s.J_te1, s.H_te1), yoshikawa_gradient(s.J_te2, s.H_te2)))
+    np.testing.assert_allclose(a, 2.0 * gv, rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(b, 2.0 * gy, rtol=1e-9, atol=1e-14)
+    # "reset" away from q0: the paper's term divided by each arm's reset value (2|γ_v0| for (13), |γ_0| for (12))
+    cfg_r = cfg.replace(manipulability_gain_scaling="reset")
+    ar, _ = _linear_terms(kin, VKCController, cfg_r, q0, q)
+    br, _ = _linear_terms(kin, MasterSlaveController, cfg_r, q0, q)
+    t0 = c.tick.compute(q0)
+    gv0 = np.repeat(np.array(t0.det_list) / t0.det_tv2, 7)
+    g0 = np.repeat(np.array(t0.gamma_list), 7)
+    np.testing.assert_allclose(ar, 2.0 * gv / (2.0 * gv0), rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(br, 2.0 * gy / g0, rtol=1e-9, atol=1e-14)
+
+
+def test_unknown_gain_scaling_is_named():
+    from controller.config import ControllerConfig
+    from controller.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"manipulability_gain_scaling.*'log'"):
+        ControllerConfig(manipulability_gain_scaling="log")
