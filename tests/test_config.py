@@ -15,10 +15,18 @@ FIELDS = {f.name: f for f in dataclasses.fields(ControllerConfig)}
 NUMERIC = [n for n, f in FIELDS.items() if f.type in ("float", "int")]
 VECTORS = [n for n, f in FIELDS.items() if str(f.type).startswith("tuple")]
 BOOLS = [n for n, f in FIELDS.items() if f.type == "bool"]
+CHOICES = [n for n, f in FIELDS.items() if f.type == "str"]
 
 
 def test_every_field_has_a_checked_type():
-    assert set(NUMERIC) | set(VECTORS) | set(BOOLS) == set(FIELDS)
+    assert set(NUMERIC) | set(VECTORS) | set(BOOLS) | set(CHOICES) == set(FIELDS)
+
+
+@pytest.mark.parametrize("name", CHOICES)
+@pytest.mark.parametrize("bad", ["no-such-choice", 1, None, True])
+def test_a_choice_field_refuses_other_values_naming_them(name, bad):
+    with pytest.raises(ConfigError, match=rf"ControllerConfig\.{name} must be one of .*got {bad!r}"):
+        ControllerConfig(**{name: bad})
 
 
 @pytest.mark.parametrize(
