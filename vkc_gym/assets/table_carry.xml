@@ -38,8 +38,9 @@
   </visual>
 
   <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.32 0.34 0.36" rgb2="0.25 0.27 0.29" width="512" height="512"/>
-    <material name="floor" texture="grid" texrepeat="40 40" reflectance="0"/>
+    <!-- 0.5 m checker squares (texuniform: repeats per metre), contrast enough to see the base move -->
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.46 0.48 0.5" rgb2="0.24 0.26 0.28" width="512" height="512" mark="edge" markrgb="0.6 0.62 0.64"/>
+    <material name="floor" texture="grid" texrepeat="1 1" texuniform="true" reflectance="0"/>
     <material name="wood" rgba="0.72 0.55 0.36 1"/>
     <material name="metal" rgba="0.35 0.36 0.4 1"/>
     <material name="person" rgba="0.2 0.45 0.8 0.6"/>

@@ -29,6 +29,7 @@ from controller.manipulability import dual_arm_manipulability, yoshikawa
 from controller.rotations import quat_from_matrix
 from vkc_gym.envs.observation import ObservationLayout
 from vkc_gym.envs.rendering import (
+    DEFAULT_CAMERA_CONFIG,
     RENDER_MODES,
     VKCRenderer,
     check_render_mode,
@@ -190,6 +191,8 @@ class VKCEnv(gym.Env):
     phase_size: int = 0
     reset_option_names: tuple[str, ...] = ("analytic",)
     uses_person: bool = False
+    #: the task's default ``default_camera_config`` (:data:`vkc_gym.envs.rendering.DEFAULT_CAMERA_CONFIG`)
+    default_camera: ClassVar[dict] = DEFAULT_CAMERA_CONFIG
 
     def __init__(
         self,
@@ -381,7 +384,9 @@ class VKCEnv(gym.Env):
         self.mujoco_renderer = VKCRenderer(
             m,
             self.scene.data,
-            default_cam_config=resolve_camera_config(m, default_camera_config),
+            default_cam_config=resolve_camera_config(
+                m, default_camera_config if default_camera_config is not None else self.default_camera
+            ),
             width=self.width,
             height=self.height,
             camera_id=camera_id if camera_id is not None else -1,

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from fractions import Fraction
+from typing import ClassVar
 
 import mujoco
 import numpy as np
@@ -113,6 +115,14 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
     weight_groups = (*COMMON_GROUPS, "tracking_gain")
     phase_size = 6
     reset_option_names = ("analytic", "offset_angle_rad")
+    #: from higher up than the other tasks, so the whole reference curve (2 × 0.4 m) is in the frame
+    default_camera: ClassVar[dict] = {
+        "trackbodyid": "base_footprint",
+        "lookat": np.array([0.0, 0.0, 0.6]),
+        "distance": 6.5,
+        "azimuth": 90.0,
+        "elevation": -60.0,
+    }
 
     def __init__(
         self,
@@ -214,11 +224,12 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
         return self._reward_terms(info)
 
     def _markers(self) -> list[dict]:
-        """The reference curve over one period of its x motion (from the episode's start), as small dots."""
+        """The whole closed reference curve, as small dots (its period: 2π q / w_y for w_x / w_y = p / q)."""
         if self.curve_center is None:
             return []
         c = self.curve
-        period = 2.0 * math.pi / min(c.w_x, c.w_y)
+        q = Fraction(c.w_x / c.w_y).limit_denominator(20).denominator
+        period = 2.0 * math.pi * q / c.w_y
         return [
             {
                 "type": mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -227,5 +238,5 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
                 "rgba": np.array([0.95, 0.35, 0.1, 0.9]),
                 "label": "",
             }
-            for t in np.linspace(0.0, period, 240, endpoint=False)
+            for t in np.linspace(0.0, period, 360, endpoint=False)
         ]

@@ -8,7 +8,7 @@ does) or ``osmesa``. Shadows, reflections and multisampling are off (software re
 The camera: ``camera_id`` or ``camera_name`` (a camera of the MJCF), else a free camera set by
 ``default_camera_config`` (keys of ``mujoco.MjvCamera``: ``distance``, ``azimuth``, ``elevation``, ``lookat``;
 ``trackbodyid``, a body id or name: the look-at point follows that body horizontally, at ``lookat``'s height).
-The default follows the robot's base from 4 m, so the floor's checker grid shows the base's motion.
+The default follows the table from 4.5 m, so the floor's checker grid shows the base's motion.
 """
 
 from __future__ import annotations
@@ -24,11 +24,11 @@ from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 from controller.errors import InputError
 
 RENDER_MODES = ("rgb_array", "depth_array", "human")
-#: The default free camera: looks at a point 0.6 m above the base, from 4 m.
+#: The default free camera: looks at a point 0.6 m above the table (between the robot and the person), from 4.5 m.
 DEFAULT_CAMERA_CONFIG = {
-    "trackbodyid": "base_footprint",
+    "trackbodyid": "table",
     "lookat": np.array([0.0, 0.0, 0.6]),
-    "distance": 4.0,
+    "distance": 4.5,
     "azimuth": 120.0,
     "elevation": -25.0,
 }
