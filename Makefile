@@ -19,7 +19,7 @@ $(VENV)/bin/activate:
 # torch==2.13.0 first: that version is a CPU build on this machine's disk; anything else pulls CUDA.
 $(VENV)/.installed-test: pyproject.toml | $(VENV)/bin/activate
 	$(PIP) install --quiet torch==2.13.0
-	$(PIP) install --quiet -e ".[train,test,dev]"
+	$(PIP) install --quiet -e ".[train,test,dev,video]"
 	touch $@ $(VENV)/.installed
 
 $(VENV)/.installed: pyproject.toml | $(VENV)/bin/activate

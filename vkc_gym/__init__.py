@@ -18,6 +18,9 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+#: The package version (the one source: pyproject.toml reads it from here).
+__version__ = "0.1.0"
+
 _ENTRY_POINTS = {
     "vkc_gym/TableCarry-v0": ("vkc_gym.envs.table_carry:TableCarryEnv", 1200),
     "vkc_gym/LissajousTrace-v0": ("vkc_gym.envs.lissajous:LissajousTraceEnv", 2400),
@@ -35,4 +38,4 @@ def register_envs() -> None:
 
 register_envs()
 
-__all__ = ["ENV_IDS", "register_envs"]
+__all__ = ["ENV_IDS", "__version__", "register_envs"]

@@ -108,8 +108,8 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
     Reset options: ``analytic``, ``offset_angle_rad``. Rendered frames show the reference curve (one period).
 
     ## Version History
-    * v0: initial version; since 0.2.0 the Gymnasium v5 argument names, reset noise (5e-3) on by default, 480×480
-      frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
+    * v0: initial version; changed in place after 0.1.0 (CHANGELOG.md): the Gymnasium v5 argument names, reset
+      noise (5e-3) on by default, 480×480 frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
     """
 
     weight_groups = (*COMMON_GROUPS, "tracking_gain")

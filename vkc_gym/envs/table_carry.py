@@ -113,8 +113,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
     ``timing_in_info``. Reset options: ``family``, ``speed``, ``analytic``.
 
     ## Version History
-    * v0: initial version; since 0.2.0 the Gymnasium v5 argument names, reset noise (5e-3) on by default, 480×480
-      frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
+    * v0: initial version; changed in place after 0.1.0 (CHANGELOG.md): the Gymnasium v5 argument names, reset
+      noise (5e-3) on by default, 480×480 frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
     """
 
     weight_groups = (*COMMON_GROUPS, "admittance_damping")
