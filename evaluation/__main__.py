@@ -10,9 +10,13 @@ files, draw the figures from them and build the report against the paper.
     vkc-eval report       [--out results]                                  redraw figures, rebuild report.md
 
 Every experiment writes ``<out>/<experiment>/metrics.json`` (atomically), its time series and figures, then rebuilds
-``<out>/report.md`` from all metrics files present. ``--jobs`` runs independent episodes in parallel processes
-(default: min(2, cores)). Bad input exits with status 2 and a one-line message; Ctrl-C exits with 130 and leaves
-no half-written file.
+``<out>/report.md`` from all metrics files present. Each episode's result is appended to
+``<out>/<experiment>/episodes.jsonl`` as soon as it finishes (an interrupted run keeps the finished ones), and
+when stdout is not a terminal (a log file, CI) one line per finished episode is printed instead of progress bars.
+``--video`` also writes one episode per experiment as ``<out>/<experiment>/video/<run>.mp4`` (the ``video``
+extra; the optimisation experiment has no episode, it draws pictures). ``--jobs`` runs independent episodes in
+parallel processes (default: min(2, cores)). Bad input exits with status 2 and a one-line message; Ctrl-C exits
+with 130 and leaves no half-written file.
 """
 
 from __future__ import annotations
@@ -71,7 +75,9 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument(
                 "--jobs", type=_positive(int), default=default_jobs(), help="parallel runs (default: min(2, cores))"
             )
-        p.add_argument("--no-progress", action="store_true", help="no progress bars")
+        p.add_argument("--no-progress", action="store_true", help="no progress bars or per-episode lines")
+        if duration is not None:
+            p.add_argument("--video", action="store_true", help="write one episode as an mp4 (the video extra)")
 
     p = sub.add_parser("lissajous", help="Sec. 6.3: Lissajous tracing, feed-forward off and on (Figs. 5-7)")
     common(p, lissajous.DEFAULT_DURATION_S)
@@ -101,7 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
     p.add_argument("--jobs", type=_positive(int), default=default_jobs(), help="parallel runs")
     p.add_argument("--policy", type=Path, default=None, help="also evaluate this trained run on table-carry")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars or per-episode lines")
+    p.add_argument("--video", action="store_true", help="write one episode per experiment as an mp4")
     p = sub.add_parser("report", help="redraw every figure and rebuild report.md from the files under --out")
     p.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
     return parser
@@ -213,6 +220,8 @@ def _defaults_argv(name: str, base: argparse.Namespace) -> list[str]:
         argv += ["--policy", str(base.policy)]
     if base.no_progress:
         argv.append("--no-progress")
+    if base.video and name != "optimization":
+        argv.append("--video")
     return argv
 
 
@@ -230,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  figure  {p}")
             print(f"  report  {report.write(args.out)}")
             return 0
-        from evaluation.experiments.common import command_line, set_command
+        from evaluation.experiments.common import command_line, set_command, set_episode_log, set_video_dir
 
         ensure_writable_dir(args.out)
         names = (
@@ -247,18 +256,26 @@ def main(argv: list[str] | None = None) -> int:
             sub_argv = _defaults_argv(name, args) if args.experiment == "all" else argv
             sub_args = parser.parse_args(sub_argv) if args.experiment == "all" else args
             set_command(command_line(a for a in sub_argv if a != "--no-progress"))
+            has_episodes = name != "optimization"
+            set_episode_log(Path(args.out) / name / "episodes.jsonl" if has_episodes else None)
+            video = has_episodes and getattr(sub_args, "video", False)
+            set_video_dir(Path(args.out) / name / "video" if video else None)
             t0 = time.perf_counter()
             m = run_experiment(name, sub_args)
-            print(f"{_summary(name, m)}  [{time.perf_counter() - t0:.0f} s]")
+            print(f"{_summary(name, m)}  [{time.perf_counter() - t0:.0f} s]", flush=True)
             _finish(args.out, name, quiet=args.experiment == "all")
         if args.experiment == "all":
-            print(f"all experiments in {time.perf_counter() - start:.0f} s → {args.out}/report.md")
+            print(f"all experiments in {time.perf_counter() - start:.0f} s → {args.out}/report.md", flush=True)
         return 0
     except EvaluationError as exc:
         print(f"vkc-eval: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("vkc-eval: interrupted (metrics files are written atomically: none is half-written)", file=sys.stderr)
+        print(
+            "vkc-eval: interrupted (metrics files are written atomically: none is half-written; the finished "
+            "episodes are in <out>/<experiment>/episodes.jsonl)",
+            file=sys.stderr,
+        )
         return EXIT_INTERRUPTED
     except Exception as exc:  # errors raised on purpose by controller/vkc_gym carry a one-line message
         from controller.errors import VKCError

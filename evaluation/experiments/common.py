@@ -9,6 +9,7 @@ exactly the pure analytic controller) or with a trained residual policy, and rec
 from __future__ import annotations
 
 import datetime as _dt
+import json
 import multiprocessing
 import os
 import shlex
@@ -16,14 +17,14 @@ import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from tqdm.auto import tqdm
 
-from evaluation.io import SCHEMA_VERSION, EvaluationError, package_versions
+from evaluation.io import SCHEMA_VERSION, EvaluationError, _jsonable, package_versions
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -85,6 +86,8 @@ class RunSpec:
         label: a short name for progress bars and file names.
         extras: a module-level function ``f(env) -> {name: array}`` called once after the episode (e.g. to sample
             the whole reference curve); its arrays are stored in :attr:`Trace.extras`.
+        video_path: write the episode as an mp4 here (:func:`set_video_dir` sets it on one episode per
+            experiment); rendering does not change the episode.
     """
 
     env_id: str
@@ -95,6 +98,7 @@ class RunSpec:
     policy_dir: str | None = None
     label: str = ""
     extras: Callable[[Any], dict[str, np.ndarray]] | None = None
+    video_path: str | None = None
 
 
 @dataclass
@@ -150,7 +154,11 @@ def _numeric(value) -> np.ndarray | None:
 def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
     """Run one episode of ``spec`` and record every numeric ``info`` entry at every agent step."""
     # The registered time limit is lifted: the experiment's duration decides the episode length.
-    env = make_env(spec.env_id, max_episode_steps=_NO_TIME_LIMIT, **dict(spec.make_kwargs))
+    make_kwargs = dict(spec.make_kwargs)
+    if spec.video_path:
+        make_kwargs.update(render_mode="rgb_array", width=VIDEO_SIZE_PX, height=VIDEO_SIZE_PX)
+    env = make_env(spec.env_id, max_episode_steps=_NO_TIME_LIMIT, **make_kwargs)
+    video = _VideoWriter(spec.video_path, env.unwrapped.dt) if spec.video_path else None
     try:
         n_steps = max(1, int(np.ceil(spec.duration_s / env.unwrapped.dt - 1e-9)))  # dt: the agent step [s]
         policy = TrainedPolicy(spec.policy_dir) if spec.policy_dir else ZeroPolicy(env.action_space)
@@ -181,6 +189,8 @@ def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
                     records[key].append(np.full(shapes[key], np.nan))
 
         record(info, 0)
+        if video is not None:
+            video.add(env.render())
         terminated = truncated = False
         reason = ""
         bar = tqdm(
@@ -199,13 +209,19 @@ def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
                 obs, _reward, terminated, truncated, info = env.step(action)
                 k += 1
                 record(info, k)
+                if video is not None:
+                    video.add(env.render())
                 bar.update(1)
                 if terminated or truncated:
                     reason = str(info["termination_reason"])
                     break
         wall = time.perf_counter() - start
         extras = spec.extras(env.unwrapped) if spec.extras is not None else {}
+        if video is not None:
+            video.finish()
     finally:
+        if video is not None:
+            video.abort()  # a no-op once finished; else no half-written mp4 is left
         env.close()
     signals = {key: np.stack(vals) for key, vals in records.items()}
     return Trace(spec, signals, bool(terminated), bool(truncated), k, wall, reason, extras)
@@ -220,16 +236,39 @@ def run_many(
 ) -> list[Any]:
     """Run ``worker(spec)`` (default: :func:`rollout`) for every spec, in order, on ``jobs`` processes.
 
-    With one job the step-level progress bar of each rollout shows; with more, a bar over finished runs.
+    With one job the step-level progress bar of each rollout shows; with more, a bar over finished runs. Each
+    finished run is reported as it finishes (:func:`_report_done`): one flushed line when stdout is not a terminal
+    (where the bars do not show), and a line in the episode log (:func:`set_episode_log`). With
+    :func:`set_video_dir` the first spec's episode is also written as an mp4.
     """
     worker = worker or rollout
+    specs = list(specs)
+    if _VIDEO_DIR and specs and worker is rollout:
+        name = "".join(c if c.isalnum() or c in "-_." else "_" for c in (specs[0].label or desc))
+        specs[0] = replace(specs[0], video_path=str(Path(_VIDEO_DIR[0]) / f"{name}.mp4"))
+    done = [0]
+
+    def finished(i: int, result) -> None:
+        done[0] += 1
+        _report_done(desc, done[0], len(specs), specs[i], result, progress)
+
     if jobs <= 1 or len(specs) <= 1:
         outer = tqdm(
-            specs, desc=desc, unit="run", disable=None if progress and len(specs) > 1 else True, dynamic_ncols=True
+            list(enumerate(specs)),
+            desc=desc,
+            unit="run",
+            disable=None if progress and len(specs) > 1 else True,
+            dynamic_ncols=True,
         )
-        if worker is rollout:
-            return [rollout(s, progress=progress, position=1 if len(specs) > 1 else 0) for s in outer]
-        return [worker(s) for s in outer]
+        results = []
+        for i, s in outer:
+            if worker is rollout:
+                r = rollout(s, progress=progress, position=1 if len(specs) > 1 else 0)
+            else:
+                r = worker(s)
+            finished(i, r)
+            results.append(r)
+        return results
     results: list[Any] = [None] * len(specs)
     # "spawn", not fork: a forked child of a process that has loaded torch (a --policy run) or started OpenMP
     # threads can deadlock; spawned workers import what they need (about a second, once per worker).
@@ -239,9 +278,135 @@ def run_many(
             total=len(specs), desc=desc, unit="run", disable=None if progress else True, dynamic_ncols=True
         ) as bar:
             for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
+                i = futures[fut]
+                results[i] = fut.result()
+                finished(i, results[i])
                 bar.update(1)
     return results
+
+
+# ---------------------------------------------------------------------------------------------------- progress
+_EPISODE_LOG: list[Path] = []
+_EPISODE_LOG_FRESH: list[bool] = [True]
+_VIDEO_DIR: list[Path] = []
+#: Width and height of the ``--video`` frames [px] (smaller than the envs' 480: CPU rendering costs ~50 ms a
+#: 480 × 480 frame under load).
+VIDEO_SIZE_PX = 320
+
+
+def set_episode_log(path: str | Path | None) -> None:
+    """Write one JSON line per finished episode to ``path`` from here on (the first one replaces the file, so a
+    run that fails before its first episode creates nothing); ``None``: stop."""
+    _EPISODE_LOG[:] = [] if path is None else [Path(path)]
+    _EPISODE_LOG_FRESH[:] = [True]
+
+
+def set_video_dir(path: str | Path | None) -> None:
+    """Write the first episode of every :func:`run_many` from here on as ``<path>/<label>.mp4``; ``None``: stop.
+
+    Needs the ``video`` extra (imageio-ffmpeg, which moviepy brings)."""
+    _VIDEO_DIR[:] = []
+    if path is not None:
+        try:
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError:
+            raise EvaluationError("--video needs the video extra: pip install -e '.[video]'") from None
+        _VIDEO_DIR.append(Path(path))  # made with the first video: a run that fails early creates nothing
+
+
+def episode_summary(trace: Trace) -> dict:
+    """One episode's result in JSON types: its spec, outcome, and mean / max / last of every scalar signal."""
+    spec = trace.spec
+    signals = {}
+    for name, a in trace.signals.items():
+        if a.ndim == 1 and a.size and name != "t":
+            finite = a[np.isfinite(a)]
+            signals[name] = {
+                "mean": float(finite.mean()) if finite.size else None,
+                "max": float(finite.max()) if finite.size else None,
+                "last": float(a[-1]) if np.isfinite(a[-1]) else None,
+            }
+    return {
+        "label": spec.label,
+        "env_id": spec.env_id,
+        "seed": spec.seed,
+        "make_kwargs": {k: _json_value(v) for k, v in dict(spec.make_kwargs).items()},
+        "reset_options": {k: _json_value(v) for k, v in dict(spec.reset_options or {}).items()},
+        "policy_dir": spec.policy_dir,
+        "steps": trace.steps,
+        "simulated_s": float(trace.t[-1]) if trace.t.size else 0.0,
+        "terminated": trace.terminated,
+        "truncated": trace.truncated,
+        "termination_reason": trace.termination_reason,
+        "wall_time_s": trace.wall_time_s,
+        "video": spec.video_path,
+        "signals": signals,
+    }
+
+
+def _json_value(v):
+    """``v`` in JSON types where :mod:`evaluation.io` can write it, else its ``repr`` (e.g. a config dataclass)."""
+    try:
+        return _jsonable(v)
+    except EvaluationError:
+        return repr(v)
+
+
+def _report_done(desc: str, k: int, n: int, spec: RunSpec, result, progress: bool) -> None:
+    """Log a finished run (episode log line; a flushed stdout line when stdout is not a terminal)."""
+    trace = result if isinstance(result, Trace) else None
+    if trace is not None and _EPISODE_LOG:
+        line = json.dumps({"experiment": desc, "index": k, **episode_summary(trace)}, default=str)
+        _EPISODE_LOG[0].parent.mkdir(parents=True, exist_ok=True)
+        mode = "w" if _EPISODE_LOG_FRESH[0] else "a"
+        _EPISODE_LOG_FRESH[0] = False
+        with open(_EPISODE_LOG[0], mode) as f:
+            f.write(line + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+    if progress and not sys.stdout.isatty():
+        what = spec.label or f"{spec.env_id} seed {spec.seed}"
+        if trace is not None:
+            outcome = f"terminated ({trace.termination_reason})" if trace.terminated else "ran to the end"
+            detail = f"{trace.steps} steps ({float(trace.t[-1]) if trace.t.size else 0.0:.1f} s simulated), {outcome}"
+            detail += f", {trace.wall_time_s:.0f} s wall"
+        else:
+            detail = "done"
+        print(f"{desc}: {k}/{n} {what}: {detail}", flush=True)
+
+
+class _VideoWriter:
+    """Frames streamed to an mp4 through imageio-ffmpeg (nothing held in memory), written to a temporary name and
+    renamed when complete."""
+
+    def __init__(self, path: str, dt: float):
+        import imageio_ffmpeg
+
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = self.path.with_name(f".{self.path.name}.part.mp4")
+        self._fps = 1.0 / dt
+        self._make = imageio_ffmpeg.write_frames
+        self._gen = None
+
+    def add(self, frame: np.ndarray) -> None:
+        if self._gen is None:
+            h, w = frame.shape[:2]
+            self._gen = self._make(str(self.tmp), (w, h), fps=self._fps, macro_block_size=1, ffmpeg_log_level="error")
+            self._gen.send(None)
+        self._gen.send(np.ascontiguousarray(frame))
+
+    def finish(self) -> None:
+        if self._gen is not None:
+            self._gen.close()
+            self._gen = None
+            os.replace(self.tmp, self.path)
+
+    def abort(self) -> None:
+        if self._gen is not None:
+            self._gen.close()
+            self._gen = None
+        self.tmp.unlink(missing_ok=True)
 
 
 def _quiet_worker(worker, spec):
