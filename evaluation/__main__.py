@@ -57,6 +57,22 @@ def _positive(kind):
     return parse
 
 
+def _walking_speed(text: str) -> float:
+    """``--speed``: a walking speed inside the person's range (:data:`vkc_gym.person.SPEED_RANGE`) [m/s]."""
+    from vkc_gym.person import SPEED_RANGE
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a float") from None
+    lo, hi = SPEED_RANGE
+    if not lo <= v <= hi:
+        raise argparse.ArgumentTypeError(
+            f"{text} m/s is outside the person's walking speeds {lo:g}–{hi:g} m/s (the PR2 base's top speed is 1 m/s)"
+        )
+    return v
+
+
 def build_parser() -> argparse.ArgumentParser:
     from evaluation.experiments import comparison, lissajous, table_carry
     from evaluation.experiments.common import default_jobs
@@ -116,6 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _table_carry_args(p):
     from evaluation.experiments import table_carry
+    from vkc_gym.person import SPEED_RANGE
 
     p.add_argument(
         "--episodes", type=_positive(int), default=table_carry.DEFAULT_EPISODES, help="seeds per path family"
@@ -127,7 +144,13 @@ def _table_carry_args(p):
         metavar="FAMILY",
         help=f"path families (default: all of {', '.join(table_carry.FAMILIES)})",
     )
-    p.add_argument("--speed", type=_positive(float), default=None, help="walking speed [m/s] (default: from the seed)")
+    lo, hi = SPEED_RANGE
+    p.add_argument(
+        "--speed",
+        type=_walking_speed,
+        default=None,
+        help=f"walking speed [m/s], {lo:g}–{hi:g} (default: drawn from the seed in that range)",
+    )
     p.add_argument("--policy", type=Path, default=None, help="a training run folder: evaluate its residual policy too")
 
 

@@ -260,3 +260,11 @@ def test_table_carry_policy_comparison_is_paired_by_seed(tmp_path, capsys, monke
     assert d["mean_diff"] == 0.0 and d["bootstrap_ci"] == [0.0, 0.0]
     assert d["verdict"] == "no significant difference"
     assert "policy − analytic mean force +0.00 N" in out
+
+
+@pytest.mark.parametrize("speed", ["1.5", "0.1", "nan"])
+def test_walking_speed_outside_the_persons_range_is_refused(tmp_path, capsys, speed):
+    code, _, err = _run(capsys, "table-carry", "--out", str(tmp_path / "res"), "--speed", speed)
+    assert code == 2
+    _one_clear_line(err, "--speed", speed)
+    assert not (tmp_path / "res").exists()
