@@ -70,3 +70,23 @@ def test_lissajous_draws_its_reference_curve():
     plain.reset(seed=0)
     plain.mujoco_renderer._marker_source = None  # no curve
     assert not np.array_equal(env.render(), plain.render())
+
+
+def test_the_v5_construction_with_a_named_camera():
+    from vkc_gym.scene import TABLE_CARRY_XML
+
+    frames = {}
+    for cam in (None, "overview", "side"):
+        env = gym.make(
+            "vkc_gym/TableCarry-v0", xml_file=str(TABLE_CARRY_XML), frame_skip=25, reset_noise_scale=0.01,
+            camera_name=cam, width=480, height=480, render_mode="rgb_array",
+        )  # fmt: skip
+        env.reset(seed=0)
+        env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+        frames[cam] = env.render()
+        assert frames[cam].shape == (480, 480, 3) and env.unwrapped.dt == pytest.approx(0.025)
+        env.close()
+    assert not np.array_equal(frames[None], frames["overview"]) and not np.array_equal(frames["side"], frames[None])
+    by_id = gym.make("vkc_gym/TableCarry-v0", camera_id=0, render_mode="rgb_array", width=48, height=48)
+    by_id.reset(seed=0)
+    assert by_id.render().shape == (48, 48, 3)

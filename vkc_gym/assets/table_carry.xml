@@ -49,9 +49,13 @@
   <worldbody>
     <light name="sun" pos="0 0 6" dir="0 0 -1" directional="true" castshadow="false"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="0" conaffinity="0"/>
+    <!-- cameras for camera_name / camera_id: a fixed overview of the start, and one beside the table that follows
+         it (trackcom: the table's centre of mass at a fixed world offset) -->
+    <camera name="overview" pos="0.9 -6 5" xyaxes="1 0 0 0 0.64 0.768"/>
 
     <body name="table" pos="1.23 0 0.74">
       <freejoint name="table_joint"/>
+      <camera name="side" mode="trackcom" pos="0 -4 1.5" xyaxes="1 0 0 0 0.351 0.936"/>
       <geom name="table_top" type="box" size="0.6 0.4 0.015" mass="7" material="wood" contype="0" conaffinity="0"/>
       <geom name="table_leg_1" type="box" size="0.02 0.02 0.25" pos="0.55 0.35 -0.265" mass="0.75" material="metal" contype="0" conaffinity="0"/>
       <geom name="table_leg_2" type="box" size="0.02 0.02 0.25" pos="0.55 -0.35 -0.265" mass="0.75" material="metal" contype="0" conaffinity="0"/>

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import numbers
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -111,6 +112,11 @@ def advance_physics(m: mujoco.MjModel, d: mujoco.MjData, nstep: int) -> None:
 
 
 _SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
+def _is_number(x) -> bool:
+    """A real number (numpy scalars included), not a bool."""
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
 
 
 def _check_action_value(action) -> None:
@@ -233,7 +239,7 @@ class VKCEnv(gym.Env):
         xml_file = self._check_arguments(xml_file, unknown)
         if controller not in CONTROLLERS:
             raise InputError(f"unknown controller {controller!r}; valid choices: {', '.join(CONTROLLERS)}")
-        if not (isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale < math.inf):
+        if not (_is_number(reset_noise_scale) and 0 <= reset_noise_scale < math.inf):
             raise InputError(f"reset_noise_scale must be a non-negative number, got {reset_noise_scale!r}")
         self.reset_noise_scale = float(reset_noise_scale)
         self.timing_in_info = bool(timing_in_info)

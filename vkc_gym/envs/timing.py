@@ -12,11 +12,16 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
 from controller.errors import InputError
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
 
 
 def _positive_int(name: str, v) -> int:
@@ -42,7 +47,7 @@ class Timing:
     settle_time_s: float = 0.2
 
     def __post_init__(self):
-        if not (isinstance(self.physics_dt, (int, float)) and self.physics_dt > 0 and math.isfinite(self.physics_dt)):
+        if not (_is_number(self.physics_dt) and self.physics_dt > 0 and math.isfinite(self.physics_dt)):
             raise InputError(f"physics_timestep must be a positive number of seconds, got {self.physics_dt!r}")
         _positive_int("physics_steps_per_control", self.physics_steps_per_control)
         _positive_int("frame_skip", self.frame_skip)
@@ -51,7 +56,7 @@ class Timing:
                 f"frame_skip ({self.frame_skip}) must be a multiple of physics_steps_per_control "
                 f"({self.physics_steps_per_control}): an agent step is a whole number of controller ticks"
             )
-        if not (isinstance(self.settle_time_s, (int, float)) and 0 <= self.settle_time_s < math.inf):
+        if not (_is_number(self.settle_time_s) and 0 <= self.settle_time_s < math.inf):
             raise InputError(f"settle_time_s must be a non-negative number of seconds, got {self.settle_time_s!r}")
 
     @classmethod
@@ -79,7 +84,7 @@ class Timing:
             frame_skip = 10 * per_control
         dt = model_timestep if physics_timestep is None else physics_timestep
         return cls(
-            float(dt) if isinstance(dt, (int, float, np.floating)) and not isinstance(dt, bool) else dt,
+            float(dt) if _is_number(dt) else dt,
             per_control,
             _positive_int("frame_skip", frame_skip),
             settle_time_s,
