@@ -1,0 +1,233 @@
+"""What both controllers share (:class:`ControllerBase`): input guards, the held relative pose, limits, fallback
+and the command.
+
+The base's drive comes from the robot model (:attr:`~controller.kinematics.RobotKinematics.base_type`). A holonomic
+base's QP variables are the world velocities ``q̇_b = (ẋ, ẏ, ψ̇)``, bounded by the base joints' velocity limits. A
+differential base cannot move sideways: its QP variables are ``u_b = (v_forward, v_sideways, ψ̇)`` in base axes,
+``q̇_b = T(ψ) u_b`` with ``T(ψ) = blockdiag(R_z(ψ)_{2×2}, 1)``, so the base columns of every task row are multiplied
+by ``T(ψ)`` (:meth:`ControllerBase._base_columns_to_base_axes`); ``v_forward`` is bounded by the x joint's
+velocity limit, ``ψ̇`` by the yaw joint's, and ``v_sideways`` by zero, and the command is ``T(ψ) u_b``: exactly
+no sideways velocity.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from controller.command import ControlCommand
+from controller.config import ControllerConfig
+from controller.errors import ConfigError, InputError, TaskError
+from controller.kinematics import RobotKinematics
+from controller.limits import JointVelocityBounds
+from controller.qp import QPWorkspace
+from controller.rotations import quat_fast
+from controller.rows import relative_rows
+from controller.tasks import TASK_TYPES, RelativePose
+from controller.tick import Tick, TickKinematics
+from controller.vkc import VirtualKinematicChain
+
+
+class ControllerBase:
+    """What both controllers share: input guards, the held relative pose, limits, fallback and the command."""
+
+    def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None):
+        if not isinstance(kin, RobotKinematics):
+            raise InputError(f"kin must be a RobotKinematics, got {type(kin).__name__}")
+        config = ControllerConfig() if config is None else config
+        self._check_config(config)
+        self.kin = kin
+        self.vkc = VirtualKinematicChain.from_kinematics(kin)
+        self.tick = TickKinematics(kin, self.vkc.T_bt)
+        self._config = config
+        self._relative: RelativePose | None = None
+        self._relative_Q = (1.0, 0.0, 0.0, 0.0)
+        self._last_qdot = np.zeros(kin.nq)
+        self._last_chi_dot = np.zeros(6)
+        self._chi0: np.ndarray | None = None
+        self._q_lo, self._q_hi = kin.q_lower[3:].copy(), kin.q_upper[3:].copy()
+        self._differential = kin.base_type == "differential"
+        self._yaw_cs = (1.0, 0.0)  # (cos ψ, sin ψ) of this tick's base yaw (a differential base's axes)
+        self._scale_limits()
+
+    # ------------------------------------------------------------------ public
+    @property
+    def config(self) -> ControllerConfig:
+        """The current :class:`ControllerConfig`."""
+        return self._config
+
+    @property
+    def relative_pose(self) -> RelativePose | None:
+        """The relative pose of the hands currently held (measured at :meth:`reset` unless a task gives one)."""
+        return self._relative
+
+    def reset(self, q0) -> None:
+        """Restore the initial state: the solvers as freshly set up (OSQP's adapted ρ and warm starts cleared; the
+        set-up runs again on the next solve), no last command; measure and hold the hands' relative pose at ``q0``
+        and take the VKC's nominal coordinates ``χ_0`` (``vkc_posture_gain``) there. After ``reset`` the same
+        inputs give bitwise the same commands as a new controller with the same configuration."""
+        q0 = self.kin.check_configuration(q0)
+        t = self.tick.compute(q0)
+        self._set_relative(RelativePose(t.p12, t.R_te1.T @ t.R_te2))
+        self._set_chi0(t)
+        self._last_qdot = np.zeros(self.kin.nq)
+        self._last_chi_dot = np.zeros(6)
+        for qp in self._workspaces():
+            qp.reset()
+
+    @property
+    def nominal_chi(self) -> np.ndarray | None:
+        """``χ_0``: the VKC coordinates at the last :meth:`reset` (the target of ``vkc_posture_gain``)."""
+        return None if self._chi0 is None else self._chi0.copy()
+
+    def set_config(self, config: ControllerConfig) -> None:
+        """Swap weights/gains/limits; updates the QPs' ``P`` values in place (never re-runs OSQP set-up)."""
+        self._check_config(config)
+        old = self._config
+        self._config = config
+        self._write_weights()
+        self._scale_limits()
+        changed = {
+            k: getattr(config, k) for k in ("eps_abs", "eps_rel", "max_iter") if getattr(old, k) != getattr(config, k)
+        }
+        if changed:
+            for qp in self._workspaces():
+                qp.update_settings(**changed)
+
+    # ------------------------------------------------------------------ shared helpers
+    @staticmethod
+    def _check_config(config) -> None:
+        if not isinstance(config, ControllerConfig):
+            raise ConfigError(f"config must be a ControllerConfig, got {type(config).__name__}")
+
+    def _workspaces(self) -> tuple[QPWorkspace, ...]:
+        raise NotImplementedError
+
+    def _write_weights(self) -> None:
+        raise NotImplementedError
+
+    def _scale_limits(self) -> None:
+        c = self._config
+        self._base_max = self.kin.v_max[:3] * c.velocity_limit_scale
+        if self._differential:
+            self._base_max[1] = 0.0  # bounds in base axes: forward, sideways (none), yaw
+        self._arm_v_max = self.kin.v_max[3:] * c.velocity_limit_scale
+        self._vkc_max = np.asarray(c.vkc_velocity_limit, dtype=float)
+        self._base_max_list = self._base_max.tolist()
+        self._joint_bounds = JointVelocityBounds(
+            self._q_lo, self._q_hi, self._arm_v_max, c.position_limit_margin, c.position_limit_gain
+        )
+        self._vkc_max_list = self._vkc_max.tolist()
+        self._write_constant_bounds()
+
+    def _write_constant_bounds(self) -> None:
+        """Bounds that change only with the configuration (base and VKC velocity limits)."""
+
+    def _set_chi0(self, t: Tick) -> None:
+        self._chi0 = t.chi.copy()
+        self._chi0_list = t.chi_list
+
+    def _set_relative(self, rel: RelativePose) -> None:
+        self._relative = rel
+        self._relative_Q = quat_fast(rel.R_e1e2.tolist())
+        self._relative_p = rel.p_e1e2.tolist()
+
+    def _check_inputs(self, q, task, dt) -> tuple[np.ndarray, float]:
+        q = self.kin.check_configuration(q)
+        if not isinstance(task, TASK_TYPES):
+            raise TaskError(
+                f"unknown task type {type(task).__name__!r}; valid task types: "
+                f"{', '.join(t.__name__ for t in TASK_TYPES)}"
+            )
+        try:
+            dt = float(dt)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"dt must be a positive number of seconds, got {dt!r}") from exc
+        if not (math.isfinite(dt) and dt > 0):
+            raise InputError(f"dt must be a positive finite number of seconds, got {dt!r}")
+        if task.relative is not None:
+            if task.relative is not self._relative:
+                self._set_relative(task.relative)
+        elif self._relative is None:
+            self.reset(q)
+        if self._chi0 is None:
+            self._set_chi0(self.tick.compute(q))
+        if self._differential:
+            yaw = float(q[2])
+            self._yaw_cs = (math.cos(yaw), math.sin(yaw))
+        return q, dt
+
+    def _base_columns_to_base_axes(self, A: np.ndarray) -> None:
+        """Differential base: ``A[:, :2] ← A[:, :2] R_z(ψ)`` in place (task rows over ``u_b`` instead of ``q̇_b``)."""
+        c, s = self._yaw_cs
+        a0 = A[:, 0].copy()
+        A[:, 0] = c * a0 + s * A[:, 1]
+        A[:, 1] = c * A[:, 1] - s * a0
+
+    def _base_velocity_to_world(self, u) -> list[float]:
+        """Differential base: ``q̇_b = T(ψ) u_b`` from the base-axes velocity ``u`` (3,)."""
+        c, s = self._yaw_cs
+        return [c * u[0] - s * u[1], s * u[0] + c * u[1], u[2]]
+
+    def _arm_limits(self, q, dt, out=None):
+        """Arm joint velocity bounds (:func:`~controller.limits.joint_velocity_bounds`), written into ``out``."""
+        return self._joint_bounds(q[3:], dt, out)
+
+    def _relative_rows(self, t: Tick):
+        c = self._config
+        return relative_rows(
+            t, self._relative_p, self._relative_Q, c.gain_relative_translation, c.gain_relative_orientation
+        )
+
+    def _command(self, qdot, chi_dot, ok, status, s1, s2, t0, t: Tick, gamma_v, errs, its) -> ControlCommand:
+        """The command of this tick (``qdot`` and ``chi_dot`` become read-only; ``gamma_v`` = (γ_v1, γ_v2) negative
+        as in (13); ``errs`` the twelve error components)."""
+        qdot.setflags(write=False)
+        chi_dot.setflags(write=False)
+        self._last_qdot = qdot
+        self._last_chi_dot = chi_dot
+        d1, d2 = t.det_list
+        return ControlCommand(
+            qdot,
+            chi_dot,
+            ok,
+            status,
+            s1,
+            s2,
+            time.perf_counter() - t0,
+            math.sqrt(d1),
+            math.sqrt(d2),
+            -gamma_v[0],
+            -gamma_v[1],
+            its[0],
+            its[1],
+            errs,
+            t,
+        )
+
+    def _failed_status(self, name: str, status: str) -> str:
+        return f"{name} failed ({status}; relaxed attempts failed too): last command × {self._config.fallback_scale:g}"
+
+    def _ok_status(self, clipped_task: bool, clipped_rel: bool, solves) -> str:
+        """``"ok"``, or ``"ok: "`` + what was recovered or clipped this tick (``solves``: (name, workspace,
+        status) of each QP)."""
+        notes = [f"{name} recovered ({status})" for name, qp, status in solves if qp.attempt > 0]
+        if clipped_task or clipped_rel:
+            lin, ang = self._config.reference_twist_limit
+            which = " and ".join(n for n, f in (("task", clipped_task), ("relative-pose", clipped_rel)) if f)
+            notes.append(f"{which} reference clipped to {lin:g} m/s, {ang:g} rad/s")
+        return "ok: " + "; ".join(notes) if notes else "ok"
+
+    def _fallback(self, lo, hi) -> tuple[np.ndarray, np.ndarray]:
+        k = self._config.fallback_scale
+        qdot = k * self._last_qdot
+        if self._differential:  # clip in base axes at this tick's yaw (no sideways velocity), then back
+            c, s = self._yaw_cs
+            u = np.array([c * qdot[0] + s * qdot[1], c * qdot[1] - s * qdot[0], qdot[2]])
+            qdot[:3] = self._base_velocity_to_world(np.minimum(np.maximum(u, -self._base_max), self._base_max))
+        else:
+            qdot[:3] = np.minimum(np.maximum(qdot[:3], -self._base_max), self._base_max)
+        qdot[3:] = np.minimum(np.maximum(qdot[3:], lo), hi)
+        return qdot, k * self._last_chi_dot
