@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import numbers
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -25,10 +26,11 @@ import numpy as np
 from controller import ControllerConfig, VKCController
 from controller.errors import InputError
 from controller.kinematics import ARMS, RobotKinematics
-from controller.manipulability import dual_arm_manipulability, yoshikawa
+from controller.manipulability import dual_arm_at_point, yoshikawa
 from controller.rotations import quat_from_matrix
 from vkc_gym.envs.observation import ObservationLayout
 from vkc_gym.envs.rendering import (
+    DEFAULT_CAMERA_CONFIG,
     RENDER_MODES,
     VKCRenderer,
     check_render_mode,
@@ -112,6 +114,11 @@ def advance_physics(m: mujoco.MjModel, d: mujoco.MjData, nstep: int) -> None:
 _SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 
+def _is_number(x) -> bool:
+    """A real number (numpy scalars included), not a bool."""
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
 def _check_action_value(action) -> None:
     """Refuse, naming it, an action that is no array of numbers: above all SB3's ``model.predict`` tuple
     ``(action, state)`` passed whole."""
@@ -190,6 +197,8 @@ class VKCEnv(gym.Env):
     phase_size: int = 0
     reset_option_names: tuple[str, ...] = ("analytic",)
     uses_person: bool = False
+    #: the task's default ``default_camera_config`` (:data:`vkc_gym.envs.rendering.DEFAULT_CAMERA_CONFIG`)
+    default_camera: ClassVar[dict] = DEFAULT_CAMERA_CONFIG
 
     def __init__(
         self,
@@ -230,7 +239,7 @@ class VKCEnv(gym.Env):
         xml_file = self._check_arguments(xml_file, unknown)
         if controller not in CONTROLLERS:
             raise InputError(f"unknown controller {controller!r}; valid choices: {', '.join(CONTROLLERS)}")
-        if not (isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale < math.inf):
+        if not (_is_number(reset_noise_scale) and 0 <= reset_noise_scale < math.inf):
             raise InputError(f"reset_noise_scale must be a non-negative number, got {reset_noise_scale!r}")
         self.reset_noise_scale = float(reset_noise_scale)
         self.timing_in_info = bool(timing_in_info)
@@ -381,7 +390,9 @@ class VKCEnv(gym.Env):
         self.mujoco_renderer = VKCRenderer(
             m,
             self.scene.data,
-            default_cam_config=resolve_camera_config(m, default_camera_config),
+            default_cam_config=resolve_camera_config(
+                m, default_camera_config if default_camera_config is not None else self.default_camera
+            ),
             width=self.width,
             height=self.height,
             camera_id=camera_id if camera_id is not None else -1,
@@ -682,9 +693,11 @@ class VKCEnv(gym.Env):
 
     @property
     def _home_manip(self) -> tuple[float, float, float]:
-        """Yoshikawa left, right and the dual-arm measure at the measured ``q`` (before the first control tick)."""
+        """Yoshikawa left, right and the dual-arm measure (both arms referred to v) at the measured ``q`` (before the
+        first control tick)."""
         s = self.kin.compute(self.scene.data.qpos[self._qpos_idx])
-        return (-yoshikawa(s.J_te1), -yoshikawa(s.J_te2), dual_arm_manipulability(s.J_te1, s.J_te2))
+        dual = dual_arm_at_point(s.J_te1, s.T_te1[:3, 3], s.J_te2, s.T_te2[:3, 3])
+        return (-yoshikawa(s.J_te1), -yoshikawa(s.J_te2), dual)
 
     # ------------------------------------------------------------------------------------------- render
     def render(self):

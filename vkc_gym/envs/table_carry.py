@@ -140,9 +140,10 @@ class TableCarryEnv(VKCEnv, EzPickle):
     :class:`~vkc_gym.interaction.InteractionConditions` for this episode).
 
     ## Version History
-    * v0: initial version; since 0.2.0 the person's arm impedance (no weld), the interaction conditions, the
-      virtual mass in the action, varying walks, custom paths; also since 0.2.0 the Gymnasium v5 argument names,
-      reset noise (5e-3) on by default, 480×480 frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
+    * v0: initial version; changed in place after 0.1.0 (CHANGELOG.md): the Gymnasium v5 argument names, reset
+      noise (5e-3) on by default, 480×480 frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``;
+      the person's arm impedance (no weld), the interaction conditions, the virtual mass in the action, varying
+      walks and custom paths.
     """
 
     weight_groups = (*COMMON_GROUPS, "admittance_damping", "admittance_mass")
