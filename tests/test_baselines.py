@@ -57,15 +57,16 @@ class _Env:
 
 def test_variable_admittance_lowers_damping_when_the_person_speeds_up_and_raises_it_when_they_slow():
     va = VariableAdmittance(_Env(), VariableAdmittanceParams(gain=1.0, base_action=(0.0, 0.25)))
-    speeds = np.r_[np.linspace(0.0, 0.8, 20), np.full(20, 0.8), np.linspace(0.8, 0.0, 20)]
+    speeds = np.r_[np.linspace(0.0, 0.8, 20), np.full(60, 0.8), np.linspace(0.8, 0.0, 20)]
     d = []
     for v in speeds:
         a = va(np.array([v, 0.0, 0.0]))
         d.append(a[0])
         assert a[1] == pytest.approx(0.25)  # the mass stays at the constant it modulates around
     d = np.array(d)
-    assert d[10:20].max() < 0 < d[45:58].min()  # accelerating: less damping; decelerating: more
-    assert abs(d[38]) < 0.05  # cruising: the constant
+    assert d[10:20].max() < 0 < d[88:98].min()  # accelerating: less damping; decelerating: more
+    assert abs(d[78]) < 0.05  # cruising: the constant
+    assert d.min() >= np.log(0.75) / np.log(3) - 1e-6  # never below 0.75 D_c
     va.reset()
     assert va(np.zeros(3))[0] == 0.0
     with pytest.raises(InputError, match="base_action"):

@@ -3,8 +3,9 @@ variable-admittance gain, searched on Ray.
 
     python -m training.search tune   [--out vkc_gym/data/table_carry_search.json] [--address ADDR] [--workers 2]
                                      [--episodes-per-family 2] [--duration 12]
+    python -m training.search va     [--search vkc_gym/data/table_carry_search.json] [--gains 0.1 0.25 0.5]
     python -m training.search oracle [--out vkc_gym/data/table_carry_oracle.json] [--address ADDR] [--workers 2]
-                                     [--episodes-per-family 3] [--duration 20]
+                                     [--episodes-per-family 3] [--duration 12] [--damping 0.4 0.16 0.064]
 
 **What is searched.** A grid over the two weight groups that move the interaction force (issue 13: the four QP
 weight groups barely do, so they stay at 1): the admittance damping ``D`` and the virtual mass ``M``, as
@@ -15,12 +16,14 @@ Every grid point runs the same episodes: ``episodes-per-family`` seeds from
 ``duration`` simulated seconds. The score is the objective ``J`` of :mod:`vkc_gym.baselines` (mean force
 + 2 × oscillation + 100 N × termination), averaged over the episodes; the best constant is the grid point with the
 lowest mean ``J``. ``tune`` then tunes the variable-admittance gain α (:data:`VA_GAINS`) around that constant on
-the same tuning episodes.
+the same tuning episodes (``va`` repeats only that step, on the best constant of an existing search file).
 
 ``oracle`` runs the same grid on the *held-out* episodes of ``vkc-eval table-carry`` (seeds from
 :data:`vkc_gym.baselines.HELD_OUT_SEED`): per episode, the oracle is the grid point that scores best on that very
 episode, an upper bound on what choosing constant weights per condition could gain (the headroom). Nothing is
-tuned on it; the evaluation only reads its file.
+tuned on it; the evaluation only reads its file. The shipped oracle ran the grid without its lowest damping row
+(``--damping 0.4 0.16 0.064``: D × 0.0256 was never the best on average and fails one episode in ten), at the
+evaluation's 12 s: a smaller grid can only make the measured headroom smaller (conservative).
 
 **Distributed.** Each (grid point, episode) is one plain Ray task (``@ray.remote``): local by default, with
 ``--workers`` CPUs (this machine: 2), or on a running cluster with ``--address`` (``ray://host:10001`` or
@@ -54,7 +57,7 @@ from vkc_gym.baselines import (
 DAMPING_GRID = (0.4, 0.16, 0.064, 0.0256)
 MASS_GRID = (0.25, 0.5, 1.0, 2.0)
 #: The variable-admittance gains α [s²/m] tried around the best constant.
-VA_GAINS = (0.5, 1.0, 2.0)
+VA_GAINS = (0.1, 0.25, 0.5)
 ENV_ID = "vkc_gym/TableCarry-v0"
 DATA_DIR = Path(__file__).resolve().parent.parent / "vkc_gym" / "data"
 SEARCH_FILE = DATA_DIR / "table_carry_search.json"
@@ -161,9 +164,7 @@ def tune(
         table.append({"damping_multiplier": d, "mass_multiplier": m, **_summary(sel)})
     best = min(table, key=lambda r: r["objective_mean"])
     d, m = best["damping_multiplier"], best["mass_multiplier"]
-    va_rows = _ray_map([(d, m, f, s, duration_s, g) for g in va_gains for f, s in eps], address, workers, "va")
-    va_table = [{"gain": g, **_summary([r for r in va_rows if r["va_gain"] == g])} for g in va_gains]
-    va_best = min(va_table, key=lambda r: r["objective_mean"])
+    va, va_rows = tune_variable_admittance(d, m, eps, duration_s, address, workers, va_gains)
     return {
         "kind": "table-carry constant-weight search",
         "seeds": "tuning",
@@ -183,14 +184,22 @@ def tune(
             "admittance_mass": [x * m for x in REFERENCE_MASS],
             "objective_mean": best["objective_mean"],
         },
-        "variable_admittance": {"gains": va_table, "best_gain": va_best["gain"]},
+        "variable_admittance": va,
         "episodes": [_strip(r) for r in rows + va_rows],
     }
 
 
+def tune_variable_admittance(d, m, eps, duration_s, address, workers, va_gains=VA_GAINS):
+    """The variable-admittance gain α around the constant (D × d, M × m) on the episodes ``eps``."""
+    va_rows = _ray_map([(d, m, f, s, duration_s, g) for g in va_gains for f, s in eps], address, workers, "va")
+    va_table = [{"gain": g, **_summary([r for r in va_rows if r["va_gain"] == g])} for g in va_gains]
+    va_best = min(va_table, key=lambda r: r["objective_mean"])
+    return {"gains": va_table, "best_gain": va_best["gain"]}, va_rows
+
+
 def oracle(
     per_family: int = 3,
-    duration_s: float = 20.0,
+    duration_s: float = 12.0,
     address: str | None = None,
     workers: int = 2,
     damping_grid=DAMPING_GRID,
@@ -278,14 +287,16 @@ def _positive_float(text: str) -> float:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m training.search", description=__doc__.split("\n\n")[0])
-    p.add_argument("command", choices=("tune", "oracle"))
+    p.add_argument("command", choices=("tune", "va", "oracle"))
+    p.add_argument("--search", type=Path, default=SEARCH_FILE, help="va: the search file to update")
+    p.add_argument("--gains", type=_positive_float, nargs="+", default=list(VA_GAINS), help="va / tune: gains α")
     p.add_argument("--out", type=Path, default=None, help="output JSON (default: the shipped file it replaces)")
     p.add_argument("--address", default=None, help="a running Ray cluster (default: a local Ray)")
     p.add_argument("--workers", type=_positive_int, default=2, help="local Ray CPUs (default 2)")
     p.add_argument(
         "--episodes-per-family", type=_positive_int, default=None, help="seeds per family (tune 2, oracle 3)"
     )
-    p.add_argument("--duration", type=_positive_float, default=None, help="simulated s (tune 12, oracle 20)")
+    p.add_argument("--duration", type=_positive_float, default=None, help="simulated s (tune 12, oracle 12)")
     p.add_argument("--damping", type=_positive_float, nargs="+", default=list(DAMPING_GRID))
     p.add_argument("--mass", type=_positive_float, nargs="+", default=list(MASS_GRID))
     p.add_argument("--families", nargs="+", default=list(PATH_FAMILIES), choices=PATH_FAMILIES)
@@ -298,8 +309,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         mass_grid=tuple(args.mass),
         families=tuple(args.families),
     )
-    if args.command == "tune":
-        data = tune(per_family=args.episodes_per_family or 2, duration_s=args.duration or 12.0, **common)
+    if args.command == "va":
+        data = json.loads(Path(args.search).read_text())
+        eps = episodes(data["first_seed"], data["episodes_per_family"], data["families"])
+        b = data["best"]
+        va, va_rows = tune_variable_admittance(
+            b["damping_multiplier"],
+            b["mass_multiplier"],
+            eps,
+            data["duration_s"],
+            args.address,
+            args.workers,
+            tuple(args.gains),
+        )
+        data["variable_admittance"] = va
+        data["episodes"] = [e for e in data["episodes"] if e.get("va_gain") is None] + [_strip(r) for r in va_rows]
+        out = write_json(args.out or args.search, data)
+        print(
+            f"variable admittance α = {va['best_gain']:g}: "
+            + ", ".join(f"α {g['gain']:g} J {g['objective_mean']:.2f} ({g['success_rate']:.0%})" for g in va["gains"])
+        )
+    elif args.command == "tune":
+        data = tune(
+            per_family=args.episodes_per_family or 2,
+            duration_s=args.duration or 12.0,
+            va_gains=tuple(args.gains),
+            **common,
+        )
         out = write_json(args.out or SEARCH_FILE, data)
         print(format_grid(data))
         b = data["best"]
@@ -308,7 +344,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"(J {b['objective_mean']:.2f}); variable admittance α = {data['variable_admittance']['best_gain']:g}"
         )
     else:
-        data = oracle(per_family=args.episodes_per_family or 3, duration_s=args.duration or 20.0, **common)
+        data = oracle(per_family=args.episodes_per_family or 3, duration_s=args.duration or 12.0, **common)
         out = write_json(args.out or ORACLE_FILE, data)
     data["wall_time_s"] = time.perf_counter() - start
     write_json(out, data)

@@ -19,12 +19,14 @@ episode):
   and Gosselin, "Variable admittance control of a four-degree-of-freedom intelligent assist device", ICRA 2012:
   damping falls when the person accelerates along their direction of motion and rises when they decelerate,
 
-      D = D_c · clip(1 − α · a_∥ / a_ref, 1/r_D, r_D),    a_∥ = v̂·â / max(‖v̂‖, v_min)
+      D = D_c · clip(1 − α · a_∥ / a_ref, m_min, m_max),    a_∥ = v̂·â / max(‖v̂‖, v_min)
 
   with the intended velocity ``v̂`` the robot's sensed base velocity (it follows the person) and ``â`` its
   derivative through a first-order low-pass (time constant :data:`VA_ACCEL_FILTER_S`), ``D_c`` the best constant
-  damping (the other groups, the virtual mass included, stay at the best constant), ``a_ref`` = 1 m/s², and the
-  gain α tuned on the training seeds by the same search.
+  damping (the other groups, the virtual mass included, stay at the best constant), ``a_ref`` = 1 m/s², the bounds
+  ``m_min`` = 0.75 and ``m_max`` = 3 (Lecours et al. bound the damping too; below 0.75 D_c lies the grid's region
+  where episodes start to fail: the search's table), and the gain α tuned on the tuning seeds
+  (``python -m training.search va``).
 
 **Seeds** (disjoint): the search tunes on :data:`TUNING_SEED_BASE` + i; ``training`` trains on seeds ≥ 1 000 000
 drawn from its own streams and validates on 500 000 + i (``training.envs``); the held-out evaluation uses
@@ -53,7 +55,7 @@ PATH_FAMILIES = ("straight", "turn", "s_curve", "sidestep", "stop_and_go")
 #: TableCarry's former default ``M`` (the values issue 13 measured) [N·s/m ×3, N·m·s/rad ×3; kg ×3, kg·m² ×3].
 REFERENCE_DAMPING = (40.0, 40.0, 40.0, 10.0, 10.0, 10.0)
 REFERENCE_MASS = (20.0, 20.0, 20.0, 5.0, 5.0, 5.0)
-VA_ACCEL_FILTER_S = 0.25
+VA_ACCEL_FILTER_S = 0.5
 VA_REFERENCE_ACCEL = 1.0
 VA_MIN_SPEED = 0.05
 
@@ -107,10 +109,13 @@ class ConstantWeights:
 
 @dataclass(frozen=True)
 class VariableAdmittanceParams:
-    """The law's gain α [s²/m] (``1 − α a_∥ / a_ref``) and the constant action it modulates (the best constant)."""
+    """The law's gain α [s²/m] (``1 − α a_∥ / a_ref``), the constant action it modulates (the best constant) and the
+    bounds of the damping multiplier (also kept within the damping group's range)."""
 
     gain: float = 1.0
     base_action: tuple[float, ...] | None = None
+    min_multiplier: float = 0.75
+    max_multiplier: float = 3.0
 
 
 class VariableAdmittance:
@@ -155,8 +160,9 @@ class VariableAdmittance:
         speed = float(np.hypot(*v))
         a_par = float(v @ self._a) / max(speed, VA_MIN_SPEED)
         r = math.exp(self._log_r)
+        lo, hi = max(self.params.min_multiplier, 1.0 / r), min(self.params.max_multiplier, r)
         m = 1.0 - self.params.gain * a_par / VA_REFERENCE_ACCEL
-        return min(max(m, 1.0 / r), r)
+        return min(max(m, lo), hi)
 
     def __call__(self, obs) -> np.ndarray:
         v = np.asarray(obs[self._vel][:2], dtype=float)

@@ -32,6 +32,12 @@ TABLE_CARRY_VKC_WEIGHT = (1e3, 1e3, 1.0, 1e3, 1.0, 1.0)
 #: passes 300 N); 10 also 9/10 (the 1.0 m/s turn); 1 fails at once (a steady walk parks the VKC v/k_p = 0.8 m off
 #: its nominal pose with equal weights).
 TABLE_CARRY_POSTURE_GAIN = 20.0
+#: TableCarry's admittance damping ``D`` [N·s/m ×3, N·m·s/rad ×3] and virtual mass ``M`` [kg ×3, kg·m² ×3]: the
+#: best constant of the search over D × M (``python -m training.search tune``, tuning seeds, randomised conditions;
+#: ``vkc_gym/data/table_carry_search.json``): D = 0.16 × the controller's default (40, 10), M = 1 × (20, 5). The
+#: former D (40 N·s/m) scored J 20.7 on the held-out set against the retuned one's (README, "Table carrying").
+TABLE_CARRY_DAMPING = (6.4, 6.4, 6.4, 1.6, 1.6, 1.6)
+TABLE_CARRY_MASS = (20.0, 20.0, 20.0, 5.0, 5.0, 5.0)
 
 
 class TableCarryEnv(VKCEnv, EzPickle):
@@ -66,7 +72,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
     the step of the true interaction force high-passed at 2 Hz), ``base_jerk`` (RMS base jerk over the step
     [m/s³]) and ``person_force_n`` (the force the person's arms feel, without the weight they carry).
 
-    Analytic weights: the paper's, plus the VKC posture term ``vkc_posture_gain = 20/s``
+    Analytic weights: the admittance ``D`` and ``M`` are the best constant of a search on tuning seeds
+    (:data:`TABLE_CARRY_DAMPING`, :data:`TABLE_CARRY_MASS`; ``python -m training.search``); the rest the paper's,
+    plus the VKC posture term ``vkc_posture_gain = 20/s``
     (:data:`TABLE_CARRY_POSTURE_GAIN`): the paper's QP 1 has no term returning the VKC to its nominal pose, and with
     equal weights half of a sustained walk goes into the arms, which run out of reach within 2 s; the pull keeps
     the VKC within ``v / (2 k_p)`` ≈ 2.5 cm of its pose at reset at 1 m/s. (Before the posture term existed,
@@ -127,7 +135,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
 
     ## Arguments
     ``family`` (None: drawn from the seed), ``speed`` [m/s] (None: drawn), ``ramp_time_s`` (2 s),
-    ``admittance_mass`` (20 kg ×3, 5 kg·m² ×3; 0 gives the pure damper of the paper),
+    ``admittance_mass`` (20 kg ×3, 5 kg·m² ×3, :data:`TABLE_CARRY_MASS`; 0 gives the pure damper of the paper),
     ``path_duration_s`` (the person walks this long, then stops), ``variation`` (the walk's speed and heading
     changes, True), ``conditions``, ``randomize_conditions`` (True), ``condition_ranges``,
     plus the common ones of :class:`vkc_gym.envs.base.VKCEnv`: ``xml_file``, ``frame_skip``,
@@ -156,7 +164,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         family: str | None = None,
         speed: float | None = None,
         ramp_time_s: float = 2.0,
-        admittance_mass: tuple[float, ...] = (20.0, 20.0, 20.0, 5.0, 5.0, 5.0),
+        admittance_mass: tuple[float, ...] = TABLE_CARRY_MASS,
         path_duration_s: float = 70.0,
         variation: bool = True,
         conditions: InteractionConditions | None = None,
@@ -324,8 +332,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
 
     def default_config(self) -> ControllerConfig:
         """The paper's weights plus the VKC posture term (:data:`TABLE_CARRY_POSTURE_GAIN`): without it a
-        sustained walk extends the arms by half the distance walked (out of reach within 2 s at 0.4 m/s)."""
-        return ControllerConfig(vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN)
+        sustained walk extends the arms by half the distance walked (out of reach within 2 s at 0.4 m/s); the
+        admittance damping is the search's best constant (:data:`TABLE_CARRY_DAMPING`)."""
+        return ControllerConfig(vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN, admittance_damping=TABLE_CARRY_DAMPING)
 
     def _filter_gain(self) -> list[float]:
         """Per-axis gain of the virtual-mass filter, ``α = dt / (M/D + dt)`` with the current damping ``D`` and mass
