@@ -267,7 +267,7 @@ def test_table_carry_completes_60_s_on_every_family_at_0_8_m_s(family):
     assert info["time_s"] == pytest.approx(60.0)
     print(f"{family}: mean force {np.mean(forces):.1f} N, mean tilt {np.degrees(np.mean(tilts)):.2f} deg")
     assert info["grasp_drift_m"] < 0.01
-    assert np.mean(forces) < 80.0  # D·v = 32 N to walk at 0.8 m/s through D = 40 N·s/m
+    assert np.mean(forces) < 80.0  # D·v = 5 N to walk at 0.8 m/s through D = 6.4 N·s/m, plus the table's inertia
 
 
 @pytest.mark.slow
