@@ -19,8 +19,9 @@ Scores (:func:`vkc_gym.baselines.episode_scores`): mean and max interaction forc
 force above 2 Hz) [N], success, and the objective ``J`` = mean force + 2 × oscillation + 100 N × termination.
 
 ``paired``: controller − ``best_constant`` per metric, paired by (family, seed), mean with a bootstrap 95 %
-interval; the verdict says "better"/"worse" only when the interval excludes zero *and* the mean difference exceeds
-the metric's practical threshold (:data:`PRACTICAL_THRESHOLDS`).
+interval (``paired_vs_previous_defaults``: the same against the defaults before the retune); the verdict says
+"better"/"worse" only when the interval excludes zero *and* the mean difference exceeds the metric's practical
+threshold (:data:`PRACTICAL_THRESHOLDS`).
 
 ``headroom``: per episode, the oracle (the grid point of the same search that scores best on that very episode,
 ``python -m training.search oracle``, read from ``--oracle``) − ``best_constant``, on ``J``; mean with a bootstrap
@@ -213,18 +214,18 @@ def verdict(mean: float, lo: float, hi: float, lower_better: bool, threshold: fl
     return "better" if good else "worse"
 
 
-def paired(rows: list[dict], controllers: list[str], seed: int = 0) -> list[dict]:
-    """Controller − best_constant per metric, paired by (family, seed)."""
+def paired(rows: list[dict], controllers: list[str], seed: int = 0, against: str = "best_constant") -> list[dict]:
+    """Controller − ``against`` (default: best_constant) per metric, paired by (family, seed)."""
     key = lambda e: (e["family"], e["seed"])  # noqa: E731
-    base = {key(e): e for e in rows if e["controller"] == "best_constant"}
+    base = {key(e): e for e in rows if e["controller"] == against}
     out = []
     for c in controllers:
-        if c == "best_constant":
+        if c == against:
             continue
         mine = {key(e): e for e in rows if e["controller"] == c}
         pairs = sorted(set(base) & set(mine))
         if not pairs:
-            raise EvaluationError(f"no paired episodes between {c} and best_constant")
+            raise EvaluationError(f"no paired episodes between {c} and {against}")
         for name, lower_better in EPISODE_METRICS:
             a = np.array([float(mine[p][name]) for p in pairs])
             b = np.array([float(base[p][name]) for p in pairs])
@@ -238,7 +239,7 @@ def paired(rows: list[dict], controllers: list[str], seed: int = 0) -> list[dict
                     "ci95": [lo, hi],
                     "n": len(pairs),
                     "controller_mean": float(a.mean()),
-                    "best_constant_mean": float(b.mean()),
+                    f"{against}_mean": float(b.mean()),
                     "lower_is_better": lower_better,
                     "practical_threshold": PRACTICAL_THRESHOLDS[name],
                     "verdict": verdict(boot["mean_diff"], lo, hi, lower_better, PRACTICAL_THRESHOLDS[name]),
@@ -437,6 +438,8 @@ def run(
             "objective": "J = mean interaction force [N] + 2 × oscillation (RMS above 2 Hz) [N] + 100 N × terminated",
             "controllers": controllers,
             "paired": paired(rows, names, seed),
+            # the issue's target: each baseline against the defaults before the retune
+            "paired_vs_previous_defaults": paired(rows, names, seed, against="previous_defaults"),
             "headroom": headroom(rows, oracle, float(duration_s), seed),
             "search": {
                 k: search[k]
