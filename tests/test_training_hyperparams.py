@@ -14,19 +14,48 @@ def _write(tmp_path, text: str):
     return path
 
 
-def test_default_then_env_block_then_overrides(tmp_path):
+def test_env_block_else_default_then_the_vkc_train_section_then_overrides(tmp_path):
     path = _write(
         tmp_path,
-        "default:\n  learning_rate: 1.0e-3\n  batch_size: 64\n"
+        "default: &default\n  learning_rate: 1.0e-3\n  batch_size: 64\n"
         "  policy_kwargs: {net_arch: [8, 8], activation_fn: relu}\n"
-        "Pendulum-v1:\n  batch_size: 32\n  policy_kwargs: {net_arch: [4]}\n",
+        "Pendulum-v1:\n  <<: *default\n  batch_size: 32\n  policy_kwargs: {net_arch: [4]}\n"
+        "Bare-v0:\n  batch_size: 16\n"
+        "vkc-train:\n  default: {eval_freq: 7}\n  Pendulum-v1: {checkpoint_freq: 9}\n",
     )
     block = hp.resolve("sac", "Pendulum-v1", [("learning_rate", 3e-4)], path=path)
-    assert block["learning_rate"] == 3e-4  # override beats both blocks
-    assert block["batch_size"] == 32  # env block beats default
-    assert block["policy_kwargs"] == {"net_arch": [4], "activation_fn": "relu"}  # mappings merge one level deep
-    other = hp.resolve("sac", "Other-v0", path=path)
-    assert other["batch_size"] == 64
+    assert block["learning_rate"] == 3e-4  # override beats the block
+    assert block["batch_size"] == 32  # env block beats what it merged from default
+    assert block["policy_kwargs"] == {"net_arch": [4]}  # a nested mapping is replaced whole, as in the zoo
+    assert block["eval_freq"] == 7 and block["checkpoint_freq"] == 9
+    assert hp.resolve("sac", "Other-v0", path=path)["batch_size"] == 64  # no block: default
+    bare = hp.resolve("sac", "Bare-v0", path=path)  # a block without the merge key stands alone (the zoo's rule)
+    assert bare["batch_size"] == 16 and "learning_rate" not in bare
+
+
+def test_zoo_spellings_become_run_keys_and_back(tmp_path):
+    path = _write(
+        tmp_path,
+        "default:\n  env_kwargs: {weight_groups: [admittance_damping], max_episode_steps: 30}\n"
+        "  env_wrapper:\n    - training.envs.RateLimitedResidual: {max_delta: 0.05}\n"
+        "  callback:\n    - training.callbacks.ZeroResidual: {init_std: 0.4}\n",
+    )
+    block = hp.resolve("sac", "X-v0", path=path)
+    assert block["env_kwargs"] == {"weight_groups": ["admittance_damping"]} and block["max_episode_steps"] == 30
+    assert block["action_rate_limit"] == 0.05 and block["residual_init_std"] == 0.4
+    assert "env_wrapper" not in block and "callback" not in block
+    zoo = hp.to_zoo(block)
+    assert zoo["env_kwargs"]["max_episode_steps"] == 30
+    assert zoo["env_wrapper"] == [{hp.RATE_LIMIT_WRAPPER: {"max_delta": 0.05}}]
+    assert zoo["callback"] == [{hp.ZERO_RESIDUAL_CALLBACK: {"init_std": 0.4}}]
+    assert not set(zoo) & {"max_episode_steps", "action_rate_limit", "residual_init_std"}
+    # the last value set wins, in either spelling
+    assert hp.resolve("sac", "X-v0", [("max_episode_steps", 8)], path=path)["max_episode_steps"] == 8
+    later = hp.resolve("sac", "X-v0", [("max_episode_steps", 8), ("env_kwargs.max_episode_steps", 9)], path=path)
+    assert later["max_episode_steps"] == 9
+    assert hp.resolve("sac", "X-v0", [("env_wrapper", None)], path=path)["action_rate_limit"] is None
+    td3 = hp.resolve("td3", "X-v0", [("noise_type", "normal"), ("noise_std", 0.3)], path=_write(tmp_path, "default:\n"))
+    assert td3["action_noise_std"] == 0.3 and hp.to_zoo(td3)["noise_type"] == "normal"
 
 
 def test_parse_override_reads_yaml_values_and_exponents():
@@ -66,6 +95,23 @@ def test_integer_arguments_accept_exponent_notation(tmp_path):
         (("learning_rate", -1.0), r"learning_rate must be > 0"),
         (("residual_init_std", 0.0), r"'residual_init_std' must be > 0"),
         (("policy", "CnnPolicyX"), r"unknown policy 'CnnPolicyX'"),
+        # issue 11: values SB3 accepts silently or fails on mid-run
+        (("batch_size", -5), r"'batch_size' must be an integer >= 1, got -5"),
+        (("batch_size", 2.5), r"'batch_size' must be an integer >= 1, got 2.5"),
+        (("policy_kwargs.net_arch", [64, "abc"]), r"'policy_kwargs.net_arch' must be a list .* got \[64, 'abc'\]"),
+        (("policy_kwargs.net_arch", [64, 0]), r"'policy_kwargs.net_arch'.* got \[64, 0\]"),
+        (("gamma", 2), r"'gamma' must be in \[0.0, 1.0\], got 2"),
+        (("gamma", float("nan")), r"'gamma' must be a finite number"),
+        (("ent_coef", -1), r"'ent_coef' must be >= 0, 'auto' or 'auto_<initial value>', got -1"),
+        (("ent_coef", "auto_-1"), r"'ent_coef' must be a number >= 0, 'auto' or 'auto_<initial value > 0>'"),
+        (("tau", 1.5), r"'tau' must be in \[0.0, 1.0\], got 1.5"),
+        (("learning_starts", -1), r"'learning_starts' must be an integer >= 0"),
+        (("train_freq", [4, "epoch"]), r"'train_freq' must be an integer >= 1 or \[n, step\|episode\]"),
+        (("gradient_steps", 0), r"'gradient_steps' must be an integer >= 1 or -1"),
+        (("use_sde", "yes"), r"'use_sde' must be true or false, got 'yes'"),
+        (("log_interval", 0), r"'log_interval' must be a positive integer or null"),
+        (("env_wrapper", "my.Wrapper"), r"env_wrapper 'my.Wrapper' is not supported by vkc-train"),
+        (("callback", [{"training.callbacks.ZeroResidual": {"std": 1}}]), r"arguments must be \{init_std: value\}"),
     ],
 )
 def test_bad_values_are_named(tmp_path, override, message):
@@ -76,6 +122,15 @@ def test_bad_values_are_named(tmp_path, override, message):
 def test_ppo_arguments_are_not_sac_arguments(tmp_path):
     with pytest.raises(ConfigError, match="unknown hyperparameter 'buffer_size' for ppo"):
         hp.resolve("ppo", "X-v0", [("buffer_size", 10)], path=_write(tmp_path, "default:\n"))
+    for override, message in [
+        (("ent_coef", "auto"), r"'ent_coef' must be a finite number >= 0.0"),
+        (("clip_range", 0), r"'clip_range' must be a number > 0 or 'lin_<number>', got 0"),
+        (("gae_lambda", 1.2), r"'gae_lambda' must be in \[0.0, 1.0\]"),
+        (("noise_type", "normal"), r"unknown hyperparameter 'action_noise_std' for ppo|needs noise_std"),
+    ]:
+        with pytest.raises(ConfigError, match=message):
+            hp.resolve("ppo", "X-v0", [override], path=_write(tmp_path, "default:\n"))
+    assert hp.resolve("ppo", "X-v0", [("clip_range", "lin_0.2")], path=_write(tmp_path, "default:\n"))
 
 
 def test_linear_schedule():
@@ -91,6 +146,7 @@ def test_linear_schedule():
         ("- a\n- b\n", r"must be a mapping of env id → block, got list"),
         ("Pendulum-v1:\n  batch_size: 8\n", r"has no 'default:' block"),
         ("default:\n  - 1\n", r"block 'default' .* must be a mapping, got list"),
+        ("default:\nvkc-train:\n  default: {eval_frq: 1}\n", r"unknown vkc-train key 'eval_frq'.*eval_freq"),
     ],
 )
 def test_malformed_files_are_refused(tmp_path, text, message):
@@ -105,10 +161,23 @@ def test_unreadable_file_and_unknown_algorithm(tmp_path):
         hp.resolve("a2c", "X-v0")
 
 
+#: The keys rl_zoo3's ExperimentManager consumes itself; every other key of a block goes to the algorithm's constructor.
+ZOO_KEYS = {"n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "env_wrapper", "callback", "noise_type",
+            "noise_std", "frame_stack", "monitor_kwargs", "vec_env_wrapper"}  # fmt: skip
+
+
 @pytest.mark.parametrize("algo", hp.ALGORITHMS)
-def test_every_packaged_block_is_valid(algo):
+def test_every_packaged_block_is_valid_and_zoo_compatible(algo):
     data = hp.load_file(hp.hyperparams_path(algo))
     assert "vkc_gym/TableCarry-v0" in data
-    for env_id in data:
-        block = hp.resolve(algo, env_id)
-        assert block["policy"] == "MlpPolicy"
+    constructor = set(hp.algorithm_arguments(algo))
+    for env_id, block in data.items():
+        if env_id == hp.VKC_TRAIN_SECTION:
+            continue
+        assert hp.resolve(algo, env_id)["policy"] == "MlpPolicy"
+        # what the zoo passes on to SB3 must be SB3 arguments (the max_episode_steps TypeError of issue 14)
+        assert set(block) - ZOO_KEYS <= constructor, (env_id, set(block) - ZOO_KEYS - constructor)
+        assert "activation_fn" not in block.get("policy_kwargs", {})  # the zoo would hand SB3 a string
+    table = hp.resolve(algo, "vkc_gym/TableCarry-v0")
+    assert table["action_rate_limit"] == 0.025 and table["env_kwargs"]["weight_groups"] == ["admittance_damping"]
+    assert table["max_episode_steps"] == 300

@@ -7,6 +7,10 @@ Examples::
     vkc-train --resume --run-dir runs/sac-table                  # continue an interrupted run
     vkc-train --resume --run-dir runs/sac-table --timesteps 100000  # extend it
 
+The default run folder is rl-baselines3-zoo's ``runs/<algo>/<env>_<N>`` (next free N), which also holds the zoo's
+file names, so ``python -m rl_zoo3.enjoy --algo sac --env vkc_gym/TableCarry-v0 --gym-packages vkc_gym -f runs``
+plays the latest run. When stdout is not a terminal, progress is one flushed line per held-out evaluation.
+
 Exit status: 0 done, 2 refused input (one line on stderr naming the bad value; nothing written), 130 interrupted
 (the last checkpoint is saved; ``--resume`` continues it).
 """
@@ -43,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timesteps", type=int, help="target agent steps of the run (default: the YAML's n_timesteps)")
     p.add_argument("--seed", type=int, help="master seed (default 0)")
     p.add_argument("--n-envs", type=int, help="parallel training envs (SubprocVecEnv when > 1)")
-    p.add_argument("--run-dir", type=Path, help="run folder (default runs/<algo>-<env>-seed<seed>)")
+    p.add_argument("--run-dir", type=Path, help="run folder (default runs/<algo>/<env>_<N>, the zoo's layout)")
     p.add_argument("--resume", action="store_true", help="continue the run folder's last checkpoint")
     p.add_argument(
         "--hp", action="append", default=[], metavar="KEY=VALUE", help="override a hyperparameter (YAML value)"
@@ -56,7 +60,9 @@ def build_parser() -> argparse.ArgumentParser:
     bar.add_argument(
         "--progress-bar", dest="progress_bar", action="store_true", default=None, help="show (default: tty)"
     )
-    bar.add_argument("--no-progress-bar", dest="progress_bar", action="store_false")
+    bar.add_argument(
+        "--no-progress-bar", dest="progress_bar", action="store_false", help="one line per evaluation on stdout instead"
+    )
     return p
 
 
@@ -111,29 +117,53 @@ def resolve_resume(args: argparse.Namespace, saved):
     return requested
 
 
+#: The modules of the ``train`` extra that ``vkc-train`` cannot run without.
+TRAIN_EXTRA_MODULES = ("torch", "stable_baselines3")
+
+
+def missing_train_extra() -> str | None:
+    """The first module of the ``train`` extra that cannot be imported, or ``None``."""
+    import importlib
+
+    for name in TRAIN_EXTRA_MODULES:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            return name
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    missing = missing_train_extra()
+    if missing is not None:
+        print(
+            f"{PROG}: error: training needs the 'train' extra (module {missing!r} is missing): "
+            "pip install -e '.[train]' (or pip install 'vkc-gym[train]')",
+            file=sys.stderr,
+        )
+        return 2
     try:
-        from training.run_dir import RunDir
+        from training.run_dir import RunDir, default_run_dir
 
         if args.resume:
             if args.run_dir is None:
                 raise TrainingError("--resume needs --run-dir")
             run = RunDir.open(args.run_dir)
             saved = run.read_config()
-            config = resolve_resume(args, saved)
-            if config.total_timesteps != saved.total_timesteps:
-                _extend_target(run, config)
+            config = _rounded(resolve_resume(args, saved))  # train() records a new target once the run checks out
         else:
-            config = resolve_new(args)
+            config = _rounded(resolve_new(args))
             if args.run_dir is None:
-                args.run_dir = Path("runs") / f"{config.algo}-{config.env_id.split('/')[-1]}-seed{config.seed}"
+                args.run_dir = default_run_dir(config.algo, config.env_id)
         from training.train import Interrupted, train
 
-        progress = sys.stderr.isatty() if args.progress_bar is None else args.progress_bar
+        bar = sys.stderr.isatty() and sys.stdout.isatty() if args.progress_bar is None else args.progress_bar
         try:
-            result = train(config, args.run_dir, resume=args.resume, argv=[PROG, *argv], progress_bar=progress)
+            result = train(
+                config, args.run_dir, resume=args.resume, argv=[PROG, *argv], progress_bar=bar, progress_lines=not bar
+            )
         except Interrupted as err:
             print(f"{PROG}: {err}", file=sys.stderr)
             return 130
@@ -151,10 +181,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-def _extend_target(run, config) -> None:
-    run.acquire_lock()
-    run.write_config(config)
-    run.release_lock()
+def _rounded(config):
+    """PPO's target rounded up to whole rollouts, saying so on stderr (``config.round_up_timesteps``)."""
+    config, message = config_mod.round_up_timesteps(config)
+    if message is not None:
+        print(f"{PROG}: {message}", file=sys.stderr, flush=True)
+    return config
 
 
 if __name__ == "__main__":

@@ -159,3 +159,88 @@ class InfoMetricsCallback(BaseCallback):
             for key, value in scalar_info_metrics(info).items():
                 self.logger.record_mean(f"rollout/{key}", value)
         return True
+
+
+class ZeroResidual(BaseCallback):
+    """Zero the residual at the start of a fresh run (``policies.zero_residual_``): the zoo's spelling of vkc-train's
+    initialisation, ``callback: [training.callbacks.ZeroResidual: {init_std: s}]`` in a hyperparameter block.
+
+    ``vkc-train`` reads the block's ``init_std`` and zeroes the model itself when it builds it; under
+    ``rl_zoo3.train`` this callback does it when learning starts. A loaded model (``num_timesteps > 0``, the zoo's
+    ``-i``) is left alone.
+    """
+
+    def __init__(self, init_std: float | None = None, verbose: int = 0):
+        super().__init__(verbose)
+        self.init_std = init_std
+
+    def _on_training_start(self) -> None:
+        if self.model.num_timesteps == 0:
+            from training.policies import zero_residual_
+
+            zero_residual_(self.model, self.init_std)
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class DumpLogsCallback(BaseCallback):
+    """Write the off-policy algorithms' TensorBoard points (``train/*``, ``rollout/*``, ``time/*``) every ``freq``
+    agent steps, instead of SB3's every-4-episodes (a short run of long episodes would log one or two points)."""
+
+    def __init__(self, freq: int):
+        super().__init__()
+        self.freq = freq
+        self._last = 0
+
+    def _on_training_start(self) -> None:
+        self._last = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
+        if self.model.num_timesteps - self._last >= self.freq:
+            self.model.dump_logs()
+            self._last = self.model.num_timesteps
+        return True
+
+
+class ProgressLinesCallback(BaseCallback):
+    """One flushed line per ``freq`` agent steps on ``stream`` (the progress report when stdout is not a terminal):
+    the step, the rate, the time left and the latest held-out evaluation (``evaluation.rows[-1]``) if any."""
+
+    def __init__(self, total_timesteps: int, freq: int, evaluation: HeldOutEvalCallback | None = None, stream=None):
+        super().__init__()
+        self.total = total_timesteps
+        self.freq = freq
+        self.evaluation = evaluation
+        self.stream = stream
+        self._last = 0
+        self._start_steps = 0
+        self._start_time = 0.0
+
+    def _on_training_start(self) -> None:
+        self._last = self._start_steps = self.model.num_timesteps
+        self._start_time = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        if self.model.num_timesteps - self._last >= self.freq or self.model.num_timesteps >= self.total:
+            self.report()
+        return True
+
+    def report(self) -> str:
+        import sys
+
+        steps = self.model.num_timesteps
+        elapsed = time.perf_counter() - self._start_time
+        rate = (steps - self._start_steps) / max(elapsed, 1e-9)
+        left = (self.total - steps) / rate if rate > 0 else float("nan")
+        line = f"vkc-train: step {steps}/{self.total} ({100 * steps / self.total:.0f} %), {rate:.0f} steps/s"
+        line += f", {elapsed:.0f} s elapsed, ~{left:.0f} s left"
+        if self.evaluation is not None and self.evaluation.rows:
+            row = self.evaluation.rows[-1]
+            line += f"; held-out at step {row['num_timesteps']:.0f}: mean reward {row['mean_reward']:.4g}"
+            if "mean_interaction_force" in row:
+                line += f", mean force {row['mean_interaction_force']:.3g} N"
+            line += f", best {self.evaluation.best_reward:.4g}"
+        print(line, file=self.stream or sys.stdout, flush=True)
+        self._last = steps
+        return line

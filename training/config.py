@@ -41,6 +41,8 @@ class TrainConfig:
         action_noise_std: Gaussian action noise std [action units] added by TD3/SAC while collecting; ``None``: none.
         action_rate_limit: if set, the agent's action is a rate: the env's residual moves by at most this much per
             agent step [action units / step] (``envs.RateLimitedResidual``); ``None``: the action is the residual.
+        log_interval: TensorBoard period [agent steps, summed over envs] of the ``train/*``, ``rollout/*`` and
+            ``time/*`` points (PPO: rounded to whole rollouts); ``None``: ``auto_log_interval(total_timesteps)``.
     """
 
     algo: str
@@ -59,6 +61,7 @@ class TrainConfig:
     residual_init_std: float | None = None
     action_noise_std: float | None = None
     action_rate_limit: float | None = None
+    log_interval: int | None = None
 
     @property
     def off_policy(self) -> bool:
@@ -90,6 +93,13 @@ class TrainConfig:
             block[key] = copy.deepcopy(getattr(self, _FIELD_OF_RUN_KEY.get(key, key)))
         if self.normalize is None:
             block["normalize"] = False  # the file's spelling of "no VecNormalize"
+        return block
+
+    def zoo_hyperparams(self) -> dict[str, Any]:
+        """This config as the zoo saves a run's hyperparameters (``<env>/config.yml``, read by ``rl_zoo3.enjoy``)."""
+        block = hyperparams.to_zoo(self.hyperparams_block())
+        block["n_envs"], block["n_timesteps"] = self.n_envs, self.total_timesteps
+        block["normalize"] = False if self.normalize is None else dict(self.normalize)
         return block
 
     def differences(self, other: TrainConfig, ignore: Sequence[str] = ("total_timesteps",)) -> list[str]:
@@ -187,7 +197,54 @@ def from_block(
         residual_init_std=None if run["residual_init_std"] is None else float(run["residual_init_std"]),
         action_noise_std=None if run["action_noise_std"] is None else float(run["action_noise_std"]),
         action_rate_limit=None if run["action_rate_limit"] is None else float(run["action_rate_limit"]),
+        log_interval=run["log_interval"],
     )
+
+
+#: TensorBoard points per run when ``log_interval`` is ``None`` (bounded to ``[1, MAX_AUTO_LOG_INTERVAL]`` steps).
+AUTO_LOG_POINTS = 50
+MAX_AUTO_LOG_INTERVAL = 1000
+
+
+def auto_log_interval(total_timesteps: int) -> int:
+    """About ``AUTO_LOG_POINTS`` TensorBoard points over a run, at most every ``MAX_AUTO_LOG_INTERVAL`` steps."""
+    return max(1, min(MAX_AUTO_LOG_INTERVAL, total_timesteps // AUTO_LOG_POINTS))
+
+
+def log_interval(config: TrainConfig) -> int:
+    """The TensorBoard period of ``config`` [agent steps]."""
+    return config.log_interval if config.log_interval is not None else auto_log_interval(config.total_timesteps)
+
+
+def rollout_size(config: TrainConfig) -> int | None:
+    """PPO's agent steps per rollout, ``n_steps × n_envs`` (its ``learn`` always runs whole rollouts); else ``None``."""
+    if config.algo != "ppo":
+        return None
+    import inspect
+
+    from training.hyperparams import algorithm_class
+
+    n_steps = config.algo_kwargs.get(
+        "n_steps", inspect.signature(algorithm_class("ppo").__init__).parameters["n_steps"].default
+    )
+    return int(n_steps) * config.n_envs
+
+
+def round_up_timesteps(config: TrainConfig) -> tuple[TrainConfig, str | None]:
+    """``config`` with PPO's target rounded up to whole rollouts, and the message saying so (``None`` if unchanged).
+
+    SB3's PPO stops only after a complete rollout, so a target that is not a multiple of ``n_steps × n_envs`` would
+    be overshot silently; the target is made what will actually run instead.
+    """
+    size = rollout_size(config)
+    if size is None or config.total_timesteps % size == 0:
+        return config, None
+    rounded = -(-config.total_timesteps // size) * size
+    message = (
+        f"timesteps {config.total_timesteps} rounded up to {rounded}: PPO runs whole rollouts of n_steps × n_envs = "
+        f"{size // config.n_envs} × {config.n_envs} = {size} steps"
+    )
+    return dataclasses.replace(config, total_timesteps=rounded), message
 
 
 def algo_constructor_kwargs(config: TrainConfig) -> dict[str, Any]:
@@ -195,6 +252,9 @@ def algo_constructor_kwargs(config: TrainConfig) -> dict[str, Any]:
     kwargs = copy.deepcopy(config.algo_kwargs)
     if "learning_rate" in kwargs:
         kwargs["learning_rate"] = hyperparams.learning_rate(kwargs["learning_rate"])
+    for key in ("clip_range", "clip_range_vf"):  # PPO: a number or 'lin_<number>', like learning_rate
+        if isinstance(kwargs.get(key), str):
+            kwargs[key] = hyperparams.learning_rate(kwargs[key])
     policy_kwargs = kwargs.get("policy_kwargs")
     if policy_kwargs:
         policy_kwargs = dict(policy_kwargs)

@@ -115,9 +115,22 @@ def make_env(config: TrainConfig, render_mode: str | None = None, raw: bool = Fa
         raise ConfigError(f"bad env kwargs {config.env_kwargs!r} for {config.env_id!r}: {err}") from err
     except ValueError as err:  # envs refuse bad option values with ValueError naming them
         raise ConfigError(f"bad env kwargs for {config.env_id!r}: {err}") from err
+    check_spaces(env, config.env_id)
     if config.action_rate_limit is not None and not raw:
         env = RateLimitedResidual(env, config.action_rate_limit)
     return env
+
+
+def check_spaces(env: gym.Env, env_id: str) -> None:
+    """Refuse (and close) an env whose spaces a residual policy cannot use: both must be flat ``Box`` spaces."""
+    for name in ("action", "observation"):
+        space = getattr(env, f"{name}_space")
+        if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+            env.close()
+            raise ConfigError(
+                f"env {env_id!r} has {name} space {space}; vkc-train trains residuals on a flat Box {name} space "
+                "(the vkc_gym envs' weight multipliers)"
+            )
 
 
 def _training_env_fn(config: TrainConfig, rank: int, session: int) -> Callable[[], gym.Env]:

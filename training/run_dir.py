@@ -12,6 +12,12 @@ Layout::
       evaluations.csv   one row per held-out evaluation (the validation learning curve)
       tb/               TensorBoard event files
       .lock             held (flock) by the process training in this folder
+      <env>.zip, best_model.zip, <env>/config.yml, <env>/vecnormalize.pkl
+                        the same run in rl-baselines3-zoo's layout (``<env>`` is the env id with ``/`` → ``-``), so
+                        ``python -m rl_zoo3.enjoy --algo A --env ID -f runs --exp-id N`` plays it: hard links to the
+                        ``last`` and ``best`` snapshots' files and the zoo spelling of the hyperparameters
+
+The default folder is the zoo's ``runs/<algo>/<env>_<N>`` with the next free ``N`` (``default_run_dir``).
 
 A snapshot is written into a temporary folder, renamed into place, and only then published by atomically replacing
 its pointer file; older snapshots of the same kind are deleted afterwards. An interrupted write therefore never
@@ -50,6 +56,27 @@ TENSORBOARD_DIR = "tb"
 SNAPSHOT_DIR = "snapshots"
 LOCK_FILE = ".lock"
 SNAPSHOT_KINDS = ("last", "best")
+ZOO_BEST_MODEL = "best_model.zip"
+
+
+def zoo_env_name(env_id: str) -> str:
+    """The zoo's folder and file name of ``env_id``: ``vkc_gym/TableCarry-v0`` → ``vkc_gym-TableCarry-v0`` (and
+    ``module:id`` → ``id``), as ``huggingface_sb3.EnvironmentName`` spells it."""
+    name = env_id.replace("/", "-")
+    return name.split(":", 1)[1] if name.count(":") == 1 else name
+
+
+def default_run_dir(algo: str, env_id: str, root: str | Path = "runs") -> Path:
+    """``<root>/<algo>/<env>_<N>`` with ``N`` one past the largest existing (the zoo's ``get_latest_run_id``)."""
+    name = zoo_env_name(env_id)
+    parent = Path(root) / algo
+    taken = [0]
+    if parent.is_dir():
+        for child in parent.iterdir():
+            head, sep, tail = child.name.rpartition("_")
+            if sep and head == name and tail.isdigit():
+                taken.append(int(tail))
+    return parent / f"{name}_{max(taken) + 1}"
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -95,18 +122,23 @@ class RunDir:
 
     # --- creating and opening -------------------------------------------------------------------------------------
 
+    @staticmethod
+    def check_new(path: str | Path) -> None:
+        """Refuse ``path`` as a new run folder unless it is missing or an empty folder (nothing is written)."""
+        path = Path(path)
+        if path.exists():
+            if not path.is_dir():
+                raise RunDirError(f"run folder {str(path)!r} exists and is not a folder")
+            if any(path.iterdir()):
+                raise RunDirError(
+                    f"run folder {str(path)!r} already exists; pass --resume to continue it or choose another --run-dir"
+                )
+
     @classmethod
     def create(cls, path: str | Path, config: TrainConfig, argv: Sequence[str]) -> RunDir:
         """Start a new run folder (an existing folder must be empty: nothing is ever overwritten)."""
         run = cls(path)
-        if run.path.exists():
-            if not run.path.is_dir():
-                raise RunDirError(f"run folder {str(run.path)!r} exists and is not a folder")
-            if any(run.path.iterdir()):
-                raise RunDirError(
-                    f"run folder {str(run.path)!r} already exists; pass --resume to continue it or choose another "
-                    "--run-dir"
-                )
+        cls.check_new(run.path)
         try:
             run.path.mkdir(parents=True, exist_ok=True)
         except OSError as err:
@@ -149,8 +181,12 @@ class RunDir:
     # --- config and metadata --------------------------------------------------------------------------------------
 
     def write_config(self, config: TrainConfig) -> None:
-        """Write ``config.yml`` (at creation; again only when ``--resume --timesteps`` extends the target)."""
+        """Write ``config.yml`` (at creation; again only when ``--resume --timesteps`` extends the target), and its
+        zoo spelling ``<env>/config.yml``."""
         atomic_write_text(self.path / CONFIG_FILE, yaml.safe_dump(config.to_dict(), sort_keys=False))
+        zoo = self.path / zoo_env_name(config.env_id)
+        zoo.mkdir(exist_ok=True)
+        atomic_write_text(zoo / CONFIG_FILE, yaml.safe_dump(config.zoo_hyperparams(), sort_keys=True))
 
     def read_config(self) -> TrainConfig:
         path = self.path / CONFIG_FILE
@@ -225,10 +261,24 @@ class RunDir:
         pointer = {"path": f"{SNAPSHOT_DIR}/{name}", "num_timesteps": int(num_timesteps), "files": files}
         pointer["meta"] = dict(meta or {})
         atomic_write_text(self.path / f"{kind}.json", json.dumps(pointer, indent=2) + "\n")
+        self._link_zoo_files(kind, root / name)
         for old in root.iterdir():
             if old.name != name and (old.name.startswith(f"{kind}-") or old.name.startswith(f".{kind}-")):
                 shutil.rmtree(old, ignore_errors=True)
         return Snapshot(kind, root / name, int(num_timesteps), pointer["meta"])
+
+    def _link_zoo_files(self, kind: str, folder: Path) -> None:
+        """Point the zoo's file names at the snapshot just published (``last`` → ``<env>.zip`` and the statistics,
+        ``best`` → ``best_model.zip``), each replaced atomically."""
+        name = zoo_env_name(self.read_config().env_id)
+        targets = {"model.zip": self.path / (f"{name}.zip" if kind == "last" else ZOO_BEST_MODEL)}
+        if kind == "last":
+            targets["vecnormalize.pkl"] = self.path / name / "vecnormalize.pkl"
+        for filename, target in targets.items():
+            source = folder / filename
+            if source.is_file():
+                target.parent.mkdir(exist_ok=True)
+                _link_or_copy(source, target)
 
     def snapshot(self, kind: str, *, verify: bool = True) -> Snapshot | None:
         """The published ``kind`` snapshot (``None`` if never written); a damaged one raises ``RunDirError``."""
@@ -269,6 +319,19 @@ class RunDir:
         writer.writeheader()
         writer.writerows(rows)
         atomic_write_text(self.path / EVALUATIONS_FILE, buf.getvalue())
+
+
+def _link_or_copy(source: Path, target: Path) -> None:
+    """``target`` becomes a hard link to ``source`` (a copy where links are not possible), replaced atomically."""
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
+    try:
+        try:
+            os.link(source, tmp)
+        except OSError:
+            shutil.copy2(source, tmp)
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _sha256(path: Path) -> str:

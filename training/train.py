@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import signal
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -14,15 +15,17 @@ from training.callbacks import (
     REPLAY_BUFFER_FILE,
     VECNORMALIZE_FILE,
     CheckpointCallback,
+    DumpLogsCallback,
     HeldOutEvalCallback,
     InfoMetricsCallback,
+    ProgressLinesCallback,
     save_snapshot,
 )
-from training.config import TrainConfig, algo_constructor_kwargs
-from training.errors import RunDirError, TrainingError
+from training.config import TrainConfig, algo_constructor_kwargs, log_interval, rollout_size, round_up_timesteps
+from training.errors import ConfigError, RunDirError, TrainingError
 from training.hyperparams import algorithm_class
 from training.policies import zero_residual_
-from training.run_dir import RunDir
+from training.run_dir import TENSORBOARD_DIR, RunDir
 
 
 class Interrupted(TrainingError):
@@ -60,9 +63,12 @@ def build_model(config: TrainConfig, venv, tensorboard_log: str | None = None):
             raise TrainingError("action_noise_std applies to sac and td3 only (PPO explores with its own std)")
         n = venv.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(n), np.full(n, config.action_noise_std))
-    model = cls(
-        config.policy, venv, seed=config.seed, device="cpu", verbose=0, tensorboard_log=tensorboard_log, **kwargs
-    )
+    try:
+        model = cls(
+            config.policy, venv, seed=config.seed, device="cpu", verbose=0, tensorboard_log=tensorboard_log, **kwargs
+        )
+    except (TypeError, ValueError, AssertionError) as err:  # SB3's own checks, as one line naming the algorithm
+        raise ConfigError(f"{config.algo} refuses these hyperparameters: {err}".replace("\n", " ")) from err
     zero_residual_(model, config.residual_init_std)
     return model
 
@@ -74,17 +80,25 @@ def train(
     resume: bool = False,
     argv: Sequence[str] = (),
     progress_bar: bool = False,
+    progress_lines: bool = False,
 ) -> TrainResult:
     """Train ``config`` into ``run_dir`` (new, or ``resume``: continue its ``last`` checkpoint up to the target).
 
     New runs refuse an existing non-empty folder; resumed runs use ``config`` (which the caller has checked against
     the folder's ``config.yml``) and keep the step count (``reset_num_timesteps=False``), the replay buffer (SAC/TD3),
     the normalisation statistics, the TensorBoard run and the validation curve.
+
+    Nothing is written before the env and the model are built: bad env ids, spaces, kwargs and hyperparameters are
+    refused with a ``ConfigError`` first. ``progress_lines`` (without ``progress_bar``) prints one flushed line per
+    held-out evaluation (or per ``log_interval`` steps without evaluation) to stdout.
     """
     import torch
 
     torch.set_num_threads(1)  # small MLPs: one thread is fastest and leaves the other core to the envs
-    eval_env = envs.make_env(config)  # refuses a bad env id / kwargs before anything is written
+    config, rounded = round_up_timesteps(config)
+    if rounded is not None:
+        print(f"vkc-train: {rounded}", file=sys.stderr, flush=True)
+    eval_env = envs.make_env(config)  # refuses a bad env id / kwargs / spaces before anything is written
     venv = model = run = None
     try:
         if resume:
@@ -94,23 +108,25 @@ def train(
             if last is None:
                 raise RunDirError(f"run folder {str(run.path)!r} has no checkpoint to resume from")
             start = last.num_timesteps
+            if start >= config.total_timesteps:
+                return TrainResult(run.path, start, start, 0.0, _best_reward(run))
+            venv = envs.make_training_vec_env(config, session=start)
+            venv = envs.wrap_normalize(venv, config, last.file(VECNORMALIZE_FILE))
+            model = _load_for_resume(config, last, venv, run)
+            if run.read_config().total_timesteps != config.total_timesteps:
+                run.write_config(config)  # --resume --timesteps: the new target, once the checkpoint has loaded
         else:
-            run = RunDir.create(run_dir, config, argv)
+            RunDir.check_new(run_dir)
             start = 0
+            # the model is built before the folder: hyperparameters SB3 refuses leave nothing behind
+            venv = envs.wrap_normalize(envs.make_training_vec_env(config, session=start), config)
+            model = build_model(config, venv, tensorboard_log=str(Path(run_dir) / TENSORBOARD_DIR))
+            run = RunDir.create(run_dir, config, argv)
             if isinstance(eval_env, envs.RateLimitedResidual):
                 where = eval_env.residual_slice
                 run.record_info(residual_obs_slice=[where.start, where.stop])
-        if start >= config.total_timesteps:
-            return TrainResult(run.path, start, start, 0.0, _best_reward(run))
         run.record_invocation(argv, start)
 
-        venv = envs.make_training_vec_env(config, session=start)
-        if resume:
-            venv = envs.wrap_normalize(venv, config, last.file(VECNORMALIZE_FILE))
-            model = _load_for_resume(config, last, venv, run)
-        else:
-            venv = envs.wrap_normalize(venv, config)
-            model = build_model(config, venv, tensorboard_log=str(run.tensorboard_dir))
         checkpoint = CheckpointCallback(run, config.checkpoint_freq)
         callbacks = [InfoMetricsCallback(), checkpoint]
         evaluation = None
@@ -118,6 +134,15 @@ def train(
             seeds = envs.validation_seeds(config.n_eval_episodes)
             evaluation = HeldOutEvalCallback(run, eval_env, seeds, config.eval_freq)
             callbacks.insert(1, evaluation)
+        interval = log_interval(config)
+        if config.off_policy:
+            callbacks.append(DumpLogsCallback(interval))
+            sb3_log_interval = None  # DumpLogsCallback writes the points, by agent steps
+        else:
+            sb3_log_interval = max(1, round(interval / rollout_size(config)))  # PPO: in rollouts
+        if progress_lines and not progress_bar:
+            every = config.eval_freq if evaluation is not None else interval
+            callbacks.append(ProgressLinesCallback(config.total_timesteps, every, evaluation))
 
         started = time.perf_counter()
         previous = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
@@ -125,6 +150,7 @@ def train(
             model.learn(
                 total_timesteps=config.total_timesteps - start,
                 callback=callbacks,
+                log_interval=sb3_log_interval,
                 reset_num_timesteps=False,
                 tb_log_name=config.algo,
                 progress_bar=progress_bar,
