@@ -45,3 +45,30 @@ def test_evaluate_episodes_on_known_returns():
     assert scores["mean_interaction_force"] == pytest.approx(np.mean([(n + 1) / 2 for n in lengths]))
     assert "mean_base_velocity" not in scores  # vectors are not averaged into a scalar metric
     assert seen == [0.0] * 2 + [1.0] * 3 + [2.0] * 4  # each episode reset with its own seed
+
+
+def test_zero_residual_callback_zeroes_a_fresh_model_only():
+    """The zoo's spelling of vkc-train's initialisation: a fresh SAC outputs exactly zero; a trained one is kept."""
+    from stable_baselines3 import SAC
+
+    from training.callbacks import ZeroResidual
+
+    model = SAC("MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs={"net_arch": [8]}, seed=0, device="cpu")
+    obs = np.ones((3,), np.float32)
+    assert np.any(model.predict(obs, deterministic=True)[0] != 0)
+    callback = ZeroResidual(init_std=0.5)
+    callback.init_callback(model)
+    callback.on_training_start({}, {})
+    assert np.all(model.predict(obs, deterministic=True)[0] == 0)
+    assert model.policy.actor.log_std.bias.detach().numpy() == pytest.approx(np.log(0.5))
+    with torch_no_grad():
+        model.policy.actor.mu.bias.fill_(0.3)
+    model.num_timesteps = 10
+    callback.on_training_start({}, {})
+    assert np.all(model.predict(obs, deterministic=True)[0] != 0)
+
+
+def torch_no_grad():
+    import torch
+
+    return torch.no_grad()

@@ -72,3 +72,38 @@ def test_from_dict_refuses_corrupt_data(data, message):
 def test_bad_explicit_values(tmp_path, kwargs, message):
     with pytest.raises(ConfigError, match=message):
         cfg.from_hyperparams("sac", "X-v0", path=_write(tmp_path, YAML), **kwargs)
+
+
+def test_ppo_targets_round_up_to_whole_rollouts_with_a_message(tmp_path):
+    path = _write(tmp_path, "default:\n  n_steps: 100\n")
+    config = cfg.from_hyperparams("ppo", "X-v0", n_envs=2, total_timesteps=450, path=path)
+    rounded, message = cfg.round_up_timesteps(config)
+    assert rounded.total_timesteps == 600 and cfg.rollout_size(config) == 200
+    assert "450 rounded up to 600" in message and "100 × 2 = 200" in message
+    again, none = cfg.round_up_timesteps(rounded)
+    assert again == rounded and none is None
+    sac = cfg.from_hyperparams("sac", "X-v0", total_timesteps=450, path=_write(tmp_path, "default:\n"))
+    assert cfg.round_up_timesteps(sac) == (sac, None)  # off-policy runs stop at any step
+
+
+def test_log_interval_defaults_to_about_fifty_points_per_run(tmp_path):
+    path = _write(tmp_path, "default:\n")
+    assert cfg.log_interval(cfg.from_hyperparams("sac", "X-v0", total_timesteps=8000, path=path)) == 160
+    assert cfg.log_interval(cfg.from_hyperparams("sac", "X-v0", total_timesteps=30, path=path)) == 1
+    assert cfg.log_interval(cfg.from_hyperparams("sac", "X-v0", total_timesteps=10**7, path=path)) == 1000
+    fixed = cfg.from_hyperparams("sac", "X-v0", overrides=[("log_interval", 7)], path=path)
+    assert cfg.log_interval(fixed) == 7
+
+
+def test_zoo_hyperparams_are_what_rl_zoo3_enjoy_reads(tmp_path):
+    text = (
+        "default:\n  env_kwargs: {max_episode_steps: 30}\n  env_wrapper: training.envs.RateLimitedResidual\n"
+        "  normalize: true\n"
+    )
+    config = cfg.from_hyperparams("sac", "X-v0", overrides=[("env_wrapper", [{"training.envs.RateLimitedResidual":
+                                  {"max_delta": 0.1}}])], path=_write(tmp_path, text))  # fmt: skip
+    zoo = config.zoo_hyperparams()
+    assert zoo["env_kwargs"] == {"max_episode_steps": 30}
+    assert zoo["env_wrapper"] == [{"training.envs.RateLimitedResidual": {"max_delta": 0.1}}]
+    assert zoo["normalize"] == {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, "clip_reward": 10.0}
+    assert not set(zoo) & {"eval_freq", "checkpoint_freq", "max_episode_steps", "action_rate_limit"}

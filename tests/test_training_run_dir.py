@@ -124,3 +124,28 @@ def test_atomic_write_leaves_no_temporary_files(tmp_path):
     atomic_write_text(tmp_path / "x.json", json.dumps({"a": 2}))
     assert [p.name for p in tmp_path.iterdir()] == ["x.json"]
     assert json.loads((tmp_path / "x.json").read_text()) == {"a": 2}
+
+
+def test_default_run_dir_is_the_zoos_next_free_number(tmp_path):
+    from training.run_dir import default_run_dir, zoo_env_name
+
+    assert zoo_env_name("vkc_gym/TableCarry-v0") == "vkc_gym-TableCarry-v0"
+    assert zoo_env_name("vkc_gym:vkc_gym/TableCarry-v0") == "vkc_gym-TableCarry-v0"
+    first = default_run_dir("sac", "vkc_gym/TableCarry-v0", tmp_path)
+    assert first == tmp_path / "sac" / "vkc_gym-TableCarry-v0_1"
+    (tmp_path / "sac" / "vkc_gym-TableCarry-v0_7").mkdir(parents=True)
+    (tmp_path / "sac" / "Other-v0_9").mkdir()
+    assert default_run_dir("sac", "vkc_gym/TableCarry-v0", tmp_path).name == "vkc_gym-TableCarry-v0_8"
+
+
+def test_snapshots_are_linked_under_the_zoos_file_names(tmp_path):
+    run = RunDir.create(tmp_path / "run", _config(), ["vkc-train"])
+    zoo = run.path / "Pendulum-v1"
+    assert "n_timesteps" in (zoo / "config.yml").read_text()  # the zoo spelling of the hyperparameters
+    run.write_snapshot("last", 10, {"model.zip": _writer("m10"), "vecnormalize.pkl": _writer("v10")})
+    run.write_snapshot("best", 10, {"model.zip": _writer("b10")})
+    run.write_snapshot("last", 20, {"model.zip": _writer("m20"), "vecnormalize.pkl": _writer("v20")})
+    assert (run.path / "Pendulum-v1.zip").read_text() == "m20"  # the zoo's final model: the last snapshot
+    assert (zoo / "vecnormalize.pkl").read_text() == "v20"
+    assert (run.path / "best_model.zip").read_text() == "b10"  # survives the deletion of older snapshots
+    assert not [p for p in run.path.rglob(".*tmp*")]

@@ -185,22 +185,37 @@ class ZeroResidual(BaseCallback):
 
 
 class DumpLogsCallback(BaseCallback):
-    """Write the off-policy algorithms' TensorBoard points (``train/*``, ``rollout/*``, ``time/*``) every ``freq``
-    agent steps, instead of SB3's every-4-episodes (a short run of long episodes would log one or two points)."""
+    """Write the TensorBoard points (``train/*``, ``rollout/*``, ``time/*``) every ``freq`` agent steps.
 
-    def __init__(self, freq: int):
+    Off-policy (``learn(log_interval=None)``): ``model.dump_logs()`` every ``freq`` steps, instead of SB3's every 4
+    episodes (a short run of long episodes logged one or two points). On-policy: SB3 dumps before each update, so the
+    ``train/*`` values of the last update would wait for the next rollout and those of the final one never appear;
+    they are written when the next rollout starts and when training ends (every rollout: ``freq`` is not used).
+    """
+
+    def __init__(self, freq: int, on_policy: bool = False):
         super().__init__()
         self.freq = freq
+        self.on_policy = on_policy
         self._last = 0
 
     def _on_training_start(self) -> None:
         self._last = self.model.num_timesteps
 
     def _on_step(self) -> bool:
-        if self.model.num_timesteps - self._last >= self.freq:
+        if not self.on_policy and self.model.num_timesteps - self._last >= self.freq:
             self.model.dump_logs()
             self._last = self.model.num_timesteps
         return True
+
+    def _on_rollout_start(self) -> None:
+        if self.on_policy and self.model.num_timesteps > self._last:
+            self.logger.dump(self.model.num_timesteps)  # the update that just ran, at the step it ran
+            self._last = self.model.num_timesteps
+
+    def _on_training_end(self) -> None:
+        if self.on_policy:
+            self.logger.dump(self.model.num_timesteps)
 
 
 class ProgressLinesCallback(BaseCallback):

@@ -135,11 +135,9 @@ def train(
             evaluation = HeldOutEvalCallback(run, eval_env, seeds, config.eval_freq)
             callbacks.insert(1, evaluation)
         interval = log_interval(config)
-        if config.off_policy:
-            callbacks.append(DumpLogsCallback(interval))
-            sb3_log_interval = None  # DumpLogsCallback writes the points, by agent steps
-        else:
-            sb3_log_interval = max(1, round(interval / rollout_size(config)))  # PPO: in rollouts
+        callbacks.append(DumpLogsCallback(interval, on_policy=not config.off_policy))
+        # off-policy: DumpLogsCallback writes the points, by agent steps; PPO: SB3 does, in rollouts
+        sb3_log_interval = None if config.off_policy else max(1, round(interval / rollout_size(config)))
         if progress_lines and not progress_bar:
             every = config.eval_freq if evaluation is not None else interval
             callbacks.append(ProgressLinesCallback(config.total_timesteps, every, evaluation))
