@@ -170,6 +170,13 @@ def test_rl_zoo3_train_trains_on_the_packaged_yaml(tmp_path):
     assert (run / "vkc_gym-TableCarry-v0" / "vecnormalize.pkl").is_file()
     lengths = [int(line.split(",")[1]) for line in (run / "0.monitor.csv").read_text().splitlines()[2:]]
     assert lengths == [50, 50, 50, 50], lengths  # every episode lives to truncation (no force_limit end)
+    policy = training.load_policy(run)  # a zoo-trained folder loads like a vkc-train one (vkc-eval --policy)
+    assert (policy.config.algo, policy.config.env_id, policy.which) == ("sac", ENV, "last")
+    assert policy.config.env_kwargs == {"weight_groups": ["admittance_damping"]}
+    assert policy.config.action_rate_limit == 0.025 and policy.num_timesteps == 200
+    obs = np.zeros(policy.observation_space.shape, np.float32)
+    action, _ = policy.predict(obs)
+    assert action.shape == (1,) and abs(float(action[0])) <= 0.025  # the rate rule from a zero residual
 
 
 def test_resume_continues_the_step_count(runs, tmp_path):

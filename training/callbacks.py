@@ -235,6 +235,8 @@ class ProgressLinesCallback(BaseCallback):
     def _on_training_start(self) -> None:
         self._last = self._start_steps = self.model.num_timesteps
         self._start_time = time.perf_counter()
+        if self.evaluation is not None and self.evaluation.rows:
+            self.report()  # the score before training (step 0: the analytic controller), or where a resume starts
 
     def _on_step(self) -> bool:
         if self.model.num_timesteps - self._last >= self.freq or self.model.num_timesteps >= self.total:

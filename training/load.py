@@ -1,4 +1,8 @@
-"""``load_policy(run_dir)``: a trained residual policy as a plain ``predict(obs) -> (action, state)`` object."""
+"""``load_policy(run_dir)``: a trained residual policy as a plain ``predict(obs) -> (action, state)`` object.
+
+``run_dir`` is a ``vkc-train`` run folder, or a folder that ``python -m rl_zoo3.train`` wrote
+(``logs/<algo>/<env>_<N>``, see ``load_zoo_policy``).
+"""
 
 from __future__ import annotations
 
@@ -7,13 +11,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from training.callbacks import MODEL_FILE, VECNORMALIZE_FILE
 from training.config import TrainConfig
 from training.envs import rate_limited_action
-from training.errors import RunDirError
+from training.errors import RunDirError, TrainingError
 from training.hyperparams import algorithm_class
-from training.run_dir import SNAPSHOT_KINDS, RunDir
+from training.run_dir import CONFIG_FILE, SNAPSHOT_KINDS, ZOO_BEST_MODEL, RunDir
 
 
 class ResidualPolicy:
@@ -82,6 +87,8 @@ def load_policy(run_dir: str | Path, which: str = "best") -> ResidualPolicy:
     """
     if which not in SNAPSHOT_KINDS:
         raise ValueError(f"unknown snapshot {which!r} (valid: {', '.join(SNAPSHOT_KINDS)})")
+    if not (Path(run_dir) / CONFIG_FILE).is_file() and zoo_params_dir(run_dir) is not None:
+        return load_zoo_policy(run_dir, which)
     run = RunDir.open(run_dir)
     config = run.read_config()
     snapshot = run.snapshot(which)
@@ -116,3 +123,98 @@ def load_policy(run_dir: str | Path, which: str = "best") -> ResidualPolicy:
         except (KeyError, TypeError, ValueError) as err:
             raise RunDirError(f"corrupt run folder {str(run.path)!r}: run.json has no residual_obs_slice") from err
     return ResidualPolicy(model, normalizer, config, snapshot.kind, snapshot.num_timesteps, run.path, residual_slice)
+
+
+# --- folders written by rl_zoo3.train ---------------------------------------------------------------------------------
+
+ZOO_ARGS_FILE = "args.yml"
+
+
+class _ZooLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that also reads the zoo's ``!!python/object/apply:collections.OrderedDict`` (a list of
+    key-value pairs) as a dict; every other Python tag is still refused."""
+
+
+def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict:
+    (pairs,) = loader.construct_sequence(node, deep=True)
+    return {key: value for key, value in pairs}
+
+
+_ZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", _ordered_dict)
+
+
+def zoo_params_dir(run_dir: str | Path) -> Path | None:
+    """The zoo's ``<env>/`` folder of ``run_dir`` (the one holding ``args.yml`` and ``config.yml``), or ``None``."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        return None
+    found = [d for d in run_dir.iterdir() if (d / ZOO_ARGS_FILE).is_file() and (d / CONFIG_FILE).is_file()]
+    return found[0] if len(found) == 1 else None
+
+
+def load_zoo_policy(run_dir: str | Path, which: str = "best") -> ResidualPolicy:
+    """The policy of a folder ``rl_zoo3.train`` wrote: ``best_model.zip`` (``best``, when the zoo evaluated) or the
+    final ``<env>.zip``, with ``<env>/vecnormalize.pkl`` and the rate rule of a ``RateLimitedResidual`` env wrapper.
+
+    The zoo's ``args.yml`` gives the algorithm and env id, its ``config.yml`` the hyperparameters (read with the zoo
+    spellings of ``training.hyperparams``; a key vkc-train would refuse is ignored here, since acting needs only the
+    env set-up). ``policy.config`` carries the algorithm, env id, env kwargs and ``action_rate_limit``.
+    """
+    from training.hyperparams import from_zoo
+
+    run = Path(run_dir)
+    params = zoo_params_dir(run)
+    where = f"rl_zoo3 run folder {str(run)!r}"
+    if params is None:
+        raise RunDirError(f"{str(run)!r} is neither a vkc-train nor an rl_zoo3 run folder")
+    try:
+        args = yaml.load((params / ZOO_ARGS_FILE).read_text(), Loader=_ZooLoader)
+        block = yaml.load((params / CONFIG_FILE).read_text(), Loader=_ZooLoader)
+        algo, env_id = str(args["algo"]), str(args["env"])
+        block = from_zoo(dict(block))
+        if args.get("env_kwargs"):  # the zoo's --env-kwargs replace the file's env_kwargs
+            block["env_kwargs"] = {k: v for k, v in args["env_kwargs"].items() if k != "max_episode_steps"}
+            if "max_episode_steps" in args["env_kwargs"]:
+                block["max_episode_steps"] = args["env_kwargs"]["max_episode_steps"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError, TrainingError) as err:
+        raise RunDirError(f"corrupt {where}: unreadable {ZOO_ARGS_FILE} / {CONFIG_FILE} ({err})") from err
+    if algo not in ("sac", "ppo", "td3"):
+        raise RunDirError(f"{where}: algorithm {algo!r} is not one of vkc-train's (sac, ppo, td3)")
+    rate = block.get("action_rate_limit")
+    config = TrainConfig(
+        algo=algo,
+        env_id=env_id,
+        seed=int(args.get("seed") or 0),
+        env_kwargs=dict(block.get("env_kwargs") or {}),
+        max_episode_steps=block.get("max_episode_steps"),
+        normalize=None,
+        action_rate_limit=None if rate is None else float(rate),
+    )
+    model_file = run / ZOO_BEST_MODEL if which == "best" and (run / ZOO_BEST_MODEL).is_file() else None
+    kind = "best" if model_file is not None else "last"
+    model_file = model_file or run / f"{params.name}.zip"
+    if not model_file.is_file():
+        raise RunDirError(f"{where} has no trained model yet (no {model_file.name})")
+    try:
+        custom = {"buffer_size": 1} if config.off_policy else None
+        model = algorithm_class(algo).load(model_file, device="cpu", custom_objects=custom)
+    except Exception as err:
+        raise RunDirError(f"corrupt {where}: cannot load {model_file.name} ({err})") from err
+    normalizer = None
+    stats_file = params / VECNORMALIZE_FILE
+    if stats_file.is_file():
+        try:
+            with open(stats_file, "rb") as f:
+                normalizer = pickle.load(f)
+        except Exception as err:
+            raise RunDirError(f"corrupt {where}: cannot read {stats_file.name} ({err})") from err
+    residual_slice = None
+    if config.action_rate_limit is not None:
+        from training.envs import RESIDUAL_OBS_KEY, make_env
+
+        env = make_env(config, raw=True)
+        try:
+            residual_slice = env.unwrapped.observation_structure[RESIDUAL_OBS_KEY]
+        finally:
+            env.close()
+    return ResidualPolicy(model, normalizer, config, kind, model.num_timesteps, run, residual_slice)
