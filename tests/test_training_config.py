@@ -107,3 +107,9 @@ def test_zoo_hyperparams_are_what_rl_zoo3_enjoy_reads(tmp_path):
     assert zoo["env_wrapper"] == [{"training.envs.RateLimitedResidual": {"max_delta": 0.1}}]
     assert zoo["normalize"] == {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, "clip_reward": 10.0}
     assert not set(zoo) & {"eval_freq", "checkpoint_freq", "max_episode_steps", "action_rate_limit"}
+
+
+def test_an_env_kwarg_max_episode_steps_is_the_run_key(tmp_path):
+    path = _write(tmp_path, "default:\n  env_kwargs: {max_episode_steps: 300, family: turn}\n")
+    config = cfg.from_hyperparams("sac", "X-v0", env_kwargs={"max_episode_steps": 40}, path=path)
+    assert config.max_episode_steps == 40 and config.env_kwargs == {"family": "turn"}

@@ -236,6 +236,10 @@ def test_bad_input_is_refused_and_overwrites_nothing(runs, tmp_path, capsys):
         (["--hp", "ent_coef=-1"], "'ent_coef' must be >= 0, 'auto' or 'auto_<initial value>', got -1"),
         (["--algo", "ppo", "--hp", "n_steps=1", "--hp", "batch_size=1"], "ppo refuses these hyperparameters"),
         (["--timesteps", "-3"], "--timesteps must be a positive integer, got -3"),
+        (
+            ["--hp", "use_sde=true"],
+            "sac refuses these hyperparameters: zero_residual_ does not support SAC with use_sde",
+        ),
     ],
 )
 def test_bad_hyperparameters_exit_2_naming_the_value_and_write_nothing(tmp_path, capsys, argv, match):

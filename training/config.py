@@ -168,6 +168,9 @@ def from_block(
     if total_timesteps is not None:
         run["n_timesteps"] = total_timesteps
     if env_kwargs:
+        env_kwargs = dict(env_kwargs)
+        if "max_episode_steps" in env_kwargs:  # gym.make's own argument: the run key, as in the files
+            run["max_episode_steps"] = env_kwargs.pop("max_episode_steps")
         run["env_kwargs"] = {**run["env_kwargs"], **env_kwargs}
     for key in ("n_envs", "n_timesteps"):
         if isinstance(run[key], bool) or not isinstance(run[key], int) or run[key] < 1:

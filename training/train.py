@@ -67,9 +67,9 @@ def build_model(config: TrainConfig, venv, tensorboard_log: str | None = None):
         model = cls(
             config.policy, venv, seed=config.seed, device="cpu", verbose=0, tensorboard_log=tensorboard_log, **kwargs
         )
+        zero_residual_(model, config.residual_init_std)
     except (TypeError, ValueError, AssertionError) as err:  # SB3's own checks, as one line naming the algorithm
         raise ConfigError(f"{config.algo} refuses these hyperparameters: {err}".replace("\n", " ")) from err
-    zero_residual_(model, config.residual_init_std)
     return model
 
 
