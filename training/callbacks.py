@@ -228,6 +228,7 @@ class ProgressLinesCallback(BaseCallback):
         self.freq = freq
         self.evaluation = evaluation
         self.stream = stream
+        self.reported = -1  # the step of the last line printed
         self._last = 0
         self._start_steps = 0
         self._start_time = 0.0
@@ -239,7 +240,7 @@ class ProgressLinesCallback(BaseCallback):
             self.report()  # the score before training (step 0: the analytic controller), or where a resume starts
 
     def _on_step(self) -> bool:
-        if self.model.num_timesteps - self._last >= self.freq or self.model.num_timesteps >= self.total:
+        if self.model.num_timesteps - self._last >= self.freq:
             self.report()
         return True
 
@@ -250,8 +251,9 @@ class ProgressLinesCallback(BaseCallback):
         elapsed = time.perf_counter() - self._start_time
         rate = (steps - self._start_steps) / max(elapsed, 1e-9)
         left = (self.total - steps) / rate if rate > 0 else float("nan")
-        line = f"vkc-train: step {steps}/{self.total} ({100 * steps / self.total:.0f} %), {rate:.0f} steps/s"
-        line += f", {elapsed:.0f} s elapsed, ~{left:.0f} s left"
+        line = f"vkc-train: step {steps}/{self.total} ({100 * steps / self.total:.0f} %)"
+        if steps > self._start_steps:
+            line += f", {rate:.0f} steps/s, {elapsed:.0f} s elapsed, ~{left:.0f} s left"
         if self.evaluation is not None and self.evaluation.rows:
             row = self.evaluation.rows[-1]
             line += f"; held-out at step {row['num_timesteps']:.0f}: mean reward {row['mean_reward']:.4g}"
@@ -259,5 +261,5 @@ class ProgressLinesCallback(BaseCallback):
                 line += f", mean force {row['mean_interaction_force']:.3g} N"
             line += f", best {self.evaluation.best_reward:.4g}"
         print(line, file=self.stream or sys.stdout, flush=True)
-        self._last = steps
+        self._last = self.reported = steps
         return line

@@ -138,9 +138,11 @@ def train(
         callbacks.append(DumpLogsCallback(interval, on_policy=not config.off_policy))
         # off-policy: DumpLogsCallback writes the points, by agent steps; PPO: SB3 does, in rollouts
         sb3_log_interval = None if config.off_policy else max(1, round(interval / rollout_size(config)))
+        progress = None
         if progress_lines and not progress_bar:
             every = config.eval_freq if evaluation is not None else interval
-            callbacks.append(ProgressLinesCallback(config.total_timesteps, every, evaluation))
+            progress = ProgressLinesCallback(config.total_timesteps, every, evaluation)
+            callbacks.append(progress)
 
         started = time.perf_counter()
         previous = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
@@ -162,6 +164,8 @@ def train(
             not evaluation.rows or evaluation.rows[-1]["num_timesteps"] < model.num_timesteps
         ):
             evaluation.evaluate()  # the final policy is always scored on the held-out seeds
+        if progress is not None and progress.reported < model.num_timesteps:
+            progress.report()  # the last line: the final step and its held-out score
         checkpoint.save()
         if run.snapshot("best", verify=False) is None:
             save_snapshot(run, model, "best", {"num_timesteps": float(model.num_timesteps)})
