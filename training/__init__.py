@@ -2,7 +2,8 @@
 
 Public API (importing this package loads neither torch nor SB3; ``load_policy`` does, on first call):
 
-- ``load_policy(run_dir, which="best") -> ResidualPolicy`` with ``predict(obs, deterministic=True) -> (action, state)``;
+- ``load_policy(run_dir, which="best") -> ResidualPolicy`` with ``predict(obs, deterministic=True) -> (action, state)``
+  (``run_dir``: a ``vkc-train`` run folder or one that ``python -m rl_zoo3.train`` wrote);
 - ``python -m training`` / ``vkc-train``: the training command (``training.__main__``);
 - ``python -m training.bench``: training throughput.
 """
