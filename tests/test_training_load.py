@@ -94,3 +94,43 @@ def test_rate_limited_policy_returns_the_residual_the_training_wrapper_applies(r
             np.testing.assert_allclose(info["residual_action"], residual, atol=1e-7)
     finally:
         env.close()
+
+
+def _zoo_folder(root, args: dict, config: dict):
+    """A folder laid out as ``rl_zoo3.train`` writes one, its YAML dumped the way the zoo dumps it (OrderedDict)."""
+    from collections import OrderedDict
+
+    import gymnasium as gym
+    import yaml
+    from stable_baselines3 import TD3
+
+    run = root / "td3" / "Pendulum-v1_1"
+    (run / "Pendulum-v1").mkdir(parents=True)
+    (run / "Pendulum-v1" / "args.yml").write_text(yaml.dump(OrderedDict(sorted(args.items()))))
+    (run / "Pendulum-v1" / "config.yml").write_text(yaml.dump(OrderedDict(sorted(config.items()))))
+    model = TD3("MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs={"net_arch": [8]}, seed=0, device="cpu")
+    model.save(run / "Pendulum-v1.zip")
+    return run, model
+
+
+def test_a_folder_written_by_rl_zoo3_train_loads(tmp_path):
+    args = {"algo": "td3", "env": "Pendulum-v1", "env_kwargs": None, "seed": 5}
+    config = {"policy": "MlpPolicy", "n_timesteps": 100, "normalize": False, "policy_kwargs": "dict(net_arch=[8])",
+              "env_kwargs": {"max_episode_steps": 50}, "noise_type": "normal", "noise_std": 0.1}  # fmt: skip
+    run, model = _zoo_folder(tmp_path, args, config)
+    policy = training.load_policy(run)
+    assert (policy.config.algo, policy.config.env_id, policy.config.seed, policy.which) == (
+        "td3",
+        "Pendulum-v1",
+        5,
+        "last",
+    )
+    assert policy.config.max_episode_steps == 50 and policy.config.action_rate_limit is None
+    obs = np.array([1.0, 0.0, 0.2], np.float32)
+    np.testing.assert_array_equal(policy.predict(obs)[0], model.predict(obs, deterministic=True)[0])
+    (run / "Pendulum-v1" / "args.yml").write_text("!!python/object/apply:os.system ['true']\n")  # no unsafe tags
+    with pytest.raises(training.RunDirError, match="corrupt rl_zoo3 run folder"):
+        training.load_policy(run)
+    (run / "Pendulum-v1" / "args.yml").unlink()
+    with pytest.raises(training.RunDirError, match="is not a run folder"):
+        training.load_policy(run)
