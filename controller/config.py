@@ -140,7 +140,7 @@ class ControllerConfig:
 
     QP 2 (Table 2) weights, ``q̇ᵀW q̇ + ν_vkcᵀQ ν_vkc + ν_relᵀQ_r ν_rel + λ ∇γ_v·q̇`` (``γ_v`` is the paper's
     negative measure (13), so the linear term moves along ``−∇γ_v`` and enlarges the ellipsoids):
-        joint_velocity_weight: ``W`` for the 14 arm joints [cost / (rad/s)²].
+        joint_velocity_weight: ``W`` for the arm joints [cost / (rad/s)²].
         vkc_slack_weight: slack of the VKC constraint (8).
         relative_slack_weight: slack of the relative-pose rows (9-10); must dominate vkc_slack_weight because
             drift there becomes internal force in a closed chain.

@@ -35,10 +35,10 @@ class OptimizationResult:
     """Outcome of :func:`optimize_configuration`.
 
     Attributes:
-        q_initial, q_final: configurations (17,).
+        q_initial, q_final: configurations (nq,).
         gamma_v_initial, gamma_v_final: ``(γ_v1, γ_v2)`` of (13), the paper's negative values.
         ratio: ``γ_v_final / γ_v_initial`` per arm (the paper's Fig. 4: ×3.7 for one arm).
-        history_gamma_v: ``γ_v`` per iteration (n+1)×2; history_q: configurations (n+1)×17.
+        history_gamma_v: ``γ_v`` per iteration (n+1)×2; history_q: configurations (n+1)×nq.
         tool_drift_m, tool_drift_rad: largest change of either tool frame's pose in the torso over the run.
         relative_drift_m, relative_drift_rad: largest change of the hands' relative pose over the run.
         iterations: iterations run.
@@ -73,7 +73,7 @@ def optimize_configuration(
     """Move both arms along their self motion to improve ``γ_v`` of both arms, holding ``v`` and the relative pose.
 
     Args:
-        kin: the robot; q0: start configuration (17,).
+        kin: the robot; q0: start configuration (nq,).
         config: weights, limits and solver settings (joint velocity weight, position-limit margin/gain, eps).
         iterations: maximum iterations; dt: integration step [s]; speed: joint speed of the unconstrained gradient
             step [rad/s]; hold_gain: rate at which tool-pose drift is corrected [1/s];

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.config import ControllerConfig
-from controller.kinematics import NQ, RobotKinematics
+from controller.kinematics import RobotKinematics
 from controller.master_slave import MasterSlaveController
 from controller.rotations import exp_map
 from controller.tasks import REFERENCE_MAGNITUDE_MAX, AdmittanceTask, PoseTask, VelocityTask
@@ -42,8 +42,6 @@ from controller.vkc_controller import VKCController
 
 DT = 0.005
 POSITION_TOLERANCE = 1e-9
-ELBOWS = (6, 13)  # l/r elbow flex: straight (singular) at its upper limit 0
-WRISTS = (8, 15)  # l/r wrist flex: straight at its upper limit 0
 
 _SCALED_FIELDS = (
     "gain_translation",
@@ -106,6 +104,12 @@ class SoakReport:
         ]
 
 
+def _straight_at_upper_limit(kin: RobotKinematics) -> list[int]:
+    """Arm joints whose range ends at 0 above, read from the model: where a flex joint straightens its arm (a
+    singular arm; for the PR2 the elbow and wrist flex joints)."""
+    return [j for j in range(3, kin.nq) if kin.q_upper[j] == 0.0 and kin.q_lower[j] < 0.0]
+
+
 def random_start(kin: RobotKinematics, rng: np.random.Generator) -> np.ndarray:
     """A start configuration: uniform in limits (50 %), home (10 %), singular arms (40 %)."""
     r = rng.uniform()
@@ -116,11 +120,14 @@ def random_start(kin: RobotKinematics, rng: np.random.Generator) -> np.ndarray:
         q[:3] = rng.uniform([-2.0, -2.0, -np.pi], [2.0, 2.0, np.pi])
         return q
     if r < 0.65:
-        q = np.zeros(NQ)
+        q = np.zeros(kin.nq)
         q[:3] = rng.uniform([-2.0, -2.0, -np.pi], [2.0, 2.0, np.pi])
         return q
     q = kin.random_configuration(rng) if rng.uniform() < 0.5 else kin.home.copy()
-    joints = [j for j in ELBOWS + WRISTS if rng.uniform() < 0.5] or [int(rng.choice(ELBOWS))]
+    straight = _straight_at_upper_limit(kin)
+    if not straight:  # a robot without such joints: its random or home configuration
+        return q
+    joints = [j for j in straight if rng.uniform() < 0.5] or [int(rng.choice(straight))]
     for j in joints:
         q[j] = 0.0 if rng.uniform() < 0.3 else -rng.uniform(0.0, 0.05)
     return q
@@ -197,7 +204,7 @@ def run_soak(ticks: int, seed: int, kin: RobotKinematics | None = None, progress
         task_left = 0
         for _ in range(min(length, ticks - report.ticks)):
             report.ticks += 1
-            q_meas = q + rng.normal(scale=noise, size=NQ) if noise else q
+            q_meas = q + rng.normal(scale=noise, size=kin.nq) if noise else q
             try:
                 if task_left <= 0:
                     here = ctrl.tick.compute(q_meas)  # the measured pose of v, for tasks around it
