@@ -10,13 +10,16 @@ id                              task                                            
 ``vkc_gym/VelocityWave-v0``     6-D sinusoidal velocity of v, VKC vs master-slave (6.1)     1200 (60 s)
 ==============================  ==========================================================  ==================
 
-Step counts are at the default timing (20 Hz agent); with another ``control_ticks_per_action`` pass
+Step counts are at the default timing (20 Hz agent, ``frame_skip=50``); with another ``frame_skip`` pass
 ``max_episode_steps`` to ``gym.make``.
 """
 
 from __future__ import annotations
 
 import gymnasium as gym
+
+#: The package version (the one source: pyproject.toml reads it from here).
+__version__ = "0.1.0"
 
 _ENTRY_POINTS = {
     "vkc_gym/TableCarry-v0": ("vkc_gym.envs.table_carry:TableCarryEnv", 1200),
@@ -35,4 +38,4 @@ def register_envs() -> None:
 
 register_envs()
 
-__all__ = ["ENV_IDS", "register_envs"]
+__all__ = ["ENV_IDS", "__version__", "register_envs"]

@@ -38,8 +38,9 @@
   </visual>
 
   <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.32 0.34 0.36" rgb2="0.25 0.27 0.29" width="512" height="512"/>
-    <material name="floor" texture="grid" texrepeat="40 40" reflectance="0"/>
+    <!-- 0.5 m checker squares (texuniform: repeats per metre), contrast enough to see the base move -->
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.46 0.48 0.5" rgb2="0.24 0.26 0.28" width="512" height="512" mark="edge" markrgb="0.6 0.62 0.64"/>
+    <material name="floor" texture="grid" texrepeat="1 1" texuniform="true" reflectance="0"/>
     <material name="wood" rgba="0.72 0.55 0.36 1"/>
     <material name="metal" rgba="0.35 0.36 0.4 1"/>
     <material name="person" rgba="0.2 0.45 0.8 0.6"/>
@@ -48,9 +49,13 @@
   <worldbody>
     <light name="sun" pos="0 0 6" dir="0 0 -1" directional="true" castshadow="false"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="0" conaffinity="0"/>
+    <!-- cameras for camera_name / camera_id: a fixed overview of the start, and one beside the table that follows
+         it (trackcom: the table's centre of mass at a fixed world offset) -->
+    <camera name="overview" pos="0.9 -6 5" xyaxes="1 0 0 0 0.64 0.768"/>
 
     <body name="table" pos="1.23 0 0.74">
       <freejoint name="table_joint"/>
+      <camera name="side" mode="trackcom" pos="0 -4 1.5" xyaxes="1 0 0 0 0.351 0.936"/>
       <geom name="table_top" type="box" size="0.6 0.4 0.015" mass="7" material="wood" contype="0" conaffinity="0"/>
       <geom name="table_leg_1" type="box" size="0.02 0.02 0.25" pos="0.55 0.35 -0.265" mass="0.75" material="metal" contype="0" conaffinity="0"/>
       <geom name="table_leg_2" type="box" size="0.02 0.02 0.25" pos="0.55 -0.35 -0.265" mass="0.75" material="metal" contype="0" conaffinity="0"/>
