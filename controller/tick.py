@@ -33,10 +33,6 @@ from controller.rotations import (
     quat_fast,
 )
 
-# vkc_gym (sensing.py, envs/base.py) imports half_way_quat, matrix_rows_from_quat and quat_from_elements from here;
-# they live in controller.rotations, and stay importable here until vkc_gym imports them from there.
-from controller.rotations import quat_from_elements as quat_from_elements
-
 
 # ------------------------------------------------------------------------------------ the trace contraction (14)
 # Rows of Z = [v; ω; b; β] (12×2n: J_arms over B, both n-joint arms side by side). The five 3-row blocks taken at
