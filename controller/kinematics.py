@@ -45,10 +45,14 @@ class RobotDescription:
     ``vkc_right_arm_joints``        the right arm's joints, as many as the left arm's
     ``vkc_left_tool_frame``         the left tool frame (``e1``), the right one ``vkc_right_tool_frame`` (``e2``)
     ``vkc_home_arm_configuration``  (numeric) the nominal arm posture [rad], left arm then right arm
+    ``vkc_locked_joints``           (optional) other joints of the model (torso lift, head, grippers ...), which the
+                                    controller holds fixed, at ``vkc_locked_positions`` (numeric, optional, one
+                                    value per locked joint [m or rad]; default 0 each)
     ==============================  ===============================================================================
 
-    The model's joints must be exactly these (one 1-DoF joint per body); velocity limits come from the ``ctrlrange``
-    of each joint's velocity actuator, position limits from the joints' ``range``.
+    The model's joints must be exactly these (one 1-DoF joint per body); a joint the description does not name is
+    an error. Velocity limits come from the ``ctrlrange`` of each joint's velocity actuator, position limits from the
+    joints' ``range``.
     """
 
     base_joint_names: tuple[str, ...]
@@ -60,6 +64,8 @@ class RobotDescription:
     left_tool_frame: str
     right_tool_frame: str
     home_arm_configuration: tuple[float, ...]
+    locked_joint_names: tuple[str, ...] = ()
+    locked_positions: tuple[float, ...] = ()
 
     @classmethod
     def from_mjcf(cls, root: ET.Element, path: Path) -> RobotDescription:
@@ -97,7 +103,15 @@ class RobotDescription:
             home_values = tuple(float(x) for x in home.split())
         except ValueError as exc:
             raise ModelError(f"{path}: vkc_home_arm_configuration is not a list of numbers: {home!r}") from exc
+        locked = tuple(texts.get("vkc_locked_joints", "").split())
+        positions = numerics.get("vkc_locked_positions")
+        try:
+            locked_positions = (0.0,) * len(locked) if positions is None else tuple(float(x) for x in positions.split())
+        except ValueError as exc:
+            raise ModelError(f"{path}: vkc_locked_positions is not a list of numbers: {positions!r}") from exc
         desc = cls(
+            locked_joint_names=locked,
+            locked_positions=locked_positions,
             base_joint_names=names("base_joints"),
             base_type=single("base_type"),
             base_frame=single("base_frame"),
@@ -126,8 +140,13 @@ class RobotDescription:
                 f"{path}: vkc_home_arm_configuration has {len(self.home_arm_configuration)} values for "
                 f"{n1 + n2} arm joints"
             )
+        if len(self.locked_positions) != len(self.locked_joint_names):
+            raise ModelError(
+                f"{path}: vkc_locked_positions has {len(self.locked_positions)} values for "
+                f"{len(self.locked_joint_names)} locked joints"
+            )
         seen = set()
-        for n in self.joint_names:
+        for n in self.joint_names + self.locked_joint_names:
             if n in seen:
                 raise ModelError(f"{path}: joint {n!r} appears twice in the robot description")
             seen.add(n)
@@ -155,6 +174,21 @@ def _parse_mjcf(path: Path) -> ET.Element:
         return ET.parse(path).getroot()
     except (ET.ParseError, OSError) as exc:
         raise ModelError(f"robot model file {path} is not readable MJCF: {exc}") from exc
+
+
+def _lock_joints(model: pin.Model, path: Path, description: RobotDescription) -> pin.Model:
+    """The model with the description's locked joints fixed at their locked positions (Pinocchio's reduced model)."""
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, value in zip(description.locked_joint_names, description.locked_positions, strict=True):
+        if not model.existJointName(name):
+            raise JointMismatchError(f"{path}: locked joint {name!r} is missing from the robot model")
+        jm = model.joints[model.getJointId(name)]
+        if jm.nq != 1:
+            raise ModelError(f"{path}: locked joint {name!r} is not a 1-DoF joint (nq={jm.nq})")
+        q_ref[jm.idx_q] = value
+        ids.append(model.getJointId(name))
+    return pin.buildReducedModel(model, ids, q_ref)
 
 
 def _velocity_limits(root: ET.Element, path: Path, names: tuple[str, ...]) -> np.ndarray:
@@ -281,6 +315,8 @@ class RobotKinematics:
             model = pin.buildModelFromMJCF(str(path))
         except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
             raise ModelError(f"robot model file {path} could not be loaded by Pinocchio: {exc}") from exc
+        if description.locked_joint_names:
+            model = _lock_joints(model, path, description)
         return cls(model, path, _velocity_limits(root, path, description.joint_names), description)
 
     # ------------------------------------------------------------------ the description

@@ -240,3 +240,39 @@ def test_a_bad_description_is_named(tmp_path, old, new, match):
 def test_description_lists_joint_names_in_controller_order(kin):
     d = RobotDescription.from_mjcf(kinematics._parse_mjcf(default_model_path()), default_model_path())
     assert d == kin.description and d.joint_names == kin.joint_names
+
+
+def _with_torso_lift_joint(tmp_path, locked: str | None, positions: str | None = None):
+    """The PR2 with its torso lift as a slide joint (as on the real robot), optionally locked by the description."""
+    text = default_model_path().read_text()
+    old = '<body name="torso_lift_link" pos="-0.05 0 0.939675">'
+    assert old in text
+    text = text.replace(old, old + '\n<joint name="torso_lift_joint" type="slide" axis="0 0 1" range="-0.2 0.13"/>')
+    custom = '<text name="vkc_base_type" data="holonomic"/>'
+    if locked is not None:
+        text = text.replace(custom, custom + f'\n<text name="vkc_locked_joints" data="{locked}"/>')
+    if positions is not None:
+        text = text.replace(custom, custom + f'\n<numeric name="vkc_locked_positions" data="{positions}"/>')
+    path = tmp_path / "pr2_torso_joint.xml"
+    path.write_text(text)
+    return path
+
+
+def test_joints_the_description_locks_are_held_at_their_positions(kin, tmp_path, rng):
+    """A model with more joints than the controller drives (a torso lift): unnamed, it is refused; locked, the
+    controller's model is the robot with that joint fixed, at 0 by default or at vkc_locked_positions."""
+    with pytest.raises(JointMismatchError, match="torso_lift_joint"):
+        RobotKinematics.from_mjcf(_with_torso_lift_joint(tmp_path, None))
+    at_zero = RobotKinematics.from_mjcf(_with_torso_lift_joint(tmp_path, "torso_lift_joint"))
+    lifted = RobotKinematics.from_mjcf(_with_torso_lift_joint(tmp_path, "torso_lift_joint", "0.05"))
+    assert at_zero.joint_names == kin.joint_names and lifted.nq == kin.nq == 17
+    for _ in range(3):
+        q = kin.random_configuration(rng)
+        s, s0, s1 = kin.compute(q), at_zero.compute(q), lifted.compute(q)
+        np.testing.assert_allclose(s0.T_we1, s.T_we1, atol=1e-12)
+        np.testing.assert_allclose(s1.T_we2[:3, 3], s.T_we2[:3, 3] + [0.0, 0.0, 0.05], atol=1e-12)
+        np.testing.assert_allclose(s1.J_te1, s.J_te1, atol=1e-12)
+    with pytest.raises(ModelError, match="2 values for 1 locked joints"):
+        RobotKinematics.from_mjcf(_with_torso_lift_joint(tmp_path, "torso_lift_joint", "0.05 0.1"))
+    with pytest.raises(JointMismatchError, match="head_pan_joint"):
+        RobotKinematics.from_mjcf(_with_torso_lift_joint(tmp_path, "torso_lift_joint head_pan_joint", "0 0"))
