@@ -42,9 +42,10 @@ ARM_LINKS = 7
 KV_PER_EFFORT = 20.0
 #: Reflected rotor inertia [kg m^2] added to every arm joint (simulator regularisation, not a URDF fact).
 ARM_ARMATURE = 0.01
-#: The home keyframe's arm joints [rad], left arm 1-7 then right arm 1-7: the table-carrying posture (a task
-#: choice, not a robot fact). Grasp frames 0.50 m ahead of, 0.30 m below and +-0.20 m beside torso_lift_link,
-#: fingers horizontal around a vertical handle (hand z axis vertical), the hand's yaw left free. Found once by an
+#: The nominal arm posture (vkc_home_arm_configuration) [rad], left arm 1-7 then right arm 1-7: the
+#: table-carrying posture (a task choice, not a robot fact). Grasp frames 0.50 m ahead of, 0.30 m below and
+#: +-0.20 m beside torso_lift_link, fingers horizontal around a vertical handle (hand z axis vertical), the
+#: hand's yaw left free. Found once by an
 #: offline IK (scipy SLSQP from least-squares seeds) that maximised Yoshikawa's measure (sqrt det JJ^T = 0.049 per
 #: arm) with a log barrier on the joint limits (closest 0.26 rad) and a penalty on the static torques for a 20 N
 #: vertical load at each grasp frame (at most 0.43 of a joint's effort limit). The URDF's arms are mirror images
@@ -236,16 +237,18 @@ HEADER = """<!--
   Not copied: the joints' Coulomb friction (1 N m in the URDF): the velocity servos' gain dominates it, and
   MuJoCo would add 14 friction constraint rows per step for it.
 
-  Base: a differential drive (custom text `base_type` = "differential_drive"). MuJoCo cannot roll wheels on the
+  Base: a differential drive (custom text `vkc_base_type` = "differential"). MuJoCo cannot roll wheels on the
   floor exactly and Pinocchio needs a joint model, so the base is three velocity-servoed planar joints in the
   world frame: base_x_joint, base_y_joint (slides along world x and y) and base_yaw_joint (hinge about z), as
   for the holonomic PR2. The non-holonomic constraint (no lateral velocity: -sin(yaw) xdot + cos(yaw) ydot = 0)
   is NOT enforced by the model; the controller enforces it by commanding only forward speed v and turn rate w,
-  xdot = v cos(yaw), ydot = v sin(yaw), yawdot = w. The wheels bound the command:
-    |v +- w b/2| <= r wmax,   r = base_wheel_radius, b = base_wheel_separation, wmax = base_wheel_velocity_limit
-  (custom numerics, from the URDF: wheel sphere radius and base height 0.0985 m, wheel joints at y = +-0.2022 m,
-  wheel velocity limit 10.152 rad/s, i.e. 1.0 m/s at the rim). The base actuators' ctrlrange is the box that
-  contains that diamond: |xdot|, |ydot| <= r wmax and |yawdot| <= 2 r wmax / b.
+  xdot = v cos(yaw), ydot = v sin(yaw), yawdot = w. The wheels bound that command:
+    |v +- w b/2| <= r wmax   (r = vkc_base_wheel_radius, b = vkc_base_wheel_separation,
+                              wmax = vkc_base_wheel_velocity_limit; custom numerics)
+  with, from the URDF, r = 0.0985 m (the wheel spheres' radius, and base_link's height above the floor),
+  b = 0.4044 m (wheel joints at y = +-0.2022 m) and wmax = 10.152 rad/s (1.0 m/s at the rim). The base
+  actuators' ctrlrange is the box around that diamond, |xdot|, |ydot| <= r wmax and |yawdot| <= 2 r wmax / b:
+  a box bound alone admits twice the wheel speed at its corners, so a controller must add the two wheel rows.
 
   Gravity: arm bodies from arm_{side}_2_link outwards have gravcomp="1" (TIAGo's arm controllers compensate
   gravity; velocity servos alone let the arms sag). arm_{side}_1_link has none: every joint above it (base x,
@@ -253,13 +256,14 @@ HEADER = """<!--
   Collisions: robot geoms have contype=0, conaffinity=0 (as pr2.xml); a scene lists the robot's contacts
   explicitly as <contact><pair>. The <exclude>s below name the link pairs two apart whose primitives overlap
   around their shared joint at every configuration; apart from those, no two robot geoms overlap at the home
-  keyframe (tested with every geom made collidable).
-  The home keyframe `home` is the nominal carrying posture (base at the origin); see vkc_gym/robots/tiago_dual.py.
+  posture (tested with every geom made collidable).
+  The nominal carrying posture is the custom numeric `vkc_home_arm_configuration`; the task numbers that go with it
+  (grasp, table, admittance and controller weights) are in vkc_gym/robots/tiago_dual.py.
 -->
 """
 
 
-def build(home_arms: np.ndarray | None = None) -> str:
+def build(home_arms: np.ndarray = HOME_ARM_CONFIGURATION) -> str:
     u = Urdf(urdf_path())
     wheel_joint = u.joints["wheel_left_joint"]
     wheel_y = float(_floats(wheel_joint.find("origin").get("xyz"))[1])
@@ -281,10 +285,25 @@ def build(home_arms: np.ndarray | None = None) -> str:
     w("")
     w("  <custom>")
     w(f'    <numeric name="torso_lift_height" data="{f(TORSO_LIFT_HEIGHT)}"/>')
-    w('    <text name="base_type" data="differential_drive"/>')
-    w(f'    <numeric name="base_wheel_radius" data="{f(wheel_r)}"/>')
-    w(f'    <numeric name="base_wheel_separation" data="{f(track)}"/>')
-    w(f'    <numeric name="base_wheel_velocity_limit" data="{f(wheel_wmax)}"/>')
+    w("    <!-- What the whole-body controller needs to know about this robot (controller/kinematics.py,")
+    w("         RobotDescription): its joints in controller order (base x, y, yaw, then each arm from shoulder to")
+    w("         wrist), the base's drive, the base, torso and tool frames, and the nominal arm posture [rad], left")
+    w("         arm then right arm (HOME_ARM_CONFIGURATION in scripts/build_tiago_dual_mjcf.py says how it was")
+    w("         found). The vkc_base_wheel_* entries are the differential drive's wheels: radius [m], separation")
+    w("         (track width) [m] and speed limit [rad/s], which bound the base command |v +- w b/2| <= r wmax. -->")
+    w('    <text name="vkc_base_joints" data="base_x_joint base_y_joint base_yaw_joint"/>')
+    w('    <text name="vkc_base_type" data="differential"/>')
+    w('    <text name="vkc_base_frame" data="base_footprint"/>')
+    w('    <text name="vkc_torso_frame" data="torso_lift_link"/>')
+    for s in SIDES:
+        joints = " ".join(f"arm_{s}_{k}_joint" for k in range(1, ARM_LINKS + 1))
+        w(f'    <text name="vkc_{s}_arm_joints" data="{joints}"/>')
+    for s in SIDES:
+        w(f'    <text name="vkc_{s}_tool_frame" data="hand_{s}_grasping_frame"/>')
+    w(f'    <numeric name="vkc_home_arm_configuration" data="{fv(home_arms)}"/>')
+    w(f'    <numeric name="vkc_base_wheel_radius" data="{f(wheel_r)}"/>')
+    w(f'    <numeric name="vkc_base_wheel_separation" data="{f(track)}"/>')
+    w(f'    <numeric name="vkc_base_wheel_velocity_limit" data="{f(wheel_wmax)}"/>')
     w("  </custom>")
     w("")
     w("  <default>")
@@ -460,12 +479,6 @@ def build(home_arms: np.ndarray | None = None) -> str:
         w(f'    <force name="wrist_{s}_force" site="wrist_{s}_ft_site"/>')
         w(f'    <torque name="wrist_{s}_torque" site="wrist_{s}_ft_site"/>')
     w("  </sensor>")
-    if home_arms is not None:
-        w("")
-        w("  <!-- The nominal carrying posture: base at the origin, left arm joints 1-7, right arm joints 1-7. -->")
-        w("  <keyframe>")
-        w(f'    <key name="home" qpos="0 0 0 {fv(home_arms)}"/>')
-        w("  </keyframe>")
     w("</mujoco>")
     return "\n".join(L) + "\n"
 

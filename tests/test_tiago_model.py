@@ -212,10 +212,10 @@ def test_arm_joint_limits_velocity_effort_and_damping_match_the_urdf(model, mj, 
 
 def test_differential_drive_data_matches_the_urdf_wheels(mj, mjcf_xml, urdf_xml):
     custom = {n.get("name"): n for n in mjcf_xml.find("custom")}
-    assert custom["base_type"].get("data") == "differential_drive"
-    r = float(custom["base_wheel_radius"].get("data"))
-    b = float(custom["base_wheel_separation"].get("data"))
-    w_max = float(custom["base_wheel_velocity_limit"].get("data"))
+    assert custom["vkc_base_type"].get("data") == "differential"
+    r = float(custom["vkc_base_wheel_radius"].get("data"))
+    b = float(custom["vkc_base_wheel_separation"].get("data"))
+    w_max = float(custom["vkc_base_wheel_velocity_limit"].get("data"))
     wheel = _urdf_joint(urdf_xml, "wheel_left_joint")
     assert r == float(urdf_xml.find("link[@name='wheel_left_link']/collision/geometry/sphere").get("radius"))
     # the wheel axles are at base_link's origin, which is one wheel radius above the floor (base_footprint)
@@ -262,6 +262,14 @@ def test_pinocchio_matches_mujoco_poses_and_jacobians(model, mj, rng):
 
 
 # ------------------------------------------------------------------------------------------- the simulation model
+def _to_home(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+    """Base at the origin, arms in the model's vkc_home_arm_configuration, at rest."""
+    mujoco.mj_resetData(m, d)
+    home = m.numeric("vkc_home_arm_configuration").data
+    for name, value in zip(ARM_JOINTS, home, strict=True):
+        d.qpos[m.joint(name).qposadr[0]] = value
+
+
 def _collidable() -> mujoco.MjModel:
     """The model with every robot geom colliding with every other, except parent-child bodies and the file's
     <exclude>d pairs (robot geoms have contype = conaffinity = 0 in the file, as in pr2.xml)."""
@@ -277,12 +285,12 @@ def _contacts(m: mujoco.MjModel, d: mujoco.MjData) -> list[tuple[str, str]]:
 
 def test_home_pose_has_no_contacts_even_with_every_geom_collidable(mj):
     d = mujoco.MjData(mj)
-    mujoco.mj_resetDataKeyframe(mj, d, mj.key("home").id)
+    _to_home(mj, d)
     mujoco.mj_forward(mj, d)
     assert d.ncon == 0
     m = _collidable()
     d = mujoco.MjData(m)
-    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    _to_home(m, d)
     mujoco.mj_forward(m, d)
     assert _contacts(m, d) == []
 
@@ -308,11 +316,53 @@ def test_arms_are_gravity_compensated(mj, rng):
         d.qvel[:] = 0
         mujoco.mj_forward(mj, d)
         np.testing.assert_allclose(d.qfrc_gravcomp, d.qfrc_bias, atol=1e-9)
-    mujoco.mj_resetDataKeyframe(mj, d, mj.key("home").id)
+    _to_home(mj, d)
     q0 = d.qpos.copy()
     for _ in range(500):
         mujoco.mj_step(mj, d)
     np.testing.assert_allclose(d.qpos, q0, atol=1e-6)
+
+
+def test_home_posture_holds_the_grasp_frames_where_documented(model):
+    """The nominal posture: grasp frames 0.50 m ahead of, 0.30 m below and ±0.20 m beside the torso, hand z axes
+    vertical (the left hand's up, the right hand's down: the hands are mirror-built), mirrored in the x-z plane."""
+    data = model.createData()
+    q = pin.neutral(model)
+    home = mujoco.MjModel.from_xml_path(str(MJCF)).numeric("vkc_home_arm_configuration").data
+    assert home.shape == (14,)
+    for name, value in zip(ARM_JOINTS, home, strict=True):
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    pin.framesForwardKinematics(model, data, q)
+    T_wt = data.oMf[model.getFrameId("torso_lift_link")]
+    T_l, T_r = (T_wt.actInv(data.oMf[model.getFrameId(site)]) for site in TOOL_SITES)
+    np.testing.assert_allclose(T_l.translation, [0.50, 0.20, -0.30], atol=1e-4)
+    np.testing.assert_allclose(T_r.translation, [0.50, -0.20, -0.30], atol=1e-4)
+    np.testing.assert_allclose(T_l.rotation[:, 2], [0, 0, 1], atol=1e-4)
+    np.testing.assert_allclose(T_r.rotation[:, 2], [0, 0, -1], atol=1e-4)
+    M = np.diag([1.0, -1.0, 1.0])
+    np.testing.assert_allclose(M @ T_l.rotation[:, 0], T_r.rotation[:, 0], atol=1e-3)
+
+
+def test_the_controller_loads_it():
+    """RobotKinematics.from_mjcf reads this file's robot description (skipped while the installed controller
+    reads only the PR2's joint names)."""
+    from controller import kinematics
+
+    if not hasattr(kinematics, "RobotDescription"):
+        pytest.skip("this controller.kinematics knows only the PR2 (no RobotDescription read from the MJCF)")
+    kin = kinematics.RobotKinematics.from_mjcf(MJCF)
+    mj = mujoco.MjModel.from_xml_path(str(MJCF))
+    assert kin.base_type == "differential"
+    assert tuple(kin.joint_names) == BASE_JOINTS + ARM_JOINTS
+    assert (kin.left_tool_frame, kin.right_tool_frame) == TOOL_SITES
+    assert (kin.base_frame, kin.torso_frame) == ("base_footprint", "torso_lift_link")
+    np.testing.assert_array_equal(kin.home_arm_configuration, mj.numeric("vkc_home_arm_configuration").data)
+    v_max = [mj.actuator(a).ctrlrange[1] for a in ("base_x_vel", "base_y_vel", "base_yaw_vel")]
+    v_max += [mj.actuator(n.replace("_joint", "_vel")).ctrlrange[1] for n in ARM_JOINTS]
+    np.testing.assert_allclose(kin.v_max, v_max)
+    s = kin.compute(kin.home)
+    np.testing.assert_allclose(s.T_te1[:3, 3], [0.50, 0.20, -0.30], atol=1e-4)
+    np.testing.assert_allclose(s.T_te2[:3, 3], [0.50, -0.20, -0.30], atol=1e-4)
 
 
 def test_the_generator_reproduces_the_committed_file():

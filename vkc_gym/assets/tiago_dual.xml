@@ -24,16 +24,18 @@
   Not copied: the joints' Coulomb friction (1 N m in the URDF): the velocity servos' gain dominates it, and
   MuJoCo would add 14 friction constraint rows per step for it.
 
-  Base: a differential drive (custom text `base_type` = "differential_drive"). MuJoCo cannot roll wheels on the
+  Base: a differential drive (custom text `vkc_base_type` = "differential"). MuJoCo cannot roll wheels on the
   floor exactly and Pinocchio needs a joint model, so the base is three velocity-servoed planar joints in the
   world frame: base_x_joint, base_y_joint (slides along world x and y) and base_yaw_joint (hinge about z), as
   for the holonomic PR2. The non-holonomic constraint (no lateral velocity: -sin(yaw) xdot + cos(yaw) ydot = 0)
   is NOT enforced by the model; the controller enforces it by commanding only forward speed v and turn rate w,
-  xdot = v cos(yaw), ydot = v sin(yaw), yawdot = w. The wheels bound the command:
-    |v +- w b/2| <= r wmax,   r = base_wheel_radius, b = base_wheel_separation, wmax = base_wheel_velocity_limit
-  (custom numerics, from the URDF: wheel sphere radius and base height 0.0985 m, wheel joints at y = +-0.2022 m,
-  wheel velocity limit 10.152 rad/s, i.e. 1.0 m/s at the rim). The base actuators' ctrlrange is the box that
-  contains that diamond: |xdot|, |ydot| <= r wmax and |yawdot| <= 2 r wmax / b.
+  xdot = v cos(yaw), ydot = v sin(yaw), yawdot = w. The wheels bound that command:
+    |v +- w b/2| <= r wmax   (r = vkc_base_wheel_radius, b = vkc_base_wheel_separation,
+                              wmax = vkc_base_wheel_velocity_limit; custom numerics)
+  with, from the URDF, r = 0.0985 m (the wheel spheres' radius, and base_link's height above the floor),
+  b = 0.4044 m (wheel joints at y = +-0.2022 m) and wmax = 10.152 rad/s (1.0 m/s at the rim). The base
+  actuators' ctrlrange is the box around that diamond, |xdot|, |ydot| <= r wmax and |yawdot| <= 2 r wmax / b:
+  a box bound alone admits twice the wheel speed at its corners, so a controller must add the two wheel rows.
 
   Gravity: arm bodies from arm_{side}_2_link outwards have gravcomp="1" (TIAGo's arm controllers compensate
   gravity; velocity servos alone let the arms sag). arm_{side}_1_link has none: every joint above it (base x,
@@ -41,8 +43,9 @@
   Collisions: robot geoms have contype=0, conaffinity=0 (as pr2.xml); a scene lists the robot's contacts
   explicitly as <contact><pair>. The <exclude>s below name the link pairs two apart whose primitives overlap
   around their shared joint at every configuration; apart from those, no two robot geoms overlap at the home
-  keyframe (tested with every geom made collidable).
-  The home keyframe `home` is the nominal carrying posture (base at the origin); see vkc_gym/robots/tiago_dual.py.
+  posture (tested with every geom made collidable).
+  The nominal carrying posture is the custom numeric `vkc_home_arm_configuration`; the task numbers that go with it
+  (grasp, table, admittance and controller weights) are in vkc_gym/robots/tiago_dual.py.
 -->
 <mujoco model="tiago_dual">
   <compiler angle="radian" autolimits="true"/>
@@ -50,10 +53,24 @@
 
   <custom>
     <numeric name="torso_lift_height" data="0.15"/>
-    <text name="base_type" data="differential_drive"/>
-    <numeric name="base_wheel_radius" data="0.0985"/>
-    <numeric name="base_wheel_separation" data="0.4044"/>
-    <numeric name="base_wheel_velocity_limit" data="10.152284263959391"/>
+    <!-- What the whole-body controller needs to know about this robot (controller/kinematics.py,
+         RobotDescription): its joints in controller order (base x, y, yaw, then each arm from shoulder to
+         wrist), the base's drive, the base, torso and tool frames, and the nominal arm posture [rad], left
+         arm then right arm (HOME_ARM_CONFIGURATION in scripts/build_tiago_dual_mjcf.py says how it was
+         found). The vkc_base_wheel_* entries are the differential drive's wheels: radius [m], separation
+         (track width) [m] and speed limit [rad/s], which bound the base command |v +- w b/2| <= r wmax. -->
+    <text name="vkc_base_joints" data="base_x_joint base_y_joint base_yaw_joint"/>
+    <text name="vkc_base_type" data="differential"/>
+    <text name="vkc_base_frame" data="base_footprint"/>
+    <text name="vkc_torso_frame" data="torso_lift_link"/>
+    <text name="vkc_left_arm_joints" data="arm_left_1_joint arm_left_2_joint arm_left_3_joint arm_left_4_joint arm_left_5_joint arm_left_6_joint arm_left_7_joint"/>
+    <text name="vkc_right_arm_joints" data="arm_right_1_joint arm_right_2_joint arm_right_3_joint arm_right_4_joint arm_right_5_joint arm_right_6_joint arm_right_7_joint"/>
+    <text name="vkc_left_tool_frame" data="hand_left_grasping_frame"/>
+    <text name="vkc_right_tool_frame" data="hand_right_grasping_frame"/>
+    <numeric name="vkc_home_arm_configuration" data="0.3424 0.2848 1.7444 2.0976 1.2555 -0.1198 -0.0171 0.3495 0.285 1.7419 2.091 1.2564 -0.1195 -0.017"/>
+    <numeric name="vkc_base_wheel_radius" data="0.0985"/>
+    <numeric name="vkc_base_wheel_separation" data="0.4044"/>
+    <numeric name="vkc_base_wheel_velocity_limit" data="10.152284263959391"/>
   </custom>
 
   <default>
@@ -252,9 +269,4 @@
     <force name="wrist_right_force" site="wrist_right_ft_site"/>
     <torque name="wrist_right_torque" site="wrist_right_ft_site"/>
   </sensor>
-
-  <!-- The nominal carrying posture: base at the origin, left arm joints 1-7, right arm joints 1-7. -->
-  <keyframe>
-    <key name="home" qpos="0 0 0 0.3424 0.2848 1.7444 2.0976 1.2555 -0.1198 -0.0171 0.3495 0.285 1.7419 2.091 1.2564 -0.1195 -0.017"/>
-  </keyframe>
 </mujoco>
