@@ -14,7 +14,35 @@ slack weights up to 1e6; OSQP's default 1e-3 leaves residuals of ~1e-3 m/s on th
 squeeze drift per second on a rigid table. 1e-6 keeps the per-tick residual far below the 1e-4 m closed-chain budget.
 
 Every solve is checked: :meth:`QPWorkspace.solve` returns ``(x, ok, status)`` with ``ok`` only for OSQP's
-``solved`` status and a finite ``x``; the caller decides the fallback.
+``solved`` status and a finite ``x``; data OSQP would refuse never reaches it and OSQP's own errors become a failed
+solve, so no solver exception escapes and OSQP prints nothing.
+
+Recovery (:meth:`QPWorkspace.solve_with_recovery`, what both controllers call for every QP, every tick). OSQP stalls
+("solved inaccurate" or "maximum iterations reached" at ``max_iter``) when an arm nears a singularity or a joint
+limit: its ADMM iterations crawl on the ill-conditioned mix of unit joint weights and slack weights of 1e4-1e6, and a
+warm start from the previous tick no longer helps (issue 11: 1429 consecutive failures of QP 2 under a 20 N push).
+Softer slack weights make the same problem well conditioned. The ladder, a deterministic state machine per
+workspace and per tick:
+
+====  ======================================================  ===============================================
+step  attempt                                                 on failure
+====  ======================================================  ===============================================
+0     nominal: this tick's data, the configured weights,      go to 1 (the warm start is cleared)
+      warm-started from the last successful solution
+1     relaxed: every slack weight × ``RELAXATION[0]`` = 1e-2,  go to 2
+      cold start (x = y = 0, ρ back to its initial 0.01)
+2     relaxed more: slack weights × ``RELAXATION[1]`` = 1e-4,  fail: cold start for the next tick; the
+      cold start                                              controller falls back (its module docstring)
+====  ======================================================  ===============================================
+
+Each attempt may take ``max_iter`` iterations. The nominal slack weights are restored right after the ladder, so
+the next tick starts again at step 0, warm-started from whichever attempt succeeded. A relaxed solution is a true
+solution of the same rows with softer priorities: every hard bound (joint velocity and position-limit bounds, base
+and VKC limits) still holds; the tasks are tracked less tightly against the joint-velocity cost for that tick.
+Measured on 400 failed solves recorded in a 50 000-tick ``controller.soak`` (366 of the master-slave QP, 34 of QP
+2): a cold restart with unchanged weights solved 80 of 184 (median 2 400 iterations), slack × 1e-2 solved all 184
+(median 150-200 iterations, at most 2 185), slack × 1e-4 all of them in at most 145, added joint damping (W + 10)
+all in a median of 550-1 250, Ruiz scaling 177.
 """
 
 from __future__ import annotations
@@ -25,7 +53,11 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
+from controller.config import ControllerConfig
+
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
+RELAXATION = (1e-2, 1e-4)
+"""Factors on the slack weights of the recovery attempts 1 and 2 (see the module docstring)."""
 
 
 class SparsePattern:
@@ -72,7 +104,9 @@ class QPWorkspace:
     ``u``; mark what changed with ``P_changed``/``A_changed``; call :meth:`solve`.
     """
 
-    def __init__(self, P_mask: np.ndarray, A_mask: np.ndarray, settings: dict):
+    def __init__(self, P_mask: np.ndarray, A_mask: np.ndarray, settings: dict, slack=None):
+        """``slack``: the indices of the slack variables (their ``P`` entries must be diagonal), which
+        :meth:`solve_with_recovery` relaxes; None disables the relaxed attempts."""
         P_mask = np.asarray(P_mask, dtype=bool)
         if np.any(np.tril(P_mask, -1)):
             raise ValueError("P_mask must be upper triangular (OSQP reads the upper triangle of P)")
@@ -94,6 +128,12 @@ class QPWorkspace:
         self.A_changed = True
         self.iterations = 0
         self._warm = False
+        if slack is None:
+            self._slack = None
+        else:
+            slack = np.asarray(slack, dtype=np.int64)
+            self._slack = self.P.entries(slack, slack)
+        self.attempt = 0  # which attempt of the last solve_with_recovery succeeded (see RELAXATION), −1: none
 
     def _setup(self) -> None:
         solver = osqp.OSQP()
@@ -121,21 +161,30 @@ class QPWorkspace:
         if self._solver is not None:
             self._solver.warm_start(x=np.zeros(self.n), y=np.zeros(self.m))
 
+    def cold_start(self) -> None:
+        """Forget the previous solution and OSQP's adapted ρ: the next solve starts from zero at the initial ρ
+        (cheaper than :meth:`reset`, which redoes OSQP's set-up)."""
+        if self._solver is not None:
+            self.reset_warm_start()
+            self._raw.update_rho(self.settings["rho"])
+
     def solve(self) -> tuple[np.ndarray, bool, str]:
-        """Push the changed data into the workspace and solve; ``(x, ok, status)``, ``x`` zeros when not ok."""
-        raw = self._raw
-        if raw is None:
-            self._setup()
+        """Push the changed data into the workspace and solve; ``(x, ok, status)``, ``x`` zeros when not ok.
+
+        Data OSQP would refuse (non-finite, or some ``l > u``) is not passed to it: the solve fails with that
+        status and OSQP prints nothing; an error raised by OSQP itself becomes a failed solve, never an exception
+        (the workspace is then set up afresh on the next solve)."""
+        lu, A_x, P_x = self.lu, self.A.data, self.P.data
+        if not math.isfinite(lu.sum() + A_x.sum() + P_x.sum() + self.q.sum()) or np.any(lu[0] > lu[1]):
+            self.iterations = 0
+            return np.zeros(self.n), False, "invalid QP data (non-finite, or a lower bound above its upper bound)"
+        try:
+            self._push()
             raw = self._raw
-        else:
-            # positional arguments: pybind11's keyword matching costs ~1-2 µs a call at these sizes
-            raw.update_data_vec(self.q, self.l, self.u)  # (q, l, u)
-            if self.P_changed or self.A_changed:
-                P_x = self.P.data if self.P_changed else None
-                A_x = self.A.data if self.A_changed else None
-                raw.update_data_mat(P_x, None, A_x, None)  # (P_x, P_i, A_x, A_i)
-                self.P_changed = self.A_changed = False
-        raw.solve()
+            raw.solve()
+        except Exception as exc:  # OSQP's own errors (e.g. OSQPException): a failed solve, never raised
+            self.reset()
+            return np.zeros(self.n), False, f"OSQP error: {type(exc).__name__}: {exc}"
         info = raw.info
         self.iterations = info.iter
         x = raw.solution.x
@@ -144,3 +193,95 @@ class QPWorkspace:
         status = str(info.status)
         self.reset_warm_start()
         return np.zeros(self.n), False, status if status != "solved" else "non-finite solution"
+
+    def _push(self) -> None:
+        raw = self._raw
+        if raw is None:
+            self._setup()
+            return
+        # positional arguments: pybind11's keyword matching costs ~1-2 µs a call at these sizes
+        raw.update_data_vec(self.q, self.l, self.u)  # (q, l, u)
+        if self.P_changed or self.A_changed:
+            P_x = self.P.data if self.P_changed else None
+            A_x = self.A.data if self.A_changed else None
+            raw.update_data_mat(P_x, None, A_x, None)  # (P_x, P_i, A_x, A_i)
+            self.P_changed = self.A_changed = False
+
+    def solve_with_recovery(self) -> tuple[np.ndarray, bool, str]:
+        """:meth:`solve`, then on failure the relaxed attempts of :data:`RELAXATION` (the recovery ladder of
+        :mod:`controller.qp`); ``(x, ok, status)`` of the first attempt that succeeds, or of the last one.
+
+        :attr:`attempt` is the index of the successful attempt (0 nominal, k ≥ 1 the slack weights × RELAXATION[k−1])
+        or −1; :attr:`iterations` sums all attempts. The nominal slack weights are back in ``P`` afterwards (pushed
+        with the next solve); after a total failure the workspace is cold-started for the next tick."""
+        x, ok, status = self.solve()
+        self.attempt = 0
+        if ok:
+            return x, ok, status
+        its = self.iterations
+        if self._slack is not None:
+            idx = self._slack
+            nominal = self.P.data[idx].copy()
+            try:
+                for k, factor in enumerate(RELAXATION, start=1):
+                    self.P.data[idx] = nominal * factor
+                    self.P_changed = True
+                    self.cold_start()
+                    x, ok, _ = self.solve()
+                    its += self.iterations
+                    if ok:
+                        self.attempt = k
+                        status = f"relaxed slack ×{factor:g} after {status}"
+                        break
+            finally:
+                self.P.data[idx] = nominal
+                self.P_changed = True
+        self.iterations = its
+        if not ok:
+            self.attempt = -1
+            self.cold_start()
+        return x, ok, status
+
+
+def solver_settings(config: ControllerConfig) -> dict:
+    """OSQP settings shared by every QP of both controllers.
+
+    Tolerances and the iteration cap come from the config (1e-6, see :mod:`controller.qp`). Ruiz scaling is off:
+    the rows are velocities of order 1, and measured with scaling off OSQP needs fewer iterations both on the
+    Sec. 6.3 reference (15/24 vs 18/20 per QP, 87 vs 129 µs of OSQP time per tick) and in the hard cases of the
+    random near-limit test (mean 31/132 vs 44/251 iterations, 0 vs 1 failure in 1,500 ticks).
+
+    Initial ρ = 0.01 and relaxation α = 1.2 (OSQP's defaults: 0.1 and 1.6), measured over 3,000 ticks each of the
+    Sec. 6.3 reference (kinematic loop), of a TableCarry episode (its recorded (q, task) sequence replayed) and of
+    the random near-limit stress test (mean iterations QP 1 / QP 2, failures):
+
+    ============  ==============  ==============  ====================
+    ρ, α          Sec. 6.3        TableCarry      near-limit stress
+    ============  ==============  ==============  ====================
+    0.1, 1.6      15.1 / 15.4     17.7 / 26.7     28 / 221, 2 failed
+    0.01, 1.6     10.3 / 10.5     12.9 / 26.5     27 / 232, 0 failed
+    0.01, 1.2     5.0 / 6.2       7.4 / 11.6      19 / 300, 2 failed
+    0.01, 1.0     5.0 / 6.6       5.0 / 8.5       19 / 596, 199 failed
+    ============  ==============  ==============  ====================
+
+    so α = 1.2 halves the iterations of normal operation (commands within 4e-6 of the defaults') at the price of
+    2 in 3,000 stress-test ticks ending in the documented fallback (random configurations at the joint limits with
+    nearly singular arms, where even the defaults need hundreds of iterations). Adaptive ρ stays on (every 50
+    iterations, OSQP 1.x's iteration-based default, so solves are deterministic): without it the hard cases hit
+    the iteration cap almost every tick. Termination is checked every 5
+    iterations; no polishing (warm-started ADMM at 1e-6 is accurate enough for velocities).
+    """
+    return {
+        "eps_abs": config.eps_abs,
+        "eps_rel": config.eps_rel,
+        "max_iter": config.max_iter,
+        "rho": 0.01,
+        "alpha": 1.2,
+        "polishing": False,
+        "warm_starting": True,
+        "verbose": False,
+        "check_termination": 5,
+        "scaling": 0,
+        "adaptive_rho": True,
+        "adaptive_rho_interval": 50,
+    }
