@@ -239,6 +239,8 @@ def test_pinocchio_matches_mujoco_poses_and_jacobians(model, mj, rng):
     qadr = [mj.joint(model.names[j]).qposadr[0] for j in range(1, model.njoints)]
     vadr = [mj.joint(model.names[j]).dofadr[0] for j in range(1, model.njoints)]
     assert [model.joints[j].idx_q for j in range(1, model.njoints)] == list(range(17))
+    sites = [mj.site(i).name for i in range(mj.nsite)]
+    assert set(TOOL_SITES + FT_SITES) <= set(sites)
     for _ in range(25):
         q = _random_configuration(model, rng)
         d.qpos[qadr] = q
@@ -246,11 +248,11 @@ def test_pinocchio_matches_mujoco_poses_and_jacobians(model, mj, rng):
         mujoco.mj_comPos(mj, d)
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        for site in (*TOOL_SITES, *FT_SITES):
+        for site in sites:  # every site (Pinocchio 4.1 misplaces a site in a jointless body of a jointless body)
             T = data.oMf[model.getFrameId(site)]
             np.testing.assert_allclose(T.translation, d.site(site).xpos, atol=1e-9, err_msg=site)
             np.testing.assert_allclose(T.rotation, d.site(site).xmat.reshape(3, 3), atol=1e-9, err_msg=site)
-        for body in ("torso_lift_link", "base_footprint", "hand_left_palm_link", "hand_right_palm_link"):
+        for body in (mj.body(i).name for i in range(1, mj.nbody)):
             T = data.oMf[model.getFrameId(body)]
             np.testing.assert_allclose(T.translation, d.body(body).xpos, atol=1e-9, err_msg=body)
             np.testing.assert_allclose(T.rotation, d.body(body).xmat.reshape(3, 3), atol=1e-9, err_msg=body)
