@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import xml.etree.ElementTree as ET
 
 import mujoco
 import numpy as np
@@ -141,3 +142,22 @@ def test_bad_robot_spec_values_are_refused_by_name(field, value):
 def test_missing_model_file_is_refused(tmp_path):
     with pytest.raises(ConfigError, match="model_path"):
         dataclasses.replace(tiago_dual.SPEC, model_path=tmp_path / "nothing.xml")
+
+
+def test_the_table_is_the_pr2_scenes_table():
+    """The module says TIAGo++ carries the PR2 scene's table (assets/table_carry.xml); if that table changes, either
+    follow it here or say why TIAGo++'s differs."""
+    root = ET.parse(tiago_dual.MODEL_PATH.parent / "table_carry.xml").getroot()
+    table = root.find(".//body[@name='table']")
+    geoms = {g.get("name"): g for g in table.iter("geom")}
+    sites = {s.get("name"): s for s in table.iter("site")}
+    top = [float(x) for x in geoms["table_top"].get("size").split()]
+    legs = [geoms[f"table_leg_{i}"] for i in range(1, 5)]
+    t = tiago_dual.TABLE
+    assert (2 * top[0], 2 * top[1], 2 * top[2]) == pytest.approx((t.length, t.width, t.top_thickness))
+    assert float(geoms["table_top"].get("mass")) == pytest.approx(t.top_mass)
+    for leg in legs:
+        assert 2 * float(leg.get("size").split()[2]) == pytest.approx(t.leg_length)
+        assert float(leg.get("mass")) == pytest.approx(t.leg_mass)
+    y = [float(sites[f"table_handle_{s}"].get("pos").split()[1]) for s in ("left", "right")]
+    assert y[0] - y[1] == pytest.approx(t.handle_separation)
