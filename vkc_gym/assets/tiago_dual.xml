@@ -13,10 +13,10 @@
   cover, antennas, IMU, laser and the fixed torso column; torso_lift_link = torso and head (head joints at 0);
   hand_{side}_palm_link = the Hey5 hand with its fingers at 0 and the F/T sensor's tool side
   (wrist_{side}_ft_tool_link, whose frame is the palm's). The URDF gives every finger link 1e-3 kg m^2 "to
-  stabilize simulation", so each hand's inertia (about 0.04 kg m^2) is the URDF's, not a real hand's. The torso
-  lift joint is not a joint: the torso is
-  fixed at TORSO_LIFT_HEIGHT above its zero (custom numeric `torso_lift_height`, in m), so torso_lift_link sits
-  at base_link + (-0.062, 0, 0.193 + 0.597 + height) and base_link at base_footprint + (0, 0, 0.0985).
+  stabilize simulation", so each hand's inertia (about 0.04 kg m^2) is the URDF's, not a real hand's.
+  Torso: the lift joint is not a joint; the torso is fixed at TORSO_LIFT_HEIGHT above its zero (custom numeric
+  `torso_lift_height`, in m; the joint's range is [0, 0.35]), so torso_lift_link sits at base_footprint +
+  (-0.062, 0, 0.0985 + 0.193 + 0.597 + height) and base_link at base_footprint + (0, 0, 0.0985).
   Structure (FLAT): one joint per body, and every body without a joint hangs directly from the nearest body
   with one (base_link and torso_lift_link from base_footprint; the tool flange, F/T link and hand from
   arm_{side}_7_link), because Pinocchio 4.1's MJCF parser misplaces a site in a jointless body whose parent is
