@@ -156,6 +156,17 @@ def fv(v) -> str:
     return " ".join(f(x) for x in np.asarray(v, dtype=float).ravel())
 
 
+def g(x: float) -> str:
+    """A computed value (a composite, a product of rotations) to 12 significant digits, so that a rebuild on
+    another machine, whose last bits may differ, writes the same text."""
+    x = float(x)
+    return "0" if abs(x) < 1e-15 else f"{x:.12g}"
+
+
+def gv(v) -> str:
+    return " ".join(g(x) for x in np.asarray(v, dtype=float).ravel())
+
+
 def quat(R: np.ndarray) -> str | None:
     """MJCF ``quat`` (w x y z) of a rotation, or None for the identity."""
     if np.allclose(R, np.eye(3), atol=1e-15):
@@ -165,11 +176,11 @@ def quat(R: np.ndarray) -> str | None:
     wxyz = np.array([q.w, q.x, q.y, q.z])
     if wxyz[0] < 0:
         wxyz = -wxyz
-    return fv(wxyz)
+    return gv(wxyz)
 
 
 def pose_attrs(X: pin.SE3) -> str:
-    s = "" if np.allclose(X.translation, 0, atol=1e-15) else f' pos="{fv(X.translation)}"'
+    s = "" if np.allclose(X.translation, 0, atol=1e-15) else f' pos="{gv(X.translation)}"'
     q = quat(X.rotation)
     return s + (f' quat="{q}"' if q else "")
 
@@ -179,8 +190,8 @@ def inertial(I: pin.Inertia) -> str:
     M = I.inertia  # about the COM, body axes
     full = [M[0, 0], M[1, 1], M[2, 2], M[0, 1], M[0, 2], M[1, 2]]
     if not np.any(np.abs(full) > 0):
-        return f'<inertial pos="{fv(c)}" mass="{f(I.mass)}" diaginertia="0 0 0"/>'
-    return f'<inertial pos="{fv(c)}" mass="{f(I.mass)}" fullinertia="{fv(full)}"/>'
+        return f'<inertial pos="{gv(c)}" mass="{g(I.mass)}" diaginertia="0 0 0"/>'
+    return f'<inertial pos="{gv(c)}" mass="{g(I.mass)}" fullinertia="{gv(full)}"/>'
 
 
 def round_geom(x: np.ndarray, nd: int = 4) -> np.ndarray:
@@ -458,9 +469,9 @@ def build(home_arms: np.ndarray = HOME_ARM_CONFIGURATION) -> str:
         f"effort (saturation at 0.05 rad/s error). -->"
     )
     w("  <actuator>")
-    w(f'    <velocity name="base_x_vel" joint="base_x_joint" kv="20000" ctrlrange="{f(-v_max)} {f(v_max)}"/>')
-    w(f'    <velocity name="base_y_vel" joint="base_y_joint" kv="20000" ctrlrange="{f(-v_max)} {f(v_max)}"/>')
-    w(f'    <velocity name="base_yaw_vel" joint="base_yaw_joint" kv="5000" ctrlrange="{f(-yaw_max)} {f(yaw_max)}"/>')
+    w(f'    <velocity name="base_x_vel" joint="base_x_joint" kv="20000" ctrlrange="{g(-v_max)} {g(v_max)}"/>')
+    w(f'    <velocity name="base_y_vel" joint="base_y_joint" kv="20000" ctrlrange="{g(-v_max)} {g(v_max)}"/>')
+    w(f'    <velocity name="base_yaw_vel" joint="base_yaw_joint" kv="5000" ctrlrange="{g(-yaw_max)} {g(yaw_max)}"/>')
     for s in SIDES:
         for k in range(1, ARM_LINKS + 1):
             jname = f"arm_{s}_{k}_joint"

@@ -104,7 +104,7 @@
           <inertial pos="0 0 0" mass="0.001" diaginertia="1e-6 1e-6 1e-6"/>
           <site name="base_footprint_site"/>
           <body name="base_link" pos="0 0 0.0985">
-            <inertial pos="-0.0071526856371004225 -0.0009731967303689595 0.06770017726159142" mass="66.7656638" fullinertia="4.46044424501183 4.395412511579029 2.843024216379145 0.0005396109704584363 0.12215427062558212 0.01705129582056103"/>
+            <inertial pos="-0.0071526856371 -0.000973196730369 0.0677001772616" mass="66.7656638" fullinertia="4.46044424501 4.39541251158 2.84302421638 0.000539610970458 0.122154270626 0.0170512958206"/>
             <geom name="base_body" class="light" type="cylinder" size="0.2636 0.137" pos="0 0 0.061"/>
             <geom name="wheel_left" class="dark" type="cylinder" size="0.0985 0.0225" pos="0 0.2022 0" zaxis="0 1 0"/>
             <geom name="wheel_right" class="dark" type="cylinder" size="0.0985 0.0225" pos="0 -0.2022 0" zaxis="0 1 0"/>
@@ -117,7 +117,7 @@
             <geom name="torso_column_0" class="dark" type="box" size="0.115 0.115 0.275" pos="-0.062 0 0.47"/>
           </body>
           <body name="torso_lift_link" pos="-0.062 0 1.0385">
-            <inertial pos="0.06697472244642418 -0.0008708733534891738 -0.13305653750924468" mass="11.102342999999996" fullinertia="0.4497161810754775 0.3977023798555403 0.222330489902183 -0.0012826283124829094 -0.0868115932649334 0.008289647194130199"/>
+            <inertial pos="0.0669747224464 -0.000870873353489 -0.133056537509" mass="11.102343" fullinertia="0.449716181075 0.397702379856 0.222330489902 -0.00128262831248 -0.0868115932649 0.00828964719413"/>
             <site name="torso_lift_site"/>
             <geom name="torso_shoulders" class="light" type="box" size="0.143 0.165 0.1102" pos="-0.021 0 -0.1072"/>
             <geom name="torso_lift_column" class="light" type="box" size="0.1205 0.125 0.1104" pos="0.0044 0 -0.3566"/>
@@ -125,46 +125,46 @@
             <geom name="head_2_geom" class="light" type="box" size="0.0935 0.1299 0.0867" pos="0.2015 0 0.1363"/>
 
             <!-- ============================ left arm ============================ -->
-            <body name="arm_left_1_link" pos="0.02556 0.19 -0.171" quat="0 0.7071067811865476 0.7071067811865475 0">
+            <body name="arm_left_1_link" pos="0.02556 0.19 -0.171" quat="0 0.707106781187 0.707106781187 0">
               <joint name="arm_left_1_joint" class="arm_joint" axis="0 0 1" range="-1.1780972450961724 1.5707963267948966" damping="1"/>
-              <inertial pos="0.061191 -0.022397 0.012835" mass="1.563428" fullinertia="0.002529557200534 0.006151528952273 0.006706206496406 0.001772658202902 -0.001160802456787 -0.000425117467205"/>
+              <inertial pos="0.061191 -0.022397 0.012835" mass="1.563428" fullinertia="0.00252955720053 0.00615152895227 0.00670620649641 0.0017726582029 -0.00116080245679 -0.000425117467205"/>
               <geom name="arm_left_1_geom" class="light" type="capsule" size="0.0684" fromto="0 0 0 0.125 -0.0195 0.031"/>
-              <body name="arm_left_2_link" pos="0.125 -0.0195 0.031" quat="0.7071067811865476 0.7071067811865475 0 0" gravcomp="1">
+              <body name="arm_left_2_link" pos="0.125 -0.0195 0.031" quat="0.707106781187 0.707106781187 0 0" gravcomp="1">
                 <joint name="arm_left_2_joint" class="arm_joint" axis="0 0 1" range="-1.1780972450961724 1.5707963267948966" damping="1"/>
                 <inertial pos="0.030432 0.000229 0.005942" mass="1.800397" fullinertia="0.001809 0.004333 0.004341 -1.5e-05 -0.000254 -1.4e-05"/>
                 <geom name="arm_left_2_geom" class="dark" type="capsule" size="0.0528" fromto="0 0 0 0.0895 0 -0.0015"/>
-                <body name="arm_left_3_link" pos="0.0895 0 -0.0015" quat="0.5000000000000001 0.49999999999999994 0.5000000000000001 0.49999999999999994" gravcomp="1">
+                <body name="arm_left_3_link" pos="0.0895 0 -0.0015" quat="0.5 0.5 0.5 0.5" gravcomp="1">
                   <joint name="arm_left_3_joint" class="arm_joint" axis="0 0 1" range="-0.7853981633974483 3.9269908169872414" damping="1"/>
                   <inertial pos="0.007418 -0.004361 0.134194" mass="1.8" fullinertia="0.019541 0.019936 0.002864 -0.000105 -0.001717 -0.000852"/>
                   <geom name="arm_left_3_geom" class="light" type="capsule" size="0.0523" fromto="0 0 0 -0.02 -0.027 0.222"/>
-                  <body name="arm_left_4_link" pos="-0.02 -0.027 0.222" quat="0.5000000000000001 0.5 -0.5 0.4999999999999999" gravcomp="1">
+                  <body name="arm_left_4_link" pos="-0.02 -0.027 0.222" quat="0.5 0.5 -0.5 0.5" gravcomp="1">
                     <joint name="arm_left_4_joint" class="arm_joint" axis="0 0 1" range="-0.39269908169872414 2.356194490192345" damping="1"/>
                     <inertial pos="0.095658 -0.014666 -0.018133" mass="1.432697" fullinertia="0.00204 0.008424 0.008686 -0.000725 0.00115 -0.000204"/>
                     <geom name="arm_left_4_geom" class="dark" type="capsule" size="0.0564" fromto="0 0 0 0.162 -0.02 -0.027"/>
-                    <body name="arm_left_5_link" pos="0.162 -0.02 -0.027" quat="0.7071067811865477 0 -0.7071067811865475 0" gravcomp="1">
+                    <body name="arm_left_5_link" pos="0.162 -0.02 -0.027" quat="0.707106781187 0 -0.707106781187 0" gravcomp="1">
                       <joint name="arm_left_5_joint" class="arm_joint" axis="0 0 1" range="-2.0943951023931953 2.0943951023931953" damping="1"/>
                       <inertial pos="0.001078 -0.000151 0.077173" mass="1.655819" fullinertia="0.006138 0.00564 0.001797 -4e-06 0.000156 2.2e-05"/>
                       <geom name="arm_left_5_geom" class="light" type="capsule" size="0.0514" fromto="0 0 0 0 0 -0.15"/>
-                      <body name="arm_left_6_link" pos="0 0 -0.15" quat="0.5000000000000001 -0.4999999999999999 -0.5 -0.5" gravcomp="1">
+                      <body name="arm_left_6_link" pos="0 0 -0.15" quat="0.5 -0.5 -0.5 -0.5" gravcomp="1">
                         <joint name="arm_left_6_joint" class="arm_joint" axis="0 0 1" range="-1.413716694115407 1.413716694115407" damping="1"/>
                         <inertial pos="-0.000153 -0.003122 0.000183" mass="0.370063" fullinertia="0.000215 0.00017 0.000174 0 0 2e-06"/>
                         <geom name="arm_left_6_geom" class="dark" type="sphere" size="0.04" pos="0 0 0"/>
-                        <body name="arm_left_7_link" quat="0.5000000000000001 0.5 0.4999999999999999 0.5" gravcomp="1">
+                        <body name="arm_left_7_link" quat="0.5 0.5 0.5 0.5" gravcomp="1">
                           <joint name="arm_left_7_joint" class="arm_joint" axis="0 0 1" range="-2.0943951023931953 2.0943951023931953" damping="1"/>
                           <inertial pos="1e-05 -3e-06 -0.007774" mass="0.234252" fullinertia="0.000142 0.000113 5.2e-05 0 0 0"/>
-                          <body name="arm_left_tool_link" pos="0 0 -0.04600000000000003" quat="0.4999999999999998 -0.49999999999999983 0.5000000000000001 0.5000000000000004" gravcomp="1">
+                          <body name="arm_left_tool_link" pos="0 0 -0.046" quat="0.5 -0.5 0.5 0.5" gravcomp="1">
                             <inertial pos="0 0 0" mass="0.1" diaginertia="0 0 0"/>
                             <geom name="arm_left_tool_geom" class="dark" type="cylinder" size="0.005 0.0025" pos="0.001 0 0" zaxis="1 0 0"/>
                           </body>
-                          <body name="wrist_left_ft_link" pos="0 0 -0.053850000000000044" quat="0 0 1 0" gravcomp="1">
+                          <body name="wrist_left_ft_link" pos="0 0 -0.05385" quat="0 0 1 0" gravcomp="1">
                             <inertial pos="0 0 0" mass="0.1" diaginertia="0 0 0"/>
                             <geom name="wrist_left_ft_geom" class="dark" type="cylinder" size="0.0225 0.00785" pos="0 0 0" zaxis="0 0 1"/>
                           </body>
-                          <body name="hand_left_palm_link" pos="0 0 -0.06657500000000002" quat="0.5000000000000002 -0.5 0.49999999999999994 0.4999999999999999" gravcomp="1">
-                            <inertial pos="0.08064232180378786 0.0016232916622210122 -0.0014558714172219478" mass="1.0322000000000002" fullinertia="0.037192740838093964 0.04167111246285053 0.040788235568422385 -0.00017033683467200002 4.746966337198069e-05 6.642558369438462e-05"/>
-                            <site name="wrist_left_ft_site" pos="-0.012724999999999983 0 0" quat="0.5000000000000003 0.5000000000000001 0.4999999999999999 0.49999999999999983"/>
+                          <body name="hand_left_palm_link" pos="0 0 -0.066575" quat="0.5 -0.5 0.5 0.5" gravcomp="1">
+                            <inertial pos="0.0806423218038 0.00162329166222 -0.00145587141722" mass="1.0322" fullinertia="0.0371927408381 0.0416711124629 0.0407882355684 -0.000170336834672 4.7469663372e-05 6.64255836944e-05"/>
+                            <site name="wrist_left_ft_site" pos="-0.012725 0 0" quat="0.5 0.5 0.5 0.5"/>
                             <geom name="hand_left_geom" class="dark" type="box" size="0.0717 0.028 0.0455" pos="0.0717 -0.0055 -0.0035"/>
-                            <site name="hand_left_grasping_frame" pos="0.12999999999999984 0.020000000000000004 0"/>
+                            <site name="hand_left_grasping_frame" pos="0.13 0.02 0"/>
                           </body>
                         </body>
                       </body>
@@ -175,46 +175,46 @@
             </body>
 
             <!-- ============================ right arm ============================ -->
-            <body name="arm_right_1_link" pos="0.02556 -0.19 -0.171" quat="0.7071067811865476 0 0 -0.7071067811865475">
+            <body name="arm_right_1_link" pos="0.02556 -0.19 -0.171" quat="0.707106781187 0 0 -0.707106781187">
               <joint name="arm_right_1_joint" class="arm_joint" axis="0 0 1" range="-1.1780972450961724 1.5707963267948966" damping="1"/>
-              <inertial pos="0.061191 -0.022397 -0.012835" mass="1.563428" fullinertia="0.002529557200534 0.006151528952273 0.006706206496406 -0.001772658202902 -0.001160802456787 0.000425117467205"/>
+              <inertial pos="0.061191 -0.022397 -0.012835" mass="1.563428" fullinertia="0.00252955720053 0.00615152895227 0.00670620649641 -0.0017726582029 -0.00116080245679 0.000425117467205"/>
               <geom name="arm_right_1_geom" class="light" type="capsule" size="0.0684" fromto="0 0 0 0.125 -0.0195 -0.031"/>
-              <body name="arm_right_2_link" pos="0.125 -0.0195 -0.031" quat="0.7071067811865476 -0.7071067811865475 0 0" gravcomp="1">
+              <body name="arm_right_2_link" pos="0.125 -0.0195 -0.031" quat="0.707106781187 -0.707106781187 0 0" gravcomp="1">
                 <joint name="arm_right_2_joint" class="arm_joint" axis="0 0 1" range="-1.1780972450961724 1.5707963267948966" damping="1"/>
                 <inertial pos="0.030432 0.000229 -0.005942" mass="1.800397" fullinertia="0.001809 0.004333 0.004341 1.5e-05 0.000254 1.4e-05"/>
                 <geom name="arm_right_2_geom" class="dark" type="capsule" size="0.0531" fromto="0 0 0 0.0895 0 -0.0015"/>
-                <body name="arm_right_3_link" pos="0.0895 0 -0.0015" quat="0.5000000000000001 -0.5 -0.4999999999999999 0.5" gravcomp="1">
+                <body name="arm_right_3_link" pos="0.0895 0 -0.0015" quat="0.5 -0.5 -0.5 0.5" gravcomp="1">
                   <joint name="arm_right_3_joint" class="arm_joint" axis="0 0 1" range="-0.7853981633974483 3.9269908169872414" damping="1"/>
                   <inertial pos="0.007418 -0.004361 -0.134194" mass="1.8" fullinertia="0.019541 0.019936 0.002864 -0.000105 -0.001717 0.000852"/>
                   <geom name="arm_right_3_geom" class="light" type="capsule" size="0.0523" fromto="0 0 0 -0.02 -0.027 -0.222"/>
-                  <body name="arm_right_4_link" pos="-0.02 -0.027 -0.222" quat="0.5000000000000001 -0.5 -0.5 -0.4999999999999999" gravcomp="1">
+                  <body name="arm_right_4_link" pos="-0.02 -0.027 -0.222" quat="0.5 -0.5 -0.5 -0.5" gravcomp="1">
                     <joint name="arm_right_4_joint" class="arm_joint" axis="0 0 1" range="-0.39269908169872414 2.356194490192345" damping="1"/>
                     <inertial pos="-0.095658 0.014666 0.018133" mass="1.432697" fullinertia="0.00204 0.008424 0.008686 0.000725 -0.00115 -0.000204"/>
                     <geom name="arm_right_4_geom" class="dark" type="capsule" size="0.0564" fromto="0 0 0 -0.162 0.02 0.027"/>
-                    <body name="arm_right_5_link" pos="-0.162 0.02 0.027" quat="0.7071067811865477 0 -0.7071067811865475 0" gravcomp="1">
+                    <body name="arm_right_5_link" pos="-0.162 0.02 0.027" quat="0.707106781187 0 -0.707106781187 0" gravcomp="1">
                       <joint name="arm_right_5_joint" class="arm_joint" axis="0 0 1" range="-2.0943951023931953 2.0943951023931953" damping="1"/>
                       <inertial pos="0.001078 -0.000151 -0.077173" mass="1.655819" fullinertia="0.006138 0.00564 0.001797 -4e-06 0.000156 2.2e-05"/>
                       <geom name="arm_right_5_geom" class="light" type="capsule" size="0.0514" fromto="0 0 0 0 0 0.15"/>
-                      <body name="arm_right_6_link" pos="0 0 0.15" quat="0.5000000000000001 -0.4999999999999999 -0.5 -0.5" gravcomp="1">
+                      <body name="arm_right_6_link" pos="0 0 0.15" quat="0.5 -0.5 -0.5 -0.5" gravcomp="1">
                         <joint name="arm_right_6_joint" class="arm_joint" axis="0 0 1" range="-1.413716694115407 1.413716694115407" damping="1"/>
                         <inertial pos="-0.000153 -0.003122 0.000183" mass="0.370063" fullinertia="0.000215 0.00017 0.000174 0 0 2e-06"/>
                         <geom name="arm_right_6_geom" class="dark" type="sphere" size="0.04" pos="0 0 0"/>
-                        <body name="arm_right_7_link" quat="0.5000000000000001 0.5 0.4999999999999999 0.5" gravcomp="1">
+                        <body name="arm_right_7_link" quat="0.5 0.5 0.5 0.5" gravcomp="1">
                           <joint name="arm_right_7_joint" class="arm_joint" axis="0 0 1" range="-2.0943951023931953 2.0943951023931953" damping="1"/>
                           <inertial pos="1e-05 -3e-06 -0.007774" mass="0.234252" fullinertia="0.000142 0.000113 5.2e-05 0 0 0"/>
-                          <body name="arm_right_tool_link" pos="0 0 0.046000000000000034" quat="0.4999999999999998 -0.49999999999999994 -0.5 -0.5000000000000003" gravcomp="1">
+                          <body name="arm_right_tool_link" pos="0 0 0.046" quat="0.5 -0.5 -0.5 -0.5" gravcomp="1">
                             <inertial pos="0 0 0" mass="0.1" diaginertia="0 0 0"/>
                             <geom name="arm_right_tool_geom" class="dark" type="cylinder" size="0.005 0.0025" pos="0.001 0 0" zaxis="1 0 0"/>
                           </body>
-                          <body name="wrist_right_ft_link" pos="0 0 0.05385000000000005" gravcomp="1">
+                          <body name="wrist_right_ft_link" pos="0 0 0.05385" gravcomp="1">
                             <inertial pos="0 0 0" mass="0.1" diaginertia="0 0 0"/>
                             <geom name="wrist_right_ft_geom" class="dark" type="cylinder" size="0.0225 0.00785" pos="0 0 0" zaxis="0 0 1"/>
                           </body>
-                          <body name="hand_right_palm_link" pos="0 0 0.06657500000000004" quat="0.5 -0.5000000000000002 -0.5 -0.49999999999999994" gravcomp="1">
-                            <inertial pos="0.08068411627255648 0.002013913634706969 0.0030639738883914344" mass="1.0322000000000002" fullinertia="0.037186111238077954 0.04166289539315805 0.04079048881639443 -0.0001885041071875873 1.0012421251601294e-05 -4.2149880353818686e-05"/>
-                            <site name="wrist_right_ft_site" pos="-0.012724999999999983 0 0" quat="0.5000000000000006 0.4999999999999999 0.49999999999999983 0.4999999999999997"/>
+                          <body name="hand_right_palm_link" pos="0 0 0.066575" quat="0.5 -0.5 -0.5 -0.5" gravcomp="1">
+                            <inertial pos="0.0806841162726 0.00201391363471 0.00306397388839" mass="1.0322" fullinertia="0.0371861112381 0.0416628953932 0.0407904888164 -0.000188504107188 1.00124212516e-05 -4.21498803538e-05"/>
+                            <site name="wrist_right_ft_site" pos="-0.012725 0 0" quat="0.5 0.5 0.5 0.5"/>
                             <geom name="hand_right_geom" class="dark" type="box" size="0.0717 0.028 0.0455" pos="0.0717 -0.0055 0.0035"/>
-                            <site name="hand_right_grasping_frame" pos="0.12999999999999984 0.02000000000000001 0"/>
+                            <site name="hand_right_grasping_frame" pos="0.13 0.02 0"/>
                           </body>
                         </body>
                       </body>
@@ -244,7 +244,7 @@
   <actuator>
     <velocity name="base_x_vel" joint="base_x_joint" kv="20000" ctrlrange="-1 1"/>
     <velocity name="base_y_vel" joint="base_y_joint" kv="20000" ctrlrange="-1 1"/>
-    <velocity name="base_yaw_vel" joint="base_yaw_joint" kv="5000" ctrlrange="-4.945598417408506 4.945598417408506"/>
+    <velocity name="base_yaw_vel" joint="base_yaw_joint" kv="5000" ctrlrange="-4.94559841741 4.94559841741"/>
     <velocity name="arm_left_1_vel" joint="arm_left_1_joint" kv="860" ctrlrange="-1.95 1.95" forcerange="-43 43"/>
     <velocity name="arm_left_2_vel" joint="arm_left_2_joint" kv="860" ctrlrange="-1.95 1.95" forcerange="-43 43"/>
     <velocity name="arm_left_3_vel" joint="arm_left_3_joint" kv="520" ctrlrange="-2.35 2.35" forcerange="-26 26"/>
