@@ -327,6 +327,18 @@ def test_the_wrench_read_at_a_steps_end_is_the_next_first_ticks():
         np.testing.assert_array_equal(u._h_v, u.sensing.wrench_v())
 
 
+def test_the_quaternion_between_two_rotations_is_that_of_the_relative_rotation(rng):
+    """_quat_between (the hands' relative orientation in info) == quat_from_matrix(R_1ᵀ R_2), scalar part ≥ 0."""
+    from controller.rotations import matrix_from_quat, quat_from_matrix
+    from vkc_gym.envs.base import _quat_between
+
+    for _ in range(50):
+        R1, R2 = (matrix_from_quat(q) for q in rng.normal(size=(2, 4)))
+        Q = _quat_between(R1.ravel().tolist(), R2.ravel().tolist())
+        assert Q[0] >= 0.0
+        np.testing.assert_allclose(Q, quat_from_matrix(R1.T @ R2), atol=1e-12)
+
+
 def test_the_manipulability_scale_is_the_home_postures_measure():
     """HOME_MANIPULABILITY, the fixed scale of the manipulability observation and reward, is each arm's Yoshikawa
     measure at the home posture (rounded to two digits)."""

@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from controller.errors import InputError
-from controller.rotations import cross, matrix_from_quat, quat_from_matrix, rotation_z
+from controller.rotations import cross, half_way_quat, matrix_rows_from_quat, quat_from_elements, rotation_z
 
 
 def virtual_end_effector(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray]:
@@ -42,14 +42,11 @@ def virtual_end_effector(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray
 
 
 def _v_pose_floats(p1, r1, p2, r2):
-    """:func:`virtual_end_effector` for positions given as 3 floats and rotations as 9 row-major floats: the midpoint
-    and ``R_w1 R(√Q_12)``, ``Q_12`` the quaternion of ``R_w1ᵀ R_w2`` (``η ≥ 0``) and ``√Q = normalise(1 + η, ε)``,
-    with :mod:`controller.rotations`. Returns ``(p_wv (3 floats), R_wv (3 rows of floats))``."""
-    R1 = np.reshape(r1, (3, 3))
-    Q_half = quat_from_matrix(R1.T @ np.reshape(r2, (3, 3)))
-    Q_half[0] += 1.0  # matrix_from_quat normalises
+    """:func:`virtual_end_effector` on Python floats (positions as 3 floats, rotations as 9 row-major floats), with
+    the scalar functions of :mod:`controller.rotations`: the midpoint and ``Q_v = Q_1 ⊗ √Q_12``."""
+    _, Q_v = half_way_quat(quat_from_elements(*r1), quat_from_elements(*r2))
     pv = (0.5 * (p1[0] + p2[0]), 0.5 * (p1[1] + p2[1]), 0.5 * (p1[2] + p2[2]))
-    return pv, (R1 @ matrix_from_quat(Q_half)).tolist()
+    return pv, matrix_rows_from_quat(Q_v)
 
 
 def yaw_frame(R_wv: np.ndarray) -> np.ndarray:

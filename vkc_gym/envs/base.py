@@ -25,9 +25,9 @@ import numpy as np
 
 from controller import ControllerConfig, VKCController
 from controller.errors import InputError
-from controller.kinematics import ARMS, RobotKinematics
+from controller.kinematics import RobotKinematics
 from controller.manipulability import dual_arm_manipulability, yoshikawa
-from controller.rotations import quat_from_matrix
+from controller.rotations import half_way_quat, quat_from_elements, quat_from_matrix
 from vkc_gym.envs.observation import ObservationLayout
 from vkc_gym.envs.rendering import (
     DEFAULT_CAMERA_CONFIG,
@@ -112,6 +112,12 @@ def advance_physics(m: mujoco.MjModel, d: mujoco.MjData, nstep: int) -> None:
 
 
 _SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
+def _quat_between(R1_rows, R2_rows) -> tuple[float, float, float, float]:
+    """The quaternion of ``R_1ᵀ R_2`` (scalar part ≥ 0) for rotations given as 9 row-major floats each: the ``Q_12``
+    of :func:`controller.rotations.half_way_quat`."""
+    return half_way_quat(quat_from_elements(*R1_rows), quat_from_elements(*R2_rows))[0]
 
 
 def _is_number(x) -> bool:
@@ -310,7 +316,7 @@ class VKCEnv(gym.Env):
         self._act_sel = _as_slice(self._act_idx)
         self._base_qpos_sel = _as_slice(self._qpos_idx[:3])
         self._base_qvel_sel = _as_slice(self._qvel_idx[:3])
-        self._arm_qpos_sel = _as_slice(self._qpos_idx[ARMS])
+        self._arm_qpos_sel = _as_slice(self._qpos_idx[self.kin.arms])
         jnt = [m.jnt_qposadr.tolist().index(a) for a in self._qpos_idx]  # the robot joints' ids, controller order
         self._joint_limited = m.jnt_limited[jnt].astype(bool)
         self._joint_range = m.jnt_range[jnt].copy()
@@ -363,7 +369,11 @@ class VKCEnv(gym.Env):
         n = self.residual.size
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         self.observation = ObservationLayout(
-            n, self.phase_size, self.reward_scales, *self._joint_range[ARMS].T, self._joint_limited[ARMS]
+            n,
+            self.phase_size,
+            self.reward_scales,
+            *self._joint_range[self.kin.arms].T,
+            self._joint_limited[self.kin.arms],
         )
         self.observation_structure = self.observation.structure
         self.observation_space = self.observation.space
@@ -505,11 +515,10 @@ class VKCEnv(gym.Env):
         self._solve_time = 0.0
         self._ticks_not_ok = 0
         # reference relative pose of the hands, the one the grasp has after settling: p_e1e2 = R_w1ᵀ (p_w2 − p_w1)
-        # and R_e1e2 = R_w1ᵀ R_w2 (controller.vkc.relative_pose)
+        # and the quaternion of R_e1e2 = R_w1ᵀ R_w2 (controller.vkc.relative_pose)
         a, b = sc.tool_sites
-        R1 = d.site_xmat[a].reshape(3, 3)
-        self._p_e1e2_0 = (R1.T @ (d.site_xpos[b] - d.site_xpos[a])).tolist()
-        self._R_e1e2_0 = R1.T @ d.site_xmat[b].reshape(3, 3)
+        self._p_e1e2_0 = (d.site_xmat[a].reshape(3, 3).T @ (d.site_xpos[b] - d.site_xpos[a])).tolist()
+        self._Q_e1e2_0 = _quat_between(d.site_xmat[a].tolist(), d.site_xmat[b].tolist())
 
     def _get_reset_info(self) -> dict:
         """The reset's ``info``: the same keys as a step's (no reward yet), so recorders can stack them."""
@@ -624,7 +633,7 @@ class VKCEnv(gym.Env):
         d = sc.data
         if tracking is None:  # the simulation blew up: report what can be reported, finite
             tracking = {"translation_error": np.inf, "orientation_error": np.inf, "tracking_error_vec": np.zeros(6)}
-        # the hands' relative pose (translation, rotation error) against the one at reset
+        # the hands' relative pose (translation, quaternion error) against the one at reset, in Python floats
         a, b = sc.tool_sites
         p1, p2 = d.site_xpos[a].tolist(), d.site_xpos[b].tolist()
         R1 = d.site_xmat[a].tolist()
@@ -637,8 +646,7 @@ class VKCEnv(gym.Env):
                 R1[2] * dx + R1[5] * dy + R1[8] * dz - t2,
             ]
         )
-        R_e1e2 = d.site_xmat[a].reshape(3, 3).T @ d.site_xmat[b].reshape(3, 3)
-        rel_o = orientation_error(R_e1e2, self._R_e1e2_0)
+        rel_o = np.array(quat_error_vector(self._Q_e1e2_0, _quat_between(R1, d.site_xmat[b].tolist())))
         tilt_cos = float(d.xmat[sc.table_body, 8])  # (R_table)_zz
         x, y, yaw = d.qpos[self._base_qpos_sel].tolist()
         vx, vy, wz = d.qvel[self._base_qvel_sel].tolist()

@@ -7,7 +7,7 @@
 | wrench_v | 6 | tared wrench at ``v`` in ``v``'s frame: force / ``interaction_scale_n``, torque / 10 N·m |
 | manipulability | 3 | Yoshikawa left, right, dual-arm, / ``HOME_MANIPULABILITY`` (0.082) |
 | base_velocity | 3 | base ``ẋ, ẏ`` in the base frame [m/s], yaw rate [rad/s] |
-| arm_joint_positions | 14 | arm joints mapped to [−1, 1] over their limits (continuous joints: wrapped / π) |
+| arm_joint_positions | 2 n_arm | arm joints (14: PR2) mapped to [−1, 1] over their limits (continuous: wrapped / π) |
 | weight_multipliers | n | the applied action (log_r of the multipliers; 0 in analytic mode) |
 | reference_phase | task | the task's phase features |
 
@@ -37,7 +37,7 @@ class ObservationLayout:
         action_size: the number of weight groups (the ``weight_multipliers`` slice).
         phase_size: the task's ``reference_phase`` size.
         scales: the reward scales (they also scale the tracking, relative-pose and force entries).
-        arm_lower, arm_upper: the 14 arm joints' limits [rad]; ``arm_limited`` whether each has them.
+        arm_lower, arm_upper: the arm joints' limits [rad] (both arms); ``arm_limited`` whether each has them.
     """
 
     def __init__(
@@ -49,13 +49,17 @@ class ObservationLayout:
         arm_upper: np.ndarray,
         arm_limited: np.ndarray,
     ):
+        limited = np.asarray(arm_limited, dtype=bool)
+        self.arm_mid = np.where(limited, 0.5 * (arm_lower + arm_upper), 0.0)
+        self.arm_half = np.where(limited, 0.5 * (arm_upper - arm_lower), np.pi)
+        self.arm_wrap = ~limited
         sizes = [
             ("tracking_error", 6),
             ("relative_pose_error", 6),
             ("wrench_v", 6),
             ("manipulability", 3),
             ("base_velocity", 3),
-            ("arm_joint_positions", 14),
+            ("arm_joint_positions", len(self.arm_mid)),
             ("weight_multipliers", action_size),
             ("reference_phase", phase_size),
         ]
@@ -67,10 +71,6 @@ class ObservationLayout:
         self.size = k
         self.space = spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32)
         self.scales = scales
-        limited = np.asarray(arm_limited, dtype=bool)
-        self.arm_mid = np.where(limited, 0.5 * (arm_lower + arm_upper), 0.0)
-        self.arm_half = np.where(limited, 0.5 * (arm_upper - arm_lower), np.pi)
-        self.arm_wrap = ~limited
         self.buffer = np.zeros(k, dtype=np.float32)
 
     def build(self, info: dict, q_arm: np.ndarray, action: np.ndarray, phase) -> np.ndarray:
