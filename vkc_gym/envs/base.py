@@ -26,7 +26,7 @@ import numpy as np
 from controller import ControllerConfig, VKCController
 from controller.errors import InputError
 from controller.kinematics import RobotKinematics
-from controller.manipulability import dual_arm_manipulability, yoshikawa
+from controller.manipulability import dual_arm_at_point, yoshikawa
 from controller.rotations import half_way_quat, quat_from_elements, quat_from_matrix
 from vkc_gym.envs.observation import ObservationLayout
 from vkc_gym.envs.rendering import (
@@ -701,9 +701,11 @@ class VKCEnv(gym.Env):
 
     @property
     def _home_manip(self) -> tuple[float, float, float]:
-        """Yoshikawa left, right and the dual-arm measure at the measured ``q`` (before the first control tick)."""
+        """Yoshikawa left, right and the dual-arm measure (both arms referred to v) at the measured ``q`` (before the
+        first control tick)."""
         s = self.kin.compute(self.scene.data.qpos[self._qpos_idx])
-        return (-yoshikawa(s.J_te1), -yoshikawa(s.J_te2), dual_arm_manipulability(s.J_te1, s.J_te2))
+        dual = dual_arm_at_point(s.J_te1, s.T_te1[:3, 3], s.J_te2, s.T_te2[:3, 3])
+        return (-yoshikawa(s.J_te1), -yoshikawa(s.J_te2), dual)
 
     # ------------------------------------------------------------------------------------------- render
     def render(self):
