@@ -31,6 +31,7 @@ vkc_gym/TableCarry-v0:
   env_kwargs:
     weight_groups: [admittance_damping]   # the one group that moves the interaction force (a probe: README)
     max_episode_steps: 300               # 15 s training episodes (the benchmark runs 20-60 s)
+  # (a wrapper from training/ until the env takes the rate limit as a constructor argument: then env_kwargs)
   env_wrapper:               # the action is a rate: the residual moves by <= max_delta per step (a damping jump is a
     - training.envs.RateLimitedResidual: {max_delta: 0.025}   # force spike)
   learning_starts: 500
