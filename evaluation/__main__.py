@@ -152,6 +152,14 @@ def _table_carry_args(p):
     )
     p.add_argument("--policy", type=Path, default=None, help="a training run folder: evaluate its residual policy too")
     p.add_argument(
+        "--paths",
+        type=Path,
+        nargs="+",
+        default=[],
+        metavar="CSV",
+        help="recorded walks (t,x,y,yaw CSV) to add as families 'path:<name>' (shipped: vkc_gym/data/paths/*.csv)",
+    )
+    p.add_argument(
         "--search",
         type=Path,
         default=table_carry.SEARCH_FILE,
@@ -242,6 +250,7 @@ def run_experiment(name: str, args: argparse.Namespace) -> dict:
             progress=progress,
             search_file=getattr(args, "search", table_carry.SEARCH_FILE),
             oracle_file=getattr(args, "oracle", table_carry.ORACLE_FILE),
+            paths=getattr(args, "paths", []),
         )
     raise EvaluationError(f"unknown experiment {name!r}")
 

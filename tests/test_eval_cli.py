@@ -279,3 +279,16 @@ def test_walking_speed_outside_the_persons_range_is_refused(tmp_path, capsys, sp
     assert code == 2
     _one_clear_line(err, "--speed", speed)
     assert not (tmp_path / "res").exists()
+
+
+def test_table_carry_runs_a_recorded_walk_as_its_own_family(tmp_path, capsys):
+    walk = Path(__file__).resolve().parent.parent / "vkc_gym" / "data" / "paths" / "zigzag.csv"
+    argv = ["--duration", "0.5", "--episodes", "1", "--families", "turn", "--paths", str(walk)]
+    code, _, err = _run_short(capsys, "table-carry", tmp_path, *argv, jobs=1)
+    assert code == 0, err
+    m = eio.read_metrics(tmp_path, "table-carry")
+    assert m["families"] == ["turn", "path:zigzag"]
+    assert {e["family"] for e in m["episodes"] if e["controller"] == "analytic"} == {"turn", "path:zigzag"}
+    assert "path:zigzag" in m["controllers"]["analytic"]["summary"]["per_family"]
+    code, _, err = _run(capsys, "table-carry", "--out", str(tmp_path / "x"), "--paths", str(tmp_path / "none.csv"))
+    assert code == 2 and "none.csv" in err

@@ -314,13 +314,15 @@ class PersonPath:
 
     @classmethod
     def from_csv(cls, path, dt: float = 0.001) -> PersonPath:
-        """:meth:`from_samples` from a CSV file of ``t,x,y,yaw`` rows [s, m, m, rad] (an optional header line)."""
+        """:meth:`from_samples` from a CSV file of ``t,x,y,yaw`` rows [s, m, m, rad]: ``#`` comment lines and one
+        header line before the first row are skipped."""
         path = Path(path)
         try:
             lines = path.read_text().splitlines()
         except OSError as exc:
             raise InputError(f"cannot read the person path file {str(path)!r}: {exc.strerror or exc}") from None
         rows = []
+        header_allowed = True
         for i, line in enumerate(lines):
             if not line.strip() or line.lstrip().startswith("#"):
                 continue
@@ -328,9 +330,11 @@ class PersonPath:
             try:
                 rows.append([float(c) for c in cells])
             except ValueError:
-                if not rows and i == 0:
-                    continue  # the header
+                if header_allowed:
+                    header_allowed = False
+                    continue  # the header: the first line that is not a comment
                 raise InputError(f"{path}: line {i + 1} is not four numbers t,x,y,yaw: {line!r}") from None
+            header_allowed = False
             if len(cells) != 4:
                 raise InputError(f"{path}: line {i + 1} has {len(cells)} values, expected 4 (t,x,y,yaw): {line!r}")
         return cls.from_samples(rows, dt, name=str(path))

@@ -91,7 +91,7 @@ BASELINES = ("analytic", "best_constant", "variable_admittance", "previous_defau
 
 
 def episode_file(controller: str, family: str, seed: int) -> str:
-    return f"episodes/{controller}_{family}_s{seed}.npz"
+    return f"episodes/{controller}_{family.replace(':', '-')}_s{seed}.npz"
 
 
 def seeds_for(first_seed: int, episodes: int) -> list[int]:
@@ -184,7 +184,7 @@ def _stats(rows: list[dict]) -> dict:
 
 def summarize(rows: list[dict], controller: str) -> dict:
     eps = [e for e in rows if e["controller"] == controller]
-    fams = [f for f in FAMILIES if any(e["family"] == f for e in eps)]
+    fams = list(dict.fromkeys(e["family"] for e in eps))
     return {**_stats(eps), "per_family": {f: _stats([e for e in eps if e["family"] == f]) for f in fams}}
 
 
@@ -341,8 +341,17 @@ def run(
     progress=True,
     search_file: Path = SEARCH_FILE,
     oracle_file: Path | None = ORACLE_FILE,
+    paths=(),
 ) -> dict:
+    """``paths``: CSV files of recorded walks (``(t, x, y, yaw)``; e.g. the shipped ``vkc_gym/data/paths/*.csv``),
+    each run on every seed as the family ``path:<file stem>``."""
     start = time.perf_counter()
+    cases = [(f, {"family": f} | ({"speed": float(speed)} if speed is not None else {})) for f in families]
+    for p in paths:
+        p = Path(p)
+        if not p.is_file():
+            raise EvaluationError(f"person path file {str(p)!r} does not exist")
+        cases.append((f"path:{p.stem}", {"path": str(p)}))
     folder = Path(out) / EXPERIMENT
     seeds = seeds_for(seed, episodes)
     search = read_json(search_file, "search")
@@ -363,11 +372,8 @@ def run(
     for name, r in runs.items():
         if r.get("same_as"):
             continue
-        for family in families:
+        for label, options in cases:
             for s in seeds:
-                options = {"family": family}
-                if speed is not None:
-                    options["speed"] = float(speed)
                 specs.append(
                     (
                         name,
@@ -378,14 +384,13 @@ def run(
                             reset_options=options,
                             make_kwargs=r["make_kwargs"],
                             baseline=r["baseline"],
-                            label=f"{name} {family} s{s}",
+                            label=f"{name} {label} s{s}",
                         ),
                     )
                 )
     if policy_dir:
-        for family in families:
+        for label, options in cases:
             for s in seeds:
-                options = {"family": family} | ({"speed": float(speed)} if speed is not None else {})
                 specs.append(
                     (
                         policy_name,
@@ -396,14 +401,15 @@ def run(
                             reset_options=options,
                             make_kwargs=policy_env_kwargs,
                             policy_dir=str(policy_dir),
-                            label=f"{policy_name} {family} s{s}",
+                            label=f"{policy_name} {label} s{s}",
                         ),
                     )
                 )
+    label_of = {id(options): label for label, options in cases}
     traces = run_many([sp for _, sp in specs], jobs=jobs, progress=progress, desc="table-carry")
     rows = []
-    for (controller, _), trace in zip(specs, traces):
-        family, s = trace.spec.reset_options["family"], trace.spec.seed
+    for (controller, spec), trace in zip(specs, traces):
+        family, s = label_of[id(spec.reset_options)], trace.spec.seed
         series = timeseries(trace)
         atomic_write_npz(folder / episode_file(controller, family, s), **series)
         entry = {"family": family, "seed": s, "controller": controller}
@@ -432,7 +438,8 @@ def run(
     metrics.update(
         {
             "duration_s": float(duration_s),
-            "families": list(families),
+            "families": [label for label, _ in cases],
+            "path_files": [str(p) for p in paths],
             "seeds": seeds,
             "speed_mps": speed,
             "objective": "J = mean interaction force [N] + 2 × oscillation (RMS above 2 Hz) [N] + 100 N × terminated",
