@@ -74,7 +74,7 @@ def test_variable_admittance_lowers_damping_when_the_person_speeds_up_and_raises
 
 
 def test_run_episode_scores_a_short_table_carry_episode():
-    env = gym.make("vkc_gym/TableCarry-v0", max_episode_steps=10**9)
+    env = gym.make("vkc_gym/TableCarry-v0", max_episode_steps=10**9, action_rate_limit=None)  # absolute actions
     out = run_episode(env, ConstantWeights(np.zeros(env.action_space.shape)), 3, 0.5, {"family": "turn"})
     assert out["steps"] == 10 and out["success"]
     assert out["objective"] >= out["interaction_force_mean_n"] > 0

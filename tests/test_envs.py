@@ -70,6 +70,7 @@ def test_observation_structure_covers_the_observation(env_id):
         "arm_joint_positions",
         "weight_multipliers",
         "reference_phase",
+        *env.observation.extra_names,  # the task's own (TableCarry: what a variable admittance needs)
     ]
     covered = np.zeros(obs.shape[0], dtype=int)
     for sl in st.values():
@@ -156,7 +157,13 @@ def test_zero_action_equals_analytic_mode_step_for_step(env_id):
 
 
 def test_a_nonzero_action_changes_the_controller_weights():
-    env = gym.make("vkc_gym/TableCarry-v0", family="straight", speed=0.8).unwrapped
+    from vkc_gym.envs.table_carry import TableCarryEnv
+
+    # the class's six groups with absolute actions (the registered env: two groups, a rate-limited action)
+    groups = TableCarryEnv.weight_groups
+    env = gym.make(
+        "vkc_gym/TableCarry-v0", family="straight", speed=0.8, weight_groups=groups, action_rate_limit=None
+    ).unwrapped
     env.reset(seed=0)
     a = np.array([1.0, 0.0, 0.0, -1.0, 0.5, -0.5], dtype=np.float32)
     _, _, _, _, info = env.step(a)
@@ -506,3 +513,72 @@ def test_the_base_velocity_command_is_acceleration_limited():
         prev = v
     # per agent step (10 ticks of 5 ms) the command changes by at most 0.5 m/s² × 50 ms
     assert worst <= 0.5 * env.dt + 1e-9
+
+
+# ----------------------------------------------------------------------------------- TableCarry's trainable residual
+def test_the_registered_table_carry_is_a_rate_limited_residual_over_d_and_m():
+    """Registered defaults: two groups (D, M), action a rate of 0.025 per step; ``u`` moves the applied residual
+    by at most that, ``u = 0`` holds it, out-of-range ``u`` is clipped, and ``action_rate_limit=None`` gives the
+    class's absolute action."""
+    env = gym.make("vkc_gym/TableCarry-v0", family="straight", speed=0.5).unwrapped
+    assert env.residual.groups == ("admittance_damping", "admittance_mass") and env.action_rate_limit == 0.025
+    where = env.observation_structure["weight_multipliers"]
+    obs, _ = env.reset(seed=3)
+    assert np.array_equal(obs[where], [0.0, 0.0])
+    for k in (1, 2):
+        obs, *_, info = env.step(np.array([1.0, -1.0], np.float32))
+        np.testing.assert_allclose(obs[where], [0.025 * k, -0.025 * k], rtol=1e-6)
+    obs, *_, info = env.step(np.array([0.0, 4.0], np.float32))
+    np.testing.assert_allclose(obs[where], [0.05, -0.025], rtol=1e-6)
+    assert info["action_clipped"]
+    np.testing.assert_allclose(info["weight_multipliers"], [3**0.05, 4**-0.025], rtol=1e-6)
+    absolute = gym.make("vkc_gym/TableCarry-v0", action_rate_limit=None).unwrapped
+    absolute.reset(seed=3)
+    obs, *_ = absolute.step(np.array([0.5, 0.0], np.float32))
+    np.testing.assert_allclose(obs[absolute.observation_structure["weight_multipliers"]], [0.5, 0.0])
+    with pytest.raises(InputError, match=r"action_rate_limit must be None or a number in \(0, 2\], got -1"):
+        gym.make("vkc_gym/TableCarry-v0", action_rate_limit=-1)
+    with pytest.raises(InputError, match="not finite"):
+        env.step(np.array([np.nan, 0.0], np.float32))
+
+
+def test_table_carry_observes_what_a_variable_admittance_needs():
+    """The filtered wrench (the admittance's input) and its rate, v's velocity, the last 4 ticks' base commands and
+    the force oscillation: each slice matches its source."""
+    env = gym.make("vkc_gym/TableCarry-v0", family="straight", speed=0.8).unwrapped
+    st = env.observation_structure
+    assert [st[k].stop - st[k].start for k in env.observation.extra_names] == [6, 6, 3, 12, 1]
+    obs0, _ = env.reset(seed=4)
+    assert not np.any(obs0[st["wrench_rate"]]) and not np.any(obs0[st["v_velocity"]])
+    info = {}
+    for _ in range(20):
+        prev, p_prev = obs0, info.get("p_wv")
+        obs0, *_, info = env.step(np.zeros(2, np.float32))
+    scale = np.array([100.0] * 3 + [10.0] * 3)
+    np.testing.assert_allclose(obs0[st["wrench_v_filtered"]], np.array(env._h_filtered) / scale, rtol=1e-5, atol=1e-6)
+    rate = (obs0[st["wrench_v_filtered"]] - prev[st["wrench_v_filtered"]]) / env.dt
+    np.testing.assert_allclose(obs0[st["wrench_rate"]], rate, rtol=1e-3, atol=1e-4)
+    hist = obs0[st["base_command_history"]]
+    np.testing.assert_allclose(hist[:3], env.scene.data.ctrl[env._base_act], rtol=1e-5, atol=1e-7)
+    d = (info["p_wv"] - p_prev) / env.dt
+    yaw = info["base_pose"][2]
+    v_base = [np.cos(yaw) * d[0] + np.sin(yaw) * d[1], -np.sin(yaw) * d[0] + np.cos(yaw) * d[1], d[2]]
+    np.testing.assert_allclose(obs0[st["v_velocity"]], v_base, rtol=1e-4, atol=1e-6)
+    assert obs0[st["v_velocity"]][0] > 0.1  # following the person forwards (0.8 m/s, ramping up)
+    assert obs0[st["force_oscillation"]][0] == pytest.approx(info["force_oscillation_n"] / 10.0, rel=1e-5)
+
+
+@pytest.mark.slow
+def test_random_actions_keep_registered_table_carry_episodes_alive():
+    """Issue 14: without the rate limit random actions ended episodes after 11–20 steps (force_limit); with the
+    registered parametrisation they last (here: 3 episodes of 100 steps, all alive)."""
+    env = gym.make("vkc_gym/TableCarry-v0", max_episode_steps=100)
+    env.action_space.seed(0)
+    for seed in range(3):
+        env.reset(seed=seed)
+        for _ in range(100):
+            _, _, terminated, truncated, info = env.step(env.action_space.sample())
+            assert not terminated, info["termination_reason"]
+            if truncated:
+                break
+        assert truncated

@@ -91,3 +91,22 @@ def test_action_for_inverts_the_multipliers():
         mapping.action_for({"admittance_mass": 10.0})
     with pytest.raises(InputError, match="not in this action"):
         mapping.action_for({"tracking_gain": 2.0})
+
+
+def test_rate_limited_action_rule():
+    from vkc_gym.residual import rate_limited_action
+
+    a_prev = np.array([0.0, 0.99, -0.5])
+    a = rate_limited_action(a_prev, np.array([1.0, 1.0, -3.0]), 0.025)
+    np.testing.assert_allclose(a, [0.025, 1.0, -0.525])  # u clipped to [-1, 1], a to [-1, 1]
+
+
+def test_per_group_ranges_override_the_defaults_and_bad_ones_are_refused():
+    groups = ("admittance_damping", "admittance_mass")
+    mapping = ResidualMapping(groups, ControllerConfig(), ranges={"admittance_mass": 2.0})
+    assert mapping.ranges == (3.0, 2.0)
+    np.testing.assert_allclose(mapping.multipliers(np.array([1.0, -1.0])), [3.0, 0.5])
+    with pytest.raises(InputError, match=r"'admittance_mass' must be a number > 1, got 0\.5"):
+        ResidualMapping(groups, ControllerConfig(), ranges={"admittance_mass": 0.5})
+    with pytest.raises(InputError, match="'tracking_gain', which is not in the action"):
+        ResidualMapping(groups, ControllerConfig(), ranges={"tracking_gain": 2.0})

@@ -78,26 +78,27 @@ def test_training_vec_env_on_the_real_env():
         venv.close()
 
 
-def test_rate_limited_action_rule():
-    a_prev = np.array([0.0, 0.99, -0.5], np.float32)
-    a = envs.rate_limited_action(a_prev, np.array([1.0, 1.0, -3.0]), 0.025)
-    np.testing.assert_allclose(a, [0.025, 1.0, -0.525], rtol=1e-6)  # u clipped to [-1, 1], a to [-1, 1]
-    assert a.dtype == np.float32
-
-
-def test_rate_limited_wrapper_reads_the_applied_residual_from_the_observation():
+def test_a_config_rate_limit_goes_to_the_env_as_its_own_argument():
+    """A zoo ``env_wrapper`` rate limit (``config.action_rate_limit``) becomes TableCarry's ``action_rate_limit``:
+    no wrapper in training/, so nothing applies the rule twice; two different values are refused."""
     config = TrainConfig(algo="sac", env_id="vkc_gym/TableCarry-v0", max_episode_steps=4, action_rate_limit=0.1)
     env = envs.make_env(config)
     try:
-        assert isinstance(env, envs.RateLimitedResidual)
+        assert env.unwrapped.action_rate_limit == 0.1
         obs, _ = env.reset(seed=1)
-        where = env.residual_slice
-        assert np.array_equal(obs[where], np.zeros(6))  # TableCarry's six groups (the virtual mass the sixth)
-        u = np.array([1.0, -1.0, 0.5, 0.0, -0.5, 0.25], np.float32)
+        where = env.unwrapped.observation_structure[envs.RESIDUAL_OBS_KEY]
+        u = np.array([1.0, -0.5], np.float32)
         for step in (1, 2):
-            obs, *_, info = env.step(u)
+            obs, *_ = env.step(u)
             np.testing.assert_allclose(obs[where], 0.1 * step * u, rtol=1e-6)
-            np.testing.assert_array_equal(info["residual_action"], obs[where])
     finally:
         env.close()
-    assert not isinstance(envs.make_env(config, raw=True), envs.RateLimitedResidual)
+    clash = TrainConfig(
+        algo="sac",
+        env_id="vkc_gym/TableCarry-v0",
+        env_kwargs={"action_rate_limit": 0.05},
+        max_episode_steps=4,
+        action_rate_limit=0.1,
+    )
+    with pytest.raises(ConfigError, match="action_rate_limit given twice"):
+        envs.make_env(clash)

@@ -179,5 +179,8 @@ def test_every_packaged_block_is_valid_and_zoo_compatible(algo):
         assert set(block) - ZOO_KEYS <= constructor, (env_id, set(block) - ZOO_KEYS - constructor)
         assert "activation_fn" not in block.get("policy_kwargs", {})  # the zoo would hand SB3 a string
     table = hp.resolve(algo, "vkc_gym/TableCarry-v0")
-    assert table["action_rate_limit"] == 0.025 and table["env_kwargs"]["weight_groups"] == ["admittance_damping"]
+    # the rate limit is the env's own argument now (no training/ wrapper, so nothing applies it twice)
+    assert table.get("action_rate_limit") is None and "env_wrapper" not in data["vkc_gym/TableCarry-v0"]
+    assert table["env_kwargs"]["action_rate_limit"] == 0.025
+    assert table["env_kwargs"]["weight_groups"] == ["admittance_damping", "admittance_mass"]
     assert table["max_episode_steps"] == 300

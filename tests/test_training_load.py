@@ -9,7 +9,6 @@ import pytest
 
 import training
 from training.config import from_hyperparams
-from training.envs import rate_limited_action
 from training.run_dir import RunDir
 from training.train import train
 
@@ -38,8 +37,7 @@ def test_predict_applies_the_saved_normalisation(run_dir):
     obs = np.random.default_rng(1).normal(size=(4, *policy.observation_space.shape)).astype(np.float32)
     with open(RunDir(run_dir).snapshot("best").file("vecnormalize.pkl"), "rb") as f:
         stats = pickle.load(f)
-    rate, _ = policy.model.predict(stats.normalize_obs(obs), deterministic=True)
-    expected = rate_limited_action(obs[:, policy.residual_slice], rate, policy.config.action_rate_limit)
+    expected, _ = policy.model.predict(stats.normalize_obs(obs), deterministic=True)
     actions, state = policy.predict(obs)
     assert state is None and actions.shape == (4, *policy.action_space.shape)
     np.testing.assert_allclose(actions, expected, rtol=1e-5, atol=1e-7)  # (float32 rounding of the normalised obs)
@@ -78,20 +76,28 @@ def test_a_damaged_policy_file_is_refused(tmp_path, run_dir):
         training.load_policy(copy)
 
 
-def test_rate_limited_policy_returns_the_residual_the_training_wrapper_applies(run_dir):
+def test_the_rate_rule_is_applied_once_by_the_env_not_by_the_policy(run_dir):
+    """The packaged TableCarry recipe's action is a rate that the env applies (its ``action_rate_limit``): the
+    policy returns the model's own action, and after k steps of it the applied residual is the env's sum."""
     from training.envs import make_env
 
     policy = training.load_policy(run_dir)
-    assert policy.config.action_rate_limit == 0.025  # the packaged TableCarry setting
-    env = make_env(policy.config)  # wrapped: takes the model's rate action
+    assert policy.config.action_rate_limit is None  # no training/ wrapper any more
+    assert policy.config.env_kwargs["action_rate_limit"] == 0.025  # the env's own argument
+    env = make_env(policy.config)
+    assert env.unwrapped.action_rate_limit == 0.025
+    where = env.unwrapped.observation_structure["weight_multipliers"]
     try:
         obs, _ = env.reset(seed=9)
+        applied = np.zeros(policy.action_space.shape)
         for _ in range(3):
-            residual, _ = policy.predict(obs)
+            action, _ = policy.predict(obs)
             normalised = policy.obs_normalizer.normalize_obs(obs).astype(np.float32)
-            rate, _ = policy.model.predict(normalised, deterministic=True)
-            obs, *_, info = env.step(rate)
-            np.testing.assert_allclose(info["residual_action"], residual, atol=1e-7)
+            raw, _ = policy.model.predict(normalised, deterministic=True)
+            np.testing.assert_array_equal(action, raw)  # predict does not apply the rate rule itself
+            obs, *_ = env.step(action)
+            applied = np.clip(applied + 0.025 * np.clip(raw, -1, 1), -1, 1)  # applied once, by the env
+            np.testing.assert_allclose(obs[where], applied, atol=1e-6)
     finally:
         env.close()
 

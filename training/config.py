@@ -40,7 +40,8 @@ class TrainConfig:
             the pre-tanh std); ``None`` keeps SB3's initialisation of the std.
         action_noise_std: Gaussian action noise std [action units] added by TD3/SAC while collecting; ``None``: none.
         action_rate_limit: if set, the agent's action is a rate: the env's residual moves by at most this much per
-            agent step [action units / step] (``envs.RateLimitedResidual``); ``None``: the action is the residual.
+            agent step [action units / step], handed to the env as its ``action_rate_limit`` argument (the env
+            applies it); ``None``: as ``env_kwargs`` say.
         log_interval: TensorBoard period [agent steps, summed over envs] of the ``train/*``, ``rollout/*`` and
             ``time/*`` points (PPO: rounded to whole rollouts); ``None``: ``auto_log_interval(total_timesteps)``.
     """

@@ -58,53 +58,24 @@ class EpisodeSeeds(gym.Wrapper):
 RESIDUAL_OBS_KEY = "weight_multipliers"
 
 
-def rate_limited_action(a_prev: np.ndarray, u: np.ndarray, max_delta: float) -> np.ndarray:
-    """``a_t = clip(a_{t-1} + max_delta · clip(u, -1, 1), -1, 1)``: the agent's ``u`` moves the applied residual."""
-    u = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
-    return np.clip(np.asarray(a_prev, dtype=np.float64) + max_delta * u, -1.0, 1.0).astype(np.float32)
-
-
-class RateLimitedResidual(gym.Wrapper):
-    """The agent's action ``u ∈ [-1, 1]ⁿ`` is a rate: the env's residual moves by at most ``max_delta`` per step.
-
-    ``a_t = clip(a_{t-1} + max_delta · u_t, -1, 1)`` with ``a_{t-1}`` read from the observation's
-    ``weight_multipliers`` slice (the applied residual, which the env observes), so the state stays Markov and a
-    policy can apply the same rule from the observation alone (``training.load.ResidualPolicy`` does). ``u = 0``
-    holds the residual; from reset (``a = 0``) it is exactly the analytic controller.
-
-    Why: the admittance law ``V = D⁻¹ h`` is memoryless, so a jump in the damping multiplier is a jump in the
-    commanded velocity; against the stiff grasp that is a force spike (a 5 % step in D gives ~80 N on TableCarry).
-    """
-
-    def __init__(self, env: gym.Env, max_delta: float):
-        super().__init__(env)
-        structure = getattr(env.unwrapped, "observation_structure", None)
-        if not structure or RESIDUAL_OBS_KEY not in structure:
-            raise ConfigError(f"action_rate_limit needs an env observing {RESIDUAL_OBS_KEY!r} (observation_structure)")
-        self.residual_slice: slice = structure[RESIDUAL_OBS_KEY]
-        self.max_delta = float(max_delta)
-        self._a_prev = None
-
-    def reset(self, **kwargs):
-        obs, info = self.env.reset(**kwargs)
-        self._a_prev = np.asarray(obs)[self.residual_slice]
-        return obs, info
-
-    def step(self, action):
-        a = rate_limited_action(self._a_prev, action, self.max_delta)
-        obs, reward, terminated, truncated, info = self.env.step(a)
-        self._a_prev = np.asarray(obs)[self.residual_slice]
-        info["residual_action"] = a
-        return obs, reward, terminated, truncated, info
-
-
 def make_env(config: TrainConfig, render_mode: str | None = None, raw: bool = False) -> gym.Env:
     """One env of ``config`` (``gym.make`` with its kwargs and ``max_episode_steps``); bad kwargs → ``ConfigError``.
 
-    Wrapped in ``RateLimitedResidual`` when ``config.action_rate_limit`` is set, unless ``raw``.
+    ``config.action_rate_limit`` (the zoo YAML's former ``env_wrapper: training.envs.RateLimitedResidual``) is
+    handed to the env as its own ``action_rate_limit`` argument: the env applies the rate rule, nothing in
+    ``training/`` does (so a loaded policy's action goes to ``env.step`` as it is). ``raw`` is kept for callers;
+    there is no training wrapper left to leave out.
     """
+    del raw
     check_env_id(config.env_id)
     kwargs = dict(config.env_kwargs)
+    if config.action_rate_limit is not None:
+        given = kwargs.get("action_rate_limit")
+        if given is not None and float(given) != float(config.action_rate_limit):
+            raise ConfigError(
+                f"action_rate_limit given twice: {config.action_rate_limit} (env_wrapper) and {given} (env_kwargs)"
+            )
+        kwargs["action_rate_limit"] = config.action_rate_limit
     if config.max_episode_steps is not None:
         kwargs["max_episode_steps"] = config.max_episode_steps
     if render_mode is not None:
@@ -116,8 +87,6 @@ def make_env(config: TrainConfig, render_mode: str | None = None, raw: bool = Fa
     except ValueError as err:  # envs refuse bad option values with ValueError naming them
         raise ConfigError(f"bad env kwargs for {config.env_id!r}: {err}") from err
     check_spaces(env, config.env_id)
-    if config.action_rate_limit is not None and not raw:
-        env = RateLimitedResidual(env, config.action_rate_limit)
     return env
 
 

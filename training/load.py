@@ -15,7 +15,6 @@ import yaml
 
 from training.callbacks import MODEL_FILE, VECNORMALIZE_FILE
 from training.config import TrainConfig
-from training.envs import rate_limited_action
 from training.errors import RunDirError, TrainingError
 from training.hyperparams import algorithm_class
 from training.run_dir import CONFIG_FILE, SNAPSHOT_KINDS, ZOO_BEST_MODEL, RunDir
@@ -25,8 +24,9 @@ class ResidualPolicy:
     """A trained policy of a run folder: raw env observations in, actions in the env's ``Box(-1, 1)`` out.
 
     Normalisation statistics saved with the snapshot are applied inside ``predict``, so callers pass the env's
-    observation unchanged; so is the rate rule of ``action_rate_limit`` runs (``envs.RateLimitedResidual``), so the
-    returned action is always the residual to hand to ``env.step``. ``deterministic=True`` (the default) gives the
+    observation unchanged. The returned action goes to ``env.step`` as it is: in an ``action_rate_limit`` run it
+    is the rate ``u``, which the env itself applies (``TableCarryEnv``'s argument), never this class.
+    ``deterministic=True`` (the default) gives the
     policy's mean action: the same observation always gives the same action.
     """
 
@@ -38,10 +38,8 @@ class ResidualPolicy:
         which: str,
         num_timesteps: int,
         path: Path,
-        residual_slice: slice | None = None,
     ):
         self.model = model
-        self.residual_slice = residual_slice
         self.obs_normalizer = obs_normalizer
         self.config = config
         self.which = which
@@ -64,12 +62,9 @@ class ResidualPolicy:
             raise ValueError(f"observation has shape {obs.shape}, the policy expects {expect} or (n, *{expect})")
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation contains NaN or inf")
-        raw = obs
         if self.obs_normalizer is not None:
             obs = self.obs_normalizer.normalize_obs(obs).astype(np.float32)
         action, state = self.model.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
-        if self.config.action_rate_limit is not None:  # the model's action is a rate (envs.RateLimitedResidual)
-            action = rate_limited_action(raw[..., self.residual_slice], action, self.config.action_rate_limit)
         return action, state
 
     def __repr__(self) -> str:
@@ -115,14 +110,7 @@ def load_policy(run_dir: str | Path, which: str = "best") -> ResidualPolicy:
                 normalizer = pickle.load(f)
         except Exception as err:
             raise RunDirError(f"corrupt run folder {str(run.path)!r}: cannot read {stats_file.name} ({err})") from err
-    residual_slice = None
-    if config.action_rate_limit is not None:
-        try:
-            start, stop = run.read_info()["residual_obs_slice"]
-            residual_slice = slice(int(start), int(stop))
-        except (KeyError, TypeError, ValueError) as err:
-            raise RunDirError(f"corrupt run folder {str(run.path)!r}: run.json has no residual_obs_slice") from err
-    return ResidualPolicy(model, normalizer, config, snapshot.kind, snapshot.num_timesteps, run.path, residual_slice)
+    return ResidualPolicy(model, normalizer, config, snapshot.kind, snapshot.num_timesteps, run.path)
 
 
 # --- folders written by rl_zoo3.train ---------------------------------------------------------------------------------
@@ -154,7 +142,7 @@ def zoo_params_dir(run_dir: str | Path) -> Path | None:
 
 def load_zoo_policy(run_dir: str | Path, which: str = "best") -> ResidualPolicy:
     """The policy of a folder ``rl_zoo3.train`` wrote: ``best_model.zip`` (``best``, when the zoo evaluated) or the
-    final ``<env>.zip``, with ``<env>/vecnormalize.pkl`` and the rate rule of a ``RateLimitedResidual`` env wrapper.
+    final ``<env>.zip``, with ``<env>/vecnormalize.pkl``.
 
     The zoo's ``args.yml`` gives the algorithm and env id, its ``config.yml`` the hyperparameters (read with the zoo
     spellings of ``training.hyperparams``; a key vkc-train would refuse is ignored here, since acting needs only the
@@ -208,13 +196,4 @@ def load_zoo_policy(run_dir: str | Path, which: str = "best") -> ResidualPolicy:
                 normalizer = pickle.load(f)
         except Exception as err:
             raise RunDirError(f"corrupt {where}: cannot read {stats_file.name} ({err})") from err
-    residual_slice = None
-    if config.action_rate_limit is not None:
-        from training.envs import RESIDUAL_OBS_KEY, make_env
-
-        env = make_env(config, raw=True)
-        try:
-            residual_slice = env.unwrapped.observation_structure[RESIDUAL_OBS_KEY]
-        finally:
-            env.close()
-    return ResidualPolicy(model, normalizer, config, kind, model.num_timesteps, run, residual_slice)
+    return ResidualPolicy(model, normalizer, config, kind, model.num_timesteps, run)

@@ -75,7 +75,11 @@ def env_kwargs(damping_multiplier: float, mass_multiplier: float) -> dict:
         vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN,
         admittance_damping=tuple(d * damping_multiplier for d in REFERENCE_DAMPING),
     )
-    return {"controller_config": config, "admittance_mass": tuple(m * mass_multiplier for m in REFERENCE_MASS)}
+    return {
+        "controller_config": config,
+        "admittance_mass": tuple(m * mass_multiplier for m in REFERENCE_MASS),
+        "action_rate_limit": None,  # the baselines' actions are the residual itself, not a rate
+    }
 
 
 def run_point(damping: float, mass: float, family: str, seed: int, duration_s: float, va_gain: float | None = None):

@@ -122,9 +122,6 @@ def train(
             venv = envs.wrap_normalize(envs.make_training_vec_env(config, session=start), config)
             model = build_model(config, venv, tensorboard_log=str(Path(run_dir) / TENSORBOARD_DIR))
             run = RunDir.create(run_dir, config, argv)
-            if isinstance(eval_env, envs.RateLimitedResidual):
-                where = eval_env.residual_slice
-                run.record_info(residual_obs_slice=[where.start, where.stop])
         run.record_invocation(argv, start)
 
         checkpoint = CheckpointCallback(run, config.checkpoint_freq)

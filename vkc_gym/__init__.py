@@ -21,6 +21,17 @@ import gymnasium as gym
 #: The package version (the one source: pyproject.toml reads it from here).
 __version__ = "0.1.0"
 
+#: registration kwargs: TableCarry-v0's safe residual parametrisation (rate-limited action over the admittance's D
+#: and M; vkc_gym.envs.table_carry.TABLE_CARRY_WEIGHT_GROUPS, TABLE_CARRY_ACTION_RATE_LIMIT): random actions keep
+#: its episodes alive, so plain SB3 / rl-zoo3 can train it. gym.make(..., action_rate_limit=None) gives absolute
+#: actions (the baselines use that).
+_KWARGS = {
+    "vkc_gym/TableCarry-v0": {
+        "weight_groups": ("admittance_damping", "admittance_mass"),
+        "action_rate_limit": 0.025,
+    },
+}
+
 _ENTRY_POINTS = {
     "vkc_gym/TableCarry-v0": ("vkc_gym.envs.table_carry:TableCarryEnv", 1200),
     "vkc_gym/LissajousTrace-v0": ("vkc_gym.envs.lissajous:LissajousTraceEnv", 2400),
@@ -33,7 +44,9 @@ def register_envs() -> None:
     """Register the three environments with Gymnasium (idempotent)."""
     for env_id, (entry_point, steps) in _ENTRY_POINTS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=steps)
+            gym.register(
+                id=env_id, entry_point=entry_point, max_episode_steps=steps, kwargs=dict(_KWARGS.get(env_id, {}))
+            )
 
 
 register_envs()

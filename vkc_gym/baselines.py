@@ -133,6 +133,11 @@ class VariableAdmittance:
         env = getattr(env, "unwrapped", env)
         self.params = params if params is not None else VariableAdmittanceParams()
         groups = env.residual.groups
+        if getattr(env, "action_rate_limit", None) is not None:
+            raise InputError(
+                f"the variable admittance sets the residual itself: make the env with action_rate_limit=None "
+                f"(it has {env.action_rate_limit})"
+            )
         if "admittance_damping" not in groups:
             raise InputError(f"the variable admittance needs the admittance_damping group; the env has {groups}")
         self._i = groups.index("admittance_damping")

@@ -70,24 +70,39 @@ WEIGHT_GROUPS: dict[str, WeightGroup] = {
 COMMON_GROUPS = ("base_vs_vkc", "qp1_slack", "qp2_slack", "manipulability")
 
 
+def rate_limited_action(a_prev: np.ndarray, u: np.ndarray, max_delta: float) -> np.ndarray:
+    """``a_t = clip(a_{t-1} + max_delta · clip(u, -1, 1), -1, 1)``: the agent's ``u`` is a rate that moves the applied
+    residual by at most ``max_delta`` per step (TableCarry's ``action_rate_limit``)."""
+    u = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
+    return np.clip(np.asarray(a_prev, dtype=np.float64) + max_delta * u, -1.0, 1.0)
+
+
 class ResidualMapping:
     """Maps an action to multipliers and a :class:`ControllerConfig` derived from ``base_config``.
 
     Args:
         groups: names from :data:`WEIGHT_GROUPS`, one per action component, in action order.
         base_config: the analytic configuration (the action ``0``).
+        ranges: {group: r} overriding a group's range :attr:`WeightGroup.range` (r > 1).
     """
 
-    def __init__(self, groups, base_config: ControllerConfig):
+    def __init__(self, groups, base_config: ControllerConfig, ranges: dict[str, float] | None = None):
         groups = tuple(groups)
         for g in groups:
             if g not in WEIGHT_GROUPS:
                 raise InputError(f"unknown weight group {g!r}; valid groups: {', '.join(WEIGHT_GROUPS)}")
         if len(set(groups)) != len(groups):
             raise InputError(f"weight groups repeat: {groups}")
+        ranges = dict(ranges or {})
+        for g, r in ranges.items():
+            if g not in groups:
+                raise InputError(f"weight range given for {g!r}, which is not in the action (groups {groups})")
+            if isinstance(r, bool) or not (isinstance(r, (int, float)) and math.isfinite(r) and r > 1):
+                raise InputError(f"the range of weight group {g!r} must be a number > 1, got {r!r}")
         self.groups = groups
         self.base_config = base_config
-        self.log_ranges = np.log(np.array([WEIGHT_GROUPS[g].range for g in groups]))
+        self.ranges = tuple(float(ranges.get(g, WEIGHT_GROUPS[g].range)) for g in groups)
+        self.log_ranges = np.log(np.array(self.ranges))
         self._controller_groups = [i for i, g in enumerate(groups) if WEIGHT_GROUPS[g].target == "controller"]
         self._env_index = {g: i for i, g in enumerate(groups) if WEIGHT_GROUPS[g].target == "env"}
 
@@ -150,6 +165,6 @@ class ResidualMapping:
                 raise InputError(f"the multiplier of {g!r} must be positive, got {m!r}")
             a[i] = math.log(m) / self.log_ranges[i]
             if abs(a[i]) > 1 + 1e-9:
-                r = WEIGHT_GROUPS[g].range
+                r = self.ranges[i]
                 raise InputError(f"the multiplier {m:g} of {g!r} is outside its range [1/{r:g}, {r:g}]")
         return np.clip(a, -1.0, 1.0)

@@ -367,7 +367,7 @@ def run(
         policy_name = Path(policy_dir).resolve().name
         if policy_name in BASELINES:
             policy_name = f"policy_{policy_name}"
-    runs = controller_runs(search, {})
+    runs = controller_runs(search, {"action_rate_limit": None})  # baselines act on the residual itself, not a rate
     specs: list[tuple[str, RunSpec]] = []
     for name, r in runs.items():
         if r.get("same_as"):

@@ -26,11 +26,9 @@ vkc_gym/TableCarry-v0:
   <<: *default
   n_timesteps: 8000
   env_kwargs:
-    weight_groups: [admittance_damping]   # the one group that moves the interaction force (a probe: README)
-    max_episode_steps: 300               # 15 s training episodes (the benchmark runs 20-60 s)
-  # (a wrapper from training/ until the env takes the rate limit as a constructor argument: then env_kwargs)
-  env_wrapper:               # the action is a rate: the residual moves by <= max_delta per step
-    - training.envs.RateLimitedResidual: {max_delta: 0.025}
+    weight_groups: [admittance_damping, admittance_mass]   # the groups that move the interaction (registered default)
+    action_rate_limit: 0.025   # the action is a rate (the env's own argument, registered default: sac.yml says why)
+    max_episode_steps: 300     # 15 s training episodes (the benchmark runs 20-60 s)
   learning_starts: 500
   noise_std: 0.3
 

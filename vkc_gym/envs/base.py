@@ -201,6 +201,8 @@ class VKCEnv(gym.Env):
     metadata: ClassVar[dict] = {"render_modes": list(RENDER_MODES), "render_fps": 20}
     weight_groups: tuple[str, ...] = ()
     phase_size: int = 0
+    #: the task's own observation slices after ``reference_phase``: ``(name, size)`` pairs (:class:`ObservationLayout`)
+    observation_extra: tuple[tuple[str, int], ...] = ()
     reset_option_names: tuple[str, ...] = ("analytic",)
     uses_person: bool = False
     #: the task's default ``default_camera_config`` (:data:`vkc_gym.envs.rendering.DEFAULT_CAMERA_CONFIG`)
@@ -374,6 +376,7 @@ class VKCEnv(gym.Env):
             self.reward_scales,
             *self._joint_range[self.kin.arms].T,
             self._joint_limited[self.kin.arms],
+            self.observation_extra,
         )
         self.observation_structure = self.observation.structure
         self.observation_space = self.observation.space
@@ -583,9 +586,9 @@ class VKCEnv(gym.Env):
         """The shared reward (:func:`vkc_gym.envs.reward.reward_terms`): ``(reward, reward_info)``."""
         return reward_terms(info, self.reward_weights, self.reward_scales)
 
-    def _build_obs(self, info: dict, phase) -> np.ndarray:
-        """The shared observation (:class:`ObservationLayout`) with the task's phase features."""
-        return self.observation.build(info, self.scene.data.qpos[self._arm_qpos_sel], self._log_action, phase)
+    def _build_obs(self, info: dict, phase, extra=None) -> np.ndarray:
+        """The shared observation (:class:`ObservationLayout`) with the task's phase features and extra slices."""
+        return self.observation.build(info, self.scene.data.qpos[self._arm_qpos_sel], self._log_action, phase, extra)
 
     def _terminated(self, info: dict) -> tuple[bool, str]:
         lim = self.limits

@@ -10,6 +10,7 @@
 | arm_joint_positions | 2 n_arm | arm joints (14: PR2) mapped to [−1, 1] over their limits (continuous: wrapped / π) |
 | weight_multipliers | n | the applied action (log_r of the multipliers; 0 in analytic mode) |
 | reference_phase | task | the task's phase features |
+| (task extras) | task | named slices a task adds after these (``extra``; TableCarry: its docstring) |
 
 NaN becomes 0 and every entry is clipped to ±1e6, so the observation is always finite.
 """
@@ -38,6 +39,7 @@ class ObservationLayout:
         phase_size: the task's ``reference_phase`` size.
         scales: the reward scales (they also scale the tracking, relative-pose and force entries).
         arm_lower, arm_upper: the arm joints' limits [rad] (both arms); ``arm_limited`` whether each has them.
+        extra: the task's own ``(name, size)`` slices after ``reference_phase``, filled from :meth:`build`'s ``extra``.
     """
 
     def __init__(
@@ -48,6 +50,7 @@ class ObservationLayout:
         arm_lower: np.ndarray,
         arm_upper: np.ndarray,
         arm_limited: np.ndarray,
+        extra: tuple[tuple[str, int], ...] = (),
     ):
         limited = np.asarray(arm_limited, dtype=bool)
         self.arm_mid = np.where(limited, 0.5 * (arm_lower + arm_upper), 0.0)
@@ -62,6 +65,7 @@ class ObservationLayout:
             ("arm_joint_positions", len(self.arm_mid)),
             ("weight_multipliers", action_size),
             ("reference_phase", phase_size),
+            *extra,
         ]
         self.structure: dict[str, slice] = {}
         k = 0
@@ -72,10 +76,11 @@ class ObservationLayout:
         self.space = spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32)
         self.scales = scales
         self.buffer = np.zeros(k, dtype=np.float32)
+        self.extra_names = tuple(name for name, _ in extra)
 
-    def build(self, info: dict, q_arm: np.ndarray, action: np.ndarray, phase) -> np.ndarray:
-        """The observation (a fresh float32 array) from a step's ``info``, the arm joints, the applied action and
-        the task's phase."""
+    def build(self, info: dict, q_arm: np.ndarray, action: np.ndarray, phase, extra=None) -> np.ndarray:
+        """The observation (a fresh float32 array) from a step's ``info``, the arm joints, the applied action, the
+        task's phase and its extra slices (``{name: values}``, already scaled)."""
         o, st, sc = self.buffer, self.structure, self.scales
         qb_yaw = info["base_pose"][2]
         c, s = math.cos(qb_yaw), math.sin(qb_yaw)
@@ -100,6 +105,8 @@ class ObservationLayout:
         o[st["arm_joint_positions"]] = (q_arm - self.arm_mid) / self.arm_half
         o[st["weight_multipliers"]] = action
         o[st["reference_phase"]] = phase
+        for name in self.extra_names:
+            o[st[name]] = extra[name]
         if not math.isfinite(o.sum()):  # NaN → 0 (±inf is clipped below); nan_to_num only when needed
             np.nan_to_num(o, copy=False, nan=0.0, posinf=OBS_LIMIT, neginf=-OBS_LIMIT)
         np.maximum(o, -OBS_LIMIT, out=o)

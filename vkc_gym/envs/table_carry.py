@@ -11,6 +11,7 @@ from controller import ControllerConfig
 from controller.errors import InputError
 from controller.tasks import AdmittanceTask, trusted_admittance_task
 from vkc_gym.envs.base import VKCEnv, _norm3
+from vkc_gym.envs.observation import OBS_TORQUE_SCALE_NM
 from vkc_gym.interaction import (
     BaseAccelerationLimit,
     ConditionRanges,
@@ -22,7 +23,17 @@ from vkc_gym.interaction import (
 )
 from vkc_gym.person import PATH_FAMILIES, PersonPath, draw_path
 from vkc_gym.person_arm import ArmImpedance, PersonArm
-from vkc_gym.residual import COMMON_GROUPS
+from vkc_gym.residual import COMMON_GROUPS, ResidualMapping, rate_limited_action
+
+#: The registered ``TableCarry-v0``'s residual parametrisation (``vkc_gym.register_envs``): the groups that move the
+#: interaction (the search: README, "Table carrying") and the rate limit (README, "A learned residual": with 0.025
+#: random actions keep episodes alive; without it they end within 11–20 steps through the 300 N force limit).
+TABLE_CARRY_WEIGHT_GROUPS = ("admittance_damping", "admittance_mass")
+TABLE_CARRY_ACTION_RATE_LIMIT = 0.025
+#: ticks of commanded base twist in the observation's ``base_command_history`` (covers the 0–3 tick delay)
+BASE_COMMAND_HISTORY_TICKS = 4
+#: the scale of ``force_oscillation`` in the observation [N]
+OBS_OSCILLATION_SCALE_N = 10.0
 
 #: The former workaround (QP 1's ``Q_χ`` = 1000 Q_b on the VKC's x, y, yaw), kept for comparison runs: the default
 #: is now the paper's weights with the VKC posture term (:data:`TABLE_CARRY_POSTURE_GAIN`).
@@ -86,15 +97,25 @@ class TableCarryEnv(VKCEnv, EzPickle):
     ramps up from rest over ``ramp_time_s`` (quintic smoothstep).
 
     ## Action Space
-    ``Box(-1, 1, (6,), float32)``: log-scale multipliers ``m = r**a`` on the controller weight groups
+    ``Box(-1, 1, (n,), float32)``: log-scale multipliers ``m = r**a`` on the weight groups ``weight_groups``
+    (:mod:`vkc_gym.residual`; ranges ``weight_ranges`` or each group's own). The class default is all six:
     ``base_vs_vkc`` (r = 10), ``qp1_slack`` (10), ``qp2_slack`` (10), ``manipulability`` (10),
-    ``admittance_damping`` (3) and on the virtual mass ``admittance_mass`` (4) (:mod:`vkc_gym.residual`). Zero is
-    the analytic controller. Components outside [−1, 1] are clipped (``info["action_clipped"]``); NaN/inf or a
-    wrong shape raises ``InputError``. With ``analytic=True`` (or the reset option ``analytic``) actions are
+    ``admittance_damping`` (3) and the virtual mass ``admittance_mass`` (4); the registered ``TableCarry-v0``
+    has the two that move the interaction, ``admittance_damping`` and ``admittance_mass``. Zero is the analytic
+    controller.
+
+    With ``action_rate_limit = d`` (registered default 0.025; class default ``None``) the action ``u`` is a rate:
+    the applied residual is ``a_t = clip(a_{t−1} + d · clip(u, −1, 1), −1, 1)`` (observed as
+    ``weight_multipliers``), ``a = 0`` at reset, so ``u = 0`` holds the residual and random actions move the
+    weights by at most ``d`` per step. Why: ``V = D⁻¹ h`` is memoryless, so a jump in ``D`` is a jump in the
+    commanded velocity, and against the stiff grasp a force spike (a 5 % step in D gives ~80 N).
+    Components outside [−1, 1] are clipped (``info["action_clipped"]``); NaN/inf or a wrong shape raises
+    ``InputError``. With ``analytic=True`` (or the reset option ``analytic``) actions are
     checked but ignored.
 
     ## Observation Space
-    ``Box(-inf, inf, (45,), float32)``; ``env.observation_structure`` maps names to slices:
+    ``Box(-inf, inf, (69,), float32)`` at the registered defaults (two weight groups; 73 with the class's six);
+    ``env.observation_structure`` maps names to slices:
 
     | name | size | content |
     |---|---|---|
@@ -104,11 +125,21 @@ class TableCarryEnv(VKCEnv, EzPickle):
     | manipulability | 3 | Yoshikawa left, right, dual-arm, / 0.082 (the home value) |
     | base_velocity | 3 | base ``ẋ, ẏ`` in the base frame [m/s], yaw rate [rad/s] |
     | arm_joint_positions | 14 | arm joints mapped to [−1, 1] over their limits (continuous joints: wrapped / π) |
-    | weight_multipliers | 6 | the applied ``a`` (log_r of the multipliers; 0 in analytic mode) |
+    | weight_multipliers | n | the applied ``a`` (log_r of the multipliers; 0 in analytic mode) |
     | reference_phase | 1 | elapsed time / ``episode_duration_s`` |
+    | wrench_v_filtered | 6 | the wrench the admittance acts on (delayed, noisy, mass-filtered), as wrench_v |
+    | wrench_rate | 6 | its rate over the agent step [per s], scaled as wrench_v |
+    | v_velocity | 3 | velocity of ``v`` (the grasp: the table's near end), base frame [m/s], from its pose |
+    | base_command_history | 12 | the last 4 ticks' base twist command ``ẋ, ẏ, ω`` after the acceleration limits, |
+    |  |  | newest first (what the delayed wrench still answers: the delay is 0–3 ticks) |
+    | force_oscillation | 1 | ``force_oscillation_n`` (RMS of the 2 Hz high-passed force, the step) / 10 N (*) |
 
-    (*) privileged: a simulation-only signal (a real robot does not see the person's hands); drop it with
-    ``observation_structure`` if the policy must be deployable.
+    The person's motion reaches the robot as it can sense it: through the wrench and its rate (their arm's
+    impedance on the stretch and its rate) and through ``v``'s velocity.
+
+    (*) privileged: a simulation-only signal (a real robot does not see the person's hands; the oscillation is of the
+    true force, which the wrist sensors measure up to their noise); drop it with ``observation_structure`` if the
+    policy must be deployable.
 
     ## Rewards
     ``reward = Σ reward_<term>`` (each in ``info``), weights as constructor arguments:
@@ -156,6 +187,13 @@ class TableCarryEnv(VKCEnv, EzPickle):
 
     weight_groups = (*COMMON_GROUPS, "admittance_damping", "admittance_mass")
     phase_size = 1
+    observation_extra = (
+        ("wrench_v_filtered", 6),
+        ("wrench_rate", 6),
+        ("v_velocity", 3),
+        ("base_command_history", 3 * BASE_COMMAND_HISTORY_TICKS),
+        ("force_oscillation", 1),
+    )
     reset_option_names = ("analytic", "family", "speed", "path", "conditions")
     uses_person = True
 
@@ -173,6 +211,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
         tracking_weight: float = 0.25,
         interaction_weight: float = 1.0,
         interaction_scale_n: float = 100.0,
+        action_rate_limit: float | None = None,
+        weight_ranges: dict[str, float] | None = None,
         **kwargs,
     ):
         EzPickle.__init__(
@@ -189,8 +229,16 @@ class TableCarryEnv(VKCEnv, EzPickle):
             tracking_weight=tracking_weight,
             interaction_weight=interaction_weight,
             interaction_scale_n=interaction_scale_n,
+            action_rate_limit=action_rate_limit,
+            weight_ranges=weight_ranges,
             **kwargs,
         )
+        if action_rate_limit is not None and (
+            isinstance(action_rate_limit, bool)
+            or not isinstance(action_rate_limit, (int, float))
+            or not 0 < action_rate_limit <= 2
+        ):
+            raise InputError(f"action_rate_limit must be None or a number in (0, 2], got {action_rate_limit!r}")
         if family is not None and family not in PATH_FAMILIES:
             raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
         for name, v, kind in (
@@ -207,6 +255,11 @@ class TableCarryEnv(VKCEnv, EzPickle):
             **kwargs,
         )
         self.family, self.speed, self.ramp_time_s = family, speed, ramp_time_s
+        self.action_rate_limit = None if action_rate_limit is None else float(action_rate_limit)
+        if weight_ranges is not None:  # same groups and size: the spaces built by VKCEnv stay valid
+            self.residual = ResidualMapping(self.residual.groups, self.base_config, ranges=weight_ranges)
+        self._command_history = [0.0] * (3 * BASE_COMMAND_HISTORY_TICKS)
+        self._obs_prev = None
         mass = np.broadcast_to(np.asarray(admittance_mass, dtype=float), (6,)).copy()
         if not (np.all(np.isfinite(mass)) and np.all(mass >= 0)):
             raise InputError(f"admittance_mass must be 6 non-negative numbers, got {admittance_mass!r}")
@@ -276,6 +329,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self._jerk_rms = 0.0
         self._h_filtered = [0.0] * 6
         self._alpha_for = None
+        self._command_history = [0.0] * (3 * BASE_COMMAND_HISTORY_TICKS)
+        self._obs_prev = None
 
     def _attach_person(self) -> None:
         """At the scene's reset (the table placed, before settling): place the person's path at their hands and
@@ -304,8 +359,38 @@ class TableCarryEnv(VKCEnv, EzPickle):
         terminated, info = self._finish_step(info, reward_info)
         return self._get_obs(info), reward, terminated, False, info
 
+    def _apply_action(self, action) -> None:
+        """With ``action_rate_limit``: the action is a rate on the applied residual (class docstring)."""
+        if self.action_rate_limit is not None and not self._episode_analytic:
+            u, clipped = self.residual.check(action)  # NaN/inf or a wrong shape raises, naming it
+            super()._apply_action(rate_limited_action(self._log_action, u, self.action_rate_limit))
+            self._action_clipped = clipped
+            return
+        super()._apply_action(action)
+
     def _get_obs(self, info: dict) -> np.ndarray:
-        return self._build_obs(info, (self.time_s / self.episode_duration_s,))
+        hf = list(self._h_filtered)
+        p_wv = info["p_wv"]
+        prev, self._obs_prev = self._obs_prev, (hf, p_wv)
+        fn, tn = self.reward_scales.interaction_n, OBS_TORQUE_SCALE_NM
+        scale = (fn, fn, fn, tn, tn, tn)
+        if prev is None:  # reset: no previous step
+            rate = [0.0] * 6
+            v_vel = (0.0, 0.0, 0.0)
+        else:
+            rate = [(h - h0) / (self.dt * s) for h, h0, s in zip(hf, prev[0], scale)]
+            dx, dy, dz = ((p_wv - prev[1]) / self.dt).tolist()
+            yaw = float(info["base_pose"][2])
+            c, s_ = math.cos(yaw), math.sin(yaw)
+            v_vel = (c * dx + s_ * dy, -s_ * dx + c * dy, dz)
+        extra = {
+            "wrench_v_filtered": [h / s for h, s in zip(hf, scale)],
+            "wrench_rate": rate,
+            "v_velocity": v_vel,
+            "base_command_history": self._command_history,
+            "force_oscillation": (info.get("force_oscillation_n", 0.0) / OBS_OSCILLATION_SCALE_N,),
+        }
+        return self._build_obs(info, (self.time_s / self.episode_duration_s,), extra)
 
     def _get_rew(self, info: dict) -> tuple[float, dict]:
         return self._reward_terms(info)
@@ -316,7 +401,11 @@ class TableCarryEnv(VKCEnv, EzPickle):
         d = self.scene.data
         ctrl = d.ctrl
         bx, by, bw = self._base_act
-        ctrl[bx], ctrl[by], ctrl[bw] = self._base_limit.limit(float(ctrl[bx]), float(ctrl[by]), float(ctrl[bw]))
+        cx, cy, cw = self._base_limit.limit(float(ctrl[bx]), float(ctrl[by]), float(ctrl[bw]))
+        ctrl[bx], ctrl[by], ctrl[bw] = cx, cy, cw
+        hist = self._command_history
+        hist[3:] = hist[:-3]
+        hist[0], hist[1], hist[2] = cx, cy, cw
         k = self._physics_step
         self.arm.apply(k)
         (x, y, z), yaw = self.arm.intended_pose(k)
