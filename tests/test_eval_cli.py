@@ -253,7 +253,7 @@ def test_table_carry_policy_comparison_is_paired_by_seed(tmp_path, capsys, monke
 
         def predict(self, obs, deterministic=True):
             assert deterministic
-            return np.zeros(6, dtype=np.float32), None
+            return np.zeros(2, dtype=np.float32), None
 
     (tmp_path / "run").mkdir()
     monkeypatch.setattr(exp_common, "load_policy", lambda run_dir: ZeroResidual())

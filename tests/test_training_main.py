@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -173,10 +174,14 @@ def test_rl_zoo3_train_trains_on_the_packaged_yaml(tmp_path):
     policy = training.load_policy(run)  # a zoo-trained folder loads like a vkc-train one (vkc-eval --policy)
     assert (policy.config.algo, policy.config.env_id, policy.which) == ("sac", ENV, "last")
     assert policy.config.env_kwargs == {"weight_groups": ["admittance_damping"]}
-    assert policy.config.action_rate_limit == 0.025 and policy.num_timesteps == 200
+    # the rate rule is the registered env's own (action_rate_limit 0.025): the policy does not apply it again
+    assert policy.config.action_rate_limit is None and policy.num_timesteps == 200
+    env = gym.make(ENV, **policy.config.env_kwargs).unwrapped
+    assert env.action_rate_limit == 0.025
     obs = np.zeros(policy.observation_space.shape, np.float32)
     action, _ = policy.predict(obs)
-    assert action.shape == (1,) and abs(float(action[0])) <= 0.025  # the rate rule from a zero residual
+    raw, _ = policy.model.predict(policy.obs_normalizer.normalize_obs(obs), deterministic=True)
+    assert action.shape == (1,) and np.array_equal(action, raw)
 
 
 def test_resume_continues_the_step_count(runs, tmp_path):
