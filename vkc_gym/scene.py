@@ -77,7 +77,17 @@ class JointMap:
 class TableCarryScene:
     """MuJoCo model and data of the PR2 holding the table, with helpers the environments share."""
 
-    def __init__(self, path: str | Path = TABLE_CARRY_XML, kinematics: RobotKinematics | None = None):
+    def __init__(
+        self,
+        path: str | Path = TABLE_CARRY_XML,
+        kinematics: RobotKinematics | None = None,
+        *,
+        tool_sites: tuple[str, str] = TOOL_SITES,
+        ft_sites: tuple[str, str] = FT_SITES,
+        ft_sensors: tuple[tuple[str, str], tuple[str, str]] = FT_SENSORS,
+    ):
+        """``tool_sites``, ``ft_sites``, ``ft_sensors``: the robot's left and right tool frames, wrist F/T sites and
+        (force, torque) sensors (default the PR2's; another robot's from its :class:`vkc_gym.robots.RobotSpec`)."""
         self.model = load_model(path)
         self.data = mujoco.MjData(self.model)
         self.kin = kinematics if kinematics is not None else RobotKinematics.from_mjcf(ROBOT_XML)
@@ -89,13 +99,13 @@ class TableCarryScene:
         self.person_mocap = int(m.body_mocapid[self.person_body])
         self.grasp_eq = [_id(m, mujoco.mjtObj.mjOBJ_EQUALITY, n) for n in GRASP_WELDS]
         self.person_eq = _id(m, mujoco.mjtObj.mjOBJ_EQUALITY, PERSON_WELD)
-        self.tool_sites = [_id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in TOOL_SITES]
+        self.tool_sites = [_id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in tool_sites]
         self.handle_sites = [_id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in HANDLE_SITES]
         self.person_site = _id(m, mujoco.mjtObj.mjOBJ_SITE, "table_handle_person")
-        self.ft_sites = [_id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in FT_SITES]
+        self.ft_sites = [_id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in ft_sites]
         self.ft_adr = [
             (m.sensor_adr[_id(m, mujoco.mjtObj.mjOBJ_SENSOR, f)], m.sensor_adr[_id(m, mujoco.mjtObj.mjOBJ_SENSOR, t)])
-            for f, t in FT_SENSORS
+            for f, t in ft_sensors
         ]
         self._table_qpos = m.jnt_qposadr[self.table_joint]
         self._table_qvel = m.jnt_dofadr[self.table_joint]

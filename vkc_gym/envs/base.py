@@ -41,23 +41,41 @@ from vkc_gym.envs.rendering import (
 from vkc_gym.envs.reward import HOME_MANIPULABILITY, TERMS, RewardScales, RewardWeights, reward_terms
 from vkc_gym.envs.timing import Timing
 from vkc_gym.residual import ResidualMapping
+from vkc_gym.robots import ROBOTS, RobotSpec
 from vkc_gym.scene import TABLE_CARRY_XML, TableCarryScene
 from vkc_gym.sensing import WristWrenchSensing
 
-__all__ = ["CONTROLLERS", "HOME_MANIPULABILITY", "Limits", "VKCEnv", "advance_physics", "orientation_error"]
+__all__ = [
+    "CONTROLLERS", "HOME_MANIPULABILITY", "ROBOT_NAMES", "Limits", "VKCEnv", "advance_physics", "orientation_error",
+    "robot_spec_of",
+]  # fmt: skip
 
 CONTROLLERS = ("vkc", "master_slave")
+#: The ``robot`` argument's choices: the PR2 (the default; its numbers are in vkc_gym.scene, the task modules and
+#: assets/table_carry.xml) and every robot with a :class:`vkc_gym.robots.RobotSpec` (its numbers beside its MJCF).
+ROBOT_NAMES = ("pr2", *ROBOTS)
 #: ``reset_noise_scale`` by default: the half-width of the uniform noise on each robot joint at reset [rad or m]
 #: (Gymnasium's v5 value): enough that seeds give different starts, far below any joint's margin.
 DEFAULT_RESET_NOISE_SCALE = 5e-3
 _KINEMATICS: dict[str, RobotKinematics] = {}
 
 
-def _kinematics() -> RobotKinematics:
-    """One Pinocchio model per process, shared by all environments (it is read-only for them)."""
-    if "pr2" not in _KINEMATICS:
-        _KINEMATICS["pr2"] = RobotKinematics.from_mjcf()
-    return _KINEMATICS["pr2"]
+def _kinematics(robot: str = "pr2") -> RobotKinematics:
+    """One Pinocchio model per robot and process, shared by all environments (it is read-only for them)."""
+    if robot not in _KINEMATICS:
+        spec = robot_spec_of(robot)
+        _KINEMATICS[robot] = RobotKinematics.from_mjcf() if spec is None else spec.kinematics()
+    return _KINEMATICS[robot]
+
+
+def robot_spec_of(robot) -> RobotSpec | None:
+    """The :class:`~vkc_gym.robots.RobotSpec` of the env argument ``robot`` (None for the PR2); an unknown robot
+    raises :class:`InputError` listing :data:`ROBOT_NAMES`."""
+    if robot == "pr2":
+        return None
+    if isinstance(robot, str) and robot in ROBOTS:
+        return ROBOTS[robot]
+    raise InputError(f"unknown robot {robot!r}; valid choices: {', '.join(ROBOT_NAMES)}")
 
 
 # ---------------------------------------------------------------------------------------------------- small math
@@ -158,6 +176,8 @@ class VKCEnv(gym.Env):
     """The base: see the task classes for each task's documentation.
 
     Common arguments (keyword-only; the Gymnasium MuJoCo v5 names where they exist):
+        robot: "pr2" (default) or "tiago_dual" (PAL's TIAGo++, differential drive): the robot MJCF, its scene and
+            its task numbers (:mod:`vkc_gym.robots`; :data:`ROBOT_NAMES`).
         xml_file: the scene MJCF (default ``vkc_gym/assets/table_carry.xml``; another file needs the same names).
             ``scene_path``: its former name, accepted with a ``DeprecationWarning``.
         frame_skip: physics steps per agent step (50 → 20 Hz; ``env.dt = timestep × frame_skip``);
@@ -203,6 +223,7 @@ class VKCEnv(gym.Env):
     def __init__(
         self,
         *,
+        robot: str = "pr2",
         xml_file=None,
         frame_skip: int | None = None,
         physics_steps_per_control: int = 5,
@@ -237,6 +258,8 @@ class VKCEnv(gym.Env):
         **unknown,
     ):
         xml_file = self._check_arguments(xml_file, unknown)
+        self.robot = robot
+        self.robot_spec = robot_spec_of(robot)
         if controller not in CONTROLLERS:
             raise InputError(f"unknown controller {controller!r}; valid choices: {', '.join(CONTROLLERS)}")
         if not (_is_number(reset_noise_scale) and 0 <= reset_noise_scale < math.inf):
@@ -257,8 +280,9 @@ class VKCEnv(gym.Env):
             float(manipulability_weight), float(effort_weight),
         )  # fmt: skip
         self.reward_scales = RewardScales(
-            tracking_scale_m, tracking_scale_rot, relative_scale_m, relative_scale_rot, interaction_scale_n
-        )
+            tracking_scale_m, tracking_scale_rot, relative_scale_m, relative_scale_rot, interaction_scale_n,
+            **({} if self.robot_spec is None else {"home_manipulability": self.robot_spec.home_manipulability}),
+        )  # fmt: skip
         self._init_spaces()
         self._init_rendering(render_mode, width, height, camera_id, camera_name, default_camera_config)
         self._init_episode_state()
@@ -293,9 +317,19 @@ class VKCEnv(gym.Env):
 
     def _init_model(self, xml_file) -> None:
         """Load the scene (model, data, the robot's joint map, the wrist sensing)."""
-        self.kin = _kinematics()
-        self.scene = TableCarryScene(xml_file if xml_file is not None else TABLE_CARRY_XML, self.kin)
-        self.fullpath = str(xml_file if xml_file is not None else TABLE_CARRY_XML)
+        spec = self.robot_spec
+        self.kin = _kinematics(self.robot)
+        if spec is None:
+            xml_file = xml_file if xml_file is not None else TABLE_CARRY_XML
+            self.scene = TableCarryScene(xml_file, self.kin)
+        else:
+            if xml_file is None and spec.scene_path is None:
+                raise InputError(f"robot {self.robot!r} has no scene (RobotSpec.scene_path); pass xml_file")
+            xml_file = xml_file if xml_file is not None else spec.scene_path
+            self.scene = TableCarryScene(
+                xml_file, self.kin, tool_sites=spec.tool_sites, ft_sites=spec.ft_sites, ft_sensors=spec.ft_sensors
+            )
+        self.fullpath = str(xml_file)
         m = self.scene.model
         if not self.uses_person:
             # the table is held without the person: her weld off, the table's weight compensated, her body hidden
@@ -314,7 +348,7 @@ class VKCEnv(gym.Env):
         jnt = [m.jnt_qposadr.tolist().index(a) for a in self._qpos_idx]  # the robot joints' ids, controller order
         self._joint_limited = m.jnt_limited[jnt].astype(bool)
         self._joint_range = m.jnt_range[jnt].copy()
-        self._torso_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "torso_lift_link")
+        self._torso_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, self.kin.description.torso_frame)
         self.sensing = WristWrenchSensing(self.scene)
 
     @property

@@ -15,7 +15,7 @@ from controller import ControllerConfig
 from controller.errors import InputError
 from controller.rotations import rotation_x
 from controller.tasks import PoseTask, trusted_pose_task
-from vkc_gym.envs.base import VKCEnv, orientation_error
+from vkc_gym.envs.base import VKCEnv, orientation_error, robot_spec_of
 from vkc_gym.residual import COMMON_GROUPS
 
 #: ``ControllerConfig.vkc_posture_gain`` of LissajousTrace by default [1/s]. Measured over 120 s (seed 0): without
@@ -146,11 +146,13 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
         )
         if not isinstance(feedforward, (bool, np.bool_)):
             raise InputError(f"feedforward must be a bool, got {feedforward!r}")
-        base = (
-            controller_config
-            if controller_config is not None
-            else ControllerConfig(vkc_posture_gain=LISSAJOUS_POSTURE_GAIN)
-        )
+        spec = robot_spec_of(kwargs.get("robot", "pr2"))
+        if controller_config is not None:
+            base = controller_config
+        elif spec is not None:
+            base = spec.controller_config("lissajous")
+        else:
+            base = ControllerConfig(vkc_posture_gain=LISSAJOUS_POSTURE_GAIN)
         config = base.replace(feedforward=bool(feedforward))
         self.curve = curve if curve is not None else LissajousCurve()
         VKCEnv.__init__(self, controller_config=config, episode_duration_s=episode_duration_s, **kwargs)

@@ -21,7 +21,7 @@ import math
 import numpy as np
 from gymnasium import spaces
 
-from vkc_gym.envs.reward import HOME_MANIPULABILITY, RewardScales
+from vkc_gym.envs.reward import RewardScales
 
 #: Observation scales of the orientation error vector [–] and of the torque at ``v`` [N·m] (the translation and the
 #: force use ``tracking_scale_m`` and ``interaction_scale_n``).
@@ -90,10 +90,11 @@ class ObservationLayout:
         h = info["wrench_v"].tolist()
         fn, tn = sc.interaction_n, OBS_TORQUE_SCALE_NM
         o[st["wrench_v"]] = (h[0] / fn, h[1] / fn, h[2] / fn, h[3] / tn, h[4] / tn, h[5] / tn)
+        hm = sc.home_manipulability
         o[st["manipulability"]] = (
-            info["manipulability_left"] / HOME_MANIPULABILITY,
-            info["manipulability_right"] / HOME_MANIPULABILITY,
-            info["dual_arm_manipulability"] / HOME_MANIPULABILITY,
+            info["manipulability_left"] / hm,
+            info["manipulability_right"] / hm,
+            info["dual_arm_manipulability"] / hm,
         )
         o[st["base_velocity"]] = info["base_velocity"]
         q_arm = np.where(self.arm_wrap, np.mod(q_arm + np.pi, 2 * np.pi) - np.pi, q_arm)

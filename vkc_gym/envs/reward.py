@@ -36,13 +36,16 @@ class RewardWeights:
 
 @dataclass(frozen=True)
 class RewardScales:
-    """The error that costs one unit of a term: tracking [m] and [–], relative pose [m] and [–], force [N]."""
+    """The error that costs one unit of a term: tracking [m] and [–], relative pose [m] and [–], force [N]; and
+    ``home_manipulability`` [–], the robot's Yoshikawa measure at home that scales the manipulability term and
+    observation (:data:`HOME_MANIPULABILITY` for the PR2; another robot's from its RobotSpec)."""
 
     tracking_m: float = 0.05
     tracking_rot: float = 0.05
     relative_m: float = 0.01
     relative_rot: float = 0.01
     interaction_n: float = 50.0
+    home_manipulability: float = HOME_MANIPULABILITY
 
 
 def reward_terms(info: dict, w: RewardWeights, s: RewardScales) -> tuple[float, dict[str, float]]:
@@ -57,7 +60,7 @@ def reward_terms(info: dict, w: RewardWeights, s: RewardScales) -> tuple[float, 
         "manipulability": w.manipulability
         * 0.5
         * (info["manipulability_left"] + info["manipulability_right"])
-        / HOME_MANIPULABILITY,
+        / s.home_manipulability,
         "effort": -w.effort * info["commanded_speed_sq"],
     }
     terms = {k: float(v) if math.isfinite(v) else -1e3 for k, v in terms.items()}

@@ -89,6 +89,9 @@ class RobotSpec:
         admittance_damping: ``D`` of the admittance (19) [N·s/m ×3, N·m·s/rad ×3].
         table_carry_posture_gain: ``ControllerConfig.vkc_posture_gain`` in TableCarry [1/s].
         lissajous_posture_gain: ``ControllerConfig.vkc_posture_gain`` in LissajousTrace [1/s].
+        scene_path: the environments' scene MJCF: it includes ``model_path`` and adds the table, the person, the
+            grasp welds ``grasp_left`` / ``grasp_right`` and the contact pairs (as ``assets/table_carry.xml`` does
+            for the PR2); None: the robot has no scene yet (``gym.make(..., robot=name)`` refuses it).
     """
 
     name: str
@@ -101,6 +104,7 @@ class RobotSpec:
     admittance_damping: tuple[float, ...]
     table_carry_posture_gain: float
     lissajous_posture_gain: float
+    scene_path: Path | None = None
 
     def __post_init__(self):
         if not (isinstance(self.name, str) and self.name):
@@ -123,6 +127,8 @@ class RobotSpec:
             raise ConfigError(f"RobotSpec.admittance_mass must be 6 non-negative numbers, got {self.admittance_mass!r}")
         _positive("RobotSpec", "table_carry_posture_gain", self.table_carry_posture_gain)
         _positive("RobotSpec", "lissajous_posture_gain", self.lissajous_posture_gain)
+        if self.scene_path is not None and not Path(self.scene_path).is_file():
+            raise ConfigError(f"RobotSpec.scene_path {self.scene_path} is not a file")
 
     # ------------------------------------------------------------------ read from the MJCF
     @functools.cached_property

@@ -28,6 +28,8 @@ from pathlib import Path
 from vkc_gym.robots.spec import RobotSpec, TableSpec
 
 MODEL_PATH = Path(__file__).resolve().parent.parent / "assets" / "tiago_dual.xml"
+#: the environments' scene: TIAGo++ holding the PR2 scene's table (scripts/build_tiago_dual_table_carry.py)
+SCENE_PATH = MODEL_PATH.parent / "tiago_dual_table_carry.xml"
 
 TABLE = TableSpec(
     length=1.2,
@@ -50,4 +52,5 @@ SPEC = RobotSpec(
     admittance_damping=(40.0, 40.0, 40.0, 10.0, 10.0, 10.0),
     table_carry_posture_gain=20.0,
     lissajous_posture_gain=1.0,
+    scene_path=SCENE_PATH,
 )
