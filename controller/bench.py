@@ -1,10 +1,14 @@
 """Benchmark: microseconds per controller ``step`` on the PR2 (kinematics + QP 1 + QP 2 + manipulability gradient).
 
-    python -m controller.bench [--ticks N] [--warmup N] [--json out.json]
+    python -m controller.bench [--robot pr2|tiago_dual] [--ticks N] [--warmup N] [--json out.json]
     python -m controller.bench --peers [--ticks N] [--block N] [--json out.json]
 
 With ``--peers`` it compares ours with pink and mink (DAQP and OSQP) on the same model and target instead
 (:mod:`controller.bench_peers`; needs the ``peers`` extra).
+
+``--robot tiago_dual`` runs the same controllers and reference on TIAGo++ (``vkc_gym/assets/tiago_dual.xml``, its
+differential-drive base) instead of the PR2 (the default): the issue's "TIAGo++ tick within 1.2× the PR2's" compares
+the two runs' VKC medians, taken one after the other on the same machine state.
 
 Runs each controller in closed loop on the kinematic model (``q += q̇ dt``, dt = 5 ms) tracking the Sec. 6.3
 Lissajous reference with the default :class:`ControllerConfig` (the paper's setting, feed-forward off; the VKC
@@ -29,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from controller.config import ControllerConfig
-from controller.kinematics import RobotKinematics
+from controller.kinematics import RobotKinematics, default_model_path
 from controller.master_slave import MasterSlaveController
 from controller.rotations import exp_map
 from controller.tasks import PoseTask
@@ -37,6 +41,8 @@ from controller.vkc import virtual_end_effector
 from controller.vkc_controller import VKCController
 
 DT = 0.005
+#: ``--robot``: each robot's MJCF, beside the PR2's default (controller.kinematics.default_model_path)
+ROBOT_MODELS = {"pr2": "pr2.xml", "tiago_dual": "tiago_dual.xml"}
 
 
 def lissajous(T_wv0: np.ndarray, R_tv0: np.ndarray, t: float) -> PoseTask:
@@ -104,6 +110,7 @@ def matmul_time_us(n: int = 20000) -> float:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", choices=sorted(ROBOT_MODELS), default="pr2", help="the robot (default pr2)")
     parser.add_argument("--ticks", type=int, help="timed ticks per controller (default 4000; 2000 with --peers)")
     parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first (default 200)")
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
@@ -116,7 +123,8 @@ def main(argv=None) -> int:
         parser.error(f"--ticks and --block must be ≥ 1 and --warmup ≥ 0, got {args.ticks}, {args.block}, {args.warmup}")
     if args.peers:
         return _peers(args)
-    kin = RobotKinematics.from_mjcf()
+    kin = RobotKinematics.from_mjcf(default_model_path().parent / ROBOT_MODELS[args.robot])
+    print(f"robot: {args.robot} ({kin.path.name}, {kin.base_type} base)")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"controller.bench: {args.ticks} ticks per controller, dt = {DT * 1e3:g} ms, Sec. 6.3 Lissajous reference")
     matmul_us = matmul_time_us()

@@ -52,3 +52,12 @@ def test_peers_missing_says_how_to_install(monkeypatch, capsys):
     assert bench.main(["--peers", "--ticks", "5"]) == 2
     err = capsys.readouterr().err
     assert "needs mink" in err and "vkc-gym[peers]" in err
+
+
+def test_bench_runs_tiago(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert bench.main(["--robot", "tiago_dual", "--ticks", "20", "--warmup", "2", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "robot: tiago_dual (tiago_dual.xml, differential base)" in text
+    figures = json.loads(out.read_text())
+    assert figures["VKC (two QPs)"]["median_us"] > 0 and figures["VKC (two QPs)"]["failures"] == 0
