@@ -92,6 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
                 "--jobs", type=_positive(int), default=default_jobs(), help="parallel runs (default: min(2, cores))"
             )
         p.add_argument("--no-progress", action="store_true", help="no progress bars or per-episode lines")
+        _robot_arg(p)
         if duration is not None:
             p.add_argument("--video", action="store_true", help="write one episode as an mp4 (the video extra)")
 
@@ -125,9 +126,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", type=Path, default=None, help="also evaluate this trained run on table-carry")
     p.add_argument("--no-progress", action="store_true", help="no progress bars or per-episode lines")
     p.add_argument("--video", action="store_true", help="write one episode per experiment as an mp4")
+    _robot_arg(p)
     p = sub.add_parser("report", help="redraw every figure and rebuild report.md from the files under --out")
     p.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
     return parser
+
+
+def _robot_arg(p):
+    from vkc_gym.robots import ROBOTS
+
+    choices = ("pr2", *ROBOTS)
+    p.add_argument("--robot", choices=choices, default="pr2", help=f"the robot: {', '.join(choices)} (default: pr2)")
 
 
 def _table_carry_args(p):
@@ -243,6 +252,8 @@ def _defaults_argv(name: str, base: argparse.Namespace) -> list[str]:
         argv += ["--policy", str(base.policy)]
     if base.no_progress:
         argv.append("--no-progress")
+    if base.robot != "pr2":
+        argv += ["--robot", base.robot]
     if base.video and name != "optimization":
         argv.append("--video")
     return argv
@@ -262,7 +273,13 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  figure  {p}")
             print(f"  report  {report.write(args.out)}")
             return 0
-        from evaluation.experiments.common import command_line, set_command, set_episode_log, set_video_dir
+        from evaluation.experiments.common import (
+            command_line,
+            set_command,
+            set_episode_log,
+            set_robot,
+            set_video_dir,
+        )
 
         ensure_writable_dir(args.out)
         names = (
@@ -279,6 +296,7 @@ def main(argv: list[str] | None = None) -> int:
             sub_argv = _defaults_argv(name, args) if args.experiment == "all" else argv
             sub_args = parser.parse_args(sub_argv) if args.experiment == "all" else args
             set_command(command_line(a for a in sub_argv if a != "--no-progress"))
+            set_robot(sub_args.robot)
             has_episodes = name != "optimization"
             set_episode_log(Path(args.out) / name / "episodes.jsonl" if has_episodes else None)
             video = has_episodes and getattr(sub_args, "video", False)

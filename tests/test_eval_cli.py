@@ -268,3 +268,32 @@ def test_walking_speed_outside_the_persons_range_is_refused(tmp_path, capsys, sp
     assert code == 2
     _one_clear_line(err, "--speed", speed)
     assert not (tmp_path / "res").exists()
+
+
+def test_all_passes_the_robot_on_to_every_experiment(tmp_path, capsys, monkeypatch):
+    from evaluation.experiments import common as exp_common
+
+    calls = []
+    monkeypatch.setattr(cli, "run_experiment", lambda name, args: calls.append((name, exp_common.robot())) or {})
+    monkeypatch.setattr(cli, "_finish", lambda *a, **k: None)
+    monkeypatch.setattr(cli, "_summary", lambda name, m: name)
+    try:
+        code, _, err = _run(capsys, "all", "--robot", "tiago_dual", "--out", str(tmp_path), "--jobs", "1")
+    finally:
+        exp_common.set_robot(None)
+    assert code == 0, err
+    assert calls == [(n, "tiago_dual") for n in ("lissajous", "comparison", "optimization", "table-carry")]
+    code, _, err = _run(capsys, "comparison", "--robot", "atlas", "--out", str(tmp_path))
+    assert code != 0 and "atlas" in err
+
+
+def test_comparison_short_for_tiago_records_the_robot(tmp_path, capsys):
+    from evaluation.experiments import common as exp_common
+
+    try:
+        code, _, err = _run_short(capsys, "comparison", tmp_path, "--duration", "0.5", "--amplitudes", "1",
+                                  "--robot", "tiago_dual")  # fmt: skip
+    finally:
+        exp_common.set_robot(None)
+    assert code == 0, err
+    assert '"robot": "tiago_dual"' in (tmp_path / "comparison" / "metrics.json").read_text()

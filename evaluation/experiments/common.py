@@ -246,6 +246,8 @@ def run_many(
     if _VIDEO_DIR and specs and worker is rollout:
         name = "".join(c if c.isalnum() or c in "-_." else "_" for c in (specs[0].label or desc))
         specs[0] = replace(specs[0], video_path=str(Path(_VIDEO_DIR[0]) / f"{name}.mp4"))
+    if _ROBOT:  # set_robot: every episode's env is made for that robot
+        specs = [replace(s, make_kwargs={**s.make_kwargs, "robot": _ROBOT[0]}) for s in specs]
     done = [0]
 
     def finished(i: int, result) -> None:
@@ -292,6 +294,20 @@ _VIDEO_DIR: list[Path] = []
 #: Width and height of the ``--video`` frames [px] (smaller than the envs' 480: CPU rendering costs ~50 ms a
 #: 480 × 480 frame under load).
 VIDEO_SIZE_PX = 320
+
+
+_ROBOT: list[str] = []
+
+
+def set_robot(robot: str | None) -> None:
+    """Make every :func:`run_many` episode's env with ``robot=robot`` from here on, and record it in the metrics
+    headers (:func:`header`); ``None`` or ``"pr2"`` (the envs' default): the envs' default, nothing recorded."""
+    _ROBOT[:] = [] if robot in (None, "pr2") else [robot]
+
+
+def robot() -> str:
+    """The robot :func:`set_robot` chose (``"pr2"`` by default)."""
+    return _ROBOT[0] if _ROBOT else "pr2"
 
 
 def set_episode_log(path: str | Path | None) -> None:
@@ -435,6 +451,7 @@ def header(experiment: str, seed: int, wall_time_s: float, command: str | None =
         "seed": int(seed),
         "versions": package_versions(),
         "wall_time_s": float(wall_time_s),
+        **({"robot": _ROBOT[0]} if _ROBOT else {}),
     }
 
 

@@ -34,28 +34,52 @@ def optimize(seed: int = 0, max_iterations: int | None = None):
     the two arms) and moved along the arms' self motion to a poor γ_v. A ``seed`` ≠ 0 adds a random mirrored
     perturbation (N(0, 0.05 rad)) to the arms of that start.
     """
-    from controller.kinematics import LEFT_ARM, RIGHT_ARM, RobotKinematics
-    from controller.optimization import ARM_MIRROR, fig4_start_configuration, optimize_configuration
+    from controller.optimization import arm_mirror, fig4_start_configuration, optimize_configuration
 
-    kin = RobotKinematics.from_mjcf()
+    kin = _robot_kinematics()
     q0 = fig4_start_configuration(kin)
     if seed:
-        d = np.random.default_rng(seed).normal(scale=0.05, size=7)
+        d = np.random.default_rng(seed).normal(scale=0.05, size=kin.n_arm)
         q0 = q0.copy()
-        q0[LEFT_ARM] += d
-        q0[RIGHT_ARM] += ARM_MIRROR * d
+        q0[kin.left_arm] += d
+        q0[kin.right_arm] += arm_mirror(kin) * d
         q0 = np.clip(q0, kin.q_lower + 0.05, kin.q_upper - 0.05)
     kwargs = {} if max_iterations is None else {"iterations": max_iterations}
     return kin, optimize_configuration(kin, q0, **kwargs)
+
+
+def _robot_kinematics():
+    """The kinematics of the robot :func:`evaluation.experiments.common.set_robot` chose (default the PR2)."""
+    from controller.kinematics import RobotKinematics
+    from evaluation.experiments.common import robot
+    from vkc_gym.robots import robot_spec
+
+    return RobotKinematics.from_mjcf() if robot() == "pr2" else robot_spec(robot()).kinematics()
+
+
+def _robot_scene():
+    """The table-carrying scene of that robot."""
+    from evaluation.experiments.common import robot
+    from vkc_gym.robots import robot_spec
+    from vkc_gym.scene import TableCarryScene
+
+    if robot() == "pr2":
+        return TableCarryScene()
+    spec = robot_spec(robot())
+    return TableCarryScene(
+        spec.scene_path,
+        spec.kinematics(),
+        tool_sites=spec.tool_sites,
+        ft_sites=spec.ft_sites,
+        ft_sensors=spec.ft_sensors,
+    )
 
 
 def render_configurations(q_before: np.ndarray, q_after: np.ndarray, size=IMAGE_SIZE) -> list[np.ndarray]:
     """RGB pictures of the PR2 holding the table in each configuration (MuJoCo offscreen, a fixed camera)."""
     import mujoco
 
-    from vkc_gym.scene import TableCarryScene
-
-    scene = TableCarryScene()
+    scene = _robot_scene()
     renderer = scene.make_renderer(*size)
     images = []
     try:
