@@ -19,6 +19,11 @@ i.e. ``v``'s yaw). :meth:`WristWrenchSensing.tare` averages the load in ``g`` ov
 
 so the tared load follows the robot as it turns (it is invariant to yaw, as gravity is) and is exact while the
 table stays level relative to ``v``.
+
+**Sensor errors.** :attr:`WristWrenchSensing.reading_error` (``None`` or 12 floats: left force, left torque, right
+force, right torque, each in its sensor frame [N, N·m]) is added to the simulated readings by :meth:`measure` and
+:meth:`wrench_v` (the noise and bias drift of :class:`vkc_gym.interaction.FTSensorNoise`); the tare and
+:meth:`measure_reference` read the noise-free sensors.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ import math
 import numpy as np
 
 from controller.errors import InputError
-from controller.rotations import cross, matrix_from_quat, quat_from_matrix, rotation_z
+from controller.rotations import cross, half_way_quat, matrix_rows_from_quat, quat_from_elements, rotation_z
 
 
 def virtual_end_effector(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray]:
@@ -42,14 +47,11 @@ def virtual_end_effector(p_w1, R_w1, p_w2, R_w2) -> tuple[np.ndarray, np.ndarray
 
 
 def _v_pose_floats(p1, r1, p2, r2):
-    """:func:`virtual_end_effector` for positions given as 3 floats and rotations as 9 row-major floats: the midpoint
-    and ``R_w1 R(√Q_12)``, ``Q_12`` the quaternion of ``R_w1ᵀ R_w2`` (``η ≥ 0``) and ``√Q = normalise(1 + η, ε)``,
-    with :mod:`controller.rotations`. Returns ``(p_wv (3 floats), R_wv (3 rows of floats))``."""
-    R1 = np.reshape(r1, (3, 3))
-    Q_half = quat_from_matrix(R1.T @ np.reshape(r2, (3, 3)))
-    Q_half[0] += 1.0  # matrix_from_quat normalises
+    """:func:`virtual_end_effector` on Python floats (positions as 3 floats, rotations as 9 row-major floats), with
+    the scalar functions of :mod:`controller.rotations`: the midpoint and ``Q_v = Q_1 ⊗ √Q_12``."""
+    _, Q_v = half_way_quat(quat_from_elements(*r1), quat_from_elements(*r2))
     pv = (0.5 * (p1[0] + p2[0]), 0.5 * (p1[1] + p2[1]), 0.5 * (p1[2] + p2[2]))
-    return pv, (R1 @ matrix_from_quat(Q_half)).tolist()
+    return pv, matrix_rows_from_quat(Q_v)
 
 
 def yaw_frame(R_wv: np.ndarray) -> np.ndarray:
@@ -83,6 +85,8 @@ class WristWrenchSensing:
         self._ft_sites = tuple(int(i) for i in scene.ft_sites)
         self._ft_adr = tuple(int(a) for pair in scene.ft_adr for a in pair)
         self._data = None
+        #: added to the readings by :meth:`measure` / :meth:`wrench_v` (module docstring); None: exact sensors
+        self.reading_error: list[float] | None = None
 
     def v_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """World pose ``(p_wv, R_wv)`` of ``v`` from the simulated tool frames."""
@@ -155,6 +159,10 @@ class WristWrenchSensing:
         (ia, ib), (sa, sb) = self._tool_sites, self._ft_sites
         fa, ta, fb, tb = self._ft_adr
         sd = sdata.tolist()
+        err = self.reading_error
+        if err is not None:
+            for k, a in enumerate((fa, fa + 1, fa + 2, ta, ta + 1, ta + 2, fb, fb + 1, fb + 2, tb, tb + 1, tb + 2)):
+                sd[a] += err[k]
         # v: the tools' midpoint and half-way rotation (from the site matrices, as virtual_end_effector: the palms'
         # xquat would save two conversions but differ in the last bit, which OSQP's stopping test can amplify)
         pv, Rv = _v_pose_floats(xpos[ia].tolist(), xmat[ia].tolist(), xpos[ib].tolist(), xmat[ib].tolist())
