@@ -91,7 +91,7 @@ def test_the_table_and_the_admittance_are_within_the_arms_efforts_at_home(spec, 
         lift = np.abs(J.T @ np.array([0, 0, -weight_per_hand, 0, 0, 0])) / effort
         pull = np.abs(J.T @ np.array([pull_per_hand, 0, 0, 0, 0, 0])) / effort
         assert lift.max() == pytest.approx(0.42, abs=0.01)
-        assert pull.max() == pytest.approx(0.38, abs=0.01)
+        assert pull.max() == pytest.approx(0.06, abs=0.01)
 
 
 def test_home_manipulability_is_yoshikawas_measure_at_home(spec, mj, home):

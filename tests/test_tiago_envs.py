@@ -15,9 +15,10 @@ import pytest
 
 import vkc_gym  # noqa: F401  (registers the envs)
 from controller.errors import InputError
+from vkc_gym.person import PATH_FAMILIES
 from vkc_gym.robots import tiago_dual
 
-TIAGO_ENV_IDS = ("vkc_gym/LissajousTrace-v0", "vkc_gym/VelocityWave-v0")
+TIAGO_ENV_IDS = ("vkc_gym/TableCarry-v0", "vkc_gym/LissajousTrace-v0", "vkc_gym/VelocityWave-v0")
 SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "build_tiago_dual_table_carry.py"
 
 
@@ -103,3 +104,30 @@ def test_tiago_reset_holds_the_table_without_contacts():
     assert env.data.ncon == 0
     assert info["grasp_drift_m"] < 1e-3 and info["table_tilt_rad"] < 0.05
     env.close()
+
+
+def test_tiago_table_carry_takes_the_robots_numbers():
+    env = gym.make("vkc_gym/TableCarry-v0", robot="tiago_dual").unwrapped
+    assert env.base_config == tiago_dual.SPEC.controller_config("table_carry")
+    assert np.array_equal(env.admittance_mass, tiago_dual.SPEC.admittance_mass)
+    env.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", PATH_FAMILIES)
+def test_tiago_table_carry_completes_60_s_on_every_family_at_0_8_m_s(family):
+    # as the PR2's test (tests/test_envs.py): the default conditions, seed 1, zero action
+    env = gym.make("vkc_gym/TableCarry-v0", robot="tiago_dual", family=family, speed=0.8, randomize_conditions=False)
+    env.reset(seed=1)
+    forces, lateral = [], []
+    while True:
+        _, _, term, trunc, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+        forces.append(info["interaction_force"])
+        lateral.append(abs(info["base_velocity"][1]))
+        assert not term, f"{family}: {info['termination_reason']} at {info['time_s']:.2f} s"
+        if trunc:
+            break
+    assert info["time_s"] == pytest.approx(60.0)
+    assert info["grasp_drift_m"] < 0.01
+    assert np.mean(forces) < 80.0
+    assert max(lateral) < 0.01  # the simulated base's sideways velocity (servo lag only: none is commanded)

@@ -207,6 +207,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
             **kwargs,
         )
         self.family, self.speed, self.ramp_time_s = family, speed, ramp_time_s
+        if self.robot_spec is not None and admittance_mass is TABLE_CARRY_MASS:  # the default: the robot's own
+            admittance_mass = self.robot_spec.admittance_mass
         mass = np.broadcast_to(np.asarray(admittance_mass, dtype=float), (6,)).copy()
         if not (np.all(np.isfinite(mass)) and np.all(mass >= 0)):
             raise InputError(f"admittance_mass must be 6 non-negative numbers, got {admittance_mass!r}")
@@ -316,7 +318,16 @@ class TableCarryEnv(VKCEnv, EzPickle):
         d = self.scene.data
         ctrl = d.ctrl
         bx, by, bw = self._base_act
-        ctrl[bx], ctrl[by], ctrl[bw] = self._base_limit.limit(float(ctrl[bx]), float(ctrl[by]), float(ctrl[bw]))
+        vx, vy, wz = self._base_limit.limit(float(ctrl[bx]), float(ctrl[by]), float(ctrl[bw]))
+        if self.kin.base_type == "differential":
+            # the limit moves the planar velocity towards the command along their difference, which leaves the
+            # heading: keep its forward part only (a differential base has no sideways velocity)
+            yaw = float(d.qpos[self._qpos_idx[2]])
+            c, s_ = math.cos(yaw), math.sin(yaw)
+            forward = c * vx + s_ * vy
+            vx, vy = forward * c, forward * s_
+            self._base_limit.last = (vx, vy, wz)
+        ctrl[bx], ctrl[by], ctrl[bw] = vx, vy, wz
         k = self._physics_step
         self.arm.apply(k)
         (x, y, z), yaw = self.arm.intended_pose(k)
@@ -334,6 +345,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
         """The paper's weights plus the VKC posture term (:data:`TABLE_CARRY_POSTURE_GAIN`): without it a
         sustained walk extends the arms by half the distance walked (out of reach within 2 s at 0.4 m/s); the
         admittance damping is the search's best constant (:data:`TABLE_CARRY_DAMPING`)."""
+        if self.robot_spec is not None:  # another robot than the PR2: its own numbers (vkc_gym.robots)
+            return self.robot_spec.controller_config("table_carry")
         return ControllerConfig(vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN, admittance_damping=TABLE_CARRY_DAMPING)
 
     def _filter_gain(self) -> list[float]:

@@ -13,12 +13,16 @@ The numbers below, and why:
   hand (24.5 N), loads the most loaded joint (arm joint 3) to 0.42 of its effort limit.
 - Grasp: a handle is a vertical bar whose axis passes through the grasp frame's origin along its z axis (the Hey5
   fingers close around it); the hand's yaw about the bar is the home posture's, whatever it is.
-- Admittance: the PR2's ``D`` and ``M``. At 0.8 m/s the person pulls with ``D v`` = 32 N at ``v``, 16 N per hand
-  along x, which loads arm joint 6 (the most loaded for a horizontal pull) to 0.38 of its effort limit at home.
-- Controller: the PR2 environments' VKC posture gains (TableCarry 20 /s, LissajousTrace 1 /s).
+- Admittance: the PR2's TableCarry ``D`` and ``M`` (``vkc_gym.envs.table_carry.TABLE_CARRY_DAMPING`` and
+  ``TABLE_CARRY_MASS``, the search's best constant). At 0.8 m/s the person pulls with ``D v`` = 5.1 N at ``v``,
+  2.6 N per hand along x, which loads arm joint 6 (the most loaded for a horizontal pull) to 0.06 of its effort
+  limit at home (the table's inertia and the person's arm add to that in motion).
+- Controller: VKC posture gain 5 /s in TableCarry (the PR2's 20 /s holds the VKC so stiffly that the differential
+  base, which cannot move sideways, must turn v with it: at 0.8 m/s, seed 1, the turn, s_curve and sidestep walks
+  reach the 300 N force limit at 19, 41 and 12 s; at 5 /s every family completes 60 s), 1 /s in LissajousTrace
+  (the PR2's).
 
-These are starting values with the static reasons above, not yet tuned in simulation for TIAGo++ (that belongs to
-the environments' work on this robot); ``tests/test_robots.py`` checks the reasons against the model.
+``tests/test_robots.py`` checks the static reasons against the model; ``tests/test_tiago_envs.py`` the 60 s walks.
 """
 
 from __future__ import annotations
@@ -49,8 +53,8 @@ SPEC = RobotSpec(
     table=TABLE,
     grasp_offset_tool=(0.0, 0.0, 0.0),
     admittance_mass=(20.0, 20.0, 20.0, 5.0, 5.0, 5.0),
-    admittance_damping=(40.0, 40.0, 40.0, 10.0, 10.0, 10.0),
-    table_carry_posture_gain=20.0,
+    admittance_damping=(6.4, 6.4, 6.4, 1.6, 1.6, 1.6),
+    table_carry_posture_gain=5.0,
     lissajous_posture_gain=1.0,
     scene_path=SCENE_PATH,
 )
