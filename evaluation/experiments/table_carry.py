@@ -347,6 +347,9 @@ def run(
     seeds = seeds_for(seed, episodes)
     search = read_json(search_file, "search")
     oracle = read_json(oracle_file, "oracle") if oracle_file is not None and Path(oracle_file).is_file() else None
+    robot_kwargs = {} if common.robot() == "pr2" else {"robot": common.robot()}
+    if robot_kwargs:
+        oracle = None  # the oracle file was searched on the PR2
     policy_env_kwargs: dict = {}
     policy_name = None
     if policy_dir:
@@ -358,7 +361,7 @@ def run(
         policy_name = Path(policy_dir).resolve().name
         if policy_name in BASELINES:
             policy_name = f"policy_{policy_name}"
-    runs = controller_runs(search, {})
+    runs = controller_runs(search, robot_kwargs)
     specs: list[tuple[str, RunSpec]] = []
     for name, r in runs.items():
         if r.get("same_as"):
