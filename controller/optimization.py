@@ -25,7 +25,8 @@ from controller.kinematics import RobotKinematics
 from controller.limits import joint_velocity_bounds
 from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import log_map
-from controller.tick import TickKinematics
+from controller.rows import relative_rows
+from controller.tick import TickKinematics, quat_fast
 from controller.vkc import VirtualKinematicChain, relative_pose
 
 
@@ -68,6 +69,7 @@ def optimize_configuration(
     hold_gain: float = 50.0,
     tol: float = 1e-7,
     improve: bool = True,
+    hold: str = "tools",
 ) -> OptimizationResult:
     """Move both arms along their self motion to improve ``γ_v`` of both arms, holding ``v`` and the relative pose.
 
@@ -79,7 +81,12 @@ def optimize_configuration(
         tol: stop when the total improvement of ``|γ_v1| + |γ_v2|`` over 20 iterations is below this.
         improve: False follows the gradient the other way (to construct a documented poor starting configuration:
             the worst point of a configuration's self motion).
+        hold: ``"tools"`` (default) holds both tool frames in the torso (v and the relative pose; each arm moves
+            along its one-dimensional self motion); ``"relative"`` holds only the hands' relative pose (9-10), the
+            paper's literal "fixed relative pose": v may then move and turn in the torso (8 free directions).
     """
+    if hold not in ("tools", "relative"):
+        raise InputError(f"hold must be 'tools' or 'relative', got {hold!r}")
     config = ControllerConfig() if config is None else config
     q = kin.check_configuration(q0).copy()
     if iterations < 1 or not (dt > 0 and speed > 0 and hold_gain > 0):
@@ -87,15 +94,15 @@ def optimize_configuration(
     vkc = VirtualKinematicChain.from_kinematics(kin)
     tick = TickKinematics(kin, vkc.T_bt)
 
+    # rows 0-11: the held tool frames (rows 0-5 arm 1, 6-11 arm 2) or the relative pose (rows 0-5; 6-11 unused)
     A = np.zeros((26, 26), dtype=bool)
-    A[0:6, 0:7] = True
-    A[6:12, 7:14] = True
+    A[0:12, 0:14] = True
     A[0:12, 14:26] = np.eye(12, dtype=bool)
     A[12:26, 0:14] = np.eye(14, dtype=bool)
     qp = QPWorkspace(np.eye(26, dtype=bool), A, solver_settings(config))
     pat = qp.A
-    i_J1 = pat.index(slice(0, 6), slice(0, 7))
-    i_J2 = pat.index(slice(6, 12), slice(7, 14))
+    i_rows = pat.index(slice(0, 12), slice(0, 14))
+    block = np.zeros((12, 14))
     pat.data[pat.entries(np.arange(12), 14 + np.arange(12))] = -1.0
     pat.data[pat.entries(12 + np.arange(14), np.arange(14))] = 1.0
     qp.P.data[:] = 2.0 * np.concatenate(
@@ -108,6 +115,7 @@ def optimize_configuration(
     T1[:3, :3], T1[:3, 3] = t.R_te1, t.p_te1
     T2[:3, :3], T2[:3, 3] = t.R_te2, t.p_te2
     p12_0, R12_0 = relative_pose(T1, T2)
+    p12_0_list, Q12_0 = p12_0.tolist(), quat_fast(R12_0.tolist())
     v_max = kin.v_max[3:] * config.velocity_limit_scale
     history_g, history_q = [], []
     drift_m = drift_rad = rel_m = rel_rad = 0.0
@@ -135,10 +143,18 @@ def optimize_configuration(
             break
         # unconstrained minimiser of W q̇² + λ g·q̇ is q̇ = −λ g / 2W: scale λ so that its largest joint speed is `speed`
         lam = 2.0 * config.joint_velocity_weight * speed / g_norm * (1.0 if improve else -1.0)
-        for k, (p0, R0), p, R in zip((0, 6), tools0, (t.p_te1, t.p_te2), (t.R_te1, t.R_te2), strict=True):
-            qp.l[k : k + 3] = -hold_gain * (p - p0)
-            qp.l[k + 3 : k + 6] = hold_gain * log_map(R0 @ R.T)
-        qp.u[0:12] = qp.l[0:12]
+        if hold == "tools":
+            for k, (p0, R0), p, R in zip((0, 6), tools0, (t.p_te1, t.p_te2), (t.R_te1, t.R_te2), strict=True):
+                qp.l[k : k + 3] = -hold_gain * (p - p0)
+                qp.l[k + 3 : k + 6] = hold_gain * log_map(R0 @ R.T)
+            qp.u[0:12] = qp.l[0:12]
+            block[0:6, 0:7] = t.J_te1
+            block[6:12, 7:14] = t.J_te2
+        else:
+            A_rel, b_rel, _, _ = relative_rows(t, p12_0_list, Q12_0, hold_gain, hold_gain)
+            block[0:6] = A_rel
+            qp.l[0:6] = qp.u[0:6] = b_rel
+            qp.l[6:12] = qp.u[6:12] = 0.0  # unused rows: 0 · q̇ − ν = 0
         lo, hi = joint_velocity_bounds(
             q[3:],
             kin.q_lower[3:],
@@ -149,8 +165,7 @@ def optimize_configuration(
             dt,
         )
         qp.l[12:26], qp.u[12:26] = lo, hi
-        pat.data[i_J1] = t.J_te1.ravel()
-        pat.data[i_J2] = t.J_te2.ravel()
+        pat.data[i_rows] = block.ravel()
         qp.A_changed = True
         qp.q[0:14] = lam * grad.ravel()
         x, ok, status = qp.solve()

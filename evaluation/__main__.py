@@ -3,7 +3,8 @@ files, draw the figures from them and build the report against the paper.
 
     vkc-eval lissajous    [--out results] [--seed 0] [--duration 120] [--settle-time 10]   Sec. 6.3, Figs. 5-7
     vkc-eval comparison   [--out results] [--seed 0] [--duration 30] [--amplitudes 1 2 3]  Sec. 6.1, Fig. 3
-    vkc-eval optimization [--out results] [--seed 0]                                       Sec. 6.2, Fig. 4
+                          [--readings NAME ... | none]                     + the sensitivity table
+    vkc-eval optimization [--out results] [--seed 0] [--starts 50]                         Sec. 6.2, Fig. 4
     vkc-eval table-carry  [--out results] [--seed 10000] [--duration 20] [--episodes 3]    Sec. 6.4 benchmark
                           [--families ...] [--speed M_S] [--policy RUN_DIR]
     vkc-eval all          [--out results] [--policy RUN_DIR]                               all four, defaults
@@ -53,6 +54,16 @@ def _positive(kind):
     return parse
 
 
+def _non_negative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an int") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be ≥ 0")
+    return v
+
+
 def build_parser() -> argparse.ArgumentParser:
     from evaluation.experiments import comparison, lissajous, table_carry
     from evaluation.experiments.common import default_jobs
@@ -91,9 +102,27 @@ def build_parser() -> argparse.ArgumentParser:
         default=list(comparison.AMPLITUDES),
         help="wave amplitude levels (default: 1 2 3)",
     )
+    from evaluation.experiments.readings import READINGS
+
+    p.add_argument(
+        "--readings",
+        nargs="+",
+        default=None,
+        metavar="READING",
+        help=f"sensitivity readings in the kinematic loop (default: all of {', '.join(r.name for r in READINGS)}; "
+        "'none' skips them)",
+    )
     p = sub.add_parser("optimization", help="Sec. 6.2: γ_v before and after configuration optimisation (Fig. 4)")
-    common(p, None, jobs=False)
+    common(p, None)
     p.add_argument("--no-render", action="store_true", help="skip the MuJoCo pictures of the configurations")
+    from evaluation.experiments.optimization import N_RANDOM_STARTS
+
+    p.add_argument(
+        "--starts",
+        type=_non_negative_int,
+        default=N_RANDOM_STARTS,
+        help=f"seeded random starts besides home and the documented one (default: {N_RANDOM_STARTS}; 0: none)",
+    )
     p = sub.add_parser("table-carry", help="Sec. 6.4: table carrying on every path family × seeds (benchmark)")
     common(p, table_carry.DEFAULT_DURATION_S, seed=table_carry.HELD_OUT_SEED)
     _table_carry_args(p)
@@ -156,6 +185,13 @@ def _summary(experiment: str, m: dict) -> str:
             f"(×{m['gamma_v_left_ratio']:.2f}), γ_v2 {m['gamma_v_right_before']:.4f} → {m['gamma_v_right_after']:.4f} "
             f"(×{m['gamma_v_right_ratio']:.2f}; paper ×{PAPER_GAMMA_V_RATIO}), relative pose moved "
             f"{m['relative_translation_change_m']:.1e} m"
+            + (
+                f"; over {m['n_starts']} starts median ×{m['ratio_median']:.2f} "
+                f"[{m['ratio_q25']:.2f}, {m['ratio_q75']:.2f}], "
+                f"relative pose only ×{m['ratio_median_relative_only']:.1f}"
+                if "ratio_median" in m
+                else ""
+            )
         )
     a = m["summary"]["analytic"]["all"]
     line = (
@@ -182,10 +218,23 @@ def run_experiment(name: str, args: argparse.Namespace) -> dict:
         )
     if name == "comparison":
         return comparison.run(
-            args.out, args.duration, args.seed, jobs=jobs, progress=progress, amplitudes=args.amplitudes
+            args.out,
+            args.duration,
+            args.seed,
+            jobs=jobs,
+            progress=progress,
+            amplitudes=args.amplitudes,
+            readings=args.readings,
         )
     if name == "optimization":
-        return optimization.run(args.out, args.seed, render=not getattr(args, "no_render", False), progress=progress)
+        return optimization.run(
+            args.out,
+            args.seed,
+            render=not getattr(args, "no_render", False),
+            progress=progress,
+            jobs=jobs,
+            n_random=args.starts,
+        )
     if name == "table-carry":
         unknown = [f for f in args.families if f not in table_carry.FAMILIES]
         if unknown:
@@ -206,9 +255,7 @@ def run_experiment(name: str, args: argparse.Namespace) -> dict:
 
 def _defaults_argv(name: str, base: argparse.Namespace) -> list[str]:
     """The arguments of ``vkc-eval <name>`` on its defaults, with --out/--jobs/--policy from ``vkc-eval all``."""
-    argv = [name, "--out", str(base.out)]
-    if name != "optimization":
-        argv += ["--jobs", str(base.jobs)]
+    argv = [name, "--out", str(base.out), "--jobs", str(base.jobs)]
     if name == "table-carry" and base.policy is not None:
         argv += ["--policy", str(base.policy)]
     if base.no_progress:

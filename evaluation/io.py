@@ -199,6 +199,17 @@ FIELDS: dict[str, dict] = {
             "n_amplitudes": int,
             "statement": str,
         },
+        # one entry per reading of Sec. 6.1 (issue 12): both methods' gap and CV per amplitude, and the verdict
+        "sensitivity": [
+            {
+                "reading": str,
+                "gap_vkc": list,
+                "gap_master_slave": list,
+                "cv_vkc": list,
+                "cv_master_slave": list,
+                "claim_holds": bool,
+            }
+        ],
     },
     # Sec. 6.2.
     "optimization": {
@@ -212,6 +223,15 @@ FIELDS: dict[str, dict] = {
         "relative_orientation_change": Number,
         "iterations": int,
         "timeseries": str,
+        # the distribution over starts (issue 12); "_relative_only": only the hands' relative pose held
+        "ratio_median": Number,
+        "ratio_q25": Number,
+        "ratio_q75": Number,
+        "n_starts": int,
+        "ratio_median_relative_only": Number,
+        "ratio_q25_relative_only": Number,
+        "ratio_q75_relative_only": Number,
+        "n_starts_relative_only": int,
     },
     # Sec. 6.4 as a benchmark. "policy" is present only with --policy.
     "table-carry": {

@@ -33,36 +33,50 @@ def _save(fig, path: Path) -> Path:
 
 
 # ---------------------------------------------------------------------------------------------------- Sec. 6.3
+#: Sec. 6.3's controllers (``runs[i]["controller"]``; files without it are ours): legend names and line styles.
+LISSAJOUS_CONTROLLERS = {"ours": ("ours", "-"), "paper_qp1": ("paper's QP 1", "--")}
+PAPER_QP1_COLORS = {False: "tab:orange", True: "tab:purple"}
+
+
+def _lissajous_style(run: dict) -> dict:
+    controller = run.get("controller", "ours")
+    name, ls = LISSAJOUS_CONTROLLERS.get(controller, (controller, "-"))
+    ff = bool(run["feedforward"])
+    color = FF_STYLE[ff]["color"] if controller == "ours" else PAPER_QP1_COLORS[ff]
+    return {"color": color, "ls": ls, "label": f"{name}, feed-forward {'on' if ff else 'off (paper)'}"}
+
+
 def lissajous(out: Path, metrics: dict) -> list[Path]:
     folder = Path(out) / "lissajous"
     runs = [(r, read_npz(folder / r["timeseries"])) for r in metrics["runs"]]
     settle = metrics["settle_time_s"]
     paths = []
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    drawn_ref = False
-    for _, s in runs[:1]:
-        if "p_wv_ref_curve" in s:
-            c = s["p_wv_ref_curve"]
-            ax.plot(c[:, 0], c[:, 1], color="0.75", lw=1.0, label="whole Lissajous curve (one period)")
+    fig, ax = plt.subplots(figsize=(7.2, 4.6))
+    # achieved paths first, thick and translucent; the desired curve on top, thin and dashed, so it stays visible
+    # even where a run tracks it to the micrometre (feed-forward on)
     for r, s in runs:
         if "p_wv" not in s:
             continue
-        if "p_wv_ref" in s and not drawn_ref:
-            ax.plot(s["p_wv_ref"][:, 0], s["p_wv_ref"][:, 1], "k--", lw=1.2, label="desired $^*t_{wv}^w$ (this run)")
-            drawn_ref = True
-        st = FF_STYLE[r["feedforward"]]
-        ax.plot(s["p_wv"][:, 0], s["p_wv"][:, 1], color=st["color"], lw=1.2, label=f"achieved, {st['label']}")
+        st = _lissajous_style(r)
+        ax.plot(s["p_wv"][:, 0], s["p_wv"][:, 1], color=st["color"], lw=3.0, alpha=0.45, ls="-", label=st["label"])
         ax.plot(*s["p_wv"][0, :2], "o", color=st["color"], ms=4)
+    for _, s in runs[:1]:
+        if "p_wv_ref_curve" in s:
+            c = s["p_wv_ref_curve"]
+            ax.plot(c[:, 0], c[:, 1], "k--", lw=1.0, zorder=10, label="desired $^*t_{wv}^w$ (one whole period)")
+        elif "p_wv_ref" in s:
+            ax.plot(s["p_wv_ref"][:, 0], s["p_wv_ref"][:, 1], "k--", lw=1.0, zorder=10, label="desired $^*t_{wv}^w$")
     if not ax.lines:
         ax.text(0.5, 0.5, "the environment did not report the position of v", ha="center", transform=ax.transAxes)
     ax.set_xlabel("x [m] (world)")
     ax.set_ylabel("y [m] (world)")
-    ax.set_title("Fig. 5: Lissajous curve, desired and achieved path of v")
+    span = max((r.get("duration_s", 0.0) for r, _ in runs), default=0.0)
+    ax.set_title(f"Fig. 5: Lissajous curve, desired and achieved path of v ({span:.0f} s)")
     ax.axis("equal")
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7, loc="upper right")
     paths.append(_save(fig, folder / "fig5_path.png"))
 
     for name, keys, title in (
@@ -87,9 +101,19 @@ def lissajous(out: Path, metrics: dict) -> list[Path]:
         for ax, (key, label) in zip(axes, keys):
             paper = PAPER_LISSAJOUS[key]
             for r, s in runs:
-                st = FF_STYLE[r["feedforward"]]
-                ax.semilogy(s["t"], np.maximum(s[key], 1e-9), color=st["color"], lw=1.0, label=st["label"])
+                st = _lissajous_style(r)
+                ax.semilogy(s["t"], np.maximum(s[key], 1e-9), color=st["color"], ls=st["ls"], lw=0.9, label=st["label"])
             ax.axhline(paper, color="k", ls=":", lw=1.0, label=f"paper mean after {settle:g} s: {paper}")
+            ax.annotate(  # every panel names its own paper line
+                f"paper: {paper}",
+                (1.0, paper),
+                xycoords=("axes fraction", "data"),
+                xytext=(-4, 3),
+                textcoords="offset points",
+                ha="right",
+                va="bottom",
+                fontsize=7,
+            )
             ax.axvline(settle, color="0.6", lw=0.8)
             ax.set_ylabel(label)
             ax.grid(alpha=0.3, which="both")
@@ -125,8 +149,10 @@ def comparison(out: Path, metrics: dict) -> list[Path]:
         axes[row, 1].set_ylabel("dual-arm")
         for ax in axes[row]:
             ax.grid(alpha=0.3)
-    axes[0, 0].set_title("both arms' Yoshikawa measure: VKC | master-slave")
-    axes[0, 1].set_title("dual-arm manipulability: VKC | master-slave")
+    one_run = any(r.get("layout") == "switch_midpoint" for r in metrics["runs"])
+    how = "one run, switching at the line" if one_run else "separate runs"
+    axes[0, 0].set_title(f"both arms' Yoshikawa measure: VKC | master-slave ({how})", fontsize=9)
+    axes[0, 1].set_title("dual-arm manipulability (both arms at v): VKC | master-slave", fontsize=9)
     axes[0, 0].legend(fontsize=7, ncol=2)
     axes[-1, 0].set_xlabel("t [s]")
     axes[-1, 1].set_xlabel("t [s]")

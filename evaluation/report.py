@@ -151,6 +151,33 @@ ROWS: tuple[Row, ...] = (
         "—",
         lambda m: f"×{m['feedforward_translation_error_ratio']:.1f}",
     ),
+    Row(
+        "lissajous",
+        "Sec. 6.3 simulated span of each run [s]",
+        "—",
+        _num("duration_s", ".0f"),
+    ),
+    Row(
+        "lissajous",
+        "Sec. 6.3 the paper's QP 1 (no posture term, λ∇γ_v): world translation error, mean after 10 s [m]",
+        str(PAPER_LISSAJOUS["translation_error"]),
+        _num("translation_error_mean_m_paper_qp1"),
+    ),
+    Row(
+        "lissajous",
+        "Sec. 6.3 the paper's QP 1: orientation error, mean after 10 s",
+        str(PAPER_LISSAJOUS["orientation_error"]),
+        _num("orientation_error_mean_paper_qp1"),
+    ),
+    Row(
+        "lissajous",
+        "Sec. 6.3 the paper's QP 1: relative translation / orientation error, mean after 10 s",
+        f"{PAPER_LISSAJOUS['relative_translation_error']} m / {PAPER_LISSAJOUS['relative_orientation_error']}",
+        lambda m: (
+            f"{m['relative_translation_error_mean_m_paper_qp1']:.2e} m / "
+            f"{m['relative_orientation_error_mean_paper_qp1']:.2e}"
+        ),
+    ),
     # Sec. 6.2
     Row(
         "optimization",
@@ -166,6 +193,24 @@ ROWS: tuple[Row, ...] = (
     ),
     Row(
         "optimization",
+        "Sec. 6.2 Σ|γ_v| after / before over home, the documented start and seeded starts (tool frames held)",
+        f"×{PAPER_GAMMA_V_RATIO} (one start)",
+        lambda m: (
+            f"median ×{m['ratio_median']:.2f} [q25 ×{m['ratio_q25']:.2f}, q75 ×{m['ratio_q75']:.2f}] "
+            f"over {m['n_starts']} starts"
+        ),
+    ),
+    Row(
+        "optimization",
+        "Sec. 6.2 the same holding only the hands' relative pose (the paper's words)",
+        f"×{PAPER_GAMMA_V_RATIO} (one start)",
+        lambda m: (
+            f"median ×{m['ratio_median_relative_only']:.1f} [×{m['ratio_q25_relative_only']:.1f}, "
+            f"×{m['ratio_q75_relative_only']:.1f}] over {m['n_starts_relative_only']} starts"
+        ),
+    ),
+    Row(
+        "optimization",
         "Sec. 6.2 change of the hands' relative pose [m]",
         "0 (held constant)",
         _num("relative_translation_change_m", ".1e"),
@@ -176,6 +221,15 @@ ROWS: tuple[Row, ...] = (
         "Sec. 6.1 claim: VKC's arm measures overlap more and its dual-arm measure varies less",
         "holds (Fig. 3, qualitative)",
         _comparison_claim,
+    ),
+    Row(
+        "comparison",
+        "Sec. 6.1 readings under which the claim holds (sensitivity table below)",
+        "—",
+        lambda m: (
+            f"{sum(e['claim_holds'] for e in m['sensitivity'])} of {len(m['sensitivity'])}: "
+            + (", ".join(e["reading"] for e in m["sensitivity"] if e["claim_holds"]) or "none")
+        ),
     ),
     *(
         Row(
@@ -271,6 +325,8 @@ def build(out: str | Path) -> str:
                 f"- amplitude {p['amplitude']:g}: arm-measure gap {p['gap_vkc']:.3f} vs {p['gap_master_slave']:.3f}, "
                 f"dual-arm CV {p['cv_vkc']:.3f} vs {p['cv_master_slave']:.3f}"
             )
+    if comparison is not None and comparison.get("sensitivity"):
+        lines += sensitivity_table(comparison)
     tc = found["table-carry"]
     if tc is not None and tc.get("policy_vs_analytic"):
         lines += [
@@ -288,6 +344,40 @@ def build(out: str | Path) -> str:
                 f"t [{d['t_ci'][0]:+.4g}, {d['t_ci'][1]:+.4g}]) — {d['verdict']}"
             )
     return "\n".join(lines) + "\n"
+
+
+def _triple(xs) -> str:
+    return " / ".join(f"{x:.3f}" for x in xs)
+
+
+def sensitivity_table(m: dict) -> list[str]:
+    """The Sec. 6.1 sensitivity table: both methods' gap and CV per amplitude under each reading, and the verdict
+    (VKC smaller on both at every amplitude)."""
+    units = m.get("wave_unit_amplitude_units", "")
+    unit = m.get("wave_unit_amplitude")
+    lines = [
+        "",
+        "## Sec. 6.1 sensitivity: the claim under each reading",
+        "",
+        "The paper's claim: with the VKC the two arms' measures overlap more (smaller gap mean|γ₁−γ₂|/mean|γ|) and "
+        "the dual-arm measure varies less (smaller CV std/mean) than with master-slave. Values per wave level "
+        "1 / 2 / 3"
+        + (f"; level 1 = ({', '.join(f'{x:g}' for x in unit)}) {units}" if unit else "")
+        + ". `mujoco` rows: the physics environment; `kinematic` rows: the controller alone at 200 Hz "
+        "(`evaluation.experiments.readings`).",
+        "",
+        "| Reading | Loop | Gap VKC | Gap master-slave | CV VKC | CV master-slave | VKC smaller (gap, CV) | Claim |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for e in m["sensitivity"]:
+        n = len(e["gap_vkc"])
+        lines.append(
+            f"| {_cell(e['reading'])}: {_cell(e.get('description', ''))} | {e.get('loop', '')} | "
+            f"{_triple(e['gap_vkc'])} | {_triple(e['gap_master_slave'])} | {_triple(e['cv_vkc'])} | "
+            f"{_triple(e['cv_master_slave'])} | {e.get('amplitudes_gap_smaller', '?')}/{n}, "
+            f"{e.get('amplitudes_cv_smaller', '?')}/{n} | {'**holds**' if e['claim_holds'] else 'does not hold'} |"
+        )
+    return lines
 
 
 def write(out: str | Path) -> Path:

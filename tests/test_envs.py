@@ -350,3 +350,26 @@ def test_the_manipulability_scale_is_the_home_postures_measure():
     s = kin.compute(kin.home)
     for J in (s.J_te1, s.J_te2):
         assert -yoshikawa(J) == pytest.approx(HOME_MANIPULABILITY, abs=1e-3)
+
+
+def test_velocity_wave_switches_to_master_slave_at_switch_at_s():
+    """Fig. 3's layout (issue 12): the baseline takes over at ``switch_at_s`` from where the VKC left the robot,
+    the wave restarts from zero velocity, and a reset gives the episode back to the VKC."""
+    from controller import MasterSlaveController, VKCController
+
+    env = gym.make("vkc_gym/VelocityWave-v0", switch_at_s=0.5).unwrapped
+    _, info = env.reset(seed=0)
+    assert info["master_slave_active"] == 0.0 and isinstance(env.controller, VKCController)
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    active = []
+    for _ in range(15):
+        _, _, terminated, _, info = env.step(a)
+        active.append(info["master_slave_active"])
+        assert not terminated
+    assert active[:10] == [0.0] * 10 and active[10:] == [1.0] * 5
+    assert isinstance(env.controller, MasterSlaveController)
+    np.testing.assert_allclose(env.desired_twist(env.switch_at_s), 0.0)  # the wave restarted at the switch
+    _, info = env.reset(seed=0)
+    assert info["master_slave_active"] == 0.0 and isinstance(env.controller, VKCController)
+    with pytest.raises(InputError, match="switch_at_s"):
+        gym.make("vkc_gym/VelocityWave-v0", switch_at_s=-1.0)

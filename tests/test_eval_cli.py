@@ -140,7 +140,13 @@ def test_lissajous_short(results, capsys):
     code, out, err = _run_short(capsys, "lissajous", results, "--duration", "2", "--settle-time", "1")
     assert code == 0, err
     m = eio.read_metrics(results, "lissajous")
-    assert m["feedforward"] is False and [r["feedforward"] for r in m["runs"]] == [False, True]
+    assert m["feedforward"] is False and [r["feedforward"] for r in m["runs"]] == [False, True, False, True]
+    assert [r["controller"] for r in m["runs"]] == ["ours", "ours", "paper_qp1", "paper_qp1"]
+    # the paper-literal controller's rows: today's keys, suffixed
+    for key in ("translation_error_mean_m", "orientation_error_mean", "duration_s"):
+        assert m[f"{key}_paper_qp1"] == m["runs"][2][key]
+        assert m[f"{key}_ff_on_paper_qp1"] == m["runs"][3][key]
+    assert m["feedforward_translation_error_ratio_paper_qp1"] > 0
     for key in (
         "translation_error_mean_m",
         "orientation_error_mean",
@@ -164,9 +170,28 @@ def test_lissajous_short(results, capsys):
 
 
 def test_comparison_short(results, capsys):
-    code, _, err = _run_short(capsys, "comparison", results, "--duration", "1", jobs=2)
+    code, _, err = _run_short(
+        capsys, "comparison", results, "--duration", "1", "--readings", "switch_midpoint", "wave_v", jobs=2
+    )
     assert code == 0, err
     m = eio.read_metrics(results, "comparison")
+    # Fig. 3's layout: one run per amplitude, VKC then master-slave; the same as separate runs beside it
+    assert {r["layout"] for r in m["runs"]} == {"switch_midpoint"}
+    assert {(r["controller"], r["amplitude"]) for r in m["runs_separate"]} == {
+        (c, a) for c in ("vkc", "master_slave") for a in (1, 2, 3)
+    }
+    assert len(m["wave_unit_amplitude"]) == 6 and "m/s" in m["wave_unit_amplitude_units"]
+    # the sensitivity table (issue 12's contract): one entry per reading, three amplitudes each, the verdict
+    readings = [e["reading"] for e in m["sensitivity"]]
+    assert readings == ["mujoco_switch_midpoint", "mujoco_separate", "switch_midpoint", "wave_v"]
+    for e in m["sensitivity"]:
+        for key in ("gap_vkc", "gap_master_slave", "cv_vkc", "cv_master_slave"):
+            assert len(e[key]) == 3 and all(x >= 0 for x in e[key])
+        wins = e["amplitudes_gap_smaller"] == 3 and e["amplitudes_cv_smaller"] == 3
+        assert e["claim_holds"] is wins
+    head = m["sensitivity"][0]
+    assert head["gap_vkc"] == [p["gap_vkc"] for p in m["claim"]["per_amplitude"]]
+    assert "sensitivity" in (results / "report.md").read_text().lower()
     assert {(r["controller"], r["amplitude"]) for r in m["runs"]} == {
         (c, a) for c in ("vkc", "master_slave") for a in (1, 2, 3)
     }
@@ -178,9 +203,16 @@ def test_comparison_short(results, capsys):
 
 
 def test_optimization_short(results, capsys):
-    code, _, err = _run(capsys, "optimization", "--out", str(results), "--no-progress")
+    code, _, err = _run(capsys, "optimization", "--out", str(results), "--no-progress", "--starts", "2")
     assert code == 0, err
     m = eio.read_metrics(results, "optimization")
+    # the distribution over starts (home, the documented start, 2 seeded random ones), both readings of the hold
+    assert m["n_starts"] == 4 and m["n_starts_relative_only"] == 4
+    for suffix in ("", "_relative_only"):
+        assert m[f"ratio_q25{suffix}"] <= m[f"ratio_median{suffix}"] <= m[f"ratio_q75{suffix}"]
+        assert m[f"ratio_median{suffix}"] >= 1.0  # the optimisation never makes γ_v worse
+    assert m["ratio_documented_start"] == pytest.approx(m["gamma_v_left_ratio"], rel=1e-9)
+    assert len(m["starts"]) == 8
     for side in ("left", "right"):
         assert m[f"gamma_v_{side}_after"] < m[f"gamma_v_{side}_before"] < 0  # γ_v is negative; minimised
         assert m[f"gamma_v_{side}_ratio"] > 1.0

@@ -9,7 +9,7 @@ import pytest
 
 from evaluation import io as eio
 from evaluation import plots, report
-from evaluation.experiments import comparison, lissajous, table_carry
+from evaluation.experiments import comparison, lissajous, readings, table_carry
 from evaluation.experiments.common import header
 
 
@@ -50,6 +50,16 @@ def _write_all(out, translation_mean=0.0123):
             runs.append(e)
     m = header("comparison", 0, 1.0, command="vkc-eval comparison --duration 20")
     m.update(duration_s=20.0, amplitudes=list(comparison.AMPLITUDES), runs=runs, claim=comparison.judge(runs))
+    per = {
+        "gap_vkc": [0.1, 0.2, 0.3],
+        "gap_master_slave": [0.2, 0.1, 0.4],
+        "cv_vkc": [0.1] * 3,
+        "cv_master_slave": [0.2] * 3,
+    }
+    m["sensitivity"] = [
+        comparison._reading_from_runs("mujoco_switch_midpoint", "MuJoCo, the paper's layout", runs),
+        readings.entry("lambda_0", "no manipulability term", per, loop="kinematic"),
+    ]
     eio.write_metrics(out, "comparison", m)
 
     eio.atomic_write_npz(
@@ -72,6 +82,14 @@ def _write_all(out, translation_mean=0.0123):
         iterations=4,
         timeseries="history.npz",
         images=[],
+        ratio_median=1.5,
+        ratio_q25=1.2,
+        ratio_q75=2.5,
+        n_starts=52,
+        ratio_median_relative_only=40.0,
+        ratio_q25_relative_only=10.0,
+        ratio_q75_relative_only=120.0,
+        n_starts_relative_only=52,
     )
     eio.write_metrics(out, "optimization", m)
 

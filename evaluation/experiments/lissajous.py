@@ -4,7 +4,12 @@ The environment (``vkc_gym/LissajousTrace-v0``) has the paper's curve, gains and
 0.8 m off the curve; it reports the four errors of Figs. 6-7 in ``info`` every step. We score them as the paper
 does — means after the first 10 s — and keep the time series.
 
-Outputs in ``<out>/lissajous/``: ``metrics.json``, ``timeseries_ff_off.npz``, ``timeseries_ff_on.npz``, and the
+Both our controller (the environment's default) and the paper's literal one (:func:`paper_config`: QP 1 without
+the posture term) run one whole period of the closed curve (1047 s), feed-forward off and on. The top level of
+``metrics.json`` is ours with feed-forward off; the paper-literal rows carry the suffix ``_paper_qp1`` (feed-forward
+on: ``_ff_on_paper_qp1``).
+
+Outputs in ``<out>/lissajous/``: ``metrics.json``, ``timeseries_ff_{off,on}[_paper_qp1].npz``, and the
 figures (``fig5_path.png``, ``fig6_tracking_errors.png``, ``fig7_relative_errors.png``).
 """
 
@@ -21,10 +26,12 @@ from evaluation.io import EvaluationError, atomic_write_npz, write_metrics
 
 EXPERIMENT = "lissajous"
 ENV_ID = "vkc_gym/LissajousTrace-v0"
-#: Default simulated time [s]: 10 s of convergence from the 0.8 m offset and 110 s of tracking — a third of the
-#: curve's x period (2π/0.018 ≈ 349 s), over which |ẋ*| rises from 0.013 to 0.018 m/s (its maximum, at t ≈ 131 s);
-#: chosen for the few-minutes budget of ``vkc-eval all``. The whole figure repeats every 2π/0.006 ≈ 1047 s.
-DEFAULT_DURATION_S = 120.0
+#: Default simulated time [s]: one whole period of the closed 3:2 curve, 2π/gcd(w_x, w_y) = 2π/0.006 ≈ 1047.2 s
+#: (the paper's a = 1, b = 0.2, w_x = 0.018, w_y = 0.012 cover 2 × 0.4 m), rounded up to the agent step.
+DEFAULT_DURATION_S = 1047.2
+#: The controllers run: ours (the environment's default, with the VKC posture term) and the paper's literal one
+#: (QP 1 without a posture term, the paper's λ∇γ_v term with λ = 1), each with feed-forward off and on.
+CONTROLLERS = ("ours", "paper_qp1")
 
 #: The errors of Figs. 6-7: (info key, unit suffix of its metrics-file keys, e.g. ``translation_error_mean_m``).
 ERRORS = (
@@ -48,22 +55,36 @@ def reference_curve(env) -> dict[str, np.ndarray]:
     return {"p_wv_ref_curve": np.array([env.reference(float(x))[0] for x in tau])}
 
 
-def run_file(feedforward: bool) -> str:
-    return f"timeseries_ff_{'on' if feedforward else 'off'}.npz"
+def paper_config():
+    """The paper-literal controller: QP 1 exactly as Table 1 (no posture term), QP 2's term ``λ∇γ_v`` with λ = 1."""
+    from controller import ControllerConfig
+
+    return ControllerConfig(vkc_posture_gain=0.0, manipulability_gain=1.0, manipulability_gain_scaling="paper")
+
+
+def run_file(feedforward: bool, controller: str = "ours") -> str:
+    suffix = "" if controller == "ours" else f"_{controller}"
+    return f"timeseries_ff_{'on' if feedforward else 'off'}{suffix}.npz"
 
 
 def specs(duration_s: float, seed: int) -> list[RunSpec]:
-    return [
-        RunSpec(
-            ENV_ID,
-            duration_s,
-            seed=seed,
-            make_kwargs={"feedforward": ff},
-            label=f"lissajous ff {'on' if ff else 'off'}",
-            extras=reference_curve,
-        )
-        for ff in (False, True)
-    ]
+    out = []
+    for controller in CONTROLLERS:
+        for ff in (False, True):
+            kwargs = {"feedforward": ff, "episode_duration_s": max(120.0, duration_s)}
+            if controller == "paper_qp1":
+                kwargs["controller_config"] = paper_config()
+            out.append(
+                RunSpec(
+                    ENV_ID,
+                    duration_s,
+                    seed=seed,
+                    make_kwargs=kwargs,
+                    label=f"lissajous {controller} ff {'on' if ff else 'off'}",
+                    extras=reference_curve,
+                )
+            )
+    return out
 
 
 def timeseries(trace: Trace) -> dict[str, np.ndarray]:
@@ -120,22 +141,34 @@ def run(
     runs = []
     for trace in traces:
         ff = bool(trace.spec.make_kwargs["feedforward"])
+        controller = "paper_qp1" if "controller_config" in trace.spec.make_kwargs else "ours"
         series = timeseries(trace)
-        atomic_write_npz(folder / run_file(ff), **series)
+        atomic_write_npz(folder / run_file(ff, controller), **series)
         entry = score(series, ff, settle_time_s)
+        entry["controller"] = controller
         entry["definition_check"] = definition_check(series)
         entry["controller_failures"] = failures(trace)
         entry["terminated"] = trace.terminated
-        entry["timeseries"] = run_file(ff)
+        entry["termination_reason"] = trace.termination_reason
+        entry["timeseries"] = run_file(ff, controller)
         entry["wall_time_s"] = trace.wall_time_s
         runs.append(entry)
-    off, on = runs
+    off, on, paper_off, paper_on = runs
     metrics = header(EXPERIMENT, seed, time.perf_counter() - start)
-    metrics.update(off)  # the paper's setting at the top level
+    metrics.update(off)  # the paper's setting (feed-forward off) with our controller at the top level
     metrics["settle_time_s"] = float(settle_time_s)
     metrics["runs"] = runs
     metrics["feedforward_translation_error_ratio"] = M.ratio(
         off["translation_error_mean_m"], on["translation_error_mean_m"]
+    )
+    # the paper-literal controller: the same keys, suffixed (feed-forward on: "_ff_on_paper_qp1")
+    for run, suffix in ((paper_off, "_paper_qp1"), (paper_on, "_ff_on_paper_qp1")):
+        for key, value in run.items():
+            if isinstance(value, (int, float)) and not isinstance(value, bool) and key != "wall_time_s":
+                metrics[f"{key}{suffix}"] = value
+        metrics[f"terminated{suffix}"] = run["terminated"]
+    metrics["feedforward_translation_error_ratio_paper_qp1"] = M.ratio(
+        paper_off["translation_error_mean_m"], paper_on["translation_error_mean_m"]
     )
     write_metrics(out, EXPERIMENT, metrics)
     return metrics

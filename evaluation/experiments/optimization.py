@@ -3,7 +3,10 @@
 
 The optimisation is ``controller.optimization.optimize_configuration``; this module runs it from the PR2's nominal
 table-carrying posture, checks the hands' relative pose it kept, and renders both configurations in the MuJoCo
-table-carrying scene (the table in the grippers).
+table-carrying scene (the table in the grippers). Then it runs the same from home and from 50 seeded feasible starts
+(:func:`random_starts`), both as we read the paper (both tool frames held) and as the paper says literally (only
+the hands' relative pose held, keys ending ``_relative_only``): ``ratio_median``, ``ratio_q25``, ``ratio_q75`` and
+``n_starts`` summarise the distribution of ``Σ|γ_v| after / before``.
 
 Outputs in ``<out>/optimization/``: ``metrics.json``, ``history.npz`` (γ_v per iteration, both configurations),
 ``fig4_before.png``, ``fig4_after.png``, ``fig4_configurations.png`` (side by side, γ_v in the titles) and
@@ -23,8 +26,21 @@ from evaluation.io import atomic_write_bytes, atomic_write_npz, write_metrics
 
 EXPERIMENT = "optimization"
 HISTORY_FILE = "history.npz"
+STARTS_FILE = "starts.npz"
 #: Offscreen picture size [px] of each configuration.
 IMAGE_SIZE = (640, 480)
+#: Seeded random starts of the distribution (issue 12), besides home and the documented Fig. 4 start.
+N_RANDOM_STARTS = 50
+#: Standard deviation of the mirrored random arm perturbation of home that makes a random start [rad].
+START_SCALE_RAD = 0.3
+#: A random start is feasible when every joint is this far inside its limits [rad], both arms' σ_min/σ_max are at
+#: least :data:`MIN_CONDITION` and v is at least :data:`MIN_COS_B` from the VKC's Euler singularity (|cos b|).
+START_MARGIN_RAD = 0.1
+MIN_CONDITION = 1e-2
+MIN_COS_B = 0.5
+#: The two readings of the paper's "fixed relative pose": ours holds both tool frames; the literal one only the
+#: hands' relative pose (``controller.optimization.optimize_configuration(hold=...)``); its keys end in this.
+HOLDS = {"tools": "", "relative": "_relative_only"}
 
 
 def optimize(seed: int = 0, max_iterations: int | None = None):
@@ -47,6 +63,92 @@ def optimize(seed: int = 0, max_iterations: int | None = None):
         q0 = np.clip(q0, kin.q_lower + 0.05, kin.q_upper - 0.05)
     kwargs = {} if max_iterations is None else {"iterations": max_iterations}
     return kin, optimize_configuration(kin, q0, **kwargs)
+
+
+def random_starts(kin, n: int = N_RANDOM_STARTS, seed: int = 0) -> list[np.ndarray]:
+    """``n`` feasible starts: home with a mirrored N(0, :data:`START_SCALE_RAD`) perturbation of the arms (the grasp
+    stays symmetric, as in the documented start), drawn from ``seed`` until ``n`` pass the feasibility test."""
+    from controller.kinematics import LEFT_ARM, RIGHT_ARM
+    from controller.optimization import ARM_MIRROR
+    from controller.tick import TickKinematics
+    from controller.vkc import VirtualKinematicChain
+
+    tick = TickKinematics(kin, VirtualKinematicChain.from_kinematics(kin).T_bt)
+    rng = np.random.default_rng(seed)
+    lo, hi = kin.q_lower + START_MARGIN_RAD, kin.q_upper - START_MARGIN_RAD
+    out: list[np.ndarray] = []
+    for _ in range(100 * n):
+        d = rng.normal(scale=START_SCALE_RAD, size=7)
+        q = kin.home.copy()
+        q[LEFT_ARM] += d
+        q[RIGHT_ARM] += ARM_MIRROR * d
+        if np.any(q < lo) or np.any(q > hi):
+            continue
+        t = tick.compute(q)
+        if min(s[-1] / s[0] for s in t.sv) < MIN_CONDITION or t.det_tv2 < MIN_COS_B**2:
+            continue
+        out.append(q)
+        if len(out) == n:
+            return out
+    raise RuntimeError(f"only {len(out)} of {n} random Sec. 6.2 starts were feasible")
+
+
+def _optimize_start(job) -> dict:
+    """One start under one reading (``(name, q0, hold)``): γ_v and Yoshikawa ratios (sums over both arms)."""
+    from controller.kinematics import RobotKinematics
+    from controller.manipulability import yoshikawa
+    from controller.optimization import optimize_configuration
+
+    name, q0, hold = job
+    kin = RobotKinematics.from_mjcf()
+    r = optimize_configuration(kin, q0, hold=hold)
+    s0, s1 = kin.compute(r.q_initial), kin.compute(r.q_final)
+    y0 = -yoshikawa(s0.J_te1) - yoshikawa(s0.J_te2)
+    y1 = -yoshikawa(s1.J_te1) - yoshikawa(s1.J_te2)
+    g0, g1 = float(np.sum(np.abs(r.gamma_v_initial))), float(np.sum(np.abs(r.gamma_v_final)))
+    return {
+        "start": name,
+        "hold": hold,
+        "ratio": M.ratio(g1, g0),
+        "yoshikawa_ratio": M.ratio(y1, y0),
+        "gamma_v_before": g0,
+        "gamma_v_after": g1,
+        "iterations": int(r.iterations),
+        "relative_drift_m": float(r.relative_drift_m),
+        "tool_drift_m": float(r.tool_drift_m),
+    }
+
+
+def distribution(seed: int = 0, n_random: int = N_RANDOM_STARTS, jobs: int = 1, progress=True) -> dict:
+    """Sec. 6.2 over home, the documented start and ``n_random`` seeded feasible starts, under both readings of
+    "fixed relative pose". Returns the metrics keys (``ratio_median`` ... and ``..._relative_only``) and the
+    per-start entries. Ratios are ``Σ|γ_v| after / before`` over both arms (the Yoshikawa ones likewise)."""
+    from controller.kinematics import RobotKinematics
+    from controller.optimization import fig4_start_configuration
+    from evaluation.experiments.common import run_many
+
+    kin = RobotKinematics.from_mjcf()
+    starts = [("home", kin.home.copy()), ("documented", fig4_start_configuration(kin))]
+    if n_random > 0:
+        starts += [(f"random_{i}", q) for i, q in enumerate(random_starts(kin, n_random, seed))]
+    jobs_list = [(name, q, hold) for hold in HOLDS for name, q in starts]
+    entries = run_many(jobs_list, jobs=jobs, progress=progress, desc="optimization starts", worker=_optimize_start)
+    out: dict = {"n_starts": len(starts), "n_random_starts": int(n_random), "start_seed": int(seed)}
+    for hold, suffix in HOLDS.items():
+        es = [e for e in entries if e["hold"] == hold]
+        for key in ("ratio", "yoshikawa_ratio"):
+            x = np.array([e[key] for e in es])
+            out[f"{key}_median{suffix}"] = float(np.median(x))
+            out[f"{key}_q25{suffix}"] = float(np.percentile(x, 25))
+            out[f"{key}_q75{suffix}"] = float(np.percentile(x, 75))
+            out[f"{key}_min{suffix}"] = float(np.min(x))
+            out[f"{key}_max{suffix}"] = float(np.max(x))
+        by = {e["start"]: e for e in es}
+        out[f"ratio_home{suffix}"] = by["home"]["ratio"]
+        out[f"ratio_documented_start{suffix}"] = by["documented"]["ratio"]
+    out["n_starts_relative_only"] = out["n_starts"]
+    out["starts"] = entries
+    return out
 
 
 def render_configurations(q_before: np.ndarray, q_after: np.ndarray, size=IMAGE_SIZE) -> list[np.ndarray]:
@@ -85,7 +187,15 @@ def _png(image: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def run(out: Path, seed: int = 0, render: bool = True, max_iterations: int | None = None, progress=True) -> dict:
+def run(
+    out: Path,
+    seed: int = 0,
+    render: bool = True,
+    max_iterations: int | None = None,
+    progress=True,
+    jobs: int = 1,
+    n_random: int = N_RANDOM_STARTS,
+) -> dict:
     start = time.perf_counter()
     folder = Path(out) / EXPERIMENT
     kin, result = optimize(seed, max_iterations)
@@ -127,6 +237,7 @@ def run(out: Path, seed: int = 0, render: bool = True, max_iterations: int | Non
             "images": [],
         }
     )
+    metrics.update(distribution(seed, n_random, jobs=jobs, progress=progress))
     if render:
         before, after = render_configurations(q_before, q_after)
         atomic_write_bytes(folder / "fig4_before.png", _png(before))

@@ -55,7 +55,10 @@ class VelocityWaveEnv(VKCEnv):
     the table). Truncated after 1200 steps (60 s).
 
     ## Arguments
-    ``amplitude`` (1, 2 or 3: the paper's levels), ``controller`` ("vkc" | "master_slave"), and the common
+    ``amplitude`` (1, 2 or 3: the paper's levels), ``controller`` ("vkc" | "master_slave"), ``switch_at_s``
+    (the paper's Fig. 3 layout: at this time the master-slave baseline takes over from ``controller``, reset
+    where it left the robot, and the wave restarts; ``info["master_slave_active"]`` says which one drives), and the
+    common
     arguments of :class:`vkc_gym.envs.base.VKCEnv`. Reset options: ``analytic``, ``amplitude``.
 
     ## Version History
@@ -66,14 +69,43 @@ class VelocityWaveEnv(VKCEnv):
     phase_size = 12
     reset_option_names = ("analytic", "amplitude")
 
-    def __init__(self, amplitude: int = 1, limits: Limits | None = None, **kwargs):
+    def __init__(self, amplitude: int = 1, limits: Limits | None = None, switch_at_s: float | None = None, **kwargs):
         self._check_amplitude(amplitude)
+        if switch_at_s is not None and not (isinstance(switch_at_s, (int, float)) and switch_at_s > 0):
+            raise InputError(f"switch_at_s must be a positive number of seconds or None, got {switch_at_s!r}")
         # the wave rolls and pitches v, and so the held table, by up to ~0.25 rad at level 3: allow 0.6 rad
         limits = limits if limits is not None else Limits(table_tilt_rad=0.6)
-        super().__init__(amplitude=amplitude, limits=limits, **kwargs)
+        self._wave_t0 = 0.0
+        super().__init__(amplitude=amplitude, limits=limits, switch_at_s=switch_at_s, **kwargs)
         self.amplitude = int(amplitude)
         self.level = self.amplitude
         self._site_vel = np.zeros(6)
+        self.switch_at_s = None if switch_at_s is None else float(switch_at_s)
+        self._first_controller = self.controller
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self.controller = self._first_controller  # a switched episode starts again with its own controller
+        self._wave_t0 = 0.0
+        return super().reset(seed=seed, options=options)
+
+    def step(self, action):
+        if (
+            self.switch_at_s is not None
+            and self.controller is self._first_controller
+            and self.time_s >= self.switch_at_s - 1e-9
+        ):
+            self._switch_to_master_slave()
+        return super().step(action)
+
+    def _switch_to_master_slave(self) -> None:
+        """Fig. 3's layout: from here on the master-slave baseline drives, reset where the VKC left the robot, and
+        the wave starts again from zero velocity (so both halves see the same input)."""
+        from controller import MasterSlaveController
+
+        ms = MasterSlaveController(self.kin, self.base_config, master="left")
+        ms.reset(self.scene.data.qpos[self._qpos_idx].copy())
+        self.controller = ms
+        self._wave_t0 = self.time_s
 
     @staticmethod
     def _check_amplitude(amplitude) -> None:
@@ -91,7 +123,7 @@ class VelocityWaveEnv(VKCEnv):
 
     def desired_twist(self, t: float) -> np.ndarray:
         """``*V_bv(t)`` [m/s ×3, rad/s ×3] (world twist of v in base axes)."""
-        return self.level * WAVE_UNIT_AMPLITUDE * np.sin(WAVE_FREQUENCY * t)
+        return self.level * WAVE_UNIT_AMPLITUDE * np.sin(WAVE_FREQUENCY * (t - self._wave_t0))
 
     def _task(self):
         self._V_des = self.desired_twist(self.time_s)
@@ -139,6 +171,9 @@ class VelocityWaveEnv(VKCEnv):
             "velocity_error_linear": float(np.linalg.norm(V_b[:3] - V_des[:3])),
             "velocity_error_angular": float(np.linalg.norm(V_b[3:] - V_des[3:])),
             "amplitude_level": self.level,
+            "master_slave_active": float(
+                self.controller is not self._first_controller or self.controller_name != "vkc"
+            ),
         }
 
     def _phase(self) -> np.ndarray:
