@@ -3,7 +3,8 @@
 At these sizes (6×7 Jacobians, 3×3 rotations) numpy's per-call overhead, not arithmetic, dominates a control tick.
 :class:`TickKinematics` therefore computes, for one measured ``q``, everything both controllers need — tool poses and
 torso-relative Jacobians, the virtual end-effector, the re-anchored ``χ``, ``J_tv``, ``C``, and the singular value
-decompositions behind every manipulability measure — with scalar Python for quaternions and batched numpy for the rest.
+decompositions behind every manipulability measure — with the scalar quaternion functions of
+:mod:`controller.rotations` and batched numpy for the rest.
 
 It is equal (tested in ``tests/test_tick.py``) to the readable reference path:
 :meth:`RobotKinematics.compute` + :func:`~controller.vkc.virtual_end_effector` +
@@ -21,146 +22,27 @@ import pinocchio as pin
 from scipy.linalg.lapack import dgesvd as _dgesvd
 
 from controller.errors import ModelError
-from controller.kinematics import (
-    BASE_FRAME,
-    BASE_JOINT_NAMES,
-    JOINT_NAMES,
-    LEFT_TOOL_FRAME,
-    NQ,
-    RIGHT_TOOL_FRAME,
-    RobotKinematics,
-)
+from controller.kinematics import RobotKinematics
 from controller.manipulability import dual_arm_manipulability, refer_to_point
+from controller.rotations import (
+    euler_zyx_from_rows,
+    half_way_quat,
+    matmul3,
+    matrix_rows_from_quat,
+    matvec3,
+    quat_fast,
+)
 
-
-# ---------------------------------------------------------------------------------------------- the per-tick path
-def quat_fast(r) -> tuple[float, float, float, float]:
-    """(η, εx, εy, εz), η ≥ 0, of a rotation given as nested lists (``R.tolist()``): Shepperd, in Python floats."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
-    return quat_from_elements(r00, r01, r02, r10, r11, r12, r20, r21, r22)
-
-
-def quat_from_elements(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> tuple[float, float, float, float]:
-    """(η, εx, εy, εz), η ≥ 0, of the rotation with these row-major elements (Shepperd's method, as ``mju_mat2Quat``).
-
-    Python floats throughout: for one 3×3 matrix numpy's per-call overhead costs more than the arithmetic.
-    """
-    tr = r00 + r11 + r22
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        w, x, y, z = 0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s
-    elif r00 > r11 and r00 > r22:
-        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
-        w, x, y, z = (r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s
-    elif r11 > r22:
-        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
-        w, x, y, z = (r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
-        w, x, y, z = (r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    if w < 0:
-        n = -n
-    return w / n, x / n, y / n, z / n
-
-
-def _qmul(a, b):
-    a0, a1, a2, a3 = a
-    b0, b1, b2, b3 = b
-    return (
-        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-        a0 * b1 + b0 * a1 + a2 * b3 - a3 * b2,
-        a0 * b2 + b0 * a2 + a3 * b1 - a1 * b3,
-        a0 * b3 + b0 * a3 + a1 * b2 - a2 * b1,
-    )
-
-
-def half_way_quat(Q1, Q2) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """``(Q_12, Q_v)`` in Python floats: ``Q_12 = Q_1⁻¹ ⊗ Q_2`` taken the short way (``η ≥ 0``) and the virtual
-    end-effector's half-way rotation ``Q_v = Q_1 ⊗ √Q_12`` (``√Q = normalise(1 + η, ε)``), i.e. ``R_1 R(k, θ/2)``."""
-    Q12 = _qmul((Q1[0], -Q1[1], -Q1[2], -Q1[3]), Q2)
-    if Q12[0] < 0:
-        Q12 = (-Q12[0], -Q12[1], -Q12[2], -Q12[3])
-    h0 = 1.0 + Q12[0]
-    hn = math.sqrt(h0 * h0 + Q12[1] ** 2 + Q12[2] ** 2 + Q12[3] ** 2)
-    return Q12, _qmul(Q1, (h0 / hn, Q12[1] / hn, Q12[2] / hn, Q12[3] / hn))
-
-
-def matrix_rows_from_quat(Q) -> list[list[float]]:
-    """Rotation matrix rows of a unit (w-first) quaternion, in Python floats."""
-    w, x, y, z = Q
-    return [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ]
-
-
-def qerror_rows(Q, Qd):
-    """``(Δε, M, *Q)`` of (5)-(6) in Python floats (``M`` as row lists; ``*Q`` flipped to the short way): the same
-    as :func:`~controller.rotations.quaternion_error` and :func:`~controller.rotations.quaternion_error_jacobian`."""
-    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
-        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
-    e, x, y, z = Q
-    ed, xd, yd, zd = Qd
-    err = (
-        e * xd - ed * x - (y * zd - z * yd),
-        e * yd - ed * y - (z * xd - x * zd),
-        e * zd - ed * z - (x * yd - y * xd),
-    )
-    # M = −½ (ε* εᵀ + (η*I − S(ε*)) (ηI − S(ε))) = −½ (ε* εᵀ + G_d G),  G = [[η, z, −y], [−z, η, x], [y, −x, η]]
-    M = [
-        [
-            -0.5 * (xd * x + ed * e - zd * z - yd * y),
-            -0.5 * (xd * y + ed * z + zd * e + yd * x),
-            -0.5 * (xd * z - ed * y + zd * x - yd * e),
-        ],
-        [
-            -0.5 * (yd * x - zd * e - ed * z + xd * y),
-            -0.5 * (yd * y - zd * z + ed * e - xd * x),
-            -0.5 * (yd * z + zd * y + ed * x + xd * e),
-        ],
-        [
-            -0.5 * (zd * x + yd * e + xd * z + ed * y),
-            -0.5 * (zd * y + yd * z - xd * e - ed * x),
-            -0.5 * (zd * z - yd * y - xd * x + ed * e),
-        ],
-    ]
-    return err, M, Qd
-
-
-def qerror_fast(Q, Qd):
-    """:func:`qerror_rows` with ``Δε`` and ``M`` as arrays."""
-    err, M, Qd = qerror_rows(Q, Qd)
-    return np.array(err), np.array(M), Qd
-
-
-def _feedforward_rows(Q, Qd) -> list[list[float]]:
-    """``N = ½(ε *εᵀ + (ηI − S(ε))(*ηI − S(*ε)))`` of :func:`~controller.rotations.quaternion_error_jacobian`."""
-    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
-        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
-    e, x, y, z = Q
-    ed, xd, yd, zd = Qd
-    G = ((e, z, -y), (-z, e, x), (y, -x, e))
-    Gd = ((ed, zd, -yd), (-zd, ed, xd), (yd, -xd, ed))
-    eps, epsd = (x, y, z), (xd, yd, zd)
-    return [
-        [0.5 * (eps[i] * epsd[j] + G[i][0] * Gd[0][j] + G[i][1] * Gd[1][j] + G[i][2] * Gd[2][j]) for j in range(3)]
-        for i in range(3)
-    ]
-
-
-def qerror_feedforward_times(Q, Qd, w) -> list[float]:
-    """``N *ω`` in Python floats (the feed-forward term of (6)), ``w`` a 3-sequence."""
-    N = _feedforward_rows(Q, Qd)
-    w0, w1, w2 = w
-    return [row[0] * w0 + row[1] * w1 + row[2] * w2 for row in N]
+# vkc_gym (sensing.py, envs/base.py) imports half_way_quat, matrix_rows_from_quat and quat_from_elements from here;
+# they live in controller.rotations, and stay importable here until vkc_gym imports them from there.
+from controller.rotations import quat_from_elements as quat_from_elements
 
 
 # ------------------------------------------------------------------------------------ the trace contraction (14)
-# Rows of Z = [v; ω; b; β] (12×14: J_arms over B, both arms side by side). The five 3-row blocks taken at once are
-# (v, ω, b) rotated (1,2,0), (b, β, ω) rotated (2,0,1), (v, ω, b) rotated (2,0,1), (b, β, ω) rotated (1,2,0) — so that
-# x × y = x₁₂₀ ∘ y₂₀₁ − x₂₀₁ ∘ y₁₂₀ gives v×b, ω×β, b×ω in one go — and (ω, ω, v), the vectors they are dotted with.
+# Rows of Z = [v; ω; b; β] (12×2n: J_arms over B, both n-joint arms side by side). The five 3-row blocks taken at
+# once are (v, ω, b) rotated (1,2,0), (b, β, ω) rotated (2,0,1), (v, ω, b) rotated (2,0,1), (b, β, ω) rotated
+# (1,2,0) — so that x × y = x₁₂₀ ∘ y₂₀₁ − x₂₀₁ ∘ y₁₂₀ gives v×b, ω×β, b×ω in one go — and (ω, ω, v), the vectors
+# they are dotted with.
 def _rot120(r):
     return [r[1], r[2], r[0]]
 
@@ -181,7 +63,8 @@ _CONTRACTION_ROWS = np.array(
 )
 
 
-def _contraction_masks(n: int = 7) -> np.ndarray:
+@functools.cache
+def _contraction_masks(n: int) -> np.ndarray:
     """``(U, U, L)`` (3×2n×2n): ``U[k, j] = 1`` for ``k > j``, ``L[k, j] = 1`` for ``k ≤ j``, within one arm."""
     k = np.arange(2 * n)
     same_arm = (k[:, None] // n) == (k[None, :] // n)
@@ -190,19 +73,18 @@ def _contraction_masks(n: int = 7) -> np.ndarray:
     return np.stack((U, U, L))
 
 
-_CONTRACTION_MASKS = _contraction_masks()
-
-
 def trace_contraction(Z: np.ndarray) -> np.ndarray:
-    """``g_j = Σ_{a,k} B[a,k] ∂J[a,k]/∂q_j`` (14,) for both 7-joint revolute arms at once, ``Z = [J_arms; B]`` (12×14).
+    """``g_j = Σ_{a,k} B[a,k] ∂J[a,k]/∂q_j`` (2n,) for both n-joint revolute arms at once, ``Z = [J_arms; B]``
+    (12×2n).
 
     The O(n) closed form of ``manipulability._trace_contraction``: with ``a_k = v_k × b_k + ω_k × β_k`` and
     ``c_k = b_k × ω_k``, ``g_j = ω_j · Σ_{k>j} a_k + v_j · Σ_{k≤j} c_k`` (sums within one arm), the partial sums as
     one batched product with the triangular masks. ``∂γ_v/∂q = 2 γ_v g`` (14), ``∂γ/∂q = γ g`` (12).
     """
-    P = Z.take(_CONTRACTION_ROWS, axis=0).reshape(5, 3, 3, 14)
-    X = P[0] * P[1] - P[2] * P[3]  # v×b, ω×β, b×ω (3 pairs × 3 × 14)
-    return (P[4] * np.matmul(X, _CONTRACTION_MASKS)).sum(axis=(0, 1))
+    m = Z.shape[1]
+    P = Z.take(_CONTRACTION_ROWS, axis=0).reshape(5, 3, 3, m)
+    X = P[0] * P[1] - P[2] * P[3]  # v×b, ω×β, b×ω (3 pairs × 3 × 2n)
+    return (P[4] * np.matmul(X, _contraction_masks(m // 2))).sum(axis=(0, 1))
 
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -213,13 +95,13 @@ class Tick:
 
     Arrays the QPs read every tick are built eagerly (names by frame, ``t`` torso, ``w`` world, ``b`` base):
 
-    * ``Jbd`` (12×14): ``blockdiag(J_te1, J_te2)``, the arm Jacobians relative to the torso in torso axes,
-      rows ``[v_1; ω_1; v_2; ω_2]``; ``J_arms = [J_te1 | J_te2]`` (6×14);
+    * ``Jbd`` (12×2n): ``blockdiag(J_te1, J_te2)``, the arm Jacobians relative to the torso in torso axes,
+      rows ``[v_1; ω_1; v_2; ω_2]``; ``J_arms = [J_te1 | J_te2]`` (6×2n);
     * each arm's SVD ``J_i = U_i diag(σ_i) V_iᵀ`` (LAPACK ``dgesvd``): ``sv = (σ_1, σ_2)``, ``U = (U_1, U_2)``,
       ``gamma_list = (|γ_1|, |γ_2|)`` of (12) (``Π σ``) and ``det_list = (det J_1J_1ᵀ, det J_2J_2ᵀ) = |γ_i|²``;
-    * ``G = [|γ_1|(J_1J_1ᵀ)⁻¹J_1 | |γ_2|(J_2J_2ᵀ)⁻¹J_2]`` (6×14, ``U diag(p) Vᵀ`` with ``p_k = Π_{i≠k} σ_i`` as
+    * ``G = [|γ_1|(J_1J_1ᵀ)⁻¹J_1 | |γ_2|(J_2J_2ᵀ)⁻¹J_2]`` (6×2n, ``U diag(p) Vᵀ`` with ``p_k = Π_{i≠k} σ_i`` as
       :func:`~controller.manipulability.scaled_pinv_transpose`, finite at a singular arm) and ``ZG = [J_arms; G]``
-      (12×14): the factor of every manipulability gradient (:meth:`TickKinematics.scaled_trace_contractions`);
+      (12×2n): the factor of every manipulability gradient (:meth:`TickKinematics.scaled_trace_contractions`);
 
     and the poses as Python floats (``R1``, ``R2`` torso-frame tool rotations as row lists, ``t1``, ``t2`` their
     origins, ``Q_te1``, ``Q12``, ``Q_tv`` quaternions, ``Rv`` = ``R_tv`` rows, ``tv`` = ``t_tv``, ``p12_list`` =
@@ -232,11 +114,11 @@ class Tick:
     # ---- arrays built on access (tests, reporting, the master-slave controller, the optimisation)
     @functools.cached_property
     def J_te1(self) -> np.ndarray:
-        return self.J_arms[:, :7]
+        return self.J_arms[:, : self.n]
 
     @functools.cached_property
     def J_te2(self) -> np.ndarray:
-        return self.J_arms[:, 7:]
+        return self.J_arms[:, self.n :]
 
     @functools.cached_property
     def R_te1(self) -> np.ndarray:
@@ -276,16 +158,17 @@ class Tick:
 
     @functools.cached_property
     def B(self) -> np.ndarray:
-        """``[(J_1J_1ᵀ)⁻¹J_1 | (J_2J_2ᵀ)⁻¹J_2] = G / |γ_i|`` (6×14; zero for a singular arm)."""
-        B = np.zeros((6, 14))
+        """``[(J_1J_1ᵀ)⁻¹J_1 | (J_2J_2ᵀ)⁻¹J_2] = G / |γ_i|`` (6×2n; zero for a singular arm)."""
+        n = self.n
+        B = np.zeros((6, 2 * n))
         for i, g in enumerate(self.gamma_list):
             if g > 0.0:
-                B[:, 7 * i : 7 * i + 7] = self.G[:, 7 * i : 7 * i + 7] / g
+                B[:, n * i : n * i + n] = self.G[:, n * i : n * i + n] / g
         return B
 
     @functools.cached_property
     def Z(self) -> np.ndarray:
-        """``[J_arms; B]`` (12×14)."""
+        """``[J_arms; B]`` (12×2n)."""
         return np.concatenate((self.J_arms, self.B))
 
     @functools.cached_property
@@ -335,13 +218,14 @@ class Tick:
         ]
 
     def world_jacobian(self, arm: int) -> np.ndarray:
-        """World-aligned Jacobian (6×17) of tool frame ``arm`` (1 or 2) over all joints, in controller order:
+        """World-aligned Jacobian (6×nq) of tool frame ``arm`` (1 or 2) over all joints, in controller order:
         base columns ``[e_x; 0], [e_y; 0], [e_z × (t_we − t_wb); e_z]``, arm columns ``blockdiag(R_wt) J_tei``."""
         x, y, _, _ = self.base
-        J = np.zeros((6, NQ))
-        cols = slice(3, 10) if arm == 1 else slice(10, 17)
+        n = self.n
+        J = np.zeros((6, 3 + 2 * n))
+        cols = slice(3, 3 + n) if arm == 1 else slice(3 + n, 3 + 2 * n)
         J_t = self.J_te1 if arm == 1 else self.J_te2
-        J[:, cols] = (self.R_wt @ J_t.reshape(2, 3, 7)).reshape(6, 7)
+        J[:, cols] = (self.R_wt @ J_t.reshape(2, 3, n)).reshape(6, n)
         p = self.p_we(arm)
         J[0, 0] = J[1, 1] = J[5, 2] = 1.0
         J[0, 2], J[1, 2] = y - p[1], p[0] - x
@@ -363,20 +247,21 @@ class TickKinematics:
     def __init__(self, kin: RobotKinematics, T_bt: np.ndarray):
         self.kin = kin
         # the arms alone: the robot model with its base joints locked at zero (world frame = base frame)
-        base_joints = [kin.model.getJointId(n) for n in BASE_JOINT_NAMES]
-        self.model = pin.buildReducedModel(kin.model, base_joints, kin._to_pin(np.zeros(NQ)))
+        base_joints = [kin.model.getJointId(n) for n in kin.base_joint_names]
+        self.model = pin.buildReducedModel(kin.model, base_joints, kin._to_pin(np.zeros(kin.nq)))
         self.data = self.model.createData()
         model = self.model
-        arm_joints = [model.getJointId(n) for n in JOINT_NAMES[3:]]
+        arm_joints = [model.getJointId(n) for n in kin.joint_names[kin.arms]]
+        self.n = n = kin.n_arm
         idx_q = np.array([model.joints[j].idx_q for j in arm_joints])
         idx_v = np.array([model.joints[j].idx_v for j in arm_joints])
-        identity_order = model.nq == model.nv == 14 and np.array_equal(idx_q, np.arange(14))
-        identity_order = identity_order and np.array_equal(idx_v, np.arange(14))
+        identity_order = model.nq == model.nv == 2 * n and np.array_equal(idx_q, np.arange(2 * n))
+        identity_order = identity_order and np.array_equal(idx_v, np.arange(2 * n))
         self._arm_q = None if identity_order else idx_q
         self._order = None if identity_order else idx_v  # column i of a Jacobian = Pinocchio column idx_v[i]
         self._q = np.zeros(model.nq)
-        self.fid_1 = model.getFrameId(LEFT_TOOL_FRAME)
-        self.fid_2 = model.getFrameId(RIGHT_TOOL_FRAME)
+        self.fid_1 = model.getFrameId(kin.left_tool_frame)
+        self.fid_2 = model.getFrameId(kin.right_tool_frame)
         T_bt = np.asarray(T_bt, dtype=float)
         self.T_bt = T_bt
         R_bt = T_bt[:3, :3]
@@ -385,12 +270,12 @@ class TickKinematics:
         # torso axes ≠ base axes: rotate the base-frame results into the torso (identity for the PR2)
         self._R_tb = None if np.array_equal(R_bt, np.eye(3)) else R_bt.T.copy()
         pin.framesForwardKinematics(model, self.data, self._q)
-        base = self.data.oMf[model.getFrameId(BASE_FRAME)].homogeneous
+        base = self.data.oMf[model.getFrameId(kin.base_frame)].homogeneous
         if np.abs(base - np.eye(4)).max() > 1e-12:
             raise ModelError("the base frame is not the world frame at zero base joints")
 
     def compute(self, q: np.ndarray) -> Tick:
-        """Evaluate the :class:`Tick` at ``q`` (a checked (17,) configuration)."""
+        """Evaluate the :class:`Tick` at ``q`` (a checked (nq,) configuration)."""
         model, data = self.model, self.data
         if self._arm_q is None:
             qa = q[3:]
@@ -401,6 +286,7 @@ class TickKinematics:
         J1 = pin.getFrameJacobian(model, data, self.fid_1, _LWA)
         J2 = pin.getFrameJacobian(model, data, self.fid_2, _LWA)
         t = Tick()
+        t.n = self.n
         # torso-relative arm Jacobians: base axes, arm columns (the other arm's columns are exactly zero)
         Jbd = np.concatenate((J1, J2))
         if self._order is not None:
@@ -417,7 +303,7 @@ class TickKinematics:
             t1 = (x1 - bx, y1 - by, z1 - bz)
             t2 = (x2 - bx, y2 - by, z2 - bz)
         else:
-            Jbd = (R_tb @ Jbd.reshape(4, 3, 14)).reshape(12, 14)
+            Jbd = (R_tb @ Jbd.reshape(4, 3, 2 * self.n)).reshape(12, 2 * self.n)
             Rtb = R_tb.tolist()
             R1 = matmul3(Rtb, [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]])
             R2 = matmul3(Rtb, [[s00, s01, s02], [s10, s11, s12], [s20, s21, s22]])
@@ -437,9 +323,7 @@ class TickKinematics:
         t.tv = tv
         t.p12_list = [r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz]
         # re-anchored χ (Z-Y-X wrist) and the wrist's angular Jacobian columns e_z, R_z e_y, R_z R_y e_x
-        b = math.asin(max(-1.0, min(1.0, -Rv[2][0])))
-        a = math.atan2(Rv[1][0], Rv[0][0])
-        c = math.atan2(Rv[2][1], Rv[2][2])
+        a, b, c = euler_zyx_from_rows(Rv)
         ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
         t.chi_list = [tv[0], tv[1], tv[2], a, b, c]
         t.J_ang = [[0.0, -sa, ca * cb], [0.0, ca, sa * cb], [1.0, 0.0, -sb]]
@@ -465,7 +349,8 @@ class TickKinematics:
             p_wt[2] + b20 * u0 + b21 * u1 + b22 * u2,
         )
         # manipulability of both arms: an SVD of each arm Jacobian (issue 11: never det(JJᵀ))
-        J1, J2 = Jbd[:6, :7], Jbd[6:, 7:]
+        n = self.n
+        J1, J2 = Jbd[:6, :n], Jbd[6:, n:]
         u1, s1, vt1, i1 = _dgesvd(J1, 1, 0)  # (compute_uv, full_matrices): positional, keywords cost ~1 µs
         u2, s2, vt2, i2 = _dgesvd(J2, 1, 0)
         if i1 != 0 or i2 != 0:
@@ -478,24 +363,24 @@ class TickKinematics:
         t.det_list = (float(g1 * g1), float(g2 * g2))  # det(J_i J_iᵀ)
         J_arms = np.concatenate((J1, J2), axis=1)
         t.J_arms = J_arms
-        ZG = np.empty((12, 14))
+        ZG = np.empty((12, 2 * n))
         ZG[:6] = J_arms
-        np.matmul(u1 * p1, vt1, out=ZG[6:, :7])  # |γ_i| (J_iJ_iᵀ)⁻¹J_i = U diag(p) Vᵀ, finite at a singular arm
-        np.matmul(u2 * p2, vt2, out=ZG[6:, 7:])
+        np.matmul(u1 * p1, vt1, out=ZG[6:, :n])  # |γ_i| (J_iJ_iᵀ)⁻¹J_i = U diag(p) Vᵀ, finite at a singular arm
+        np.matmul(u2 * p2, vt2, out=ZG[6:, n:])
         t.ZG = ZG
         t.G = ZG[6:]
         return t
 
     @staticmethod
     def trace_contractions(t: Tick) -> np.ndarray:
-        """``g[i, j] = Σ B_i ∘ ∂J_i/∂q_j`` for both arms (2×7); see :func:`trace_contraction`."""
-        return trace_contraction(t.Z).reshape(2, 7)
+        """``g[i, j] = Σ B_i ∘ ∂J_i/∂q_j`` for both arms (2×n); see :func:`trace_contraction`."""
+        return trace_contraction(t.Z).reshape(2, t.n)
 
     @staticmethod
     def scaled_trace_contractions(t: Tick) -> np.ndarray:
-        """``|γ_i| g[i, j]`` (2×7) from ``ZG = [J_arms; G]``: ``∂γ_i/∂q = −|γ_i| g_i`` (12) and
+        """``|γ_i| g[i, j]`` (2×n) from ``ZG = [J_arms; G]``: ``∂γ_i/∂q = −|γ_i| g_i`` (12) and
         ``∂γ_vi/∂q = −2 |γ_i| / det(J_tv)² · |γ_i| g_i`` (14), finite at a singular arm."""
-        return trace_contraction(t.ZG).reshape(2, 7)
+        return trace_contraction(t.ZG).reshape(2, t.n)
 
     @staticmethod
     def dual_arm(t: Tick) -> float:
@@ -513,21 +398,3 @@ def leave_one_out_list(s: list[float]) -> list[float]:
     ab, de = a * b, d * e
     abc, def_ = ab * c, de * f
     return [b * c * def_, a * c * def_, ab * def_, abc * e * f, abc * d * f, abc * de]
-
-
-def matmul3(A, B) -> list[list[float]]:
-    """``A B`` of two 3×3 row lists (Python floats)."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
-    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = B
-    return [
-        [a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22],
-        [a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22],
-        [a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22],
-    ]
-
-
-def matvec3(A, x) -> tuple[float, float, float]:
-    """``A x`` of a 3×3 row list and a 3-sequence (Python floats)."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = A
-    x0, x1, x2 = x
-    return (a00 * x0 + a01 * x1 + a02 * x2, a10 * x0 + a11 * x1 + a12 * x2, a20 * x0 + a21 * x1 + a22 * x2)

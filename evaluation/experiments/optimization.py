@@ -68,20 +68,20 @@ def optimize(seed: int = 0, max_iterations: int | None = None):
 def random_starts(kin, n: int = N_RANDOM_STARTS, seed: int = 0) -> list[np.ndarray]:
     """``n`` feasible starts: home with a mirrored N(0, :data:`START_SCALE_RAD`) perturbation of the arms (the grasp
     stays symmetric, as in the documented start), drawn from ``seed`` until ``n`` pass the feasibility test."""
-    from controller.kinematics import LEFT_ARM, RIGHT_ARM
-    from controller.optimization import ARM_MIRROR
+    from controller.optimization import arm_mirror
     from controller.tick import TickKinematics
     from controller.vkc import VirtualKinematicChain
 
     tick = TickKinematics(kin, VirtualKinematicChain.from_kinematics(kin).T_bt)
+    mirror = arm_mirror(kin)
     rng = np.random.default_rng(seed)
     lo, hi = kin.q_lower + START_MARGIN_RAD, kin.q_upper - START_MARGIN_RAD
     out: list[np.ndarray] = []
     for _ in range(100 * n):
-        d = rng.normal(scale=START_SCALE_RAD, size=7)
+        d = rng.normal(scale=START_SCALE_RAD, size=kin.n_arm)
         q = kin.home.copy()
-        q[LEFT_ARM] += d
-        q[RIGHT_ARM] += ARM_MIRROR * d
+        q[kin.left_arm] += d
+        q[kin.right_arm] += mirror * d
         if np.any(q < lo) or np.any(q > hi):
             continue
         t = tick.compute(q)

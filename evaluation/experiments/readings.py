@@ -103,12 +103,11 @@ def start_configuration(kin, start: str) -> np.ndarray:
     if start == "home":
         return kin.home.copy()
     if start == "asymmetric":
-        from controller.kinematics import LEFT_ARM
         from controller.optimization import optimize_configuration
 
         moved = optimize_configuration(kin, kin.home, iterations=ASYMMETRIC_ITERATIONS, improve=False).q_final
         q = kin.home.copy()
-        q[LEFT_ARM] = moved[LEFT_ARM]
+        q[kin.left_arm] = moved[kin.left_arm]
         return q
     raise ValueError(f"unknown start {start!r}")
 

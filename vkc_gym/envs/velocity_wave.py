@@ -6,6 +6,7 @@ import math
 
 import mujoco
 import numpy as np
+from gymnasium.utils import EzPickle
 
 from controller.errors import InputError
 from controller.rotations import exp_map, rotation_z
@@ -22,7 +23,7 @@ WAVE_UNIT_AMPLITUDE = np.array([0.05, 0.05, 0.02, 0.02, 0.02, 0.02])
 WAVE_FREQUENCY = np.array([0.50, 0.42, 0.61, 0.46, 0.55, 0.38])
 
 
-class VelocityWaveEnv(VKCEnv):
+class VelocityWaveEnv(VKCEnv, EzPickle):
     """
     ## Description
     The paper's Sec. 6.1 comparison: the desired twist of ``v`` is a 6-D sine wave
@@ -47,8 +48,8 @@ class VelocityWaveEnv(VKCEnv):
     As TableCarry, with ``tracking`` on the integrated-reference pose error, and no interaction term.
 
     ## Starting State
-    The PR2 at home holding the table, settled; the wave starts at zero velocity (``sin 0``). The seed changes
-    nothing here: the task is deterministic.
+    The PR2 at home holding the table, with uniform noise of ``reset_noise_scale`` (5e-3 rad or m) on each joint
+    drawn from the seed (the wave itself is deterministic), settled; the wave starts at zero velocity (``sin 0``).
 
     ## Episode End
     Terminated as TableCarry (grasp drift, instability), with the table-tilt limit at 0.6 rad (the wave itself tilts
@@ -62,7 +63,8 @@ class VelocityWaveEnv(VKCEnv):
     arguments of :class:`vkc_gym.envs.base.VKCEnv`. Reset options: ``analytic``, ``amplitude``.
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; changed in place after 0.1.0 (CHANGELOG.md): the Gymnasium v5 argument names, reset
+      noise (5e-3) on by default, 480×480 frames, ``solve_time_s`` in ``info`` only with ``timing_in_info=True``.
     """
 
     weight_groups = COMMON_GROUPS
@@ -70,13 +72,14 @@ class VelocityWaveEnv(VKCEnv):
     reset_option_names = ("analytic", "amplitude")
 
     def __init__(self, amplitude: int = 1, limits: Limits | None = None, switch_at_s: float | None = None, **kwargs):
+        EzPickle.__init__(self, amplitude=amplitude, limits=limits, switch_at_s=switch_at_s, **kwargs)
         self._check_amplitude(amplitude)
         if switch_at_s is not None and not (isinstance(switch_at_s, (int, float)) and switch_at_s > 0):
             raise InputError(f"switch_at_s must be a positive number of seconds or None, got {switch_at_s!r}")
         # the wave rolls and pitches v, and so the held table, by up to ~0.25 rad at level 3: allow 0.6 rad
         limits = limits if limits is not None else Limits(table_tilt_rad=0.6)
         self._wave_t0 = 0.0
-        super().__init__(amplitude=amplitude, limits=limits, switch_at_s=switch_at_s, **kwargs)
+        VKCEnv.__init__(self, limits=limits, **kwargs)
         self.amplitude = int(amplitude)
         self.level = self.amplitude
         self._site_vel = np.zeros(6)
@@ -87,15 +90,6 @@ class VelocityWaveEnv(VKCEnv):
         self.controller = self._first_controller  # a switched episode starts again with its own controller
         self._wave_t0 = 0.0
         return super().reset(seed=seed, options=options)
-
-    def step(self, action):
-        if (
-            self.switch_at_s is not None
-            and self.controller is self._first_controller
-            and self.time_s >= self.switch_at_s - 1e-9
-        ):
-            self._switch_to_master_slave()
-        return super().step(action)
 
     def _switch_to_master_slave(self) -> None:
         """Fig. 3's layout: from here on the master-slave baseline drives, reset where the VKC left the robot, and
@@ -112,14 +106,36 @@ class VelocityWaveEnv(VKCEnv):
         if amplitude not in AMPLITUDE_LEVELS:
             raise InputError(f"unknown amplitude {amplitude!r}; valid choices: {', '.join(map(str, AMPLITUDE_LEVELS))}")
 
-    def _reset_task(self, options: dict) -> None:
-        level = options.get("amplitude", self.amplitude)
+    # ------------------------------------------------------------------------------------------- the task
+    def reset_model(self) -> None:
+        level = self._reset_options.get("amplitude", self.amplitude)
         self._check_amplitude(level)
         self.level = int(level)
-
-    def _after_reset(self) -> None:
+        self._reset_robot()
         self.p_ref, self.R_ref = self.v_pose()
         self._V_des = np.zeros(6)
+
+    def step(self, action):
+        if (
+            self.switch_at_s is not None
+            and self.controller is self._first_controller
+            and self.time_s >= self.switch_at_s - 1e-9
+        ):
+            self._switch_to_master_slave()
+        self._apply_action(action)
+        unstable = self._simulate()
+        info = self._get_info(None if unstable else self._task_info(), unstable=unstable)
+        reward, reward_info = self._get_rew(info)
+        terminated, info = self._finish_step(info, reward_info)
+        return self._get_obs(info), reward, terminated, False, info
+
+    def _get_obs(self, info: dict) -> np.ndarray:
+        a = WAVE_FREQUENCY * self.time_s
+        phase = np.concatenate([np.sin(a), np.cos(a)]) if math.isfinite(self.time_s) else np.zeros(12)
+        return self._build_obs(info, phase)
+
+    def _get_rew(self, info: dict) -> tuple[float, dict]:
+        return self._reward_terms(info)
 
     def desired_twist(self, t: float) -> np.ndarray:
         """``*V_bv(t)`` [m/s ×3, rad/s ×3] (world twist of v in base axes)."""
@@ -152,7 +168,7 @@ class VelocityWaveEnv(VKCEnv):
             out[3:] += 0.5 * res[:3]
         return out
 
-    def _tracking(self) -> dict:
+    def _task_info(self) -> dict:
         p_wv, R_wv = self.v_pose()
         err = self.p_ref - p_wv
         rot_err = orientation_error(R_wv, self.R_ref)
@@ -175,7 +191,3 @@ class VelocityWaveEnv(VKCEnv):
                 self.controller is not self._first_controller or self.controller_name != "vkc"
             ),
         }
-
-    def _phase(self) -> np.ndarray:
-        a = WAVE_FREQUENCY * self.time_s
-        return np.concatenate([np.sin(a), np.cos(a)]) if math.isfinite(self.time_s) else np.zeros(12)
