@@ -97,7 +97,7 @@ def lissajous(out: Path, metrics: dict) -> list[Path]:
             "Fig. 7: relative pose error of the hands",
         ),
     ):
-        fig, axes = plt.subplots(2, 1, figsize=(7.0, 5.0), sharex=True)
+        fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.0), sharex=True)
         for ax, (key, label) in zip(axes, keys):
             paper = PAPER_LISSAJOUS[key]
             for r, s in runs:
@@ -117,8 +117,9 @@ def lissajous(out: Path, metrics: dict) -> list[Path]:
             ax.axvline(settle, color="0.6", lw=0.8)
             ax.set_ylabel(label)
             ax.grid(alpha=0.3, which="both")
-        axes[0].legend(fontsize=7, loc="upper right")
+        axes[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # outside: the curves fill the axes
         axes[0].set_title(title)
+        fig.tight_layout()
         axes[-1].set_xlabel("t [s]")
         paths.append(_save(fig, folder / name))
     return paths

@@ -24,16 +24,30 @@ def _vkc_eval(*argv: str) -> subprocess.CompletedProcess:
 
 
 def test_without_a_terminal_each_finished_episode_prints_a_line_and_is_logged(tmp_path):
-    out = _vkc_eval("comparison", "--out", str(tmp_path), "--duration", "0.5", "--amplitudes", "1", "--jobs", "1")
+    out = _vkc_eval(
+        "comparison",
+        "--out",
+        str(tmp_path),
+        "--duration",
+        "0.5",
+        "--amplitudes",
+        "1",
+        "--jobs",
+        "1",
+        "--readings",
+        "none",
+    )
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
-    done = [ln for ln in lines if ln.startswith("comparison: ") and "/2 " in ln]
-    assert len(done) == 2 and done[0].startswith("comparison: 1/2 ") and "steps" in done[0], out.stdout
-    assert lines.index(done[1]) < next(i for i, ln in enumerate(lines) if "the paper's claim" in ln)
+    # one run in Fig. 3's layout (VKC then master-slave: twice the duration), then the two separate runs
+    done = [ln for ln in lines if ln.startswith("comparison: ") and "/3 " in ln]
+    assert len(done) == 3 and done[0].startswith("comparison: 1/3 switch") and "steps" in done[0], out.stdout
+    assert lines.index(done[2]) < next(i for i, ln in enumerate(lines) if "the paper's claim" in ln)
     rows = [json.loads(ln) for ln in (tmp_path / "comparison" / "episodes.jsonl").read_text().splitlines()]
-    assert [r["index"] for r in rows] == [1, 2]
+    assert [r["index"] for r in rows] == [1, 2, 3]
     assert {r["make_kwargs"]["controller"] for r in rows} == {"vkc", "master_slave"}
-    assert rows[0]["steps"] == 10 and rows[0]["signals"]["dual_arm_manipulability"]["mean"] > 0
+    assert rows[0]["steps"] == 20 and rows[1]["steps"] == 10
+    assert rows[0]["signals"]["dual_arm_manipulability"]["mean"] > 0
 
 
 def test_an_interrupted_run_keeps_the_finished_episodes(tmp_path, monkeypatch):
@@ -60,7 +74,18 @@ def test_an_interrupted_run_keeps_the_finished_episodes(tmp_path, monkeypatch):
 def test_video_writes_one_playable_episode_per_experiment(tmp_path):
     moviepy = pytest.importorskip("moviepy", reason="the 'video' extra")
     out = _vkc_eval(
-        "comparison", "--out", str(tmp_path), "--duration", "0.5", "--amplitudes", "1", "--jobs", "1", "--video"
+        "comparison",
+        "--out",
+        str(tmp_path),
+        "--duration",
+        "0.5",
+        "--amplitudes",
+        "1",
+        "--jobs",
+        "1",
+        "--video",
+        "--readings",
+        "none",
     )
     assert out.returncode == 0, out.stderr
     (path,) = (tmp_path / "comparison" / "video").glob("*.mp4")
@@ -71,5 +96,5 @@ def test_video_writes_one_playable_episode_per_experiment(tmp_path):
     finally:
         clip.close()
     rows = [json.loads(ln) for ln in (tmp_path / "comparison" / "episodes.jsonl").read_text().splitlines()]
-    assert [r["video"] is not None for r in rows] == [True, False]
+    assert [r["video"] is not None for r in rows] == [True, False, False]  # the switching run, then the separate
     assert not list((tmp_path / "comparison" / "video").glob(".*part*"))

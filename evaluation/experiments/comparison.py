@@ -23,7 +23,9 @@ switching runs, each from its own t = 0), ``separate_timeseries_<controller>_a<a
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -195,11 +197,13 @@ def run(
     chosen = R.select(readings)
     folder = Path(out) / EXPERIMENT
     mujoco_specs = switch_specs(duration_s, seed, amplitudes) + specs(duration_s, seed, amplitudes)
-    reading_jobs = [(r, duration_s, amplitudes) for r in chosen]
-    results = run_many(
-        [*mujoco_specs, *reading_jobs], jobs=jobs, progress=progress, desc="comparison", worker=_comparison_worker
+    reading_jobs = [ReadingJob(r, duration_s, amplitudes) for r in chosen]
+    traces = run_many(mujoco_specs, jobs=jobs, progress=progress, desc="comparison")
+    reading_entries = (
+        run_many(reading_jobs, jobs=jobs, progress=progress, desc="comparison readings", worker=_reading_worker)
+        if reading_jobs
+        else []
     )
-    traces, reading_entries = results[: len(mujoco_specs)], results[len(mujoco_specs) :]
     runs, separate = [], []
     for trace in traces[: len(amplitudes)]:
         a = trace.spec.make_kwargs["amplitude"]
@@ -237,15 +241,24 @@ def run(
     return metrics
 
 
-def _comparison_worker(job):
-    """A MuJoCo rollout (a :class:`RunSpec`) or a kinematic-loop reading (``(reading, duration_s, amplitudes)``)."""
-    from evaluation.experiments.common import rollout
+@dataclass(frozen=True)
+class ReadingJob:
+    """One kinematic-loop reading as a job of :func:`~evaluation.experiments.common.run_many`."""
+
+    reading: Any
+    duration_s: float
+    amplitudes: tuple
+
+    @property
+    def label(self) -> str:
+        return f"reading {self.reading.name} (kinematic loop)"
+
+
+def _reading_worker(job: ReadingJob) -> dict:
+    """A kinematic-loop reading's sensitivity entry."""
     from evaluation.experiments.readings import run_reading
 
-    if isinstance(job, RunSpec):
-        return rollout(job, progress=False)
-    reading, duration_s, amplitudes = job
-    return run_reading(reading, duration_s, amplitudes)
+    return run_reading(job.reading, job.duration_s, job.amplitudes)
 
 
 def _wave_unit():

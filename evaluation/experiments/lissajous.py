@@ -156,6 +156,7 @@ def run(
     off, on, paper_off, paper_on = runs
     metrics = header(EXPERIMENT, seed, time.perf_counter() - start)
     metrics.update(off)  # the paper's setting (feed-forward off) with our controller at the top level
+    metrics["wall_time_s"] = time.perf_counter() - start  # the experiment's, not its first run's
     metrics["settle_time_s"] = float(settle_time_s)
     metrics["runs"] = runs
     metrics["feedforward_translation_error_ratio"] = M.ratio(

@@ -16,6 +16,7 @@ Outputs in ``<out>/optimization/``: ``metrics.json``, ``history.npz`` (γ_v per 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -93,13 +94,26 @@ def random_starts(kin, n: int = N_RANDOM_STARTS, seed: int = 0) -> list[np.ndarr
     raise RuntimeError(f"only {len(out)} of {n} random Sec. 6.2 starts were feasible")
 
 
-def _optimize_start(job) -> dict:
+@dataclass(frozen=True, eq=False)
+class StartJob:
+    """One start under one reading of the hold, as a job of :func:`~evaluation.experiments.common.run_many`."""
+
+    name: str
+    q0: np.ndarray
+    hold: str
+
+    @property
+    def label(self) -> str:
+        return f"start {self.name}, hold {self.hold}"
+
+
+def _optimize_start(job: StartJob) -> dict:
     """One start under one reading (``(name, q0, hold)``): γ_v and Yoshikawa ratios (sums over both arms)."""
     from controller.kinematics import RobotKinematics
     from controller.manipulability import yoshikawa
     from controller.optimization import optimize_configuration
 
-    name, q0, hold = job
+    name, q0, hold = job.name, job.q0, job.hold
     kin = RobotKinematics.from_mjcf()
     r = optimize_configuration(kin, q0, hold=hold)
     s0, s1 = kin.compute(r.q_initial), kin.compute(r.q_final)
@@ -131,7 +145,7 @@ def distribution(seed: int = 0, n_random: int = N_RANDOM_STARTS, jobs: int = 1, 
     starts = [("home", kin.home.copy()), ("documented", fig4_start_configuration(kin))]
     if n_random > 0:
         starts += [(f"random_{i}", q) for i, q in enumerate(random_starts(kin, n_random, seed))]
-    jobs_list = [(name, q, hold) for hold in HOLDS for name, q in starts]
+    jobs_list = [StartJob(name, q, hold) for hold in HOLDS for name, q in starts]
     entries = run_many(jobs_list, jobs=jobs, progress=progress, desc="optimization starts", worker=_optimize_start)
     out: dict = {"n_starts": len(starts), "n_random_starts": int(n_random), "start_seed": int(seed)}
     for hold, suffix in HOLDS.items():
