@@ -375,7 +375,9 @@ def _report_done(desc: str, k: int, n: int, spec: RunSpec, result, progress: boo
             f.flush()
             os.fsync(f.fileno())
     if progress and not sys.stdout.isatty():
-        what = spec.label or f"{spec.env_id} seed {spec.seed}"
+        what = getattr(spec, "label", "") or (
+            f"{spec.env_id} seed {spec.seed}" if isinstance(spec, RunSpec) else type(spec).__name__
+        )
         if trace is not None:
             outcome = f"terminated ({trace.termination_reason})" if trace.terminated else "ran to the end"
             detail = f"{trace.steps} steps ({float(trace.t[-1]) if trace.t.size else 0.0:.1f} s simulated), {outcome}"
