@@ -1,0 +1,971 @@
+// vkc-gym's compiled controller core: the whole VKC tick in one call (controller/native.py binds it).
+//
+// It is the compiled twin of the readable Python path (controller/tick.py + controller/vkc_controller.py), written
+// operation by operation in the same order so that both give the same joint velocities to rounding (tested to 1e-9 in
+// tests/test_native.py over the benchmark's closed loop and a TableCarry episode). One Pinocchio pass (forward
+// kinematics and joint Jacobians of the arms, base joints locked), the virtual end-effector and its re-anchored VKC,
+// the task rows of QP 1, the VKC constraint (8) and relative-pose rows (9-10) of QP 2, the per-arm Cholesky
+// factorisation behind the manipulability measures, the gradient (14), both OSQP updates and solves (OSQP's own C
+// sources, persistent and warm-started), the documented fallback and the command.
+//
+// Configuration crosses the boundary once (construction, set_config, set_settings); a tick takes flat arrays in and
+// writes one flat array out (the layout is OUT_* below, mirrored by controller/native.py). The Python layer checks the
+// inputs before calling and builds the command; it adds no math.
+
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/model.hpp>
+
+extern "C" {
+#include "osqp.h"
+}
+
+namespace nb = nanobind;
+
+namespace {
+
+constexpr int NA = 7;        // joints per arm (checked against the model at construction)
+constexpr int NARMS = 2 * NA;
+constexpr int NQ = 3 + NARMS;  // base x, y, yaw, left arm, right arm
+
+// ---- the output layout of one tick (controller/native.py mirrors it)
+constexpr int OUT_QDOT = 0;             // 17
+constexpr int OUT_CHI_DOT = 17;         // 6
+constexpr int OUT_MANIP = 23;           // |γ_1|, |γ_2|, |γ_v1|, |γ_v2|
+constexpr int OUT_ITERS = 27;           // QP 1, QP 2 iterations
+constexpr int OUT_ERRORS = 29;          // 12: Δt_wv, Δε_tv, Δp_12, Δε_12
+constexpr int OUT_P_WV = 41;            // 3
+constexpr int OUT_R_WV = 44;            // 9, row-major
+constexpr int OUT_P_TV = 53;            // 3
+constexpr int OUT_R_TV = 56;            // 9, row-major
+constexpr int OUT_L1 = 65;              // 36, row-major Cholesky factor of J_1 J_1ᵀ (zeros for a singular arm)
+constexpr int OUT_L2 = 101;             // 36
+constexpr int OUT_DET = 137;            // det J_1J_1ᵀ, det J_2J_2ᵀ
+constexpr int OUT_SIZE = 139;
+
+using M3 = std::array<std::array<double, 3>, 3>;
+using V3 = std::array<double, 3>;
+using Q4 = std::array<double, 4>;
+using Mat6x7 = Eigen::Matrix<double, 6, NA>;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+// ------------------------------------------------------------------------------------------- small exact helpers
+// Each mirrors the Python function of controller/tick.py of the same name, operation by operation.
+M3 matmul3(const M3& A, const M3& B) {
+    M3 C;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) C[i][j] = A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j];
+    return C;
+}
+
+V3 matvec3(const M3& A, const V3& x) {
+    V3 y;
+    for (int i = 0; i < 3; i++) y[i] = A[i][0] * x[0] + A[i][1] * x[1] + A[i][2] * x[2];
+    return y;
+}
+
+Q4 quat_from_elements(double r00, double r01, double r02, double r10, double r11, double r12, double r20, double r21,
+                      double r22) {
+    double tr = r00 + r11 + r22;
+    double w, x, y, z, s;
+    if (tr > 0.0) {
+        s = 2.0 * std::sqrt(1.0 + tr);
+        w = 0.25 * s, x = (r21 - r12) / s, y = (r02 - r20) / s, z = (r10 - r01) / s;
+    } else if (r00 > r11 && r00 > r22) {
+        s = 2.0 * std::sqrt(1.0 + r00 - r11 - r22);
+        w = (r21 - r12) / s, x = 0.25 * s, y = (r01 + r10) / s, z = (r02 + r20) / s;
+    } else if (r11 > r22) {
+        s = 2.0 * std::sqrt(1.0 + r11 - r00 - r22);
+        w = (r02 - r20) / s, x = (r01 + r10) / s, y = 0.25 * s, z = (r12 + r21) / s;
+    } else {
+        s = 2.0 * std::sqrt(1.0 + r22 - r00 - r11);
+        w = (r10 - r01) / s, x = (r02 + r20) / s, y = (r12 + r21) / s, z = 0.25 * s;
+    }
+    double n = std::sqrt(w * w + x * x + y * y + z * z);
+    if (w < 0) n = -n;
+    return {w / n, x / n, y / n, z / n};
+}
+
+Q4 quat_fast(const M3& r) {
+    return quat_from_elements(r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2]);
+}
+
+Q4 qmul(const Q4& a, const Q4& b) {
+    return {a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3], a[0] * b[1] + b[0] * a[1] + a[2] * b[3] - a[3] * b[2],
+            a[0] * b[2] + b[0] * a[2] + a[3] * b[1] - a[1] * b[3], a[0] * b[3] + b[0] * a[3] + a[1] * b[2] - a[2] * b[1]};
+}
+
+M3 matrix_rows_from_quat(const Q4& Q) {
+    double w = Q[0], x = Q[1], y = Q[2], z = Q[3];
+    return {{{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
+             {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
+             {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}}};
+}
+
+// (Δε, M, *Q short way) of (5)-(6): controller.tick.qerror_rows
+void qerror_rows(const Q4& Q, Q4 Qd, V3& err, M3& M, Q4& Qd_out) {
+    if (Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0) Qd = {-Qd[0], -Qd[1], -Qd[2], -Qd[3]};
+    double e = Q[0], x = Q[1], y = Q[2], z = Q[3];
+    double ed = Qd[0], xd = Qd[1], yd = Qd[2], zd = Qd[3];
+    err = {e * xd - ed * x - (y * zd - z * yd), e * yd - ed * y - (z * xd - x * zd), e * zd - ed * z - (x * yd - y * xd)};
+    M = {{{-0.5 * (xd * x + ed * e - zd * z - yd * y), -0.5 * (xd * y + ed * z + zd * e + yd * x),
+           -0.5 * (xd * z - ed * y + zd * x - yd * e)},
+          {-0.5 * (yd * x - zd * e - ed * z + xd * y), -0.5 * (yd * y - zd * z + ed * e - xd * x),
+           -0.5 * (yd * z + zd * y + ed * x + xd * e)},
+          {-0.5 * (zd * x + yd * e + xd * z + ed * y), -0.5 * (zd * y + yd * z - xd * e - ed * x),
+           -0.5 * (zd * z - yd * y - xd * x + ed * e)}}};
+    Qd_out = Qd;
+}
+
+// N *ω, the feed-forward term of (6): controller.tick.qerror_feedforward_times
+V3 qerror_feedforward_times(const Q4& Q, Q4 Qd, const V3& w) {
+    if (Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0) Qd = {-Qd[0], -Qd[1], -Qd[2], -Qd[3]};
+    double e = Q[0], x = Q[1], y = Q[2], z = Q[3];
+    double ed = Qd[0], xd = Qd[1], yd = Qd[2], zd = Qd[3];
+    const double G[3][3] = {{e, z, -y}, {-z, e, x}, {y, -x, e}};
+    const double Gd[3][3] = {{ed, zd, -yd}, {-zd, ed, xd}, {yd, -xd, ed}};
+    const double eps[3] = {x, y, z}, epsd[3] = {xd, yd, zd};
+    V3 out;
+    for (int i = 0; i < 3; i++) {
+        double row[3];
+        for (int j = 0; j < 3; j++)
+            row[j] = 0.5 * (eps[i] * epsd[j] + G[i][0] * Gd[0][j] + G[i][1] * Gd[1][j] + G[i][2] * Gd[2][j]);
+        out[i] = row[0] * w[0] + row[1] * w[1] + row[2] * w[2];
+    }
+    return out;
+}
+
+// Python's float modulo (result has the divisor's sign)
+double py_mod(double a, double b) {
+    double r = std::fmod(a, b);
+    if (r != 0.0) {
+        if ((b < 0) != (r < 0)) r += b;
+    } else {
+        r = std::copysign(0.0, b);
+    }
+    return r;
+}
+
+// Cholesky of a symmetric positive definite 6×6 (lower), LAPACK dpotrf's test: a pivot ≤ 0 or NaN fails.
+bool cholesky6(const Mat6& A, Mat6& L) {
+    L.setZero();
+    for (int j = 0; j < 6; j++) {
+        double ajj = A(j, j);
+        for (int k = 0; k < j; k++) ajj -= L(j, k) * L(j, k);
+        if (!(ajj > 0.0)) return false;
+        ajj = std::sqrt(ajj);
+        L(j, j) = ajj;
+        for (int i = j + 1; i < 6; i++) {
+            double s = A(i, j);
+            for (int k = 0; k < j; k++) s -= L(i, k) * L(j, k);
+            L(i, j) = s / ajj;
+        }
+    }
+    return true;
+}
+
+// ---------------------------------------------------------------------------------------------- OSQP workspace
+// controller.qp.QPWorkspace in C: a fixed CSC pattern, set up on the first solve with the data of that tick, then
+// update_data_vec / update_data_mat + warm-started solves.
+struct QP {
+    int n = 0, m = 0;
+    std::vector<OSQPInt> Pp, Pi, Ap, Ai;
+    std::vector<double> Px, Ax, q, l, u;
+    OSQPSettings settings{};
+    OSQPSolver* solver = nullptr;
+    bool P_changed = true, A_changed = true;
+    int iterations = 0;
+    std::string status = "ok";
+    std::vector<double> zeros_n, zeros_m;
+
+    QP() { osqp_set_default_settings(&settings); }
+    QP(const QP&) = delete;
+    QP& operator=(const QP&) = delete;
+    ~QP() { reset(); }
+
+    // pattern from per-column row lists (rows ascending), values zero
+    void set_A(int rows, const std::vector<std::vector<int>>& columns) {
+        m = rows;
+        n = static_cast<int>(columns.size());
+        Ap.assign(1, 0);
+        Ai.clear();
+        for (const auto& col : columns) {
+            for (int i : col) Ai.push_back(i);
+            Ap.push_back(static_cast<OSQPInt>(Ai.size()));
+        }
+        Ax.assign(Ai.size(), 0.0);
+        Pp.resize(n + 1);
+        Pi.resize(n);
+        for (int j = 0; j <= n; j++) Pp[j] = j;
+        for (int j = 0; j < n; j++) Pi[j] = j;
+        Px.assign(n, 0.0);
+        q.assign(n, 0.0);
+        l.assign(m, 0.0);
+        u.assign(m, 0.0);
+        zeros_n.assign(n, 0.0);
+        zeros_m.assign(m, 0.0);
+    }
+
+    void reset() {
+        if (solver) osqp_cleanup(solver);
+        solver = nullptr;
+        P_changed = A_changed = true;
+        iterations = 0;
+    }
+
+    void update_settings() {
+        if (solver && osqp_update_settings(solver, &settings) != 0) throw std::runtime_error("OSQP refused the settings");
+    }
+
+    // (ok); x is the solution when ok. status: "ok" or OSQP's status text.
+    bool solve(const double*& x) {
+        if (!solver) {
+            OSQPCscMatrix P, A;
+            OSQPCscMatrix_set_data(&P, n, n, n, Px.data(), Pi.data(), Pp.data());
+            OSQPCscMatrix_set_data(&A, m, n, static_cast<OSQPInt>(Ax.size()), Ax.data(), Ai.data(), Ap.data());
+            OSQPInt flag = osqp_setup(&solver, &P, q.data(), &A, l.data(), u.data(), m, n, &settings);
+            if (flag != 0) {
+                solver = nullptr;
+                throw std::runtime_error("OSQP set-up failed with exit flag " + std::to_string(flag));
+            }
+            osqp_update_rho(solver, settings.rho);  // as osqp.OSQP.setup does when rho is given
+            P_changed = A_changed = false;
+        } else {
+            osqp_update_data_vec(solver, q.data(), l.data(), u.data());
+            if (P_changed || A_changed) {
+                osqp_update_data_mat(solver, P_changed ? Px.data() : nullptr, nullptr, n,
+                                     A_changed ? Ax.data() : nullptr, nullptr, static_cast<OSQPInt>(Ax.size()));
+                P_changed = A_changed = false;
+            }
+        }
+        osqp_solve(solver);
+        iterations = static_cast<int>(solver->info->iter);
+        x = solver->solution->x;
+        bool finite = true;
+        double s = 0.0;
+        for (int i = 0; i < n; i++) s += x[i];
+        finite = std::isfinite(s);
+        if (solver->info->status_val == OSQP_SOLVED && finite) {
+            status = "ok";
+            return true;
+        }
+        status = solver->info->status;
+        if (status == "solved") status = "non-finite solution";
+        osqp_warm_start(solver, zeros_n.data(), zeros_m.data());
+        return false;
+    }
+};
+
+void apply_settings(OSQPSettings& s, nb::dict d) {
+    for (auto [key, value] : d) {
+        std::string k = nb::cast<std::string>(key);
+        if (k == "eps_abs") s.eps_abs = nb::cast<double>(value);
+        else if (k == "eps_rel") s.eps_rel = nb::cast<double>(value);
+        else if (k == "eps_prim_inf") s.eps_prim_inf = nb::cast<double>(value);
+        else if (k == "eps_dual_inf") s.eps_dual_inf = nb::cast<double>(value);
+        else if (k == "max_iter") s.max_iter = nb::cast<int>(value);
+        else if (k == "rho") s.rho = nb::cast<double>(value);
+        else if (k == "sigma") s.sigma = nb::cast<double>(value);
+        else if (k == "alpha") s.alpha = nb::cast<double>(value);
+        else if (k == "polishing") s.polishing = nb::cast<bool>(value);
+        else if (k == "warm_starting") s.warm_starting = nb::cast<bool>(value);
+        else if (k == "verbose") s.verbose = nb::cast<bool>(value);
+        else if (k == "check_termination") s.check_termination = nb::cast<int>(value);
+        else if (k == "scaling") s.scaling = nb::cast<int>(value);
+        else if (k == "adaptive_rho") s.adaptive_rho = nb::cast<bool>(value);
+        else if (k == "adaptive_rho_interval") s.adaptive_rho_interval = nb::cast<int>(value);
+        else if (k == "adaptive_rho_tolerance") s.adaptive_rho_tolerance = nb::cast<double>(value);
+        else if (k == "scaled_termination") s.scaled_termination = nb::cast<bool>(value);
+        else throw nb::value_error(("unknown OSQP setting " + k).c_str());
+    }
+}
+
+// --------------------------------------------------------------------------------------------------- the tick
+struct TickState {
+    Eigen::Matrix<double, 12, NARMS> Jbd;  // blockdiag(J_te1, J_te2), rows [v_1; ω_1; v_2; ω_2]
+    Mat6x7 J1, J2;                           // each arm's torso-relative Jacobian (its own columns)
+    Mat6x7 B1, B2;                           // (J Jᵀ)⁻¹ J per arm (zeros for a singular arm)
+    Mat6 L1, L2;
+    double det1 = 0, det2 = 0;
+    M3 R1, R2, Rv, R_wt;
+    V3 t1, t2, tv, p12, p_wt, p_wv;
+    Q4 Q1, Q12, Q_tv;
+    double chi[6];
+    M3 J_ang;
+    double det_tv2 = 0;
+    double x = 0, y = 0, cy = 1, sy = 0;
+};
+
+struct Config {
+    double kt = 1, ko = 1, krt = 10, kro = 10;
+    bool feedforward = false;
+    double base_weight[3], vkc_weight[6], qp1_slack = 1e4, posture_gain = 0;
+    double joint_weight = 1, vkc_slack = 1e4, rel_slack = 1e6, manip_gain = 1;
+    double damping[6], vkc_limit[6];
+    double vel_scale = 1, margin = 0.02, pos_gain = 5, fallback = 0.5;
+};
+
+template <typename T>
+void read_vec(nb::dict d, const char* key, T* out, int n) {
+    nb::object v = d[key];
+    for (int i = 0; i < n; i++) out[i] = nb::cast<double>(v[nb::int_(i)]);
+}
+
+class VKCCore {
+  public:
+    // The arm model: joint i (1-based, Pinocchio order) has parent, type code, axis and placement (R row-major, p);
+    // frames: the two tool frames' parent joint and placement. T_bt: torso in the base (R row-major, p).
+    VKCCore(nb::ndarray<const int, nb::ndim<1>, nb::c_contig> parents, nb::ndarray<const int, nb::ndim<1>, nb::c_contig> types,
+            nb::ndarray<const double, nb::ndim<2>, nb::c_contig> axes,
+            nb::ndarray<const double, nb::ndim<2>, nb::c_contig> placements,
+            nb::ndarray<const int, nb::ndim<1>, nb::c_contig> frame_parents,
+            nb::ndarray<const double, nb::ndim<2>, nb::c_contig> frame_placements,
+            nb::ndarray<const int, nb::ndim<1>, nb::c_contig> arm_q, nb::ndarray<const int, nb::ndim<1>, nb::c_contig> arm_v,
+            nb::ndarray<const double, nb::ndim<1>, nb::c_contig> T_bt, nb::ndarray<const double, nb::ndim<1>, nb::c_contig> q_lower,
+            nb::ndarray<const double, nb::ndim<1>, nb::c_contig> q_upper,
+            nb::ndarray<const double, nb::ndim<1>, nb::c_contig> v_max) {
+        const size_t nj = parents.shape(0);
+        if (types.shape(0) != nj || axes.shape(0) != nj || placements.shape(0) != nj || axes.shape(1) != 3 ||
+            placements.shape(1) != 12)
+            throw nb::value_error("joint arrays of inconsistent sizes");
+        for (size_t k = 0; k < nj; k++) {
+            const double* P = &placements(k, 0);
+            pinocchio::SE3 M(se3_rotation(P), Eigen::Vector3d(P[9], P[10], P[11]));
+            Eigen::Vector3d axis(axes(k, 0), axes(k, 1), axes(k, 2));
+            const std::string name = "joint_" + std::to_string(k + 1);
+            const auto parent = static_cast<pinocchio::JointIndex>(parents(k));
+            switch (types(k)) {
+                case 0: model_.addJoint(parent, pinocchio::JointModelRX(), M, name); break;
+                case 1: model_.addJoint(parent, pinocchio::JointModelRY(), M, name); break;
+                case 2: model_.addJoint(parent, pinocchio::JointModelRZ(), M, name); break;
+                case 3: model_.addJoint(parent, pinocchio::JointModelRevoluteUnaligned(axis), M, name); break;
+                case 4: model_.addJoint(parent, pinocchio::JointModelPX(), M, name); break;
+                case 5: model_.addJoint(parent, pinocchio::JointModelPY(), M, name); break;
+                case 6: model_.addJoint(parent, pinocchio::JointModelPZ(), M, name); break;
+                case 7: model_.addJoint(parent, pinocchio::JointModelPrismaticUnaligned(axis), M, name); break;
+                default: throw nb::value_error("unsupported joint type code");
+            }
+        }
+        if (model_.nq != NARMS || model_.nv != NARMS)
+            throw nb::value_error("the compiled core supports two 7-joint arms (14 one-dof joints)");
+        if (frame_parents.shape(0) != 2 || frame_placements.shape(0) != 2 || frame_placements.shape(1) != 12)
+            throw nb::value_error("two tool frames expected");
+        for (int f = 0; f < 2; f++) {
+            const double* P = &frame_placements(f, 0);
+            pinocchio::SE3 M(se3_rotation(P), Eigen::Vector3d(P[9], P[10], P[11]));
+            const auto parent = static_cast<pinocchio::JointIndex>(frame_parents(f));
+            fid_[f] = model_.addFrame(pinocchio::Frame("tool_" + std::to_string(f + 1), parent, M, pinocchio::OP_FRAME));
+        }
+        data_ = pinocchio::Data(model_);
+        qa_ = Eigen::VectorXd::Zero(model_.nq);
+        if (arm_q.shape(0) != NARMS || arm_v.shape(0) != NARMS) throw nb::value_error("arm index arrays of 14 expected");
+        for (int i = 0; i < NARMS; i++) arm_q_[i] = arm_q(i), arm_v_[i] = arm_v(i);
+        if (T_bt.shape(0) != 12) throw nb::value_error("T_bt: 12 numbers (R row-major, p)");
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) R_bt_[i][j] = T_bt(3 * i + j);
+        p_bt_ = {T_bt(9), T_bt(10), T_bt(11)};
+        rotated_torso_ = false;
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) rotated_torso_ |= R_bt_[i][j] != (i == j ? 1.0 : 0.0);
+        if (q_lower.shape(0) != NARMS || q_upper.shape(0) != NARMS || v_max.shape(0) != NQ)
+            throw nb::value_error("limits: 14 arm position limits and 17 velocity limits expected");
+        for (int i = 0; i < NARMS; i++) q_lo_[i] = q_lower(i), q_hi_[i] = q_upper(i);
+        for (int i = 0; i < NQ; i++) v_max_[i] = v_max(i);
+        build_patterns();
+    }
+
+    void set_settings(nb::dict settings) {
+        apply_settings(qp1_.settings, settings);
+        apply_settings(qp2_.settings, settings);
+        qp1_.update_settings();
+        qp2_.update_settings();
+    }
+
+    void set_config(nb::dict d) {
+        Config& c = c_;
+        c.kt = nb::cast<double>(d["gain_translation"]);
+        c.ko = nb::cast<double>(d["gain_orientation"]);
+        c.krt = nb::cast<double>(d["gain_relative_translation"]);
+        c.kro = nb::cast<double>(d["gain_relative_orientation"]);
+        c.feedforward = nb::cast<bool>(d["feedforward"]);
+        read_vec(d, "base_weight", c.base_weight, 3);
+        read_vec(d, "vkc_weight", c.vkc_weight, 6);
+        c.qp1_slack = nb::cast<double>(d["qp1_slack_weight"]);
+        c.posture_gain = nb::cast<double>(d["vkc_posture_gain"]);
+        c.joint_weight = nb::cast<double>(d["joint_velocity_weight"]);
+        c.vkc_slack = nb::cast<double>(d["vkc_slack_weight"]);
+        c.rel_slack = nb::cast<double>(d["relative_slack_weight"]);
+        c.manip_gain = nb::cast<double>(d["manipulability_gain"]);
+        read_vec(d, "admittance_damping", c.damping, 6);
+        read_vec(d, "vkc_velocity_limit", c.vkc_limit, 6);
+        c.vel_scale = nb::cast<double>(d["velocity_limit_scale"]);
+        c.margin = nb::cast<double>(d["position_limit_margin"]);
+        c.pos_gain = nb::cast<double>(d["position_limit_gain"]);
+        c.fallback = nb::cast<double>(d["fallback_scale"]);
+        // _write_weights
+        for (int i = 0; i < 3; i++) qp1_.Px[i] = 2.0 * c.base_weight[i];
+        for (int i = 0; i < 6; i++) qp1_.Px[3 + i] = 2.0 * c.vkc_weight[i];
+        for (int i = 0; i < 6; i++) qp1_.Px[9 + i] = 2.0 * c.qp1_slack;
+        qp1_.P_changed = true;
+        for (int i = 0; i < 14; i++) qp2_.Px[i] = 2.0 * c.joint_weight;
+        for (int i = 0; i < 12; i++) qp2_.Px[14 + i] = 2.0 * c.vkc_slack;
+        for (int i = 0; i < 6; i++) qp2_.Px[26 + i] = 2.0 * c.rel_slack;
+        qp2_.P_changed = true;
+        for (int i = 0; i < 6; i++) posture_scale_[i] = -2.0 * c.posture_gain * c.vkc_weight[i];
+        if (c.posture_gain == 0.0)
+            for (int i = 3; i < 9; i++) qp1_.q[i] = 0.0;
+        // _scale_limits
+        for (int i = 0; i < 3; i++) base_max_[i] = v_max_[i] * c.vel_scale;
+        for (int i = 0; i < NARMS; i++) arm_v_max_[i] = v_max_[3 + i] * c.vel_scale;
+        for (int i = 0; i < NARMS; i++) {
+            lim_up_[i] = q_hi_[i] - c.margin;
+            lim_dn_[i] = q_lo_[i] + c.margin;
+        }
+        // constant bounds of QP 1
+        for (int i = 0; i < 3; i++) qp1_.l[6 + i] = -base_max_[i], qp1_.u[6 + i] = base_max_[i];
+        for (int i = 0; i < 6; i++) qp1_.l[9 + i] = -c.vkc_limit[i], qp1_.u[9 + i] = c.vkc_limit[i];
+        configured_ = true;
+    }
+
+    // reset(q0): measure and hold the relative pose and χ_0 at q0, clear the last command and the solvers.
+    // out: p_12 (3), R_12 (9, row-major), χ_0 (6).
+    void reset(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> q, nb::ndarray<double, nb::ndim<1>, nb::c_contig> out) {
+        check_len(q, NQ, "q");
+        check_len(out, 18, "out");
+        compute(q.data());
+        const TickState& t = t_;
+        double R12[9];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++)  // R_te1ᵀ R_te2
+                R12[3 * i + j] = t.R1[0][i] * t.R2[0][j] + t.R1[1][i] * t.R2[1][j] + t.R1[2][i] * t.R2[2][j];
+        set_relative_values(t.p12.data(), R12);
+        for (int i = 0; i < 6; i++) chi0_[i] = t.chi[i];
+        has_chi0_ = true;
+        for (double& v : last_qdot_) v = 0.0;
+        for (double& v : last_chi_dot_) v = 0.0;
+        qp1_.reset();
+        qp2_.reset();
+        double* o = out.data();
+        for (int i = 0; i < 3; i++) o[i] = t.p12[i];
+        for (int i = 0; i < 9; i++) o[3 + i] = R12[i];
+        for (int i = 0; i < 6; i++) o[12 + i] = chi0_[i];
+    }
+
+    void set_relative(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> p, nb::ndarray<const double, nb::ndim<1>, nb::c_contig> R) {
+        check_len(p, 3, "p_e1e2");
+        check_len(R, 9, "R_e1e2");
+        set_relative_values(p.data(), R.data());
+    }
+
+    // χ_0 at q (the first step after a task brought its own relative pose); out: χ_0 (6)
+    void set_chi0(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> q, nb::ndarray<double, nb::ndim<1>, nb::c_contig> out) {
+        check_len(q, NQ, "q");
+        check_len(out, 6, "out");
+        compute(q.data());
+        for (int i = 0; i < 6; i++) out.data()[i] = chi0_[i] = t_.chi[i];
+        has_chi0_ = true;
+    }
+
+    // One tick. kind: 0 PoseTask (task = p_wv 3, R_tv 9 row-major, v_wv 3, ω_tv 3), 1 VelocityTask (V_bv 6),
+    // 2 AdmittanceTask (h_v 6). Returns 0 (both QPs solved), 1 (QP 1 failed) or 2 (QP 2 failed); out: OUT_*.
+    int step(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> q_in, int kind,
+             nb::ndarray<const double, nb::ndim<1>, nb::c_contig> task_in, double dt,
+             nb::ndarray<double, nb::ndim<1>, nb::c_contig> out_in) {
+        check_len(q_in, NQ, "q");
+        check_len(out_in, OUT_SIZE, "out");
+        const size_t task_len = task_in.shape(0);
+        if ((kind == 0 && task_len != 18) || ((kind == 1 || kind == 2) && task_len != 6) || kind < 0 || kind > 2)
+            throw nb::value_error("task: kind 0 takes 18 numbers, kinds 1 and 2 take 6");
+        if (!configured_ || !has_relative_ || !has_chi0_) throw std::runtime_error("VKCCore: reset first");
+        const double* q = q_in.data();
+        const double* task = task_in.data();
+        double* out = out_in.data();
+        const Config& c = c_;
+        compute(q);
+        const TickState& t = t_;
+        double errs[12];
+
+        // ---- QP 1 task rows (vkc_task_rows)
+        double A[6][9];
+        double b[6];
+        for (int k = 0; k < 6; k++) errs[k] = 0.0;
+        if (kind == 0) {
+            C_rows(A);
+            M3 R_des;
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++) R_des[i][j] = task[3 + 3 * i + j];
+            Q4 Q_des = quat_fast(R_des);
+            V3 err_o;
+            M3 M;
+            qerror_rows(t.Q_tv, Q_des, err_o, M, Q_des);
+            M3 MJ = matmul3(M, t.J_ang);
+            for (int r = 0; r < 3; r++) {
+                for (int j = 0; j < 6; j++) A[3 + r][j] = 0.0;
+                for (int j = 0; j < 3; j++) A[3 + r][6 + j] = MJ[r][j];
+            }
+            V3 err_t = {t.p_wv[0] - task[0], t.p_wv[1] - task[1], t.p_wv[2] - task[2]};
+            for (int i = 0; i < 3; i++) b[i] = -c.kt * err_t[i];
+            for (int i = 0; i < 3; i++) b[3 + i] = -c.ko * err_o[i];
+            if (c.feedforward) {
+                V3 w = {task[15], task[16], task[17]};
+                V3 nn = qerror_feedforward_times(t.Q_tv, Q_des, w);
+                for (int i = 0; i < 3; i++) b[i] = b[i] + task[12 + i];
+                for (int i = 0; i < 3; i++) b[3 + i] = b[3 + i] - nn[i];
+            }
+            for (int i = 0; i < 3; i++) errs[i] = err_t[i], errs[3 + i] = err_o[i];
+        } else if (kind == 1) {
+            double x = t.x, y = t.y, cc = t.cy, s = t.sy;
+            double c02 = y - t.p_wv[1], c12 = t.p_wv[0] - x;
+            const M3& R_bt = R_bt_;
+            M3 RJ = matmul3(R_bt, t.J_ang);
+            const double rows[6][9] = {
+                {cc, s, cc * c02 + s * c12, R_bt[0][0], R_bt[0][1], R_bt[0][2], 0.0, 0.0, 0.0},
+                {-s, cc, cc * c12 - s * c02, R_bt[1][0], R_bt[1][1], R_bt[1][2], 0.0, 0.0, 0.0},
+                {0.0, 0.0, 0.0, R_bt[2][0], R_bt[2][1], R_bt[2][2], 0.0, 0.0, 0.0},
+                {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, RJ[0][0], RJ[0][1], RJ[0][2]},
+                {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, RJ[1][0], RJ[1][1], RJ[1][2]},
+                {0.0, 0.0, 1.0, 0.0, 0.0, 0.0, RJ[2][0], RJ[2][1], RJ[2][2]}};
+            std::memcpy(A, rows, sizeof(A));
+            for (int i = 0; i < 6; i++) b[i] = task[i];
+        } else {
+            double V[6];
+            for (int i = 0; i < 6; i++) V[i] = task[i] / c.damping[i];
+            M3 R_wv = matmul3(t.R_wt, t.Rv);
+            V3 v1 = matvec3(R_wv, {V[0], V[1], V[2]}), v2 = matvec3(R_wv, {V[3], V[4], V[5]});
+            for (int i = 0; i < 3; i++) b[i] = v1[i], b[3 + i] = v2[i];
+            C_rows(A);
+        }
+        // write into QP 1: column j holds rows 0-5 (task) then 6+j (bound)
+        for (int j = 0; j < 9; j++)
+            for (int i = 0; i < 6; i++) qp1_.Ax[7 * j + i] = A[i][j];
+        qp1_.A_changed = true;
+        for (int i = 0; i < 6; i++) qp1_.l[i] = qp1_.u[i] = b[i];
+        if (c.posture_gain > 0.0) {
+            double d[6];
+            for (int i = 0; i < 6; i++) d[i] = chi0_[i] - t.chi[i];
+            for (int i = 3; i < 6; i++) d[i] = py_mod(d[i] + M_PI, TWO_PI) - M_PI;
+            for (int i = 0; i < 6; i++) qp1_.q[3 + i] = posture_scale_[i] * d[i];
+        }
+        // joint bounds (JointVelocityBounds) into QP 2's rows 18-31
+        double lo[NARMS], hi[NARMS];
+        joint_bounds(q + 3, dt, lo, hi);
+        for (int i = 0; i < NARMS; i++) qp2_.l[18 + i] = lo[i], qp2_.u[18 + i] = hi[i];
+        // relative rows (9-10)
+        double A_rel[6][NARMS], b_rel[6];
+        relative_rows(A_rel, b_rel, errs + 6);
+        double d1 = t.det1, d2 = t.det2;
+        const double gamma_v[2] = {-d1 / t.det_tv2, -d2 / t.det_tv2};
+
+        auto finish = [&](int flag) {
+            out[OUT_MANIP] = std::sqrt(d1);
+            out[OUT_MANIP + 1] = std::sqrt(d2);
+            out[OUT_MANIP + 2] = -gamma_v[0];
+            out[OUT_MANIP + 3] = -gamma_v[1];
+            out[OUT_ITERS] = qp1_.iterations;
+            out[OUT_ITERS + 1] = flag == 1 ? 0 : qp2_.iterations;
+            for (int i = 0; i < 12; i++) out[OUT_ERRORS + i] = errs[i];
+            write_poses(out);
+            for (int i = 0; i < NQ; i++) last_qdot_[i] = out[OUT_QDOT + i];
+            for (int i = 0; i < 6; i++) last_chi_dot_[i] = out[OUT_CHI_DOT + i];
+            return flag;
+        };
+
+        const double* x1;
+        if (!qp1_.solve(x1)) {
+            fallback(lo, hi, out);
+            return finish(1);
+        }
+        double qdot_b[3], chi_dot[6];
+        for (int i = 0; i < 3; i++) qdot_b[i] = std::min(std::max(x1[i], -base_max_[i]), base_max_[i]);
+        for (int i = 0; i < 6; i++) chi_dot[i] = std::min(std::max(x1[3 + i], -c.vkc_limit[i]), c.vkc_limit[i]);
+
+        // ---- QP 2: (8) V_tv = J_tv χ̇ moved to each tool origin
+        V3 w = matvec3(t.J_ang, {chi_dot[3], chi_dot[4], chi_dot[5]});
+        double rows[18];
+        const V3* tools[2] = {&t.t1, &t.t2};
+        for (int a = 0; a < 2; a++) {
+            const V3& p = *tools[a];
+            double rx = p[0] - t.tv[0], ry = p[1] - t.tv[1], rz = p[2] - t.tv[2];
+            rows[6 * a + 0] = chi_dot[0] + w[1] * rz - w[2] * ry;
+            rows[6 * a + 1] = chi_dot[1] + w[2] * rx - w[0] * rz;
+            rows[6 * a + 2] = chi_dot[2] + w[0] * ry - w[1] * rx;
+            rows[6 * a + 3] = w[0];
+            rows[6 * a + 4] = w[1];
+            rows[6 * a + 5] = w[2];
+        }
+        for (int i = 0; i < 6; i++) rows[12 + i] = b_rel[i];
+        // column j: its arm's six VKC rows, the six relative rows, its bound
+        for (int j = 0; j < NARMS; j++) {
+            double* col = &qp2_.Ax[13 * j];
+            for (int i = 0; i < 6; i++) col[i] = j < NA ? t.J1(i, j) : t.J2(i, j - NA);
+            for (int i = 0; i < 6; i++) col[6 + i] = A_rel[i][j];
+        }
+        qp2_.A_changed = true;
+        for (int i = 0; i < 18; i++) qp2_.l[i] = qp2_.u[i] = rows[i];
+        // (14): ∂γ_vi/∂q = 2 γ_vi g_i, weight λ
+        double g[NARMS];
+        trace_contraction(t.J1, t.B1, g);
+        trace_contraction(t.J2, t.B2, g + NA);
+        const double s1 = 2.0 * c.manip_gain * gamma_v[0], s2 = 2.0 * c.manip_gain * gamma_v[1];
+        for (int i = 0; i < NA; i++) qp2_.q[i] = g[i] * s1;
+        for (int i = 0; i < NA; i++) qp2_.q[NA + i] = g[NA + i] * s2;
+        const double* x2;
+        if (!qp2_.solve(x2)) {
+            fallback(lo, hi, out);
+            return finish(2);
+        }
+        for (int i = 0; i < 3; i++) out[OUT_QDOT + i] = qdot_b[i];
+        for (int i = 0; i < NARMS; i++) out[OUT_QDOT + 3 + i] = std::min(std::max(x2[i], lo[i]), hi[i]);
+        for (int i = 0; i < 6; i++) out[OUT_CHI_DOT + i] = chi_dot[i];
+        return finish(0);
+    }
+
+    std::string status(int qp) const { return qp == 1 ? qp1_.status : qp2_.status; }
+
+  private:
+    static constexpr double TWO_PI = 2.0 * M_PI;
+    pinocchio::Model model_;
+    pinocchio::Data data_;
+    pinocchio::FrameIndex fid_[2];
+    Eigen::VectorXd qa_;
+    int arm_q_[NARMS], arm_v_[NARMS];
+    M3 R_bt_;
+    V3 p_bt_;
+    bool rotated_torso_ = false;
+    double q_lo_[NARMS], q_hi_[NARMS], v_max_[NQ];
+    Config c_;
+    bool configured_ = false;
+    double base_max_[3], arm_v_max_[NARMS], lim_up_[NARMS], lim_dn_[NARMS], posture_scale_[6];
+    QP qp1_, qp2_;
+    TickState t_;
+    double rel_p_[3];
+    Q4 rel_Q_;
+    bool has_relative_ = false;
+    double chi0_[6];
+    bool has_chi0_ = false;
+    double last_qdot_[NQ] = {};
+    double last_chi_dot_[6] = {};
+    Eigen::Matrix<double, 6, Eigen::Dynamic> Jf_[2];
+
+    template <typename A>
+    static void check_len(const A& a, size_t n, const char* name) {
+        if (a.shape(0) != n) throw nb::value_error((std::string(name) + ": wrong length").c_str());
+    }
+
+    static Eigen::Matrix3d se3_rotation(const double* P) {
+        Eigen::Matrix3d R;
+        R << P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8];
+        return R;
+    }
+
+    void set_relative_values(const double* p, const double* R) {
+        for (int i = 0; i < 3; i++) rel_p_[i] = p[i];
+        rel_Q_ = quat_from_elements(R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8]);
+        has_relative_ = true;
+    }
+
+    void build_patterns() {
+        // QP 1 over [q̇_b 3, χ̇ 6, ν 6]: rows 0-5 task (| −I slack), rows 6-14 bounds on q̇_b, χ̇
+        std::vector<std::vector<int>> cols1;
+        for (int j = 0; j < 9; j++) cols1.push_back({0, 1, 2, 3, 4, 5, 6 + j});
+        for (int j = 0; j < 6; j++) cols1.push_back({j});
+        qp1_.set_A(15, cols1);
+        for (int j = 0; j < 9; j++) qp1_.Ax[7 * j + 6] = 1.0;
+        for (int j = 0; j < 6; j++) qp1_.Ax[63 + j] = -1.0;
+        // QP 2 over [q̇_1 7, q̇_2 7, ν_vkc 12, ν_rel 6]: rows 0-11 VKC (8), 12-17 relative, 18-31 joint bounds
+        std::vector<std::vector<int>> cols2;
+        for (int j = 0; j < NARMS; j++) {
+            std::vector<int> col;
+            for (int i = 0; i < 6; i++) col.push_back(j < NA ? i : 6 + i);
+            for (int i = 12; i < 18; i++) col.push_back(i);
+            col.push_back(18 + j);
+            cols2.push_back(col);
+        }
+        for (int j = 0; j < 12; j++) cols2.push_back({j});
+        for (int j = 0; j < 6; j++) cols2.push_back({12 + j});
+        qp2_.set_A(32, cols2);
+        for (int j = 0; j < NARMS; j++) qp2_.Ax[13 * j + 12] = 1.0;
+        for (int j = 0; j < 18; j++) qp2_.Ax[13 * NARMS + j] = -1.0;
+    }
+
+    // controller.tick.TickKinematics.compute
+    void compute(const double* q) {
+        TickState& t = t_;
+        for (int i = 0; i < NARMS; i++) qa_[arm_q_[i]] = q[3 + i];
+        pinocchio::computeJointJacobians(model_, data_, qa_);
+        for (int f = 0; f < 2; f++) {
+            Jf_[f].setZero(6, model_.nv);
+            pinocchio::updateFramePlacement(model_, data_, fid_[f]);
+            pinocchio::getFrameJacobian(model_, data_, fid_[f], pinocchio::LOCAL_WORLD_ALIGNED, Jf_[f]);
+        }
+        for (int j = 0; j < NARMS; j++)
+            for (int i = 0; i < 6; i++) {
+                t.Jbd(i, j) = Jf_[0](i, arm_v_[j]);
+                t.Jbd(6 + i, j) = Jf_[1](i, arm_v_[j]);
+            }
+        const auto& H1 = data_.oMf[fid_[0]];
+        const auto& H2 = data_.oMf[fid_[1]];
+        M3 R1, R2;
+        V3 t1, t2;
+        for (int i = 0; i < 3; i++) {
+            for (int j = 0; j < 3; j++) R1[i][j] = H1.rotation()(i, j), R2[i][j] = H2.rotation()(i, j);
+            t1[i] = H1.translation()[i] - p_bt_[i];
+            t2[i] = H2.translation()[i] - p_bt_[i];
+        }
+        if (rotated_torso_) {
+            M3 R_tb;
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++) R_tb[i][j] = R_bt_[j][i];
+            Eigen::Matrix<double, 12, NARMS> J = t.Jbd;
+            for (int blk = 0; blk < 4; blk++)
+                for (int j = 0; j < NARMS; j++)
+                    for (int i = 0; i < 3; i++)
+                        t.Jbd(3 * blk + i, j) = R_tb[i][0] * J(3 * blk, j) + R_tb[i][1] * J(3 * blk + 1, j) +
+                                                R_tb[i][2] * J(3 * blk + 2, j);
+            R1 = matmul3(R_tb, R1);
+            R2 = matmul3(R_tb, R2);
+            t1 = matvec3(R_tb, t1);
+            t2 = matvec3(R_tb, t2);
+        }
+        t.R1 = R1, t.R2 = R2, t.t1 = t1, t.t2 = t2;
+        // virtual end-effector: midpoint, half-way rotation Q_tv = Q1 ⊗ √(Q1⁻¹ ⊗ Q2)
+        Q4 Q1 = quat_fast(R1), Q2 = quat_fast(R2);
+        Q4 Q12 = qmul({Q1[0], -Q1[1], -Q1[2], -Q1[3]}, Q2);
+        if (Q12[0] < 0) Q12 = {-Q12[0], -Q12[1], -Q12[2], -Q12[3]};
+        double h0 = 1.0 + Q12[0];
+        double hn = std::sqrt(h0 * h0 + Q12[1] * Q12[1] + Q12[2] * Q12[2] + Q12[3] * Q12[3]);
+        t.Q1 = Q1, t.Q12 = Q12;
+        t.Q_tv = qmul(Q1, {h0 / hn, Q12[1] / hn, Q12[2] / hn, Q12[3] / hn});
+        t.Rv = matrix_rows_from_quat(t.Q_tv);
+        const M3& Rv = t.Rv;
+        double dx = t2[0] - t1[0], dy = t2[1] - t1[1], dz = t2[2] - t1[2];
+        t.tv = {0.5 * (t1[0] + t2[0]), 0.5 * (t1[1] + t2[1]), 0.5 * (t1[2] + t2[2])};
+        t.p12 = {R1[0][0] * dx + R1[1][0] * dy + R1[2][0] * dz, R1[0][1] * dx + R1[1][1] * dy + R1[2][1] * dz,
+                 R1[0][2] * dx + R1[1][2] * dy + R1[2][2] * dz};
+        // re-anchored χ (Z-Y-X wrist) and the wrist's angular Jacobian
+        double bb = std::asin(std::max(-1.0, std::min(1.0, -Rv[2][0])));
+        double aa = std::atan2(Rv[1][0], Rv[0][0]);
+        double cc = std::atan2(Rv[2][1], Rv[2][2]);
+        double ca = std::cos(aa), sa = std::sin(aa), cb = std::cos(bb), sb = std::sin(bb);
+        t.chi[0] = t.tv[0], t.chi[1] = t.tv[1], t.chi[2] = t.tv[2], t.chi[3] = aa, t.chi[4] = bb, t.chi[5] = cc;
+        t.J_ang = {{{0.0, -sa, ca * cb}, {0.0, ca, sa * cb}, {1.0, 0.0, -sb}}};
+        t.det_tv2 = cb * cb;
+        // base pose and the world poses of torso and v
+        t.x = q[0], t.y = q[1];
+        t.cy = std::cos(q[2]), t.sy = std::sin(q[2]);
+        const double cy = t.cy, sy = t.sy;
+        const M3& B = R_bt_;
+        t.R_wt = {{{cy * B[0][0] - sy * B[1][0], cy * B[0][1] - sy * B[1][1], cy * B[0][2] - sy * B[1][2]},
+                   {sy * B[0][0] + cy * B[1][0], sy * B[0][1] + cy * B[1][1], sy * B[0][2] + cy * B[1][2]},
+                   {B[2][0], B[2][1], B[2][2]}}};
+        const double bx = p_bt_[0], by = p_bt_[1], bz = p_bt_[2];
+        t.p_wt = {t.x + cy * bx - sy * by, t.y + sy * bx + cy * by, bz};
+        const V3& u = t.tv;
+        const M3& W = t.R_wt;
+        t.p_wv = {t.p_wt[0] + W[0][0] * u[0] + W[0][1] * u[1] + W[0][2] * u[2],
+                  t.p_wt[1] + W[1][0] * u[0] + W[1][1] * u[1] + W[1][2] * u[2],
+                  t.p_wt[2] + B[2][0] * u[0] + B[2][1] * u[1] + B[2][2] * u[2]};
+        // each arm's Jacobian (its own columns) and the factorisation behind the measures
+        t.J1 = t.Jbd.block<6, NA>(0, 0);
+        t.J2 = t.Jbd.block<6, NA>(6, NA);
+        factor(t.J1, t.L1, t.B1, t.det1);
+        factor(t.J2, t.L2, t.B2, t.det2);
+    }
+
+    // L Lᵀ = J Jᵀ, B = (J Jᵀ)⁻¹ J, det J Jᵀ; zeros for a singular arm (J Jᵀ not positive definite)
+    static void factor(const Mat6x7& J, Mat6& L, Mat6x7& B, double& det) {
+        Mat6 A = J * J.transpose();
+        if (cholesky6(A, L)) {
+            B = J;
+            for (int k = 0; k < NA; k++) {  // forward then backward substitution, column by column
+                for (int i = 0; i < 6; i++) {
+                    double s = B(i, k);
+                    for (int j = 0; j < i; j++) s -= L(i, j) * B(j, k);
+                    B(i, k) = s / L(i, i);
+                }
+                for (int i = 5; i >= 0; i--) {
+                    double s = B(i, k);
+                    for (int j = i + 1; j < 6; j++) s -= L(j, i) * B(j, k);
+                    B(i, k) = s / L(i, i);
+                }
+            }
+            if (std::isfinite(B.sum())) {
+                double d = L(0, 0) * L(1, 1) * L(2, 2) * L(3, 3) * L(4, 4) * L(5, 5);
+                det = d * d;
+                return;
+            }
+        }
+        L.setZero();
+        B.setZero();
+        det = 0.0;
+    }
+
+    // g_j = ω_j · Σ_{k>j} (v_k × b_k + ω_k × β_k) + v_j · Σ_{k≤j} b_k × ω_k  (controller.tick.trace_contraction)
+    static void trace_contraction(const Mat6x7& J, const Mat6x7& B, double* g) {
+        Eigen::Vector3d a[NA], c[NA];
+        for (int k = 0; k < NA; k++) {
+            Eigen::Vector3d v = J.col(k).head<3>(), w = J.col(k).tail<3>(), b = B.col(k).head<3>(),
+                            beta = B.col(k).tail<3>();
+            a[k] = v.cross(b) + w.cross(beta);
+            c[k] = b.cross(w);
+        }
+        Eigen::Vector3d sa = Eigen::Vector3d::Zero(), sc = Eigen::Vector3d::Zero();
+        double ga[NA];
+        for (int j = NA - 1; j >= 0; j--) {  // Σ_{k>j} a_k
+            ga[j] = J.col(j).tail<3>().dot(sa);
+            sa += a[j];
+        }
+        for (int j = 0; j < NA; j++) {  // Σ_{k≤j} c_k
+            sc += c[j];
+            g[j] = ga[j] + J.col(j).head<3>().dot(sc);
+        }
+    }
+
+    void C_rows(double A[6][9]) const {
+        const TickState& t = t_;
+        const M3& W = t.R_wt;
+        M3 RJ = matmul3(W, t.J_ang);
+        const double rows[6][9] = {{1.0, 0.0, t.y - t.p_wv[1], W[0][0], W[0][1], W[0][2], 0.0, 0.0, 0.0},
+                                   {0.0, 1.0, t.p_wv[0] - t.x, W[1][0], W[1][1], W[1][2], 0.0, 0.0, 0.0},
+                                   {0.0, 0.0, 0.0, W[2][0], W[2][1], W[2][2], 0.0, 0.0, 0.0},
+                                   {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, RJ[0][0], RJ[0][1], RJ[0][2]},
+                                   {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, RJ[1][0], RJ[1][1], RJ[1][2]},
+                                   {0.0, 0.0, 1.0, 0.0, 0.0, 0.0, RJ[2][0], RJ[2][1], RJ[2][2]}};
+        std::memcpy(A, rows, sizeof(rows));
+    }
+
+    // controller.vkc_controller.relative_rows: A = G · blockdiag(J_te1, J_te2), b, errors (Δp_12, Δε_12)
+    void relative_rows(double A[6][NARMS], double b[6], double* errs) const {
+        const TickState& t = t_;
+        V3 err_o;
+        M3 M;
+        Q4 Qd;
+        qerror_rows(t.Q12, rel_Q_, err_o, M, Qd);
+        M3 rt;
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) rt[i][j] = t.R1[j][i];
+        const double x = t.p12[0], y = t.p12[1], z = t.p12[2];
+        M3 S = {{{0.0, -z, y}, {z, 0.0, -x}, {-y, x, 0.0}}};
+        M3 SR = matmul3(S, rt), MR = matmul3(M, rt);
+        double G[6][12];
+        for (int i = 0; i < 3; i++) {
+            for (int j = 0; j < 3; j++) {
+                G[i][j] = -rt[i][j];
+                G[i][3 + j] = SR[i][j];
+                G[i][6 + j] = rt[i][j];
+                G[i][9 + j] = 0.0;
+                G[3 + i][j] = 0.0;
+                G[3 + i][3 + j] = -MR[i][j];
+                G[3 + i][6 + j] = 0.0;
+                G[3 + i][9 + j] = MR[i][j];
+            }
+        }
+        for (int i = 0; i < 6; i++)
+            for (int j = 0; j < NARMS; j++) {
+                double s = 0.0;
+                for (int k = 0; k < 12; k++) s += G[i][k] * t.Jbd(k, j);
+                A[i][j] = s;
+            }
+        V3 err_p = {x - rel_p_[0], y - rel_p_[1], z - rel_p_[2]};
+        for (int i = 0; i < 3; i++) b[i] = -c_.krt * err_p[i], b[3 + i] = -c_.kro * err_o[i];
+        for (int i = 0; i < 3; i++) errs[i] = err_p[i], errs[3 + i] = err_o[i];
+    }
+
+    // controller.vkc_controller.JointVelocityBounds
+    void joint_bounds(const double* qa, double dt, double* lo, double* hi) const {
+        const double inv_dt = 1.0 / dt;
+        const double slow = std::min(c_.pos_gain, inv_dt), fast = std::max(c_.pos_gain, inv_dt);
+        for (int i = 0; i < NARMS; i++) {
+            double ru = lim_up_[i] - qa[i], rd = lim_dn_[i] - qa[i];
+            double xu = ru * (ru >= 0.0 ? slow : fast);
+            double xd = rd * (-rd >= 0.0 ? slow : fast);
+            double v = arm_v_max_[i];
+            hi[i] = std::min(std::max(xu, -v), v);
+            lo[i] = std::min(std::max(xd, -v), v);
+            lo[i] = std::min(lo[i], hi[i]);
+        }
+    }
+
+    // last good command × fallback_scale, clipped into this tick's limits
+    void fallback(const double* lo, const double* hi, double* out) const {
+        const double k = c_.fallback;
+        for (int i = 0; i < 3; i++)
+            out[OUT_QDOT + i] = std::min(std::max(k * last_qdot_[i], -base_max_[i]), base_max_[i]);
+        for (int i = 0; i < NARMS; i++)
+            out[OUT_QDOT + 3 + i] = std::min(std::max(k * last_qdot_[3 + i], lo[i]), hi[i]);
+        for (int i = 0; i < 6; i++) out[OUT_CHI_DOT + i] = k * last_chi_dot_[i];
+    }
+
+    void write_poses(double* out) const {
+        const TickState& t = t_;
+        for (int i = 0; i < 3; i++) {
+            out[OUT_P_WV + i] = t.p_wv[i];
+            out[OUT_P_TV + i] = t.tv[i];
+            for (int j = 0; j < 3; j++) {
+                out[OUT_R_TV + 3 * i + j] = t.Rv[i][j];
+                out[OUT_R_WV + 3 * i + j] = t.R_wt[i][0] * t.Rv[0][j] + t.R_wt[i][1] * t.Rv[1][j] + t.R_wt[i][2] * t.Rv[2][j];
+            }
+        }
+        for (int i = 0; i < 6; i++)
+            for (int j = 0; j < 6; j++) {
+                out[OUT_L1 + 6 * i + j] = t.L1(i, j);
+                out[OUT_L2 + 6 * i + j] = t.L2(i, j);
+            }
+        out[OUT_DET] = t.det1;
+        out[OUT_DET + 1] = t.det2;
+    }
+};
+
+// dual_arm_manipulability from the two Cholesky factors (controller.tick.TickKinematics.dual_arm):
+// det(A_2)^½ Π_k min(√λ_k, 1), λ the eigenvalues of (L_2⁻¹L_1)(L_2⁻¹L_1)ᵀ
+double dual_arm(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> out) {
+    if (out.shape(0) != OUT_SIZE) throw nb::value_error("out: wrong length");
+    const double* o = out.data();
+    const double d1 = o[OUT_DET], d2 = o[OUT_DET + 1];
+    if (d1 == 0.0 || d2 == 0.0) return 0.0;
+    Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>> L1(o + OUT_L1), L2(o + OUT_L2);
+    Mat6 X = L2.triangularView<Eigen::Lower>().solve(Mat6(L1));
+    Eigen::SelfAdjointEigenSolver<Mat6> es(X * X.transpose(), Eigen::EigenvaluesOnly);
+    double m = std::sqrt(d2);
+    for (int k = 0; k < 6; k++) m *= std::sqrt(std::min(std::max(es.eigenvalues()[k], 0.0), 1.0));
+    return m;
+}
+
+}  // namespace
+
+NB_MODULE(_core, m) {
+    m.doc() = "vkc-gym's compiled controller tick (see controller/native.py)";
+    m.attr("OUT_SIZE") = OUT_SIZE;
+    m.attr("NQ") = NQ;
+    nb::class_<VKCCore>(m, "VKCCore")
+        .def(nb::init<nb::ndarray<const int, nb::ndim<1>, nb::c_contig>, nb::ndarray<const int, nb::ndim<1>, nb::c_contig>,
+                      nb::ndarray<const double, nb::ndim<2>, nb::c_contig>, nb::ndarray<const double, nb::ndim<2>, nb::c_contig>,
+                      nb::ndarray<const int, nb::ndim<1>, nb::c_contig>, nb::ndarray<const double, nb::ndim<2>, nb::c_contig>,
+                      nb::ndarray<const int, nb::ndim<1>, nb::c_contig>, nb::ndarray<const int, nb::ndim<1>, nb::c_contig>,
+                      nb::ndarray<const double, nb::ndim<1>, nb::c_contig>, nb::ndarray<const double, nb::ndim<1>, nb::c_contig>,
+                      nb::ndarray<const double, nb::ndim<1>, nb::c_contig>, nb::ndarray<const double, nb::ndim<1>, nb::c_contig>>())
+        .def("set_settings", &VKCCore::set_settings)
+        .def("set_config", &VKCCore::set_config)
+        .def("reset", &VKCCore::reset)
+        .def("set_relative", &VKCCore::set_relative)
+        .def("set_chi0", &VKCCore::set_chi0)
+        .def("step", &VKCCore::step)
+        .def("status", &VKCCore::status);
+    m.def("dual_arm", &dual_arm);
+}
