@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.kinematics import BASE, LEFT_ARM, RIGHT_ARM
-from controller.tick import Tick, TickKinematics
+from controller.tick import Tick
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,7 +50,7 @@ class ControlCommand:
     qp1_iterations: int = 0
     qp2_iterations: int = 0
     _errors: tuple = field(default=(0.0,) * 12, repr=False)  # the four error vectors' components, Python floats
-    _tick: Tick | None = field(default=None, repr=False)
+    _tick: Tick | None = field(default=None, repr=False)  # or a controller.native.NativeTick
 
     @property
     def base_velocity(self) -> np.ndarray:
@@ -87,7 +87,7 @@ class ControlCommand:
 
     @functools.cached_property
     def dual_arm_manipulability(self) -> float:
-        return math.nan if self._tick is None else TickKinematics.dual_arm(self._tick)
+        return math.nan if self._tick is None else self._tick.dual_arm()
 
     @functools.cached_property
     def p_wv(self) -> np.ndarray:

@@ -62,6 +62,12 @@ class ControllerConfig:
         eps_abs, eps_rel: tolerances (1e-6: the 1e-3 default is too loose for millimetre tracking).
         max_iter: iteration cap per solve.
         fallback_scale: on a failed solve the controller returns the last good command times this factor (0 = stop).
+
+    Backend (:mod:`controller.native`):
+        backend: ``"auto"`` (default: the compiled tick ``controller._core`` when it is built and supports the
+            controller and robot, else the readable Python path), ``"compiled"`` (required; ConfigError if not
+            available) or ``"python"`` (the readable path, the reference the compiled one is tested against).
+            Fixed for a controller's lifetime (``set_config`` refuses a change).
     """
 
     gain_translation: float = 1.0
@@ -91,6 +97,8 @@ class ControllerConfig:
     eps_rel: float = 1e-6
     max_iter: int = 4000
     fallback_scale: float = 0.5
+
+    backend: str = "auto"
 
     def __post_init__(self):
         for name, n in (("base_weight", 3), ("vkc_weight", 6), ("admittance_damping", 6), ("vkc_velocity_limit", 6)):
@@ -144,6 +152,10 @@ class ControllerConfig:
             raise ConfigError(f"ControllerConfig.position_limit_margin must be ≥ 0, got {self.position_limit_margin!r}")
         if not (isinstance(self.max_iter, int) and self.max_iter > 0):
             raise ConfigError(f"ControllerConfig.max_iter must be a positive integer, got {self.max_iter!r}")
+        if self.backend not in ("auto", "compiled", "python"):
+            raise ConfigError(
+                f"ControllerConfig.backend must be one of 'auto', 'compiled', 'python', got {self.backend!r}"
+            )
         if not isinstance(self.feedforward, bool):
             raise ConfigError(f"ControllerConfig.feedforward must be a bool, got {self.feedforward!r}")
 

@@ -337,6 +337,10 @@ class Tick:
         L = self._L12
         return L[:6, :6], L[6:, 6:]
 
+    def dual_arm(self) -> float:
+        """:meth:`TickKinematics.dual_arm` of this tick."""
+        return TickKinematics.dual_arm(self)
+
     def world_jacobian(self, arm: int) -> np.ndarray:
         """World-aligned Jacobian (6×17) of tool frame ``arm`` (1 or 2) over all joints, in controller order:
         base columns ``[e_x; 0], [e_y; 0], [e_z × (t_we − t_wb); e_z]``, arm columns ``blockdiag(R_wt) J_tei``."""

@@ -38,6 +38,10 @@ extern "C" {
 
 namespace nb = nanobind;
 
+using Vec = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Mat33 = nb::ndarray<const double, nb::shape<3, 3>, nb::c_contig, nb::device::cpu>;
+using Out = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
 namespace {
 
 constexpr int NA = 7;        // joints per arm (checked against the model at construction)
@@ -473,29 +477,40 @@ class VKCCore {
         set_relative_values(p.data(), R.data());
     }
 
-    // χ_0 at q (the first step after a task brought its own relative pose); out: χ_0 (6)
-    void set_chi0(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> q, nb::ndarray<double, nb::ndim<1>, nb::c_contig> out) {
-        check_len(q, NQ, "q");
-        check_len(out, 6, "out");
-        compute(q.data());
-        for (int i = 0; i < 6; i++) out.data()[i] = chi0_[i] = t_.chi[i];
+    // χ_0 given (the VKC at the configuration the controller first saw, when a task brought its own relative pose)
+    void set_chi0(Vec chi0) {
+        check_len(chi0, 6, "chi0");
+        for (int i = 0; i < 6; i++) chi0_[i] = chi0(i);
         has_chi0_ = true;
     }
 
-    // One tick. kind: 0 PoseTask (task = p_wv 3, R_tv 9 row-major, v_wv 3, ω_tv 3), 1 VelocityTask (V_bv 6),
-    // 2 AdmittanceTask (h_v 6). Returns 0 (both QPs solved), 1 (QP 1 failed) or 2 (QP 2 failed); out: OUT_*.
-    int step(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> q_in, int kind,
-             nb::ndarray<const double, nb::ndim<1>, nb::c_contig> task_in, double dt,
-             nb::ndarray<double, nb::ndim<1>, nb::c_contig> out_in) {
-        check_len(q_in, NQ, "q");
-        check_len(out_in, OUT_SIZE, "out");
-        const size_t task_len = task_in.shape(0);
-        if ((kind == 0 && task_len != 18) || ((kind == 1 || kind == 2) && task_len != 6) || kind < 0 || kind > 2)
-            throw nb::value_error("task: kind 0 takes 18 numbers, kinds 1 and 2 take 6");
+    // One tick with a PoseTask (p_wv, R_tv, v_wv, ω_tv). Returns 0 (both QPs solved), 1 (QP 1 failed) or
+    // 2 (QP 2 failed); out: the OUT_* layout.
+    int step_pose(Vec q, Vec p_wv, Mat33 R_tv, Vec v_wv, Vec omega_tv, double dt, Out out) {
+        check_len(q, NQ, "q");
+        check_len(p_wv, 3, "p_wv");
+        check_len(v_wv, 3, "v_wv");
+        check_len(omega_tv, 3, "omega_tv");
+        check_len(out, OUT_SIZE, "out");
+        double task[18];
+        for (int i = 0; i < 3; i++) {
+            task[i] = p_wv(i), task[12 + i] = v_wv(i), task[15 + i] = omega_tv(i);
+            for (int j = 0; j < 3; j++) task[3 + 3 * i + j] = R_tv(i, j);
+        }
+        return step(q.data(), 0, task, dt, out.data());
+    }
+
+    // One tick with a VelocityTask (kind 1, V_bv) or an AdmittanceTask (kind 2, h_v); see step_pose.
+    int step_twist(Vec q, int kind, Vec twist, double dt, Out out) {
+        check_len(q, NQ, "q");
+        check_len(twist, 6, "twist");
+        check_len(out, OUT_SIZE, "out");
+        if (kind != 1 && kind != 2) throw nb::value_error("kind: 1 (VelocityTask) or 2 (AdmittanceTask)");
+        return step(q.data(), kind, twist.data(), dt, out.data());
+    }
+
+    int step(const double* q, int kind, const double* task, double dt, double* out) {
         if (!configured_ || !has_relative_ || !has_chi0_) throw std::runtime_error("VKCCore: reset first");
-        const double* q = q_in.data();
-        const double* task = task_in.data();
-        double* out = out_in.data();
         const Config& c = c_;
         compute(q);
         const TickState& t = t_;
@@ -965,7 +980,8 @@ NB_MODULE(_core, m) {
         .def("reset", &VKCCore::reset)
         .def("set_relative", &VKCCore::set_relative)
         .def("set_chi0", &VKCCore::set_chi0)
-        .def("step", &VKCCore::step)
+        .def("step_pose", &VKCCore::step_pose)
+        .def("step_twist", &VKCCore::step_twist)
         .def("status", &VKCCore::status);
     m.def("dual_arm", &dual_arm);
 }

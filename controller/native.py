@@ -1,0 +1,196 @@
+"""The compiled controller tick: which backend runs, and the thin binding of ``controller._core``.
+
+``controller._core`` (C++, ``native/vkc_core.cpp``, built by scikit-build-core when the package is installed) runs
+the whole VKC tick of :class:`~controller.vkc_controller.VKCController` in one call: kinematics, VKC re-anchoring,
+the rows of both QPs, the per-arm Cholesky factorisation behind the measures, the gradient (14), both OSQP updates
+and solves (OSQP's own C code, persistent and warm-started, :func:`~controller.qp.solver_settings`), the fallback and
+the command's numbers. It is the compiled twin of the readable Python path (``controller/tick.py``,
+``controller/rows.py``, ``controller/limits.py``, ``controller/vkc_controller.py``), which stays the reference:
+``tests/test_native.py`` holds the two equal to 1e-9 in joint velocity over the benchmark's closed loop and a
+TableCarry episode.
+
+Backend choice (:attr:`ControllerConfig.backend <controller.config.ControllerConfig>`): ``"auto"`` (default) runs
+the compiled tick when the extension is built and the configuration is one it supports, the Python path otherwise;
+``"compiled"`` requires it (:class:`~controller.errors.ConfigError` if unavailable); ``"python"`` runs the readable
+path. The package says once which backend runs (a log record; a warning when ``"auto"`` falls back).
+
+The binding crosses configuration once (construction, ``set_config``) and per tick passes flat arrays in and one
+flat array out; this module checks nothing and computes nothing per tick beyond unpacking that array.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+
+import numpy as np
+
+from controller.errors import ConfigError
+
+try:  # the extension is optional: without a compiler the package installs with the Python backend only
+    from controller import _core
+except ImportError as exc:  # pragma: no cover - depends on the installation
+    _core = None
+    UNAVAILABLE_REASON = f"controller._core is not built ({exc})"
+else:
+    UNAVAILABLE_REASON = ""
+
+AVAILABLE = _core is not None
+#: the backend VKCController runs by default on this installation
+BACKEND = "compiled" if AVAILABLE else "python"
+BACKENDS = ("auto", "compiled", "python")
+
+_log = logging.getLogger("controller")
+_announced = False
+
+# the layout of one tick's output (native/vkc_core.cpp: OUT_*)
+OUT_SIZE = 139
+_QDOT, _CHI_DOT, _SCALARS, _ERRORS = slice(0, 17), slice(17, 23), slice(23, 29), slice(29, 41)
+_P_WV, _R_WV, _P_TV, _R_TV = slice(41, 44), slice(44, 53), slice(53, 56), slice(56, 65)
+
+# Pinocchio joint models the core builds (its type codes)
+_JOINT_TYPES = {
+    "JointModelRX": 0,
+    "JointModelRY": 1,
+    "JointModelRZ": 2,
+    "JointModelRevoluteUnaligned": 3,
+    "JointModelPX": 4,
+    "JointModelPY": 5,
+    "JointModelPZ": 6,
+    "JointModelPrismaticUnaligned": 7,
+}
+
+
+def _announce(message: str, fallback: bool) -> None:
+    global _announced
+    if _announced:
+        return
+    _announced = True
+    _log.info(message)
+    if fallback:
+        warnings.warn(message, UserWarning, stacklevel=4)
+
+
+def unsupported_reason(tick) -> str:
+    """Why the compiled core cannot run this robot model ("" when it can): it needs two arms of seven one-dof
+    joints of the types in ``_JOINT_TYPES``."""
+    model = tick.model
+    if model.nq != 14 or model.nv != 14:
+        return f"the arms have {model.nq} joints, the compiled core supports two 7-joint arms"
+    for i in range(1, model.njoints):
+        name = model.joints[i].shortname()
+        if name not in _JOINT_TYPES:
+            return f"joint {model.names[i]!r} is a {name}, which the compiled core does not build"
+    return ""
+
+
+def use_compiled(backend: str, tick, who: str) -> bool:
+    """Resolve ``ControllerConfig.backend`` for a controller (``who`` names it in messages)."""
+    if backend == "python":
+        _announce(f"controller: {who} runs the Python backend (backend='python')", fallback=False)
+        return False
+    reason = UNAVAILABLE_REASON or unsupported_reason(tick)
+    if reason:
+        if backend == "compiled":
+            raise ConfigError(f"ControllerConfig.backend='compiled' but {reason}; use backend='auto' or 'python'")
+        _announce(f"controller: {who} runs the Python backend: {reason}", fallback=True)
+        return False
+    _announce(f"controller: {who} runs the compiled backend (controller._core)", fallback=False)
+    return True
+
+
+def _placement(M) -> np.ndarray:
+    return np.concatenate((np.asarray(M.rotation).ravel(), np.asarray(M.translation)))
+
+
+def make_vkc_core(tick, kin):
+    """A ``_core.VKCCore`` for the arm model of ``tick`` (a :class:`~controller.tick.TickKinematics`)."""
+    model = tick.model
+    joints = range(1, model.njoints)
+    types, axes = [], []
+    for i in joints:
+        jm = model.joints[i]
+        types.append(_JOINT_TYPES[jm.shortname()])
+        axis = getattr(jm.extract(), "axis", None) if types[-1] in (3, 7) else None
+        axes.append(np.zeros(3) if axis is None else np.asarray(axis, dtype=float))
+    frames = [model.frames[f] for f in (tick.fid_1, tick.fid_2)]
+    ident = np.arange(14, dtype=np.int32)
+    return _core.VKCCore(
+        np.array([model.parents[i] for i in joints], dtype=np.int32),
+        np.array(types, dtype=np.int32),
+        np.array(axes, dtype=float).reshape(-1, 3),
+        np.array([_placement(model.jointPlacements[i]) for i in joints]),
+        np.array([f.parentJoint for f in frames], dtype=np.int32),
+        np.array([_placement(f.placement) for f in frames]),
+        ident if tick._arm_q is None else np.asarray(tick._arm_q, dtype=np.int32),
+        ident if tick._order is None else np.asarray(tick._order, dtype=np.int32),
+        np.concatenate((tick.T_bt[:3, :3].ravel(), tick.T_bt[:3, 3])),
+        np.ascontiguousarray(kin.q_lower[3:], dtype=float),
+        np.ascontiguousarray(kin.q_upper[3:], dtype=float),
+        np.ascontiguousarray(kin.v_max, dtype=float),
+    )
+
+
+#: the ControllerConfig fields the compiled core reads (VKCCore.set_config)
+CONFIG_FIELDS = (
+    "gain_translation",
+    "gain_orientation",
+    "gain_relative_translation",
+    "gain_relative_orientation",
+    "feedforward",
+    "base_weight",
+    "vkc_weight",
+    "qp1_slack_weight",
+    "vkc_posture_gain",
+    "joint_velocity_weight",
+    "vkc_slack_weight",
+    "relative_slack_weight",
+    "manipulability_gain",
+    "admittance_damping",
+    "vkc_velocity_limit",
+    "velocity_limit_scale",
+    "position_limit_margin",
+    "position_limit_gain",
+    "fallback_scale",
+)
+
+
+def config_dict(config) -> dict:
+    return {name: getattr(config, name) for name in CONFIG_FIELDS}
+
+
+class NativeTick:
+    """What a :class:`~controller.command.ControlCommand` reads lazily from a compiled tick: the poses of ``v``
+    and the dual-arm measure (from the Cholesky factors the tick computed)."""
+
+    __slots__ = ("_out",)
+
+    def __init__(self, out: np.ndarray):
+        self._out = out
+
+    @property
+    def p_wv(self) -> np.ndarray:
+        return self._out[_P_WV].copy()
+
+    @property
+    def R_wv(self) -> np.ndarray:
+        return self._out[_R_WV].reshape(3, 3).copy()
+
+    @property
+    def p_tv(self) -> np.ndarray:
+        return self._out[_P_TV].copy()
+
+    @property
+    def R_tv(self) -> np.ndarray:
+        return self._out[_R_TV].reshape(3, 3).copy()
+
+    def dual_arm(self) -> float:
+        return _core.dual_arm(self._out)
+
+
+def unpack(out: np.ndarray):
+    """``(qdot, chi_dot, (|γ_1|, |γ_2|, |γ_v1|, |γ_v2|, iterations 1, iterations 2), errors)`` of one tick."""
+    qdot, chi_dot = out[_QDOT], out[_CHI_DOT]
+    qdot.setflags(write=False)
+    chi_dot.setflags(write=False)
+    return qdot, chi_dot, out[_SCALARS].tolist(), out[_ERRORS]
