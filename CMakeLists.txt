@@ -1,4 +1,4 @@
-# vkc-gym's compiled controller core (controller/_core): built by scikit-build-core when the package is installed.
+# vkc-gym's compiled controller core (controller._core): built by setup.py (setuptools) when the package is installed.
 # Everything it needs comes from wheels already in the environment, nothing is downloaded at build time:
 #   - Pinocchio's C++ headers and CMake config from the `pin` wheel (site-packages/cmeel.prefix; its config also
 #     needs the `cmeel-eigen` and `cmeel-urdfdom-headers` wheels). Only header templates are used (forward
@@ -84,4 +84,7 @@ target_compile_features(_core PRIVATE cxx_std_17)
 target_compile_options(_core PRIVATE -O2 -ffp-contract=off)
 target_link_libraries(_core PRIVATE vkc_osqp)
 
-install(TARGETS _core LIBRARY DESTINATION controller)
+# setup.py says where the extension goes (the source tree's controller/ for an editable install)
+if(VKC_CORE_OUTPUT_DIR)
+  set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY "${VKC_CORE_OUTPUT_DIR}")
+endif()

@@ -16,14 +16,24 @@ $(VENV)/bin/activate:
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip
 
+# The compiled controller core (controller._core, setup.py + CMakeLists.txt) is built at install time from the
+# environment's own pin and osqp wheels: their packages and the build tools go in first, then the package is
+# installed without build isolation. Without g++/cmake the install still succeeds (the Python backend runs).
+CORE_SOURCES := setup.py CMakeLists.txt $(wildcard native/*.cpp native/osqp_shim/*)
+BUILD_DEPS   := "setuptools>=68" wheel "nanobind>=2.0" "pin>=3.0" "osqp>=1.0" cmeel-eigen cmeel-urdfdom-headers
+
 # torch==2.13.0 first: that version is a CPU build on this machine's disk; anything else pulls CUDA.
-$(VENV)/.installed-test: pyproject.toml | $(VENV)/bin/activate
+$(VENV)/.installed-test: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate sysdeps
 	$(PIP) install --quiet torch==2.13.0
-	$(PIP) install --quiet -e ".[train,test,dev]"
+	$(PIP) install --quiet $(BUILD_DEPS)
+	$(PIP) install --quiet --no-build-isolation -e ".[train,test,dev]"
+	$(PY) -c "import controller.native as n; print('controller backend:', n.BACKEND, n.UNAVAILABLE_REASON)"
 	touch $@ $(VENV)/.installed
 
-$(VENV)/.installed: pyproject.toml | $(VENV)/bin/activate
-	$(PIP) install --quiet -e .
+$(VENV)/.installed: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate sysdeps
+	$(PIP) install --quiet $(BUILD_DEPS)
+	$(PIP) install --quiet --no-build-isolation -e .
+	$(PY) -c "import controller.native as n; print('controller backend:', n.BACKEND, n.UNAVAILABLE_REASON)"
 	touch $@
 
 install: $(VENV)/.installed
@@ -51,4 +61,4 @@ lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff format --check .
 
 clean:
-	rm -rf $(VENV) results build *.egg-info
+	rm -rf $(VENV) results build *.egg-info controller/_core*.so

@@ -6,11 +6,14 @@ Runs each controller in closed loop on the kinematic model (``q += q̇ dt``, dt 
 Lissajous reference with the default :class:`ControllerConfig` (the paper's setting, feed-forward off; the VKC
 controller once more with feed-forward on), and prints the median and 99th percentile of the wall time of the
 whole ``step`` call, the mean OSQP iterations of each QP, and the same statistics of the calling thread's CPU time
-(``time.thread_time``), which excludes time the thread spent preempted on a busy machine. Target: VKC median
-≤ 250 µs on the project's 2-core machine. The figures depend on the machine's state: on this VM a busy process
-on the other core slows a tick by up to 1.5-2× (measured), so run it on an otherwise idle machine; the load average
-and the time of one small numpy call (a 6×7 by 7×6 matrix product, ≈1 µs on an idle modern core) are printed with
-them, since numpy's per-call overhead, not arithmetic, dominates a tick.
+(``time.thread_time``), which excludes time the thread spent preempted on a busy machine. The VKC controller runs
+on both backends (:mod:`controller.native`: the compiled tick, the default, and the readable Python path), stepped
+in one loop with alternating order so that their ratio is fair on a busy machine; the master-slave controller has
+the Python backend only. The last line is the default backend's ``VKC (...) ... median X µs``. Targets: VKC median
+≤ 30 µs in the machine's fast state (≤ 45 µs slow), p99 ≤ 80 µs. The figures depend on the machine's state: on
+this VM a busy process on the other core slows a tick by up to 1.5-2× (measured), so run it on an otherwise idle
+machine; the load average and the time of one small numpy call (a 6×7 by 7×6 matrix product, ≈1 µs on an idle
+modern core) are printed with them, since numpy's per-call overhead, not arithmetic, dominates a Python tick.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controller import native
 from controller.config import ControllerConfig
 from controller.kinematics import RobotKinematics
 from controller.master_slave import MasterSlaveController
@@ -54,39 +58,52 @@ def _cpu_times() -> list[int] | None:
         return None
 
 
-def run(controller, kin: RobotKinematics, ticks: int, warmup: int) -> dict:
-    q = kin.home.copy()
-    controller.reset(q)
-    s = kin.compute(q)
+def run(controllers, kin: RobotKinematics, ticks: int, warmup: int) -> list[dict]:
+    """Run each controller in its own closed loop on the same reference, all in one loop: each tick steps every
+    controller once, in an order that rotates from tick to tick, so that a slow spell of the machine hits all of
+    them alike (their figures are then comparable as ratios). Returns one figures dict per controller."""
+    n = len(controllers)
+    s = kin.compute(kin.home)
     T_tv0 = virtual_end_effector(s.T_te1, s.T_te2)
     T_wv0 = s.T_wt @ T_tv0
-    times, cpus, it1, it2, fails = [], [], [], [], 0
+    qs = [kin.home.copy() for _ in range(n)]
+    for c, q in zip(controllers, qs):
+        c.reset(q)
+    rec = [{"t": [], "cpu": [], "it1": [], "it2": [], "fails": 0} for _ in range(n)]
     for i in range(warmup + ticks):
         task = lissajous(T_wv0, T_tv0[:3, :3], i * DT)
-        c0 = time.thread_time()
-        t0 = time.perf_counter()
-        cmd = controller.step(q, task, DT)
-        elapsed = time.perf_counter() - t0
-        cpu = time.thread_time() - c0
-        q = q + cmd.qdot * DT
-        if i >= warmup:
-            times.append(elapsed)
-            cpus.append(cpu)
-            it1.append(cmd.qp1_iterations)
-            it2.append(cmd.qp2_iterations)
-            fails += not cmd.ok
-    us = np.array(times) * 1e6
-    cpu_us = np.array(cpus) * 1e6
-    return {
-        "cpu_median_us": float(np.median(cpu_us)),
-        "cpu_p99_us": float(np.percentile(cpu_us, 99)),
-        "median_us": float(np.median(us)),
-        "p99_us": float(np.percentile(us, 99)),
-        "mean_us": float(us.mean()),
-        "qp1_iterations": float(np.mean(it1)),
-        "qp2_iterations": float(np.mean(it2)),
-        "failures": fails,
-    }
+        for j in (i % n + k for k in range(n)):
+            j %= n
+            c0 = time.thread_time()
+            t0 = time.perf_counter()
+            cmd = controllers[j].step(qs[j], task, DT)
+            elapsed = time.perf_counter() - t0
+            cpu = time.thread_time() - c0
+            qs[j] = qs[j] + cmd.qdot * DT
+            if i >= warmup:
+                r = rec[j]
+                r["t"].append(elapsed)
+                r["cpu"].append(cpu)
+                r["it1"].append(cmd.qp1_iterations)
+                r["it2"].append(cmd.qp2_iterations)
+                r["fails"] += not cmd.ok
+    out = []
+    for r in rec:
+        us = np.array(r["t"]) * 1e6
+        cpu_us = np.array(r["cpu"]) * 1e6
+        out.append(
+            {
+                "cpu_median_us": float(np.median(cpu_us)),
+                "cpu_p99_us": float(np.percentile(cpu_us, 99)),
+                "median_us": float(np.median(us)),
+                "p99_us": float(np.percentile(us, 99)),
+                "mean_us": float(us.mean()),
+                "qp1_iterations": float(np.mean(r["it1"])),
+                "qp2_iterations": float(np.mean(r["it2"])),
+                "failures": r["fails"],
+            }
+        )
+    return out
 
 
 def matmul_time_us(n: int = 20000) -> float:
@@ -96,6 +113,14 @@ def matmul_time_us(n: int = 20000) -> float:
     for _ in range(n):
         J @ J.T
     return (time.perf_counter() - c0) / n * 1e6
+
+
+def _print(name: str, r: dict) -> None:
+    print(
+        f"  {name:29s} median {r['median_us']:7.1f} µs   p99 {r['p99_us']:7.1f} µs   mean {r['mean_us']:7.1f} µs"
+        f"   OSQP iterations {r['qp1_iterations']:.1f} / {r['qp2_iterations']:.1f}   failures {r['failures']}"
+    )
+    print(f"  {'':29s} thread CPU time: median {r['cpu_median_us']:7.1f} µs   p99 {r['cpu_p99_us']:7.1f} µs")
 
 
 def main(argv=None) -> int:
@@ -114,18 +139,28 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     cpu0 = _cpu_times()
     results = {}
-    for name, ctrl in (
-        ("VKC (two QPs)", VKCController(kin, ControllerConfig())),
-        ("VKC, feed-forward on", VKCController(kin, ControllerConfig(feedforward=True))),
-        ("master-slave (one QP)", MasterSlaveController(kin, ControllerConfig())),
-    ):
-        r = run(ctrl, kin, args.ticks, args.warmup)
-        results[name] = r
-        print(
-            f"  {name:22s} median {r['median_us']:7.1f} µs   p99 {r['p99_us']:7.1f} µs   mean {r['mean_us']:7.1f} µs"
-            f"   OSQP iterations {r['qp1_iterations']:.1f} / {r['qp2_iterations']:.1f}   failures {r['failures']}"
-        )
-        print(f"  {'':22s} thread CPU time: median {r['cpu_median_us']:7.1f} µs   p99 {r['cpu_p99_us']:7.1f} µs")
+    default = VKCController(kin, ControllerConfig()).backend  # what ControllerConfig() runs here
+    print(
+        f"backends: VKC {default} by default (controller.native: {native.UNAVAILABLE_REASON or 'compiled core built'})"
+        f", master-slave python"
+    )
+    groups = [
+        (("VKC (two QPs)", ControllerConfig()), ("VKC (two QPs), python", ControllerConfig(backend="python"))),
+        (
+            ("VKC, feed-forward on", ControllerConfig(feedforward=True)),
+            ("VKC, feed-forward on, python", ControllerConfig(feedforward=True, backend="python")),
+        ),
+    ]
+    for group in groups:
+        if default == "python":
+            group = group[1:]
+        ctrls = [VKCController(kin, config) for _, config in group]
+        for (name, _), r in zip(group, run(ctrls, kin, args.ticks, args.warmup)):
+            results[name] = r
+            _print(name, r)
+    ms = MasterSlaveController(kin, ControllerConfig())
+    results["master-slave (one QP)"] = r = run([ms], kin, args.ticks, args.warmup)[0]
+    _print("master-slave (one QP)", r)
     cpu1 = _cpu_times()
     if cpu0 is not None and cpu1 is not None and len(cpu0) > 7:
         d = [b - a for a, b in zip(cpu0, cpu1, strict=True)]
@@ -137,8 +172,15 @@ def main(argv=None) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     matmul_end_us = matmul_time_us()
     print(
-        f"target: VKC median ≤ 250 µs; load average {load:.2f} and one matmul {matmul_end_us:.2f} µs at end;"
-        f" total {time.perf_counter() - t0:.1f} s"
+        f"targets: VKC median ≤ 30 µs (≤ 45 µs in the machine's slow state), p99 ≤ 80 µs; load average {load:.2f}"
+        f" and one matmul {matmul_end_us:.2f} µs at end; total {time.perf_counter() - t0:.1f} s"
+    )
+    vkc, ms = results["VKC (two QPs)"], results["master-slave (one QP)"]
+    py = results.get("VKC (two QPs), python", vkc)
+    print(f"master-slave ({'python'}) median {ms['median_us']:.1f} µs   p99 {ms['p99_us']:.1f} µs")
+    print(
+        f"VKC ({default}) p99 {vkc['p99_us']:.1f} µs   python / {default} = {py['median_us'] / vkc['median_us']:.2f}"
+        f"   median {vkc['median_us']:.1f} µs"
     )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

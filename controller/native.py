@@ -26,6 +26,7 @@ import warnings
 import numpy as np
 
 from controller.errors import ConfigError
+from controller.tick import TickKinematics
 
 try:  # the extension is optional: without a compiler the package installs with the Python backend only
     from controller import _core
@@ -44,9 +45,17 @@ _log = logging.getLogger("controller")
 _announced = False
 
 # the layout of one tick's output (native/vkc_core.cpp: OUT_*)
-OUT_SIZE = 139
+OUT_SIZE = 229
 _QDOT, _CHI_DOT, _SCALARS, _ERRORS = slice(0, 17), slice(17, 23), slice(23, 29), slice(29, 41)
 _P_WV, _R_WV, _P_TV, _R_TV = slice(41, 44), slice(44, 53), slice(53, 56), slice(56, 65)
+_L1, _L2, _DET, _J, _T1, _T2 = (
+    slice(65, 101),
+    slice(101, 137),
+    slice(137, 139),
+    slice(139, 223),
+    slice(223, 226),
+    slice(226, 229),
+)
 
 # Pinocchio joint models the core builds (its type codes)
 _JOINT_TYPES = {
@@ -160,8 +169,9 @@ def config_dict(config) -> dict:
 
 
 class NativeTick:
-    """What a :class:`~controller.command.ControlCommand` reads lazily from a compiled tick: the poses of ``v``
-    and the dual-arm measure (from the Cholesky factors the tick computed)."""
+    """What a :class:`~controller.command.ControlCommand` reads lazily from a compiled tick, under the names of
+    :class:`~controller.tick.Tick`: the poses of ``v``, and what the dual-arm measure is computed from, which
+    :meth:`dual_arm` hands to the one implementation of it (:meth:`controller.tick.TickKinematics.dual_arm`)."""
 
     __slots__ = ("_out",)
 
@@ -184,8 +194,43 @@ class NativeTick:
     def R_tv(self) -> np.ndarray:
         return self._out[_R_TV].reshape(3, 3).copy()
 
+    @property
+    def J_arms(self) -> np.ndarray:
+        return self._out[_J].reshape(6, 14)
+
+    @property
+    def J_te1(self) -> np.ndarray:
+        return self.J_arms[:, :7]
+
+    @property
+    def J_te2(self) -> np.ndarray:
+        return self.J_arms[:, 7:]
+
+    @property
+    def t1(self) -> tuple[float, ...]:
+        return tuple(self._out[_T1].tolist())
+
+    @property
+    def t2(self) -> tuple[float, ...]:
+        return tuple(self._out[_T2].tolist())
+
+    @property
+    def tv(self) -> tuple[float, ...]:
+        return tuple(self._out[_P_TV].tolist())
+
+    @property
+    def det_list(self) -> tuple[float, float]:
+        return tuple(self._out[_DET].tolist())
+
+    @property
+    def _L12(self) -> np.ndarray:
+        L = np.zeros((12, 12))
+        L[:6, :6] = self._out[_L1].reshape(6, 6)
+        L[6:, 6:] = self._out[_L2].reshape(6, 6)
+        return L
+
     def dual_arm(self) -> float:
-        return _core.dual_arm(self._out)
+        return TickKinematics.dual_arm(self)
 
 
 def unpack(out: np.ndarray):

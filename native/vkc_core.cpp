@@ -24,7 +24,6 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -61,7 +60,10 @@ constexpr int OUT_R_TV = 56;            // 9, row-major
 constexpr int OUT_L1 = 65;              // 36, row-major Cholesky factor of J_1 J_1ᵀ (zeros for a singular arm)
 constexpr int OUT_L2 = 101;             // 36
 constexpr int OUT_DET = 137;            // det J_1J_1ᵀ, det J_2J_2ᵀ
-constexpr int OUT_SIZE = 139;
+constexpr int OUT_J = 139;              // 84: J_arms = [J_te1 | J_te2] (6×14, row-major)
+constexpr int OUT_T1 = 223;             // 3: t_te1 (torso frame)
+constexpr int OUT_T2 = 226;             // 3: t_te2
+constexpr int OUT_SIZE = 229;
 
 using M3 = std::array<std::array<double, 3>, 3>;
 using V3 = std::array<double, 3>;
@@ -944,23 +946,14 @@ class VKCCore {
             }
         out[OUT_DET] = t.det1;
         out[OUT_DET + 1] = t.det2;
+        for (int i = 0; i < 6; i++)
+            for (int j = 0; j < NA; j++) {
+                out[OUT_J + NARMS * i + j] = t.J1(i, j);
+                out[OUT_J + NARMS * i + NA + j] = t.J2(i, j);
+            }
+        for (int i = 0; i < 3; i++) out[OUT_T1 + i] = t.t1[i], out[OUT_T2 + i] = t.t2[i];
     }
 };
-
-// dual_arm_manipulability from the two Cholesky factors (controller.tick.TickKinematics.dual_arm):
-// det(A_2)^½ Π_k min(√λ_k, 1), λ the eigenvalues of (L_2⁻¹L_1)(L_2⁻¹L_1)ᵀ
-double dual_arm(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> out) {
-    if (out.shape(0) != OUT_SIZE) throw nb::value_error("out: wrong length");
-    const double* o = out.data();
-    const double d1 = o[OUT_DET], d2 = o[OUT_DET + 1];
-    if (d1 == 0.0 || d2 == 0.0) return 0.0;
-    Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>> L1(o + OUT_L1), L2(o + OUT_L2);
-    Mat6 X = L2.triangularView<Eigen::Lower>().solve(Mat6(L1));
-    Eigen::SelfAdjointEigenSolver<Mat6> es(X * X.transpose(), Eigen::EigenvaluesOnly);
-    double m = std::sqrt(d2);
-    for (int k = 0; k < 6; k++) m *= std::sqrt(std::min(std::max(es.eigenvalues()[k], 0.0), 1.0));
-    return m;
-}
 
 }  // namespace
 
@@ -983,5 +976,4 @@ NB_MODULE(_core, m) {
         .def("step_pose", &VKCCore::step_pose)
         .def("step_twist", &VKCCore::step_twist)
         .def("status", &VKCCore::status);
-    m.def("dual_arm", &dual_arm);
 }

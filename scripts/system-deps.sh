@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
-# Install the Debian packages headless rendering needs (Mesa's EGL and OSMesa software renderers) when they are
-# missing. Quiet and quick when everything is there; skipped where apt-get or root is not available.
+# Install the Debian packages the project needs when they are missing: the compiler and CMake that build the
+# compiled controller core (g++, cmake, make) and headless rendering (Mesa's EGL and OSMesa software renderers).
+# Quiet and quick when everything is there; skipped where apt-get or root is not available.
 set -euo pipefail
-pkgs=(libegl1 libgl1-mesa-dri libegl-mesa0 libosmesa6)
+pkgs=(g++ cmake make libegl1 libgl1-mesa-dri libegl-mesa0 libosmesa6)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 [ ${#missing[@]} -eq 0 ] && exit 0
 if ! command -v apt-get >/dev/null 2>&1 || [ "$(id -u)" -ne 0 ]; then
-  echo "system-deps: missing ${missing[*]} (install them for headless rendering: MUJOCO_GL=egl or osmesa)" >&2
+  echo "system-deps: missing ${missing[*]} (g++/cmake build the compiled controller core; the Mesa packages give" \
+    "headless rendering: MUJOCO_GL=egl or osmesa)" >&2
   exit 0
 fi
 echo "system-deps: installing ${missing[*]}"

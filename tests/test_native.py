@@ -1,0 +1,265 @@
+"""controller.native: the compiled tick (controller._core) equals the readable Python path of VKCController.
+
+The two backends run side by side on the same inputs (the Python backend's closed loop drives ``q`` in the
+benchmark sequence; the compiled backend drives the TableCarry physics and the Python one follows), and their joint
+velocities must agree to 1e-9 on every tick. Bad inputs and failed solves behave the same on both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller import (
+    AdmittanceTask,
+    ConfigError,
+    ControllerConfig,
+    InputError,
+    PoseTask,
+    TaskError,
+    VelocityTask,
+    VKCController,
+    native,
+)
+from controller.bench import DT, lissajous
+from controller.vkc import virtual_end_effector
+
+TOL = 1e-9
+
+pytestmark = pytest.mark.skipif(not native.AVAILABLE, reason=native.UNAVAILABLE_REASON or "no compiled core")
+
+
+def _pair(kin, **config):
+    py = VKCController(kin, ControllerConfig(backend="python", **config))
+    cc = VKCController(kin, ControllerConfig(backend="compiled", **config))
+    assert (py.backend, cc.backend) == ("python", "compiled")
+    return py, cc
+
+
+def _same_command(a, b, tol=TOL):
+    assert np.abs(a.qdot - b.qdot).max() <= tol
+    assert np.abs(a.vkc_velocity - b.vkc_velocity).max() <= tol
+    assert (a.ok, a.status, a.qp1_status, a.qp2_status) == (b.ok, b.status, b.qp1_status, b.qp2_status)
+    assert (a.qp1_iterations, a.qp2_iterations) == (b.qp1_iterations, b.qp2_iterations)
+
+
+def _bench_start(kin):
+    q = kin.home.copy()
+    s = kin.compute(q)
+    T_tv0 = virtual_end_effector(s.T_te1, s.T_te2)
+    return q, s.T_wt @ T_tv0, T_tv0[:3, :3]
+
+
+@pytest.mark.parametrize(("feedforward", "ticks"), [(False, 4200), (True, 800)])
+def test_the_benchmark_sequence_gives_the_same_joint_velocities(kin, feedforward, ticks):
+    """``python -m controller.bench``'s sequence (200 warm-up + 4000 timed ticks of the Sec. 6.3 reference)."""
+    py, cc = _pair(kin, feedforward=feedforward)
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    py.reset(q)
+    cc.reset(q)
+    worst = 0.0
+    for i in range(ticks):
+        task = lissajous(T_wv0, R_tv0, i * DT)
+        a, b = py.step(q, task, DT), cc.step(q, task, DT)
+        _same_command(a, b)
+        worst = max(worst, np.abs(a.qdot - b.qdot).max())
+        q = q + a.qdot * DT
+    assert worst <= TOL
+    # what the command reports beyond the velocities
+    for name in ("manipulability_left", "manipulability_right", "vkc_manipulability_left", "dual_arm_manipulability"):
+        assert getattr(b, name) == pytest.approx(getattr(a, name), rel=1e-9)
+    for name in (
+        "p_wv",
+        "R_wv",
+        "p_tv",
+        "R_tv",
+        "translation_error",
+        "orientation_error",
+        "relative_orientation_error",
+    ):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), atol=1e-12)
+    assert not b.qdot.flags.writeable
+
+
+@pytest.mark.parametrize("kind", ["velocity", "admittance", "posture"])
+def test_every_task_type_and_the_posture_term_give_the_same_joint_velocities(kin, kind):
+    py, cc = _pair(kin, vkc_posture_gain=0.5 if kind == "posture" else 0.0)
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    py.reset(q)
+    cc.reset(q)
+    phase = np.arange(6)
+    for i in range(400):
+        if kind == "velocity":
+            task = VelocityTask(0.1 * np.sin(0.01 * i + phase))
+        elif kind == "admittance":
+            task = AdmittanceTask(np.array([5, 5, 5, 0.5, 0.5, 0.5]) * np.sin(0.02 * i + phase))
+        else:
+            task = lissajous(T_wv0, R_tv0, 3.0 * i * DT)
+        a, b = py.step(q, task, DT), cc.step(q, task, DT)
+        _same_command(a, b)
+        q = q + a.qdot * DT
+
+
+def test_hard_sequences_differ_no_more_than_the_python_path_from_itself(kin):
+    """Random forcing every tick (OSQP needs 100+ iterations and several ρ updates on QP 2): here the Python path
+    itself moves by ~1e-8 when its input moves by one part in 1e15, so neither backend's rounding is meaningful below
+    that. The compiled path must stay within 10× of that sensitivity (measured on the same sequence)."""
+    py, cc = _pair(kin)
+    twin = VKCController(kin, ControllerConfig(backend="python"))
+    rng = np.random.default_rng(7)
+    q, _, _ = _bench_start(kin)
+    for c in (py, cc, twin):
+        c.reset(q)
+    d_compiled = d_python = 0.0
+    for _ in range(400):
+        h = rng.normal(scale=[5, 5, 5, 0.5, 0.5, 0.5])
+        a, b = py.step(q, AdmittanceTask(h), DT), cc.step(q, AdmittanceTask(h), DT)
+        c = twin.step(q, AdmittanceTask(h * (1 + 1e-15)), DT)
+        d_compiled = max(d_compiled, np.abs(a.qdot - b.qdot).max())
+        d_python = max(d_python, np.abs(a.qdot - c.qdot).max())
+        assert b.ok == a.ok
+        q = q + a.qdot * DT
+    assert d_python > 0.0
+    assert d_compiled <= max(TOL, 10.0 * d_python)
+
+
+def test_a_rotated_torso_and_a_task_that_brings_its_relative_pose(tmp_path):
+    """Torso axes ≠ base axes (the tick rotates its base-frame results), and a first step without reset whose
+    task carries a RelativePose (χ_0 taken at that step). Tolerance 1e-8 (measured 1.1e-9): the Python path rotates
+    the Jacobians with one batched numpy product, the compiled one with a loop, and on this 5× faster reference
+    OSQP amplifies such 1e-16 differences (see test_hard_sequences_differ_no_more_than_the_python_path_from_itself)."""
+    from test_tick import _rotated_torso_model  # (pytest puts tests/ on sys.path)
+
+    from controller import RelativePose
+
+    kin = _rotated_torso_model(tmp_path)
+    py, cc = _pair(kin, vkc_posture_gain=0.2)
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    s = kin.compute(q)
+    rel = RelativePose(  # 1 mm off the measured one: the relative rows correct it
+        s.T_te1[:3, :3].T @ (s.T_te2[:3, 3] - s.T_te1[:3, 3]) + [0, 0.001, 0], s.T_te1[:3, :3].T @ s.T_te2[:3, :3]
+    )
+    for i in range(300):
+        base = lissajous(T_wv0, R_tv0, 5.0 * i * DT)
+        task = PoseTask(base.p_wv, base.R_tv, relative=rel)
+        a, b = py.step(q, task, DT), cc.step(q, task, DT)
+        _same_command(a, b, tol=1e-8)
+        q = q + a.qdot * DT
+    np.testing.assert_allclose(cc.nominal_chi, py.nominal_chi, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_a_table_carry_episode_gives_the_same_joint_velocities():
+    """A 60 s TableCarry episode with zero actions: the compiled controller drives the physics; a Python-backend
+    twin gets every reset, configuration and tick the env gives it, and must command the same."""
+    import gymnasium as gym
+
+    import vkc_gym  # noqa: F401  (registers the environments)
+
+    env = gym.make("vkc_gym/TableCarry-v0")
+    inner = env.unwrapped
+    ctrl = inner.controller
+    assert ctrl.backend == "compiled"
+    twin = VKCController(inner.kin, ctrl.config.replace(backend="python"))
+    worst, ticks = [0.0], [0]
+    step, reset, set_config = ctrl.step, ctrl.reset, ctrl.set_config
+
+    def twin_step(q, task, dt):
+        a = step(q, task, dt)
+        b = twin.step(q, task, dt)
+        _same_command(b, a)
+        worst[0] = max(worst[0], np.abs(a.qdot - b.qdot).max())
+        ticks[0] += 1
+        return a
+
+    def twin_reset(q0):
+        reset(q0)
+        twin.reset(q0)
+
+    def twin_set_config(config):
+        set_config(config)
+        twin.set_config(config.replace(backend="python"))
+
+    ctrl.step, ctrl.reset, ctrl.set_config = twin_step, twin_reset, twin_set_config
+    env.reset(seed=3)
+    action = np.zeros(env.action_space.shape)
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(action)
+        done = terminated or truncated
+    env.close()
+    assert truncated and not terminated  # the whole 60 s
+    assert ticks[0] >= 1200 * 10
+    assert worst[0] <= TOL
+
+
+# ---------------------------------------------------------------------------------- bad input and failure
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_bad_inputs_raise_the_same_errors_on_both_backends(kin, backend):
+    ctrl = VKCController(kin, ControllerConfig(backend=backend))
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    ctrl.reset(q)
+    task = lissajous(T_wv0, R_tv0, 0.0)
+    bad_q = q.copy()
+    bad_q[5] = np.nan
+    with pytest.raises(InputError, match="non-finite value nan"):
+        ctrl.step(bad_q, task, DT)
+    with pytest.raises(InputError, match="shape"):
+        ctrl.step(q[:16], task, DT)
+    with pytest.raises(InputError, match="dt"):
+        ctrl.step(q, task, 0.0)
+    with pytest.raises(InputError, match="dt"):
+        ctrl.step(q, task, "fast")
+    with pytest.raises(TaskError, match="unknown task type"):
+        ctrl.step(q, object(), DT)
+    with pytest.raises(InputError):
+        ctrl.reset(np.full(17, np.inf))
+    with pytest.raises(ConfigError, match="backend"):
+        ctrl.set_config(ctrl.config.replace(backend="python" if backend == "compiled" else "compiled"))
+    with pytest.raises(ConfigError):
+        ctrl.set_config("fast")
+    assert ctrl.step(q, task, DT).ok  # nothing was lost
+
+
+def test_an_unknown_or_unavailable_backend_is_refused(kin, monkeypatch):
+    with pytest.raises(ConfigError, match="backend"):
+        ControllerConfig(backend="gpu")
+    monkeypatch.setattr(native, "UNAVAILABLE_REASON", "controller._core is not built (test)")
+    with pytest.raises(ConfigError, match="not built"):
+        VKCController(kin, ControllerConfig(backend="compiled"))
+    with pytest.warns(UserWarning, match="Python backend"):
+        monkeypatch.setattr(native, "_announced", False)
+        assert VKCController(kin, ControllerConfig()).backend == "python"  # auto falls back, and says so
+
+
+def test_failed_solves_give_the_same_documented_fallback_on_both_backends(kin):
+    py, cc = _pair(kin)
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    py.reset(q)
+    cc.reset(q)
+    task = lissajous(T_wv0, R_tv0, 0.0)
+    good = [c.step(q, task, DT) for c in (py, cc)]
+    _same_command(*good)
+    for c in (py, cc):
+        c.set_config(c.config.replace(max_iter=1))
+    far = PoseTask(T_wv0[:3, 3] + [0.0, -0.2, 0.1], R_tv0)  # new data: one iteration cannot solve it
+    for k in (0.5, 0.25):
+        bad = [c.step(q, far, DT) for c in (py, cc)]
+        _same_command(*bad)
+        assert not bad[1].ok and "last command × 0.5" in bad[1].status and bad[1].qp1_status != "ok"
+        np.testing.assert_allclose(bad[1].qdot, k * good[1].qdot, atol=1e-15)
+        assert np.isfinite(bad[1].dual_arm_manipulability)
+    for c in (py, cc):
+        c.set_config(c.config.replace(max_iter=4000))
+    rec = [c.step(q, far, DT) for c in (py, cc)]
+    _same_command(*rec)
+    assert rec[1].ok  # recovers
+
+
+def test_reset_restores_a_fresh_controller(kin):
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    a = VKCController(kin, ControllerConfig(backend="compiled"))
+    first = [a.step(q, lissajous(T_wv0, R_tv0, i * DT), DT).qdot for i in range(20)]
+    a.reset(q)
+    again = [a.step(q, lissajous(T_wv0, R_tv0, i * DT), DT).qdot for i in range(20)]
+    np.testing.assert_array_equal(np.array(first), np.array(again))
