@@ -20,19 +20,19 @@ $(VENV)/bin/activate:
 # environment's own pin and osqp wheels: their packages and the build tools go in first, then the package is
 # installed without build isolation. Without g++/cmake the install still succeeds (the Python backend runs).
 CORE_SOURCES := setup.py CMakeLists.txt $(wildcard native/*.cpp native/osqp_shim/*)
-BUILD_DEPS   := "setuptools>=68" wheel "nanobind>=2.0" "pin>=3.0" "osqp>=1.0" cmeel-eigen cmeel-urdfdom-headers
+BUILD_DEPS   := "setuptools>=77" wheel "nanobind>=2.0" "pin>=3.0" "osqp>=1.0" cmeel-eigen cmeel-urdfdom-headers
 
 # torch==2.13.0 first: that version is a CPU build on this machine's disk; anything else pulls CUDA.
 $(VENV)/.installed-test: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate sysdeps
 	$(PIP) install --quiet torch==2.13.0
 	$(PIP) install --quiet $(BUILD_DEPS)
-	$(PIP) install --quiet --no-build-isolation -e ".[train,test,dev]"
+	$(PIP) install --quiet -e ".[train,test,dev,video]" --no-build-isolation
 	$(PY) -c "import controller.native as n; print('controller backend:', n.BACKEND, n.UNAVAILABLE_REASON)"
 	touch $@ $(VENV)/.installed
 
 $(VENV)/.installed: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate sysdeps
 	$(PIP) install --quiet $(BUILD_DEPS)
-	$(PIP) install --quiet --no-build-isolation -e .
+	$(PIP) install --quiet -e . --no-build-isolation
 	$(PY) -c "import controller.native as n; print('controller backend:', n.BACKEND, n.UNAVAILABLE_REASON)"
 	touch $@
 

@@ -7,15 +7,115 @@ value by naming the field and the value.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from controller.errors import ConfigError
 
+_VECTOR_LENGTHS = {
+    "base_weight": 3,
+    "vkc_weight": 6,
+    "admittance_damping": 6,
+    "vkc_velocity_limit": 6,
+    "reference_twist_limit": 2,
+}
 
-def _vec(values) -> tuple[float, ...]:
-    return tuple(float(v) for v in values)
+#: The choices of ``ControllerConfig.manipulability_gain_scaling``.
+MANIPULABILITY_GAIN_SCALINGS = ("reset", "paper")
+#: The choices of ``ControllerConfig.backend`` (:mod:`controller.native`).
+BACKENDS = ("auto", "compiled", "python")
+# name → the values a ``str`` field may take
+_CHOICES = {"manipulability_gain_scaling": MANIPULABILITY_GAIN_SCALINGS, "backend": BACKENDS}
+
+
+def _real(name: str, value) -> float:
+    """``value`` as a Python float if it is a real number (Python or numpy, not a bool), else :class:`ConfigError`."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ConfigError(f"ControllerConfig.{name} must be a number, got {value!r} ({type(value).__name__})")
+    return float(value)
+
+
+def _coerce(name: str, annotation, value):
+    """``value`` normalised to the field's annotated type (numpy scalars become Python ones), or ConfigError."""
+    kind = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", str(annotation))
+    if kind == "bool":
+        if not isinstance(value, (bool, np.bool_)):
+            raise ConfigError(f"ControllerConfig.{name} must be a bool, got {value!r} ({type(value).__name__})")
+        return bool(value)
+    if kind == "int":
+        v = _real(name, value)
+        if not (math.isfinite(v) and v == int(v)):
+            raise ConfigError(f"ControllerConfig.{name} must be an integer, got {value!r}")
+        return int(v)
+    if kind == "float":
+        return _real(name, value)
+    if kind == "str":
+        choices = _CHOICES[name]
+        if not isinstance(value, str) or value not in choices:
+            raise ConfigError(f"ControllerConfig.{name} must be one of {choices}, got {value!r}")
+        return value
+    if kind.startswith("tuple"):
+        n = _VECTOR_LENGTHS.get(name)
+        if isinstance(value, (str, bytes)):
+            raise ConfigError(f"ControllerConfig.{name} must be a number or {n} numbers, got {value!r}")
+        items = list(value) if isinstance(value, (tuple, list, np.ndarray)) else [value]
+        if isinstance(value, np.ndarray) and value.ndim == 0:
+            items = [value[()]]
+        if n is not None and len(items) == 1:
+            items = items * n
+        if n is not None and len(items) != n:
+            raise ConfigError(f"ControllerConfig.{name} must be a number or {n} numbers, got {value!r}")
+        return tuple(_real(f"{name}[{i}]", v) for i, v in enumerate(items))
+    return value
+
+
+_WEIGHT_MAX = 1e12  # beyond this OSQP's double-precision KKT system is meaningless (and 2·P may overflow)
+# name → (lower, lower excluded, upper, upper excluded); a float field without an entry only has to be finite
+_RANGES = {
+    **{
+        name: (0.0, True, 1e6, False)
+        for name in (
+            "gain_translation",
+            "gain_orientation",
+            "gain_relative_translation",
+            "gain_relative_orientation",
+            "position_limit_gain",
+        )
+    },
+    **{
+        name: (0.0, True, _WEIGHT_MAX, False)
+        for name in (
+            "base_weight",
+            "vkc_weight",
+            "qp1_slack_weight",
+            "joint_velocity_weight",
+            "vkc_slack_weight",
+            "relative_slack_weight",
+        )
+    },
+    "vkc_posture_gain": (0.0, False, 1e6, False),
+    "manipulability_gain": (0.0, False, _WEIGHT_MAX, False),
+    "admittance_damping": (0.0, True, _WEIGHT_MAX, False),
+    "vkc_velocity_limit": (0.0, True, 1e6, False),
+    "reference_twist_limit": (0.0, True, 1e6, False),
+    "velocity_limit_scale": (0.0, True, 1.0, False),
+    "position_limit_margin": (0.0, False, 1.0, False),
+    "eps_abs": (0.0, True, 1.0, False),
+    "eps_rel": (0.0, True, 1.0, False),
+    "max_iter": (1, False, 10**9, False),
+    "fallback_scale": (0.0, False, 1.0, False),
+}
+
+
+def _describe(name: str) -> str:
+    lo, lo_open, hi, hi_open = _RANGES.get(name, (-math.inf, True, math.inf, True))
+    if math.isinf(lo) and math.isinf(hi):
+        return "finite"
+    return f"finite and in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
 
 
 @dataclass(frozen=True)
@@ -46,8 +146,21 @@ class ControllerConfig:
         vkc_slack_weight: slack of the VKC constraint (8).
         relative_slack_weight: slack of the relative-pose rows (9-10); must dominate vkc_slack_weight because
             drift there becomes internal force in a closed chain.
-        manipulability_gain: ``λ`` of the linear term along the VKC manipulability gradient (13-14) [cost / rad];
-            the master-slave controller applies the same ``λ`` to the gradient of Yoshikawa's (12) of both arms.
+        manipulability_gain: ``λ`` of the linear term along the VKC manipulability gradient (13-14); the
+            master-slave controller applies the same ``λ`` to the gradient of Yoshikawa's (12) of both arms. What
+            ``λ`` multiplies is chosen by ``manipulability_gain_scaling``.
+        manipulability_gain_scaling: ``"reset"`` (default) or ``"paper"``.
+            ``"paper"`` is the paper's literal term: ``λ ∇γ_v · q̇`` in QP 2 and ``λ ∇γ · q̇`` in master-slave
+            [λ: cost / (measure · s/rad)]. The two measures are scaled very differently (at home ``|γ_v| ≈ 0.0067``,
+            ``|γ| ≈ 0.082``, and ``γ_v ∝ γ²``), so the same ``λ`` pushes master-slave's arms ~20× harder than the
+            VKC's (issue 12, finding 2: 0.033 against 0.0017 rad/s from the gradient alone at home).
+            ``"reset"`` divides each arm's gradient by that arm's measure at :meth:`reset`, taking (13) as the
+            squared volume it is: ``λ ∇γ_vi / (2|γ_vi(q_0)|)`` and ``λ ∇γ_i / |γ_i(q_0)|``. Both are then
+            ``−λ (V_i/V_i0) ∇log V_i`` with ``V_i`` the arm's ellipsoid volume (``|γ_i|``, or ``|γ_vi|^½`` relative
+            to the VKC's): at reset exactly ``−λ ∇log V_i`` for both controllers [λ: cost / (rad/s)].
+            Measured (``vkc-eval comparison``'s sensitivity table, ``results/report.md``) and chosen as the default
+            because only then does Table 2's gradient term act at all under the VKC (λ = 0 and λ = 1 give the same
+            Sec. 6.1 gap with ``"paper"``); see the README "Results against the paper".
 
     Admittance (19):
         admittance_damping: ``D`` diagonal, ``V_bv^v = D⁻¹ h^v`` [N·s/m ×3, N·m·s/rad ×3].
@@ -57,6 +170,11 @@ class ControllerConfig:
         velocity_limit_scale: fraction of each model velocity limit the controller may command.
         position_limit_margin: distance kept from joint position limits [rad].
         position_limit_gain: a joint may approach its limit at ``gain × distance`` per second [1/s].
+        reference_twist_limit: the largest twist a task may ask for, ``(linear [m/s], angular [rad/s])``: the
+            right-hand side of the task rows (6-7)/(18)/(19) and of the relative-pose rows (9-10) is scaled down,
+            direction kept, so that its linear and its angular part each stay within this norm (far out of reach
+            or huge-wrench references; ``cmd.status`` then says ``reference clipped``). The defaults are ten times
+            anything the PR2 can do, so normal operation never meets them; they keep OSQP's data well scaled.
 
     Solver (OSQP, one persistent workspace per QP):
         eps_abs, eps_rel: tolerances (1e-6: the 1e-3 default is too loose for millimetre tracking).
@@ -65,9 +183,9 @@ class ControllerConfig:
 
     Backend (:mod:`controller.native`):
         backend: ``"auto"`` (default: the compiled tick ``controller._core`` when it is built and supports the
-            controller and robot, else the readable Python path), ``"compiled"`` (required; ConfigError if not
-            available) or ``"python"`` (the readable path, the reference the compiled one is tested against).
-            Fixed for a controller's lifetime (``set_config`` refuses a change).
+            controller, robot and configuration, else the readable Python path), ``"compiled"`` (required;
+            ConfigError if not available) or ``"python"`` (the readable path, the reference the compiled one is
+            tested against). Fixed for a controller's lifetime (``set_config`` refuses a change).
     """
 
     gain_translation: float = 1.0
@@ -84,7 +202,8 @@ class ControllerConfig:
     joint_velocity_weight: float = 1.0
     vkc_slack_weight: float = 1e4
     relative_slack_weight: float = 1e6
-    manipulability_gain: float = 1.0
+    manipulability_gain: float = 0.1
+    manipulability_gain_scaling: str = "reset"
 
     admittance_damping: tuple[float, ...] = (40.0, 40.0, 40.0, 10.0, 10.0, 10.0)
 
@@ -92,6 +211,7 @@ class ControllerConfig:
     velocity_limit_scale: float = 1.0
     position_limit_margin: float = 0.02
     position_limit_gain: float = 5.0
+    reference_twist_limit: tuple[float, ...] = (10.0, 10.0)
 
     eps_abs: float = 1e-6
     eps_rel: float = 1e-6
@@ -101,63 +221,27 @@ class ControllerConfig:
     backend: str = "auto"
 
     def __post_init__(self):
-        for name, n in (("base_weight", 3), ("vkc_weight", 6), ("admittance_damping", 6), ("vkc_velocity_limit", 6)):
-            value = getattr(self, name)
-            try:
-                vec = _vec(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
-            except (TypeError, ValueError) as exc:
-                raise ConfigError(f"ControllerConfig.{name} must be a number or {n} numbers, got {value!r}") from exc
-            object.__setattr__(self, name, vec)
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, _coerce(f.name, f.type, getattr(self, f.name)))
         self.validate()
 
     def validate(self) -> None:
-        """Raise :class:`ConfigError` naming the first invalid field and its value."""
-        positive = (
-            "gain_translation",
-            "gain_orientation",
-            "gain_relative_translation",
-            "gain_relative_orientation",
-            "qp1_slack_weight",
-            "joint_velocity_weight",
-            "vkc_slack_weight",
-            "relative_slack_weight",
-            "position_limit_gain",
-            "eps_abs",
-            "eps_rel",
-            "velocity_limit_scale",
-        )
-        for name in positive:
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ConfigError(f"ControllerConfig.{name} must be a positive finite number, got {v!r}")
-        for name in ("base_weight", "vkc_weight", "admittance_damping", "vkc_velocity_limit"):
-            vec = np.asarray(getattr(self, name))
-            if not (np.all(np.isfinite(vec)) and np.all(vec > 0)):
-                raise ConfigError(f"ControllerConfig.{name} must be positive and finite, got {tuple(vec)}")
-        if not (np.isfinite(self.manipulability_gain) and self.manipulability_gain >= 0):
-            raise ConfigError(f"ControllerConfig.manipulability_gain must be ≥ 0, got {self.manipulability_gain!r}")
-        if not (
-            isinstance(self.vkc_posture_gain, (int, float))
-            and np.isfinite(self.vkc_posture_gain)
-            and self.vkc_posture_gain >= 0
-        ):
-            raise ConfigError(f"ControllerConfig.vkc_posture_gain must be ≥ 0, got {self.vkc_posture_gain!r}")
-        if not (0 < self.velocity_limit_scale <= 1):
-            raise ConfigError(
-                f"ControllerConfig.velocity_limit_scale must be in (0, 1], got {self.velocity_limit_scale!r}"
-            )
-        if not (0 <= self.fallback_scale <= 1):
-            raise ConfigError(f"ControllerConfig.fallback_scale must be in [0, 1], got {self.fallback_scale!r}")
-        if not (np.isfinite(self.position_limit_margin) and self.position_limit_margin >= 0):
-            raise ConfigError(f"ControllerConfig.position_limit_margin must be ≥ 0, got {self.position_limit_margin!r}")
-        if not (isinstance(self.max_iter, int) and self.max_iter > 0):
-            raise ConfigError(f"ControllerConfig.max_iter must be a positive integer, got {self.max_iter!r}")
-        if self.backend not in ("auto", "compiled", "python"):
-            raise ConfigError(
-                f"ControllerConfig.backend must be one of 'auto', 'compiled', 'python', got {self.backend!r}"
-            )
-        if not isinstance(self.feedforward, bool):
-            raise ConfigError(f"ControllerConfig.feedforward must be a bool, got {self.feedforward!r}")
+        """Raise :class:`ConfigError` naming the first invalid field and its value.
+
+        Every field is checked by its annotated type (:func:`_coerce`: a ``float`` field takes a Python or numpy
+        real number, never a bool or a string; an ``int`` field an integral number; a ``bool`` field a bool; a
+        ``tuple[float, ...]`` field one number or its length of numbers), then by its range in :data:`_RANGES`
+        (a field without an entry must be finite)."""
+        for f in dataclasses.fields(self):
+            value = _coerce(f.name, f.type, getattr(self, f.name))
+            lo, lo_open, hi, hi_open = _RANGES.get(f.name, (-math.inf, True, math.inf, True))
+            for v in value if isinstance(value, tuple) else (value,):
+                if isinstance(v, (bool, str)):  # (a str field's choice is checked by _coerce)
+                    continue
+                inside = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+                if not inside:
+                    shown = value if isinstance(value, tuple) else v
+                    raise ConfigError(f"ControllerConfig.{f.name} must be {_describe(f.name)}, got {shown!r}")
 
     def replace(self, **changes) -> ControllerConfig:
         """``dataclasses.replace`` that names an unknown field instead of a bare TypeError."""

@@ -25,7 +25,9 @@ import warnings
 
 import numpy as np
 
+from controller.controller_base import GAMMA_FLOOR
 from controller.errors import ConfigError
+from controller.qp import RELAXATION
 from controller.tick import TickKinematics
 
 try:  # the extension is optional: without a compiler the package installs with the Python backend only
@@ -44,18 +46,14 @@ BACKENDS = ("auto", "compiled", "python")
 _log = logging.getLogger("controller")
 _announced = False
 
-# the layout of one tick's output (native/vkc_core.cpp: OUT_*)
-OUT_SIZE = 229
+# the layout of one tick's output (native/vkc_core.cpp: OUT_*) and of reset's (RESET_SIZE)
+OUT_SIZE = 157
+RESET_SIZE = 22
 _QDOT, _CHI_DOT, _SCALARS, _ERRORS = slice(0, 17), slice(17, 23), slice(23, 29), slice(29, 41)
 _P_WV, _R_WV, _P_TV, _R_TV = slice(41, 44), slice(44, 53), slice(53, 56), slice(56, 65)
-_L1, _L2, _DET, _J, _T1, _T2 = (
-    slice(65, 101),
-    slice(101, 137),
-    slice(137, 139),
-    slice(139, 223),
-    slice(223, 226),
-    slice(226, 229),
-)
+_DET, _J, _T1, _T2 = slice(65, 67), slice(67, 151), slice(151, 154), slice(154, 157)
+# the flag of one tick (VKCCore.step_*): 0 is "ok" (both QPs solved at once, no reference clipped)
+QP1_FAILED, QP2_FAILED, QP1_RECOVERED, QP2_RECOVERED, TASK_CLIPPED, REL_CLIPPED = 1, 2, 4, 8, 16, 32
 
 # Pinocchio joint models the core builds (its type codes)
 _JOINT_TYPES = {
@@ -81,8 +79,10 @@ def _announce(message: str, fallback: bool) -> None:
 
 
 def unsupported_reason(tick) -> str:
-    """Why the compiled core cannot run this robot model ("" when it can): it needs two arms of seven one-dof
-    joints of the types in ``_JOINT_TYPES``."""
+    """Why the compiled core cannot run this robot model ("" when it can): it needs a holonomic base and two arms
+    of seven one-dof joints of the types in ``_JOINT_TYPES``."""
+    if tick.kin.base_type != "holonomic":
+        return f"the base is {tick.kin.base_type!r}, the compiled core supports a holonomic base"
     model = tick.model
     if model.nq != 14 or model.nv != 14:
         return f"the arms have {model.nq} joints, the compiled core supports two 7-joint arms"
@@ -113,7 +113,14 @@ def _placement(M) -> np.ndarray:
 
 
 def make_vkc_core(tick, kin):
-    """A ``_core.VKCCore`` for the arm model of ``tick`` (a :class:`~controller.tick.TickKinematics`)."""
+    """A ``_core.VKCCore`` for the arm model of ``tick`` (a :class:`~controller.tick.TickKinematics`), with the
+    recovery ladder's :data:`~controller.qp.RELAXATION` and :data:`~controller.controller_base.GAMMA_FLOOR`."""
+    core = _make_core(tick, kin)
+    core.set_constants(np.asarray(RELAXATION, dtype=float), float(GAMMA_FLOOR))
+    return core
+
+
+def _make_core(tick, kin):
     model = tick.model
     joints = range(1, model.njoints)
     types, axes = [], []
@@ -161,6 +168,8 @@ CONFIG_FIELDS = (
     "position_limit_margin",
     "position_limit_gain",
     "fallback_scale",
+    "reference_twist_limit",
+    "manipulability_gain_scaling",
 )
 
 
@@ -222,13 +231,6 @@ class NativeTick:
     def det_list(self) -> tuple[float, float]:
         return tuple(self._out[_DET].tolist())
 
-    @property
-    def _L12(self) -> np.ndarray:
-        L = np.zeros((12, 12))
-        L[:6, :6] = self._out[_L1].reshape(6, 6)
-        L[6:, 6:] = self._out[_L2].reshape(6, 6)
-        return L
-
     def dual_arm(self) -> float:
         return TickKinematics.dual_arm(self)
 
@@ -239,3 +241,32 @@ def unpack(out: np.ndarray):
     qdot.setflags(write=False)
     chi_dot.setflags(write=False)
     return qdot, chi_dot, out[_SCALARS].tolist(), out[_ERRORS]
+
+
+class _Attempt:
+    """What ``ControllerBase._ok_status`` reads of a QP workspace: the successful attempt of its ladder."""
+
+    __slots__ = ("attempt",)
+
+    def __init__(self, attempt: int):
+        self.attempt = attempt
+
+
+def statuses(ctrl, flag: int) -> tuple[bool, str, str, str]:
+    """``(ok, status, qp1_status, qp2_status)`` of a compiled tick whose flag is not 0, in the words of the Python
+    path (:meth:`~controller.qp.QPWorkspace.solve_with_recovery`, ``ControllerBase._failed_status``/``_ok_status``)."""
+    core = ctrl._core
+
+    def qp_status(i: int, failed: int, recovered: int) -> str:
+        if flag & recovered:
+            return f"relaxed slack ×{RELAXATION[core.attempt(i) - 1]:g} after {core.status(i)}"
+        return core.status(i) if flag & failed else "ok"
+
+    s1 = qp_status(1, QP1_FAILED, QP1_RECOVERED)
+    if flag & QP1_FAILED:
+        return False, ctrl._failed_status("qp1", s1), s1, "not run"
+    s2 = qp_status(2, QP2_FAILED, QP2_RECOVERED)
+    if flag & QP2_FAILED:
+        return False, ctrl._failed_status("qp2", s2), s1, s2
+    solves = (("qp1", _Attempt(core.attempt(1)), s1), ("qp2", _Attempt(core.attempt(2)), s2))
+    return True, ctrl._ok_status(bool(flag & TASK_CLIPPED), bool(flag & REL_CLIPPED), solves), s1, s2

@@ -8,10 +8,11 @@ Per tick (:meth:`VKCController.step`):
 3. **QP 1** over ``[q̇_b (3), χ̇ (6), ν (6)]``: the task rows (pose (6-7), velocity ``C u = V_bv*``, or admittance
    (19)) with slack, base and VKC velocity bounds, objective ``q̇_bᵀQ_b q̇_b + χ̇ᵀQ_χ χ̇ + νᵀQ_ν ν`` (with
    ``vkc_posture_gain`` k_p > 0 the VKC term is ``‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ}``, χ_0 taken at :meth:`reset`);
-4. **QP 2** over ``[q̇_1 (7), q̇_2 (7), ν_vkc (12), ν_rel (6)]``: the VKC constraint (8) (each tool moves with v's
-   twist ``J_tv χ̇`` transferred to its origin), the relative-pose rows (9-10), joint velocity limits and joint
-   position limits as velocity bounds for the next tick, objective ``q̇ᵀW q̇ + ν_vkcᵀQ ν_vkc + ν_relᵀQ_r ν_rel
-   + λ ∇γ_v · q̇`` (``γ_v`` negative as in (13), so this enlarges the VKC-oriented ellipsoids).
+4. **QP 2** over ``[q̇_1 (n), q̇_2 (n), ν_vkc (12), ν_rel (6)]`` (n joints per arm, 7 for the PR2): the VKC
+   constraint (8) (each tool moves with v's twist ``J_tv χ̇`` transferred to its origin), the relative-pose rows
+   (9-10), joint velocity limits and joint position limits as velocity bounds for the next tick, objective ``q̇ᵀW q̇
+   + ν_vkcᵀQ ν_vkc + ν_relᵀQ_r ν_rel + λ ∇γ_v · q̇`` (``γ_v`` negative as in (13), so this enlarges the VKC-oriented
+   ellipsoids).
 
 Fallback (documented): if either QP fails (any OSQP status other than ``solved``, or a non-finite solution) the
 command is the last good command × ``config.fallback_scale``, clipped into this tick's limits; successive failures
@@ -31,60 +32,62 @@ from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.controller_base import ControllerBase
 from controller.errors import ConfigError
-from controller.kinematics import NQ, RobotKinematics
+from controller.kinematics import RobotKinematics
 from controller.qp import QPWorkspace, solver_settings
-from controller.rows import vkc_task_rows
+from controller.rotations import matvec3
+from controller.rows import clip_twist, vkc_task_rows
 from controller.tasks import PoseTask, RelativePose, VelocityTask
-from controller.tick import matvec3, trace_contraction
+from controller.tick import trace_contraction
 
 
 class VKCController(ControllerBase):
     """The analytic two-QP VKC controller. ``step(q, task, dt)`` → :class:`ControlCommand`.
 
-    ``q`` (17,) is the measured configuration (base x, y, yaw, left arm, right arm), ``task`` a
+    ``q`` (nq,) is the measured configuration (base x, y, yaw, left arm, right arm), ``task`` a
     :class:`PoseTask`, :class:`VelocityTask` or :class:`AdmittanceTask`, ``dt`` the controller period [s] (used
     only to turn joint position limits into velocity bounds). The first ``step`` without a :meth:`reset` resets
     at that ``q``.
     """
 
     N1 = 15  # [q̇_b 3, χ̇ 6, ν 6]
-    N2 = 32  # [q̇_1 7, q̇_2 7, ν_vkc 12, ν_rel 6]
 
     def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None):
         super().__init__(kin, config)
         settings = solver_settings(self._config)
+        n, m = kin.n_arm, 2 * kin.n_arm
+        self.N2 = m + 18  # [q̇_1 n, q̇_2 n, ν_vkc 12, ν_rel 6]
         # ---- QP 1: rows 0-5 task (6×9 dense | −I slack), rows 6-14 bounds on q̇_b, χ̇; slacks are free
         A1 = np.zeros((15, self.N1), dtype=bool)
         A1[:6, :9] = True
         A1[:6, 9:] = np.eye(6, dtype=bool)
         A1[6:15, :9] = np.eye(9, dtype=bool)
-        self._qp1 = QPWorkspace(np.eye(self.N1, dtype=bool), A1, settings)
+        self._qp1 = QPWorkspace(np.eye(self.N1, dtype=bool), A1, settings, slack=np.arange(9, 15))
         pat1 = self._qp1.A
         pat1.data[pat1.entries(np.arange(6), 9 + np.arange(6))] = -1.0
         pat1.data[pat1.entries(6 + np.arange(9), np.arange(9))] = 1.0
-        # ---- QP 2: rows 0-11 VKC (8), rows 12-17 relative (9-10), rows 18-31 joint bounds; slacks are free
-        A2 = np.zeros((32, self.N2), dtype=bool)
-        A2[0:6, 0:7] = True
-        A2[6:12, 7:14] = True
-        A2[0:12, 14:26] = np.eye(12, dtype=bool)
-        A2[12:18, 0:14] = True
-        A2[12:18, 26:32] = np.eye(6, dtype=bool)
-        A2[18:32, 0:14] = np.eye(14, dtype=bool)
-        self._qp2 = QPWorkspace(np.eye(self.N2, dtype=bool), A2, settings)
+        # ---- QP 2: rows 0-11 VKC (8), rows 12-17 relative (9-10), rows 18-(17+2n) joint bounds; slacks are free
+        A2 = np.zeros((18 + m, self.N2), dtype=bool)
+        A2[0:6, 0:n] = True
+        A2[6:12, n:m] = True
+        A2[0:12, m : m + 12] = np.eye(12, dtype=bool)
+        A2[12:18, 0:m] = True
+        A2[12:18, m + 12 : m + 18] = np.eye(6, dtype=bool)
+        A2[18 : 18 + m, 0:m] = np.eye(m, dtype=bool)
+        self._qp2 = QPWorkspace(np.eye(self.N2, dtype=bool), A2, settings, slack=np.arange(m, m + 18))
         pat2 = self._qp2.A
-        pat2.data[pat2.entries(np.arange(12), 14 + np.arange(12))] = -1.0
-        pat2.data[pat2.entries(12 + np.arange(6), 26 + np.arange(6))] = -1.0
-        pat2.data[pat2.entries(18 + np.arange(14), np.arange(14))] = 1.0
+        pat2.data[pat2.entries(np.arange(12), m + np.arange(12))] = -1.0
+        pat2.data[pat2.entries(12 + np.arange(6), m + 12 + np.arange(6))] = -1.0
+        pat2.data[pat2.entries(18 + np.arange(m), np.arange(m))] = 1.0
         self._write_weights()
         self._write_constant_bounds()
         # CSC data is column-major: column j of QP 1 holds rows (0-5 task, 6+j bound), column j of QP 2 holds
-        # rows (its arm's six VKC rows, 12-17 relative, 18+j bound). So the first 63 (182) data entries, read as
-        # 7×9 (13×14) column-major views, are the task block (the VKC + relative blocks) in place: a tick writes
+        # rows (its arm's six VKC rows, 12-17 relative, 18+j bound). So the first 63 (13·2n) data entries, read as
+        # 7×9 (13×2n) column-major views, are the task block (the VKC + relative blocks) in place: a tick writes
         # its rows straight into OSQP's data vector.
         self._D1 = _column_major_view(pat1, rows_per_column=7, columns=9)
-        self._D2 = _column_major_view(pat2, rows_per_column=13, columns=14)
+        self._D2 = _column_major_view(pat2, rows_per_column=13, columns=m)
         expect1 = [[*range(6), 6 + j] for j in range(9)]
-        expect2 = [[*(range(6) if j < 7 else range(6, 12)), *range(12, 18), 18 + j] for j in range(14)]
+        expect2 = [[*(range(6) if j < n else range(6, 12)), *range(12, 18), 18 + j] for j in range(m)]
         _check_column_rows(pat1, expect1)
         _check_column_rows(pat2, expect2)
         # the compiled tick (controller.native), when the configuration's backend resolves to it
@@ -105,12 +108,14 @@ class VKCController(ControllerBase):
         if core is None:
             return super().reset(q0)
         q0 = self.kin.check_configuration(q0)
-        buf = np.empty(18)
-        core.reset(q0, buf)  # p_12, R_12, χ_0 at q0; solvers and last command cleared
+        buf = np.empty(native.RESET_SIZE)
+        core.reset(q0, buf)  # p_12, R_12, χ_0, |γ_i(q_0)|, |γ_vi(q_0)| at q0; solvers and last command cleared
         self._set_relative(RelativePose(buf[0:3], buf[3:12].reshape(3, 3)))
         self._chi0 = buf[12:18].copy()
         self._chi0_list = self._chi0.tolist()
-        self._last_qdot = np.zeros(NQ)
+        self._gamma0 = tuple(buf[18:20].tolist())
+        self._gamma_v0 = tuple(buf[20:22].tolist())
+        self._last_qdot = np.zeros(self.kin.nq)
         self._last_chi_dot = np.zeros(6)
 
     def set_config(self, config: ControllerConfig) -> None:
@@ -141,27 +146,25 @@ class VKCController(ControllerBase):
     def _set_chi0(self, t) -> None:
         super()._set_chi0(t)
         if self._core is not None:
-            self._core.set_chi0(self._chi0)
+            self._core.set_chi0(self._chi0, np.array(self._gamma0), np.array(self._gamma_v0))
 
     def _step_compiled(self, q, task, dt: float) -> ControlCommand:
         """:meth:`step` through ``controller._core``: the same checks, one call, the same command."""
         t0 = time.perf_counter()
         q, dt = self._check_inputs(q, task, dt)
         out = np.empty(native.OUT_SIZE)
+        core = self._core
         if type(task) is PoseTask:
-            flag = self._core.step_pose(q, task.p_wv, task.R_tv, task.v_wv, task.omega_tv, dt, out)
+            flag = core.step_pose(q, task.p_wv, task.R_tv, task.v_wv, task.omega_tv, dt, out)
+        elif type(task) is VelocityTask:
+            flag = core.step_twist(q, 1, task.V_bv, dt, out)
         else:
-            twist = task.V_bv if type(task) is VelocityTask else task.h_v
-            flag = self._core.step_twist(q, 1 if type(task) is VelocityTask else 2, twist, dt, out)
+            flag = core.step_twist(q, 2, task.h_v, dt, out)
         qdot, chi_dot, (m1, m2, vm1, vm2, it1, it2), errs = native.unpack(out)
         if flag == 0:
             ok, status, s1, s2 = True, "ok", "ok", "ok"
-        elif flag == 1:
-            s1, s2 = self._core.status(1), "not run"
-            ok, status = False, f"qp1 failed ({s1}): last command × {self._config.fallback_scale:g}"
         else:
-            s1, s2 = "ok", self._core.status(2)
-            ok, status = False, f"qp2 failed ({s2}): last command × {self._config.fallback_scale:g}"
+            ok, status, s1, s2 = native.statuses(self, flag)
         self._last_qdot = qdot
         self._last_chi_dot = chi_dot
         return ControlCommand(
@@ -196,7 +199,11 @@ class VKCController(ControllerBase):
         self._qp1.P.data[:] = 2.0 * P1  # diagonal pattern: data order = diagonal order
         self._qp1.P_changed = True
         P2 = np.concatenate(
-            (np.full(14, c.joint_velocity_weight), np.full(12, c.vkc_slack_weight), np.full(6, c.relative_slack_weight))
+            (
+                np.full(2 * self.kin.n_arm, c.joint_velocity_weight),
+                np.full(12, c.vkc_slack_weight),
+                np.full(6, c.relative_slack_weight),
+            )
         )
         self._qp2.P.data[:] = 2.0 * P2
         self._qp2.P_changed = True
@@ -216,8 +223,11 @@ class VKCController(ControllerBase):
 
         # ---- QP 1 (Table 1) over [q̇_b, χ̇, ν]; the base does not turn v relative to the torso
         A_task, b_task, err_t, err_o = vkc_task_rows(task, c, t)
+        b_task, clipped_task = clip_twist(b_task, c.reference_twist_limit)
         qp1 = self._qp1
         self._D1[:6] = A_task
+        if self._differential:
+            self._base_columns_to_base_axes(self._D1[:6])
         qp1.A_changed = True
         qp1.lu[:, :6] = b_task
         k_p = c.vkc_posture_gain
@@ -229,20 +239,23 @@ class VKCController(ControllerBase):
                 d[i] = (d[i] + math.pi) % _TWO_PI - math.pi
             qp1.q[3:9] = [w[i] * d[i] for i in range(6)]
         qp2 = self._qp2
-        lo, hi = self._arm_limits(q, dt, qp2.lu[:, 18:32])
+        lo, hi = self._arm_limits(q, dt, qp2.lu[:, 18:])
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
+        b_rel, clipped_rel = clip_twist(b_rel, c.reference_twist_limit)
         errs = (*err_t, *err_o, *err_rp, *err_ro)
         # manipulability (13) of both arms: γ_vi = −det(J_i J_iᵀ)/det(J_tv)² (its gradient (14) below)
         d1, d2 = t.det_list
         gamma_v = (-d1 / t.det_tv2, -d2 / t.det_tv2)
-        x1, ok1, s1 = qp1.solve()
+        x1, ok1, s1 = qp1.solve_with_recovery()
         if not ok1:
             qdot, chi_dot = self._fallback(lo, hi)
-            status = f"qp1 failed ({s1}): last command × {c.fallback_scale:g}"
+            status = self._failed_status("qp1", s1)
             return self._command(qdot, chi_dot, False, status, s1, "not run", t0, t, gamma_v, errs, (qp1.iterations, 0))
         u = x1[:9].tolist()
         bm, vm = self._base_max_list, self._vkc_max_list
         qdot_b = [min(max(u[i], -bm[i]), bm[i]) for i in range(3)]
+        if self._differential:
+            qdot_b = self._base_velocity_to_world(qdot_b)
         chi_dot = [min(max(u[3 + i], -vm[i]), vm[i]) for i in range(6)]
 
         # ---- QP 2 (Table 2) over [q̇_1, q̇_2, ν_vkc, ν_rel]
@@ -260,22 +273,25 @@ class VKCController(ControllerBase):
         D2[6:12] = A_rel
         qp2.A_changed = True
         qp2.lu[:, 0:18] = rows
-        # (14): ∂γ_vi/∂q = 2 γ_vi g_i, in the objective with weight λ
+        # (14): ∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i, in the objective with weight λ (scaled, see the config)
         q2 = qp2.q
-        q2[0:14] = trace_contraction(t.Z)
-        q2[0:7] *= 2.0 * c.manipulability_gain * gamma_v[0]
-        q2[7:14] *= 2.0 * c.manipulability_gain * gamma_v[1]
-        x2, ok2, s2 = qp2.solve()
+        n = t.n
+        q2[0 : 2 * n] = trace_contraction(t.ZG)
+        k1, k2 = self._gradient_coefficients(t, vkc=True)
+        q2[0:n] *= k1
+        q2[n : 2 * n] *= k2
+        x2, ok2, s2 = qp2.solve_with_recovery()
         if not ok2:
             qdot, chi_fb = self._fallback(lo, hi)
-            status = f"qp2 failed ({s2}): last command × {c.fallback_scale:g}"
+            status = self._failed_status("qp2", s2)
             its = (qp1.iterations, qp2.iterations)
             return self._command(qdot, chi_fb, False, status, s1, s2, t0, t, gamma_v, errs, its)
-        qdot = np.empty(NQ)
+        qdot = np.empty(3 + 2 * n)
         qdot[0:3] = qdot_b
-        np.minimum(np.maximum(x2[:14], lo), hi, out=qdot[3:])
+        np.minimum(np.maximum(x2[: 2 * n], lo), hi, out=qdot[3:])
         its = (qp1.iterations, qp2.iterations)
-        return self._command(qdot, np.array(chi_dot), True, "ok", s1, s2, t0, t, gamma_v, errs, its)
+        status = self._ok_status(clipped_task, clipped_rel, (("qp1", qp1, s1), ("qp2", qp2, s2)))
+        return self._command(qdot, np.array(chi_dot), True, status, s1, s2, t0, t, gamma_v, errs, its)
 
 
 _TWO_PI = 2.0 * math.pi

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/SVD>
 
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -57,13 +58,16 @@ constexpr int OUT_P_WV = 41;            // 3
 constexpr int OUT_R_WV = 44;            // 9, row-major
 constexpr int OUT_P_TV = 53;            // 3
 constexpr int OUT_R_TV = 56;            // 9, row-major
-constexpr int OUT_L1 = 65;              // 36, row-major Cholesky factor of J_1 J_1ᵀ (zeros for a singular arm)
-constexpr int OUT_L2 = 101;             // 36
-constexpr int OUT_DET = 137;            // det J_1J_1ᵀ, det J_2J_2ᵀ
-constexpr int OUT_J = 139;              // 84: J_arms = [J_te1 | J_te2] (6×14, row-major)
-constexpr int OUT_T1 = 223;             // 3: t_te1 (torso frame)
-constexpr int OUT_T2 = 226;             // 3: t_te2
-constexpr int OUT_SIZE = 229;
+constexpr int OUT_DET = 65;             // det J_1J_1ᵀ, det J_2J_2ᵀ
+constexpr int OUT_J = 67;               // 84: J_arms = [J_te1 | J_te2] (6×14, row-major)
+constexpr int OUT_T1 = 151;             // 3: t_te1 (torso frame)
+constexpr int OUT_T2 = 154;             // 3: t_te2
+constexpr int OUT_SIZE = 157;
+constexpr int RESET_SIZE = 22;          // p_12 3, R_12 9, χ_0 6, |γ_i(q_0)| 2, |γ_vi(q_0)| 2
+
+// ---- the flag a tick returns (0: both QPs solved at their nominal attempt, no reference clipped)
+constexpr int FLAG_QP1_FAILED = 1, FLAG_QP2_FAILED = 2, FLAG_QP1_RECOVERED = 4, FLAG_QP2_RECOVERED = 8,
+              FLAG_TASK_CLIPPED = 16, FLAG_REL_CLIPPED = 32;
 
 using M3 = std::array<std::array<double, 3>, 3>;
 using V3 = std::array<double, 3>;
@@ -168,21 +172,15 @@ double py_mod(double a, double b) {
     return r;
 }
 
-// Cholesky of a symmetric positive definite 6×6 (lower), LAPACK dpotrf's test: a pivot ≤ 0 or NaN fails.
-bool cholesky6(const Mat6& A, Mat6& L) {
-    L.setZero();
-    for (int j = 0; j < 6; j++) {
-        double ajj = A(j, j);
-        for (int k = 0; k < j; k++) ajj -= L(j, k) * L(j, k);
-        if (!(ajj > 0.0)) return false;
-        ajj = std::sqrt(ajj);
-        L(j, j) = ajj;
-        for (int i = j + 1; i < 6; i++) {
-            double s = A(i, j);
-            for (int k = 0; k < j; k++) s -= L(i, k) * L(j, k);
-            L(i, j) = s / ajj;
-        }
-    }
+// (b, clipped): the six right-hand sides [linear; angular] of task or relative-pose rows, each half scaled down
+// (direction kept) to the norm limit (controller.rows.clip_twist)
+bool clip_twist(double b[6], const double limit[2]) {
+    const double n_lin = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+    const double n_ang = std::sqrt(b[3] * b[3] + b[4] * b[4] + b[5] * b[5]);
+    if (n_lin <= limit[0] && n_ang <= limit[1]) return false;
+    const double sl = n_lin > limit[0] ? limit[0] / n_lin : 1.0;
+    const double ra = n_ang > limit[1] ? limit[1] / n_ang : 1.0;
+    for (int i = 0; i < 3; i++) b[i] = b[i] * sl, b[3 + i] = b[3 + i] * ra;
     return true;
 }
 
@@ -197,7 +195,11 @@ struct QP {
     OSQPSolver* solver = nullptr;
     bool P_changed = true, A_changed = true;
     int iterations = 0;
-    std::string status = "ok";
+    std::string status = "ok";          // of the last attempt
+    std::string nominal_status = "ok";  // of the last ladder's nominal attempt
+    int attempt = 0;                    // the last ladder's successful attempt (0 nominal, k relaxed), −1 none
+    std::vector<int> slack;             // slack variables (diagonal P entries), relaxed by the ladder
+    std::vector<double> relaxation;     // controller.qp.RELAXATION
     std::vector<double> zeros_n, zeros_m;
 
     QP() { osqp_set_default_settings(&settings); }
@@ -239,16 +241,68 @@ struct QP {
         if (solver && osqp_update_settings(solver, &settings) != 0) throw std::runtime_error("OSQP refused the settings");
     }
 
-    // (ok); x is the solution when ok. status: "ok" or OSQP's status text.
+    // forget the previous solution and the adapted ρ (QPWorkspace.cold_start)
+    void cold_start() {
+        if (!solver) return;
+        osqp_warm_start(solver, zeros_n.data(), zeros_m.data());
+        osqp_update_rho(solver, settings.rho);
+    }
+
+    // QPWorkspace.solve_with_recovery: nominal, then every slack weight × relaxation[k−1], cold-started
+    bool solve_with_recovery(const double*& x) {
+        bool ok = solve(x);
+        attempt = 0;
+        nominal_status = status;
+        if (ok) return true;
+        int its = iterations;
+        if (!slack.empty()) {
+            std::vector<double> nominal(slack.size());
+            for (size_t i = 0; i < slack.size(); i++) nominal[i] = Px[slack[i]];
+            for (size_t k = 0; k < relaxation.size(); k++) {
+                for (size_t i = 0; i < slack.size(); i++) Px[slack[i]] = nominal[i] * relaxation[k];
+                P_changed = true;
+                cold_start();
+                ok = solve(x);
+                its += iterations;
+                if (ok) {
+                    attempt = static_cast<int>(k) + 1;
+                    break;
+                }
+            }
+            for (size_t i = 0; i < slack.size(); i++) Px[slack[i]] = nominal[i];
+            P_changed = true;
+        }
+        iterations = its;
+        if (!ok) {
+            attempt = -1;
+            cold_start();
+        }
+        return ok;
+    }
+
+    // (ok); x is the solution when ok. status: "ok" or why not (QPWorkspace.solve).
     bool solve(const double*& x) {
+        double sum = 0.0;
+        bool crossed = false;
+        for (int i = 0; i < m; i++) sum += l[i], crossed |= l[i] > u[i];
+        for (int i = 0; i < m; i++) sum += u[i];
+        for (double v : Ax) sum += v;
+        for (double v : Px) sum += v;
+        for (double v : q) sum += v;
+        if (!std::isfinite(sum) || crossed) {
+            iterations = 0;
+            status = "invalid QP data (non-finite, or a lower bound above its upper bound)";
+            return false;
+        }
         if (!solver) {
             OSQPCscMatrix P, A;
             OSQPCscMatrix_set_data(&P, n, n, n, Px.data(), Pi.data(), Pp.data());
             OSQPCscMatrix_set_data(&A, m, n, static_cast<OSQPInt>(Ax.size()), Ax.data(), Ai.data(), Ap.data());
             OSQPInt flag = osqp_setup(&solver, &P, q.data(), &A, l.data(), u.data(), m, n, &settings);
             if (flag != 0) {
-                solver = nullptr;
-                throw std::runtime_error("OSQP set-up failed with exit flag " + std::to_string(flag));
+                reset();
+                status = "OSQP error: set-up failed with exit flag " + std::to_string(flag);
+                return false;
             }
             osqp_update_rho(solver, settings.rho);  // as osqp.OSQP.setup does when rho is given
             P_changed = A_changed = false;
@@ -306,9 +360,9 @@ void apply_settings(OSQPSettings& s, nb::dict d) {
 struct TickState {
     Eigen::Matrix<double, 12, NARMS> Jbd;  // blockdiag(J_te1, J_te2), rows [v_1; ω_1; v_2; ω_2]
     Mat6x7 J1, J2;                           // each arm's torso-relative Jacobian (its own columns)
-    Mat6x7 B1, B2;                           // (J Jᵀ)⁻¹ J per arm (zeros for a singular arm)
-    Mat6 L1, L2;
-    double det1 = 0, det2 = 0;
+    Mat6x7 G1, G2;                           // |γ_i| (J_iJ_iᵀ)⁻¹J_i = U diag(p) Vᵀ per arm (finite when singular)
+    double gamma1 = 0, gamma2 = 0;           // |γ_i| of (12): Π σ
+    double det1 = 0, det2 = 0;               // det J_iJ_iᵀ = |γ_i|²
     M3 R1, R2, Rv, R_wt;
     V3 t1, t2, tv, p12, p_wt, p_wv;
     Q4 Q1, Q12, Q_tv;
@@ -325,6 +379,8 @@ struct Config {
     double joint_weight = 1, vkc_slack = 1e4, rel_slack = 1e6, manip_gain = 1;
     double damping[6], vkc_limit[6];
     double vel_scale = 1, margin = 0.02, pos_gain = 5, fallback = 0.5;
+    double twist_limit[2] = {10, 10};
+    bool paper_scaling = false;  // manipulability_gain_scaling == "paper"
 };
 
 template <typename T>
@@ -424,6 +480,11 @@ class VKCCore {
         c.margin = nb::cast<double>(d["position_limit_margin"]);
         c.pos_gain = nb::cast<double>(d["position_limit_gain"]);
         c.fallback = nb::cast<double>(d["fallback_scale"]);
+        read_vec(d, "reference_twist_limit", c.twist_limit, 2);
+        const std::string scaling = nb::cast<std::string>(d["manipulability_gain_scaling"]);
+        if (scaling != "paper" && scaling != "reset")
+            throw nb::value_error(("unknown manipulability_gain_scaling " + scaling).c_str());
+        c.paper_scaling = scaling == "paper";
         // _write_weights
         for (int i = 0; i < 3; i++) qp1_.Px[i] = 2.0 * c.base_weight[i];
         for (int i = 0; i < 6; i++) qp1_.Px[3 + i] = 2.0 * c.vkc_weight[i];
@@ -453,7 +514,7 @@ class VKCCore {
     // out: p_12 (3), R_12 (9, row-major), χ_0 (6).
     void reset(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> q, nb::ndarray<double, nb::ndim<1>, nb::c_contig> out) {
         check_len(q, NQ, "q");
-        check_len(out, 18, "out");
+        check_len(out, RESET_SIZE, "out");
         compute(q.data());
         const TickState& t = t_;
         double R12[9];
@@ -462,6 +523,8 @@ class VKCCore {
                 R12[3 * i + j] = t.R1[0][i] * t.R2[0][j] + t.R1[1][i] * t.R2[1][j] + t.R1[2][i] * t.R2[2][j];
         set_relative_values(t.p12.data(), R12);
         for (int i = 0; i < 6; i++) chi0_[i] = t.chi[i];
+        gamma0_[0] = t.gamma1, gamma0_[1] = t.gamma2;
+        gamma_v0_[0] = t.det1 / t.det_tv2, gamma_v0_[1] = t.det2 / t.det_tv2;
         has_chi0_ = true;
         for (double& v : last_qdot_) v = 0.0;
         for (double& v : last_chi_dot_) v = 0.0;
@@ -471,6 +534,7 @@ class VKCCore {
         for (int i = 0; i < 3; i++) o[i] = t.p12[i];
         for (int i = 0; i < 9; i++) o[3 + i] = R12[i];
         for (int i = 0; i < 6; i++) o[12 + i] = chi0_[i];
+        for (int i = 0; i < 2; i++) o[18 + i] = gamma0_[i], o[20 + i] = gamma_v0_[i];
     }
 
     void set_relative(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> p, nb::ndarray<const double, nb::ndim<1>, nb::c_contig> R) {
@@ -480,11 +544,24 @@ class VKCCore {
     }
 
     // χ_0 given (the VKC at the configuration the controller first saw, when a task brought its own relative pose)
-    void set_chi0(Vec chi0) {
+    // with the arms' measures there, |γ_i(q_0)| and |γ_vi(q_0)| (the "reset" gain scaling)
+    void set_chi0(Vec chi0, Vec gamma0, Vec gamma_v0) {
         check_len(chi0, 6, "chi0");
+        check_len(gamma0, 2, "gamma0");
+        check_len(gamma_v0, 2, "gamma_v0");
         for (int i = 0; i < 6; i++) chi0_[i] = chi0(i);
+        for (int i = 0; i < 2; i++) gamma0_[i] = gamma0(i), gamma_v0_[i] = gamma_v0(i);
         has_chi0_ = true;
     }
+
+    // controller.qp.RELAXATION and controller.controller_base.GAMMA_FLOOR (one source each, given once)
+    void set_constants(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> relaxation, double gamma_floor) {
+        qp1_.relaxation.assign(relaxation.data(), relaxation.data() + relaxation.shape(0));
+        qp2_.relaxation = qp1_.relaxation;
+        gamma_floor_ = gamma_floor;
+    }
+
+    int attempt(int qp) const { return qp == 1 ? qp1_.attempt : qp2_.attempt; }
 
     // One tick with a PoseTask (p_wv, R_tv, v_wv, ω_tv). Returns 0 (both QPs solved), 1 (QP 1 failed) or
     // 2 (QP 2 failed); out: the OUT_* layout.
@@ -568,6 +645,7 @@ class VKCCore {
             for (int i = 0; i < 3; i++) b[i] = v1[i], b[3 + i] = v2[i];
             C_rows(A);
         }
+        const bool clipped_task = clip_twist(b, c.twist_limit);
         // write into QP 1: column j holds rows 0-5 (task) then 6+j (bound)
         for (int j = 0; j < 9; j++)
             for (int i = 0; i < 6; i++) qp1_.Ax[7 * j + i] = A[i][j];
@@ -586,6 +664,7 @@ class VKCCore {
         // relative rows (9-10)
         double A_rel[6][NARMS], b_rel[6];
         relative_rows(A_rel, b_rel, errs + 6);
+        const bool clipped_rel = clip_twist(b_rel, c.twist_limit);
         double d1 = t.det1, d2 = t.det2;
         const double gamma_v[2] = {-d1 / t.det_tv2, -d2 / t.det_tv2};
 
@@ -595,7 +674,7 @@ class VKCCore {
             out[OUT_MANIP + 2] = -gamma_v[0];
             out[OUT_MANIP + 3] = -gamma_v[1];
             out[OUT_ITERS] = qp1_.iterations;
-            out[OUT_ITERS + 1] = flag == 1 ? 0 : qp2_.iterations;
+            out[OUT_ITERS + 1] = (flag & FLAG_QP1_FAILED) ? 0 : qp2_.iterations;
             for (int i = 0; i < 12; i++) out[OUT_ERRORS + i] = errs[i];
             write_poses(out);
             for (int i = 0; i < NQ; i++) last_qdot_[i] = out[OUT_QDOT + i];
@@ -604,9 +683,9 @@ class VKCCore {
         };
 
         const double* x1;
-        if (!qp1_.solve(x1)) {
+        if (!qp1_.solve_with_recovery(x1)) {
             fallback(lo, hi, out);
-            return finish(1);
+            return finish(FLAG_QP1_FAILED);
         }
         double qdot_b[3], chi_dot[6];
         for (int i = 0; i < 3; i++) qdot_b[i] = std::min(std::max(x1[i], -base_max_[i]), base_max_[i]);
@@ -637,23 +716,26 @@ class VKCCore {
         for (int i = 0; i < 18; i++) qp2_.l[i] = qp2_.u[i] = rows[i];
         // (14): ∂γ_vi/∂q = 2 γ_vi g_i, weight λ
         double g[NARMS];
-        trace_contraction(t.J1, t.B1, g);
-        trace_contraction(t.J2, t.B2, g + NA);
-        const double s1 = 2.0 * c.manip_gain * gamma_v[0], s2 = 2.0 * c.manip_gain * gamma_v[1];
-        for (int i = 0; i < NA; i++) qp2_.q[i] = g[i] * s1;
-        for (int i = 0; i < NA; i++) qp2_.q[NA + i] = g[NA + i] * s2;
+        trace_contraction(t.J1, t.G1, g);
+        trace_contraction(t.J2, t.G2, g + NA);
+        double k1, k2;
+        gradient_coefficients(k1, k2);
+        for (int i = 0; i < NA; i++) qp2_.q[i] = g[i] * k1;
+        for (int i = 0; i < NA; i++) qp2_.q[NA + i] = g[NA + i] * k2;
         const double* x2;
-        if (!qp2_.solve(x2)) {
+        if (!qp2_.solve_with_recovery(x2)) {
             fallback(lo, hi, out);
-            return finish(2);
+            return finish(FLAG_QP2_FAILED | (qp1_.attempt > 0 ? FLAG_QP1_RECOVERED : 0));
         }
         for (int i = 0; i < 3; i++) out[OUT_QDOT + i] = qdot_b[i];
         for (int i = 0; i < NARMS; i++) out[OUT_QDOT + 3 + i] = std::min(std::max(x2[i], lo[i]), hi[i]);
         for (int i = 0; i < 6; i++) out[OUT_CHI_DOT + i] = chi_dot[i];
-        return finish(0);
+        return finish((qp1_.attempt > 0 ? FLAG_QP1_RECOVERED : 0) | (qp2_.attempt > 0 ? FLAG_QP2_RECOVERED : 0) |
+                      (clipped_task ? FLAG_TASK_CLIPPED : 0) | (clipped_rel ? FLAG_REL_CLIPPED : 0));
     }
 
-    std::string status(int qp) const { return qp == 1 ? qp1_.status : qp2_.status; }
+    // the status the last ladder of QP `qp` reported (its nominal attempt's, "ok" when that solved)
+    std::string status(int qp) const { return qp == 1 ? qp1_.nominal_status : qp2_.nominal_status; }
 
   private:
     static constexpr double TWO_PI = 2.0 * M_PI;
@@ -675,6 +757,8 @@ class VKCCore {
     Q4 rel_Q_;
     bool has_relative_ = false;
     double chi0_[6];
+    double gamma0_[2] = {1, 1}, gamma_v0_[2] = {1, 1};
+    double gamma_floor_ = 1e-6;
     bool has_chi0_ = false;
     double last_qdot_[NQ] = {};
     double last_chi_dot_[6] = {};
@@ -705,6 +789,7 @@ class VKCCore {
         qp1_.set_A(15, cols1);
         for (int j = 0; j < 9; j++) qp1_.Ax[7 * j + 6] = 1.0;
         for (int j = 0; j < 6; j++) qp1_.Ax[63 + j] = -1.0;
+        for (int j = 9; j < 15; j++) qp1_.slack.push_back(j);  // P is diagonal: data index = variable
         // QP 2 over [q̇_1 7, q̇_2 7, ν_vkc 12, ν_rel 6]: rows 0-11 VKC (8), 12-17 relative, 18-31 joint bounds
         std::vector<std::vector<int>> cols2;
         for (int j = 0; j < NARMS; j++) {
@@ -719,6 +804,7 @@ class VKCCore {
         qp2_.set_A(32, cols2);
         for (int j = 0; j < NARMS; j++) qp2_.Ax[13 * j + 12] = 1.0;
         for (int j = 0; j < 18; j++) qp2_.Ax[13 * NARMS + j] = -1.0;
+        for (int j = NARMS; j < NARMS + 18; j++) qp2_.slack.push_back(j);
     }
 
     // controller.tick.TickKinematics.compute
@@ -801,36 +887,29 @@ class VKCCore {
         // each arm's Jacobian (its own columns) and the factorisation behind the measures
         t.J1 = t.Jbd.block<6, NA>(0, 0);
         t.J2 = t.Jbd.block<6, NA>(6, NA);
-        factor(t.J1, t.L1, t.B1, t.det1);
-        factor(t.J2, t.L2, t.B2, t.det2);
+        factor(t.J1, t.G1, t.gamma1);
+        factor(t.J2, t.G2, t.gamma2);
+        t.det1 = t.gamma1 * t.gamma1;
+        t.det2 = t.gamma2 * t.gamma2;
     }
 
-    // L Lᵀ = J Jᵀ, B = (J Jᵀ)⁻¹ J, det J Jᵀ; zeros for a singular arm (J Jᵀ not positive definite)
-    static void factor(const Mat6x7& J, Mat6& L, Mat6x7& B, double& det) {
-        Mat6 A = J * J.transpose();
-        if (cholesky6(A, L)) {
-            B = J;
-            for (int k = 0; k < NA; k++) {  // forward then backward substitution, column by column
-                for (int i = 0; i < 6; i++) {
-                    double s = B(i, k);
-                    for (int j = 0; j < i; j++) s -= L(i, j) * B(j, k);
-                    B(i, k) = s / L(i, i);
-                }
-                for (int i = 5; i >= 0; i--) {
-                    double s = B(i, k);
-                    for (int j = i + 1; j < 6; j++) s -= L(j, i) * B(j, k);
-                    B(i, k) = s / L(i, i);
-                }
+    // SVD J = U diag(σ) Vᵀ (controller.tick: dgesvd per arm): |γ| = Π σ (as leave_one_out_list's p_0 σ_0) and
+    // G = U diag(p) Vᵀ with p_k = Π_{i≠k} σ_i
+    static void factor(const Mat6x7& J, Mat6x7& G, double& gamma) {
+        Eigen::JacobiSVD<Mat6x7> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+        const auto& sv = svd.singularValues();
+        const double a = sv[0], b = sv[1], c = sv[2], d = sv[3], e = sv[4], f = sv[5];
+        const double ab = a * b, de = d * e, abc = ab * c, def = de * f;
+        const double p[6] = {b * c * def, a * c * def, ab * def, abc * e * f, abc * d * f, abc * de};
+        gamma = p[0] * a;
+        const Mat6& U = svd.matrixU();
+        const auto& V = svd.matrixV();
+        for (int i = 0; i < 6; i++)
+            for (int j = 0; j < NA; j++) {
+                double s = 0.0;
+                for (int k = 0; k < 6; k++) s += U(i, k) * p[k] * V(j, k);
+                G(i, j) = s;
             }
-            if (std::isfinite(B.sum())) {
-                double d = L(0, 0) * L(1, 1) * L(2, 2) * L(3, 3) * L(4, 4) * L(5, 5);
-                det = d * d;
-                return;
-            }
-        }
-        L.setZero();
-        B.setZero();
-        det = 0.0;
     }
 
     // g_j = ω_j · Σ_{k>j} (v_k × b_k + ω_k × β_k) + v_j · Σ_{k≤j} b_k × ω_k  (controller.tick.trace_contraction)
@@ -852,6 +931,20 @@ class VKCCore {
             sc += c[j];
             g[j] = ga[j] + J.col(j).head<3>().dot(sc);
         }
+    }
+
+    // ControllerBase._gradient_coefficients(t, vkc=True)
+    void gradient_coefficients(double& k1, double& k2) const {
+        const TickState& t = t_;
+        const double lam = c_.manip_gain;
+        const double b1 = -2.0 * lam * t.gamma1 / t.det_tv2, b2 = -2.0 * lam * t.gamma2 / t.det_tv2;
+        if (c_.paper_scaling) {
+            k1 = b1, k2 = b2;
+            return;
+        }
+        const double floor2 = gamma_floor_ * gamma_floor_;
+        k1 = b1 / (2.0 * std::max(gamma_v0_[0], floor2));
+        k2 = b2 / (2.0 * std::max(gamma_v0_[1], floor2));
     }
 
     void C_rows(double A[6][9]) const {
@@ -939,11 +1032,6 @@ class VKCCore {
                 out[OUT_R_WV + 3 * i + j] = t.R_wt[i][0] * t.Rv[0][j] + t.R_wt[i][1] * t.Rv[1][j] + t.R_wt[i][2] * t.Rv[2][j];
             }
         }
-        for (int i = 0; i < 6; i++)
-            for (int j = 0; j < 6; j++) {
-                out[OUT_L1 + 6 * i + j] = t.L1(i, j);
-                out[OUT_L2 + 6 * i + j] = t.L2(i, j);
-            }
         out[OUT_DET] = t.det1;
         out[OUT_DET + 1] = t.det2;
         for (int i = 0; i < 6; i++)
@@ -960,6 +1048,7 @@ class VKCCore {
 NB_MODULE(_core, m) {
     m.doc() = "vkc-gym's compiled controller tick (see controller/native.py)";
     m.attr("OUT_SIZE") = OUT_SIZE;
+    m.attr("RESET_SIZE") = RESET_SIZE;
     m.attr("NQ") = NQ;
     nb::class_<VKCCore>(m, "VKCCore")
         .def(nb::init<nb::ndarray<const int, nb::ndim<1>, nb::c_contig>, nb::ndarray<const int, nb::ndim<1>, nb::c_contig>,
@@ -975,5 +1064,7 @@ NB_MODULE(_core, m) {
         .def("set_chi0", &VKCCore::set_chi0)
         .def("step_pose", &VKCCore::step_pose)
         .def("step_twist", &VKCCore::step_twist)
+        .def("set_constants", &VKCCore::set_constants)
+        .def("attempt", &VKCCore::attempt)
         .def("status", &VKCCore::status);
 }

@@ -91,3 +91,131 @@ def test_reset_restores_the_initial_solver_state_bitwise(kin, cls):
     fresh = run(cls(kin, ControllerConfig()))
     np.testing.assert_array_equal(first, second)
     np.testing.assert_array_equal(first, fresh)
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_a_robot_with_six_joint_arms_is_controlled_without_code_changes(kin6, cls):
+    """The controllers size their QPs from the model: a second robot (6-joint arms) tracks a pose and holds its
+    hands' relative pose."""
+    ctrl = cls(kin6, ControllerConfig())
+    q = kin6.home.copy()
+    ctrl.reset(q)
+    T_wv, T_tv = v_pose(kin6, q)
+    task = PoseTask(T_wv[:3, 3] + [0.05, 0.02, 0.0], T_tv[:3, :3])
+    for _ in range(600):
+        cmd = ctrl.step(q, task, DT)
+        assert cmd.ok, cmd.status
+        q = q + cmd.qdot * DT
+    assert cmd.qdot.shape == (15,) and cmd.left_arm_velocity.shape == cmd.right_arm_velocity.shape == (6,)
+    k, e0 = ctrl.config.gain_translation, np.linalg.norm([0.05, 0.02, 0.0])
+    assert np.linalg.norm(cmd.translation_error) < 1.2 * e0 * np.exp(-k * 599 * DT)  # (7): decays at the rate k
+    ep, eo = relative_error(kin6, q, ctrl.relative_pose)
+    assert ep < 1e-4 and eo < 1e-4
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_a_differential_base_never_moves_sideways(kin, kin_differential, cls):
+    """A sideways twist of v at a turned base: the holonomic base slides sideways, the differential one never does
+    (to 1e-12), while v still gets the commanded twist (the arms, the yaw and forward motion make it)."""
+    sideways = {}
+    for robot in (kin, kin_differential):
+        ctrl = cls(robot, ControllerConfig())
+        q = robot.home_configuration((0.2, -0.1, 0.7))
+        ctrl.reset(q)
+        T_wv0, _ = v_pose(robot, q)
+        worst = 0.0
+        for _ in range(100):
+            cmd = ctrl.step(q, VelocityTask([0.0, 0.1, 0.0, 0.0, 0.0, 0.0]), DT)
+            assert cmd.ok, cmd.status
+            c, s = np.cos(q[2]), np.sin(q[2])
+            worst = max(worst, abs(-s * cmd.qdot[0] + c * cmd.qdot[1]))
+            q = q + cmd.qdot * DT
+        sideways[robot.base_type] = worst
+        T_wv, _ = v_pose(robot, q)
+        R_wb = np.array([[np.cos(0.7), -np.sin(0.7), 0.0], [np.sin(0.7), np.cos(0.7), 0.0], [0.0, 0.0, 1.0]])
+        np.testing.assert_allclose(R_wb.T @ (T_wv[:3, 3] - T_wv0[:3, 3]), [0.0, 0.05, 0.0], atol=2e-3)
+    assert sideways["holonomic"] > 1e-2
+    assert sideways["differential"] < 1e-12
+
+
+def test_a_differential_base_falls_back_without_sideways_velocity(kin_differential):
+    """The fallback (last command × fallback_scale) is clipped in the base axes of this tick's yaw."""
+    ctrl = VKCController(kin_differential, ControllerConfig())
+    q = kin_differential.home_configuration((0.0, 0.0, 0.3))
+    ctrl.reset(q)
+    good = ctrl.step(q, VelocityTask([0.2, 0.1, 0.0, 0.0, 0.0, 0.3]), DT)
+    assert good.ok and np.linalg.norm(good.base_velocity[:2]) > 1e-2
+    q = q.copy()
+    q[2] += 0.4  # the base has turned since the last good command
+    ctrl.set_config(ctrl.config.replace(max_iter=1))
+    bad = ctrl.step(q, VelocityTask([0.0, -0.2, 0.1, 0.0, 0.0, 0.0]), DT)
+    assert not bad.ok
+    c, s = np.cos(q[2]), np.sin(q[2])
+    assert abs(-s * bad.qdot[0] + c * bad.qdot[1]) < 1e-15
+    forward = c * good.qdot[0] + s * good.qdot[1]
+    assert c * bad.qdot[0] + s * bad.qdot[1] == pytest.approx(0.5 * forward, rel=1e-12)
+
+
+# ---------------------------------------------------------------------- manipulability gain scaling (issue 12)
+def _linear_terms(kin, cls, config, q0, q):
+    """The arm joints' linear objective coefficients of the QP that carries the manipulability term, after one
+    hold-still tick at ``q`` (reset at ``q0``); the Python backend, whose QP data are readable (the compiled one's
+    commands equal its, tests/test_native.py)."""
+    from controller.tasks import VelocityTask
+
+    c = cls(kin, config.replace(backend="python"))
+    c.reset(q0)
+    c.step(q, VelocityTask(np.zeros(6)), 0.005)
+    return (c._qp2.q[0:14] if cls is VKCController else c._qp.q[3:17]).copy(), c
+
+
+def test_reset_scaling_gives_both_controllers_the_same_term_at_reset(kin):
+    """With ``manipulability_gain_scaling="reset"`` the two objectives carry ``−λ ∇log V_i`` at reset: the same
+    numbers for (12) and (13), ``−λ g`` with ``g = Tr((JJᵀ)⁻¹ ∂J/∂q J)`` (the gradient of log|γ|)."""
+    from controller.config import ControllerConfig
+
+    cfg = ControllerConfig(manipulability_gain=0.3, manipulability_gain_scaling="reset")
+    q0 = kin.home
+    a, c = _linear_terms(kin, VKCController, cfg, q0, q0)
+    b, _ = _linear_terms(kin, MasterSlaveController, cfg, q0, q0)
+    g = c.tick.trace_contractions(c.tick.compute(q0)).ravel()
+    np.testing.assert_allclose(a, -0.3 * g, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(b, -0.3 * g, rtol=1e-9, atol=1e-12)
+
+
+def test_paper_scaling_is_the_literal_gradient_of_each_measure(kin, rng):
+    from controller.config import ControllerConfig
+    from controller.manipulability import vkc_manipulability_gradient, yoshikawa_gradient
+    from controller.vkc import virtual_end_effector
+
+    cfg = ControllerConfig(manipulability_gain=2.0, manipulability_gain_scaling="paper")
+    q0 = kin.home
+    q = q0.copy()
+    q[3:] += rng.normal(scale=0.02, size=14)
+    a, c = _linear_terms(kin, VKCController, cfg, q0, q)
+    b, _ = _linear_terms(kin, MasterSlaveController, cfg, q0, q)
+    s = kin.compute(q, hessians=True)
+    J_tv = c.vkc.compute(q[:3], virtual_end_effector(s.T_te1, s.T_te2)).J_tv
+    gv = np.concatenate(
+        (vkc_manipulability_gradient(s.J_te1, s.H_te1, J_tv), vkc_manipulability_gradient(s.J_te2, s.H_te2, J_tv))
+    )
+    gy = np.concatenate((yoshikawa_gradient(s.J_te1, s.H_te1), yoshikawa_gradient(s.J_te2, s.H_te2)))
+    np.testing.assert_allclose(a, 2.0 * gv, rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(b, 2.0 * gy, rtol=1e-9, atol=1e-14)
+    # "reset" away from q0: the paper's term divided by each arm's reset value (2|γ_v0| for (13), |γ_0| for (12))
+    cfg_r = cfg.replace(manipulability_gain_scaling="reset")
+    ar, _ = _linear_terms(kin, VKCController, cfg_r, q0, q)
+    br, _ = _linear_terms(kin, MasterSlaveController, cfg_r, q0, q)
+    t0 = c.tick.compute(q0)
+    gv0 = np.repeat(np.array(t0.det_list) / t0.det_tv2, 7)
+    g0 = np.repeat(np.array(t0.gamma_list), 7)
+    np.testing.assert_allclose(ar, 2.0 * gv / (2.0 * gv0), rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(br, 2.0 * gy / g0, rtol=1e-9, atol=1e-14)
+
+
+def test_unknown_gain_scaling_is_named():
+    from controller.config import ControllerConfig
+    from controller.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"manipulability_gain_scaling.*'log'"):
+        ControllerConfig(manipulability_gain_scaling="log")
