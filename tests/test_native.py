@@ -256,6 +256,29 @@ def test_failed_solves_give_the_same_documented_fallback_on_both_backends(kin):
     assert rec[1].ok  # recovers
 
 
+def test_the_recovery_ladder_and_reference_clipping_behave_the_same_on_both_backends(kin):
+    """An iteration cap of 15 under random forcing: nominal attempts fail, relaxed ones recover or fail too; then
+    a tight reference_twist_limit clips the task and relative-pose twists. Same statuses, same commands."""
+    py, cc = _pair(kin, max_iter=15)
+    rng = np.random.default_rng(7)
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    py.reset(q)
+    cc.reset(q)
+    seen = set()
+    for _ in range(150):
+        h = rng.normal(scale=[5, 5, 5, 0.5, 0.5, 0.5])
+        a, b = py.step(q, AdmittanceTask(h), DT), cc.step(q, AdmittanceTask(h), DT)
+        _same_command(a, b)
+        seen.add("recovered" if "recovered" in b.status else "failed" if not b.ok else "ok")
+        q = q + a.qdot * DT
+    assert {"recovered", "failed"} <= seen
+    for c in (py, cc):
+        c.set_config(c.config.replace(max_iter=4000, reference_twist_limit=(0.002, 0.002)))
+    a, b = (c.step(q, PoseTask(T_wv0[:3, 3] + [0.2, 0.0, 0.0], R_tv0), DT) for c in (py, cc))
+    _same_command(a, b)
+    assert b.ok and "task reference clipped to 0.002 m/s" in b.status
+
+
 def test_reset_restores_a_fresh_controller(kin):
     q, T_wv0, R_tv0 = _bench_start(kin)
     a = VKCController(kin, ControllerConfig(backend="compiled"))
