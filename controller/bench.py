@@ -150,27 +150,21 @@ def main(argv=None) -> int:
     cpu0 = _cpu_times()
     results = {}
     default = VKCController(kin, ControllerConfig()).backend  # what ControllerConfig() runs here
-    print(
-        f"backends: VKC {default} by default (controller.native: {native.UNAVAILABLE_REASON or 'compiled core built'})"
-        f", master-slave python"
-    )
+    reason = native.UNAVAILABLE_REASON or "compiled core built"
+    print(f"backends: {default} by default (controller.native: {reason}); each controller also on the Python one")
     groups = [
-        (("VKC (two QPs)", ControllerConfig()), ("VKC (two QPs), python", ControllerConfig(backend="python"))),
-        (
-            ("VKC, feed-forward on", ControllerConfig(feedforward=True)),
-            ("VKC, feed-forward on, python", ControllerConfig(feedforward=True, backend="python")),
-        ),
+        (VKCController, "VKC (two QPs)", {}),
+        (VKCController, "VKC, feed-forward on", {"feedforward": True}),
+        (MasterSlaveController, "master-slave (one QP)", {}),
     ]
-    for group in groups:
+    for cls, name, changes in groups:
+        pair = [(name, ControllerConfig(**changes)), (f"{name}, python", ControllerConfig(backend="python", **changes))]
         if default == "python":
-            group = group[1:]
-        ctrls = [VKCController(kin, config) for _, config in group]
-        for (name, _), r in zip(group, run(ctrls, kin, args.ticks, args.warmup)):
-            results[name] = r
-            _print(name, r)
-    ms = MasterSlaveController(kin, ControllerConfig())
-    results["master-slave (one QP)"] = r = run([ms], kin, args.ticks, args.warmup)[0]
-    _print("master-slave (one QP)", r)
+            pair = [(name, pair[1][1])]
+        ctrls = [cls(kin, config) for _, config in pair]
+        for (label, _), r in zip(pair, run(ctrls, kin, args.ticks, args.warmup)):
+            results[label] = r
+            _print(label, r)
     cpu1 = _cpu_times()
     if cpu0 is not None and cpu1 is not None and len(cpu0) > 7:
         d = [b - a for a, b in zip(cpu0, cpu1, strict=True)]
@@ -185,13 +179,12 @@ def main(argv=None) -> int:
         f"targets: VKC median ≤ 30 µs (≤ 45 µs in the machine's slow state), p99 ≤ 80 µs; load average {load:.2f}"
         f" and one matmul {matmul_end_us:.2f} µs at end; total {time.perf_counter() - t0:.1f} s"
     )
-    vkc, ms = results["VKC (two QPs)"], results["master-slave (one QP)"]
-    py = results.get("VKC (two QPs), python", vkc)
-    print(f"master-slave ({'python'}) median {ms['median_us']:.1f} µs   p99 {ms['p99_us']:.1f} µs")
-    print(
-        f"VKC ({default}) p99 {vkc['p99_us']:.1f} µs   python / {default} = {py['median_us'] / vkc['median_us']:.2f}"
-        f"   median {vkc['median_us']:.1f} µs"
-    )
+    for name in ("master-slave (one QP)", "VKC (two QPs)"):  # the default backend's VKC figure last
+        r, py = results[name], results.get(f"{name}, python", results[name])
+        label = "master-slave" if name.startswith("master") else "VKC"
+        ratio = py["median_us"] / r["median_us"]
+        head = f"{label} ({default}) p99 {r['p99_us']:.1f} µs   python / {default} = {ratio:.2f}"
+        print(f"{head}   median {r['median_us']:.1f} µs")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         figures = {"matmul_us": matmul_us, "matmul_end_us": matmul_end_us, "load_average": load, **results}

@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from controller import native
 from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.controller_base import ControllerBase
@@ -33,7 +34,7 @@ from controller.rotations import cross
 from controller.rows import clip_twist, task_rows
 
 
-class MasterSlaveController(ControllerBase):
+class MasterSlaveController(native.CompiledBackend, ControllerBase):
     """Master-slave whole-body controller (Table 3). ``master`` is ``"left"`` or ``"right"``."""
 
     def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None, master: str = "left"):
@@ -63,6 +64,7 @@ class MasterSlaveController(ControllerBase):
         pat.data[pos[6 + np.arange(6), nq + 6 + np.arange(6)]] = -1.0
         pat.data[pos[12 + np.arange(nq), np.arange(nq)]] = 1.0
         self._write_weights()
+        self._init_backend(solver_settings(self._config), master=1 if master == "left" else 2)
 
     def _workspaces(self):
         return (self._qp,)
@@ -82,6 +84,8 @@ class MasterSlaveController(ControllerBase):
 
     def step(self, q, task, dt: float) -> ControlCommand:
         """One tick of Table 3 (same arguments and command as :meth:`VKCController.step`)."""
+        if self._core is not None:  # the compiled tick (controller.native)
+            return self._step_compiled(q, task, dt)
         t0 = time.perf_counter()
         q, dt = self._check_inputs(q, task, dt)
         c = self._config

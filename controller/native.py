@@ -21,13 +21,16 @@ flat array out; this module checks nothing and computes nothing per tick beyond 
 from __future__ import annotations
 
 import logging
+import time
 import warnings
 
 import numpy as np
 
+from controller.command import ControlCommand
 from controller.controller_base import GAMMA_FLOOR
 from controller.errors import ConfigError
 from controller.qp import RELAXATION
+from controller.tasks import PoseTask, RelativePose, VelocityTask
 from controller.tick import TickKinematics
 
 try:  # the extension is optional: without a compiler the package installs with the Python backend only
@@ -254,7 +257,8 @@ class _Attempt:
 
 def statuses(ctrl, flag: int) -> tuple[bool, str, str, str]:
     """``(ok, status, qp1_status, qp2_status)`` of a compiled tick whose flag is not 0, in the words of the Python
-    path (:meth:`~controller.qp.QPWorkspace.solve_with_recovery`, ``ControllerBase._failed_status``/``_ok_status``)."""
+    path (:meth:`~controller.qp.QPWorkspace.solve_with_recovery`, ``ControllerBase._failed_status``/``_ok_status``;
+    the master-slave controller's one QP is ``"qp"``, its second status ``"not used"``)."""
     core = ctrl._core
 
     def qp_status(i: int, failed: int, recovered: int) -> str:
@@ -262,11 +266,128 @@ def statuses(ctrl, flag: int) -> tuple[bool, str, str, str]:
             return f"relaxed slack ×{RELAXATION[core.attempt(i) - 1]:g} after {core.status(i)}"
         return core.status(i) if flag & failed else "ok"
 
+    clipped = (bool(flag & TASK_CLIPPED), bool(flag & REL_CLIPPED))
     s1 = qp_status(1, QP1_FAILED, QP1_RECOVERED)
+    if ctrl._core_master:
+        if flag & QP1_FAILED:
+            return False, ctrl._failed_status("qp", s1), s1, "not used"
+        return True, ctrl._ok_status(*clipped, (("qp", _Attempt(core.attempt(1)), s1),)), s1, "not used"
     if flag & QP1_FAILED:
         return False, ctrl._failed_status("qp1", s1), s1, "not run"
     s2 = qp_status(2, QP2_FAILED, QP2_RECOVERED)
     if flag & QP2_FAILED:
         return False, ctrl._failed_status("qp2", s2), s1, s2
     solves = (("qp1", _Attempt(core.attempt(1)), s1), ("qp2", _Attempt(core.attempt(2)), s2))
-    return True, ctrl._ok_status(bool(flag & TASK_CLIPPED), bool(flag & REL_CLIPPED), solves), s1, s2
+    return True, ctrl._ok_status(*clipped, solves), s1, s2
+
+
+class CompiledBackend:
+    """The compiled-backend side of a controller (mixed into :class:`~controller.vkc_controller.VKCController`
+    and :class:`~controller.master_slave.MasterSlaveController` before ``ControllerBase``): it keeps the Python
+    state the readable path keeps (held relative pose, ``χ_0``, the measures at reset, the last command) and
+    mirrors every change of it into the core; the tick is one call."""
+
+    _core = None
+    _core_master = 0
+
+    def _init_backend(self, settings: dict, master: int) -> None:
+        """Build the core when ``config.backend`` resolves to it (``master``: 0 for the VKC controller, 1/2 for
+        the master-slave controller's master arm)."""
+        self._core = None
+        self._core_master = master
+        who = "MasterSlaveController" if master else "VKCController"
+        if use_compiled(self._config.backend, self.tick, who):
+            core = make_vkc_core(self.tick, self.kin)
+            if master:
+                core.set_master(master)
+            core.set_settings(settings)
+            core.set_config(config_dict(self._config))
+            self._core = core
+
+    @property
+    def backend(self) -> str:
+        """``"compiled"`` or ``"python"``: the backend this controller runs (``ControllerConfig.backend``)."""
+        return "python" if self._core is None else "compiled"
+
+    def reset(self, q0) -> None:
+        core = self._core
+        if core is None:
+            return super().reset(q0)
+        q0 = self.kin.check_configuration(q0)
+        buf = np.empty(RESET_SIZE)
+        core.reset(q0, buf)  # p_12, R_12, χ_0, |γ_i(q_0)|, |γ_vi(q_0)| at q0; solvers and last command cleared
+        self._set_relative(RelativePose(buf[0:3], buf[3:12].reshape(3, 3)))
+        self._chi0 = buf[12:18].copy()
+        self._chi0_list = self._chi0.tolist()
+        self._gamma0 = tuple(buf[18:20].tolist())
+        self._gamma_v0 = tuple(buf[20:22].tolist())
+        self._last_qdot = np.zeros(self.kin.nq)
+        self._last_chi_dot = np.zeros(6)
+
+    def set_config(self, config) -> None:
+        self._check_config(config)
+        if config.backend != self._config.backend:
+            raise ConfigError(
+                f"ControllerConfig.backend cannot change on a running controller ({self._config.backend!r} → "
+                f"{config.backend!r}); build a new controller"
+            )
+        old = self._config
+        super().set_config(config)
+        core = self._core
+        if core is not None:
+            core.set_config(config_dict(config))
+            changed = {
+                k: getattr(config, k)
+                for k in ("eps_abs", "eps_rel", "max_iter")
+                if getattr(old, k) != getattr(config, k)
+            }
+            if changed:
+                core.set_settings(changed)
+
+    def _set_relative(self, rel) -> None:
+        super()._set_relative(rel)
+        if self._core is not None:
+            self._core.set_relative(rel.p_e1e2, rel.R_e1e2.ravel())
+
+    def _set_chi0(self, t) -> None:
+        super()._set_chi0(t)
+        if self._core is not None:
+            self._core.set_chi0(self._chi0, np.array(self._gamma0), np.array(self._gamma_v0))
+
+    def _step_compiled(self, q, task, dt: float) -> ControlCommand:
+        """``step`` through ``controller._core``: the same checks, one call, the same command."""
+        t0 = time.perf_counter()
+        q, dt = self._check_inputs(q, task, dt)
+        out = np.empty(OUT_SIZE)
+        core = self._core
+        if type(task) is PoseTask:
+            flag = core.step_pose(q, task.p_wv, task.R_tv, task.v_wv, task.omega_tv, dt, out)
+        elif type(task) is VelocityTask:
+            flag = core.step_twist(q, 1, task.V_bv, dt, out)
+        else:
+            flag = core.step_twist(q, 2, task.h_v, dt, out)
+        qdot, chi_dot, (m1, m2, vm1, vm2, it1, it2), errs = unpack(out)
+        if flag == 0:
+            ok, status = True, "ok"
+            s1, s2 = ("ok", "not used") if self._core_master else ("ok", "ok")
+        else:
+            ok, status, s1, s2 = statuses(self, flag)
+        self._last_qdot = qdot
+        self._last_chi_dot = chi_dot
+        return ControlCommand(
+            qdot,
+            chi_dot,
+            ok,
+            status,
+            s1,
+            s2,
+            time.perf_counter() - t0,
+            m1,
+            m2,
+            vm1,
+            vm2,
+            int(it1),
+            int(it2),
+            errs,
+            NativeTick(out),
+        )

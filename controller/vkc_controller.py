@@ -31,16 +31,14 @@ from controller import native
 from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.controller_base import ControllerBase
-from controller.errors import ConfigError
 from controller.kinematics import RobotKinematics
 from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import matvec3
 from controller.rows import clip_twist, vkc_task_rows
-from controller.tasks import PoseTask, RelativePose, VelocityTask
 from controller.tick import trace_contraction
 
 
-class VKCController(ControllerBase):
+class VKCController(native.CompiledBackend, ControllerBase):
     """The analytic two-QP VKC controller. ``step(q, task, dt)`` → :class:`ControlCommand`.
 
     ``q`` (nq,) is the measured configuration (base x, y, yaw, left arm, right arm), ``task`` a
@@ -90,100 +88,7 @@ class VKCController(ControllerBase):
         expect2 = [[*(range(6) if j < n else range(6, 12)), *range(12, 18), 18 + j] for j in range(m)]
         _check_column_rows(pat1, expect1)
         _check_column_rows(pat2, expect2)
-        # the compiled tick (controller.native), when the configuration's backend resolves to it
-        self._core = None
-        if native.use_compiled(self._config.backend, self.tick, "VKCController"):
-            self._core = native.make_vkc_core(self.tick, kin)
-            self._core.set_settings(settings)
-            self._core.set_config(native.config_dict(self._config))
-
-    @property
-    def backend(self) -> str:
-        """``"compiled"`` or ``"python"``: the backend this controller runs (``ControllerConfig.backend``)."""
-        return "python" if self._core is None else "compiled"
-
-    # ------------------------------------------------------------------ the compiled backend's hooks
-    def reset(self, q0) -> None:
-        core = self._core
-        if core is None:
-            return super().reset(q0)
-        q0 = self.kin.check_configuration(q0)
-        buf = np.empty(native.RESET_SIZE)
-        core.reset(q0, buf)  # p_12, R_12, χ_0, |γ_i(q_0)|, |γ_vi(q_0)| at q0; solvers and last command cleared
-        self._set_relative(RelativePose(buf[0:3], buf[3:12].reshape(3, 3)))
-        self._chi0 = buf[12:18].copy()
-        self._chi0_list = self._chi0.tolist()
-        self._gamma0 = tuple(buf[18:20].tolist())
-        self._gamma_v0 = tuple(buf[20:22].tolist())
-        self._last_qdot = np.zeros(self.kin.nq)
-        self._last_chi_dot = np.zeros(6)
-
-    def set_config(self, config: ControllerConfig) -> None:
-        self._check_config(config)
-        if config.backend != self._config.backend:
-            raise ConfigError(
-                f"ControllerConfig.backend cannot change on a running controller ({self._config.backend!r} → "
-                f"{config.backend!r}); build a new controller"
-            )
-        old = self._config
-        super().set_config(config)
-        core = self._core
-        if core is not None:
-            core.set_config(native.config_dict(config))
-            changed = {
-                k: getattr(config, k)
-                for k in ("eps_abs", "eps_rel", "max_iter")
-                if getattr(old, k) != getattr(config, k)
-            }
-            if changed:
-                core.set_settings(changed)
-
-    def _set_relative(self, rel: RelativePose) -> None:
-        super()._set_relative(rel)
-        if self._core is not None:
-            self._core.set_relative(rel.p_e1e2, rel.R_e1e2.ravel())
-
-    def _set_chi0(self, t) -> None:
-        super()._set_chi0(t)
-        if self._core is not None:
-            self._core.set_chi0(self._chi0, np.array(self._gamma0), np.array(self._gamma_v0))
-
-    def _step_compiled(self, q, task, dt: float) -> ControlCommand:
-        """:meth:`step` through ``controller._core``: the same checks, one call, the same command."""
-        t0 = time.perf_counter()
-        q, dt = self._check_inputs(q, task, dt)
-        out = np.empty(native.OUT_SIZE)
-        core = self._core
-        if type(task) is PoseTask:
-            flag = core.step_pose(q, task.p_wv, task.R_tv, task.v_wv, task.omega_tv, dt, out)
-        elif type(task) is VelocityTask:
-            flag = core.step_twist(q, 1, task.V_bv, dt, out)
-        else:
-            flag = core.step_twist(q, 2, task.h_v, dt, out)
-        qdot, chi_dot, (m1, m2, vm1, vm2, it1, it2), errs = native.unpack(out)
-        if flag == 0:
-            ok, status, s1, s2 = True, "ok", "ok", "ok"
-        else:
-            ok, status, s1, s2 = native.statuses(self, flag)
-        self._last_qdot = qdot
-        self._last_chi_dot = chi_dot
-        return ControlCommand(
-            qdot,
-            chi_dot,
-            ok,
-            status,
-            s1,
-            s2,
-            time.perf_counter() - t0,
-            m1,
-            m2,
-            vm1,
-            vm2,
-            int(it1),
-            int(it2),
-            errs,
-            native.NativeTick(out),
-        )
+        self._init_backend(settings, master=0)
 
     def _workspaces(self):
         return (self._qp1, self._qp2)
@@ -214,7 +119,7 @@ class VKCController(ControllerBase):
     # ------------------------------------------------------------------ the tick
     def step(self, q, task, dt: float) -> ControlCommand:
         """One control tick: kinematics → QP 1 → QP 2 → command (see the module docstring)."""
-        if self._core is not None:
+        if self._core is not None:  # the compiled tick (controller.native)
             return self._step_compiled(q, task, dt)
         t0 = time.perf_counter()
         q, dt = self._check_inputs(q, task, dt)

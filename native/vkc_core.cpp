@@ -455,8 +455,10 @@ class VKCCore {
     void set_settings(nb::dict settings) {
         apply_settings(qp1_.settings, settings);
         apply_settings(qp2_.settings, settings);
+        apply_settings(qpm_.settings, settings);
         qp1_.update_settings();
         qp2_.update_settings();
+        qpm_.update_settings();
     }
 
     void set_config(nb::dict d) {
@@ -494,6 +496,13 @@ class VKCCore {
         for (int i = 0; i < 12; i++) qp2_.Px[14 + i] = 2.0 * c.vkc_slack;
         for (int i = 0; i < 6; i++) qp2_.Px[26 + i] = 2.0 * c.rel_slack;
         qp2_.P_changed = true;
+        if (master_) {
+            for (int i = 0; i < 3; i++) qpm_.Px[i] = 2.0 * c.base_weight[i];
+            for (int i = 0; i < NARMS; i++) qpm_.Px[3 + i] = 2.0 * c.joint_weight;
+            for (int i = 0; i < 6; i++) qpm_.Px[NQ + i] = 2.0 * c.qp1_slack;
+            for (int i = 0; i < 6; i++) qpm_.Px[NQ + 6 + i] = 2.0 * c.rel_slack;
+            qpm_.P_changed = true;
+        }
         for (int i = 0; i < 6; i++) posture_scale_[i] = -2.0 * c.posture_gain * c.vkc_weight[i];
         if (c.posture_gain == 0.0)
             for (int i = 3; i < 9; i++) qp1_.q[i] = 0.0;
@@ -530,6 +539,7 @@ class VKCCore {
         for (double& v : last_chi_dot_) v = 0.0;
         qp1_.reset();
         qp2_.reset();
+        qpm_.reset();
         double* o = out.data();
         for (int i = 0; i < 3; i++) o[i] = t.p12[i];
         for (int i = 0; i < 9; i++) o[3 + i] = R12[i];
@@ -557,11 +567,11 @@ class VKCCore {
     // controller.qp.RELAXATION and controller.controller_base.GAMMA_FLOOR (one source each, given once)
     void set_constants(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> relaxation, double gamma_floor) {
         qp1_.relaxation.assign(relaxation.data(), relaxation.data() + relaxation.shape(0));
-        qp2_.relaxation = qp1_.relaxation;
+        qp2_.relaxation = qpm_.relaxation = qp1_.relaxation;
         gamma_floor_ = gamma_floor;
     }
 
-    int attempt(int qp) const { return qp == 1 ? qp1_.attempt : qp2_.attempt; }
+    int attempt(int qp) const { return master_ ? qpm_.attempt : qp == 1 ? qp1_.attempt : qp2_.attempt; }
 
     // One tick with a PoseTask (p_wv, R_tv, v_wv, ω_tv). Returns 0 (both QPs solved), 1 (QP 1 failed) or
     // 2 (QP 2 failed); out: the OUT_* layout.
@@ -588,8 +598,53 @@ class VKCCore {
         return step(q.data(), kind, twist.data(), dt, out.data());
     }
 
+    // Make this core the master-slave controller's (Table 3, controller/master_slave.py) with master arm 1 (left) or
+    // 2 (right): one QP over [q̇_b 3, q̇_1 7, q̇_2 7, ν_task 6, ν_rel 6]. Call before set_config.
+    void set_master(int arm) {
+        if (arm != 1 && arm != 2) throw nb::value_error("master arm: 1 (left) or 2 (right)");
+        master_ = arm;
+        // rows 0-5 task over the base and master columns (| −I slack), 6-11 relative over the arms (| −I slack),
+        // 12-28 bounds on q̇_b and the arms
+        std::vector<std::vector<int>> cols;
+        for (int j = 0; j < NQ; j++) {
+            const bool master_col = j < 3 || (arm == 1 ? j < 3 + NA : j >= 3 + NA);
+            std::vector<int> col;
+            if (master_col)
+                for (int i = 0; i < 6; i++) col.push_back(i);
+            if (j >= 3)
+                for (int i = 6; i < 12; i++) col.push_back(i);
+            col.push_back(12 + j);
+            cols.push_back(col);
+        }
+        for (int j = 0; j < 12; j++) cols.push_back({j});
+        qpm_.set_A(NQ + 12, cols);
+        qpm_.slack.clear();
+        for (int j = NQ; j < NQ + 12; j++) qpm_.slack.push_back(j);
+        qpm_.relaxation = qp1_.relaxation;
+        qpm_.settings = qp1_.settings;
+        // data positions of the entries the tick writes, and the constant ones
+        ms_task_pos_.assign(6 * (3 + NA), -1);
+        ms_rel_pos_.assign(6 * NARMS, -1);
+        int k = 0;
+        for (int j = 0; j < NQ; j++) {
+            for (int r = qpm_.Ap[j]; r < qpm_.Ap[j + 1]; r++, k++) {
+                const int i = qpm_.Ai[r];
+                if (i < 6) {
+                    const int mc = j < 3 ? j : 3 + (j - 3) % NA;  // column of J_v (base 0-2, master arm 3-9)
+                    ms_task_pos_[6 * mc + i] = k;
+                } else if (i < 12) {
+                    ms_rel_pos_[6 * (j - 3) + (i - 6)] = k;
+                } else {
+                    qpm_.Ax[k] = 1.0;
+                }
+            }
+        }
+        for (int j = 0; j < 12; j++) qpm_.Ax[k + j] = -1.0;
+    }
+
     int step(const double* q, int kind, const double* task, double dt, double* out) {
         if (!configured_ || !has_relative_ || !has_chi0_) throw std::runtime_error("VKCCore: reset first");
+        if (master_) return step_master_slave(q, kind, task, dt, out);
         const Config& c = c_;
         compute(q);
         const TickState& t = t_;
@@ -735,7 +790,9 @@ class VKCCore {
     }
 
     // the status the last ladder of QP `qp` reported (its nominal attempt's, "ok" when that solved)
-    std::string status(int qp) const { return qp == 1 ? qp1_.nominal_status : qp2_.nominal_status; }
+    std::string status(int qp) const {
+        return master_ ? qpm_.nominal_status : qp == 1 ? qp1_.nominal_status : qp2_.nominal_status;
+    }
 
   private:
     static constexpr double TWO_PI = 2.0 * M_PI;
@@ -751,7 +808,9 @@ class VKCCore {
     Config c_;
     bool configured_ = false;
     double base_max_[3], arm_v_max_[NARMS], lim_up_[NARMS], lim_dn_[NARMS], posture_scale_[6];
-    QP qp1_, qp2_;
+    QP qp1_, qp2_, qpm_;  // the VKC controller's two QPs; the master-slave controller's one
+    int master_ = 0;      // 0: the VKC controller; 1, 2: the master-slave controller with this master arm
+    std::vector<int> ms_task_pos_, ms_rel_pos_;
     TickState t_;
     double rel_p_[3];
     Q4 rel_Q_;
@@ -933,6 +992,131 @@ class VKCCore {
         }
     }
 
+    // MasterSlaveController.step: the task rows of controller.rows.task_rows over [q̇_b, q̇_master] with v rigidly on
+    // the master's tool, the relative rows, the bounds, Yoshikawa's (12) gradient, one QP with the recovery ladder
+    int step_master_slave(const double* q, int kind, const double* task, double dt, double* out) {
+        const Config& c = c_;
+        compute(q);
+        const TickState& t = t_;
+        const bool left = master_ == 1;
+        const Mat6x7& J_te = left ? t.J1 : t.J2;
+        const V3& t_te = left ? t.t1 : t.t2;
+        const M3& W = t.R_wt;
+        // the master's world Jacobian over [base, master arm] (Tick.world_jacobian) and its tool position (p_we)
+        V3 p_we;
+        for (int i = 0; i < 3; i++) p_we[i] = t.p_wt[i] + (W[i][0] * t_te[0] + W[i][1] * t_te[1] + W[i][2] * t_te[2]);
+        double Jm[6][3 + NA] = {};
+        Jm[0][0] = Jm[1][1] = Jm[5][2] = 1.0;
+        Jm[0][2] = t.y - p_we[1];
+        Jm[1][2] = p_we[0] - t.x;
+        for (int j = 0; j < NA; j++)
+            for (int blk = 0; blk < 2; blk++)
+                for (int i = 0; i < 3; i++)
+                    Jm[3 * blk + i][3 + j] = W[i][0] * J_te(3 * blk, j) + W[i][1] * J_te(3 * blk + 1, j) +
+                                             W[i][2] * J_te(3 * blk + 2, j);
+        // J_v = J_m moved to v's origin: v += ω × (p_wv − p_we)
+        const double r[3] = {t.p_wv[0] - p_we[0], t.p_wv[1] - p_we[1], t.p_wv[2] - p_we[2]};
+        double Jv[6][3 + NA];
+        std::memcpy(Jv, Jm, sizeof(Jm));
+        for (int j = 0; j < 3 + NA; j++) {
+            const double w0 = Jm[3][j], w1 = Jm[4][j], w2 = Jm[5][j];
+            Jv[0][j] = Jm[0][j] + (w1 * r[2] - w2 * r[1]);
+            Jv[1][j] = Jm[1][j] + (w2 * r[0] - w0 * r[2]);
+            Jv[2][j] = Jm[2][j] + (w0 * r[1] - w1 * r[0]);
+        }
+        double A[6][3 + NA], b[6], errs[12] = {};
+        if (kind == 0) {
+            M3 R_des;
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++) R_des[i][j] = task[3 + 3 * i + j];
+            Q4 Q_des = quat_fast(R_des);
+            V3 err_o;
+            M3 M;
+            qerror_rows(t.Q_tv, Q_des, err_o, M, Q_des);
+            for (int j = 0; j < 3 + NA; j++) {
+                for (int i = 0; i < 3; i++) A[i][j] = Jv[i][j];
+                for (int i = 0; i < 3; i++)  // M J_ω, J_ω = [0 | J_te angular rows]
+                    A[3 + i][j] = j < 3 ? 0.0 : M[i][0] * J_te(3, j - 3) + M[i][1] * J_te(4, j - 3) + M[i][2] * J_te(5, j - 3);
+            }
+            V3 err_t = {t.p_wv[0] - task[0], t.p_wv[1] - task[1], t.p_wv[2] - task[2]};
+            for (int i = 0; i < 3; i++) b[i] = -c.kt * err_t[i], b[3 + i] = -c.ko * err_o[i];
+            if (c.feedforward) {
+                V3 nn = qerror_feedforward_times(t.Q_tv, Q_des, {task[15], task[16], task[17]});
+                for (int i = 0; i < 3; i++) b[i] += task[12 + i], b[3 + i] -= nn[i];
+            }
+            for (int i = 0; i < 3; i++) errs[i] = err_t[i], errs[3 + i] = err_o[i];
+        } else if (kind == 1) {  // blockdiag(R_bw) J_v
+            const double cy = t.cy, sy = t.sy;
+            const double R_bw[3][3] = {{cy, sy, 0.0}, {-sy, cy, 0.0}, {0.0, 0.0, 1.0}};
+            for (int j = 0; j < 3 + NA; j++)
+                for (int blk = 0; blk < 2; blk++)
+                    for (int i = 0; i < 3; i++)
+                        A[3 * blk + i][j] = R_bw[i][0] * Jv[3 * blk][j] + R_bw[i][1] * Jv[3 * blk + 1][j] +
+                                            R_bw[i][2] * Jv[3 * blk + 2][j];
+            for (int i = 0; i < 6; i++) b[i] = task[i];
+        } else {
+            double V[6];
+            for (int i = 0; i < 6; i++) V[i] = task[i] / c.damping[i];
+            M3 R_wv;
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++) R_wv[i][j] = W[i][0] * t.Rv[0][j] + W[i][1] * t.Rv[1][j] + W[i][2] * t.Rv[2][j];
+            V3 v1 = matvec3(R_wv, {V[0], V[1], V[2]}), v2 = matvec3(R_wv, {V[3], V[4], V[5]});
+            for (int i = 0; i < 3; i++) b[i] = v1[i], b[3 + i] = v2[i];
+            std::memcpy(A, Jv, sizeof(Jv));
+        }
+        const bool clipped_task = clip_twist(b, c.twist_limit);
+        double A_rel[6][NARMS], b_rel[6];
+        relative_rows(A_rel, b_rel, errs + 6);
+        const bool clipped_rel = clip_twist(b_rel, c.twist_limit);
+        double lo[NARMS], hi[NARMS];
+        joint_bounds(q + 3, dt, lo, hi);
+        QP& qp = qpm_;
+        for (int j = 0; j < 3 + NA; j++)
+            for (int i = 0; i < 6; i++) qp.Ax[ms_task_pos_[6 * j + i]] = A[i][j];
+        for (int j = 0; j < NARMS; j++)
+            for (int i = 0; i < 6; i++) qp.Ax[ms_rel_pos_[6 * j + i]] = A_rel[i][j];
+        qp.A_changed = true;
+        for (int i = 0; i < 6; i++) qp.l[i] = qp.u[i] = b[i], qp.l[6 + i] = qp.u[6 + i] = b_rel[i];
+        for (int i = 0; i < 3; i++) qp.l[12 + i] = -base_max_[i], qp.u[12 + i] = base_max_[i];
+        for (int i = 0; i < NARMS; i++) qp.l[15 + i] = lo[i], qp.u[15 + i] = hi[i];
+        // Yoshikawa (12) of both arms: ∂γ_i/∂q = −|γ_i| g_i, coefficients of ControllerBase._gradient_coefficients
+        double g[NARMS];
+        trace_contraction(t.J1, t.G1, g);
+        trace_contraction(t.J2, t.G2, g + NA);
+        const double lam = c.manip_gain;
+        double k1 = -lam, k2 = -lam;
+        if (!c.paper_scaling) {
+            k1 = -lam / std::max(gamma0_[0], gamma_floor_);
+            k2 = -lam / std::max(gamma0_[1], gamma_floor_);
+        }
+        for (int i = 0; i < NA; i++) qp.q[3 + i] = k1 * g[i], qp.q[3 + NA + i] = k2 * g[NA + i];
+        const double* x;
+        const bool ok = qp.solve_with_recovery(x);
+        const double d1 = t.det1, d2 = t.det2;
+        out[OUT_MANIP] = std::sqrt(d1);
+        out[OUT_MANIP + 1] = std::sqrt(d2);
+        out[OUT_MANIP + 2] = d1 / t.det_tv2;
+        out[OUT_MANIP + 3] = d2 / t.det_tv2;
+        out[OUT_ITERS] = qp.iterations;
+        out[OUT_ITERS + 1] = 0;
+        for (int i = 0; i < 12; i++) out[OUT_ERRORS + i] = errs[i];
+        write_poses(out);
+        int flag;
+        if (!ok) {
+            fallback(lo, hi, out);
+            flag = FLAG_QP1_FAILED;
+        } else {
+            for (int i = 0; i < 3; i++) out[OUT_QDOT + i] = std::min(std::max(x[i], -base_max_[i]), base_max_[i]);
+            for (int i = 0; i < NARMS; i++) out[OUT_QDOT + 3 + i] = std::min(std::max(x[3 + i], lo[i]), hi[i]);
+            for (int i = 0; i < 6; i++) out[OUT_CHI_DOT + i] = 0.0;
+            flag = (qp.attempt > 0 ? FLAG_QP1_RECOVERED : 0) | (clipped_task ? FLAG_TASK_CLIPPED : 0) |
+                   (clipped_rel ? FLAG_REL_CLIPPED : 0);
+        }
+        for (int i = 0; i < NQ; i++) last_qdot_[i] = out[OUT_QDOT + i];
+        for (int i = 0; i < 6; i++) last_chi_dot_[i] = out[OUT_CHI_DOT + i];
+        return flag;
+    }
+
     // ControllerBase._gradient_coefficients(t, vkc=True)
     void gradient_coefficients(double& k1, double& k2) const {
         const TickState& t = t_;
@@ -1065,6 +1249,7 @@ NB_MODULE(_core, m) {
         .def("step_pose", &VKCCore::step_pose)
         .def("step_twist", &VKCCore::step_twist)
         .def("set_constants", &VKCCore::set_constants)
+        .def("set_master", &VKCCore::set_master)
         .def("attempt", &VKCCore::attempt)
         .def("status", &VKCCore::status);
 }

@@ -15,6 +15,7 @@ from controller import (
     ConfigError,
     ControllerConfig,
     InputError,
+    MasterSlaveController,
     PoseTask,
     TaskError,
     VelocityTask,
@@ -29,9 +30,10 @@ TOL = 1e-9
 pytestmark = pytest.mark.skipif(not native.AVAILABLE, reason=native.UNAVAILABLE_REASON or "no compiled core")
 
 
-def _pair(kin, **config):
-    py = VKCController(kin, ControllerConfig(backend="python", **config))
-    cc = VKCController(kin, ControllerConfig(backend="compiled", **config))
+def _pair(kin, cls=VKCController, master=None, **config):
+    extra = {} if master is None else {"master": master}
+    py = cls(kin, ControllerConfig(backend="python", **config), **extra)
+    cc = cls(kin, ControllerConfig(backend="compiled", **config), **extra)
     assert (py.backend, cc.backend) == ("python", "compiled")
     return py, cc
 
@@ -98,6 +100,27 @@ def test_every_task_type_and_the_posture_term_give_the_same_joint_velocities(kin
         a, b = py.step(q, task, DT), cc.step(q, task, DT)
         _same_command(a, b)
         q = q + a.qdot * DT
+
+
+@pytest.mark.parametrize(("master", "ticks"), [("left", 4200), ("right", 400)])
+def test_the_master_slave_controller_gives_the_same_joint_velocities(kin, master, ticks):
+    """The master-slave baseline on the benchmark sequence, then hold-still velocity and admittance ticks."""
+    py, cc = _pair(kin, MasterSlaveController, master=master)
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    py.reset(q)
+    cc.reset(q)
+    phase = np.arange(6)
+    for i in range(ticks):
+        task = lissajous(T_wv0, R_tv0, i * DT)
+        if i % 3 == 1:
+            task = VelocityTask(0.05 * np.sin(0.01 * i + phase))
+        elif i % 3 == 2 and i > ticks // 2:
+            task = AdmittanceTask(np.array([5, 5, 5, 0.5, 0.5, 0.5]) * np.sin(0.02 * i + phase))
+        a, b = py.step(q, task, DT), cc.step(q, task, DT)
+        _same_command(a, b)
+        q = q + a.qdot * DT
+    assert b.qp2_status == "not used" and not np.any(b.vkc_velocity)
+    assert b.dual_arm_manipulability == pytest.approx(a.dual_arm_manipulability, rel=1e-9)
 
 
 def test_hard_sequences_differ_no_more_than_the_python_path_from_itself(kin):
@@ -194,9 +217,10 @@ def test_a_table_carry_episode_gives_the_same_joint_velocities():
 
 
 # ---------------------------------------------------------------------------------- bad input and failure
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
 @pytest.mark.parametrize("backend", ["python", "compiled"])
-def test_bad_inputs_raise_the_same_errors_on_both_backends(kin, backend):
-    ctrl = VKCController(kin, ControllerConfig(backend=backend))
+def test_bad_inputs_raise_the_same_errors_on_both_backends(kin, backend, cls):
+    ctrl = cls(kin, ControllerConfig(backend=backend))
     q, T_wv0, R_tv0 = _bench_start(kin)
     ctrl.reset(q)
     task = lissajous(T_wv0, R_tv0, 0.0)
@@ -232,8 +256,9 @@ def test_an_unknown_or_unavailable_backend_is_refused(kin, monkeypatch):
         assert VKCController(kin, ControllerConfig()).backend == "python"  # auto falls back, and says so
 
 
-def test_failed_solves_give_the_same_documented_fallback_on_both_backends(kin):
-    py, cc = _pair(kin)
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_failed_solves_give_the_same_documented_fallback_on_both_backends(kin, cls):
+    py, cc = _pair(kin, cls)
     q, T_wv0, R_tv0 = _bench_start(kin)
     py.reset(q)
     cc.reset(q)
@@ -247,6 +272,7 @@ def test_failed_solves_give_the_same_documented_fallback_on_both_backends(kin):
         bad = [c.step(q, far, DT) for c in (py, cc)]
         _same_command(*bad)
         assert not bad[1].ok and "last command × 0.5" in bad[1].status and bad[1].qp1_status != "ok"
+        assert bad[1].status == bad[0].status
         np.testing.assert_allclose(bad[1].qdot, k * good[1].qdot, atol=1e-15)
         assert np.isfinite(bad[1].dual_arm_manipulability)
     for c in (py, cc):
@@ -256,16 +282,21 @@ def test_failed_solves_give_the_same_documented_fallback_on_both_backends(kin):
     assert rec[1].ok  # recovers
 
 
-def test_the_recovery_ladder_and_reference_clipping_behave_the_same_on_both_backends(kin):
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_the_recovery_ladder_and_reference_clipping_behave_the_same_on_both_backends(kin, cls):
     """An iteration cap of 15 under random forcing: nominal attempts fail, relaxed ones recover or fail too; then
     a tight reference_twist_limit clips the task and relative-pose twists. Same statuses, same commands."""
-    py, cc = _pair(kin, max_iter=15)
+    caps = (10, 20) if cls is MasterSlaveController else (15, 15)  # iteration caps of the two halves
+    py, cc = _pair(kin, cls, max_iter=caps[0])
     rng = np.random.default_rng(7)
     q, T_wv0, R_tv0 = _bench_start(kin)
     py.reset(q)
     cc.reset(q)
     seen = set()
-    for _ in range(150):
+    for i in range(150):
+        if i == 75:
+            for c in (py, cc):
+                c.set_config(c.config.replace(max_iter=caps[1]))
         h = rng.normal(scale=[5, 5, 5, 0.5, 0.5, 0.5])
         a, b = py.step(q, AdmittanceTask(h), DT), cc.step(q, AdmittanceTask(h), DT)
         _same_command(a, b)
