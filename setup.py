@@ -26,6 +26,12 @@ class CMakeExtension(Extension):
 
 
 class CMakeBuild(build_ext):
+    def build_extensions(self) -> None:
+        super().build_extensions()
+        # an extension that was not built is dropped, so that the copy into the source tree (editable and --inplace
+        # installs) and the list of outputs skip it instead of failing the install
+        self.extensions = [e for e in self.extensions if Path(self.get_ext_fullpath(e.name)).exists()]
+
     def build_extension(self, ext: Extension) -> None:
         target = Path(self.get_ext_fullpath(ext.name)).resolve()
         if os.environ.get("VKC_GYM_NO_CORE"):
