@@ -10,11 +10,11 @@ Runs each controller in closed loop on the kinematic model (``q += q̇ dt``, dt 
 Lissajous reference with the default :class:`ControllerConfig` (the paper's setting, feed-forward off; the VKC
 controller once more with feed-forward on), and prints the median and 99th percentile of the wall time of the
 whole ``step`` call, the mean OSQP iterations of each QP, and the same statistics of the calling thread's CPU time
-(``time.thread_time``), which excludes time the thread spent preempted on a busy machine. The VKC controller runs
-on both backends (:mod:`controller.native`: the compiled tick, the default, and the readable Python path), stepped
-in one loop with alternating order so that their ratio is fair on a busy machine; the master-slave controller has
-the Python backend only. The last line is the default backend's ``VKC (...) ... median X µs``. Targets: VKC median
-≤ 30 µs in the machine's fast state (≤ 45 µs slow), p99 ≤ 80 µs. The figures depend on the machine's state: on
+(``time.thread_time``), which excludes time the thread spent preempted on a busy machine. Every controller runs on
+both backends (:mod:`controller.native`: the compiled tick, the default, and the readable Python path), stepped in
+one loop in blocks of 50 ticks with rotating order, so that their ratio is fair on a busy machine. The last line is
+the default backend's ``VKC (...) ... median X µs``. Targets: VKC median ≤ 30 µs in the machine's fast state
+(≤ 45 µs slow), p99 ≤ 80 µs. The figures depend on the machine's state: on
 this VM a busy process on the other core slows a tick by up to 1.5-2× (measured), so run it on an otherwise idle
 machine; the load average and the time of one small numpy call (a 6×7 by 7×6 matrix product, ≈1 µs on an idle
 modern core) are printed with them, since numpy's per-call overhead, not arithmetic, dominates a Python tick.
@@ -62,10 +62,15 @@ def _cpu_times() -> list[int] | None:
         return None
 
 
-def run(controllers, kin: RobotKinematics, ticks: int, warmup: int) -> list[dict]:
-    """Run each controller in its own closed loop on the same reference, all in one loop: each tick steps every
-    controller once, in an order that rotates from tick to tick, so that a slow spell of the machine hits all of
-    them alike (their figures are then comparable as ratios). Returns one figures dict per controller."""
+BLOCK = 50  # ticks a controller runs in a row before the next one's turn (run())
+
+
+def run(controllers, kin: RobotKinematics, ticks: int, warmup: int, block: int = BLOCK) -> list[dict]:
+    """Run each controller in its own closed loop on the same reference, interleaved in blocks of ``block`` ticks in
+    an order that rotates from block to block, so that a slow spell of the machine hits all of them alike (their
+    figures are comparable as ratios) while each block runs on the caches its own controller warmed (alternating
+    every tick penalises the faster one: measured 50 against 35 µs for the compiled tick). Returns one figures dict
+    per controller."""
     n = len(controllers)
     s = kin.compute(kin.home)
     T_tv0 = virtual_end_effector(s.T_te1, s.T_te2)
@@ -74,23 +79,24 @@ def run(controllers, kin: RobotKinematics, ticks: int, warmup: int) -> list[dict
     for c, q in zip(controllers, qs):
         c.reset(q)
     rec = [{"t": [], "cpu": [], "it1": [], "it2": [], "fails": 0} for _ in range(n)]
-    for i in range(warmup + ticks):
-        task = lissajous(T_wv0, T_tv0[:3, :3], i * DT)
-        for j in (i % n + k for k in range(n)):
-            j %= n
-            c0 = time.thread_time()
-            t0 = time.perf_counter()
-            cmd = controllers[j].step(qs[j], task, DT)
-            elapsed = time.perf_counter() - t0
-            cpu = time.thread_time() - c0
-            qs[j] = qs[j] + cmd.qdot * DT
-            if i >= warmup:
-                r = rec[j]
-                r["t"].append(elapsed)
-                r["cpu"].append(cpu)
-                r["it1"].append(cmd.qp1_iterations)
-                r["it2"].append(cmd.qp2_iterations)
-                r["fails"] += not cmd.ok
+    total = warmup + ticks
+    for b, start in enumerate(range(0, total, block)):
+        for j in ((b + k) % n for k in range(n)):
+            ctrl, r = controllers[j], rec[j]
+            for i in range(start, min(start + block, total)):
+                task = lissajous(T_wv0, T_tv0[:3, :3], i * DT)
+                c0 = time.thread_time()
+                t0 = time.perf_counter()
+                cmd = ctrl.step(qs[j], task, DT)
+                elapsed = time.perf_counter() - t0
+                cpu = time.thread_time() - c0
+                qs[j] = qs[j] + cmd.qdot * DT
+                if i >= warmup:
+                    r["t"].append(elapsed)
+                    r["cpu"].append(cpu)
+                    r["it1"].append(cmd.qp1_iterations)
+                    r["it2"].append(cmd.qp2_iterations)
+                    r["fails"] += not cmd.ok
     out = []
     for r in rec:
         us = np.array(r["t"]) * 1e6
