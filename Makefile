@@ -26,7 +26,7 @@ BUILD_DEPS   := "setuptools>=77" wheel "nanobind>=2.0" "pin>=3.0" "osqp>=1.0" cm
 $(VENV)/.installed-test: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate sysdeps
 	$(PIP) install --quiet torch==2.13.0
 	$(PIP) install --quiet $(BUILD_DEPS)
-	$(PIP) install --quiet -e ".[train,test,dev,video]" --no-build-isolation
+	$(PIP) install --quiet -e ".[train,search,test,dev,video]" --no-build-isolation
 	$(PY) -c "import controller.native as n; print('controller backend:', n.BACKEND, n.UNAVAILABLE_REASON)"
 	touch $@ $(VENV)/.installed
 

@@ -86,6 +86,8 @@ class RunSpec:
         label: a short name for progress bars and file names.
         extras: a module-level function ``f(env) -> {name: array}`` called once after the episode (e.g. to sample
             the whole reference curve); its arrays are stored in :attr:`Trace.extras`.
+        baseline: a non-learned policy of :func:`vkc_gym.baselines.make_policy` (e.g. ``("constant", action)``),
+            used when ``policy_dir`` is ``None``.
         video_path: write the episode as an mp4 here (:func:`set_video_dir` sets it on one episode per
             experiment); rendering does not change the episode.
     """
@@ -98,6 +100,7 @@ class RunSpec:
     policy_dir: str | None = None
     label: str = ""
     extras: Callable[[Any], dict[str, np.ndarray]] | None = None
+    baseline: tuple | None = None
     video_path: str | None = None
 
 
@@ -161,7 +164,14 @@ def rollout(spec: RunSpec, progress: bool = True, position: int = 0) -> Trace:
     video = _VideoWriter(spec.video_path, env.unwrapped.dt) if spec.video_path else None
     try:
         n_steps = max(1, int(np.ceil(spec.duration_s / env.unwrapped.dt - 1e-9)))  # dt: the agent step [s]
-        policy = TrainedPolicy(spec.policy_dir) if spec.policy_dir else ZeroPolicy(env.action_space)
+        if spec.policy_dir:
+            policy = TrainedPolicy(spec.policy_dir)
+        elif spec.baseline is not None:
+            from vkc_gym.baselines import make_policy
+
+            policy = make_policy(env.unwrapped, spec.baseline)
+        else:
+            policy = ZeroPolicy(env.action_space)
         start = time.perf_counter()
         obs, info = env.reset(seed=spec.seed, options=dict(spec.reset_options) if spec.reset_options else None)
         records: dict[str, list[np.ndarray]] = {}
@@ -365,7 +375,9 @@ def _report_done(desc: str, k: int, n: int, spec: RunSpec, result, progress: boo
             f.flush()
             os.fsync(f.fileno())
     if progress and not sys.stdout.isatty():
-        what = spec.label or f"{spec.env_id} seed {spec.seed}"
+        what = getattr(spec, "label", "") or (
+            f"{spec.env_id} seed {spec.seed}" if isinstance(spec, RunSpec) else type(spec).__name__
+        )
         if trace is not None:
             outcome = f"terminated ({trace.termination_reason})" if trace.terminated else "ran to the end"
             detail = f"{trace.steps} steps ({float(trace.t[-1]) if trace.t.size else 0.0:.1f} s simulated), {outcome}"
