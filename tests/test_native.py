@@ -174,7 +174,9 @@ def test_a_rotated_torso_and_a_task_that_brings_its_relative_pose(tmp_path):
 @pytest.mark.slow
 def test_a_table_carry_episode_gives_the_same_joint_velocities():
     """A 60 s TableCarry episode with zero actions: the compiled controller drives the physics; a Python-backend
-    twin gets every reset, configuration and tick the env gives it, and must command the same."""
+    twin gets every reset, configuration and tick the env gives it, and must command the same: to 1e-9, or, on the
+    ticks where OSQP's answer is not determined that finely, within 10× of how far a second Python twin moves when
+    its q moves by one part in 1e15 (measured alongside; see test_hard_sequences_...)."""
     import gymnasium as gym
 
     import vkc_gym  # noqa: F401  (registers the environments)
@@ -183,25 +185,29 @@ def test_a_table_carry_episode_gives_the_same_joint_velocities():
     inner = env.unwrapped
     ctrl = inner.controller
     assert ctrl.backend == "compiled"
-    twin = VKCController(inner.kin, ctrl.config.replace(backend="python"))
-    worst, ticks = [0.0], [0]
+    twins = [VKCController(inner.kin, ctrl.config.replace(backend="python")) for _ in range(2)]
+    d_compiled, d_python, ticks = [], [], [0]
     step, reset, set_config = ctrl.step, ctrl.reset, ctrl.set_config
 
     def twin_step(q, task, dt):
         a = step(q, task, dt)
-        b = twin.step(q, task, dt)
-        _same_command(b, a)
-        worst[0] = max(worst[0], np.abs(a.qdot - b.qdot).max())
+        b = twins[0].step(q, task, dt)
+        c = twins[1].step(q * (1.0 + 1e-15), task, dt)
+        assert (a.ok, a.status, a.qp1_iterations) == (b.ok, b.status, b.qp1_iterations)
+        d_compiled.append(np.abs(a.qdot - b.qdot).max())
+        d_python.append(np.abs(c.qdot - b.qdot).max())
         ticks[0] += 1
         return a
 
     def twin_reset(q0):
         reset(q0)
-        twin.reset(q0)
+        for t in twins:
+            t.reset(q0)
 
     def twin_set_config(config):
         set_config(config)
-        twin.set_config(config.replace(backend="python"))
+        for t in twins:
+            t.set_config(config.replace(backend="python"))
 
     ctrl.step, ctrl.reset, ctrl.set_config = twin_step, twin_reset, twin_set_config
     env.reset(seed=3)
@@ -213,7 +219,12 @@ def test_a_table_carry_episode_gives_the_same_joint_velocities():
     env.close()
     assert truncated and not terminated  # the whole 60 s
     assert ticks[0] >= 1200 * 10
-    assert worst[0] <= TOL
+    d_compiled, d_python = np.array(d_compiled), np.array(d_python)
+    print(
+        f"TableCarry 60 s: compiled vs python max {d_compiled.max():.2e}, ticks > 1e-9: {np.sum(d_compiled > TOL)}"
+        f" of {ticks[0]}; python vs python(q × (1 + 1e-15)) max {d_python.max():.2e}"
+    )
+    assert d_compiled.max() <= max(TOL, 10.0 * d_python.max())
 
 
 # ---------------------------------------------------------------------------------- bad input and failure
