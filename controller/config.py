@@ -24,8 +24,10 @@ _VECTOR_LENGTHS = {
 
 #: The choices of ``ControllerConfig.manipulability_gain_scaling``.
 MANIPULABILITY_GAIN_SCALINGS = ("reset", "paper")
+#: The choices of ``ControllerConfig.backend`` (:mod:`controller.native`).
+BACKENDS = ("auto", "compiled", "python")
 # name → the values a ``str`` field may take
-_CHOICES = {"manipulability_gain_scaling": MANIPULABILITY_GAIN_SCALINGS}
+_CHOICES = {"manipulability_gain_scaling": MANIPULABILITY_GAIN_SCALINGS, "backend": BACKENDS}
 
 
 def _real(name: str, value) -> float:
@@ -181,6 +183,12 @@ class ControllerConfig:
         eps_abs, eps_rel: tolerances (1e-6: the 1e-3 default is too loose for millimetre tracking).
         max_iter: iteration cap per solve.
         fallback_scale: on a failed solve the controller returns the last good command times this factor (0 = stop).
+
+    Backend (:mod:`controller.native`):
+        backend: ``"auto"`` (default: the compiled tick ``controller._core`` when it is built and supports the
+            controller, robot and configuration, else the readable Python path), ``"compiled"`` (required;
+            ConfigError if not available) or ``"python"`` (the readable path, the reference the compiled one is
+            tested against). Fixed for a controller's lifetime (``set_config`` refuses a change).
     """
 
     gain_translation: float = 1.0
@@ -212,6 +220,8 @@ class ControllerConfig:
     eps_rel: float = 1e-6
     max_iter: int = 4000
     fallback_scale: float = 0.5
+
+    backend: str = "auto"
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
