@@ -159,10 +159,11 @@ def test_a_differential_base_falls_back_without_sideways_velocity(kin_differenti
 # ---------------------------------------------------------------------- manipulability gain scaling (issue 12)
 def _linear_terms(kin, cls, config, q0, q):
     """The arm joints' linear objective coefficients of the QP that carries the manipulability term, after one
-    hold-still tick at ``q`` (reset at ``q0``)."""
+    hold-still tick at ``q`` (reset at ``q0``); the Python backend, whose QP data are readable (the compiled one's
+    commands equal its, tests/test_native.py)."""
     from controller.tasks import VelocityTask
 
-    c = cls(kin, config)
+    c = cls(kin, config.replace(backend="python"))
     c.reset(q0)
     c.step(q, VelocityTask(np.zeros(6)), 0.005)
     return (c._qp2.q[0:14] if cls is VKCController else c._qp.q[3:17]).copy(), c

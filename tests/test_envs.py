@@ -506,3 +506,26 @@ def test_the_base_velocity_command_is_acceleration_limited():
         prev = v
     # per agent step (10 ticks of 5 ms) the command changes by at most 0.5 m/s² × 50 ms
     assert worst <= 0.5 * env.dt + 1e-9
+
+
+def test_velocity_wave_switches_to_master_slave_at_switch_at_s():
+    """Fig. 3's layout (issue 12): the baseline takes over at ``switch_at_s`` from where the VKC left the robot,
+    the wave restarts from zero velocity, and a reset gives the episode back to the VKC."""
+    from controller import MasterSlaveController, VKCController
+
+    env = gym.make("vkc_gym/VelocityWave-v0", switch_at_s=0.5).unwrapped
+    _, info = env.reset(seed=0)
+    assert info["master_slave_active"] == 0.0 and isinstance(env.controller, VKCController)
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    active = []
+    for _ in range(15):
+        _, _, terminated, _, info = env.step(a)
+        active.append(info["master_slave_active"])
+        assert not terminated
+    assert active[:10] == [0.0] * 10 and active[10:] == [1.0] * 5
+    assert isinstance(env.controller, MasterSlaveController)
+    np.testing.assert_allclose(env.desired_twist(env.switch_at_s), 0.0)  # the wave restarted at the switch
+    _, info = env.reset(seed=0)
+    assert info["master_slave_active"] == 0.0 and isinstance(env.controller, VKCController)
+    with pytest.raises(InputError, match="switch_at_s"):
+        gym.make("vkc_gym/VelocityWave-v0", switch_at_s=-1.0)

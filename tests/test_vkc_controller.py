@@ -180,7 +180,10 @@ def test_admittance_follows_the_wrench(kin, ctrl):
     np.testing.assert_allclose(R_wv.T @ log_map(T1[:3, :3] @ T0[:3, :3].T) / hstep, h_v[3:] / D[3:], atol=2e-4)
 
 
-def test_weights_split_motion_between_base_and_arms_and_set_config_is_in_place(kin, ctrl):
+def test_weights_split_motion_between_base_and_arms_and_set_config_is_in_place(kin):
+    # the Python backend, whose OSQP workspace is inspectable (the compiled one gives the same commands)
+    ctrl = VKCController(kin, ControllerConfig(backend="python"))
+    ctrl.reset(kin.home)
     T_wv, T_tv = v_pose(kin, kin.home)
     task = PoseTask(T_wv[:3, 3] + [0.1, 0.05, 0.0], T_tv[:3, :3])
     cmd_equal = ctrl.step(kin.home, task, DT)
