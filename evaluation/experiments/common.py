@@ -256,8 +256,11 @@ def run_many(
     if _VIDEO_DIR and specs and worker is rollout:
         name = "".join(c if c.isalnum() or c in "-_." else "_" for c in (specs[0].label or desc))
         specs[0] = replace(specs[0], video_path=str(Path(_VIDEO_DIR[0]) / f"{name}.mp4"))
-    if _ROBOT:  # set_robot: every episode's env is made for that robot
-        specs = [replace(s, make_kwargs={**s.make_kwargs, "robot": _ROBOT[0]}) for s in specs]
+    if _ROBOT:  # set_robot: every episode's env is made for that robot (other jobs than RunSpecs are left as given)
+        specs = [
+            replace(s, make_kwargs={**s.make_kwargs, "robot": _ROBOT[0]}) if isinstance(s, RunSpec) else s
+            for s in specs
+        ]
     done = [0]
 
     def finished(i: int, result) -> None:
