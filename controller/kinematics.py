@@ -30,6 +30,9 @@ from controller.errors import InputError, JointMismatchError, ModelError
 #: moves in any direction; ``differential`` only along its own x axis and about z (no sideways velocity).
 BASE_TYPES = ("holonomic", "differential")
 
+#: The :class:`RobotDescription` fields (``<numeric name="vkc_...">`` entries) a differential base requires.
+WHEEL_ENTRIES = ("base_wheel_radius", "base_wheel_separation", "base_wheel_velocity_limit")
+
 
 @dataclass(frozen=True)
 class RobotDescription:
@@ -48,6 +51,11 @@ class RobotDescription:
     ``vkc_locked_joints``           (optional) other joints of the model (torso lift, head, grippers ...), which the
                                     controller holds fixed, at ``vkc_locked_positions`` (numeric, optional, one
                                     value per locked joint [m or rad]; default 0 each)
+    ``vkc_base_wheel_radius``       (numeric; required for a ``differential`` base, ignored otherwise) the drive
+                                    wheels' radius ``r`` [m]
+    ``vkc_base_wheel_separation``   (numeric, likewise) the distance ``b`` between the two drive wheels [m]
+    ``vkc_base_wheel_velocity_limit`` (numeric, likewise) each drive wheel's speed limit ``ω_max`` [rad/s]: the
+                                    base command obeys ``|v ± ψ̇ b/2| ≤ r ω_max``
     ==============================  ===============================================================================
 
     The model's joints must be exactly these (one 1-DoF joint per body); a joint the description does not name is
@@ -66,6 +74,9 @@ class RobotDescription:
     home_arm_configuration: tuple[float, ...]
     locked_joint_names: tuple[str, ...] = ()
     locked_positions: tuple[float, ...] = ()
+    base_wheel_radius: float | None = None  # [m], differential base only
+    base_wheel_separation: float | None = None  # [m], differential base only
+    base_wheel_velocity_limit: float | None = None  # [rad/s], differential base only
 
     @classmethod
     def from_mjcf(cls, root: ET.Element, path: Path) -> RobotDescription:
@@ -109,7 +120,21 @@ class RobotDescription:
             locked_positions = (0.0,) * len(locked) if positions is None else tuple(float(x) for x in positions.split())
         except ValueError as exc:
             raise ModelError(f"{path}: vkc_locked_positions is not a list of numbers: {positions!r}") from exc
+        wheels = {}
+        if texts.get("vkc_base_type", "").strip() == "differential":
+            for key in WHEEL_ENTRIES:
+                value = numerics.get(f"vkc_{key}")
+                if value is None:
+                    raise ModelError(
+                        f'{path}: the robot description entry <numeric name="vkc_{key}"> is missing from <custom>; '
+                        "a differential base needs it (see controller.kinematics.RobotDescription)"
+                    )
+                try:
+                    (wheels[key],) = (float(x) for x in value.split())
+                except ValueError as exc:
+                    raise ModelError(f"{path}: vkc_{key} must be one number, got {value!r}") from exc
         desc = cls(
+            **wheels,
             locked_joint_names=locked,
             locked_positions=locked_positions,
             base_joint_names=names("base_joints"),
@@ -132,6 +157,13 @@ class RobotDescription:
             )
         if self.base_type not in BASE_TYPES:
             raise ModelError(f"{path}: vkc_base_type {self.base_type!r} is not one of {', '.join(BASE_TYPES)}")
+        if self.base_type == "differential":
+            for key in WHEEL_ENTRIES:
+                value = getattr(self, key)
+                if value is None or not (math.isfinite(value) and value > 0.0):
+                    raise ModelError(
+                        f"{path}: vkc_{key} must be a positive finite number for a differential base, got {value!r}"
+                    )
         n1, n2 = len(self.left_arm_joint_names), len(self.right_arm_joint_names)
         if n1 != n2:
             raise ModelError(f"{path}: the left arm has {n1} joints and the right arm {n2}; both must be equal")

@@ -60,5 +60,11 @@ def kin_differential(tmp_path_factory) -> RobotKinematics:
     old = '<text name="vkc_base_type" data="holonomic"/>'
     assert old in text
     path = tmp_path_factory.mktemp("robot_dd") / "pr2_differential.xml"
-    path.write_text(text.replace(old, '<text name="vkc_base_type" data="differential"/>'))
+    wheels = (
+        '<text name="vkc_base_type" data="differential"/>'
+        '<numeric name="vkc_base_wheel_radius" data="0.1"/>'
+        '<numeric name="vkc_base_wheel_separation" data="0.5"/>'
+        '<numeric name="vkc_base_wheel_velocity_limit" data="5.0"/>'
+    )
+    path.write_text(text.replace(old, wheels))
     return RobotKinematics.from_mjcf(path)

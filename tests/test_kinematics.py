@@ -276,3 +276,43 @@ def test_joints_the_description_locks_are_held_at_their_positions(kin, tmp_path,
         RobotKinematics.from_mjcf(_with_torso_lift_joint(tmp_path, "torso_lift_joint", "0.05 0.1"))
     with pytest.raises(JointMismatchError, match="head_pan_joint"):
         RobotKinematics.from_mjcf(_with_torso_lift_joint(tmp_path, "torso_lift_joint head_pan_joint", "0 0"))
+
+
+# ---------------------------------------------------------------------- a differential base's wheels (issue 16)
+TIAGO = default_model_path().parent / "tiago_dual.xml"
+
+
+def _tiago_with(tmp_path, old: str, new: str):
+    text = TIAGO.read_text()
+    assert old in text
+    path = tmp_path / "tiago_dual_description.xml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+def test_a_differential_base_reads_its_wheels(kin):
+    d = RobotKinematics.from_mjcf(TIAGO).description
+    assert (d.base_type, d.base_wheel_radius, d.base_wheel_separation) == ("differential", 0.0985, 0.4044)
+    assert d.base_wheel_velocity_limit == pytest.approx(1.0 / 0.0985, rel=1e-12)  # 1 m/s at the rim
+    pr2 = kin.description  # a holonomic base has no wheel entries
+    assert (pr2.base_wheel_radius, pr2.base_wheel_separation, pr2.base_wheel_velocity_limit) == (None, None, None)
+
+
+@pytest.mark.parametrize("entry", ["radius", "separation", "velocity_limit"])
+@pytest.mark.parametrize(
+    ("value", "match"),
+    [
+        (None, "is missing from <custom>; a differential base needs it"),
+        ("0", "must be a positive finite number.*got 0.0"),
+        ("-0.1", "must be a positive finite number.*got -0.1"),
+        ("nan", "must be a positive finite number.*got nan"),
+        ("0.1 0.2", "must be one number"),
+    ],
+)
+def test_a_missing_or_bad_wheel_entry_is_named(tmp_path, entry, value, match):
+    name = f"vkc_base_wheel_{entry}"
+    start = TIAGO.read_text().index(f'<numeric name="{name}"')
+    old = TIAGO.read_text()[start:].split("/>", 1)[0] + "/>"
+    new = "" if value is None else f'<numeric name="{name}" data="{value}"/>'
+    with pytest.raises(ModelError, match=f"{name}.*{match}" if value is not None else f'"{name}"> {match}'):
+        RobotKinematics.from_mjcf(_tiago_with(tmp_path, old, new))
