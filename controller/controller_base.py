@@ -7,7 +7,10 @@ differential base cannot move sideways: its QP variables are ``u_b = (v_forward,
 ``q̇_b = T(ψ) u_b`` with ``T(ψ) = blockdiag(R_z(ψ)_{2×2}, 1)``, so the base columns of every task row are multiplied
 by ``T(ψ)`` (:meth:`ControllerBase._base_columns_to_base_axes`); ``v_forward`` is bounded by the x joint's
 velocity limit, ``ψ̇`` by the yaw joint's, and ``v_sideways`` by zero, and the command is ``T(ψ) u_b``: exactly
-no sideways velocity.
+no sideways velocity. The wheels bound the command too: each QP has two more inequality rows over the base variables,
+``|v_forward ± ψ̇ b/2| ≤ r ω_max`` (``r``, ``b``, ``ω_max`` the model's ``vkc_base_wheel_*`` entries, ``ω_max`` ×
+``config.velocity_limit_scale``), present from construction (the fixed sparsity pattern); the solution, and the
+fallback, are scaled uniformly into that wheel polygon and clipped into the box (:meth:`ControllerBase._clip_base`).
 """
 
 from __future__ import annotations
@@ -116,6 +119,9 @@ class ControllerBase:
         self._base_max = self.kin.v_max[:3] * c.velocity_limit_scale
         if self._differential:
             self._base_max[1] = 0.0  # bounds in base axes: forward, sideways (none), yaw
+            d = self.kin.description
+            self._half_track = 0.5 * d.base_wheel_separation  # b/2 [m]
+            self._rim_max = d.base_wheel_radius * d.base_wheel_velocity_limit * c.velocity_limit_scale  # r ω_max [m/s]
         self._arm_v_max = self.kin.v_max[3:] * c.velocity_limit_scale
         self._vkc_max = np.asarray(c.vkc_velocity_limit, dtype=float)
         self._base_max_list = self._base_max.tolist()
@@ -193,6 +199,27 @@ class ControllerBase:
         A[:, 0] = c * a0 + s * A[:, 1]
         A[:, 1] = c * A[:, 1] - s * a0
 
+    def _wheel_rows(self) -> tuple[np.ndarray, float]:
+        """Differential base: the wheel rows over ``(v_forward, ψ̇)``, ``[[1, b/2], [1, −b/2]]``, and their bound
+        ``r ω_max`` (rows ``|·| ≤ r ω_max``)."""
+        h = self._half_track
+        return np.array([[1.0, h], [1.0, -h]]), self._rim_max
+
+    def _clip_base(self, u) -> list[float]:
+        """A base velocity ``u`` (3,) clipped into its box bounds; for a differential base (``u`` in base axes)
+        ``(v_forward, ψ̇)`` is first scaled uniformly into the wheel polygon ``|v_forward| + |ψ̇| b/2 ≤ r ω_max``
+        (the box clip after it, which only shrinks components, keeps it there; when the box contains the polygon,
+        as TIAGo++'s ctrlrange does, the box clip changes nothing and the command keeps its direction)."""
+        bm = self._base_max_list
+        u = [float(x) for x in u]
+        if self._differential:
+            rim = abs(u[0]) + abs(u[2]) * self._half_track  # the faster wheel's rim speed
+            if rim > self._rim_max:
+                k = self._rim_max / rim
+                u[0] *= k
+                u[2] *= k
+        return [min(max(u[i], -bm[i]), bm[i]) for i in range(3)]
+
     def _base_velocity_to_world(self, u) -> list[float]:
         """Differential base: ``q̇_b = T(ψ) u_b`` from the base-axes velocity ``u`` (3,)."""
         c, s = self._yaw_cs
@@ -253,7 +280,7 @@ class ControllerBase:
         if self._differential:  # clip in base axes at this tick's yaw (no sideways velocity), then back
             c, s = self._yaw_cs
             u = np.array([c * qdot[0] + s * qdot[1], c * qdot[1] - s * qdot[0], qdot[2]])
-            qdot[:3] = self._base_velocity_to_world(np.minimum(np.maximum(u, -self._base_max), self._base_max))
+            qdot[:3] = self._base_velocity_to_world(self._clip_base(u))
         else:
             qdot[:3] = np.minimum(np.maximum(qdot[:3], -self._base_max), self._base_max)
         qdot[3:] = np.minimum(np.maximum(qdot[3:], lo), hi)

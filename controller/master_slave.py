@@ -7,7 +7,8 @@ One QP over ``[q̇_b (3), q̇_1 (n), q̇_2 (n), ν_task (6), ν_rel (6)]`` (n jo
   :class:`PoseTask`/:class:`AdmittanceTask` the rows and feedback twists are exactly those of the VKC controller
   (:func:`~controller.rows.task_rows`), so both controllers track the same references;
 * relative-pose rows (9-10): the slave follows the master through the closed chain;
-* bounds: the same base velocity limits, joint velocity limits and position-limit velocity bounds;
+* bounds: the same base velocity limits (a differential base: and its wheels' speed limits), joint velocity limits
+  and position-limit velocity bounds;
 * objective ``q̇_bᵀQ_b q̇_b + q̇ᵀW q̇ + ν_taskᵀQ ν_task + ν_relᵀQ_r ν_rel + λ (∇γ_1·q̇_1 + ∇γ_2·q̇_2)``: Yoshikawa's
   (12) for both arms (negative γ, so this maximises the ellipsoids), same weights, gains and solver settings as the
   VKC controller (:class:`~controller.config.ControllerConfig`).
@@ -44,13 +45,16 @@ class MasterSlaveController(ControllerBase):
         self._arm = kin.left_arm if master == "left" else kin.right_arm
         n, nq = kin.n_arm, kin.nq
         self.N = nq + 12  # [q̇_b 3, q̇_1 n, q̇_2 n, ν_task 6, ν_rel 6]
-        A = np.zeros((nq + 12, self.N), dtype=bool)
+        # rows 0-5 task, 6-11 relative, 12-(nq+11) bounds; a differential base adds two rows, its wheels' limits
+        A = np.zeros((nq + 14 if self._differential else nq + 12, self.N), dtype=bool)
         master_cols = np.r_[0:3, self._arm.start + np.arange(n)]
         A[np.ix_(np.arange(6), master_cols)] = True
         A[0:6, nq : nq + 6] = np.eye(6, dtype=bool)
         A[6:12, 3:nq] = True
         A[6:12, nq + 6 : nq + 12] = np.eye(6, dtype=bool)
         A[12 : nq + 12, 0:nq] = np.eye(nq, dtype=bool)
+        if self._differential:
+            A[nq + 12 : nq + 14, [0, 2]] = True
         self._qp = QPWorkspace(
             np.eye(self.N, dtype=bool), A, solver_settings(self._config), slack=np.arange(nq, nq + 12)
         )
@@ -62,6 +66,9 @@ class MasterSlaveController(ControllerBase):
         pat.data[pos[np.arange(6), nq + np.arange(6)]] = -1.0
         pat.data[pos[6 + np.arange(6), nq + 6 + np.arange(6)]] = -1.0
         pat.data[pos[12 + np.arange(nq), np.arange(nq)]] = 1.0
+        if self._differential:
+            wheel_rows, _ = self._wheel_rows()
+            pat.data[pat.index(slice(nq + 12, nq + 14), [0, 2])] = wheel_rows.ravel()
         self._write_weights()
 
     def _workspaces(self):
@@ -110,6 +117,8 @@ class MasterSlaveController(ControllerBase):
         qp.l[12:15], qp.u[12:15] = -self._base_max, self._base_max
         nq = 3 + 2 * t.n
         qp.l[15 : nq + 12], qp.u[15 : nq + 12] = lo, hi
+        if self._differential:
+            qp.l[nq + 12 : nq + 14], qp.u[nq + 12 : nq + 14] = -self._rim_max, self._rim_max
         # Yoshikawa (12) of both arms and its gradient: ∂γ/∂q_j = γ Tr((JJᵀ)⁻¹ ∂J/∂q_j Jᵀ) = −|γ| g_j (stable form)
         k = self._gradient_coefficients(t, vkc=False)
         qp.q[3:nq] = (np.array(k)[:, None] * self.tick.scaled_trace_contractions(t)).ravel()
@@ -123,9 +132,10 @@ class MasterSlaveController(ControllerBase):
                 qdot, chi_dot, False, msg, status, "not used", t0, t, gamma_v, errs, (qp.iterations, 0)
             )
         qdot = np.empty(nq)
-        qdot[:3] = np.minimum(np.maximum(x[0:3], -self._base_max), self._base_max)
         if self._differential:
-            qdot[:3] = self._base_velocity_to_world(qdot[:3])
+            qdot[:3] = self._base_velocity_to_world(self._clip_base(x[0:3]))
+        else:
+            qdot[:3] = np.minimum(np.maximum(x[0:3], -self._base_max), self._base_max)
         qdot[3:] = np.minimum(np.maximum(x[3:nq], lo), hi)
         msg = self._ok_status(clipped_task, clipped_rel, (("qp", qp, status),))
         return self._command(qdot, np.zeros(6), True, msg, status, "not used", t0, t, gamma_v, errs, (qp.iterations, 0))

@@ -6,8 +6,9 @@ Per tick (:meth:`VKCController.step`):
 2. re-anchor the VKC to the measured tool frames (``χ`` from the virtual end-effector ``v``), evaluate ``J_tv`` and
    the base-VKC Jacobian ``C`` of the extended chain;
 3. **QP 1** over ``[q̇_b (3), χ̇ (6), ν (6)]``: the task rows (pose (6-7), velocity ``C u = V_bv*``, or admittance
-   (19)) with slack, base and VKC velocity bounds, objective ``q̇_bᵀQ_b q̇_b + χ̇ᵀQ_χ χ̇ + νᵀQ_ν ν`` (with
-   ``vkc_posture_gain`` k_p > 0 the VKC term is ``‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ}``, χ_0 taken at :meth:`reset`);
+   (19)) with slack, base and VKC velocity bounds (a differential base: and its wheels' speed limits), objective
+   ``q̇_bᵀQ_b q̇_b + χ̇ᵀQ_χ χ̇ + νᵀQ_ν ν`` (with ``vkc_posture_gain`` k_p > 0 the VKC term is
+   ``‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ}``, χ_0 taken at :meth:`reset`);
 4. **QP 2** over ``[q̇_1 (n), q̇_2 (n), ν_vkc (12), ν_rel (6)]`` (n joints per arm, 7 for the PR2): the VKC
    constraint (8) (each tool moves with v's twist ``J_tv χ̇`` transferred to its origin), the relative-pose rows
    (9-10), joint velocity limits and joint position limits as velocity bounds for the next tick, objective ``q̇ᵀW q̇
@@ -53,15 +54,22 @@ class VKCController(ControllerBase):
         settings = solver_settings(self._config)
         n, m = kin.n_arm, 2 * kin.n_arm
         self.N2 = m + 18  # [q̇_1 n, q̇_2 n, ν_vkc 12, ν_rel 6]
-        # ---- QP 1: rows 0-5 task (6×9 dense | −I slack), rows 6-14 bounds on q̇_b, χ̇; slacks are free
-        A1 = np.zeros((15, self.N1), dtype=bool)
+        # ---- QP 1: rows 0-5 task (6×9 dense | −I slack), rows 6-14 bounds on q̇_b, χ̇; slacks are free;
+        # a differential base adds rows 15-16, its wheels' speed limits over (v_forward, ψ̇)
+        A1 = np.zeros((17 if self._differential else 15, self.N1), dtype=bool)
         A1[:6, :9] = True
         A1[:6, 9:] = np.eye(6, dtype=bool)
         A1[6:15, :9] = np.eye(9, dtype=bool)
+        if self._differential:
+            A1[15:17, [0, 2]] = True
         self._qp1 = QPWorkspace(np.eye(self.N1, dtype=bool), A1, settings, slack=np.arange(9, 15))
         pat1 = self._qp1.A
         pat1.data[pat1.entries(np.arange(6), 9 + np.arange(6))] = -1.0
         pat1.data[pat1.entries(6 + np.arange(9), np.arange(9))] = 1.0
+        if self._differential:
+            wheel_rows, _ = self._wheel_rows()
+            pat1.data[pat1.index(slice(15, 17), [0, 2])] = wheel_rows.ravel()
+            self._i_task1 = pat1.index(slice(0, 6), slice(0, 9))
         # ---- QP 2: rows 0-11 VKC (8), rows 12-17 relative (9-10), rows 18-(17+2n) joint bounds; slacks are free
         A2 = np.zeros((18 + m, self.N2), dtype=bool)
         A2[0:6, 0:n] = True
@@ -81,11 +89,13 @@ class VKCController(ControllerBase):
         # rows (its arm's six VKC rows, 12-17 relative, 18+j bound). So the first 63 (13·2n) data entries, read as
         # 7×9 (13×2n) column-major views, are the task block (the VKC + relative blocks) in place: a tick writes
         # its rows straight into OSQP's data vector.
-        self._D1 = _column_major_view(pat1, rows_per_column=7, columns=9)
+        # (A differential base's wheel rows add entries to columns 0 and 2 of QP 1: its task block is written
+        # through an index instead.)
+        if not self._differential:
+            self._D1 = _column_major_view(pat1, rows_per_column=7, columns=9)
+            _check_column_rows(pat1, [[*range(6), 6 + j] for j in range(9)])
         self._D2 = _column_major_view(pat2, rows_per_column=13, columns=m)
-        expect1 = [[*range(6), 6 + j] for j in range(9)]
         expect2 = [[*(range(6) if j < n else range(6, 12)), *range(12, 18), 18 + j] for j in range(m)]
-        _check_column_rows(pat1, expect1)
         _check_column_rows(pat2, expect2)
 
     def _workspaces(self):
@@ -95,6 +105,8 @@ class VKCController(ControllerBase):
         if hasattr(self, "_qp1"):
             self._qp1.l[6:9], self._qp1.u[6:9] = -self._base_max, self._base_max
             self._qp1.l[9:15], self._qp1.u[9:15] = -self._vkc_max, self._vkc_max
+            if self._differential:
+                self._qp1.l[15:17], self._qp1.u[15:17] = -self._rim_max, self._rim_max
 
     def _write_weights(self) -> None:
         c = self._config
@@ -126,9 +138,12 @@ class VKCController(ControllerBase):
         A_task, b_task, err_t, err_o = vkc_task_rows(task, c, t)
         b_task, clipped_task = clip_twist(b_task, c.reference_twist_limit)
         qp1 = self._qp1
-        self._D1[:6] = A_task
         if self._differential:
-            self._base_columns_to_base_axes(self._D1[:6])
+            A_task = np.array(A_task, dtype=float)
+            self._base_columns_to_base_axes(A_task)
+            qp1.A.data[self._i_task1] = A_task.ravel()
+        else:
+            self._D1[:6] = A_task
         qp1.A_changed = True
         qp1.lu[:, :6] = b_task
         k_p = c.vkc_posture_gain
@@ -154,9 +169,10 @@ class VKCController(ControllerBase):
             return self._command(qdot, chi_dot, False, status, s1, "not run", t0, t, gamma_v, errs, (qp1.iterations, 0))
         u = x1[:9].tolist()
         bm, vm = self._base_max_list, self._vkc_max_list
-        qdot_b = [min(max(u[i], -bm[i]), bm[i]) for i in range(3)]
         if self._differential:
-            qdot_b = self._base_velocity_to_world(qdot_b)
+            qdot_b = self._base_velocity_to_world(self._clip_base(u[:3]))
+        else:
+            qdot_b = [min(max(u[i], -bm[i]), bm[i]) for i in range(3)]
         chi_dot = [min(max(u[3 + i], -vm[i]), vm[i]) for i in range(6)]
 
         # ---- QP 2 (Table 2) over [q̇_1, q̇_2, ν_vkc, ν_rel]

@@ -3,6 +3,8 @@ fallback of a singular configuration), checked through the controllers."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from test_vkc_controller import DT, relative_error, v_pose
@@ -13,6 +15,7 @@ from controller import (
     MasterSlaveController,
     PoseTask,
     RelativePose,
+    RobotKinematics,
     TaskError,
     VelocityTask,
     VKCController,
@@ -218,3 +221,94 @@ def test_unknown_gain_scaling_is_named():
 
     with pytest.raises(ConfigError, match=r"manipulability_gain_scaling.*'log'"):
         ControllerConfig(manipulability_gain_scaling="log")
+
+
+# ---------------------------------------------------------------------- a differential base's wheels (issue 16)
+TIAGO = Path(__file__).resolve().parents[1] / "vkc_gym" / "assets" / "tiago_dual.xml"
+R_TURNED = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+@pytest.fixture(scope="module")
+def kin_tiago() -> RobotKinematics:
+    return RobotKinematics.from_mjcf(TIAGO)
+
+
+def _base_axes(q, qdot):
+    """``(v_forward, v_sideways, ψ̇)`` of the command ``qdot`` at the base yaw ``q[2]``."""
+    c, s = np.cos(q[2]), np.sin(q[2])
+    return c * qdot[0] + s * qdot[1], -s * qdot[0] + c * qdot[1], qdot[2]
+
+
+def _rim_limit(kin, scale=1.0):
+    d = kin.description
+    return d.base_wheel_radius * d.base_wheel_velocity_limit * scale, 0.5 * d.base_wheel_separation
+
+
+def _wheel_tasks(ctrl, q):
+    """An aggressive velocity task (clipped to reference_twist_limit) and a pose task 7 m away, turned 90°."""
+    p0 = ctrl.tick.compute(q).p_wv
+    return {
+        "velocity": lambda: VelocityTask([3.0, 2.0, 0.0, 0.0, 0.0, 4.0]),
+        "pose": lambda: PoseTask(p0 + np.array([-4.0, 6.0, 0.0]), R_TURNED),
+    }
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.4])
+@pytest.mark.parametrize("task_name", ["velocity", "pose"])
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_the_wheels_speed_limits_bound_a_differential_command(kin_tiago, cls, task_name, scale):
+    """TIAGo++ driven hard: every command's wheel rim speeds |v ± ψ̇ b/2| stay within r ω_max (× the scale) to
+    1e-9 and its sideways velocity within 1e-12; the limit binds (reached, so the box bounds alone, which admit
+    twice it, would not do), and the QP's own solution already respects it (the wheel rows, not only the clip)."""
+    ctrl = cls(kin_tiago, ControllerConfig().replace(velocity_limit_scale=scale))
+    q = kin_tiago.home_configuration((0.2, -0.1, 0.3))
+    ctrl.reset(q)
+    task = _wheel_tasks(ctrl, q)[task_name]
+    limit, h = _rim_limit(kin_tiago, scale)
+    qp = ctrl._qp1 if cls is VKCController else ctrl._qp
+    rim, raw_rim = [], []
+    for _ in range(150):
+        cmd = ctrl.step(q, task(), DT)
+        assert cmd.ok, cmd.status
+        v, side, w = _base_axes(q, cmd.qdot)
+        assert abs(side) <= 1e-12
+        rim.append(max(abs(v + w * h), abs(v - w * h)))
+        x = qp._raw.solution.x
+        raw_rim.append(abs(x[0]) + abs(x[2]) * h)
+        q = q + cmd.qdot * DT
+    assert max(rim) <= limit + 1e-9
+    assert max(rim) > 0.999 * limit
+    assert max(raw_rim) <= limit + 1e-3  # within the solver's tolerance
+
+
+def test_a_differential_fallback_scales_into_the_wheel_limits(kin_tiago):
+    """A failed tick after the limits shrank: the fallback (last command × fallback_scale) would exceed the new
+    wheel limit; it is scaled uniformly into it (forward speed and turn rate in their ratio, no sideways part)."""
+    ctrl = VKCController(kin_tiago, ControllerConfig())
+    q = kin_tiago.home_configuration((0.0, 0.0, 0.3))
+    ctrl.reset(q)
+    task = _wheel_tasks(ctrl, q)["velocity"]
+    for _ in range(20):
+        good = ctrl.step(q, task(), DT)
+        q = q + good.qdot * DT
+    assert good.ok
+    q = q.copy()
+    q[2] += 0.4  # the base has turned since the last good command
+    v0, _, w0 = _base_axes(q, good.qdot)  # the last command in this tick's base axes (its sideways part dropped)
+    limit, h = _rim_limit(kin_tiago, 0.2)
+    assert ctrl.config.fallback_scale * (abs(v0) + abs(w0) * h) > 1.5 * limit  # the fallback must be scaled down
+    ctrl.set_config(ctrl.config.replace(max_iter=1, velocity_limit_scale=0.2))
+    bad = ctrl.step(q, task(), DT)
+    assert not bad.ok
+    v, side, w = _base_axes(q, bad.qdot)
+    assert abs(side) <= 1e-12
+    assert max(abs(v + w * h), abs(v - w * h)) <= limit + 1e-9
+    assert abs(v) + abs(w) * h == pytest.approx(limit, rel=1e-9)
+    assert v * w0 == pytest.approx(w * v0, rel=1e-9)  # the same direction in (v, ψ̇)
+
+
+def test_the_holonomic_qps_have_no_wheel_rows(kin, kin_tiago):
+    """Only a differential base adds the two wheel rows, from construction (OSQP's fixed sparsity pattern)."""
+    assert VKCController(kin)._qp1.m == 15 and VKCController(kin_tiago)._qp1.m == 17
+    assert MasterSlaveController(kin)._qp.m == kin.nq + 12
+    assert MasterSlaveController(kin_tiago)._qp.m == kin_tiago.nq + 14
