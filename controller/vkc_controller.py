@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 
+from controller import native
 from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.controller_base import ControllerBase
@@ -38,7 +39,7 @@ from controller.rows import clip_twist, vkc_task_rows
 from controller.tick import trace_contraction
 
 
-class VKCController(ControllerBase):
+class VKCController(native.CompiledBackend, ControllerBase):
     """The analytic two-QP VKC controller. ``step(q, task, dt)`` → :class:`ControlCommand`.
 
     ``q`` (nq,) is the measured configuration (base x, y, yaw, left arm, right arm), ``task`` a
@@ -97,6 +98,7 @@ class VKCController(ControllerBase):
         self._D2 = _column_major_view(pat2, rows_per_column=13, columns=m)
         expect2 = [[*(range(6) if j < n else range(6, 12)), *range(12, 18), 18 + j] for j in range(m)]
         _check_column_rows(pat2, expect2)
+        self._init_backend(settings, master=0)
 
     def _workspaces(self):
         return (self._qp1, self._qp2)
@@ -129,6 +131,8 @@ class VKCController(ControllerBase):
     # ------------------------------------------------------------------ the tick
     def step(self, q, task, dt: float) -> ControlCommand:
         """One control tick: kinematics → QP 1 → QP 2 → command (see the module docstring)."""
+        if self._core is not None:  # the compiled tick (controller.native)
+            return self._step_compiled(q, task, dt)
         t0 = time.perf_counter()
         q, dt = self._check_inputs(q, task, dt)
         c = self._config
