@@ -313,3 +313,18 @@ def test_the_holonomic_qps_have_no_wheel_rows(kin, kin_tiago):
     assert VKCController(kin)._qp1.m == 15 and VKCController(kin_tiago)._qp1.m == 17
     assert MasterSlaveController(kin)._qp.m == kin.nq + 12
     assert MasterSlaveController(kin_tiago)._qp.m == kin_tiago.nq + 14
+
+
+@pytest.mark.filterwarnings("ignore:controller:UserWarning")
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_a_differential_base_runs_the_python_backend(kin_tiago, cls):
+    """The compiled core runs only holonomic bases: "auto" selects the Python path (with its wheel rows) for
+    TIAGo++, and "compiled" is refused, whether or not the extension is built here."""
+    from controller.errors import ConfigError
+    from controller.native import unsupported_reason
+
+    ctrl = cls(kin_tiago, ControllerConfig().replace(backend="auto"))
+    assert ctrl.backend == "python"
+    assert "'differential'" in unsupported_reason(ctrl.tick)
+    with pytest.raises(ConfigError, match="backend='compiled'"):
+        cls(kin_tiago, ControllerConfig().replace(backend="compiled"))
