@@ -154,7 +154,8 @@ class ControllerConfig:
     Solver (OSQP, one persistent workspace per QP):
         eps_abs, eps_rel: tolerances (1e-6: the 1e-3 default is too loose for millimetre tracking).
         max_iter: iteration cap per solve.
-        fallback_scale: on a failed solve the controller returns the last good command times this factor (0 = stop).
+        fallback_scale: when every attempt of a QP's recovery ladder fails (:mod:`controller.qp`) the controller
+            returns the last good command times this factor (0 = stop).
     """
 
     gain_translation: float = 1.0

@@ -12,6 +12,8 @@ One QP over ``[q̇_b (3), q̇_1 (7), q̇_2 (7), ν_task (6), ν_rel (6)]``:
   (12) for both arms (negative γ, so this maximises the ellipsoids), same weights, gains and solver settings as the
   VKC controller (:class:`~controller.config.ControllerConfig`).
 
+Failure and recovery are the VKC controller's (:mod:`controller.vkc_controller`): clipped references, the recovery
+ladder of :mod:`controller.qp` on the one QP (its twelve slacks relaxed), the fallback only if all attempts fail.
 Same interface as :class:`~controller.vkc_controller.VKCController`; ``cmd.vkc_velocity`` is zero, ``cmd.qp1_status``
 is the status of the one QP and ``cmd.qp2_status`` is ``"not used"``. The VKC-oriented manipulabilities in the
 command are evaluated with the VKC re-anchored at the measured hands, for comparison.

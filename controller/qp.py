@@ -56,6 +56,7 @@ import scipy.sparse as sp
 from controller.config import ControllerConfig
 
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
+_INFTY = 1e30  # OSQP_INFTY: OSQP reads a bound beyond it as infinite, so a lower bound there exceeds any upper one
 RELAXATION = (1e-2, 1e-4)
 """Factors on the slack weights of the recovery attempts 1 and 2 (see the module docstring)."""
 
@@ -175,7 +176,12 @@ class QPWorkspace:
         status and OSQP prints nothing; an error raised by OSQP itself becomes a failed solve, never an exception
         (the workspace is then set up afresh on the next solve)."""
         lu, A_x, P_x = self.lu, self.A.data, self.P.data
-        if not math.isfinite(lu.sum() + A_x.sum() + P_x.sum() + self.q.sum()) or np.any(lu[0] > lu[1]):
+        if (
+            not math.isfinite(lu.sum() + A_x.sum() + P_x.sum() + self.q.sum())
+            or np.any(lu[0] > lu[1])
+            or lu[0].max(initial=-_INFTY) >= _INFTY
+            or lu[1].min(initial=_INFTY) <= -_INFTY
+        ):
             self.iterations = 0
             return np.zeros(self.n), False, "invalid QP data (non-finite, or a lower bound above its upper bound)"
         try:
@@ -208,12 +214,13 @@ class QPWorkspace:
             self.P_changed = self.A_changed = False
 
     def solve_with_recovery(self) -> tuple[np.ndarray, bool, str]:
-        """:meth:`solve`, then on failure the relaxed attempts of :data:`RELAXATION` (the recovery ladder of
-        :mod:`controller.qp`); ``(x, ok, status)`` of the first attempt that succeeds, or of the last one.
+        """One tick of the recovery ladder (module docstring): the nominal attempt, then on failure the relaxed
+        attempts of :data:`RELAXATION`; ``(x, ok, status)`` of the first attempt that succeeds, else the nominal
+        attempt's failure.
 
-        :attr:`attempt` is the index of the successful attempt (0 nominal, k ≥ 1 the slack weights × RELAXATION[k−1])
-        or −1; :attr:`iterations` sums all attempts. The nominal slack weights are back in ``P`` afterwards (pushed
-        with the next solve); after a total failure the workspace is cold-started for the next tick."""
+        :attr:`attempt` is the index of the successful attempt (0 nominal, k ≥ 1 the slack weights ×
+        ``RELAXATION[k−1]``) or −1; :attr:`iterations` sums all attempts. The nominal slack weights are back in
+        ``P`` afterwards (pushed with the next solve)."""
         x, ok, status = self.solve()
         self.attempt = 0
         if ok:

@@ -13,10 +13,31 @@ Per tick (:meth:`VKCController.step`):
    position limits as velocity bounds for the next tick, objective ``q̇ᵀW q̇ + ν_vkcᵀQ ν_vkc + ν_relᵀQ_r ν_rel
    + λ ∇γ_v · q̇`` (``γ_v`` negative as in (13), so this enlarges the VKC-oriented ellipsoids).
 
-Fallback (documented): if either QP fails (any OSQP status other than ``solved``, or a non-finite solution) the
-command is the last good command × ``config.fallback_scale``, clipped into this tick's limits; successive failures
-therefore decay the command geometrically to zero. ``cmd.ok`` is False and ``cmd.status`` says what failed. A
-command never contains NaN.
+Failure and recovery (documented; the same in :class:`~controller.master_slave.MasterSlaveController`):
+
+* **references** are first made safe: a task twist (the right-hand side of the task rows) or a relative-pose
+  correction beyond ``config.reference_twist_limit`` is scaled down, direction kept, and ``cmd.status`` says
+  ``reference clipped`` (task constructors already refuse components beyond ±1e6, naming them);
+* **each QP** is solved by the recovery ladder of :mod:`controller.qp` (:meth:`QPWorkspace.solve_with_recovery`):
+  the nominal warm-started attempt, then the same rows with every slack weight × 1e-2, then × 1e-4, each from a
+  cold start. A relaxed success is a real solution with every hard bound; the tick is ``ok`` and ``cmd.status``
+  reads ``ok: qp2 recovered (relaxed slack ×0.01 after solved inaccurate)``. The next tick starts nominal again,
+  warm-started from that solution, so one stalled solve never becomes a stalled robot (issue 11: a 20 N sideways
+  push froze the arm for good; now 1 of its 2000 ticks is recovered and none fails);
+* **only if all three attempts of a QP fail** (QP 1 failing skips QP 2): the command is the last good command ×
+  ``config.fallback_scale``, clipped into this tick's limits; ``cmd.ok`` is False and ``cmd.status`` says which QP
+  failed and why. The workspace is cold-started, and the next tick runs the whole ladder again.
+
+The state machine per QP workspace and tick, for a re-implementation::
+
+    NOMINAL:  solve(weights W, warm start)                 → solved: DONE(attempt 0)   else: clear warm start, R1
+    R1:       slack weights × 1e-2, x = y = 0, ρ = ρ₀      → solved: DONE(attempt 1)   else: R2
+    R2:       slack weights × 1e-4, x = y = 0, ρ = ρ₀      → solved: DONE(attempt 2)   else: FAIL
+    DONE(k):  restore W; next tick NOMINAL warm-started from this solution
+    FAIL:     restore W; x = y = 0, ρ = ρ₀; this tick's command is the fallback; next tick NOMINAL
+
+("solved" is OSQP's ``solved`` status with a finite solution; each attempt may use ``max_iter`` iterations.) A
+command never contains NaN and never exceeds a velocity or position-limit bound.
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@ import pytest
 from test_vkc_controller import DT, relative_error, v_pose
 
 from controller import (
+    AdmittanceTask,
     ControllerConfig,
     InputError,
     MasterSlaveController,
@@ -17,6 +18,7 @@ from controller import (
     VelocityTask,
     VKCController,
 )
+from controller.tasks import trusted_velocity_task
 from controller.vkc import relative_pose
 
 
@@ -91,3 +93,49 @@ def test_reset_restores_the_initial_solver_state_bitwise(kin, cls):
     fresh = run(cls(kin, ControllerConfig()))
     np.testing.assert_array_equal(first, second)
     np.testing.assert_array_equal(first, fresh)
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_issue_11_reproducer_2_absurd_references_never_reach_the_solver(kin, cls, capfd):
+    """VelocityTask([1e31, 0, 0, 0, 0, 0]) raised a bare OSQPException and OSQP printed "ERROR in validate_data";
+    references of 1e25 spoiled the next good tick. Now the task refuses values beyond ±1e6 by name, the controller
+    clips any twist beyond ``reference_twist_limit`` (and says so), OSQP prints nothing, the next tick is as good
+    as a fresh controller's."""
+    with pytest.raises(InputError, match=r"VelocityTask\.V_bv has the absurd value 1e\+31"):
+        VelocityTask([1e31, 0, 0, 0, 0, 0])
+    q = kin.home.copy()
+    ctrl, fresh = cls(kin), cls(kin)
+    ctrl.reset(q)
+    fresh.reset(q)
+    good = VelocityTask([0.1, 0.0, 0.0, 0.0, 0.0, 0.1])
+    for _ in range(3):
+        ctrl.step(q, good, DT)
+        fresh.step(q, good, DT)
+    lin, ang = ctrl.config.reference_twist_limit
+    for bad in (
+        VelocityTask([1e6, 0, 0, 0, 0, -1e6]),
+        AdmittanceTask([0, 0, 1e6, 1e6, 0, 0]),
+        PoseTask(v_pose(kin, q)[0][:3, 3] + [-1e6, 0, 0], np.eye(3)),
+        trusted_velocity_task(np.array([1e31, 0, 0, 0, 0, 0])),  # past the constructor's checks
+    ):
+        cmd = ctrl.step(q, bad, DT)
+        assert cmd.ok and f"task reference clipped to {lin:g} m/s, {ang:g} rad/s" in cmd.status
+        assert np.all(np.abs(cmd.qdot) <= kin.v_max + 1e-9)
+        after, reference = ctrl.step(q, good, DT), fresh.step(q, good, DT)
+        assert after.ok and after.status == "ok"
+        np.testing.assert_allclose(after.qdot, reference.qdot, atol=2e-5)
+    assert capfd.readouterr() == ("", "")
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_a_non_finite_trusted_task_fails_safely(kin, cls):
+    """The trusted (unchecked) constructors promise finite values; if one breaks that promise the QP data guard
+    turns it into a failed tick with the fallback, not an exception."""
+    ctrl = cls(kin)
+    q = kin.home.copy()
+    ctrl.reset(q)
+    ok = ctrl.step(q, VelocityTask([0.1, 0, 0, 0, 0, 0]), DT)
+    cmd = ctrl.step(q, trusted_velocity_task(np.array([np.inf, 0, 0, 0, 0, 0])), DT)
+    assert not cmd.ok and "invalid QP data" in cmd.status and "last command × 0.5" in cmd.status
+    np.testing.assert_allclose(cmd.qdot, 0.5 * ok.qdot)
+    assert ctrl.step(q, VelocityTask([0.1, 0, 0, 0, 0, 0]), DT).ok

@@ -223,6 +223,7 @@ def test_failed_qp_gives_the_documented_safe_command(kin):
     task = PoseTask(T_wv[:3, 3] + [0.0, -0.2, 0.1], T_tv[:3, :3])  # new data: one iteration cannot solve it
     bad = ctrl.step(q, task, DT)
     assert not bad.ok and "failed" in bad.status and "last command × 0.5" in bad.status
+    assert "relaxed attempts failed too" in bad.status  # one iteration is too few for the recovery ladder too
     assert bad.qp1_status != "ok"
     np.testing.assert_allclose(bad.qdot, 0.5 * good.qdot)
     worse = ctrl.step(q, task, DT)
@@ -277,3 +278,81 @@ def test_vkc_posture_term_returns_chi_to_its_nominal_pose(kin):
 def test_vkc_posture_gain_is_validated():
     with pytest.raises(Exception, match="vkc_posture_gain"):
         ControllerConfig(vkc_posture_gain=-1.0)
+
+
+# ---------------------------------------------------------------- reliability (issue 11)
+def push(kin, q0, h_v, seconds=10.0, config=None):
+    """Constant admittance push ``h_v`` for ``seconds`` in the kinematic loop from ``q0``. Returns the commands'
+    ok flags, the progress of v along the push in each 0.1 s window (along ``R_wv e_i`` of the push axis, in m or
+    rad, summed tick by tick so it follows v's turning frame) and the final q; asserts every limit on every tick."""
+    ctrl = VKCController(kin, config)
+    ctrl.reset(q0)
+    axis = int(np.flatnonzero(h_v)[0])
+    sign = float(np.sign(h_v[axis]))
+    task = AdmittanceTask(h_v)
+    finite = np.isfinite(kin.q_lower)
+    v_max = kin.v_max * ctrl.config.velocity_limit_scale
+    q = np.array(q0, dtype=float)
+    oks, steps = [], []
+    prev = None
+    for _ in range(round(seconds / DT)):
+        cmd = ctrl.step(q, task, DT)
+        assert np.all(np.isfinite(cmd.qdot)) and np.all(np.abs(cmd.qdot) <= v_max + 1e-9), cmd.status
+        p, R = np.array(cmd.p_wv), np.array(cmd.R_wv)
+        if prev is not None:
+            p0, R0 = prev
+            d = R0[:, axis] @ (p - p0) if axis < 3 else log_map(R0.T @ R)[axis - 3]
+            steps.append(sign * d)
+        prev = (p, R)
+        oks.append(cmd.ok)
+        q = q + cmd.qdot * DT
+        assert np.all(q[finite] >= kin.q_lower[finite] - 1e-9) and np.all(q[finite] <= kin.q_upper[finite] + 1e-9)
+    windows = np.add.reduceat(np.array(steps), np.arange(0, len(steps), 20))
+    return np.array(oks), windows, q
+
+
+def longest_false_run(flags) -> int:
+    run = best = 0
+    for ok in flags:
+        run = 0 if ok else run + 1
+        best = max(best, run)
+    return best
+
+
+def test_issue_11_reproducer_1_a_20_N_sideways_push_no_longer_freezes(kin):
+    """AdmittanceTask([0, 20, 0, 0, 0, 0]) from home for 10 s: QP 2 stalled at t = 2.855 s (left elbow near its
+    singularity) and failed on all 1429 later ticks, the fallback decayed the command to 0 and q froze."""
+    oks, windows, q = push(kin, kin.home, np.array([0.0, 20.0, 0.0, 0.0, 0.0, 0.0]))
+    assert oks.all()
+    assert np.all(windows > 0.02 * 0.1)  # at least 2 cm/s along y of v in every 0.1 s, to the end
+    assert q[1] > 2.0  # the base carried v more than 2 m sideways
+
+
+def _push_cases():
+    """From home: 20/50/100/200 N along ±x, ±y, ±z of v and 5 N·m about each ±axis (30 pushes). From each of 5
+    seeded random configurations: the six force directions at one magnitude (20, 50, 100, 200, 200 N by seed) and
+    one torque (35 pushes), so every magnitude and direction is met away from home too."""
+    cases = []
+    for axis in range(6):
+        for sign in (1.0, -1.0):
+            for magnitude in (20.0, 50.0, 100.0, 200.0) if axis < 3 else (5.0,):
+                cases.append(("home", axis, sign * magnitude))
+    for seed, magnitude in enumerate((20.0, 50.0, 100.0, 200.0, 200.0)):
+        for axis in range(3):
+            for sign in (1.0, -1.0):
+                cases.append((seed, axis, sign * magnitude))
+        cases.append((seed, 3 + seed % 3, (1.0 if seed % 2 else -1.0) * 5.0))
+    return cases
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("start, axis, value", _push_cases())
+def test_constant_push_keeps_v_moving_without_failures_or_limit_violations(kin, start, axis, value):
+    """Issue 11: failed ticks ≤ 1 %, never more than 5 in a row, v advances along the push in every 0.1 s window
+    of the 10 s (none of these pushes meets a limit that truly stops v: the base carries it), no limit crossed."""
+    q0 = kin.home if start == "home" else kin.random_configuration(np.random.default_rng(start))
+    h_v = np.zeros(6)
+    h_v[axis] = value
+    oks, windows, _ = push(kin, q0, h_v)
+    assert (~oks).sum() <= 0.01 * oks.size and longest_false_run(oks) <= 5
+    assert np.all(windows > 0.0), f"no progress in window {int(np.argmin(windows))}: {windows.min():.3g}"
