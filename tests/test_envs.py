@@ -271,6 +271,30 @@ def test_table_carry_completes_60_s_on_every_family_at_0_8_m_s(family):
 
 
 @pytest.mark.slow
+def test_table_carry_person_stopping_abruptly_at_1_m_s_never_freezes_the_controller():
+    """Issue 11: the person walks at 1.0 m/s (the base's top speed) and stops within 0.3 s, twice, then walks on
+    (stop_and_go with ramp_time_s=0.3). The robot must stop with the person and follow again each time: no
+    termination, at most 1 % of controller ticks not ok and never 5 agent steps in a row with one."""
+    env = gym.make("vkc_gym/TableCarry-v0", family="stop_and_go", speed=1.0, ramp_time_s=0.3)
+    env.reset(seed=2)
+    speeds, not_ok, bad_steps, ticks = [], 0, 0, 0
+    for _ in range(300):  # 15 s
+        _, _, term, _, info = env.step(_zeros(env))
+        assert not term, f"{info['termination_reason']} at {info['time_s']:.2f} s"
+        speeds.append(float(np.hypot(*info["base_velocity"][:2])))
+        not_ok += info["controller_ticks_not_ok"]
+        bad_steps = bad_steps + 1 if info["controller_ticks_not_ok"] else 0
+        assert bad_steps < 5
+        ticks += env.unwrapped.control_ticks_per_action
+    assert not_ok <= 0.01 * ticks
+    # walking (≥ 0.9 m/s) → standing (< 0.02 m/s) → walking again, twice: it stops and it follows again
+    phases = [s >= 0.9 for s in speeds if s >= 0.9 or s < 0.02]
+    transitions = [b for a, b in zip(phases, phases[1:], strict=False) if a != b]  # True: starts walking
+    assert transitions == [True, False, True, False, True], transitions  # from rest: walk, stop, walk, stop, walk
+    env.close()
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("feedforward", [False, True])
 def test_lissajous_converges_from_its_offset(feedforward):
     env = gym.make("vkc_gym/LissajousTrace-v0", feedforward=feedforward)
