@@ -1,5 +1,14 @@
 """What both controllers share (:class:`ControllerBase`): input guards, the held relative pose, limits, fallback
-and the command."""
+and the command.
+
+The base's drive comes from the robot model (:attr:`~controller.kinematics.RobotKinematics.base_type`). A holonomic
+base's QP variables are the world velocities ``q̇_b = (ẋ, ẏ, ψ̇)``, bounded by the base joints' velocity limits. A
+differential base cannot move sideways: its QP variables are ``u_b = (v_forward, v_sideways, ψ̇)`` in base axes,
+``q̇_b = T(ψ) u_b`` with ``T(ψ) = blockdiag(R_z(ψ)_{2×2}, 1)``, so the base columns of every task row are multiplied
+by ``T(ψ)`` (:meth:`ControllerBase._base_columns_to_base_axes`); ``v_forward`` is bounded by the x joint's
+velocity limit, ``ψ̇`` by the yaw joint's, and ``v_sideways`` by zero, and the command is ``T(ψ) u_b``: exactly
+no sideways velocity.
+"""
 
 from __future__ import annotations
 
@@ -11,13 +20,17 @@ import numpy as np
 from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.errors import ConfigError, InputError, TaskError
-from controller.kinematics import BASE, NQ, RobotKinematics
+from controller.kinematics import RobotKinematics
 from controller.limits import JointVelocityBounds
 from controller.qp import QPWorkspace
+from controller.rotations import quat_fast
 from controller.rows import relative_rows
 from controller.tasks import TASK_TYPES, RelativePose
-from controller.tick import Tick, TickKinematics, quat_fast
+from controller.tick import Tick, TickKinematics
 from controller.vkc import VirtualKinematicChain
+
+#: Smallest ``|γ(q_0)|`` the ``"reset"`` gain scaling divides by (``|γ_v(q_0)|``: its square) [measure units].
+GAMMA_FLOOR = 1e-6
 
 
 class ControllerBase:
@@ -34,10 +47,12 @@ class ControllerBase:
         self._config = config
         self._relative: RelativePose | None = None
         self._relative_Q = (1.0, 0.0, 0.0, 0.0)
-        self._last_qdot = np.zeros(NQ)
+        self._last_qdot = np.zeros(kin.nq)
         self._last_chi_dot = np.zeros(6)
         self._chi0: np.ndarray | None = None
         self._q_lo, self._q_hi = kin.q_lower[3:].copy(), kin.q_upper[3:].copy()
+        self._differential = kin.base_type == "differential"
+        self._yaw_cs = (1.0, 0.0)  # (cos ψ, sin ψ) of this tick's base yaw (a differential base's axes)
         self._scale_limits()
 
     # ------------------------------------------------------------------ public
@@ -60,7 +75,7 @@ class ControllerBase:
         t = self.tick.compute(q0)
         self._set_relative(RelativePose(t.p12, t.R_te1.T @ t.R_te2))
         self._set_chi0(t)
-        self._last_qdot = np.zeros(NQ)
+        self._last_qdot = np.zeros(self.kin.nq)
         self._last_chi_dot = np.zeros(6)
         for qp in self._workspaces():
             qp.reset()
@@ -98,7 +113,9 @@ class ControllerBase:
 
     def _scale_limits(self) -> None:
         c = self._config
-        self._base_max = self.kin.v_max[BASE] * c.velocity_limit_scale
+        self._base_max = self.kin.v_max[:3] * c.velocity_limit_scale
+        if self._differential:
+            self._base_max[1] = 0.0  # bounds in base axes: forward, sideways (none), yaw
         self._arm_v_max = self.kin.v_max[3:] * c.velocity_limit_scale
         self._vkc_max = np.asarray(c.vkc_velocity_limit, dtype=float)
         self._base_max_list = self._base_max.tolist()
@@ -112,8 +129,32 @@ class ControllerBase:
         """Bounds that change only with the configuration (base and VKC velocity limits)."""
 
     def _set_chi0(self, t: Tick) -> None:
+        """The nominal values taken at reset: ``χ_0`` and each arm's ``|γ_i(q_0)|``, ``|γ_vi(q_0)|``."""
         self._chi0 = t.chi.copy()
         self._chi0_list = t.chi_list
+        self._gamma0 = t.gamma_list
+        self._gamma_v0 = tuple(d / t.det_tv2 for d in t.det_list)
+
+    def _gradient_coefficients(self, t: Tick, vkc: bool) -> tuple[float, float]:
+        """``(c_1, c_2)`` with the objective's manipulability term ``Σ_i c_i (|γ_i| g_i) · q̇_i``, ``|γ_i| g_i`` the
+        stable contraction :meth:`~controller.tick.TickKinematics.scaled_trace_contractions` (``∂γ_i/∂q = −|γ_i| g_i``,
+        ``∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i``), for ``config.manipulability_gain_scaling``:
+
+        * ``"paper"``: ``λ ∇γ_vi`` (VKC, (13)) or ``λ ∇γ_i`` (master-slave, (12));
+        * ``"reset"``: ``λ ∇γ_vi / (2|γ_vi(q_0)|)`` or ``λ ∇γ_i / |γ_i(q_0)|`` (each arm's value at reset, floored
+          at :data:`GAMMA_FLOOR` so that a reset at a singular arm gives a large but finite gain).
+        """
+        c = self._config
+        lam = c.manipulability_gain
+        paper = c.manipulability_gain_scaling == "paper"
+        if vkc:
+            base = [-2.0 * lam * g / t.det_tv2 for g in t.gamma_list]  # ∂γ_vi/∂q per unit of |γ_i| g_i, times λ
+            if paper:
+                return base[0], base[1]
+            return tuple(b / (2.0 * max(g0, GAMMA_FLOOR**2)) for b, g0 in zip(base, self._gamma_v0, strict=True))
+        if paper:
+            return -lam, -lam
+        return tuple(-lam / max(g0, GAMMA_FLOOR) for g0 in self._gamma0)
 
     def _set_relative(self, rel: RelativePose) -> None:
         self._relative = rel
@@ -140,7 +181,22 @@ class ControllerBase:
             self.reset(q)
         if self._chi0 is None:
             self._set_chi0(self.tick.compute(q))
+        if self._differential:
+            yaw = float(q[2])
+            self._yaw_cs = (math.cos(yaw), math.sin(yaw))
         return q, dt
+
+    def _base_columns_to_base_axes(self, A: np.ndarray) -> None:
+        """Differential base: ``A[:, :2] ← A[:, :2] R_z(ψ)`` in place (task rows over ``u_b`` instead of ``q̇_b``)."""
+        c, s = self._yaw_cs
+        a0 = A[:, 0].copy()
+        A[:, 0] = c * a0 + s * A[:, 1]
+        A[:, 1] = c * A[:, 1] - s * a0
+
+    def _base_velocity_to_world(self, u) -> list[float]:
+        """Differential base: ``q̇_b = T(ψ) u_b`` from the base-axes velocity ``u`` (3,)."""
+        c, s = self._yaw_cs
+        return [c * u[0] - s * u[1], s * u[0] + c * u[1], u[2]]
 
     def _arm_limits(self, q, dt, out=None):
         """Arm joint velocity bounds (:func:`~controller.limits.joint_velocity_bounds`), written into ``out``."""
@@ -194,6 +250,11 @@ class ControllerBase:
     def _fallback(self, lo, hi) -> tuple[np.ndarray, np.ndarray]:
         k = self._config.fallback_scale
         qdot = k * self._last_qdot
-        qdot[BASE] = np.minimum(np.maximum(qdot[BASE], -self._base_max), self._base_max)
+        if self._differential:  # clip in base axes at this tick's yaw (no sideways velocity), then back
+            c, s = self._yaw_cs
+            u = np.array([c * qdot[0] + s * qdot[1], c * qdot[1] - s * qdot[0], qdot[2]])
+            qdot[:3] = self._base_velocity_to_world(np.minimum(np.maximum(u, -self._base_max), self._base_max))
+        else:
+            qdot[:3] = np.minimum(np.maximum(qdot[:3], -self._base_max), self._base_max)
         qdot[3:] = np.minimum(np.maximum(qdot[3:], lo), hi)
         return qdot, k * self._last_chi_dot
