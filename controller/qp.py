@@ -24,25 +24,26 @@ warm start from the previous tick no longer helps (issue 11: 1429 consecutive fa
 Softer slack weights make the same problem well conditioned. The ladder, a deterministic state machine per
 workspace and per tick:
 
-====  ======================================================  ===============================================
-step  attempt                                                 on failure
-====  ======================================================  ===============================================
-0     nominal: this tick's data, the configured weights,      go to 1 (the warm start is cleared)
+====  =======================================================  ==============================================
+step  attempt                                                  on failure
+====  =======================================================  ==============================================
+0     nominal: this tick's data, the configured weights,       go to 1 (the warm start is cleared)
       warm-started from the last successful solution
-1     relaxed: every slack weight × ``RELAXATION[0]`` = 1e-2,  go to 2
+1     relaxed: slack weights × ``RELAXATION[0]`` = 1e-2,        go to 2
       cold start (x = y = 0, ρ back to its initial 0.01)
-2     relaxed more: slack weights × ``RELAXATION[1]`` = 1e-4,  fail: cold start for the next tick; the
-      cold start                                              controller falls back (its module docstring)
-====  ======================================================  ===============================================
+2     relaxed more: slack weights × ``RELAXATION[1]`` = 1e-4,   fail: cold start for the next tick; the
+      cold start                                               controller falls back (its module docstring)
+====  =======================================================  ==============================================
 
 Each attempt may take ``max_iter`` iterations. The nominal slack weights are restored right after the ladder, so
 the next tick starts again at step 0, warm-started from whichever attempt succeeded. A relaxed solution is a true
 solution of the same rows with softer priorities: every hard bound (joint velocity and position-limit bounds, base
 and VKC limits) still holds; the tasks are tracked less tightly against the joint-velocity cost for that tick.
-Measured on 400 failed solves recorded in a 50 000-tick ``controller.soak`` (366 of the master-slave QP, 34 of QP
-2): a cold restart with unchanged weights solved 80 of 184 (median 2 400 iterations), slack × 1e-2 solved all 184
-(median 150-200 iterations, at most 2 185), slack × 1e-4 all of them in at most 145, added joint damping (W + 10)
-all in a median of 550-1 250, Ruiz scaling 177.
+
+Measured on 400 failed solves recorded in a 50 000-tick ``controller.soak --seed 1`` (366 of the master-slave QP,
+34 of QP 2; before the SVD-based measures), each solved again from a cold start: unchanged weights solved 80 of
+184 (median 2 400 iterations), slack × 1e-2 all 184 (median 150-200 iterations, at most 2 185), slack × 1e-4 all
+of them in at most 145, added joint damping (W + 10) all in a median of 550-1 250, Ruiz scaling 177.
 """
 
 from __future__ import annotations

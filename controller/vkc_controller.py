@@ -24,7 +24,8 @@ Failure and recovery (documented; the same in :class:`~controller.master_slave.M
   cold start. A relaxed success is a real solution with every hard bound; the tick is ``ok`` and ``cmd.status``
   reads ``ok: qp2 recovered (relaxed slack ×0.01 after solved inaccurate)``. The next tick starts nominal again,
   warm-started from that solution, so one stalled solve never becomes a stalled robot (issue 11: a 20 N sideways
-  push froze the arm for good; now 1 of its 2000 ticks is recovered and none fails);
+  push froze the arm for good; now it runs its 10 s without a failed tick, and a 100 N one, 80 % failed ticks
+  before, has 14 of 2000 ticks recovered and none failed);
 * **only if all three attempts of a QP fail** (QP 1 failing skips QP 2): the command is the last good command ×
   ``config.fallback_scale``, clipped into this tick's limits; ``cmd.ok`` is False and ``cmd.status`` says which QP
   failed and why. The workspace is cold-started, and the next tick runs the whole ladder again.
@@ -37,7 +38,9 @@ The state machine per QP workspace and tick, for a re-implementation::
     DONE(k):  restore W; next tick NOMINAL warm-started from this solution
     FAIL:     restore W; x = y = 0, ρ = ρ₀; this tick's command is the fallback; next tick NOMINAL
 
-("solved" is OSQP's ``solved`` status with a finite solution; each attempt may use ``max_iter`` iterations.) A
+("solved" is OSQP's ``solved`` status with a finite solution; each attempt may use ``max_iter`` iterations; an
+attempt on data OSQP would refuse — non-finite, some ``l > u``, ``l ≥ 1e30`` or ``u ≤ −1e30`` — fails without
+calling OSQP, and an error OSQP raises fails the attempt and sets the workspace up afresh.) A
 command never contains NaN and never exceeds a velocity or position-limit bound.
 """
 
