@@ -344,10 +344,11 @@ def test_issue_11_reproducer_1_a_20_N_sideways_push_no_longer_freezes(kin):
 
 GIMBAL_LOCK = pytest.mark.xfail(
     strict=True,
-    reason="known defect (reported): after ~9.6 s of turning about v's y the VKC's Z-Y-X wrist reaches pitch +π/2 "
-    "relative to the torso (its gimbal lock); the re-anchored χ then flips between the two Euler branches every few "
-    "ticks and v stops turning while the push goes on. The controller keeps solving (no failed tick, no limit "
-    "crossed); the fix belongs to the VKC's parametrisation (controller.tick / controller.vkc).",
+    reason="known defect (reported): after ~9.6 s of turning about v's y the VKC wrist reaches pitch +π/2 relative "
+    "to the torso, where det(J_tv)² = cos² b → 0; with manipulability_gain_scaling='reset' QP 2's gradient term "
+    "carries γ_v/γ_v0 ∝ 1/cos² b, dominates QP 2 and v chatters in place while the push goes on (no failed tick, no "
+    "limit crossed). With manipulability_gain=0 or the 'paper' scaling the same push turns v on at ≥ 0.047 rad per "
+    "0.1 s. The fix belongs to the gradient term (bound it near the VKC's singularity).",
 )
 
 
