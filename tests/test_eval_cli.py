@@ -140,7 +140,13 @@ def test_lissajous_short(results, capsys):
     code, out, err = _run_short(capsys, "lissajous", results, "--duration", "2", "--settle-time", "1")
     assert code == 0, err
     m = eio.read_metrics(results, "lissajous")
-    assert m["feedforward"] is False and [r["feedforward"] for r in m["runs"]] == [False, True]
+    assert m["feedforward"] is False and [r["feedforward"] for r in m["runs"]] == [False, True, False, True]
+    assert [r["controller"] for r in m["runs"]] == ["ours", "ours", "paper_qp1", "paper_qp1"]
+    # the paper-literal controller's rows: today's keys, suffixed
+    for key in ("translation_error_mean_m", "orientation_error_mean", "duration_s"):
+        assert m[f"{key}_paper_qp1"] == m["runs"][2][key]
+        assert m[f"{key}_ff_on_paper_qp1"] == m["runs"][3][key]
+    assert m["feedforward_translation_error_ratio_paper_qp1"] > 0
     for key in (
         "translation_error_mean_m",
         "orientation_error_mean",
@@ -164,9 +170,28 @@ def test_lissajous_short(results, capsys):
 
 
 def test_comparison_short(results, capsys):
-    code, _, err = _run_short(capsys, "comparison", results, "--duration", "1", jobs=2)
+    code, _, err = _run_short(
+        capsys, "comparison", results, "--duration", "1", "--readings", "switch_midpoint", "wave_v", jobs=2
+    )
     assert code == 0, err
     m = eio.read_metrics(results, "comparison")
+    # Fig. 3's layout: one run per amplitude, VKC then master-slave; the same as separate runs beside it
+    assert {r["layout"] for r in m["runs"]} == {"switch_midpoint"}
+    assert {(r["controller"], r["amplitude"]) for r in m["runs_separate"]} == {
+        (c, a) for c in ("vkc", "master_slave") for a in (1, 2, 3)
+    }
+    assert len(m["wave_unit_amplitude"]) == 6 and "m/s" in m["wave_unit_amplitude_units"]
+    # the sensitivity table (issue 12's contract): one entry per reading, three amplitudes each, the verdict
+    readings = [e["reading"] for e in m["sensitivity"]]
+    assert readings == ["mujoco_switch_midpoint", "mujoco_separate", "switch_midpoint", "wave_v"]
+    for e in m["sensitivity"]:
+        for key in ("gap_vkc", "gap_master_slave", "cv_vkc", "cv_master_slave"):
+            assert len(e[key]) == 3 and all(x >= 0 for x in e[key])
+        wins = e["amplitudes_gap_smaller"] == 3 and e["amplitudes_cv_smaller"] == 3
+        assert e["claim_holds"] is wins
+    head = m["sensitivity"][0]
+    assert head["gap_vkc"] == [p["gap_vkc"] for p in m["claim"]["per_amplitude"]]
+    assert "sensitivity" in (results / "report.md").read_text().lower()
     assert {(r["controller"], r["amplitude"]) for r in m["runs"]} == {
         (c, a) for c in ("vkc", "master_slave") for a in (1, 2, 3)
     }
@@ -178,9 +203,16 @@ def test_comparison_short(results, capsys):
 
 
 def test_optimization_short(results, capsys):
-    code, _, err = _run(capsys, "optimization", "--out", str(results), "--no-progress")
+    code, _, err = _run(capsys, "optimization", "--out", str(results), "--no-progress", "--starts", "2")
     assert code == 0, err
     m = eio.read_metrics(results, "optimization")
+    # the distribution over starts (home, the documented start, 2 seeded random ones), both readings of the hold
+    assert m["n_starts"] == 4 and m["n_starts_relative_only"] == 4
+    for suffix in ("", "_relative_only"):
+        assert m[f"ratio_q25{suffix}"] <= m[f"ratio_median{suffix}"] <= m[f"ratio_q75{suffix}"]
+        assert m[f"ratio_median{suffix}"] >= 1.0  # the optimisation never makes γ_v worse
+    assert m["ratio_documented_start"] == pytest.approx(m["gamma_v_left_ratio"], rel=1e-9)
+    assert len(m["starts"]) == 8
     for side in ("left", "right"):
         assert m[f"gamma_v_{side}_after"] < m[f"gamma_v_{side}_before"] < 0  # γ_v is negative; minimised
         assert m[f"gamma_v_{side}_ratio"] > 1.0
@@ -192,12 +224,21 @@ def test_table_carry_short(results, capsys):
     code, out, err = _run_short(capsys, "table-carry", results, "--duration", "1", "--episodes", "1", jobs=2)
     assert code == 0, err
     m = eio.read_metrics(results, "table-carry")
-    assert [e["family"] for e in m["episodes"]] == m["families"]
+    assert [e["family"] for e in m["episodes"] if e["controller"] == "analytic"] == m["families"]
     for e in m["episodes"]:
         assert e["interaction_force_max_n"] >= e["interaction_force_mean_n"] >= 0.0
-    assert 0.0 <= m["summary"]["analytic"]["all"]["success_rate"] <= 1.0
-    _pngs(results / "table-carry", ("table_carry_summary.png", "table_carry_force.png"))
-    assert "table-carry: 5 episodes" in out
+        assert e["objective"] >= e["interaction_force_mean_n"]
+    assert set(m["controllers"]) >= {"analytic", "best_constant", "variable_admittance"}
+    for c in m["controllers"].values():
+        assert 0.0 <= c["success_rate"] <= 1.0 and c["episodes"] == 5
+    assert {d["controller"] for d in m["paired"]} >= {"variable_admittance", "previous_defaults"}
+    assert all(len(d["ci95"]) == 2 and d["ci95"][0] <= d["mean"] <= d["ci95"][1] for d in m["paired"])
+    assert "mean" in m["headroom"] and "ci95" in m["headroom"]
+    _pngs(
+        results / "table-carry",
+        ("table_carry_summary.png", "table_carry_force.png", "table_carry_paths.png", "table_carry_search.png"),
+    )
+    assert "table-carry: 5 episodes per controller" in out
 
 
 def test_report_rebuilds_from_files(results, capsys):
@@ -244,7 +285,7 @@ def test_table_carry_policy_comparison_is_paired_by_seed(tmp_path, capsys, monke
 
         def predict(self, obs, deterministic=True):
             assert deterministic
-            return np.zeros(5, dtype=np.float32), None
+            return np.zeros(6, dtype=np.float32), None
 
     (tmp_path / "run").mkdir()
     monkeypatch.setattr(exp_common, "load_policy", lambda run_dir: ZeroResidual())
@@ -252,14 +293,16 @@ def test_table_carry_policy_comparison_is_paired_by_seed(tmp_path, capsys, monke
     code, out, err = _run_short(capsys, "table-carry", tmp_path, *argv)
     assert code == 0, err
     m = eio.read_metrics(tmp_path, "table-carry")
-    assert {(e["controller"], e["seed"]) for e in m["episodes"]} == {
-        (c, s) for c in ("analytic", "policy") for s in m["seeds"]
+    assert {(e["controller"], e["seed"]) for e in m["episodes"] if e["controller"] in ("analytic", "run")} == {
+        (c, s) for c in ("analytic", "run") for s in m["seeds"]
     }
-    d = m["policy_vs_analytic"]["interaction_force_mean_n"]
-    assert m["policy_vs_analytic"]["pairs"] == 2
-    assert d["mean_diff"] == 0.0 and d["bootstrap_ci"] == [0.0, 0.0]
+    assert m["policy_name"] == "run" and "run" in m["controllers"]
+    # the shipped defaults are the best constant: the zero residual is it, exactly
+    assert m["controllers"]["best_constant"].get("same_as") == "analytic"
+    d = next(d for d in m["paired"] if d["controller"] == "run" and d["metric"] == "interaction_force_mean_n")
+    assert d["n"] == 2 and d["mean"] == 0.0 and d["ci95"] == [0.0, 0.0]
     assert d["verdict"] == "no significant difference"
-    assert "policy − analytic mean force +0.00 N" in out
+    assert "run J" in out
 
 
 @pytest.mark.parametrize("speed", ["1.5", "0.1", "nan"])
@@ -268,3 +311,16 @@ def test_walking_speed_outside_the_persons_range_is_refused(tmp_path, capsys, sp
     assert code == 2
     _one_clear_line(err, "--speed", speed)
     assert not (tmp_path / "res").exists()
+
+
+def test_table_carry_runs_a_recorded_walk_as_its_own_family(tmp_path, capsys):
+    walk = Path(__file__).resolve().parent.parent / "vkc_gym" / "data" / "paths" / "zigzag.csv"
+    argv = ["--duration", "0.5", "--episodes", "1", "--families", "turn", "--paths", str(walk)]
+    code, _, err = _run_short(capsys, "table-carry", tmp_path, *argv, jobs=1)
+    assert code == 0, err
+    m = eio.read_metrics(tmp_path, "table-carry")
+    assert m["families"] == ["turn", "path:zigzag"]
+    assert {e["family"] for e in m["episodes"] if e["controller"] == "analytic"} == {"turn", "path:zigzag"}
+    assert "path:zigzag" in m["controllers"]["analytic"]["summary"]["per_family"]
+    code, _, err = _run(capsys, "table-carry", "--out", str(tmp_path / "x"), "--paths", str(tmp_path / "none.csv"))
+    assert code == 2 and "none.csv" in err
