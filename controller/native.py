@@ -1,0 +1,393 @@
+"""The compiled controller tick: which backend runs, and the thin binding of ``controller._core``.
+
+``controller._core`` (C++, ``native/vkc_core.cpp``, built by scikit-build-core when the package is installed) runs
+the whole VKC tick of :class:`~controller.vkc_controller.VKCController` in one call: kinematics, VKC re-anchoring,
+the rows of both QPs, the per-arm Cholesky factorisation behind the measures, the gradient (14), both OSQP updates
+and solves (OSQP's own C code, persistent and warm-started, :func:`~controller.qp.solver_settings`), the fallback and
+the command's numbers. It is the compiled twin of the readable Python path (``controller/tick.py``,
+``controller/rows.py``, ``controller/limits.py``, ``controller/vkc_controller.py``), which stays the reference:
+``tests/test_native.py`` holds the two equal to 1e-9 in joint velocity over the benchmark's closed loop and a
+TableCarry episode.
+
+Backend choice (:attr:`ControllerConfig.backend <controller.config.ControllerConfig>`): ``"auto"`` (default) runs
+the compiled tick when the extension is built and the configuration is one it supports, the Python path otherwise;
+``"compiled"`` requires it (:class:`~controller.errors.ConfigError` if unavailable); ``"python"`` runs the readable
+path. The package says once which backend runs (a log record; a warning when ``"auto"`` falls back).
+
+The binding crosses configuration once (construction, ``set_config``) and per tick passes flat arrays in and one
+flat array out; this module checks nothing and computes nothing per tick beyond unpacking that array.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import warnings
+
+import numpy as np
+
+from controller.command import ControlCommand
+from controller.controller_base import GAMMA_FLOOR
+from controller.errors import ConfigError
+from controller.qp import RELAXATION
+from controller.tasks import PoseTask, RelativePose, VelocityTask
+from controller.tick import TickKinematics
+
+try:  # the extension is optional: without a compiler the package installs with the Python backend only
+    from controller import _core
+except ImportError as exc:  # pragma: no cover - depends on the installation
+    _core = None
+    UNAVAILABLE_REASON = f"controller._core is not built ({exc})"
+else:
+    UNAVAILABLE_REASON = ""
+
+AVAILABLE = _core is not None
+#: the backend VKCController runs by default on this installation
+BACKEND = "compiled" if AVAILABLE else "python"
+BACKENDS = ("auto", "compiled", "python")
+
+_log = logging.getLogger("controller")
+_announced = False
+
+# the layout of one tick's output (native/vkc_core.cpp: OUT_*) and of reset's (RESET_SIZE)
+OUT_SIZE = 157
+RESET_SIZE = 22
+_QDOT, _CHI_DOT, _SCALARS, _ERRORS = slice(0, 17), slice(17, 23), slice(23, 29), slice(29, 41)
+_P_WV, _R_WV, _P_TV, _R_TV = slice(41, 44), slice(44, 53), slice(53, 56), slice(56, 65)
+_DET, _J, _T1, _T2 = slice(65, 67), slice(67, 151), slice(151, 154), slice(154, 157)
+# the flag of one tick (VKCCore.step_*): 0 is "ok" (both QPs solved at once, no reference clipped)
+QP1_FAILED, QP2_FAILED, QP1_RECOVERED, QP2_RECOVERED, TASK_CLIPPED, REL_CLIPPED = 1, 2, 4, 8, 16, 32
+
+# Pinocchio joint models the core builds (its type codes)
+_JOINT_TYPES = {
+    "JointModelRX": 0,
+    "JointModelRY": 1,
+    "JointModelRZ": 2,
+    "JointModelRevoluteUnaligned": 3,
+    "JointModelPX": 4,
+    "JointModelPY": 5,
+    "JointModelPZ": 6,
+    "JointModelPrismaticUnaligned": 7,
+}
+
+
+def _announce(message: str, fallback: bool) -> None:
+    global _announced
+    if _announced:
+        return
+    _announced = True
+    _log.info(message)
+    if fallback:
+        warnings.warn(message, UserWarning, stacklevel=4)
+
+
+def unsupported_reason(tick) -> str:
+    """Why the compiled core cannot run this robot model ("" when it can): it needs a holonomic base and two arms
+    of seven one-dof joints of the types in ``_JOINT_TYPES``."""
+    if tick.kin.base_type != "holonomic":
+        return f"the base is {tick.kin.base_type!r}, the compiled core supports a holonomic base"
+    model = tick.model
+    if model.nq != 14 or model.nv != 14:
+        return f"the arms have {model.nq} joints, the compiled core supports two 7-joint arms"
+    for i in range(1, model.njoints):
+        name = model.joints[i].shortname()
+        if name not in _JOINT_TYPES:
+            return f"joint {model.names[i]!r} is a {name}, which the compiled core does not build"
+    return ""
+
+
+def use_compiled(backend: str, tick, who: str) -> bool:
+    """Resolve ``ControllerConfig.backend`` for a controller (``who`` names it in messages)."""
+    if backend == "python":
+        _announce(f"controller: {who} runs the Python backend (backend='python')", fallback=False)
+        return False
+    reason = UNAVAILABLE_REASON or unsupported_reason(tick)
+    if reason:
+        if backend == "compiled":
+            raise ConfigError(f"ControllerConfig.backend='compiled' but {reason}; use backend='auto' or 'python'")
+        _announce(f"controller: {who} runs the Python backend: {reason}", fallback=True)
+        return False
+    _announce(f"controller: {who} runs the compiled backend (controller._core)", fallback=False)
+    return True
+
+
+def _placement(M) -> np.ndarray:
+    return np.concatenate((np.asarray(M.rotation).ravel(), np.asarray(M.translation)))
+
+
+def make_vkc_core(tick, kin):
+    """A ``_core.VKCCore`` for the arm model of ``tick`` (a :class:`~controller.tick.TickKinematics`), with the
+    recovery ladder's :data:`~controller.qp.RELAXATION` and :data:`~controller.controller_base.GAMMA_FLOOR`."""
+    core = _make_core(tick, kin)
+    core.set_constants(np.asarray(RELAXATION, dtype=float), float(GAMMA_FLOOR))
+    return core
+
+
+def _make_core(tick, kin):
+    model = tick.model
+    joints = range(1, model.njoints)
+    types, axes = [], []
+    for i in joints:
+        jm = model.joints[i]
+        types.append(_JOINT_TYPES[jm.shortname()])
+        axis = getattr(jm.extract(), "axis", None) if types[-1] in (3, 7) else None
+        axes.append(np.zeros(3) if axis is None else np.asarray(axis, dtype=float))
+    frames = [model.frames[f] for f in (tick.fid_1, tick.fid_2)]
+    ident = np.arange(14, dtype=np.int32)
+    return _core.VKCCore(
+        np.array([model.parents[i] for i in joints], dtype=np.int32),
+        np.array(types, dtype=np.int32),
+        np.array(axes, dtype=float).reshape(-1, 3),
+        np.array([_placement(model.jointPlacements[i]) for i in joints]),
+        np.array([f.parentJoint for f in frames], dtype=np.int32),
+        np.array([_placement(f.placement) for f in frames]),
+        ident if tick._arm_q is None else np.asarray(tick._arm_q, dtype=np.int32),
+        ident if tick._order is None else np.asarray(tick._order, dtype=np.int32),
+        np.concatenate((tick.T_bt[:3, :3].ravel(), tick.T_bt[:3, 3])),
+        np.ascontiguousarray(kin.q_lower[3:], dtype=float),
+        np.ascontiguousarray(kin.q_upper[3:], dtype=float),
+        np.ascontiguousarray(kin.v_max, dtype=float),
+    )
+
+
+#: the ControllerConfig fields the compiled core reads (VKCCore.set_config)
+CONFIG_FIELDS = (
+    "gain_translation",
+    "gain_orientation",
+    "gain_relative_translation",
+    "gain_relative_orientation",
+    "feedforward",
+    "base_weight",
+    "vkc_weight",
+    "qp1_slack_weight",
+    "vkc_posture_gain",
+    "joint_velocity_weight",
+    "vkc_slack_weight",
+    "relative_slack_weight",
+    "manipulability_gain",
+    "admittance_damping",
+    "vkc_velocity_limit",
+    "velocity_limit_scale",
+    "position_limit_margin",
+    "position_limit_gain",
+    "fallback_scale",
+    "reference_twist_limit",
+    "manipulability_gain_scaling",
+)
+
+
+def config_dict(config) -> dict:
+    return {name: getattr(config, name) for name in CONFIG_FIELDS}
+
+
+class NativeTick:
+    """What a :class:`~controller.command.ControlCommand` reads lazily from a compiled tick, under the names of
+    :class:`~controller.tick.Tick`: the poses of ``v``, and what the dual-arm measure is computed from, which
+    :meth:`dual_arm` hands to the one implementation of it (:meth:`controller.tick.TickKinematics.dual_arm`)."""
+
+    __slots__ = ("_out",)
+
+    def __init__(self, out: np.ndarray):
+        self._out = out
+
+    @property
+    def p_wv(self) -> np.ndarray:
+        return self._out[_P_WV].copy()
+
+    @property
+    def R_wv(self) -> np.ndarray:
+        return self._out[_R_WV].reshape(3, 3).copy()
+
+    @property
+    def p_tv(self) -> np.ndarray:
+        return self._out[_P_TV].copy()
+
+    @property
+    def R_tv(self) -> np.ndarray:
+        return self._out[_R_TV].reshape(3, 3).copy()
+
+    @property
+    def J_arms(self) -> np.ndarray:
+        return self._out[_J].reshape(6, 14)
+
+    @property
+    def J_te1(self) -> np.ndarray:
+        return self.J_arms[:, :7]
+
+    @property
+    def J_te2(self) -> np.ndarray:
+        return self.J_arms[:, 7:]
+
+    @property
+    def t1(self) -> tuple[float, ...]:
+        return tuple(self._out[_T1].tolist())
+
+    @property
+    def t2(self) -> tuple[float, ...]:
+        return tuple(self._out[_T2].tolist())
+
+    @property
+    def tv(self) -> tuple[float, ...]:
+        return tuple(self._out[_P_TV].tolist())
+
+    @property
+    def det_list(self) -> tuple[float, float]:
+        return tuple(self._out[_DET].tolist())
+
+    def dual_arm(self) -> float:
+        return TickKinematics.dual_arm(self)
+
+
+def unpack(out: np.ndarray):
+    """``(qdot, chi_dot, (|γ_1|, |γ_2|, |γ_v1|, |γ_v2|, iterations 1, iterations 2), errors)`` of one tick."""
+    qdot, chi_dot = out[_QDOT], out[_CHI_DOT]
+    qdot.setflags(write=False)
+    chi_dot.setflags(write=False)
+    return qdot, chi_dot, out[_SCALARS].tolist(), out[_ERRORS]
+
+
+class _Attempt:
+    """What ``ControllerBase._ok_status`` reads of a QP workspace: the successful attempt of its ladder."""
+
+    __slots__ = ("attempt",)
+
+    def __init__(self, attempt: int):
+        self.attempt = attempt
+
+
+def statuses(ctrl, flag: int) -> tuple[bool, str, str, str]:
+    """``(ok, status, qp1_status, qp2_status)`` of a compiled tick whose flag is not 0, in the words of the Python
+    path (:meth:`~controller.qp.QPWorkspace.solve_with_recovery`, ``ControllerBase._failed_status``/``_ok_status``;
+    the master-slave controller's one QP is ``"qp"``, its second status ``"not used"``)."""
+    core = ctrl._core
+
+    def qp_status(i: int, failed: int, recovered: int) -> str:
+        if flag & recovered:
+            return f"relaxed slack ×{RELAXATION[core.attempt(i) - 1]:g} after {core.status(i)}"
+        return core.status(i) if flag & failed else "ok"
+
+    clipped = (bool(flag & TASK_CLIPPED), bool(flag & REL_CLIPPED))
+    s1 = qp_status(1, QP1_FAILED, QP1_RECOVERED)
+    if ctrl._core_master:
+        if flag & QP1_FAILED:
+            return False, ctrl._failed_status("qp", s1), s1, "not used"
+        return True, ctrl._ok_status(*clipped, (("qp", _Attempt(core.attempt(1)), s1),)), s1, "not used"
+    if flag & QP1_FAILED:
+        return False, ctrl._failed_status("qp1", s1), s1, "not run"
+    s2 = qp_status(2, QP2_FAILED, QP2_RECOVERED)
+    if flag & QP2_FAILED:
+        return False, ctrl._failed_status("qp2", s2), s1, s2
+    solves = (("qp1", _Attempt(core.attempt(1)), s1), ("qp2", _Attempt(core.attempt(2)), s2))
+    return True, ctrl._ok_status(*clipped, solves), s1, s2
+
+
+class CompiledBackend:
+    """The compiled-backend side of a controller (mixed into :class:`~controller.vkc_controller.VKCController`
+    and :class:`~controller.master_slave.MasterSlaveController` before ``ControllerBase``): it keeps the Python
+    state the readable path keeps (held relative pose, ``χ_0``, the measures at reset, the last command) and
+    mirrors every change of it into the core; the tick is one call."""
+
+    _core = None
+    _core_master = 0
+
+    def _init_backend(self, settings: dict, master: int) -> None:
+        """Build the core when ``config.backend`` resolves to it (``master``: 0 for the VKC controller, 1/2 for
+        the master-slave controller's master arm)."""
+        self._core = None
+        self._core_master = master
+        who = "MasterSlaveController" if master else "VKCController"
+        if use_compiled(self._config.backend, self.tick, who):
+            core = make_vkc_core(self.tick, self.kin)
+            if master:
+                core.set_master(master)
+            core.set_settings(settings)
+            core.set_config(config_dict(self._config))
+            self._core = core
+
+    @property
+    def backend(self) -> str:
+        """``"compiled"`` or ``"python"``: the backend this controller runs (``ControllerConfig.backend``)."""
+        return "python" if self._core is None else "compiled"
+
+    def reset(self, q0) -> None:
+        core = self._core
+        if core is None:
+            return super().reset(q0)
+        q0 = self.kin.check_configuration(q0)
+        buf = np.empty(RESET_SIZE)
+        core.reset(q0, buf)  # p_12, R_12, χ_0, |γ_i(q_0)|, |γ_vi(q_0)| at q0; solvers and last command cleared
+        self._set_relative(RelativePose(buf[0:3], buf[3:12].reshape(3, 3)))
+        self._chi0 = buf[12:18].copy()
+        self._chi0_list = self._chi0.tolist()
+        self._gamma0 = tuple(buf[18:20].tolist())
+        self._gamma_v0 = tuple(buf[20:22].tolist())
+        self._last_qdot = np.zeros(self.kin.nq)
+        self._last_chi_dot = np.zeros(6)
+
+    def set_config(self, config) -> None:
+        self._check_config(config)
+        if config.backend != self._config.backend:
+            raise ConfigError(
+                f"ControllerConfig.backend cannot change on a running controller ({self._config.backend!r} → "
+                f"{config.backend!r}); build a new controller"
+            )
+        old = self._config
+        super().set_config(config)
+        core = self._core
+        if core is not None:
+            core.set_config(config_dict(config))
+            changed = {
+                k: getattr(config, k)
+                for k in ("eps_abs", "eps_rel", "max_iter")
+                if getattr(old, k) != getattr(config, k)
+            }
+            if changed:
+                core.set_settings(changed)
+
+    def _set_relative(self, rel) -> None:
+        super()._set_relative(rel)
+        if self._core is not None:
+            self._core.set_relative(rel.p_e1e2, rel.R_e1e2.ravel())
+
+    def _set_chi0(self, t) -> None:
+        super()._set_chi0(t)
+        if self._core is not None:
+            self._core.set_chi0(self._chi0, np.array(self._gamma0), np.array(self._gamma_v0))
+
+    def _step_compiled(self, q, task, dt: float) -> ControlCommand:
+        """``step`` through ``controller._core``: the same checks, one call, the same command."""
+        t0 = time.perf_counter()
+        q, dt = self._check_inputs(q, task, dt)
+        out = np.empty(OUT_SIZE)
+        core = self._core
+        if type(task) is PoseTask:
+            flag = core.step_pose(q, task.p_wv, task.R_tv, task.v_wv, task.omega_tv, dt, out)
+        elif type(task) is VelocityTask:
+            flag = core.step_twist(q, 1, task.V_bv, dt, out)
+        else:
+            flag = core.step_twist(q, 2, task.h_v, dt, out)
+        qdot, chi_dot, (m1, m2, vm1, vm2, it1, it2), errs = unpack(out)
+        if flag == 0:
+            ok, status = True, "ok"
+            s1, s2 = ("ok", "not used") if self._core_master else ("ok", "ok")
+        else:
+            ok, status, s1, s2 = statuses(self, flag)
+        self._last_qdot = qdot
+        self._last_chi_dot = chi_dot
+        return ControlCommand(
+            qdot,
+            chi_dot,
+            ok,
+            status,
+            s1,
+            s2,
+            time.perf_counter() - t0,
+            m1,
+            m2,
+            vm1,
+            vm2,
+            int(it1),
+            int(it2),
+            errs,
+            NativeTick(out),
+        )
