@@ -24,8 +24,10 @@ _VECTOR_LENGTHS = {
 
 #: The choices of ``ControllerConfig.manipulability_gain_scaling``.
 MANIPULABILITY_GAIN_SCALINGS = ("reset", "paper")
+#: The choices of ``ControllerConfig.backend`` (:mod:`controller.native`).
+BACKENDS = ("auto", "compiled", "python")
 # name → the values a ``str`` field may take
-_CHOICES = {"manipulability_gain_scaling": MANIPULABILITY_GAIN_SCALINGS}
+_CHOICES = {"manipulability_gain_scaling": MANIPULABILITY_GAIN_SCALINGS, "backend": BACKENDS}
 
 
 def _real(name: str, value) -> float:
@@ -156,9 +158,12 @@ class ControllerConfig:
             squared volume it is: ``λ ∇γ_vi / (2|γ_vi(q_0)|)`` and ``λ ∇γ_i / |γ_i(q_0)|``. Both are then
             ``−λ (V_i/V_i0) ∇log V_i`` with ``V_i`` the arm's ellipsoid volume (``|γ_i|``, or ``|γ_vi|^½`` relative
             to the VKC's): at reset exactly ``−λ ∇log V_i`` for both controllers [λ: cost / (rad/s)].
-            Measured (``vkc-eval comparison``'s sensitivity table, ``results/report.md``) and chosen as the default
-            because only then does Table 2's gradient term act at all under the VKC (λ = 0 and λ = 1 give the same
-            Sec. 6.1 gap with ``"paper"``); see the README "Results against the paper".
+            Default ``"reset"`` with ``λ = 0.1``, by measurement (``scripts/manipulability_term_speed.py``: at home,
+            a zero velocity task, the largest arm joint speed the term alone commands): with ``"paper"`` and λ = 1 the
+            VKC's arms move at 0.0007 rad/s and master-slave's at 0.0145 rad/s (20×); with ``"reset"`` and λ = 0.1
+            at 0.0049 and 0.0178 rad/s (3.6×, the rest is the two QPs' structure, not the gain), so the baseline
+            keeps about the paper's strength (λ/|γ(q_0)| = 0.1/0.082 ≈ 1.2) and the VKC's term gets the same
+            meaning. The Sec. 6.1 verdict under each setting is in the sensitivity table (``results/report.md``).
 
     Admittance (19):
         admittance_damping: ``D`` diagonal, ``V_bv^v = D⁻¹ h^v`` [N·s/m ×3, N·m·s/rad ×3].
@@ -177,7 +182,14 @@ class ControllerConfig:
     Solver (OSQP, one persistent workspace per QP):
         eps_abs, eps_rel: tolerances (1e-6: the 1e-3 default is too loose for millimetre tracking).
         max_iter: iteration cap per solve.
-        fallback_scale: on a failed solve the controller returns the last good command times this factor (0 = stop).
+        fallback_scale: when every attempt of a QP's recovery ladder fails (:mod:`controller.qp`) the controller
+            returns the last good command times this factor (0 = stop).
+
+    Backend (:mod:`controller.native`):
+        backend: ``"auto"`` (default: the compiled tick ``controller._core`` when it is built and supports the
+            controller, robot and configuration, else the readable Python path), ``"compiled"`` (required;
+            ConfigError if not available) or ``"python"`` (the readable path, the reference the compiled one is
+            tested against). Fixed for a controller's lifetime (``set_config`` refuses a change).
     """
 
     gain_translation: float = 1.0
@@ -209,6 +221,8 @@ class ControllerConfig:
     eps_rel: float = 1e-6
     max_iter: int = 4000
     fallback_scale: float = 0.5
+
+    backend: str = "auto"
 
     def __post_init__(self):
         for f in dataclasses.fields(self):

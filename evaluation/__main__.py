@@ -3,7 +3,8 @@ files, draw the figures from them and build the report against the paper.
 
     vkc-eval lissajous    [--out results] [--seed 0] [--duration 120] [--settle-time 10]   Sec. 6.3, Figs. 5-7
     vkc-eval comparison   [--out results] [--seed 0] [--duration 30] [--amplitudes 1 2 3]  Sec. 6.1, Fig. 3
-    vkc-eval optimization [--out results] [--seed 0]                                       Sec. 6.2, Fig. 4
+                          [--readings NAME ... | none]                     + the sensitivity table
+    vkc-eval optimization [--out results] [--seed 0] [--starts 50]                         Sec. 6.2, Fig. 4
     vkc-eval table-carry  [--out results] [--seed 10000] [--duration 20] [--episodes 3]    Sec. 6.4 benchmark
                           [--families ...] [--speed M_S] [--policy RUN_DIR] [--search F] [--oracle F]
     vkc-eval all          [--out results] [--policy RUN_DIR]                               all four, defaults
@@ -56,6 +57,16 @@ def _positive(kind):
     return parse
 
 
+def _non_negative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an int") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be ≥ 0")
+    return v
+
+
 def _walking_speed(text: str) -> float:
     """``--speed``: a walking speed inside the person's range (:data:`vkc_gym.person.SPEED_RANGE`) [m/s]."""
     from vkc_gym.person import SPEED_RANGE
@@ -91,6 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
                 "--jobs", type=_positive(int), default=default_jobs(), help="parallel runs (default: min(2, cores))"
             )
         p.add_argument("--no-progress", action="store_true", help="no progress bars or per-episode lines")
+        _robot_arg(p)
         if duration is not None:
             p.add_argument("--video", action="store_true", help="write one episode as an mp4 (the video extra)")
 
@@ -112,9 +124,27 @@ def build_parser() -> argparse.ArgumentParser:
         default=list(comparison.AMPLITUDES),
         help="wave amplitude levels (default: 1 2 3)",
     )
+    from evaluation.experiments.readings import READINGS
+
+    p.add_argument(
+        "--readings",
+        nargs="+",
+        default=None,
+        metavar="READING",
+        help=f"sensitivity readings in the kinematic loop (default: all of {', '.join(r.name for r in READINGS)}; "
+        "'none' skips them)",
+    )
     p = sub.add_parser("optimization", help="Sec. 6.2: γ_v before and after configuration optimisation (Fig. 4)")
-    common(p, None, jobs=False)
+    common(p, None)
     p.add_argument("--no-render", action="store_true", help="skip the MuJoCo pictures of the configurations")
+    from evaluation.experiments.optimization import N_RANDOM_STARTS
+
+    p.add_argument(
+        "--starts",
+        type=_non_negative_int,
+        default=N_RANDOM_STARTS,
+        help=f"seeded random starts besides home and the documented one (default: {N_RANDOM_STARTS}; 0: none)",
+    )
     p = sub.add_parser("table-carry", help="Sec. 6.4: table carrying on every path family × seeds (benchmark)")
     common(p, table_carry.DEFAULT_DURATION_S, seed=table_carry.HELD_OUT_SEED)
     _table_carry_args(p)
@@ -124,9 +154,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", type=Path, default=None, help="also evaluate this trained run on table-carry")
     p.add_argument("--no-progress", action="store_true", help="no progress bars or per-episode lines")
     p.add_argument("--video", action="store_true", help="write one episode per experiment as an mp4")
+    _robot_arg(p)
     p = sub.add_parser("report", help="redraw every figure and rebuild report.md from the files under --out")
     p.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
     return parser
+
+
+def _robot_arg(p):
+    from vkc_gym.robots import ROBOTS
+
+    choices = ("pr2", *ROBOTS)
+    p.add_argument("--robot", choices=choices, default="pr2", help=f"the robot: {', '.join(choices)} (default: pr2)")
 
 
 def _table_carry_args(p):
@@ -205,6 +243,13 @@ def _summary(experiment: str, m: dict) -> str:
             f"(×{m['gamma_v_left_ratio']:.2f}), γ_v2 {m['gamma_v_right_before']:.4f} → {m['gamma_v_right_after']:.4f} "
             f"(×{m['gamma_v_right_ratio']:.2f}; paper ×{PAPER_GAMMA_V_RATIO}), relative pose moved "
             f"{m['relative_translation_change_m']:.1e} m"
+            + (
+                f"; over {m['n_starts']} starts median ×{m['ratio_median']:.2f} "
+                f"[{m['ratio_q25']:.2f}, {m['ratio_q75']:.2f}], "
+                f"relative pose only ×{m['ratio_median_relative_only']:.1f}"
+                if "ratio_median" in m
+                else ""
+            )
         )
     c = m["controllers"]
     line = f"table-carry: {c['analytic']['episodes']} episodes per controller; " + ", ".join(
@@ -230,10 +275,23 @@ def run_experiment(name: str, args: argparse.Namespace) -> dict:
         )
     if name == "comparison":
         return comparison.run(
-            args.out, args.duration, args.seed, jobs=jobs, progress=progress, amplitudes=args.amplitudes
+            args.out,
+            args.duration,
+            args.seed,
+            jobs=jobs,
+            progress=progress,
+            amplitudes=args.amplitudes,
+            readings=args.readings,
         )
     if name == "optimization":
-        return optimization.run(args.out, args.seed, render=not getattr(args, "no_render", False), progress=progress)
+        return optimization.run(
+            args.out,
+            args.seed,
+            render=not getattr(args, "no_render", False),
+            progress=progress,
+            jobs=jobs,
+            n_random=args.starts,
+        )
     if name == "table-carry":
         unknown = [f for f in args.families if f not in table_carry.FAMILIES]
         if unknown:
@@ -257,13 +315,13 @@ def run_experiment(name: str, args: argparse.Namespace) -> dict:
 
 def _defaults_argv(name: str, base: argparse.Namespace) -> list[str]:
     """The arguments of ``vkc-eval <name>`` on its defaults, with --out/--jobs/--policy from ``vkc-eval all``."""
-    argv = [name, "--out", str(base.out)]
-    if name != "optimization":
-        argv += ["--jobs", str(base.jobs)]
+    argv = [name, "--out", str(base.out), "--jobs", str(base.jobs)]
     if name == "table-carry" and base.policy is not None:
         argv += ["--policy", str(base.policy)]
     if base.no_progress:
         argv.append("--no-progress")
+    if base.robot != "pr2":
+        argv += ["--robot", base.robot]
     if base.video and name != "optimization":
         argv.append("--video")
     return argv
@@ -283,7 +341,13 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  figure  {p}")
             print(f"  report  {report.write(args.out)}")
             return 0
-        from evaluation.experiments.common import command_line, set_command, set_episode_log, set_video_dir
+        from evaluation.experiments.common import (
+            command_line,
+            set_command,
+            set_episode_log,
+            set_robot,
+            set_video_dir,
+        )
 
         ensure_writable_dir(args.out)
         names = (
@@ -300,6 +364,7 @@ def main(argv: list[str] | None = None) -> int:
             sub_argv = _defaults_argv(name, args) if args.experiment == "all" else argv
             sub_args = parser.parse_args(sub_argv) if args.experiment == "all" else args
             set_command(command_line(a for a in sub_argv if a != "--no-progress"))
+            set_robot(sub_args.robot)
             has_episodes = name != "optimization"
             set_episode_log(Path(args.out) / name / "episodes.jsonl" if has_episodes else None)
             video = has_episodes and getattr(sub_args, "video", False)

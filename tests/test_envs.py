@@ -280,6 +280,33 @@ def test_table_carry_completes_60_s_on_every_family_at_0_8_m_s(family):
 
 
 @pytest.mark.slow
+def test_table_carry_person_stopping_abruptly_at_1_m_s_never_freezes_the_controller():
+    """Issue 11: the person walks straight at 1.0 m/s (the base's top speed) and stops dead at t = 5 s (the end of
+    its path, ``path_duration_s``). The robot must walk with the person, brake with it and keep answering the
+    person's arm afterwards (it rocks back and forth against the arm's compliance, decaying): no termination, at
+    most 1 % of controller ticks not ok and never 5 agent steps in a row with one. (A stop_and_go walk whose stops
+    take 0.3-0.6 s ends on the 300 N force limit with the controller ok on every tick: a physical outcome.)"""
+    env = gym.make("vkc_gym/TableCarry-v0", family="straight", speed=1.0, path_duration_s=5.0)
+    env.reset(seed=2)
+    speeds, not_ok, bad_steps, ticks = [], 0, 0, 0
+    for _ in range(200):  # 10 s
+        _, _, term, _, info = env.step(_zeros(env))
+        assert not term, f"{info['termination_reason']} at {info['time_s']:.2f} s"
+        speeds.append(float(info["base_velocity"][0]))  # the path runs along the world x axis
+        not_ok += info["controller_ticks_not_ok"]
+        bad_steps = bad_steps + 1 if info["controller_ticks_not_ok"] else 0
+        assert bad_steps < 5
+        ticks += env.unwrapped.control_ticks_per_action
+    assert not_ok <= 0.01 * ticks
+    speeds = np.array(speeds)
+    assert speeds[:100].max() >= 0.9  # it walks with the person at (nearly) 1 m/s
+    after = speeds[110:]  # from 0.5 s after the stop
+    assert after.min() < 0.1  # it braked with the person
+    assert np.ptp(after) > 0.05 and np.abs(np.diff(after)).max() > 1e-3  # and keeps answering: not frozen
+    env.close()
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("feedforward", [False, True])
 def test_lissajous_converges_from_its_offset(feedforward):
     env = gym.make("vkc_gym/LissajousTrace-v0", feedforward=feedforward)
@@ -582,3 +609,26 @@ def test_random_actions_keep_registered_table_carry_episodes_alive():
             if truncated:
                 break
         assert truncated
+
+
+def test_velocity_wave_switches_to_master_slave_at_switch_at_s():
+    """Fig. 3's layout (issue 12): the baseline takes over at ``switch_at_s`` from where the VKC left the robot,
+    the wave restarts from zero velocity, and a reset gives the episode back to the VKC."""
+    from controller import MasterSlaveController, VKCController
+
+    env = gym.make("vkc_gym/VelocityWave-v0", switch_at_s=0.5).unwrapped
+    _, info = env.reset(seed=0)
+    assert info["master_slave_active"] == 0.0 and isinstance(env.controller, VKCController)
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    active = []
+    for _ in range(15):
+        _, _, terminated, _, info = env.step(a)
+        active.append(info["master_slave_active"])
+        assert not terminated
+    assert active[:10] == [0.0] * 10 and active[10:] == [1.0] * 5
+    assert isinstance(env.controller, MasterSlaveController)
+    np.testing.assert_allclose(env.desired_twist(env.switch_at_s), 0.0)  # the wave restarted at the switch
+    _, info = env.reset(seed=0)
+    assert info["master_slave_active"] == 0.0 and isinstance(env.controller, VKCController)
+    with pytest.raises(InputError, match="switch_at_s"):
+        gym.make("vkc_gym/VelocityWave-v0", switch_at_s=-1.0)

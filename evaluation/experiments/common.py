@@ -256,6 +256,11 @@ def run_many(
     if _VIDEO_DIR and specs and worker is rollout:
         name = "".join(c if c.isalnum() or c in "-_." else "_" for c in (specs[0].label or desc))
         specs[0] = replace(specs[0], video_path=str(Path(_VIDEO_DIR[0]) / f"{name}.mp4"))
+    if _ROBOT:  # set_robot: every episode's env is made for that robot (other jobs than RunSpecs are left as given)
+        specs = [
+            replace(s, make_kwargs={**s.make_kwargs, "robot": _ROBOT[0]}) if isinstance(s, RunSpec) else s
+            for s in specs
+        ]
     done = [0]
 
     def finished(i: int, result) -> None:
@@ -302,6 +307,20 @@ _VIDEO_DIR: list[Path] = []
 #: Width and height of the ``--video`` frames [px] (smaller than the envs' 480: CPU rendering costs ~50 ms a
 #: 480 × 480 frame under load).
 VIDEO_SIZE_PX = 320
+
+
+_ROBOT: list[str] = []
+
+
+def set_robot(robot: str | None) -> None:
+    """Make every :func:`run_many` episode's env with ``robot=robot`` from here on, and record it in the metrics
+    headers (:func:`header`); ``None`` or ``"pr2"`` (the envs' default): the envs' default, nothing recorded."""
+    _ROBOT[:] = [] if robot in (None, "pr2") else [robot]
+
+
+def robot() -> str:
+    """The robot :func:`set_robot` chose (``"pr2"`` by default)."""
+    return _ROBOT[0] if _ROBOT else "pr2"
 
 
 def set_episode_log(path: str | Path | None) -> None:
@@ -375,7 +394,9 @@ def _report_done(desc: str, k: int, n: int, spec: RunSpec, result, progress: boo
             f.flush()
             os.fsync(f.fileno())
     if progress and not sys.stdout.isatty():
-        what = spec.label or f"{spec.env_id} seed {spec.seed}"
+        what = getattr(spec, "label", "") or (
+            f"{spec.env_id} seed {spec.seed}" if isinstance(spec, RunSpec) else type(spec).__name__
+        )
         if trace is not None:
             outcome = f"terminated ({trace.termination_reason})" if trace.terminated else "ran to the end"
             detail = f"{trace.steps} steps ({float(trace.t[-1]) if trace.t.size else 0.0:.1f} s simulated), {outcome}"
@@ -445,6 +466,7 @@ def header(experiment: str, seed: int, wall_time_s: float, command: str | None =
         "seed": int(seed),
         "versions": package_versions(),
         "wall_time_s": float(wall_time_s),
+        **({"robot": _ROBOT[0]} if _ROBOT else {}),
     }
 
 

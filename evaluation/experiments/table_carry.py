@@ -356,6 +356,9 @@ def run(
     seeds = seeds_for(seed, episodes)
     search = read_json(search_file, "search")
     oracle = read_json(oracle_file, "oracle") if oracle_file is not None and Path(oracle_file).is_file() else None
+    robot_kwargs = {} if common.robot() == "pr2" else {"robot": common.robot()}
+    if robot_kwargs:
+        oracle = None  # the oracle file was searched on the PR2
     policy_env_kwargs: dict = {}
     policy_name = None
     if policy_dir:
@@ -367,7 +370,8 @@ def run(
         policy_name = Path(policy_dir).resolve().name
         if policy_name in BASELINES:
             policy_name = f"policy_{policy_name}"
-    runs = controller_runs(search, {"action_rate_limit": None})  # baselines act on the residual itself, not a rate
+    # the baselines act on the residual itself, not a rate (the registered env's action_rate_limit)
+    runs = controller_runs(search, {**robot_kwargs, "action_rate_limit": None})
     specs: list[tuple[str, RunSpec]] = []
     for name, r in runs.items():
         if r.get("same_as"):
