@@ -39,7 +39,7 @@ def matrix_from_quat(Q) -> np.ndarray:
 
 def quat_multiply(a, b) -> np.ndarray:
     """Hamilton product ``a ⊗ b`` (w first): ``(a0 b0 − a·b, a0 b + b0 a + a × b)``; ``R(a⊗b) = R(a) R(b)``."""
-    return np.array(_qmul(np.asarray(a, dtype=float).tolist(), np.asarray(b, dtype=float).tolist()))
+    return np.array(quat_multiply_floats(np.asarray(a, dtype=float).tolist(), np.asarray(b, dtype=float).tolist()))
 
 
 def quat_conjugate(Q) -> np.ndarray:
@@ -175,7 +175,7 @@ def quat_from_elements(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> tuple[flo
     return w / n, x / n, y / n, z / n
 
 
-def _qmul(a, b):
+def quat_multiply_floats(a, b):
     """Hamilton product ``a ⊗ b`` of two w-first 4-sequences, in Python floats."""
     a0, a1, a2, a3 = a
     b0, b1, b2, b3 = b
@@ -190,12 +190,12 @@ def _qmul(a, b):
 def half_way_quat(Q1, Q2) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """``(Q_12, Q_v)`` in Python floats: ``Q_12 = Q_1⁻¹ ⊗ Q_2`` taken the short way (``η ≥ 0``) and the virtual
     end-effector's half-way rotation ``Q_v = Q_1 ⊗ √Q_12`` (``√Q = normalise(1 + η, ε)``), i.e. ``R_1 R(k, θ/2)``."""
-    Q12 = _qmul((Q1[0], -Q1[1], -Q1[2], -Q1[3]), Q2)
+    Q12 = quat_multiply_floats((Q1[0], -Q1[1], -Q1[2], -Q1[3]), Q2)
     if Q12[0] < 0:
         Q12 = (-Q12[0], -Q12[1], -Q12[2], -Q12[3])
     h0 = 1.0 + Q12[0]
     hn = math.sqrt(h0 * h0 + Q12[1] ** 2 + Q12[2] ** 2 + Q12[3] ** 2)
-    return Q12, _qmul(Q1, (h0 / hn, Q12[1] / hn, Q12[2] / hn, Q12[3] / hn))
+    return Q12, quat_multiply_floats(Q1, (h0 / hn, Q12[1] / hn, Q12[2] / hn, Q12[3] / hn))
 
 
 def matrix_rows_from_quat(Q) -> list[list[float]]:

@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 
 from controller.errors import InputError
+from controller.rotations import quat_multiply_floats
 
 GRAVITY = 9.81
 
@@ -70,21 +71,10 @@ def arm_wrench(impedance: ArmImpedance, stretch, relative_velocity, rotation_err
     return f, t
 
 
-def _quat_mul(a, b):
-    w0, x0, y0, z0 = a
-    w1, x1, y1, z1 = b
-    return (
-        w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
-        w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
-        w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
-        w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1,
-    )
-
-
 def rotation_vector_between(q_from, q_to) -> tuple[float, float, float]:
     """The world-frame rotation vector ``θ k`` [rad] with ``R(θ k) R(q_from) = R(q_to)`` (unit w-first quaternions)."""
     w, x, y, z = q_from
-    e = _quat_mul(q_to, (w, -x, -y, -z))
+    e = quat_multiply_floats(q_to, (w, -x, -y, -z))
     if e[0] < 0:
         e = tuple(-c for c in e)
     s = math.sqrt(e[1] * e[1] + e[2] * e[2] + e[3] * e[3])
@@ -158,7 +148,7 @@ class PersonArm:
         stretch = (x - px, y - py, self._z0 - pz)
         rel_v = (vx - v0, vy - v1, -v2)
         half = 0.5 * (yaw - self._yaw0)
-        q_des = _quat_mul((math.cos(half), 0.0, 0.0, math.sin(half)), self._q_table0)
+        q_des = quat_multiply_floats((math.cos(half), 0.0, 0.0, math.sin(half)), self._q_table0)
         e = rotation_vector_between(d.xquat[self._table].tolist(), q_des)
         f, t = arm_wrench(self.impedance, stretch, rel_v, e, (-w0, -w1, wz - w2))
         self.stretch, self.force, self.rotation_error = stretch, f, e

@@ -565,6 +565,20 @@ class VKCEnv(gym.Env):
         return info
 
     # ------------------------------------------------------------------------------------------- step parts
+    def step(self, action):
+        """One agent step: the task's :meth:`_before_step`, the action, ``frame_skip`` physics steps under the
+        controller, then the task's info, reward (``_get_rew``), termination and observation."""
+        self._before_step()
+        self._apply_action(action)
+        unstable = self._simulate()
+        info = self._get_info(None if unstable else self._task_info(), unstable=unstable)
+        reward, reward_info = self._get_rew(info)
+        terminated, info = self._finish_step(info, reward_info)
+        return self._get_obs(info), reward, terminated, False, info
+
+    def _before_step(self) -> None:
+        """A task's hook before the action is applied (VelocityWave hands over to master-slave here)."""
+
     def _apply_action(self, action) -> None:
         """Check the action (:meth:`ResidualMapping.check`) and, outside analytic mode, set the controller's
         weights from it."""

@@ -208,14 +208,6 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
             "R_tv": R_tv,
         }
 
-    def step(self, action):
-        self._apply_action(action)
-        unstable = self._simulate()
-        info = self._get_info(None if unstable else self._task_info(), unstable=unstable)
-        reward, reward_info = self._get_rew(info)
-        terminated, info = self._finish_step(info, reward_info)
-        return self._get_obs(info), reward, terminated, False, info
-
     def _get_obs(self, info: dict) -> np.ndarray:
         c, t = self.curve, self.time_s
         a1, a2, a3 = c.w_x * t - c.delta_x, c.w_y * t - c.delta_y, c.roll_frequency * t

@@ -353,14 +353,6 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self.arm.reset(self.path, ArmImpedance(c.arm_stiffness_n_per_m, c.arm_damping_ns_per_m))
         self._mocap_views = (d.mocap_pos[mid], d.mocap_quat[mid])  # row views, written every tick
 
-    def step(self, action):
-        self._apply_action(action)
-        unstable = self._simulate()
-        info = self._get_info(None if unstable else self._task_info(), unstable=unstable)
-        reward, reward_info = self._get_rew(info)
-        terminated, info = self._finish_step(info, reward_info)
-        return self._get_obs(info), reward, terminated, False, info
-
     def _apply_action(self, action) -> None:
         """With ``action_rate_limit``: the action is a rate on the applied residual (class docstring)."""
         if self.action_rate_limit is not None and not self._episode_analytic:

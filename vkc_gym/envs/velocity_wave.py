@@ -115,19 +115,13 @@ class VelocityWaveEnv(VKCEnv, EzPickle):
         self.p_ref, self.R_ref = self.v_pose()
         self._V_des = np.zeros(6)
 
-    def step(self, action):
+    def _before_step(self) -> None:
         if (
             self.switch_at_s is not None
             and self.controller is self._first_controller
             and self.time_s >= self.switch_at_s - 1e-9
         ):
             self._switch_to_master_slave()
-        self._apply_action(action)
-        unstable = self._simulate()
-        info = self._get_info(None if unstable else self._task_info(), unstable=unstable)
-        reward, reward_info = self._get_rew(info)
-        terminated, info = self._finish_step(info, reward_info)
-        return self._get_obs(info), reward, terminated, False, info
 
     def _get_obs(self, info: dict) -> np.ndarray:
         a = WAVE_FREQUENCY * self.time_s
