@@ -34,6 +34,11 @@ from controller.vkc import VirtualKinematicChain
 
 #: Smallest ``|γ(q_0)|`` the ``"reset"`` gain scaling divides by (``|γ_v(q_0)|``: its square) [measure units].
 GAMMA_FLOOR = 1e-6
+#: Under the ``"reset"`` gain scaling the VKC term of QP 2 takes ``det(J_tv)² = cos² b`` (b the VKC wrist's pitch)
+#: no smaller than this: the term's ``1/det(J_tv)²`` is the Z-Y-X wrist's own singularity at ``b = ±π/2``, not the
+#: arms', and unbounded it swamps QP 2 (a sustained torque about v's y then stops v turning). 0.25 = cos² 60°, so
+#: the term is exact while ``|b| ≤ 60°`` and at most 4× its value at ``b = 0`` beyond. ``"paper"`` stays literal.
+VKC_DET_FLOOR = 0.25
 
 
 class ControllerBase:
@@ -148,15 +153,17 @@ class ControllerBase:
 
         * ``"paper"``: ``λ ∇γ_vi`` (VKC, (13)) or ``λ ∇γ_i`` (master-slave, (12));
         * ``"reset"``: ``λ ∇γ_vi / (2|γ_vi(q_0)|)`` or ``λ ∇γ_i / |γ_i(q_0)|`` (each arm's value at reset, floored
-          at :data:`GAMMA_FLOOR` so that a reset at a singular arm gives a large but finite gain).
+          at :data:`GAMMA_FLOOR` so that a reset at a singular arm gives a large but finite gain), with
+          ``det(J_tv)²`` in ``∇γ_vi`` floored at :data:`VKC_DET_FLOOR` (the VKC wrist's own singularity).
         """
         c = self._config
         lam = c.manipulability_gain
         paper = c.manipulability_gain_scaling == "paper"
         if vkc:
-            base = [-2.0 * lam * g / t.det_tv2 for g in t.gamma_list]  # ∂γ_vi/∂q per unit of |γ_i| g_i, times λ
-            if paper:
-                return base[0], base[1]
+            if paper:  # ∂γ_vi/∂q per unit of |γ_i| g_i, times λ
+                return tuple(-2.0 * lam * g / t.det_tv2 for g in t.gamma_list)
+            det = max(t.det_tv2, VKC_DET_FLOOR)
+            base = [-2.0 * lam * g / det for g in t.gamma_list]
             return tuple(b / (2.0 * max(g0, GAMMA_FLOOR**2)) for b, g0 in zip(base, self._gamma_v0, strict=True))
         if paper:
             return -lam, -lam

@@ -27,7 +27,7 @@ import warnings
 import numpy as np
 
 from controller.command import ControlCommand
-from controller.controller_base import GAMMA_FLOOR
+from controller.controller_base import GAMMA_FLOOR, VKC_DET_FLOOR
 from controller.errors import ConfigError
 from controller.qp import RELAXATION
 from controller.tasks import PoseTask, RelativePose, VelocityTask
@@ -117,9 +117,10 @@ def _placement(M) -> np.ndarray:
 
 def make_vkc_core(tick, kin):
     """A ``_core.VKCCore`` for the arm model of ``tick`` (a :class:`~controller.tick.TickKinematics`), with the
-    recovery ladder's :data:`~controller.qp.RELAXATION` and :data:`~controller.controller_base.GAMMA_FLOOR`."""
+    recovery ladder's :data:`~controller.qp.RELAXATION`, :data:`~controller.controller_base.GAMMA_FLOOR` and
+    :data:`~controller.controller_base.VKC_DET_FLOOR`."""
     core = _make_core(tick, kin)
-    core.set_constants(np.asarray(RELAXATION, dtype=float), float(GAMMA_FLOOR))
+    core.set_constants(np.asarray(RELAXATION, dtype=float), float(GAMMA_FLOOR), float(VKC_DET_FLOOR))
     return core
 
 

@@ -565,10 +565,12 @@ class VKCCore {
     }
 
     // controller.qp.RELAXATION and controller.controller_base.GAMMA_FLOOR (one source each, given once)
-    void set_constants(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> relaxation, double gamma_floor) {
+    void set_constants(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> relaxation, double gamma_floor,
+                       double vkc_det_floor) {
         qp1_.relaxation.assign(relaxation.data(), relaxation.data() + relaxation.shape(0));
         qp2_.relaxation = qpm_.relaxation = qp1_.relaxation;
         gamma_floor_ = gamma_floor;
+        vkc_det_floor_ = vkc_det_floor;
     }
 
     int attempt(int qp) const { return master_ ? qpm_.attempt : qp == 1 ? qp1_.attempt : qp2_.attempt; }
@@ -818,6 +820,7 @@ class VKCCore {
     double chi0_[6];
     double gamma0_[2] = {1, 1}, gamma_v0_[2] = {1, 1};
     double gamma_floor_ = 1e-6;
+    double vkc_det_floor_ = 0.25;
     bool has_chi0_ = false;
     double last_qdot_[NQ] = {};
     double last_chi_dot_[6] = {};
@@ -1121,11 +1124,12 @@ class VKCCore {
     void gradient_coefficients(double& k1, double& k2) const {
         const TickState& t = t_;
         const double lam = c_.manip_gain;
-        const double b1 = -2.0 * lam * t.gamma1 / t.det_tv2, b2 = -2.0 * lam * t.gamma2 / t.det_tv2;
         if (c_.paper_scaling) {
-            k1 = b1, k2 = b2;
+            k1 = -2.0 * lam * t.gamma1 / t.det_tv2, k2 = -2.0 * lam * t.gamma2 / t.det_tv2;
             return;
         }
+        const double det = std::max(t.det_tv2, vkc_det_floor_);  // the VKC wrist's own singularity, bounded
+        const double b1 = -2.0 * lam * t.gamma1 / det, b2 = -2.0 * lam * t.gamma2 / det;
         const double floor2 = gamma_floor_ * gamma_floor_;
         k1 = b1 / (2.0 * std::max(gamma_v0_[0], floor2));
         k2 = b2 / (2.0 * std::max(gamma_v0_[1], floor2));

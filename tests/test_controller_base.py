@@ -376,3 +376,25 @@ def test_a_differential_base_runs_the_python_backend(kin_tiago, cls):
     assert "'differential'" in unsupported_reason(ctrl.tick)
     with pytest.raises(ConfigError, match="backend='compiled'"):
         cls(kin_tiago, ControllerConfig().replace(backend="compiled"))
+
+
+def test_reset_scaling_bounds_the_vkc_term_at_the_vkc_wrist_singularity(kin):
+    """Under "reset" scaling the VKC coefficient takes det(J_tv)² = cos² b no smaller than VKC_DET_FLOOR (the
+    Z-Y-X wrist's own singularity, not the arms'); above the floor, and under "paper" scaling, it is exact."""
+    from types import SimpleNamespace
+
+    from controller.config import ControllerConfig
+    from controller.controller_base import VKC_DET_FLOOR
+
+    c = VKCController(kin, ControllerConfig(manipulability_gain=0.3, backend="python"))
+    c.reset(kin.home)
+    g0 = c._gamma_v0
+    for det in (0.9, VKC_DET_FLOOR, 1e-6):
+        t = SimpleNamespace(gamma_list=(0.08, 0.07), det_tv2=det)
+        k = c._gradient_coefficients(t, vkc=True)
+        used = max(det, VKC_DET_FLOOR)
+        expect = [-2.0 * 0.3 * g / used / (2.0 * v0) for g, v0 in zip(t.gamma_list, g0, strict=True)]
+        np.testing.assert_allclose(k, expect, rtol=1e-15)
+    c.set_config(c.config.replace(manipulability_gain_scaling="paper"))
+    t = SimpleNamespace(gamma_list=(0.08, 0.07), det_tv2=1e-6)
+    np.testing.assert_allclose(c._gradient_coefficients(t, vkc=True), [-2 * 0.3 * 0.08 / 1e-6, -2 * 0.3 * 0.07 / 1e-6])

@@ -345,16 +345,6 @@ def test_issue_11_reproducer_1_a_20_N_sideways_push_no_longer_freezes(kin):
     assert q[1] > 2.0  # the base carried v more than 2 m sideways
 
 
-GIMBAL_LOCK = pytest.mark.xfail(
-    strict=True,
-    reason="known defect (reported): after ~9.6 s of turning about v's y the VKC wrist reaches pitch +π/2 relative "
-    "to the torso, where det(J_tv)² = cos² b → 0; with manipulability_gain_scaling='reset' QP 2's gradient term "
-    "carries γ_v/γ_v0 ∝ 1/cos² b, dominates QP 2 and v chatters in place while the push goes on (no failed tick, no "
-    "limit crossed). With manipulability_gain=0 or the 'paper' scaling the same push turns v on at ≥ 0.047 rad per "
-    "0.1 s. The fix belongs to the gradient term (bound it near the VKC's singularity).",
-)
-
-
 def _push_cases():
     """From home: 20/50/100/200 N along ±x, ±y, ±z of v and 5 N·m about each ±axis (30 pushes). From each of 5
     seeded random configurations: the six force directions at one magnitude (20, 50, 100, 200, 200 N by seed) and
@@ -363,8 +353,9 @@ def _push_cases():
     for axis in range(6):
         for sign in (1.0, -1.0):
             for magnitude in (20.0, 50.0, 100.0, 200.0) if axis < 3 else (5.0,):
-                marks = [GIMBAL_LOCK] if (axis, sign) == (4, -1.0) else []
-                cases.append(pytest.param("home", axis, sign * magnitude, marks=marks))
+                # (about −y of v from home the VKC wrist reaches pitch +π/2 after ~9.6 s: the case behind
+                # controller_base.VKC_DET_FLOOR, which keeps the gradient term from swamping QP 2 there)
+                cases.append(pytest.param("home", axis, sign * magnitude))
     for seed, magnitude in enumerate((20.0, 50.0, 100.0, 200.0, 200.0)):
         for axis in range(3):
             for sign in (1.0, -1.0):
