@@ -4,7 +4,8 @@
     python -m controller.bench --peers [--ticks N] [--block N] [--json out.json]
 
 With ``--peers`` it compares ours with pink and mink (DAQP and OSQP) on the same model and target instead
-(:mod:`controller.bench_peers`; needs the ``peers`` extra).
+(``evaluation.peers``, run in its own process: it needs MuJoCo for mink, which :mod:`controller` never imports;
+the ``peers`` extra).
 
 ``--robot tiago_dual`` runs the same controllers and reference on TIAGo++ (``vkc_gym/assets/tiago_dual.xml``, its
 differential-drive base) instead of the PR2 (the default): the issue's "TIAGo++ tick within 1.2× the PR2's" compares
@@ -29,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -207,22 +209,13 @@ def main(argv=None) -> int:
 
 
 def _peers(args) -> int:
-    from controller import bench_peers  # imports mujoco, pink and mink lazily: never on the controller's import path
-
-    missing = bench_peers.missing_packages()
-    if missing:
-        print(
-            f"controller.bench --peers needs {', '.join(missing)}: pip install 'vkc-gym[peers]'"
-            " (or pip install pin-pink mink daqp qpsolvers)",
-            file=sys.stderr,
-        )
-        return 2
-    results = bench_peers.run_peers(args.ticks, args.warmup, args.block, DT)
+    """``python -m evaluation.peers`` with the same options, in a process of its own (mink needs MuJoCo, which
+    :mod:`controller` never imports); its exit code."""
+    cmd = [sys.executable, "-m", "evaluation.peers", "--ticks", str(args.ticks), "--warmup", str(args.warmup)]
+    cmd += ["--block", str(args.block), "--dt", repr(DT)]
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2))
-    bench_peers.print_peers(results, args.ticks, args.block)
-    return 0
+        cmd += ["--json", str(args.json)]
+    return subprocess.run(cmd, check=False).returncode
 
 
 if __name__ == "__main__":

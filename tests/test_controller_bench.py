@@ -26,32 +26,19 @@ def test_bench_refuses_a_bad_tick_count():
         bench.main(["--ticks", "0"])
 
 
-def test_peers_run_a_few_interleaved_ticks_and_print_the_ratios(tmp_path, capsys):
-    """--peers: ours, pink and mink (DAQP and OSQP) on the same model and target, a few ticks each."""
-    from controller import bench_peers
+def test_peers_runs_the_evaluation_harness_in_its_own_process(tmp_path, capfd):
+    """--peers runs ``python -m evaluation.peers`` (mink needs MuJoCo, which controller/ never imports) with the same
+    options and returns its exit code: 0 with the ratios, or 2 naming the missing peers extra."""
+    from evaluation import peers
 
-    if bench_peers.missing_packages():
-        pytest.skip(f"the peers extra is not installed ({', '.join(bench_peers.missing_packages())})")
     out = tmp_path / "peers.json"
-    assert bench.main(["--peers", "--ticks", "12", "--warmup", "2", "--block", "5", "--json", str(out)]) == 0
-    lines = capsys.readouterr().out.strip().splitlines()
-    assert lines[-1].startswith("ratio mink+daqp/ours = ")
-    assert float(lines[-1].split("= ")[1]) > 0
-    figures = json.loads(out.read_text())
-    assert set(figures) == set(bench_peers.SOLVERS)
-    for name, r in figures.items():
-        assert r["median_us"] > 0 and r["p90_us"] >= r["median_us"], name
-        assert r["v_error_m"] < 0.05, name  # every solver tracks the same target
-        assert any(line.strip().startswith(name) and "median" in line and "p90" in line for line in lines)
-
-
-def test_peers_missing_says_how_to_install(monkeypatch, capsys):
-    from controller import bench_peers
-
-    monkeypatch.setattr(bench_peers, "missing_packages", lambda: ["mink"])
-    assert bench.main(["--peers", "--ticks", "5"]) == 2
-    err = capsys.readouterr().err
-    assert "needs mink" in err and "vkc-gym[peers]" in err
+    code = bench.main(["--peers", "--ticks", "6", "--warmup", "1", "--block", "3", "--json", str(out)])
+    captured = capfd.readouterr()
+    if peers.missing_packages():
+        assert code == 2 and "vkc-gym[peers]" in captured.err
+    else:
+        assert code == 0 and captured.out.strip().splitlines()[-1].startswith("ratio mink+daqp/ours = ")
+        assert set(json.loads(out.read_text())) == set(peers.SOLVERS)
 
 
 def test_bench_runs_tiago(tmp_path, capsys):

@@ -27,10 +27,6 @@ FORBIDDEN = {
     "vkc_gym": {"torch", "stable_baselines3", "ray", "training", "evaluation"},
     "evaluation": {"stable_baselines3", "torch", "ray"},
 }
-#: The one exception, by file: the peer benchmark (python -m controller.bench --peers) times mink, which is built on
-#: MuJoCo, so it imports mujoco — inside its functions only, and nothing in controller/ imports that module except
-#: bench.py's --peers branch (checked below: importing every controller module loads no mujoco).
-ALLOWED = {"controller/bench_peers.py": {"mujoco"}}
 
 
 def _imports(path: Path) -> set[str]:
@@ -49,15 +45,8 @@ def test_no_forbidden_imports_in_source(package):
     files = sorted((ROOT / package).rglob("*.py"))
     assert files, f"{package}/ has no Python files"
     for f in files:
-        bad = _imports(f) & FORBIDDEN[package] - ALLOWED.get(str(f.relative_to(ROOT)), set())
+        bad = _imports(f) & FORBIDDEN[package]
         assert not bad, f"{f.relative_to(ROOT)} imports {sorted(bad)}"
-
-
-def test_the_peer_benchmark_imports_mujoco_only_inside_functions():
-    tree = ast.parse((ROOT / "controller" / "bench_peers.py").read_text())
-    top = {a.name.split(".")[0] for n in tree.body if isinstance(n, ast.Import) for a in n.names}
-    top |= {n.module.split(".")[0] for n in tree.body if isinstance(n, ast.ImportFrom) and n.module}
-    assert not top & {"mujoco", "mink", "pink"}, top
 
 
 def test_importing_controller_loads_none_of_them():

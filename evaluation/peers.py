@@ -1,6 +1,6 @@
 """Peers in the benchmark: our VKC controller against generic differential-IK libraries on the same problem.
 
-    python -m controller.bench --peers [--ticks N]
+    python -m controller.bench --peers [--ticks N]     (runs: python -m evaluation.peers [--ticks N])
 
 Five solvers, each in its own closed loop on the kinematic model (``q ← q + q̇ dt``, dt = 5 ms) of the same PR2 MJCF,
 tracking the same moving target (the Sec. 6.3 Lissajous of :func:`controller.bench.lissajous`):
@@ -18,16 +18,20 @@ as building our task is). Ticks run in blocks of ``--block`` ticks, the order of
 to block, so that a change of the machine's state affects all of them alike; the figures are ratios within one run.
 The last line is ``ratio mink+daqp/ours = X``.
 
-mink needs MuJoCo, which :mod:`controller` never imports: this module imports mujoco, mink and pink only inside its
-functions, it is imported only by ``controller.bench --peers``, and ``tests/test_import_direction.py`` names it as
-the one module of :mod:`controller` allowed to mention mujoco.
+mink needs MuJoCo, which :mod:`controller` never imports (it drives a real robot), so the harness lives here, in
+:mod:`evaluation`, and ``python -m controller.bench --peers`` runs it in a process of its own
+(``python -m evaluation.peers``): nothing in :mod:`controller` imports it.
 """
 
 from __future__ import annotations
 
+import argparse
 import importlib.util
+import json
+import sys
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -251,3 +255,33 @@ def print_peers(results: dict[str, dict], ticks: int, block: int) -> None:
         if name != "mink+daqp":
             print(f"ratio {name}/ours = {results[name]['median_us'] / ours:.2f}")
     print(f"ratio mink+daqp/ours = {results['mink+daqp']['median_us'] / ours:.2f}")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ticks", type=int, default=2000, help="timed ticks per solver (default 2000)")
+    parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first (default 200)")
+    parser.add_argument("--block", type=int, default=10, help="ticks per block of one solver (default 10)")
+    parser.add_argument("--dt", type=float, default=0.005, help="control period [s] (default 0.005)")
+    parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    if args.ticks < 1 or args.warmup < 0 or args.block < 1:
+        parser.error(f"--ticks and --block must be ≥ 1 and --warmup ≥ 0, got {args.ticks}, {args.block}, {args.warmup}")
+    missing = missing_packages()
+    if missing:
+        print(
+            f"controller.bench --peers needs {', '.join(missing)}: pip install 'vkc-gym[peers]'"
+            " (or pip install pin-pink mink daqp qpsolvers)",
+            file=sys.stderr,
+        )
+        return 2
+    results = run_peers(args.ticks, args.warmup, args.block, args.dt)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2))
+    print_peers(results, args.ticks, args.block)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
