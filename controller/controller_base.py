@@ -243,29 +243,23 @@ class ControllerBase:
         )
 
     def _command(self, qdot, chi_dot, ok, status, s1, s2, t0, t: Tick, gamma_v, errs, its) -> ControlCommand:
-        """The command of this tick (``qdot`` and ``chi_dot`` become read-only; ``gamma_v`` = (γ_v1, γ_v2) negative
-        as in (13); ``errs`` the twelve error components)."""
+        """The command of this tick (``gamma_v`` = (γ_v1, γ_v2) negative as in (13); ``errs`` the twelve error
+        components), through :meth:`_emit`."""
+        d1, d2 = t.det_list
+        measures = (math.sqrt(d1), math.sqrt(d2), -gamma_v[0], -gamma_v[1])
+        return self._emit(qdot, chi_dot, ok, status, s1, s2, t0, measures, its, errs, t)
+
+    def _emit(self, qdot, chi_dot, ok, status, s1, s2, t0, measures, its, errs, tick) -> ControlCommand:
+        """Both backends' one way out: ``qdot`` and ``chi_dot`` become read-only and the last command (the
+        fallback's base); ``measures`` = (|γ_1|, |γ_2|, |γ_v1|, |γ_v2|), ``its`` the two QPs' iterations, ``tick``
+        what the command's lazy poses and dual-arm measure are read from."""
         qdot.setflags(write=False)
         chi_dot.setflags(write=False)
         self._last_qdot = qdot
         self._last_chi_dot = chi_dot
-        d1, d2 = t.det_list
+        m1, m2, vm1, vm2 = measures
         return ControlCommand(
-            qdot,
-            chi_dot,
-            ok,
-            status,
-            s1,
-            s2,
-            time.perf_counter() - t0,
-            math.sqrt(d1),
-            math.sqrt(d2),
-            -gamma_v[0],
-            -gamma_v[1],
-            its[0],
-            its[1],
-            errs,
-            t,
+            qdot, chi_dot, ok, status, s1, s2, time.perf_counter() - t0, m1, m2, vm1, vm2, its[0], its[1], errs, tick
         )
 
     def _failed_status(self, name: str, status: str) -> str:

@@ -373,22 +373,5 @@ class CompiledBackend:
             s1, s2 = ("ok", "not used") if self._core_master else ("ok", "ok")
         else:
             ok, status, s1, s2 = statuses(self, flag)
-        self._last_qdot = qdot
-        self._last_chi_dot = chi_dot
-        return ControlCommand(
-            qdot,
-            chi_dot,
-            ok,
-            status,
-            s1,
-            s2,
-            time.perf_counter() - t0,
-            m1,
-            m2,
-            vm1,
-            vm2,
-            int(it1),
-            int(it2),
-            errs,
-            NativeTick(out),
-        )
+        its = (int(it1), int(it2))
+        return self._emit(qdot, chi_dot, ok, status, s1, s2, t0, (m1, m2, vm1, vm2), its, errs, NativeTick(out))
