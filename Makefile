@@ -1,11 +1,15 @@
 # Two commands do all the set-up on a fresh machine:
 #   make eval   — create .venv if missing, install, run the main job: the analytic controller's evaluation (vkc-eval all)
+#                 with the shipped residual policy's row in table-carry (training/shipped/table_carry_residual)
 #   make test   — create .venv if missing, install with test extras, run the whole test suite
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 PIP    := $(VENV)/bin/pip
 export MUJOCO_GL ?= egl
+
+# the trained TableCarry residual in the repository (python -m training.ship; README, "A learned residual")
+SHIPPED_POLICY := training/shipped/table_carry_residual
 
 .PHONY: eval test test-fast lint bench install install-test sysdeps clean
 
@@ -30,9 +34,11 @@ $(VENV)/.installed-test: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate s
 	$(PY) -c "import controller.native as n; print('controller backend:', n.BACKEND, n.UNAVAILABLE_REASON)"
 	touch $@ $(VENV)/.installed
 
+# The train extra (torch, SB3) too: make eval loads the shipped residual policy.
 $(VENV)/.installed: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate sysdeps
+	$(PIP) install --quiet torch==2.13.0
 	$(PIP) install --quiet $(BUILD_DEPS)
-	$(PIP) install --quiet -e . --no-build-isolation
+	$(PIP) install --quiet -e ".[train]" --no-build-isolation
 	$(PY) -c "import controller.native as n; print('controller backend:', n.BACKEND, n.UNAVAILABLE_REASON)"
 	touch $@
 
@@ -41,7 +47,7 @@ install-test: $(VENV)/.installed-test
 
 eval: $(VENV)/.installed sysdeps
 	$(PY) -m vkc_gym.scene_check --out results
-	$(PY) -m evaluation all --out results
+	$(PY) -m evaluation all --out results --policy $(SHIPPED_POLICY)
 
 test: $(VENV)/.installed-test sysdeps
 	$(VENV)/bin/ruff check --quiet .

@@ -441,6 +441,22 @@ def table_carry_section(tc: dict) -> list[str]:
             f"| {d['controller']} | {d['metric']} | {d['mean']:+.4g} | [{lo:+.4g}, {hi:+.4g}] | "
             f"{d['practical_threshold']:g} | {d['verdict']} |"
         )
+    for against in ("variable_admittance", "analytic"):
+        rows = tc.get(f"paired_vs_{against}") or []
+        if rows:
+            lines += [
+                "",
+                f"The residual policy − {against} (paired, bootstrap 95 % interval):",
+                "",
+                "| controller | metric | difference | 95 % CI | threshold | verdict |",
+                "|---|---|---|---|---|---|",
+            ]
+        for d in rows:
+            lo, hi = d["ci95"]
+            lines.append(
+                f"| {d['controller']} | {d['metric']} | {d['mean']:+.4g} | [{lo:+.4g}, {hi:+.4g}] | "
+                f"{d['practical_threshold']:g} | {d['verdict']} |"
+            )
     h = tc["headroom"]
     lines += ["", "Headroom (per-episode oracle − best_constant on J, the oracle: the search's grid on each episode):"]
     if not h.get("available"):

@@ -43,6 +43,26 @@ def test_episode_seeds_are_reproducible_distinct_and_outside_held_out_ranges():
     assert all(s < envs.VALIDATION_SEED_BASE + 1000 < envs.TRAIN_SEED_LOW for s in envs.validation_seeds(1000))
 
 
+def test_episode_seeds_skip_the_tuning_seeds():
+    """A draw inside the search's tuning block (vkc_gym.baselines.TUNING_SEED_BASE + i) is drawn again."""
+    from vkc_gym.baselines import TUNING_SEED_BASE
+
+    lo, hi = envs.TUNING_SEED_BLOCK
+    assert lo <= TUNING_SEED_BASE < TUNING_SEED_BASE + 1000 < hi
+
+    class _Draws:
+        def __init__(self, values):
+            self.values = list(values)
+
+        def integers(self, low, high):
+            return self.values.pop(0)
+
+    env = envs.EpisodeSeeds(_SeedRecorder(), (0, 0, 0))
+    env._rng = _Draws([TUNING_SEED_BASE + 3, lo, hi - 1, 1_500_000])
+    env.reset()
+    assert env.unwrapped.seeds == [1_500_000]
+
+
 def test_streams_differ_by_seed_rank_and_session_and_ignore_the_callers_seed():
     base = _seeds((0, 0, 0), n=10)
     for other in ((1, 0, 0), (0, 1, 0), (0, 0, 500)):

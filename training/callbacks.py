@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 
@@ -25,6 +26,7 @@ INFO_METRICS = (
     "dual_arm_manipulability",
     "table_tilt_rad",
     "grasp_drift_m",
+    "force_oscillation_n",
 )
 
 
@@ -68,18 +70,27 @@ class CheckpointCallback(BaseCallback):
 
 
 def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, float]:
-    """Run one episode per seed with ``predict(obs) -> action``; mean return, length, termination rate and metrics."""
-    returns, lengths, terminations = [], [], []
+    """Run one episode per seed with ``predict(obs) -> action``; mean return, length, termination rate and metrics.
+
+    When the env reports ``interaction_force`` and ``force_oscillation_n`` (TableCarry), also ``mean_objective``:
+    the mean over the episodes of the task's objective ``J`` (:func:`vkc_gym.baselines.objective`: mean force +
+    2 × the episode RMS of the oscillation + 100 N if terminated), the score the held-out benchmark uses.
+    """
+    from vkc_gym.baselines import objective
+
+    returns, lengths, terminations, objectives = [], [], [], []
     metric_sums: dict[str, list[float]] = {key: [] for key in INFO_METRICS}
     for seed in seeds:
         obs, _ = env.reset(seed=int(seed))
-        total, steps, sums = 0.0, 0, {}
+        total, steps, sums, osc_sq = 0.0, 0, {}, None
         while True:
             obs, reward, terminated, truncated, info = env.step(predict(obs))
             total += float(reward)
             steps += 1
             for key, value in scalar_info_metrics(info).items():
                 sums[key] = sums.get(key, 0.0) + value
+            if "force_oscillation_n" in info:
+                osc_sq = (osc_sq or 0.0) + float(info["force_oscillation_n"]) ** 2
             if terminated or truncated:
                 break
         returns.append(total)
@@ -87,6 +98,8 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
         terminations.append(float(terminated))
         for key, value in sums.items():
             metric_sums[key].append(value / steps)
+        if osc_sq is not None and "interaction_force" in sums:
+            objectives.append(objective(sums["interaction_force"] / steps, math.sqrt(osc_sq / steps), terminated))
     out = {
         "mean_reward": float(np.mean(returns)),
         "std_reward": float(np.std(returns)),
@@ -94,6 +107,8 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
         "termination_rate": float(np.mean(terminations)),
     }
     out.update({f"mean_{key}": float(np.mean(v)) for key, v in metric_sums.items() if len(v) == len(seeds)})
+    if len(objectives) == len(seeds):
+        out["mean_objective"] = float(np.mean(objectives))
     return out
 
 
@@ -259,6 +274,8 @@ class ProgressLinesCallback(BaseCallback):
             line += f"; held-out at step {row['num_timesteps']:.0f}: mean reward {row['mean_reward']:.4g}"
             if "mean_interaction_force" in row:
                 line += f", mean force {row['mean_interaction_force']:.3g} N"
+            if "mean_objective" in row:
+                line += f", J {row['mean_objective']:.3g} N"
             line += f", best {self.evaluation.best_reward:.4g}"
         print(line, file=self.stream or sys.stdout, flush=True)
         self._last = self.reported = steps

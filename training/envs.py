@@ -4,8 +4,9 @@ Seeds (three disjoint sets, so model selection never sees a training episode and
 either):
 
 - training episodes: each training env draws every episode's reset seed from its own stream
-  ``default_rng([TRAIN_STREAM_TAG, seed, rank, session])`` in ``[TRAIN_SEED_LOW, 2**31)``; a seed handed to
-  ``reset`` by SB3 (``VecEnv.seed``) is ignored by design;
+  ``default_rng([TRAIN_STREAM_TAG, seed, rank, session])`` in ``[TRAIN_SEED_LOW, 2**31)`` outside
+  ``TUNING_SEED_BLOCK`` (the constant-weight search's tuning seeds, ``vkc_gym.baselines.TUNING_SEED_BASE`` + i: a
+  draw there is drawn again); a seed handed to ``reset`` by SB3 (``VecEnv.seed``) is ignored by design;
 - held-out validation episodes (the best-model selection): ``VALIDATION_SEED_BASE + i``, ``i < n_eval_episodes``;
 - the evaluation's benchmark seeds (``vkc-eval table-carry``) lie below ``VALIDATION_SEED_BASE``.
 """
@@ -25,6 +26,8 @@ TRAIN_STREAM_TAG = 0x7EA1
 TRAIN_SEED_LOW = 1_000_000
 TRAIN_SEED_HIGH = 2**31
 VALIDATION_SEED_BASE = 500_000
+#: the tuning seeds' block ``[low, high)`` that training episodes skip (``vkc_gym.baselines.TUNING_SEED_BASE`` + i)
+TUNING_SEED_BLOCK = (2_000_000, 3_000_000)
 
 
 def validation_seeds(n: int) -> list[int]:
@@ -52,6 +55,8 @@ class EpisodeSeeds(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         del seed  # training episodes never take a caller's seed: they stay disjoint from held-out seeds
         episode_seed = int(self._rng.integers(TRAIN_SEED_LOW, TRAIN_SEED_HIGH))
+        while TUNING_SEED_BLOCK[0] <= episode_seed < TUNING_SEED_BLOCK[1]:
+            episode_seed = int(self._rng.integers(TRAIN_SEED_LOW, TRAIN_SEED_HIGH))
         return self.env.reset(seed=episode_seed, options=options)
 
 

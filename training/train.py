@@ -167,6 +167,8 @@ def train(
         if run.snapshot("best", verify=False) is None:
             save_snapshot(run, model, "best", {"num_timesteps": float(model.num_timesteps)})
         wall = time.perf_counter() - started
+        # the training wall time over every invocation (learning, validation and checkpoints) [s]
+        run.record_info(wall_time_s=float(run.read_info().get("wall_time_s", 0.0)) + wall)
         return TrainResult(run.path, start, model.num_timesteps, wall, _best_reward(run))
     finally:
         if venv is not None:

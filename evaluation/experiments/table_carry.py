@@ -19,7 +19,8 @@ Scores (:func:`vkc_gym.baselines.episode_scores`): mean and max interaction forc
 force above 2 Hz) [N], success, and the objective ``J`` = mean force + 2 × oscillation + 100 N × termination.
 
 ``paired``: controller − ``best_constant`` per metric, paired by (family, seed), mean with a bootstrap 95 %
-interval (``paired_vs_previous_defaults``: the same against the defaults before the retune); the verdict says
+interval (``paired_vs_previous_defaults``: the same against the defaults before the retune;
+``paired_vs_variable_admittance`` and ``paired_vs_analytic``: the ``--policy`` row against those two); the verdict says
 "better"/"worse" only when the interval excludes zero *and* the mean difference exceeds the metric's practical
 threshold (:data:`PRACTICAL_THRESHOLDS`).
 
@@ -56,6 +57,9 @@ HELD_OUT_SEED = 10_000
 DATA_DIR = Path(__file__).resolve().parents[2] / "vkc_gym" / "data"
 SEARCH_FILE = DATA_DIR / "table_carry_search.json"
 ORACLE_FILE = DATA_DIR / "table_carry_oracle.json"
+#: The trained residual shipped in the repository (``python -m training.ship``; README, "A learned residual"):
+#: ``vkc-eval table-carry --policy training/shipped/table_carry_residual``, and ``make eval`` runs it.
+SHIPPED_POLICY = Path(__file__).resolve().parents[2] / "training" / "shipped" / "table_carry_residual"
 #: The ``info`` entries saved per episode.
 SIGNALS = (
     "interaction_force",
@@ -451,6 +455,11 @@ def run(
             "paired": paired(rows, names, seed),
             # the issue's target: each baseline against the defaults before the retune
             "paired_vs_previous_defaults": paired(rows, names, seed, against="previous_defaults"),
+            # the learned residual against each of the other baselines (issue 14's targets)
+            "paired_vs_variable_admittance": (
+                paired(rows, [policy_name], seed, against="variable_admittance") if policy_name else []
+            ),
+            "paired_vs_analytic": paired(rows, [policy_name], seed, against="analytic") if policy_name else [],
             "headroom": headroom(rows, oracle, float(duration_s), seed),
             "search": {
                 k: search[k]

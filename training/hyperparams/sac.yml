@@ -24,16 +24,22 @@ default: &default
   callback:                  # the residual starts at zero (zeroed last actor layer): untrained = analytic controller
     - training.callbacks.ZeroResidual: {init_std: 0.3}   # initial pre-tanh exploration std [action units]
 
-# The TableCarry residual recipe (README): 8000 agent steps, beats the analytic controller on the held-out seeds.
+# The TableCarry residual recipe (README, "A learned residual"): the reward is the objective J's per-step form (the
+# env's interaction + oscillation terms, tracking off: J does not score it) plus the alive bonus; small nets and one
+# thread so that a run takes ≤ 30 min on one core of this machine; 50000 agent steps.
 vkc_gym/TableCarry-v0:
   <<: *default
-  n_timesteps: 8000
+  n_timesteps: 50000
   env_kwargs:
     weight_groups: [admittance_damping, admittance_mass]   # the groups that move the interaction (registered default)
     action_rate_limit: 0.025   # the action is a rate (the env's own argument, registered default): a jump in D is a
-    max_episode_steps: 300     # force spike; 15 s training episodes (the benchmark runs 20-60 s)
-  learning_starts: 500
-  ent_coef: 0.02             # fixed, small: the auto coefficient (~0.7) drowned the ~0.2/step reward gain
+    max_episode_steps: 300     # force spike; 15 s training episodes (the benchmark runs 12 s)
+    tracking_weight: 0.0       # J scores the force and its oscillation, not the person's arm stretch
+  learning_starts: 1000
+  gamma: 0.98                # a 50-step (2.5 s) horizon: the time an oscillation takes to build up
+  ent_coef: 0.01             # fixed, small: the auto coefficient (~0.7) drowned the ~0.02/step differences in J
+  policy_kwargs:
+    net_arch: [64, 64]       # 7 ms per gradient step here against 18 ms for [256, 256]
   callback:
     - training.callbacks.ZeroResidual: {init_std: 0.5}
 
@@ -52,4 +58,4 @@ Pendulum-v1:
 # episodes per evaluation (seeds 500000 + i), TensorBoard period [agent steps] (null: about 50 points per run).
 vkc-train:
   default: {eval_freq: 10000, n_eval_episodes: 5, checkpoint_freq: 10000, log_interval: null}
-  vkc_gym/TableCarry-v0: {eval_freq: 2000, n_eval_episodes: 3, checkpoint_freq: 2500}
+  vkc_gym/TableCarry-v0: {eval_freq: 5000, n_eval_episodes: 5, checkpoint_freq: 5000}

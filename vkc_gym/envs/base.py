@@ -200,7 +200,7 @@ class VKCEnv(gym.Env):
         weight_groups: the action's weight groups (:data:`vkc_gym.residual.WEIGHT_GROUPS`; default: the task's).
         episode_duration_s: the nominal episode length [s], the scale of TableCarry's phase observation.
         alive_weight, tracking_weight, interaction_weight, relative_pose_weight, manipulability_weight,
-            effort_weight: reward weights; tracking_scale_m, tracking_scale_rot, relative_scale_m,
+            effort_weight, oscillation_weight: reward weights; tracking_scale_m, tracking_scale_rot, relative_scale_m,
             relative_scale_rot, interaction_scale_n: the error that costs one unit of each term [m, –, m, –, N]
             (:mod:`vkc_gym.envs.reward`).
         limits: :class:`Limits` (episode end).
@@ -250,6 +250,7 @@ class VKCEnv(gym.Env):
         relative_pose_weight: float = 0.5,
         manipulability_weight: float = 0.1,
         effort_weight: float = 0.01,
+        oscillation_weight: float = 0.0,
         tracking_scale_m: float = 0.05,
         tracking_scale_rot: float = 0.05,
         relative_scale_m: float = 0.01,
@@ -285,7 +286,7 @@ class VKCEnv(gym.Env):
         self._init_controller(controller_config, weight_groups)
         self.reward_weights = RewardWeights(
             float(alive_weight), float(tracking_weight), float(interaction_weight), float(relative_pose_weight),
-            float(manipulability_weight), float(effort_weight),
+            float(manipulability_weight), float(effort_weight), float(oscillation_weight),
         )  # fmt: skip
         self.reward_scales = RewardScales(
             tracking_scale_m, tracking_scale_rot, relative_scale_m, relative_scale_rot, interaction_scale_n,

@@ -7,7 +7,12 @@
 ``interaction = −interaction_weight · interaction_force / interaction_scale_n``;
 ``relative_pose = −relative_pose_weight · (‖Δt_e1e2‖ / relative_scale_m + ‖Δε_e1e2‖ / relative_scale_rot)``;
 ``manipulability = manipulability_weight · mean(γ_1, γ_2) / HOME_MANIPULABILITY``;
-``effort = −effort_weight · mean over the step's ticks of ‖q̇_cmd‖²``.
+``effort = −effort_weight · mean over the step's ticks of ‖q̇_cmd‖²``;
+``oscillation = −oscillation_weight · force_oscillation_n / interaction_scale_n`` (the step's RMS of the interaction
+force above 2 Hz, TableCarry's ``info["force_oscillation_n"]``; 0 in tasks without it). TableCarry's default
+``oscillation_weight`` is :data:`vkc_gym.baselines.OSCILLATION_WEIGHT` × its ``interaction_weight``, so that
+``interaction + oscillation`` is ``−interaction_weight / interaction_scale_n`` × the per-step form of the objective
+``J``'s force and oscillation parts; the other tasks default to 0 (their rewards unchanged).
 A non-finite term (a blown-up simulation) counts −1000.
 """
 
@@ -19,7 +24,7 @@ from dataclasses import dataclass
 #: Yoshikawa manipulability of each arm at the home posture (sqrt det JJᵀ, controller/kinematics.py): the scale of
 #: the manipulability observation and reward.
 HOME_MANIPULABILITY = 0.082
-TERMS = ("alive", "tracking", "interaction", "relative_pose", "manipulability", "effort")
+TERMS = ("alive", "tracking", "interaction", "relative_pose", "manipulability", "effort", "oscillation")
 
 
 @dataclass(frozen=True)
@@ -32,6 +37,7 @@ class RewardWeights:
     relative_pose: float = 0.5
     manipulability: float = 0.1
     effort: float = 0.01
+    oscillation: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -62,6 +68,7 @@ def reward_terms(info: dict, w: RewardWeights, s: RewardScales) -> tuple[float, 
         * (info["manipulability_left"] + info["manipulability_right"])
         / s.home_manipulability,
         "effort": -w.effort * info["commanded_speed_sq"],
+        "oscillation": -w.oscillation * info.get("force_oscillation_n", 0.0) / s.interaction_n,
     }
     terms = {k: float(v) if math.isfinite(v) else -1e3 for k, v in terms.items()}
     return float(sum(terms.values())), {f"reward_{k}": v for k, v in terms.items()}

@@ -10,6 +10,7 @@ from gymnasium.utils import EzPickle
 from controller import ControllerConfig
 from controller.errors import InputError
 from controller.tasks import AdmittanceTask, trusted_admittance_task
+from vkc_gym.baselines import OSCILLATION_WEIGHT
 from vkc_gym.envs.base import VKCEnv, _norm3
 from vkc_gym.envs.observation import OBS_TORQUE_SCALE_NM
 from vkc_gym.interaction import (
@@ -147,10 +148,16 @@ class TableCarryEnv(VKCEnv, EzPickle):
     ``tracking = −tracking_weight · (stretch / tracking_scale_m + orientation error / tracking_scale_rot)``;
     ``relative_pose = −relative_pose_weight · (‖Δt_e1e2‖ / relative_scale_m + ‖Δε_e1e2‖ / relative_scale_rot)``;
     ``manipulability = manipulability_weight · mean(γ_1, γ_2) / 0.082``;
-    ``effort = −effort_weight · mean over ticks of ‖q̇_cmd‖²``.
+    ``effort = −effort_weight · mean over ticks of ‖q̇_cmd‖²``;
+    ``oscillation = −oscillation_weight · force_oscillation_n / interaction_scale_n``.
     Defaults (TableCarry): alive 1, interaction 1 per 100 N, tracking 0.25 per 5 cm of stretch, relative pose 0.5
-    per 1 cm, manipulability 0.1, effort 0.01: following a 0.8 m/s walk (32 N, 8 cm) earns about +0.4 per step,
-    so ending an episode early never pays.
+    per 1 cm, manipulability 0.1, effort 0.01, oscillation ``None``: 2 per 100 N
+    (:data:`vkc_gym.baselines.OSCILLATION_WEIGHT` × ``interaction_weight``), so the interaction and oscillation
+    terms are −1/100 N × the per-step form of the objective ``J``'s ``‖f_v‖ + 2 · oscillation``
+    (:mod:`vkc_gym.baselines`). Following a 0.8 m/s walk (32 N, 8 cm) earns about +0.4 per step, so ending an
+    episode early never pays. J's 100 N termination penalty has no term of its own: an early end forgoes the
+    remaining steps' reward (about +0.6 each at the best constant), worth ~30 in a γ = 0.98 return, against
+    per-step differences between admittances of ~0.02 (a 2 N difference in J).
 
     ## Starting State
     The PR2 at home (base at the origin) with uniform noise of ``reset_noise_scale`` (5e-3 rad or m) on each joint,
@@ -211,6 +218,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         tracking_weight: float = 0.25,
         interaction_weight: float = 1.0,
         interaction_scale_n: float = 100.0,
+        oscillation_weight: float | None = None,
         action_rate_limit: float | None = None,
         weight_ranges: dict[str, float] | None = None,
         **kwargs,
@@ -229,6 +237,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
             tracking_weight=tracking_weight,
             interaction_weight=interaction_weight,
             interaction_scale_n=interaction_scale_n,
+            oscillation_weight=oscillation_weight,
             action_rate_limit=action_rate_limit,
             weight_ranges=weight_ranges,
             **kwargs,
@@ -252,6 +261,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
             tracking_weight=tracking_weight,
             interaction_weight=interaction_weight,
             interaction_scale_n=interaction_scale_n,
+            oscillation_weight=(
+                OSCILLATION_WEIGHT * float(interaction_weight) if oscillation_weight is None else oscillation_weight
+            ),
             **kwargs,
         )
         self.family, self.speed, self.ramp_time_s = family, speed, ramp_time_s
