@@ -41,9 +41,6 @@ from evaluation.io import EvaluationError, atomic_save_figure, atomic_write_text
 
 AGAINST = ("best_constant", "variable_admittance", "analytic")
 METRICS = ("objective", "interaction_force_mean_n", "oscillation", "success")
-#: The residual groups' ranges and references, to draw the multipliers in physical units (TableCarry defaults).
-DAMPING_REFERENCE_NS_PER_M = 6.4
-MASS_REFERENCE_KG = 20.0
 
 
 def _policy_rows(m: dict) -> tuple[str, dict]:
@@ -199,7 +196,7 @@ def learning_curve(runs: Sequence[str | Path], path: Path, best_constant_j: floa
     return path
 
 
-def weights_figure(results: str | Path, episode: str, path: Path, ranges=(3.0, 4.0)) -> Path:
+def weights_figure(results: str | Path, episode: str, path: Path) -> Path:
     """The D and M multipliers the policy applies over one held-out episode, with the force and its oscillation,
     beside the best constant's force on the same episode."""
     m = read_metrics(results, "table-carry")
@@ -211,11 +208,11 @@ def weights_figure(results: str | Path, episode: str, path: Path, ranges=(3.0, 4
     pol = read_npz(folder / f"episodes/{name}_{family}_s{seed}.npz")
     bc_name = m["controllers"]["best_constant"].get("same_as") or "best_constant"
     bc = read_npz(folder / f"episodes/{bc_name}_{family}_s{seed}.npz")
-    a = np.asarray(pol["weight_multipliers"], dtype=float)
+    mult = np.asarray(pol["weight_multipliers"], dtype=float)  # info's multipliers r**a (D, M)
     t = np.asarray(pol["t"], dtype=float)
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    axes[0].plot(t, ranges[0] ** a[:, 0], label="D multiplier (× 6.4 N·s/m)", color="tab:blue")
-    axes[0].plot(t, ranges[1] ** a[:, 1], label="M multiplier (× 20 kg)", color="tab:green")
+    axes[0].plot(t, mult[:, 0], label="D multiplier (× 6.4 N·s/m)", color="tab:blue")
+    axes[0].plot(t, mult[:, 1], label="M multiplier (× 20 kg)", color="tab:green")
     axes[0].axhline(0.4, color="tab:blue", ls=":", lw=1, label="oracle's usual D (× 0.4)")
     axes[0].axhline(1.0, color="k", ls="--", lw=0.8)
     axes[0].set(ylabel="multiplier", yscale="log")

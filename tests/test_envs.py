@@ -569,6 +569,21 @@ def test_the_registered_table_carry_is_a_rate_limited_residual_over_d_and_m():
         env.step(np.array([np.nan, 0.0], np.float32))
 
 
+def test_table_carry_target_mode_approaches_the_wanted_residual_at_the_rate_limit():
+    """``action_mode="target"``: the action is the residual wanted, reached by at most ``action_rate_limit`` per
+    step; a constant action then holds a constant residual. A bad mode is refused by name."""
+    env = gym.make("vkc_gym/TableCarry-v0", family="straight", speed=0.5, action_mode="target").unwrapped
+    where = env.observation_structure["weight_multipliers"]
+    env.reset(seed=3)
+    for k in (1, 2, 3):
+        obs, *_ = env.step(np.array([0.06, -0.5], np.float32))
+        np.testing.assert_allclose(obs[where], [min(0.025 * k, 0.06), -0.025 * k], rtol=1e-6)
+    obs, *_ = env.step(np.array([0.06, -0.5], np.float32))
+    np.testing.assert_allclose(obs[where], [0.06, -0.1], rtol=1e-6)  # held at 0.06
+    with pytest.raises(InputError, match="unknown action_mode 'absolute'"):
+        gym.make("vkc_gym/TableCarry-v0", action_mode="absolute")
+
+
 def test_table_carry_observes_what_a_variable_admittance_needs():
     """The filtered wrench (the admittance's input) and its rate, v's velocity, the last 4 ticks' base commands and
     the force oscillation: each slice matches its source."""

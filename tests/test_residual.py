@@ -101,6 +101,14 @@ def test_rate_limited_action_rule():
     np.testing.assert_allclose(a, [0.025, 1.0, -0.525])  # u clipped to [-1, 1], a to [-1, 1]
 
 
+def test_target_limited_action_rule():
+    from vkc_gym.residual import target_limited_action
+
+    a_prev = np.array([0.0, 0.99, -0.5, 0.3])
+    a = target_limited_action(a_prev, np.array([1.0, 3.0, -0.51, 0.3]), 0.025)
+    np.testing.assert_allclose(a, [0.025, 1.0, -0.51, 0.3])  # ≤ 0.025 per step towards clip(u, -1, 1); u = a holds
+
+
 def test_per_group_ranges_override_the_defaults_and_bad_ones_are_refused():
     groups = ("admittance_damping", "admittance_mass")
     mapping = ResidualMapping(groups, ControllerConfig(), ranges={"admittance_mass": 2.0})

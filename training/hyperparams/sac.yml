@@ -32,8 +32,9 @@ vkc_gym/TableCarry-v0:
   n_timesteps: 50000
   env_kwargs:
     weight_groups: [admittance_damping, admittance_mass]   # the groups that move the interaction (registered default)
-    action_rate_limit: 0.025   # the action is a rate (the env's own argument, registered default): a jump in D is a
-    max_episode_steps: 300     # force spike; 15 s training episodes (the benchmark runs 12 s)
+    action_rate_limit: 0.025   # the residual moves ≤ 0.025 per step (the env's own argument): a jump in D is a force spike
+    action_mode: target        # the action is the residual wanted (a constant action = a constant D, M), not its rate
+    max_episode_steps: 300     # 15 s training episodes (the benchmark runs 12 s)
     tracking_weight: 0.0       # J scores the force and its oscillation, not the person's arm stretch
   learning_starts: 1000
   gamma: 0.98                # a 50-step (2.5 s) horizon: the time an oscillation takes to build up

@@ -24,13 +24,15 @@ from vkc_gym.interaction import (
 )
 from vkc_gym.person import PATH_FAMILIES, PersonPath, draw_path
 from vkc_gym.person_arm import ArmImpedance, PersonArm
-from vkc_gym.residual import COMMON_GROUPS, ResidualMapping, rate_limited_action
+from vkc_gym.residual import COMMON_GROUPS, ResidualMapping, rate_limited_action, target_limited_action
 
 #: The registered ``TableCarry-v0``'s residual parametrisation (``vkc_gym.register_envs``): the groups that move the
 #: interaction (the search: README, "Table carrying") and the rate limit (README, "A learned residual": with 0.025
 #: random actions keep episodes alive; without it they end within 11–20 steps through the 300 N force limit).
 TABLE_CARRY_WEIGHT_GROUPS = ("admittance_damping", "admittance_mass")
 TABLE_CARRY_ACTION_RATE_LIMIT = 0.025
+#: what the action means under ``action_rate_limit`` (class docstring): a rate on the residual, or its target
+ACTION_MODES = ("rate", "target")
 #: ticks of commanded base twist in the observation's ``base_command_history`` (covers the 0–3 tick delay)
 BASE_COMMAND_HISTORY_TICKS = 4
 #: the scale of ``force_oscillation`` in the observation [N]
@@ -110,6 +112,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
     ``weight_multipliers``), ``a = 0`` at reset, so ``u = 0`` holds the residual and random actions move the
     weights by at most ``d`` per step. Why: ``V = D⁻¹ h`` is memoryless, so a jump in ``D`` is a jump in the
     commanded velocity, and against the stiff grasp a force spike (a 5 % step in D gives ~80 N).
+    With ``action_mode="target"`` (default ``"rate"``) the action is instead the residual wanted, approached by at
+    most ``d`` per step: ``a_t = a_{t−1} + clip(clip(u, −1, 1) − a_{t−1}, −d, d)``; a constant action is then a
+    constant residual (the best constant is one action, as for the absolute actions), with the same per-step bound.
     Components outside [−1, 1] are clipped (``info["action_clipped"]``); NaN/inf or a wrong shape raises
     ``InputError``. With ``analytic=True`` (or the reset option ``analytic``) actions are
     checked but ignored.
@@ -173,6 +178,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
 
     ## Arguments
     ``family`` (None: drawn from the seed), ``speed`` [m/s] (None: drawn), ``ramp_time_s`` (2 s),
+    ``action_rate_limit`` and ``action_mode`` ("rate" | "target", Action Space), ``oscillation_weight`` (Rewards),
     ``admittance_mass`` (20 kg ×3, 5 kg·m² ×3, :data:`TABLE_CARRY_MASS`; 0 gives the pure damper of the paper),
     ``path_duration_s`` (the person walks this long, then stops), ``variation`` (the walk's speed and heading
     changes, True), ``conditions``, ``randomize_conditions`` (True), ``condition_ranges``,
@@ -220,6 +226,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         interaction_scale_n: float = 100.0,
         oscillation_weight: float | None = None,
         action_rate_limit: float | None = None,
+        action_mode: str = "rate",
         weight_ranges: dict[str, float] | None = None,
         **kwargs,
     ):
@@ -239,6 +246,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
             interaction_scale_n=interaction_scale_n,
             oscillation_weight=oscillation_weight,
             action_rate_limit=action_rate_limit,
+            action_mode=action_mode,
             weight_ranges=weight_ranges,
             **kwargs,
         )
@@ -248,6 +256,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
             or not 0 < action_rate_limit <= 2
         ):
             raise InputError(f"action_rate_limit must be None or a number in (0, 2], got {action_rate_limit!r}")
+        if action_mode not in ACTION_MODES:
+            raise InputError(f"unknown action_mode {action_mode!r}; valid: {', '.join(ACTION_MODES)}")
         if family is not None and family not in PATH_FAMILIES:
             raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
         for name, v, kind in (
@@ -268,6 +278,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         )
         self.family, self.speed, self.ramp_time_s = family, speed, ramp_time_s
         self.action_rate_limit = None if action_rate_limit is None else float(action_rate_limit)
+        self.action_mode = action_mode
         if weight_ranges is not None:  # same groups and size: the spaces built by VKCEnv stay valid
             self.residual = ResidualMapping(self.residual.groups, self.base_config, ranges=weight_ranges)
         self._command_history = [0.0] * (3 * BASE_COMMAND_HISTORY_TICKS)
@@ -369,7 +380,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
         """With ``action_rate_limit``: the action is a rate on the applied residual (class docstring)."""
         if self.action_rate_limit is not None and not self._episode_analytic:
             u, clipped = self.residual.check(action)  # NaN/inf or a wrong shape raises, naming it
-            super()._apply_action(rate_limited_action(self._log_action, u, self.action_rate_limit))
+            limit = rate_limited_action if self.action_mode == "rate" else target_limited_action
+            super()._apply_action(limit(self._log_action, u, self.action_rate_limit))
             self._action_clipped = clipped
             return
         super()._apply_action(action)
