@@ -582,6 +582,13 @@ def test_table_carry_target_mode_approaches_the_wanted_residual_at_the_rate_limi
     np.testing.assert_allclose(obs[where], [0.06, -0.1], rtol=1e-6)  # held at 0.06
     with pytest.raises(InputError, match="unknown action_mode 'absolute'"):
         gym.make("vkc_gym/TableCarry-v0", action_mode="absolute")
+    filtered = gym.make("vkc_gym/TableCarry-v0", action_mode="target", action_filter_s=1.0).unwrapped
+    filtered.reset(seed=3)
+    obs, *_ = filtered.step(np.array([0.1, -0.1], np.float32))
+    gain = filtered.dt / (1.0 + filtered.dt)
+    np.testing.assert_allclose(obs[where], [0.1 * gain, -0.1 * gain], rtol=1e-5)
+    with pytest.raises(InputError, match=r"action_filter_s must be a number ≥ 0 \[s\], got -1"):
+        gym.make("vkc_gym/TableCarry-v0", action_filter_s=-1)
 
 
 def test_table_carry_observes_what_a_variable_admittance_needs():

@@ -107,6 +107,8 @@ def test_target_limited_action_rule():
     a_prev = np.array([0.0, 0.99, -0.5, 0.3])
     a = target_limited_action(a_prev, np.array([1.0, 3.0, -0.51, 0.3]), 0.025)
     np.testing.assert_allclose(a, [0.025, 1.0, -0.51, 0.3])  # ≤ 0.025 per step towards clip(u, -1, 1); u = a holds
+    a = target_limited_action(a_prev, np.array([1.0, 3.0, -0.51, 0.3]), 0.025, gain=0.1)
+    np.testing.assert_allclose(a, [0.025, 0.991, -0.501, 0.3])  # the low-pass: 0.1 of the gap, within the bound
 
 
 def test_per_group_ranges_override_the_defaults_and_bad_ones_are_refused():

@@ -77,13 +77,14 @@ def rate_limited_action(a_prev: np.ndarray, u: np.ndarray, max_delta: float) -> 
     return np.clip(np.asarray(a_prev, dtype=np.float64) + max_delta * u, -1.0, 1.0)
 
 
-def target_limited_action(a_prev: np.ndarray, u: np.ndarray, max_delta: float) -> np.ndarray:
-    """``a_t = a_{t-1} + clip(clip(u, -1, 1) − a_{t-1}, −max_delta, max_delta)``: the agent's ``u`` is the residual it
-    wants, reached at most ``max_delta`` per step (TableCarry's ``action_mode="target"``): a constant ``u`` is a
-    constant residual, and the same per-step bound as :func:`rate_limited_action` keeps random actions safe."""
+def target_limited_action(a_prev: np.ndarray, u: np.ndarray, max_delta: float, gain: float = 1.0) -> np.ndarray:
+    """``a_t = a_{t-1} + clip(gain · (clip(u, -1, 1) − a_{t-1}), −max_delta, max_delta)``: the agent's ``u`` is the
+    residual it wants, approached through a first-order low-pass of ``gain`` (1: none) and at most ``max_delta`` per
+    step (TableCarry's ``action_mode="target"``): a constant ``u`` is a constant residual, and the same per-step bound
+    as :func:`rate_limited_action` keeps random actions safe."""
     u = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
     a_prev = np.asarray(a_prev, dtype=np.float64)
-    return a_prev + np.clip(u - a_prev, -max_delta, max_delta)
+    return a_prev + np.clip(gain * (u - a_prev), -max_delta, max_delta)
 
 
 class ResidualMapping:

@@ -20,16 +20,21 @@ default: &default
   callback:                  # the residual starts at zero (zeroed action net): untrained = analytic controller
     - training.callbacks.ZeroResidual: {init_std: 0.3}   # initial Gaussian std of the residual [action units]
 
-# The TableCarry residual recipe: the same env set-up as SAC's, two envs, rollouts of 2 × 512 steps.
+# The TableCarry residual recipe (README, "A learned residual"): the env set-up of sac.yml's block (the reward is
+# J's per-step form plus the alive bonus; the action the residual wanted), but ≤ 0.01 per step; one env (one core),
+# rollouts of 1024 steps; env-bound (~7 ms per gradient step on 64-sample batches, 160 per rollout).
 vkc_gym/TableCarry-v0:
   <<: *default
-  n_timesteps: 30720         # 30 rollouts
-  n_envs: 2
-  n_steps: 512
+  n_timesteps: 102400        # 100 rollouts
+  n_envs: 1
+  n_steps: 1024
   env_kwargs:
     weight_groups: [admittance_damping, admittance_mass]   # the groups that move the interaction (registered default)
-    action_rate_limit: 0.025   # the action is a rate (the env's own argument, registered default: sac.yml says why)
-    max_episode_steps: 300     # 15 s training episodes (the benchmark runs 20-60 s)
+    action_rate_limit: 0.01    # the residual moves ≤ 0.01 per step: slower than a 2 Hz loop through the force
+    action_mode: target        # the action is the residual wanted, not its rate,
+    action_filter_s: 1.0       # approached through a 1 s low-pass: step-to-step jitter in D shakes the table
+    max_episode_steps: 300     # 15 s training episodes (the benchmark runs 12 s)
+    tracking_weight: 0.0       # J scores the force and its oscillation, not the person's arm stretch
 
 Pendulum-v1:
   <<: *default
@@ -42,4 +47,4 @@ Pendulum-v1:
 # Read by vkc-train only; see sac.yml.
 vkc-train:
   default: {eval_freq: 10000, n_eval_episodes: 5, checkpoint_freq: 10000, log_interval: null}
-  vkc_gym/TableCarry-v0: {eval_freq: 5120, n_eval_episodes: 3, checkpoint_freq: 2560}
+  vkc_gym/TableCarry-v0: {eval_freq: 10240, n_eval_episodes: 5, checkpoint_freq: 10240}

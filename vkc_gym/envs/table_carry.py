@@ -113,8 +113,12 @@ class TableCarryEnv(VKCEnv, EzPickle):
     weights by at most ``d`` per step. Why: ``V = D⁻¹ h`` is memoryless, so a jump in ``D`` is a jump in the
     commanded velocity, and against the stiff grasp a force spike (a 5 % step in D gives ~80 N).
     With ``action_mode="target"`` (default ``"rate"``) the action is instead the residual wanted, approached by at
-    most ``d`` per step: ``a_t = a_{t−1} + clip(clip(u, −1, 1) − a_{t−1}, −d, d)``; a constant action is then a
-    constant residual (the best constant is one action, as for the absolute actions), with the same per-step bound.
+    most ``d`` per step through a first-order low-pass of time constant ``action_filter_s`` (default 0: none),
+    ``a_t = a_{t−1} + clip(g · (clip(u, −1, 1) − a_{t−1}), −d, d)`` with ``g = dt / (action_filter_s + dt)``; a
+    constant action is then a constant residual (the best constant is one action, as for the absolute actions),
+    with the same per-step bound. The filter matters because ``V = D⁻¹ h`` passes every step of ``D`` to the
+    velocity: a policy whose output jitters by 1 % from step to step (it reads the noisy wrench) shakes the table
+    at the 20 Hz agent rate.
     Components outside [−1, 1] are clipped (``info["action_clipped"]``); NaN/inf or a wrong shape raises
     ``InputError``. With ``analytic=True`` (or the reset option ``analytic``) actions are
     checked but ignored.
@@ -178,7 +182,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
 
     ## Arguments
     ``family`` (None: drawn from the seed), ``speed`` [m/s] (None: drawn), ``ramp_time_s`` (2 s),
-    ``action_rate_limit`` and ``action_mode`` ("rate" | "target", Action Space), ``oscillation_weight`` (Rewards),
+    ``action_rate_limit``, ``action_mode`` ("rate" | "target") and ``action_filter_s`` [s] (Action Space),
+    ``oscillation_weight`` (Rewards),
     ``admittance_mass`` (20 kg ×3, 5 kg·m² ×3, :data:`TABLE_CARRY_MASS`; 0 gives the pure damper of the paper),
     ``path_duration_s`` (the person walks this long, then stops), ``variation`` (the walk's speed and heading
     changes, True), ``conditions``, ``randomize_conditions`` (True), ``condition_ranges``,
@@ -227,6 +232,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         oscillation_weight: float | None = None,
         action_rate_limit: float | None = None,
         action_mode: str = "rate",
+        action_filter_s: float = 0.0,
         weight_ranges: dict[str, float] | None = None,
         **kwargs,
     ):
@@ -247,6 +253,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
             oscillation_weight=oscillation_weight,
             action_rate_limit=action_rate_limit,
             action_mode=action_mode,
+            action_filter_s=action_filter_s,
             weight_ranges=weight_ranges,
             **kwargs,
         )
@@ -258,6 +265,12 @@ class TableCarryEnv(VKCEnv, EzPickle):
             raise InputError(f"action_rate_limit must be None or a number in (0, 2], got {action_rate_limit!r}")
         if action_mode not in ACTION_MODES:
             raise InputError(f"unknown action_mode {action_mode!r}; valid: {', '.join(ACTION_MODES)}")
+        if (
+            isinstance(action_filter_s, bool)
+            or not isinstance(action_filter_s, (int, float))
+            or not (0 <= action_filter_s < math.inf)
+        ):
+            raise InputError(f"action_filter_s must be a number ≥ 0 [s], got {action_filter_s!r}")
         if family is not None and family not in PATH_FAMILIES:
             raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
         for name, v, kind in (
@@ -279,6 +292,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self.family, self.speed, self.ramp_time_s = family, speed, ramp_time_s
         self.action_rate_limit = None if action_rate_limit is None else float(action_rate_limit)
         self.action_mode = action_mode
+        self.action_filter_s = float(action_filter_s)
         if weight_ranges is not None:  # same groups and size: the spaces built by VKCEnv stay valid
             self.residual = ResidualMapping(self.residual.groups, self.base_config, ranges=weight_ranges)
         self._command_history = [0.0] * (3 * BASE_COMMAND_HISTORY_TICKS)
@@ -380,8 +394,12 @@ class TableCarryEnv(VKCEnv, EzPickle):
         """With ``action_rate_limit``: the action is a rate on the applied residual (class docstring)."""
         if self.action_rate_limit is not None and not self._episode_analytic:
             u, clipped = self.residual.check(action)  # NaN/inf or a wrong shape raises, naming it
-            limit = rate_limited_action if self.action_mode == "rate" else target_limited_action
-            super()._apply_action(limit(self._log_action, u, self.action_rate_limit))
+            if self.action_mode == "rate":
+                a = rate_limited_action(self._log_action, u, self.action_rate_limit)
+            else:
+                gain = self.dt / (self.action_filter_s + self.dt)
+                a = target_limited_action(self._log_action, u, self.action_rate_limit, gain)
+            super()._apply_action(a)
             self._action_clipped = clipped
             return
         super()._apply_action(action)
