@@ -5,9 +5,10 @@ the whole VKC tick of :class:`~controller.vkc_controller.VKCController` in one c
 the rows of both QPs, the per-arm Cholesky factorisation behind the measures, the gradient (14), both OSQP updates
 and solves (OSQP's own C code, persistent and warm-started, :func:`~controller.qp.solver_settings`), the fallback and
 the command's numbers. It is the compiled twin of the readable Python path (``controller/tick.py``,
-``controller/rows.py``, ``controller/limits.py``, ``controller/vkc_controller.py``), which stays the reference:
-``tests/test_native.py`` holds the two equal to 1e-9 in joint velocity over the benchmark's closed loop and a
-TableCarry episode.
+``controller/rows.py``, ``controller/limits.py``, ``controller/vkc_controller.py``, ``controller/master_slave.py``,
+``controller/controller_base.py``), which stays the reference: ``tests/test_native.py`` holds the two equal to 1e-9
+in joint velocity over the benchmark's closed loop and a TableCarry episode, for the PR2's holonomic base and for
+TIAGo++'s differential one (base variables in base axes, the wheel rows, the wheel-polygon clip).
 
 Backend choice (:attr:`ControllerConfig.backend <controller.config.ControllerConfig>`): ``"auto"`` (default) runs
 the compiled tick when the extension is built and the configuration is one it supports, the Python path otherwise;
@@ -82,10 +83,8 @@ def _announce(message: str, fallback: bool) -> None:
 
 
 def unsupported_reason(tick) -> str:
-    """Why the compiled core cannot run this robot model ("" when it can): it needs a holonomic base and two arms
-    of seven one-dof joints of the types in ``_JOINT_TYPES``."""
-    if tick.kin.base_type != "holonomic":
-        return f"the base is {tick.kin.base_type!r}, the compiled core supports a holonomic base"
+    """Why the compiled core cannot run this robot model ("" when it can): it needs two arms of seven one-dof
+    joints of the types in ``_JOINT_TYPES`` (either base type of :data:`~controller.kinematics.BASE_TYPES`)."""
     model = tick.model
     if model.nq != 14 or model.nv != 14:
         return f"the arms have {model.nq} joints, the compiled core supports two 7-joint arms"
@@ -118,9 +117,15 @@ def _placement(M) -> np.ndarray:
 def make_vkc_core(tick, kin):
     """A ``_core.VKCCore`` for the arm model of ``tick`` (a :class:`~controller.tick.TickKinematics`), with the
     recovery ladder's :data:`~controller.qp.RELAXATION`, :data:`~controller.controller_base.GAMMA_FLOOR` and
-    :data:`~controller.controller_base.VKC_DET_FLOOR`."""
+    :data:`~controller.controller_base.VKC_DET_FLOOR`, and the model's base: a ``differential`` one with its
+    wheel radius, separation and velocity limit (:class:`~controller.kinematics.RobotDescription`)."""
     core = _make_core(tick, kin)
     core.set_constants(np.asarray(RELAXATION, dtype=float), float(GAMMA_FLOOR), float(VKC_DET_FLOOR))
+    if kin.base_type == "differential":
+        d = kin.description
+        core.set_differential_base(
+            float(d.base_wheel_radius), float(d.base_wheel_separation), float(d.base_wheel_velocity_limit)
+        )
     return core
 
 

@@ -6,7 +6,9 @@
 // kinematics and joint Jacobians of the arms, base joints locked), the virtual end-effector and its re-anchored VKC,
 // the task rows of QP 1, the VKC constraint (8) and relative-pose rows (9-10) of QP 2, the per-arm Cholesky
 // factorisation behind the manipulability measures, the gradient (14), both OSQP updates and solves (OSQP's own C
-// sources, persistent and warm-started), the documented fallback and the command.
+// sources, persistent and warm-started), the documented fallback and the command. The base is the model's: holonomic
+// (QP variables q̇_b = (ẋ, ẏ, ψ̇)) or differential (set_differential_base: u_b = (v_forward, v_sideways ≡ 0, ψ̇) in base
+// axes, the wheels' rim-speed rows, the wheel-polygon clip; controller/controller_base.py).
 //
 // Configuration crosses the boundary once (construction, set_config, set_settings); a tick takes flat arrays in and
 // writes one flat array out (the layout is OUT_* below, mirrored by controller/native.py). The Python layer checks the
@@ -449,7 +451,24 @@ class VKCCore {
             throw nb::value_error("limits: 14 arm position limits and 17 velocity limits expected");
         for (int i = 0; i < NARMS; i++) q_lo_[i] = q_lower(i), q_hi_[i] = q_upper(i);
         for (int i = 0; i < NQ; i++) v_max_[i] = v_max(i);
-        build_patterns();
+        build_qp1_pattern();
+        build_qp2_pattern();
+    }
+
+    // A differential-drive base (the model's vkc_base_type, controller.controller_base): QP 1's and the master-slave
+    // QP's base variables become u_b = (v_forward, v_sideways, ψ̇) in base axes, v_sideways bounded by 0, and two
+    // more rows bound the wheels' rim speeds, |v_forward ± ψ̇ b/2| ≤ r ω_max. radius r [m], separation b [m] and
+    // velocity limit ω_max [rad/s] come from the model (RobotDescription). Call before set_master and set_config.
+    void set_differential_base(double radius, double separation, double velocity_limit) {
+        if (configured_ || master_) throw std::runtime_error("VKCCore: set_differential_base before set_master/set_config");
+        if (!(radius > 0.0 && separation > 0.0 && velocity_limit > 0.0) || !std::isfinite(radius) ||
+            !std::isfinite(separation) || !std::isfinite(velocity_limit))
+            throw nb::value_error("the wheel radius, separation and velocity limit must be positive finite numbers");
+        differential_ = true;
+        wheel_radius_ = radius;
+        wheel_velocity_limit_ = velocity_limit;
+        half_track_ = 0.5 * separation;  // b/2
+        build_qp1_pattern();
     }
 
     void set_settings(nb::dict settings) {
@@ -508,6 +527,10 @@ class VKCCore {
             for (int i = 3; i < 9; i++) qp1_.q[i] = 0.0;
         // _scale_limits
         for (int i = 0; i < 3; i++) base_max_[i] = v_max_[i] * c.vel_scale;
+        if (differential_) {
+            base_max_[1] = 0.0;  // bounds in base axes: forward, sideways (none), yaw
+            rim_max_ = wheel_radius_ * wheel_velocity_limit_ * c.vel_scale;  // r ω_max [m/s]
+        }
         for (int i = 0; i < NARMS; i++) arm_v_max_[i] = v_max_[3 + i] * c.vel_scale;
         for (int i = 0; i < NARMS; i++) {
             lim_up_[i] = q_hi_[i] - c.margin;
@@ -516,6 +539,8 @@ class VKCCore {
         // constant bounds of QP 1
         for (int i = 0; i < 3; i++) qp1_.l[6 + i] = -base_max_[i], qp1_.u[6 + i] = base_max_[i];
         for (int i = 0; i < 6; i++) qp1_.l[9 + i] = -c.vkc_limit[i], qp1_.u[9 + i] = c.vkc_limit[i];
+        if (differential_)
+            for (int i = 15; i < 17; i++) qp1_.l[i] = -rim_max_, qp1_.u[i] = rim_max_;
         configured_ = true;
     }
 
@@ -606,7 +631,7 @@ class VKCCore {
         if (arm != 1 && arm != 2) throw nb::value_error("master arm: 1 (left) or 2 (right)");
         master_ = arm;
         // rows 0-5 task over the base and master columns (| −I slack), 6-11 relative over the arms (| −I slack),
-        // 12-28 bounds on q̇_b and the arms
+        // 12-28 bounds on q̇_b and the arms; a differential base: 29-30 its wheels' speed limits over (v_forward, ψ̇)
         std::vector<std::vector<int>> cols;
         for (int j = 0; j < NQ; j++) {
             const bool master_col = j < 3 || (arm == 1 ? j < 3 + NA : j >= 3 + NA);
@@ -616,10 +641,11 @@ class VKCCore {
             if (j >= 3)
                 for (int i = 6; i < 12; i++) col.push_back(i);
             col.push_back(12 + j);
+            if (differential_ && (j == 0 || j == 2)) col.push_back(NQ + 12), col.push_back(NQ + 13);
             cols.push_back(col);
         }
         for (int j = 0; j < 12; j++) cols.push_back({j});
-        qpm_.set_A(NQ + 12, cols);
+        qpm_.set_A(differential_ ? NQ + 14 : NQ + 12, cols);
         qpm_.slack.clear();
         for (int j = NQ; j < NQ + 12; j++) qpm_.slack.push_back(j);
         qpm_.relaxation = qp1_.relaxation;
@@ -636,8 +662,10 @@ class VKCCore {
                     ms_task_pos_[6 * mc + i] = k;
                 } else if (i < 12) {
                     ms_rel_pos_[6 * (j - 3) + (i - 6)] = k;
-                } else {
+                } else if (i < NQ + 12) {
                     qpm_.Ax[k] = 1.0;
+                } else {
+                    qpm_.Ax[k] = wheel_entry(i - NQ - 12, j);
                 }
             }
         }
@@ -702,10 +730,11 @@ class VKCCore {
             for (int i = 0; i < 3; i++) b[i] = v1[i], b[3 + i] = v2[i];
             C_rows(A);
         }
+        if (differential_) base_columns_to_base_axes(A);
         const bool clipped_task = clip_twist(b, c.twist_limit);
-        // write into QP 1: column j holds rows 0-5 (task) then 6+j (bound)
+        // write into QP 1: column j holds rows 0-5 (task), 6+j (bound), then (differential, columns 0 and 2) 15-16
         for (int j = 0; j < 9; j++)
-            for (int i = 0; i < 6; i++) qp1_.Ax[7 * j + i] = A[i][j];
+            for (int i = 0; i < 6; i++) qp1_.Ax[task1_pos_[6 * j + i]] = A[i][j];
         qp1_.A_changed = true;
         for (int i = 0; i < 6; i++) qp1_.l[i] = qp1_.u[i] = b[i];
         if (c.posture_gain > 0.0) {
@@ -745,7 +774,10 @@ class VKCCore {
             return finish(FLAG_QP1_FAILED);
         }
         double qdot_b[3], chi_dot[6];
-        for (int i = 0; i < 3; i++) qdot_b[i] = std::min(std::max(x1[i], -base_max_[i]), base_max_[i]);
+        if (differential_)
+            differential_command(x1, qdot_b);
+        else
+            for (int i = 0; i < 3; i++) qdot_b[i] = std::min(std::max(x1[i], -base_max_[i]), base_max_[i]);
         for (int i = 0; i < 6; i++) chi_dot[i] = std::min(std::max(x1[3 + i], -c.vkc_limit[i]), c.vkc_limit[i]);
 
         // ---- QP 2: (8) V_tv = J_tv χ̇ moved to each tool origin
@@ -810,6 +842,9 @@ class VKCCore {
     Config c_;
     bool configured_ = false;
     double base_max_[3], arm_v_max_[NARMS], lim_up_[NARMS], lim_dn_[NARMS], posture_scale_[6];
+    bool differential_ = false;  // set_differential_base
+    double wheel_radius_ = 0, wheel_velocity_limit_ = 0, half_track_ = 0, rim_max_ = 0;  // r, ω_max, b/2, r ω_max
+    std::vector<int> task1_pos_;  // data positions of QP 1's task block, entry (i, j) at 6 j + i
     QP qp1_, qp2_, qpm_;  // the VKC controller's two QPs; the master-slave controller's one
     int master_ = 0;      // 0: the VKC controller; 1, 2: the master-slave controller with this master arm
     std::vector<int> ms_task_pos_, ms_rel_pos_;
@@ -843,15 +878,34 @@ class VKCCore {
         has_relative_ = true;
     }
 
-    void build_patterns() {
-        // QP 1 over [q̇_b 3, χ̇ 6, ν 6]: rows 0-5 task (| −I slack), rows 6-14 bounds on q̇_b, χ̇
+    // the wheel row r (0: v + ψ̇ b/2, 1: v − ψ̇ b/2) entry of base column j (0: v_forward, 2: ψ̇)
+    double wheel_entry(int r, int j) const { return j == 0 ? 1.0 : (r == 0 ? half_track_ : -half_track_); }
+
+    void build_qp1_pattern() {
+        // QP 1 over [q̇_b 3, χ̇ 6, ν 6]: rows 0-5 task (| −I slack), rows 6-14 bounds on q̇_b, χ̇; a differential base
+        // adds rows 15-16 over (v_forward, ψ̇), its wheels' speed limits (controller.vkc_controller)
         std::vector<std::vector<int>> cols1;
-        for (int j = 0; j < 9; j++) cols1.push_back({0, 1, 2, 3, 4, 5, 6 + j});
+        for (int j = 0; j < 9; j++) {
+            std::vector<int> col = {0, 1, 2, 3, 4, 5, 6 + j};
+            if (differential_ && (j == 0 || j == 2)) col.push_back(15), col.push_back(16);
+            cols1.push_back(col);
+        }
         for (int j = 0; j < 6; j++) cols1.push_back({j});
-        qp1_.set_A(15, cols1);
-        for (int j = 0; j < 9; j++) qp1_.Ax[7 * j + 6] = 1.0;
-        for (int j = 0; j < 6; j++) qp1_.Ax[63 + j] = -1.0;
+        qp1_.set_A(differential_ ? 17 : 15, cols1);
+        task1_pos_.assign(6 * 9, -1);
+        for (int j = 0; j < 9; j++)
+            for (int k = qp1_.Ap[j]; k < qp1_.Ap[j + 1]; k++) {
+                const int i = static_cast<int>(qp1_.Ai[k]);
+                if (i < 6) task1_pos_[6 * j + i] = k;
+                else if (i < 15) qp1_.Ax[k] = 1.0;
+                else qp1_.Ax[k] = wheel_entry(i - 15, j);
+            }
+        for (int j = 0; j < 6; j++) qp1_.Ax[qp1_.Ap[9 + j]] = -1.0;
+        qp1_.slack.clear();
         for (int j = 9; j < 15; j++) qp1_.slack.push_back(j);  // P is diagonal: data index = variable
+    }
+
+    void build_qp2_pattern() {
         // QP 2 over [q̇_1 7, q̇_2 7, ν_vkc 12, ν_rel 6]: rows 0-11 VKC (8), 12-17 relative, 18-31 joint bounds
         std::vector<std::vector<int>> cols2;
         for (int j = 0; j < NARMS; j++) {
@@ -1067,6 +1121,7 @@ class VKCCore {
             for (int i = 0; i < 3; i++) b[i] = v1[i], b[3 + i] = v2[i];
             std::memcpy(A, Jv, sizeof(Jv));
         }
+        if (differential_) base_columns_to_base_axes(A);
         const bool clipped_task = clip_twist(b, c.twist_limit);
         double A_rel[6][NARMS], b_rel[6];
         relative_rows(A_rel, b_rel, errs + 6);
@@ -1082,6 +1137,8 @@ class VKCCore {
         for (int i = 0; i < 6; i++) qp.l[i] = qp.u[i] = b[i], qp.l[6 + i] = qp.u[6 + i] = b_rel[i];
         for (int i = 0; i < 3; i++) qp.l[12 + i] = -base_max_[i], qp.u[12 + i] = base_max_[i];
         for (int i = 0; i < NARMS; i++) qp.l[15 + i] = lo[i], qp.u[15 + i] = hi[i];
+        if (differential_)
+            for (int i = NQ + 12; i < NQ + 14; i++) qp.l[i] = -rim_max_, qp.u[i] = rim_max_;
         // Yoshikawa (12) of both arms: ∂γ_i/∂q = −|γ_i| g_i, coefficients of ControllerBase._gradient_coefficients
         double g[NARMS];
         trace_contraction(t.J1, t.G1, g);
@@ -1109,7 +1166,10 @@ class VKCCore {
             fallback(lo, hi, out);
             flag = FLAG_QP1_FAILED;
         } else {
-            for (int i = 0; i < 3; i++) out[OUT_QDOT + i] = std::min(std::max(x[i], -base_max_[i]), base_max_[i]);
+            if (differential_)
+                differential_command(x, out + OUT_QDOT);
+            else
+                for (int i = 0; i < 3; i++) out[OUT_QDOT + i] = std::min(std::max(x[i], -base_max_[i]), base_max_[i]);
             for (int i = 0; i < NARMS; i++) out[OUT_QDOT + 3 + i] = std::min(std::max(x[3 + i], lo[i]), hi[i]);
             for (int i = 0; i < 6; i++) out[OUT_CHI_DOT + i] = 0.0;
             flag = (qp.attempt > 0 ? FLAG_QP1_RECOVERED : 0) | (clipped_task ? FLAG_TASK_CLIPPED : 0) |
@@ -1200,11 +1260,46 @@ class VKCCore {
         }
     }
 
+    // Differential base, ControllerBase._base_columns_to_base_axes: A[:, :2] ← A[:, :2] R_z(ψ) (rows over u_b)
+    template <int N>
+    void base_columns_to_base_axes(double (&A)[6][N]) const {
+        const double c = t_.cy, s = t_.sy;
+        for (int i = 0; i < 6; i++) {
+            const double a0 = A[i][0];
+            A[i][0] = c * a0 + s * A[i][1];
+            A[i][1] = c * A[i][1] - s * a0;
+        }
+    }
+
+    // Differential base: ControllerBase._clip_base (u_b scaled uniformly into the wheel polygon
+    // |v_forward| + |ψ̇| b/2 ≤ r ω_max, then clipped into the box) and _base_velocity_to_world (q̇_b = T(ψ) u_b)
+    void differential_command(const double* u_b, double* qdot_b) const {
+        double u[3] = {u_b[0], u_b[1], u_b[2]};
+        const double rim = std::abs(u[0]) + std::abs(u[2]) * half_track_;  // the faster wheel's rim speed
+        if (rim > rim_max_) {
+            const double k = rim_max_ / rim;
+            u[0] *= k;
+            u[2] *= k;
+        }
+        for (int i = 0; i < 3; i++) u[i] = std::min(std::max(u[i], -base_max_[i]), base_max_[i]);
+        const double c = t_.cy, s = t_.sy;
+        qdot_b[0] = c * u[0] - s * u[1];
+        qdot_b[1] = s * u[0] + c * u[1];
+        qdot_b[2] = u[2];
+    }
+
     // last good command × fallback_scale, clipped into this tick's limits
     void fallback(const double* lo, const double* hi, double* out) const {
         const double k = c_.fallback;
-        for (int i = 0; i < 3; i++)
-            out[OUT_QDOT + i] = std::min(std::max(k * last_qdot_[i], -base_max_[i]), base_max_[i]);
+        if (differential_) {  // clipped in base axes at this tick's yaw (no sideways velocity), then back
+            const double c = t_.cy, s = t_.sy;
+            const double q0 = k * last_qdot_[0], q1 = k * last_qdot_[1], q2 = k * last_qdot_[2];
+            const double u[3] = {c * q0 + s * q1, c * q1 - s * q0, q2};
+            differential_command(u, out + OUT_QDOT);
+        } else {
+            for (int i = 0; i < 3; i++)
+                out[OUT_QDOT + i] = std::min(std::max(k * last_qdot_[i], -base_max_[i]), base_max_[i]);
+        }
         for (int i = 0; i < NARMS; i++)
             out[OUT_QDOT + 3 + i] = std::min(std::max(k * last_qdot_[3 + i], lo[i]), hi[i]);
         for (int i = 0; i < 6; i++) out[OUT_CHI_DOT + i] = k * last_chi_dot_[i];
@@ -1254,6 +1349,7 @@ NB_MODULE(_core, m) {
         .def("step_twist", &VKCCore::step_twist)
         .def("set_constants", &VKCCore::set_constants)
         .def("set_master", &VKCCore::set_master)
+        .def("set_differential_base", &VKCCore::set_differential_base)
         .def("attempt", &VKCCore::attempt)
         .def("status", &VKCCore::status);
 }

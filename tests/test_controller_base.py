@@ -308,8 +308,9 @@ def _wheel_tasks(ctrl, q):
 def test_the_wheels_speed_limits_bound_a_differential_command(kin_tiago, cls, task_name, scale):
     """TIAGo++ driven hard: every command's wheel rim speeds |v ± ψ̇ b/2| stay within r ω_max (× the scale) to
     1e-9 and its sideways velocity within 1e-12; the limit binds (reached, so the box bounds alone, which admit
-    twice it, would not do), and the QP's own solution already respects it (the wheel rows, not only the clip)."""
-    ctrl = cls(kin_tiago, ControllerConfig().replace(velocity_limit_scale=scale))
+    twice it, would not do), and the QP's own solution already respects it (the wheel rows, not only the clip).
+    The Python backend, whose QP solution is readable (the compiled one's commands equal its, tests/test_native.py)."""
+    ctrl = cls(kin_tiago, ControllerConfig(backend="python").replace(velocity_limit_scale=scale))
     q = kin_tiago.home_configuration((0.2, -0.1, 0.3))
     ctrl.reset(q)
     task = _wheel_tasks(ctrl, q)[task_name]
@@ -363,19 +364,16 @@ def test_the_holonomic_qps_have_no_wheel_rows(kin, kin_tiago):
     assert MasterSlaveController(kin_tiago)._qp.m == kin_tiago.nq + 14
 
 
-@pytest.mark.filterwarnings("ignore:controller:UserWarning")
 @pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
-def test_a_differential_base_runs_the_python_backend(kin_tiago, cls):
-    """The compiled core runs only holonomic bases: "auto" selects the Python path (with its wheel rows) for
-    TIAGo++, and "compiled" is refused, whether or not the extension is built here."""
-    from controller.errors import ConfigError
-    from controller.native import unsupported_reason
+def test_a_differential_base_runs_the_default_backend(kin_tiago, cls):
+    """The compiled core runs a differential base too (issue 16): "auto" selects the same backend for TIAGo++ as for
+    the PR2 (the compiled one where the extension is built) and "compiled" is accepted there."""
+    from controller import native
 
-    ctrl = cls(kin_tiago, ControllerConfig().replace(backend="auto"))
-    assert ctrl.backend == "python"
-    assert "'differential'" in unsupported_reason(ctrl.tick)
-    with pytest.raises(ConfigError, match="backend='compiled'"):
-        cls(kin_tiago, ControllerConfig().replace(backend="compiled"))
+    assert native.unsupported_reason(cls(kin_tiago, ControllerConfig(backend="python")).tick) == ""
+    assert cls(kin_tiago, ControllerConfig().replace(backend="auto")).backend == native.BACKEND
+    if native.AVAILABLE:
+        assert cls(kin_tiago, ControllerConfig().replace(backend="compiled")).backend == "compiled"
 
 
 def test_reset_scaling_bounds_the_vkc_term_at_the_vkc_wrist_singularity(kin):

@@ -7,6 +7,8 @@ velocities must agree to 1e-9 on every tick. Bad inputs and failed solves behave
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -328,3 +330,145 @@ def test_reset_restores_a_fresh_controller(kin):
     a.reset(q)
     again = [a.step(q, lissajous(T_wv0, R_tv0, i * DT), DT).qdot for i in range(20)]
     np.testing.assert_array_equal(np.array(first), np.array(again))
+
+
+# ---------------------------------------------------------------------- a differential base: TIAGo++ (issue 16)
+#: Compiled vs Python on TIAGo++. Its QP 2 is ~10× more sensitive to rounding than the PR2's (the Python path itself
+#: moves by ~1e-13 when q moves by one part in 1e15, against ~1e-14 for the PR2), and the two backends' SVDs of the
+#: arm Jacobians (LAPACK dgesvd / Eigen's Jacobi SVD) differ in the last bit, so the commands agree to ~1e-13
+#: (measured 1.5e-13 on the benchmark's reference, 7e-13 twenty times faster), not to 1e-16 as on the PR2.
+TOL_TIAGO = 1e-12
+TIAGO = Path(__file__).resolve().parents[1] / "vkc_gym" / "assets" / "tiago_dual.xml"
+
+
+@pytest.fixture(scope="module")
+def kin_tiago():
+    from controller import RobotKinematics
+
+    return RobotKinematics.from_mjcf(TIAGO)
+
+
+def _base_axes(q, qdot):
+    """``(v_forward, v_sideways, ψ̇)`` of the command ``qdot`` at the base yaw ``q[2]``."""
+    c, s = np.cos(q[2]), np.sin(q[2])
+    return c * qdot[0] + s * qdot[1], -s * qdot[0] + c * qdot[1], qdot[2]
+
+
+def _rim(kin, qdot, q):
+    """The faster wheel's rim speed |v_forward| + |ψ̇| b/2 of a command, and r ω_max (× the default scale 1)."""
+    v, _, w = _base_axes(q, qdot)
+    d = kin.description
+    return abs(v) + abs(w) * 0.5 * d.base_wheel_separation, d.base_wheel_radius * d.base_wheel_velocity_limit
+
+
+@pytest.mark.parametrize(("cls", "master"), [(VKCController, None), (MasterSlaveController, "left")])
+def test_tiago_on_a_moving_target_gives_the_same_joint_velocities(kin_tiago, cls, master):
+    """The benchmark's reference ten times faster (the base drives and turns): the same commands, iterations and
+    statuses, no sideways base velocity."""
+    py, cc = _pair(kin_tiago, cls, master=master)
+    assert cc._core is not None
+    q, T_wv0, R_tv0 = _bench_start(kin_tiago)
+    py.reset(q)
+    cc.reset(q)
+    worst = side = 0.0
+    for i in range(300):
+        task = lissajous(T_wv0, R_tv0, 10.0 * i * DT)
+        a, b = py.step(q, task, DT), cc.step(q, task, DT)
+        _same_command(a, b, tol=TOL_TIAGO)
+        worst = max(worst, np.abs(a.qdot - b.qdot).max())
+        side = max(side, abs(_base_axes(q, b.qdot)[1]))
+        q = q + a.qdot * DT
+    assert side <= 1e-9
+    assert np.linalg.norm(q[:2] - kin_tiago.home[:2]) > 0.03  # the base drove
+    np.testing.assert_allclose(b.p_wv, a.p_wv, atol=1e-12)
+
+
+class _Twins:
+    """A Python controller, its compiled twin and a second Python twin that sees ``q × (1 + 1e-15)``: where the
+    wheel limits bind and the arms take up the rest, OSQP needs tens to hundreds of iterations and its answer is not
+    determined to 1e-12 (the Python path moves by up to ~1e-10 under that perturbation of q), so there the compiled
+    path must stay within 10× of the Python path's own sensitivity (as in
+    test_hard_sequences_differ_no_more_than_the_python_path_from_itself)."""
+
+    def __init__(self, kin, cls, master, q, **config):
+        extra = {} if master is None else {"master": master}
+        self.py, self.cc = _pair(kin, cls, master=master, **config)
+        self.twin = cls(kin, ControllerConfig(backend="python", **config), **extra)
+        for c in self.all:
+            c.reset(q)
+        self.d_compiled = self.d_python = 0.0
+
+    @property
+    def all(self):
+        return (self.py, self.cc, self.twin)
+
+    def step(self, q, task):
+        a, b = self.py.step(q, task, DT), self.cc.step(q, task, DT)
+        c = self.twin.step(q * (1.0 + 1e-15), task, DT)
+        assert (a.ok, a.status, a.qp1_status, a.qp2_status) == (b.ok, b.status, b.qp1_status, b.qp2_status)
+        self.d_compiled = max(
+            self.d_compiled, np.abs(a.qdot - b.qdot).max(), np.abs(a.vkc_velocity - b.vkc_velocity).max()
+        )
+        self.d_python = max(self.d_python, np.abs(a.qdot - c.qdot).max())
+        return a, b
+
+    def check(self):
+        assert self.d_compiled <= max(TOL_TIAGO, 10.0 * self.d_python), (self.d_compiled, self.d_python)
+
+
+@pytest.mark.parametrize(
+    ("cls", "master", "twist"),
+    [
+        (VKCController, None, (1.5, 0.0, 0.0, 0.0, 0.0, 0.0)),
+        (MasterSlaveController, "right", (1.5, 0.0, 0.0, 0.0, 0.0, 0.0)),
+        (MasterSlaveController, "right", (0.8, 0.0, 0.0, 0.0, 0.0, 1.5)),  # the VKC turns v by χ̇, not the base
+    ],
+)
+def test_tiago_driven_into_its_wheel_limits_gives_the_same_joint_velocities(kin_tiago, cls, master, twist):
+    """Driving faster than the wheels allow, straight or turning: the wheel rows bind (the rim speed reaches
+    r ω_max, the base turning too in the master-slave case) on both backends alike, with no sideways velocity."""
+    q = kin_tiago.home_configuration((0.2, -0.1, 0.3))
+    twins = _Twins(kin_tiago, cls, master, q)
+    rims = []
+    for _ in range(100):
+        a, b = twins.step(q, VelocityTask(twist))
+        assert b.ok, b.status
+        assert abs(_base_axes(q, b.qdot)[1]) <= 1e-9
+        rims.append(_rim(kin_tiago, b.qdot, q))
+        q = q + a.qdot * DT
+    twins.check()
+    rim, limit = max(r for r, _ in rims), rims[0][1]
+    assert 0.999 * limit < rim <= limit + 1e-9
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_tiago_falls_back_and_recovers_the_same_way_on_both_backends(kin_tiago, cls):
+    """A failed tick after the base turned and the limits shrank: the fallback is clipped in this tick's base axes
+    and scaled into the new wheel polygon, identically; then the ladder recovers."""
+    q = kin_tiago.home_configuration((0.0, 0.0, 0.3))
+    twins = _Twins(kin_tiago, cls, None, q)
+    task = VelocityTask([1.5, 0.0, 0.0, 0.0, 0.0, 0.5])
+    for _ in range(20):
+        a, _ = twins.step(q, task)
+        q = q + a.qdot * DT
+    q = q.copy()
+    q[2] += 0.4
+    for c in twins.all:
+        c.set_config(c.config.replace(max_iter=1, velocity_limit_scale=0.2))
+    _, b = twins.step(q, task)
+    assert not b.ok and "last command × 0.5" in b.status
+    rim, limit = _rim(kin_tiago, b.qdot, q)
+    assert rim == pytest.approx(0.2 * limit, rel=1e-9) and abs(_base_axes(q, b.qdot)[1]) <= 1e-12
+    for c in twins.all:
+        c.set_config(c.config.replace(max_iter=4000))
+    _, b = twins.step(q, task)
+    assert b.ok
+    twins.check()
+
+
+def test_only_arms_the_core_cannot_build_are_refused(kin6):
+    """What the compiled core still refuses: arms other than two of seven one-dof joints (both base types run)."""
+    reason = native.unsupported_reason(VKCController(kin6, ControllerConfig(backend="python")).tick)
+    assert "the arms have 12 joints" in reason and "two 7-joint arms" in reason
+    with pytest.raises(ConfigError, match="backend='compiled' but the arms have 12 joints"):
+        VKCController(kin6, ControllerConfig(backend="compiled"))
