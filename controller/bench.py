@@ -1,4 +1,4 @@
-"""Benchmark: microseconds per controller ``step`` on the PR2 (kinematics + QP 1 + QP 2 + manipulability gradient).
+"""Benchmark: microseconds per controller ``step`` on the PR2 and TIAGo++ (kinematics + QP 1 + QP 2 + gradient).
 
     python -m controller.bench [--robot pr2|tiago_dual] [--ticks N] [--warmup N] [--json out.json]
     python -m controller.bench --peers [--ticks N] [--block N] [--json out.json]
@@ -7,9 +7,10 @@ With ``--peers`` it compares ours with pink and mink (DAQP and OSQP) on the same
 (``evaluation.peers``, run in its own process: it needs MuJoCo for mink, which :mod:`controller` never imports;
 the ``peers`` extra).
 
-``--robot tiago_dual`` runs the same controllers and reference on TIAGo++ (``vkc_gym/assets/tiago_dual.xml``, its
-differential-drive base) instead of the PR2 (the default): the issue's "TIAGo++ tick within 1.2× the PR2's" compares
-the two runs' VKC medians, taken one after the other on the same machine state.
+By default it runs both robots, the PR2 (``vkc_gym/assets/pr2.xml``, holonomic base) and TIAGo++
+(``vkc_gym/assets/tiago_dual.xml``, differential-drive base), every controller of both in the same interleaved loop,
+and prints the TIAGo++/PR2 ratio of each controller's medians (issue 16's target: the VKC tick's ≤ 1.2); ``--robot``
+runs one of them.
 
 Runs each controller in closed loop on the kinematic model (``q += q̇ dt``, dt = 5 ms) tracking the Sec. 6.3
 Lissajous reference with the default :class:`ControllerConfig` (the paper's setting, feed-forward off; the VKC
@@ -17,8 +18,11 @@ controller once more with feed-forward on), and prints the median and 99th perce
 whole ``step`` call, the mean OSQP iterations of each QP, and the same statistics of the calling thread's CPU time
 (``time.thread_time``), which excludes time the thread spent preempted on a busy machine. Every controller runs on
 both backends (:mod:`controller.native`: the compiled tick, the default, and the readable Python path), stepped in
-one loop in blocks of 50 ticks with rotating order, so that their ratio is fair on a busy machine. The last line is
-the default backend's ``VKC (...) ... median X µs``. Targets: VKC median ≤ 30 µs in the machine's fast state
+one loop in blocks of 50 ticks with rotating order, so that their ratio is fair on a busy machine. The last lines are
+each robot's default-backend ``VKC (...) ... median X µs`` and, with both robots, ``ratio tiago_dual/pr2 = R``
+(the VKC tick's median on the default backend). The JSON holds every robot's figures under ``robots`` and the
+ratios under ``tiago_dual/pr2``; its top-level controller entries are the first robot's (the PR2, or the robot of
+``--robot``), as before both robots were run. Targets (the PR2): VKC median ≤ 30 µs in the machine's fast state
 (≤ 45 µs slow), p99 ≤ 80 µs. The figures depend on the machine's state: on
 this VM a busy process on the other core slows a tick by up to 1.5-2× (measured), so run it on an otherwise idle
 machine; the load average and the time of one small numpy call (a 6×7 by 7×6 matrix product, ≈1 µs on an idle
@@ -73,17 +77,21 @@ def _cpu_times() -> list[int] | None:
 BLOCK = 50  # ticks a controller runs in a row before the next one's turn (run())
 
 
-def run(controllers, kin: RobotKinematics, ticks: int, warmup: int, block: int = BLOCK) -> list[dict]:
+def run(controllers, kin: RobotKinematics | None = None, ticks: int = 4000, warmup: int = 200, block: int = BLOCK):
     """Run each controller in its own closed loop on the same reference, interleaved in blocks of ``block`` ticks in
     an order that rotates from block to block, so that a slow spell of the machine hits all of them alike (their
     figures are comparable as ratios) while each block runs on the caches its own controller warmed (alternating
-    every tick penalises the faster one: measured 50 against 35 µs for the compiled tick). Returns one figures dict
-    per controller."""
+    every tick penalises the faster one: measured 50 against 35 µs for the compiled tick). Each controller starts at
+    its own robot's home posture (``controller.kin``; ``kin`` none or that model) and tracks the reference anchored
+    there. Returns one figures dict per controller."""
     n = len(controllers)
-    s = kin.compute(kin.home)
-    T_tv0 = virtual_end_effector(s.T_te1, s.T_te2)
-    T_wv0 = s.T_wt @ T_tv0
-    qs = [kin.home.copy() for _ in range(n)]
+    starts = []
+    for c in controllers:
+        robot = c.kin if kin is None else kin
+        s = robot.compute(robot.home)
+        T_tv0 = virtual_end_effector(s.T_te1, s.T_te2)
+        starts.append((s.T_wt @ T_tv0, T_tv0[:3, :3].copy()))
+    qs = [(c.kin if kin is None else kin).home.copy() for c in controllers]
     for c, q in zip(controllers, qs):
         c.reset(q)
     rec = [{"t": [], "cpu": [], "it1": [], "it2": [], "fails": 0} for _ in range(n)]
@@ -91,8 +99,9 @@ def run(controllers, kin: RobotKinematics, ticks: int, warmup: int, block: int =
     for b, start in enumerate(range(0, total, block)):
         for j in ((b + k) % n for k in range(n)):
             ctrl, r = controllers[j], rec[j]
+            T_wv0, R_tv0 = starts[j]
             for i in range(start, min(start + block, total)):
-                task = lissajous(T_wv0, T_tv0[:3, :3], i * DT)
+                task = lissajous(T_wv0, R_tv0, i * DT)
                 c0 = time.thread_time()
                 t0 = time.perf_counter()
                 cmd = ctrl.step(qs[j], task, DT)
@@ -135,15 +144,23 @@ def matmul_time_us(n: int = 20000) -> float:
 
 def _print(name: str, r: dict) -> None:
     print(
-        f"  {name:29s} median {r['median_us']:7.1f} µs   p99 {r['p99_us']:7.1f} µs   mean {r['mean_us']:7.1f} µs"
+        f"  {name:42s} median {r['median_us']:7.1f} µs   p99 {r['p99_us']:7.1f} µs   mean {r['mean_us']:7.1f} µs"
         f"   OSQP iterations {r['qp1_iterations']:.1f} / {r['qp2_iterations']:.1f}   failures {r['failures']}"
     )
-    print(f"  {'':29s} thread CPU time: median {r['cpu_median_us']:7.1f} µs   p99 {r['cpu_p99_us']:7.1f} µs")
+    print(f"  {'':42s} thread CPU time: median {r['cpu_median_us']:7.1f} µs   p99 {r['cpu_p99_us']:7.1f} µs")
+
+
+#: the controllers timed: (class, label, ControllerConfig changes)
+GROUPS = (
+    (VKCController, "VKC (two QPs)", {}),
+    (VKCController, "VKC, feed-forward on", {"feedforward": True}),
+    (MasterSlaveController, "master-slave (one QP)", {}),
+)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robot", choices=sorted(ROBOT_MODELS), default="pr2", help="the robot (default pr2)")
+    parser.add_argument("--robot", choices=sorted(ROBOT_MODELS), help="one robot only (default: pr2 and tiago_dual)")
     parser.add_argument("--ticks", type=int, help="timed ticks per controller (default 4000; 2000 with --peers)")
     parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first (default 200)")
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
@@ -156,31 +173,32 @@ def main(argv=None) -> int:
         parser.error(f"--ticks and --block must be ≥ 1 and --warmup ≥ 0, got {args.ticks}, {args.block}, {args.warmup}")
     if args.peers:
         return _peers(args)
-    kin = RobotKinematics.from_mjcf(default_model_path().parent / ROBOT_MODELS[args.robot])
-    print(f"robot: {args.robot} ({kin.path.name}, {kin.base_type} base)")
+    robots = [args.robot] if args.robot else list(ROBOT_MODELS)
+    kins = {name: RobotKinematics.from_mjcf(default_model_path().parent / ROBOT_MODELS[name]) for name in robots}
+    for name, kin in kins.items():
+        print(f"robot: {name} ({kin.path.name}, {kin.base_type} base)")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"controller.bench: {args.ticks} ticks per controller, dt = {DT * 1e3:g} ms, Sec. 6.3 Lissajous reference")
     matmul_us = matmul_time_us()
     print(f"machine: {os.cpu_count()} CPUs, load average {load:.2f} at start, one 6×7 numpy matmul {matmul_us:.2f} µs")
     t0 = time.perf_counter()
     cpu0 = _cpu_times()
-    results = {}
-    default = VKCController(kin, ControllerConfig()).backend  # what ControllerConfig() runs here
+    results = {name: {} for name in robots}
+    defaults = {name: VKCController(kin, ControllerConfig()).backend for name, kin in kins.items()}  # what runs here
     reason = native.UNAVAILABLE_REASON or "compiled core built"
-    print(f"backends: {default} by default (controller.native: {reason}); each controller also on the Python one")
-    groups = [
-        (VKCController, "VKC (two QPs)", {}),
-        (VKCController, "VKC, feed-forward on", {"feedforward": True}),
-        (MasterSlaveController, "master-slave (one QP)", {}),
-    ]
-    for cls, name, changes in groups:
-        pair = [(name, ControllerConfig(**changes)), (f"{name}, python", ControllerConfig(backend="python", **changes))]
-        if default == "python":
-            pair = [(name, pair[1][1])]
-        ctrls = [cls(kin, config) for _, config in pair]
-        for (label, _), r in zip(pair, run(ctrls, kin, args.ticks, args.warmup)):
-            results[label] = r
-            _print(label, r)
+    said = ", ".join(f"{name}: {backend}" for name, backend in defaults.items())
+    print(f"backends by default: {said} (controller.native: {reason}); each controller also on the Python one")
+    both = len(robots) > 1
+    for cls, name, changes in GROUPS:
+        runs = []  # (robot, label, controller): every robot and backend of this controller in one interleaved loop
+        for robot, kin in kins.items():
+            configs = [(name, ControllerConfig(**changes))]
+            if defaults[robot] != "python":
+                configs.append((f"{name}, python", ControllerConfig(backend="python", **changes)))
+            runs += [(robot, label, cls(kin, config)) for label, config in configs]
+        for (robot, label, _), r in zip(runs, run([c for _, _, c in runs], None, args.ticks, args.warmup)):
+            results[robot][label] = r
+            _print(f"{robot}: {label}" if both else label, r)
     cpu1 = _cpu_times()
     if cpu0 is not None and cpu1 is not None and len(cpu0) > 7:
         d = [b - a for a, b in zip(cpu0, cpu1, strict=True)]
@@ -192,18 +210,41 @@ def main(argv=None) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     matmul_end_us = matmul_time_us()
     print(
-        f"targets: VKC median ≤ 30 µs (≤ 45 µs in the machine's slow state), p99 ≤ 80 µs; load average {load:.2f}"
-        f" and one matmul {matmul_end_us:.2f} µs at end; total {time.perf_counter() - t0:.1f} s"
+        f"targets: PR2 VKC median ≤ 30 µs (≤ 45 µs in the machine's slow state), p99 ≤ 80 µs; TIAGo++ / PR2 VKC"
+        f" median ≤ 1.2; load average {load:.2f} and one matmul {matmul_end_us:.2f} µs at end;"
+        f" total {time.perf_counter() - t0:.1f} s"
     )
-    for name in ("master-slave (one QP)", "VKC (two QPs)"):  # the default backend's VKC figure last
-        r, py = results[name], results.get(f"{name}, python", results[name])
-        label = "master-slave" if name.startswith("master") else "VKC"
-        ratio = py["median_us"] / r["median_us"]
-        head = f"{label} ({default}) p99 {r['p99_us']:.1f} µs   python / {default} = {ratio:.2f}"
-        print(f"{head}   median {r['median_us']:.1f} µs")
+    ratios = {}
+    if both:
+        a, b = results["tiago_dual"], results["pr2"]
+        for label in a:
+            ratios[label] = {k: a[label][k] / b[label][k] for k in ("median_us", "cpu_median_us", "p99_us")}
+            r = ratios[label]
+            print(
+                f"  tiago_dual / pr2  {label:33s} median {r['median_us']:5.2f}   thread CPU median"
+                f" {r['cpu_median_us']:5.2f}   p99 {r['p99_us']:5.2f}"
+            )
+    for robot in robots:
+        for name in ("master-slave (one QP)", "VKC (two QPs)"):  # the default backend's VKC figure last
+            r, py = results[robot][name], results[robot].get(f"{name}, python", results[robot][name])
+            label = "master-slave" if name.startswith("master") else "VKC"
+            ratio = py["median_us"] / r["median_us"]
+            head = f"{label} ({defaults[robot]}) p99 {r['p99_us']:.1f} µs   python / {defaults[robot]} = {ratio:.2f}"
+            print(f"{robot + ': ' if both else ''}{head}   median {r['median_us']:.1f} µs")
+    if both:
+        vkc = ratios["VKC (two QPs)"]
+        print(
+            f"ratio tiago_dual/pr2 = {vkc['median_us']:.2f} (VKC median, {defaults['tiago_dual']} vs"
+            f" {defaults['pr2']}, same interleaved run; thread CPU {vkc['cpu_median_us']:.2f}; target ≤ 1.2)"
+        )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        figures = {"matmul_us": matmul_us, "matmul_end_us": matmul_end_us, "load_average": load, **results}
+        figures = {"matmul_us": matmul_us, "matmul_end_us": matmul_end_us, "load_average": load}
+        figures.update(results[robots[0]])  # the first robot's figures under the controllers' names, as before
+        figures["robots"] = results
+        figures["backends"] = defaults
+        if both:
+            figures["tiago_dual/pr2"] = ratios
         args.json.write_text(json.dumps(figures, indent=2))
     return 0
 

@@ -6,19 +6,36 @@ import json
 
 import pytest
 
-from controller import bench
+from controller import bench, native
 
 
-def test_bench_prints_and_writes_the_figures(tmp_path, capsys):
+def test_bench_prints_and_writes_the_figures_of_both_robots(tmp_path, capsys):
+    """By default both robots, in one interleaved run, with the TIAGo++/PR2 ratios (issue 16) and the PR2's figures
+    also under the controllers' names, as before."""
     out = tmp_path / "bench.json"
     assert bench.main(["--ticks", "20", "--warmup", "2", "--json", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "VKC (two QPs)" in text and "master-slave (one QP)" in text and "median" in text
+    assert (
+        "robot: pr2 (pr2.xml, holonomic base)" in text
+        and "robot: tiago_dual (tiago_dual.xml, differential base)" in text
+    )
+    assert "pr2: VKC (two QPs)" in text and "tiago_dual: master-slave (one QP)" in text and "median" in text
+    last = text.strip().splitlines()[-1]
+    assert last.startswith("ratio tiago_dual/pr2 = ") and "target ≤ 1.2" in last
     figures = json.loads(out.read_text())
-    for name in ("VKC (two QPs)", "VKC, feed-forward on", "master-slave (one QP)"):
-        assert figures[name]["median_us"] > 0
-        assert figures[name]["failures"] == 0
-        assert figures[name]["qp1_iterations"] >= 1
+    assert set(figures["robots"]) == {"pr2", "tiago_dual"}
+    for robot, results in figures["robots"].items():
+        for name in ("VKC (two QPs)", "VKC, feed-forward on", "master-slave (one QP)"):
+            assert results[name]["median_us"] > 0
+            assert results[name]["failures"] == 0
+            assert results[name]["qp1_iterations"] >= 1
+            if figures["backends"][robot] == "compiled":
+                assert results[f"{name}, python"]["median_us"] > 0
+    assert figures["VKC (two QPs)"] == figures["robots"]["pr2"]["VKC (two QPs)"]
+    ratio = figures["tiago_dual/pr2"]["VKC (two QPs)"]["median_us"]
+    tiago, pr2 = (figures["robots"][r]["VKC (two QPs)"]["median_us"] for r in ("tiago_dual", "pr2"))
+    assert ratio == pytest.approx(tiago / pr2)
+    assert f"ratio tiago_dual/pr2 = {ratio:.2f}" in last
 
 
 def test_bench_refuses_a_bad_tick_count():
@@ -41,10 +58,13 @@ def test_peers_runs_the_evaluation_harness_in_its_own_process(tmp_path, capfd):
         assert set(json.loads(out.read_text())) == set(peers.SOLVERS)
 
 
-def test_bench_runs_tiago(tmp_path, capsys):
+def test_bench_runs_one_robot_when_asked(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert bench.main(["--robot", "tiago_dual", "--ticks", "20", "--warmup", "2", "--json", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "robot: tiago_dual (tiago_dual.xml, differential base)" in text
+    assert "robot: tiago_dual (tiago_dual.xml, differential base)" in text and "robot: pr2" not in text
+    assert "ratio tiago_dual/pr2" not in text
     figures = json.loads(out.read_text())
+    assert set(figures["robots"]) == {"tiago_dual"} and "tiago_dual/pr2" not in figures
     assert figures["VKC (two QPs)"]["median_us"] > 0 and figures["VKC (two QPs)"]["failures"] == 0
+    assert figures["backends"]["tiago_dual"] == native.BACKEND  # the compiled core runs its differential base
