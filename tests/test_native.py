@@ -173,21 +173,21 @@ def test_a_rotated_torso_and_a_task_that_brings_its_relative_pose(tmp_path):
     np.testing.assert_allclose(cc.nominal_chi, py.nominal_chi, atol=1e-12)
 
 
-@pytest.mark.slow
-def test_a_table_carry_episode_gives_the_same_joint_velocities():
-    """A 60 s TableCarry episode with zero actions: the compiled controller drives the physics; a Python-backend
-    twin gets every reset, configuration and tick the env gives it, and must command the same: to 1e-9, or, on the
-    ticks where OSQP's answer is not determined that finely, within 10× of how far a second Python twin moves when
-    its q moves by one part in 1e15 (measured alongside; see test_hard_sequences_...)."""
+def _table_carry_twins(robot: str, steps: int | None, tol: float):
+    """A TableCarry episode with zero actions (``steps`` agent steps, or to its end): the compiled controller drives
+    the physics; a Python-backend twin gets every reset, configuration and tick the env gives it, and must command
+    the same: to ``tol``, or, on the ticks where OSQP's answer is not determined that finely, within 10× of how far a
+    second Python twin moves when its q moves by one part in 1e15 (measured alongside; see
+    test_hard_sequences_...). Returns (truncated, terminated, ticks)."""
     import gymnasium as gym
 
     import vkc_gym  # noqa: F401  (registers the environments)
 
-    env = gym.make("vkc_gym/TableCarry-v0")
+    env = gym.make("vkc_gym/TableCarry-v0", robot=robot)
     inner = env.unwrapped
     ctrl = inner.controller
     assert ctrl.backend == "compiled"
-    twins = [VKCController(inner.kin, ctrl.config.replace(backend="python")) for _ in range(2)]
+    twins = [type(ctrl)(inner.kin, ctrl.config.replace(backend="python")) for _ in range(2)]
     d_compiled, d_python, ticks = [], [], [0]
     step, reset, set_config = ctrl.step, ctrl.reset, ctrl.set_config
 
@@ -214,19 +214,35 @@ def test_a_table_carry_episode_gives_the_same_joint_velocities():
     ctrl.step, ctrl.reset, ctrl.set_config = twin_step, twin_reset, twin_set_config
     env.reset(seed=3)
     action = np.zeros(env.action_space.shape)
-    done = False
-    while not done:
+    done, n = False, 0
+    while not done and (steps is None or n < steps):
         _, _, terminated, truncated, _ = env.step(action)
-        done = terminated or truncated
+        done, n = terminated or truncated, n + 1
     env.close()
-    assert truncated and not terminated  # the whole 60 s
-    assert ticks[0] >= 1200 * 10
     d_compiled, d_python = np.array(d_compiled), np.array(d_python)
     print(
-        f"TableCarry 60 s: compiled vs python max {d_compiled.max():.2e}, ticks > 1e-9: {np.sum(d_compiled > TOL)}"
-        f" of {ticks[0]}; python vs python(q × (1 + 1e-15)) max {d_python.max():.2e}"
+        f"TableCarry {robot} {n} steps: compiled vs python max {d_compiled.max():.2e}, ticks > {tol:g}:"
+        f" {np.sum(d_compiled > tol)} of {ticks[0]}; python vs python(q × (1 + 1e-15)) max {d_python.max():.2e}"
     )
-    assert d_compiled.max() <= max(TOL, 10.0 * d_python.max())
+    assert d_compiled.max() <= max(tol, 10.0 * d_python.max())
+    return truncated, terminated, ticks[0]
+
+
+@pytest.mark.slow
+def test_a_table_carry_episode_gives_the_same_joint_velocities():
+    """A 60 s PR2 TableCarry episode with zero actions (see _table_carry_twins)."""
+    truncated, terminated, ticks = _table_carry_twins("pr2", None, TOL)
+    assert truncated and not terminated  # the whole 60 s
+    assert ticks >= 1200 * 10
+
+
+def test_tiago_table_carry_runs_the_compiled_tick_and_matches_the_python_one():
+    """TIAGo++'s TableCarry (issue 16) runs the compiled tick by default; its first 1.25 s against Python twins.
+    (Its QP 2 takes 15-55 OSQP iterations a tick here, and later in the episode (1.8 s in, measured) the two
+    backends' QP 2 stop one termination check apart, 15 against 20 iterations, after which their commands differ by
+    up to 2e-6, OSQP's own tolerance: both are solutions to eps_abs = 1e-6; the window ends before that.)"""
+    _, terminated, ticks = _table_carry_twins("tiago_dual", 25, TOL_TIAGO)
+    assert not terminated and ticks >= 25 * 10
 
 
 # ---------------------------------------------------------------------------------- bad input and failure
