@@ -6,9 +6,10 @@ the rows of both QPs, the per-arm Cholesky factorisation behind the measures, th
 and solves (OSQP's own C code, persistent and warm-started, :func:`~controller.qp.solver_settings`), the fallback and
 the command's numbers. It is the compiled twin of the readable Python path (``controller/tick.py``,
 ``controller/rows.py``, ``controller/limits.py``, ``controller/vkc_controller.py``, ``controller/master_slave.py``,
-``controller/controller_base.py``), which stays the reference: ``tests/test_native.py`` holds the two equal to 1e-9
-in joint velocity over the benchmark's closed loop and a TableCarry episode, for the PR2's holonomic base and for
-TIAGo++'s differential one (base variables in base axes, the wheel rows, the wheel-polygon clip).
+``controller/controller_base.py``), which stays the reference: ``tests/test_native.py`` holds the two equal in
+joint velocity over the benchmark's closed loop and a TableCarry episode, to 1e-9 for the PR2's holonomic base and
+to 1e-12 for TIAGo++'s differential one (base variables in base axes, the wheel rows, the wheel-polygon clip), or,
+where OSQP's answer is not determined that finely, within 10× of the Python path's own sensitivity.
 
 Backend choice (:attr:`ControllerConfig.backend <controller.config.ControllerConfig>`): ``"auto"`` (default) runs
 the compiled tick when the extension is built and the configuration is one it supports, the Python path otherwise;
