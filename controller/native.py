@@ -85,7 +85,17 @@ def _announce(message: str, fallback: bool) -> None:
 
 def unsupported_reason(tick) -> str:
     """Why the compiled core cannot run this robot model ("" when it can): it needs two arms of seven one-dof
-    joints of the types in ``_JOINT_TYPES`` (either base type of :data:`~controller.kinematics.BASE_TYPES`)."""
+    joints of the types in ``_JOINT_TYPES`` (either base type of :data:`~controller.kinematics.BASE_TYPES`; a
+    differential one needs an extension built from this source, not an older build left in place)."""
+    if (
+        tick.kin.base_type == "differential"
+        and _core is not None
+        and not hasattr(_core.VKCCore, "set_differential_base")
+    ):
+        return (
+            "the built controller._core predates the differential base (rebuild it: pip install -e . or"
+            " python setup.py build_ext --inplace)"
+        )
     model = tick.model
     if model.nq != 14 or model.nv != 14:
         return f"the arms have {model.nq} joints, the compiled core supports two 7-joint arms"

@@ -488,3 +488,15 @@ def test_only_arms_the_core_cannot_build_are_refused(kin6):
     assert "the arms have 12 joints" in reason and "two 7-joint arms" in reason
     with pytest.raises(ConfigError, match="backend='compiled' but the arms have 12 joints"):
         VKCController(kin6, ControllerConfig(backend="compiled"))
+
+
+@pytest.mark.filterwarnings("ignore:controller:UserWarning")
+def test_an_extension_built_before_the_differential_base_is_named_not_crashed_into(kin_tiago, monkeypatch):
+    """A stale build (no set_differential_base) runs TIAGo++ on the Python path under "auto", saying why, and
+    "compiled" is refused naming the rebuild."""
+    from types import SimpleNamespace
+
+    monkeypatch.setattr(native, "_core", SimpleNamespace(VKCCore=object))
+    assert VKCController(kin_tiago, ControllerConfig()).backend == "python"
+    with pytest.raises(ConfigError, match=r"predates the differential base.*rebuild"):
+        VKCController(kin_tiago, ControllerConfig(backend="compiled"))
