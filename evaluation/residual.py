@@ -1,7 +1,8 @@
 """The learned residual across training seeds, from files only: the held-out comparison aggregated over seeds, the
 validation learning curves and the weights a policy picks over one episode.
 
-    python -m evaluation.residual --results R1 R2 R3 --runs RUN1 RUN2 RUN3 --episode straight_s10000 --out DIR
+    python -m evaluation.residual --results R1 R2 R3 --runs RUN1 RUN2 RUN3 --episode straight_s10000 --out DIR \
+        [--figures DIR2]
 
 - ``--results``: one ``vkc-eval table-carry --policy RUN --out R`` folder per training seed (``R/table-carry/
   metrics.json`` and its episodes), all on the same held-out episodes;
@@ -11,7 +12,7 @@ validation learning curves and the weights a policy picks over one episode.
 
 Writes ``DIR/residual_summary.json`` and ``residual_summary.md`` (per seed and aggregated: residual − best_constant,
 − variable_admittance, − analytic on J, mean force and success), ``DIR/residual_learning_curve.png`` and
-``DIR/residual_weights.png``.
+``DIR/residual_weights.png`` (or in ``--figures``).
 
 **Aggregation over training seeds**: per held-out episode, the mean over the seeds of (residual − baseline); the
 interval is the bootstrap over episodes of that per-episode mean (the episodes are the resampled unit; the seeds are
@@ -95,7 +96,13 @@ def summarize(results: Sequence[str | Path], oracle: dict | None = None) -> dict
             mine = np.array([[float(rows[p][k]) for p in keys] for _, rows in pols]).mean(axis=0)
             theirs = np.array([[float(_baseline_rows(m, base)[p][k]) for p in keys] for m in docs]).mean(axis=0)
             agg[base][k] = _diff(mine, theirs)
+    mine = np.array([[float(rows[p]["objective"]) for p in keys] for _, rows in pols]).mean(axis=0)
+    theirs = np.array([[float(_baseline_rows(m, "best_constant")[p]["objective"]) for p in keys] for m in docs])
+    gap = mine - theirs.mean(axis=0)
+    families = list(dict.fromkeys(f for f, _ in keys))
+    per_family = {f: float(np.mean([g for (ff, _), g in zip(keys, gap) if ff == f])) for f in families}
     out = {
+        "per_family_objective_vs_best_constant": per_family,
         "episodes": [f"{f}_s{s}" for f, s in keys],
         "n_seeds": len(docs),
         "per_seed": per_seed,
@@ -155,6 +162,11 @@ def markdown(s: dict) -> str:
     )
     lines += ["", f"Aggregation: {s['aggregation']}."]
     lines.append(
+        "Per family, residual − best_constant on J (mean over seeds and the family's episodes): "
+        + ", ".join(f"{f} {v:+.2f}" for f, v in s["per_family_objective_vs_best_constant"].items())
+        + "."
+    )
+    lines.append(
         "Success, residual − best_constant, mean over seeds: " + cell(a["best_constant"]["success"]) + " (fraction)."
     )
     h = s.get("headroom")
@@ -175,6 +187,16 @@ def _read_curve(run: Path) -> list[dict]:
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
+def _algo(run: str | Path) -> str:
+    """The run's algorithm from its ``config.yml`` (``?`` if unreadable)."""
+    import yaml
+
+    try:
+        return str(yaml.safe_load((Path(run) / "config.yml").read_text())["algo"]).upper()
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return "?"
+
+
 def learning_curve(runs: Sequence[str | Path], path: Path, best_constant_j: float | None = None) -> Path:
     """Validation J (and mean force) against agent steps, one line per run."""
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
@@ -186,10 +208,11 @@ def learning_curve(runs: Sequence[str | Path], path: Path, best_constant_j: floa
         axes[1].plot(x, [r["mean_interaction_force"] for r in rows], "o-", ms=3, color=f"C{i}")
     if best_constant_j is not None:
         axes[0].axhline(best_constant_j, color="k", ls="--", lw=1, label="step 0 (the best constant)")
-    axes[0].set(xlabel="agent steps", ylabel="validation J [N] (lower is better)", yscale="log")
+    axes[0].set(xlabel="agent steps", ylabel="validation J [N] (lower is better)")
     axes[1].set(xlabel="agent steps", ylabel="validation mean force [N]")
     axes[0].legend(fontsize=8)
-    fig.suptitle("SAC residual on TableCarry-v0: validation episodes (seeds 500000 + i), per training seed")
+    algo = _algo(runs[0])
+    fig.suptitle(f"{algo} residual on TableCarry-v0: validation episodes (seeds 500000 + i), per training seed")
     fig.tight_layout()
     atomic_save_figure(fig, path)
     plt.close(fig)
@@ -244,18 +267,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--runs", nargs="*", type=Path, default=[], help="the matching training run folders")
     p.add_argument("--shipped", type=int, default=0, help="index into --results of the policy whose weights to draw")
     p.add_argument("--episode", default="straight_s10000", help="<family>_s<seed> of the episode drawn")
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True, help="folder of residual_summary.json / .md")
+    p.add_argument("--figures", type=Path, default=None, help="folder of the two figures (default: --out)")
     args = p.parse_args(argv)
+    figures = args.figures or args.out
     try:
         args.out.mkdir(parents=True, exist_ok=True)
+        figures.mkdir(parents=True, exist_ok=True)
         s = summarize(args.results)
         atomic_write_text(args.out / "residual_summary.json", json.dumps(s, indent=2) + "\n")
         atomic_write_text(args.out / "residual_summary.md", markdown(s))
         print(markdown(s))
         if args.runs:
             first = _read_curve(args.runs[0])[0]
-            learning_curve(args.runs, args.out / "residual_learning_curve.png", first.get("mean_objective"))
-        weights_figure(args.results[args.shipped], args.episode, args.out / "residual_weights.png")
+            learning_curve(args.runs, figures / "residual_learning_curve.png", first.get("mean_objective"))
+        weights_figure(args.results[args.shipped], args.episode, figures / "residual_weights.png")
     except EvaluationError as err:
         print(f"python -m evaluation.residual: error: {err}", file=sys.stderr)
         return 2
