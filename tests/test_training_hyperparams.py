@@ -181,6 +181,9 @@ def test_every_packaged_block_is_valid_and_zoo_compatible(algo):
     table = hp.resolve(algo, "vkc_gym/TableCarry-v0")
     # the rate limit is the env's own argument now (no training/ wrapper, so nothing applies it twice)
     assert table.get("action_rate_limit") is None and "env_wrapper" not in data["vkc_gym/TableCarry-v0"]
-    assert table["env_kwargs"]["action_rate_limit"] == 0.025
+    # the recipes: a rate (TD3, the registered default) or a target approached at the limit (SAC 0.025; PPO, the
+    # measured recipe: 0.01 through a 1 s low-pass), J-aligned (no tracking term)
+    assert table["env_kwargs"]["action_rate_limit"] == {"sac": 0.025, "td3": 0.025, "ppo": 0.01}[algo]
+    assert table["env_kwargs"].get("action_mode", "rate") == {"sac": "target", "td3": "rate", "ppo": "target"}[algo]
     assert table["env_kwargs"]["weight_groups"] == ["admittance_damping", "admittance_mass"]
     assert table["max_episode_steps"] == 300
