@@ -77,15 +77,19 @@ def test_a_damaged_policy_file_is_refused(tmp_path, run_dir):
 
 
 def test_the_rate_rule_is_applied_once_by_the_env_not_by_the_policy(run_dir):
-    """The packaged TableCarry recipe's action is a rate that the env applies (its ``action_rate_limit``): the
-    policy returns the model's own action, and after k steps of it the applied residual is the env's sum."""
+    """The packaged TableCarry recipe's action (PPO: a target approached at ``action_rate_limit`` through the
+    ``action_filter_s`` low-pass) is applied by the env: the policy returns the model's own action, and after k
+    steps of it the applied residual is the env's rule applied k times."""
     from training.envs import make_env
+    from vkc_gym.residual import target_limited_action
 
     policy = training.load_policy(run_dir)
     assert policy.config.action_rate_limit is None  # no training/ wrapper any more
-    assert policy.config.env_kwargs["action_rate_limit"] == 0.025  # the env's own argument
+    kwargs = policy.config.env_kwargs
+    assert kwargs["action_rate_limit"] == 0.01 and kwargs["action_mode"] == "target"  # the env's own arguments
     env = make_env(policy.config)
-    assert env.unwrapped.action_rate_limit == 0.025
+    assert env.unwrapped.action_rate_limit == 0.01
+    gain = env.unwrapped.dt / (kwargs["action_filter_s"] + env.unwrapped.dt)
     where = env.unwrapped.observation_structure["weight_multipliers"]
     try:
         obs, _ = env.reset(seed=9)
@@ -96,7 +100,7 @@ def test_the_rate_rule_is_applied_once_by_the_env_not_by_the_policy(run_dir):
             raw, _ = policy.model.predict(normalised, deterministic=True)
             np.testing.assert_array_equal(action, raw)  # predict does not apply the rate rule itself
             obs, *_ = env.step(action)
-            applied = np.clip(applied + 0.025 * np.clip(raw, -1, 1), -1, 1)  # applied once, by the env
+            applied = target_limited_action(applied, raw, 0.01, gain)  # applied once, by the env
             np.testing.assert_allclose(obs[where], applied, atol=1e-6)
     finally:
         env.close()
