@@ -13,7 +13,15 @@ What is copied, what is derived:
   torso lift height.
 - Geoms: primitives fitted to the URDF's visual meshes (capsules along each arm link's principal axis, boxes on
   the axis-aligned extents) or the URDF's own primitive collision shapes (torso column, casters, wheels).
-- Tool frame ``hand_{side}_grasping_frame`` and the wrist F/T site: the URDF's frames of the same meaning.
+- Grasp frame ``hand_{side}_grasping_frame`` and the wrist F/T site: the URDF's frames of the same meaning.
+- Tool frames (the controller's ``vkc_{side}_tool_frame``) ``hand_{side}_tool_frame``: at the grasp frame, the left
+  one the grasp frame itself, the right one turned π about the grasp frame's x axis
+  (:data:`RIGHT_TOOL_FROM_GRASP`). The URDF's right arm is the left one mirrored, so its grasp frame's z axis points
+  down where the left one's points up: the two grasp frames are 179.998° apart at home, where the virtual
+  end-effector's half-way rotation ``R_1 R(k, θ/2)`` is not defined (the axis ``k`` of a half turn flips sign under
+  any perturbation, and v's frame with it by 180°: the 12 s straight walk of held-out seed 10002 reached the 300 N
+  force limit at 1.7 s on that flip). With both z axes up the tool frames are 116° apart about the vertical and v's
+  frame at home is the torso's.
 
 Run: ``PYTHONPATH=$PWD .venv/bin/python scripts/build_tiago_dual_mjcf.py [--check]``.
 """
@@ -36,6 +44,9 @@ OUT = ROOT / "vkc_gym" / "assets" / "tiago_dual.xml"
 #: Fixed torso lift [m] above its zero (torso_lift_joint's range is [0, 0.35]).
 TORSO_LIFT_HEIGHT = 0.15
 SIDES = ("left", "right")
+#: The right tool frame in the right grasp frame: a half turn about its x axis, so that its z axis points up like
+#: the left one's (module docstring: the half-way rotation of two frames 180° apart is not defined).
+RIGHT_TOOL_FROM_GRASP = pin.SE3(np.diag([1.0, -1.0, -1.0]), np.zeros(3))
 ARM_LINKS = 7
 #: Controller gain of each arm joint's velocity servo [N m s/rad], by joint number: 20 x the effort limit, so
 #: that a servo saturates at a 0.05 rad/s tracking error. A simulator choice, not a URDF fact.
@@ -232,7 +243,10 @@ HEADER = """<!--
 
   From the URDF: every arm joint's origin, axis, position limits (`range`), velocity limit (its velocity
   actuator's `ctrlrange`), effort limit (`forcerange`) and damping; every arm link's mass, COM and inertia;
-  the tool frames hand_{left,right}_grasping_frame (the Hey5 hands' grasp frames) and the wrist F/T sensors.
+  the grasp frames hand_{left,right}_grasping_frame (the Hey5 hands') and the wrist F/T sensors.
+  Tool frames (vkc_*_tool_frame) hand_{left,right}_tool_frame: at the grasp frames, the right one turned pi about
+  its x axis so that both z axes point up (the mirrored grasp frames are 180 deg apart at home, where the virtual
+  end-effector's half-way rotation is undefined); at home v's frame is then the torso's.
   Lumped (composite inertia of links held still): base_link = the PMB2 base with wheels, casters, suspension,
   cover, antennas, IMU, laser and the fixed torso column; torso_lift_link = torso and head (head joints at 0);
   hand_{side}_palm_link = the Hey5 hand with its fingers at 0 and the F/T sensor's tool side
@@ -310,7 +324,7 @@ def build(home_arms: np.ndarray = HOME_ARM_CONFIGURATION) -> str:
         joints = " ".join(f"arm_{s}_{k}_joint" for k in range(1, ARM_LINKS + 1))
         w(f'    <text name="vkc_{s}_arm_joints" data="{joints}"/>')
     for s in SIDES:
-        w(f'    <text name="vkc_{s}_tool_frame" data="hand_{s}_grasping_frame"/>')
+        w(f'    <text name="vkc_{s}_tool_frame" data="hand_{s}_tool_frame"/>')
     w(f'    <numeric name="vkc_home_arm_configuration" data="{fv(home_arms)}"/>')
     w(f'    <numeric name="vkc_base_wheel_radius" data="{f(wheel_r)}"/>')
     w(f'    <numeric name="vkc_base_wheel_separation" data="{f(track)}"/>')
@@ -444,7 +458,10 @@ def build(home_arms: np.ndarray = HOME_ARM_CONFIGURATION) -> str:
         # the F/T sensor's frame (wrist_{s}_ft_link), on the hand side of the sensor
         w(f'{d}  <site name="wrist_{s}_ft_site"{pose_attrs(u.relative(palm, f"wrist_{s}_ft_link"))}/>')
         w(f"{d}  " + box_fit(u.mesh_vertices(palm), f"hand_{s}_geom", "dark"))
-        w(f'{d}  <site name="hand_{s}_grasping_frame"{pose_attrs(u.relative(palm, f"hand_{s}_grasping_frame"))}/>')
+        grasp = u.relative(palm, f"hand_{s}_grasping_frame")
+        w(f'{d}  <site name="hand_{s}_grasping_frame"{pose_attrs(grasp)}/>')
+        tool = grasp * (RIGHT_TOOL_FROM_GRASP if s == "right" else pin.SE3.Identity())
+        w(f'{d}  <site name="hand_{s}_tool_frame"{pose_attrs(tool)}/>')
         w(f"{d}</body>")
         for level in range(depth - 1, -1, -1):
             w(" " * (12 + 2 * level) + "</body>")

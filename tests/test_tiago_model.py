@@ -29,7 +29,8 @@ ARM_FRAMES = tuple(
         f"hand_{s}_grasping_frame",
     )
 )
-TOOL_SITES = ("hand_left_grasping_frame", "hand_right_grasping_frame")
+GRASP_SITES = ("hand_left_grasping_frame", "hand_right_grasping_frame")
+TOOL_SITES = ("hand_left_tool_frame", "hand_right_tool_frame")
 FT_SITES = ("wrist_left_ft_site", "wrist_right_ft_site")
 
 
@@ -240,7 +241,7 @@ def test_pinocchio_matches_mujoco_poses_and_jacobians(model, mj, rng):
     vadr = [mj.joint(model.names[j]).dofadr[0] for j in range(1, model.njoints)]
     assert [model.joints[j].idx_q for j in range(1, model.njoints)] == list(range(17))
     sites = [mj.site(i).name for i in range(mj.nsite)]
-    assert set(TOOL_SITES + FT_SITES) <= set(sites)
+    assert set(GRASP_SITES + TOOL_SITES + FT_SITES) <= set(sites)
     for _ in range(25):
         q = _random_configuration(model, rng)
         d.qpos[qadr] = q
@@ -336,13 +337,41 @@ def test_home_posture_holds_the_grasp_frames_where_documented(model):
         q[model.joints[model.getJointId(name)].idx_q] = value
     pin.framesForwardKinematics(model, data, q)
     T_wt = data.oMf[model.getFrameId("torso_lift_link")]
-    T_l, T_r = (T_wt.actInv(data.oMf[model.getFrameId(site)]) for site in TOOL_SITES)
+    T_l, T_r = (T_wt.actInv(data.oMf[model.getFrameId(site)]) for site in GRASP_SITES)
     np.testing.assert_allclose(T_l.translation, [0.50, 0.20, -0.30], atol=1e-4)
     np.testing.assert_allclose(T_r.translation, [0.50, -0.20, -0.30], atol=1e-4)
     np.testing.assert_allclose(T_l.rotation[:, 2], [0, 0, 1], atol=1e-4)
     np.testing.assert_allclose(T_r.rotation[:, 2], [0, 0, -1], atol=1e-4)
     M = np.diag([1.0, -1.0, 1.0])
     np.testing.assert_allclose(M @ T_l.rotation[:, 0], T_r.rotation[:, 0], atol=1e-3)
+
+
+def test_tool_frames_are_the_grasp_frames_with_both_z_axes_up_and_v_is_the_torso_at_home(model):
+    """The controller's tool frames: the left grasp frame, and the right one turned π about its x axis. The mirrored
+    grasp frames are 180° apart at home, where v's half-way rotation is undefined; the tool frames are 116° apart
+    about the vertical, and v's frame at home is the torso's."""
+    from controller.kinematics import RobotKinematics
+    from controller.vkc import virtual_end_effector
+
+    data = model.createData()
+    q = pin.neutral(model)
+    home = mujoco.MjModel.from_xml_path(str(MJCF)).numeric("vkc_home_arm_configuration").data
+    for name, value in zip(ARM_JOINTS, home, strict=True):
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    pin.framesForwardKinematics(model, data, q)
+    for grasp, tool, flip in zip(GRASP_SITES, TOOL_SITES, (np.eye(3), np.diag([1.0, -1.0, -1.0])), strict=True):
+        G, T = data.oMf[model.getFrameId(grasp)], data.oMf[model.getFrameId(tool)]
+        np.testing.assert_allclose(T.translation, G.translation, atol=1e-12)
+        np.testing.assert_allclose(T.rotation, G.rotation @ flip, atol=1e-12)
+    angle = lambda R: np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))  # noqa: E731
+    G_l, G_r = (data.oMf[model.getFrameId(s)].rotation for s in GRASP_SITES)
+    assert angle(G_l.T @ G_r) > 179.9  # why the grasp frames cannot be the tool frames
+    kin = RobotKinematics.from_mjcf(MJCF)
+    s = kin.compute(kin.home)
+    assert 110 < angle(s.T_te1[:3, :3].T @ s.T_te2[:3, :3]) < 120
+    np.testing.assert_allclose(s.T_te1[:3, 2], [0, 0, 1], atol=1e-3)
+    np.testing.assert_allclose(s.T_te2[:3, 2], [0, 0, 1], atol=1e-3)
+    np.testing.assert_allclose(virtual_end_effector(s.T_te1, s.T_te2)[:3, :3], np.eye(3), atol=1e-3)
 
 
 def test_the_controller_loads_it():

@@ -8,7 +8,10 @@
 
   From the URDF: every arm joint's origin, axis, position limits (`range`), velocity limit (its velocity
   actuator's `ctrlrange`), effort limit (`forcerange`) and damping; every arm link's mass, COM and inertia;
-  the tool frames hand_{left,right}_grasping_frame (the Hey5 hands' grasp frames) and the wrist F/T sensors.
+  the grasp frames hand_{left,right}_grasping_frame (the Hey5 hands') and the wrist F/T sensors.
+  Tool frames (vkc_*_tool_frame) hand_{left,right}_tool_frame: at the grasp frames, the right one turned pi about
+  its x axis so that both z axes point up (the mirrored grasp frames are 180 deg apart at home, where the virtual
+  end-effector's half-way rotation is undefined); at home v's frame is then the torso's.
   Lumped (composite inertia of links held still): base_link = the PMB2 base with wheels, casters, suspension,
   cover, antennas, IMU, laser and the fixed torso column; torso_lift_link = torso and head (head joints at 0);
   hand_{side}_palm_link = the Hey5 hand with its fingers at 0 and the F/T sensor's tool side
@@ -65,8 +68,8 @@
     <text name="vkc_torso_frame" data="torso_lift_link"/>
     <text name="vkc_left_arm_joints" data="arm_left_1_joint arm_left_2_joint arm_left_3_joint arm_left_4_joint arm_left_5_joint arm_left_6_joint arm_left_7_joint"/>
     <text name="vkc_right_arm_joints" data="arm_right_1_joint arm_right_2_joint arm_right_3_joint arm_right_4_joint arm_right_5_joint arm_right_6_joint arm_right_7_joint"/>
-    <text name="vkc_left_tool_frame" data="hand_left_grasping_frame"/>
-    <text name="vkc_right_tool_frame" data="hand_right_grasping_frame"/>
+    <text name="vkc_left_tool_frame" data="hand_left_tool_frame"/>
+    <text name="vkc_right_tool_frame" data="hand_right_tool_frame"/>
     <numeric name="vkc_home_arm_configuration" data="0.3424 0.2848 1.7444 2.0976 1.2555 -0.1198 -0.0171 0.3495 0.285 1.7419 2.091 1.2564 -0.1195 -0.017"/>
     <numeric name="vkc_base_wheel_radius" data="0.0985"/>
     <numeric name="vkc_base_wheel_separation" data="0.4044"/>
@@ -165,6 +168,7 @@
                             <site name="wrist_left_ft_site" pos="-0.012725 0 0" quat="0.5 0.5 0.5 0.5"/>
                             <geom name="hand_left_geom" class="dark" type="box" size="0.0717 0.028 0.0455" pos="0.0717 -0.0055 -0.0035"/>
                             <site name="hand_left_grasping_frame" pos="0.13 0.02 0"/>
+                            <site name="hand_left_tool_frame" pos="0.13 0.02 0"/>
                           </body>
                         </body>
                       </body>
@@ -215,6 +219,7 @@
                             <site name="wrist_right_ft_site" pos="-0.012725 0 0" quat="0.5 0.5 0.5 0.5"/>
                             <geom name="hand_right_geom" class="dark" type="box" size="0.0717 0.028 0.0455" pos="0.0717 -0.0055 0.0035"/>
                             <site name="hand_right_grasping_frame" pos="0.13 0.02 0"/>
+                            <site name="hand_right_tool_frame" pos="0.13 0.02 0" quat="0 1 0 0"/>
                           </body>
                         </body>
                       </body>

@@ -4,6 +4,9 @@ The MJCF holds the robot (built from example-robot-data's ``tiago_dual.urdf`` by
 ``scripts/build_tiago_dual_mjcf.py``): a differential-drive base, the torso fixed at 0.15 m of lift, two 7-DoF arms
 with Hey5 hands, grasp frames ``hand_{left,right}_grasping_frame`` and its nominal posture: grasp frames 0.50 m
 ahead of, 0.30 m below and ±0.20 m beside ``torso_lift_link``, i.e. 0.739 m above the floor, hand z axes vertical.
+The controller's tool frames ``hand_{left,right}_tool_frame`` are the grasp frames with the right one turned π
+about its x axis: the mirrored grasp frames are 180° apart at home, where v's half-way rotation flips by 180°
+under any perturbation (that flip made the straight walk of held-out seed 10002 hit the force limit at 1.7 s).
 
 The numbers below, and why:
 
