@@ -7,7 +7,7 @@ PY     := $(VENV)/bin/python
 PIP    := $(VENV)/bin/pip
 export MUJOCO_GL ?= egl
 
-.PHONY: eval test test-fast lint bench install install-test sysdeps clean
+.PHONY: eval eval-tiago test test-fast lint bench install install-test sysdeps clean
 
 sysdeps:
 	@bash scripts/system-deps.sh
@@ -42,6 +42,12 @@ install-test: $(VENV)/.installed-test
 eval: $(VENV)/.installed sysdeps
 	$(PY) -m vkc_gym.scene_check --out results
 	$(PY) -m evaluation all --out results
+
+# TIAGo++ beside the PR2 (results/tiago_dual, a section of results/report.md): not in `make eval`, its controller
+# tick runs the Python backend (the compiled core has no differential base yet), about 5x the PR2's time.
+eval-tiago: $(VENV)/.installed sysdeps
+	$(PY) -m evaluation all --robot tiago_dual --out results/tiago_dual
+	$(PY) -m evaluation report --out results
 
 test: $(VENV)/.installed-test sysdeps
 	$(VENV)/bin/ruff check --quiet .

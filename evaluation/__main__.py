@@ -11,9 +11,12 @@ files, draw the figures from them and build the report against the paper.
     vkc-eval report       [--out results]                                  redraw figures, rebuild report.md
 
 Every experiment writes ``<out>/<experiment>/metrics.json`` (atomically), its time series and figures, then rebuilds
-``<out>/report.md`` from all metrics files present. Each episode's result is appended to
-``<out>/<experiment>/episodes.jsonl`` as soon as it finishes (an interrupted run keeps the finished ones), and
-when stdout is not a terminal (a log file, CI) one line per finished episode is printed instead of progress bars.
+``<out>/report.md`` from all metrics files present. Another robot's results go in ``<out>/<robot>/``
+(``vkc-eval all --robot tiago_dual --out results/tiago_dual``): ``results/report.md`` then has a section with them
+beside the PR2's (rebuilt when that robot's runs finish, or by ``vkc-eval report``). Each episode's result is
+appended to ``<out>/<experiment>/episodes.jsonl`` as soon as it finishes (an interrupted run keeps the finished
+ones), and when stdout is not a terminal (a log file, CI) one line per finished episode is printed instead of
+progress bars.
 ``--video`` also writes one episode per experiment as ``<out>/<experiment>/video/<run>.mp4`` (the ``video``
 extra; the optimisation experiment has no episode, it draws pictures). ``--jobs`` runs independent episodes in
 parallel processes (default: min(2, cores)). Bad input exits with status 2 and a one-line message; Ctrl-C exits
@@ -216,6 +219,9 @@ def _finish(out: Path, experiment: str, quiet: bool) -> None:
 
     paths = plots.draw(out, experiment)
     rep = report.write(out)
+    parent = Path(out).parent
+    if Path(out).name in report.ROBOT_TITLES and (parent / report.REPORT_FILE).is_file():
+        report.write(parent)  # the report beside which this robot's results sit (its robot section)
     if not quiet:
         for p in paths:
             print(f"  figure  {p}")
@@ -322,6 +328,8 @@ def _defaults_argv(name: str, base: argparse.Namespace) -> list[str]:
         argv.append("--no-progress")
     if base.robot != "pr2":
         argv += ["--robot", base.robot]
+        if name == "comparison":  # the sensitivity readings run the PR2's kinematic loop: its table, not this robot's
+            argv += ["--readings", "none"]
     if base.video and name != "optimization":
         argv.append("--video")
     return argv

@@ -201,3 +201,109 @@ def ratio(after_value: float, before_value: float) -> float:
     if before_value == 0.0 or not np.isfinite(before_value) or not np.isfinite(after_value):
         raise EvaluationError(f"cannot form the ratio {after_value} / {before_value}")
     return float(after_value / before_value)
+
+
+# ---------------------------------------------------------------------------------------------------- base motion
+def _rot2(yaw: np.ndarray) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (n, 2, 2)
+
+
+def motion_shares(t, base_pose, p_wv, t0: float = SETTLE_TIME_S) -> dict[str, float]:
+    """Where the horizontal motion of ``v`` came from: the base's translation, the base's turning, or the arms.
+
+    With the base at ``p_wb`` (world x, y) and yaw ``ψ``, and ``r = R(ψ)ᵀ (p_wv − p_wb)`` v's offset in the base
+    frame, v's world velocity is exactly ``ṗ_wb + ψ̇ ẑ × R r + R ṙ``: translation, turn and arms. Each part's
+    share along an axis ``u`` is its projection on v's own velocity, ``Σ (part·u)(ṗ_wv·u) / Σ (ṗ_wv·u)²`` over the
+    samples after ``t0``: the three shares sum to 1 (up to the finite differences' error); a negative share is a
+    part moving against v. The axes are the base's heading at the first sample (``forward``) and its left
+    (``lateral``), so a robot starting at yaw 0 has them along world x and y. Derivatives are central differences
+    (:func:`numpy.gradient`) on the samples, yaw unwrapped first.
+
+    Returns ``{axis}_share_{base_translation, base_turn, arms}`` for ``axis`` in ``forward, lateral``, and
+    ``{axis}_speed_rms_mps``, v's RMS speed along each.
+    """
+    t = _signal("time", t)
+    pose, p = _signal("base_pose", base_pose, 1), _signal("p_wv", p_wv, 1)
+    _same_length(("time", t), ("base_pose", pose), ("p_wv", p))
+    if pose.shape[1] != 3 or p.shape[1] < 2 or t.shape[0] < 3:
+        raise EvaluationError(
+            f"motion_shares needs ≥ 3 samples of base_pose (x, y, yaw) and p_wv (x, y, …), got {pose.shape}, {p.shape}"
+        )
+    yaw = np.unwrap(pose[:, 2])
+    p_wb, offset = pose[:, :2], p[:, :2] - pose[:, :2]
+    R = _rot2(yaw)
+    r = np.einsum("nji,nj->ni", R, offset)  # R(ψ)ᵀ (p_wv − p_wb)
+    d = lambda x: np.gradient(x, t, axis=0)  # noqa: E731
+    v_total = d(p[:, :2])
+    parts = {
+        "base_translation": d(p_wb),
+        "base_turn": d(yaw)[:, None] * np.stack([-offset[:, 1], offset[:, 0]], -1),
+        "arms": np.einsum("nij,nj->ni", R, d(r)),
+    }
+    keep = t >= t0 - 1e-9
+    if not np.any(keep):
+        raise EvaluationError(f"no samples after t0 = {t0} s (the run ends at {t[-1]:.3f} s)")
+    c0, s0 = np.cos(yaw[0]), np.sin(yaw[0])
+    out: dict[str, float] = {}
+    for axis, u in (("forward", np.array([c0, s0])), ("lateral", np.array([-s0, c0]))):
+        vt = v_total[keep] @ u
+        denom = float(np.sum(vt * vt))
+        for name, part in parts.items():
+            out[f"{axis}_share_{name}"] = float(np.sum((part[keep] @ u) * vt) / denom) if denom > 0 else float("nan")
+        out[f"{axis}_speed_rms_mps"] = float(np.sqrt(np.mean(vt * vt)))
+    return out
+
+
+def axis_errors(t, base_pose, p_ref, p, t0: float = SETTLE_TIME_S) -> dict[str, float]:
+    """Mean absolute position error ``*p − p`` along the base's first heading (``forward``), its left
+    (``lateral``) and world z (``vertical``) after ``t0`` [m] (the axes of :func:`motion_shares`)."""
+    t = _signal("time", t)
+    pose, pr, pa = _signal("base_pose", base_pose, 1), _signal("p_ref", p_ref, 1), _signal("p", p, 1)
+    _same_length(("time", t), ("base_pose", pose), ("p_ref", pr), ("p", pa))
+    e = pr - pa
+    c0, s0 = np.cos(pose[0, 2]), np.sin(pose[0, 2])
+    along = {"forward": e[:, 0] * c0 + e[:, 1] * s0, "lateral": -e[:, 0] * s0 + e[:, 1] * c0, "vertical": e[:, 2]}
+    return {f"{axis}_error_mean_m": float(np.mean(np.abs(after(t, x, t0)))) for axis, x in along.items()}
+
+
+def base_turning(t, base_pose, t0: float = SETTLE_TIME_S) -> dict[str, float]:
+    """How much the base turned after ``t0``: the range of its (unwrapped) yaw ``max ψ − min ψ`` [rad], the
+    largest deviation from its first heading ``max|ψ − ψ(0)|`` [rad] and the RMS yaw rate [rad/s] (central
+    differences)."""
+    t = _signal("time", t)
+    pose = _signal("base_pose", base_pose, 1)
+    _same_length(("time", t), ("base_pose", pose))
+    yaw = np.unwrap(pose[:, 2])
+    w = after(t, yaw, t0)
+    rate = after(t, np.gradient(yaw, t), t0)
+    return {
+        "base_yaw_range_rad": float(np.max(w) - np.min(w)),
+        "base_yaw_deviation_max_rad": float(np.max(np.abs(w - yaw[0]))),
+        "base_yaw_rate_rms_rad_s": float(np.sqrt(np.mean(rate**2))),
+    }
+
+
+def wheel_utilisation(
+    base_velocity, wheel_radius: float, wheel_separation: float, wheel_velocity_limit: float, level: float = 0.99
+) -> dict[str, float]:
+    """A differential drive's wheel use from its base velocity ``(ẋ, ẏ, ψ̇)`` in the base frame: each wheel turns
+    at ``(ẋ ∓ ψ̇ b/2)/r``; the utilisation is the faster wheel's ``|ω|/ω_max``. Returns its maximum, mean and the
+    fraction of samples at or above ``level`` (saturated), and the largest lateral speed ``|ẏ|`` [m/s] (a
+    differential drive's is zero but for slip)."""
+    v = _signal("base_velocity", base_velocity, 1)
+    for name, x in (
+        ("radius", wheel_radius),
+        ("separation", wheel_separation),
+        ("velocity limit", wheel_velocity_limit),
+    ):
+        if not (np.isfinite(x) and x > 0):
+            raise EvaluationError(f"wheel {name} must be positive and finite, got {x}")
+    half = 0.5 * wheel_separation * v[:, 2]
+    u = np.maximum(np.abs(v[:, 0] - half), np.abs(v[:, 0] + half)) / (wheel_radius * wheel_velocity_limit)
+    return {
+        "wheel_utilisation_max": float(np.max(u)),
+        "wheel_utilisation_mean": float(np.mean(u)),
+        "wheel_saturated_fraction": float(np.mean(u >= level)),
+        "base_lateral_speed_max_mps": float(np.max(np.abs(v[:, 1]))),
+    }

@@ -311,12 +311,195 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
+# ---------------------------------------------------------------------------------------------------- other robots
+#: Robots whose results may sit beside the PR2's: ``<out>/<name>/`` (``vkc-eval all --robot NAME --out
+#: <out>/NAME``); the report of ``<out>`` then adds a section comparing them with the PR2's, row by row.
+ROBOT_TITLES = {"tiago_dual": "TIAGo++"}
+#: ``make eval-tiago`` runs this (the TIAGo++ runs are not in ``make eval``: their controller tick runs the Python
+#: backend while the compiled core lacks the differential base).
+ROBOT_COMMAND = "vkc-eval all --robot {name} --out {out}/{name}"
+
+
+def robot_results(out: str | Path) -> dict[str, dict[str, dict | None]]:
+    """``{robot: {experiment: metrics or None}}`` for every robot of :data:`ROBOT_TITLES` with at least one metrics
+    file under ``<out>/<robot>/``."""
+    found = {}
+    for name in ROBOT_TITLES:
+        folder = Path(out) / name
+        if folder.is_dir():
+            per = {e: read_metrics(folder, e) for e in EXPERIMENTS}
+            if any(m is not None for m in per.values()):
+                found[name] = per
+    return found
+
+
+def _value(m: dict | None, get: Callable[[dict], str]) -> str:
+    if m is None:
+        return "not run"
+    try:
+        return get(m)
+    except (KeyError, IndexError, TypeError, ValueError, ZeroDivisionError) as exc:
+        return f"missing in metrics ({exc})"
+
+
+def _fmt(key: str, fmt: str, scale: float = 1.0) -> Callable[[dict], str]:
+    return lambda m: format(m[key] * scale, fmt)
+
+
+def _pct(key: str) -> Callable[[dict], str]:
+    return lambda m: f"{100 * m[key]:.1f} %"
+
+
+#: What a non-holonomic base changes, in Sec. 6.3 (our controller, feed-forward off): where v's motion came from
+#: and the errors along the base's first heading (forward, the curve's long axis) and its left (lateral).
+#: (metric, getter) — a missing key (the PR2 has no wheels) reads "—".
+BASE_ROWS_LISSAJOUS: tuple[tuple[str, Callable[[dict], str]], ...] = (
+    (
+        "translation error along the forward axis (the curve's x, 2 m wide), mean after 10 s [mm]",
+        _fmt("forward_error_mean_m", ".2f", 1e3),
+    ),
+    (
+        "translation error along the lateral axis (the curve's y, 0.4 m wide), mean after 10 s [mm]",
+        _fmt("lateral_error_mean_m", ".2f", 1e3),
+    ),
+    ("translation error along z, mean after 10 s [mm]", _fmt("vertical_error_mean_m", ".2f", 1e3)),
+    (
+        "v's lateral motion taken by the base's translation / turning / the arms",
+        lambda m: " / ".join(
+            f"{100 * m[f'lateral_share_{k}']:.0f} %" for k in ("base_translation", "base_turn", "arms")
+        ),
+    ),
+    (
+        "v's forward motion taken by the base's translation / turning / the arms",
+        lambda m: " / ".join(
+            f"{100 * m[f'forward_share_{k}']:.0f} %" for k in ("base_translation", "base_turn", "arms")
+        ),
+    ),
+    ("base yaw: range after 10 s [deg]", _fmt("base_yaw_range_rad", ".1f", math.degrees(1.0))),
+    ("base yaw rate, RMS [deg/s]", _fmt("base_yaw_rate_rms_rad_s", ".2f", math.degrees(1.0))),
+    ("base lateral speed, max [mm/s]", _fmt("base_lateral_speed_max_mps", ".2f", 1e3)),
+    (
+        "wheel speed / limit: max; samples at ≥ 99 %",
+        lambda m: f"{m['wheel_utilisation_max']:.2f}; {100 * m['wheel_saturated_fraction']:.1f} %",
+    ),
+)
+#: The same for Sec. 6.4, per path family (the analytic controller's held-out episodes).
+BASE_ROWS_TABLE_CARRY: tuple[tuple[str, str, str, float], ...] = (
+    ("mean interaction force [N]", "interaction_force_mean_n", ".1f", 1.0),
+    ("max interaction force [N]", "interaction_force_max_n", ".1f", 1.0),
+    ("force oscillation above 2 Hz, RMS [N]", "oscillation", ".2f", 1.0),
+    ("the person's arm stretch, mean / max [mm]", "person_stretch", ".0f", 1e3),
+    ("base yaw range [deg]", "base_yaw_range_rad", ".1f", math.degrees(1.0)),
+    ("base lateral speed, max [m/s]", "base_lateral_speed_max_mps", ".2f", 1.0),
+    ("wheel speed / limit, max; samples at ≥ 99 %", "wheels", "", 1.0),
+)
+
+
+def _tc_family(family: str, key: str, fmt: str, scale: float) -> Callable[[dict], str]:
+    def get(m: dict) -> str:
+        if key in ("interaction_force_mean_n", "interaction_force_max_n", "oscillation"):
+            ep = m["controllers"]["analytic"]["summary"]["per_family"][family]
+            ok = f" ({ep['success_rate']:.0%} success)" if key == "interaction_force_mean_n" else ""
+            return f"{ep[key] * scale:{fmt}}{ok}"
+        b = m["base_motion"][family]
+        if key == "person_stretch":
+            return f"{b['person_stretch_mean_m'] * scale:{fmt}} / {b['person_stretch_max_m'] * scale:{fmt}}"
+        if key == "wheels":
+            if "wheel_utilisation_max" not in b:
+                return "— (holonomic)"
+            return f"{b['wheel_utilisation_max']:.2f}; {100 * b['wheel_saturated_fraction']:.1f} %"
+        return f"{b[key] * scale:{fmt}}"
+
+    return get
+
+
+def _ratio_line(pr2: dict | None, other: dict | None, key: str, what: str, target: float) -> str | None:
+    if pr2 is None or other is None or key not in pr2 or key not in other:
+        return None
+    r = other[key] / pr2[key]
+    verdict = "met" if r <= target else "**not met**"
+    return f"- {what}: {other[key]:.4f} against the PR2's {pr2[key]:.4f}, ×{r:.2f} (target ≤ ×{target:g}: {verdict})."
+
+
+def robot_section(out: str | Path, pr2: dict[str, dict | None], name: str, other: dict[str, dict | None]) -> list:
+    """A second robot's results beside the PR2's: every row of the main table with both robots' values, the
+    issue's targets, and what its base changes (:data:`BASE_ROWS_LISSAJOUS`, :data:`BASE_ROWS_TABLE_CARRY`)."""
+    title = ROBOT_TITLES.get(name, name)
+    cmd = ROBOT_COMMAND.format(name=name, out=out)
+    lines = [
+        "",
+        f"## {title} beside the PR2",
+        "",
+        f"{title}'s results are read from `{out}/{name}/<experiment>/metrics.json` (made by `{cmd}`; not part of "
+        "`make eval`: `make eval-tiago`). The same rows as above; the Sec. 6.1 sensitivity readings and the learned "
+        "residual are the PR2's only.",
+        "",
+        f"| Metric | Paper | PR2 | {title} |",
+        "|---|---|---|---|",
+    ]
+    for row in ROWS:
+        if "residual policy" in row.metric or "readings under which" in row.metric:
+            continue
+        a, b = _value(pr2[row.experiment], row.ours), _value(other[row.experiment], row.ours)
+        lines.append(f"| {_cell(row.metric)} | {_cell(row.paper)} | {_cell(a)} | {_cell(b)} |")
+    targets = [
+        _ratio_line(
+            pr2["lissajous"],
+            other["lissajous"],
+            "translation_error_mean_m",
+            "Sec. 6.3 whole-curve translation error, mean after 10 s [m]",
+            2.0,
+        )
+    ]
+    tc = other["table-carry"]
+    if tc is not None and "controllers" in tc:
+        a = tc["controllers"]["analytic"]
+        targets.append(
+            f"- Sec. 6.4 held-out episodes completed: {round(a['success_rate'] * a['episodes'])} of {a['episodes']}."
+        )
+    targets = [t for t in targets if t]
+    if targets:
+        lines += ["", f"The issue's targets for {title}:", "", *targets]
+    lines += [
+        "",
+        f"### What {title}'s base changes",
+        "",
+        "Sec. 6.3, our controller, feed-forward off, after 10 s. Axes: the base's heading at the start (forward: "
+        "the curve's long axis) and its left (lateral). Shares: each part's projection on v's own velocity along "
+        "the axis (`evaluation.metrics.motion_shares`; they sum to 100 %, a negative one works against v).",
+        "",
+        f"| Sec. 6.3 | PR2 | {title} |",
+        "|---|---|---|",
+    ]
+    for metric, get in BASE_ROWS_LISSAJOUS:
+        a, b = (_value(m, get) for m in (pr2["lissajous"], other["lissajous"]))
+        a, b = ("—" if v.startswith("missing") else v for v in (a, b))
+        lines.append(f"| {_cell(metric)} | {_cell(a)} | {_cell(b)} |")
+    tcs = (pr2["table-carry"], other["table-carry"])
+    if all(m is not None and "base_motion" in m for m in tcs):
+        fams = [f for f in tcs[1]["families"] if f in tcs[0]["families"]]
+        lines += [
+            "",
+            "Sec. 6.4, the analytic controller's held-out episodes (means over the seeds; max: the largest), "
+            "per path family:",
+            "",
+            f"| Sec. 6.4 | family | PR2 | {title} |",
+            "|---|---|---|---|",
+        ]
+        for fam in fams:
+            for metric, key, fmt, scale in BASE_ROWS_TABLE_CARRY:
+                a, b = (_value(m, _tc_family(fam, key, fmt, scale)) for m in tcs)
+                lines.append(f"| {_cell(metric)} | {fam} | {_cell(a)} | {_cell(b)} |")
+    return lines
+
+
 def build(out: str | Path) -> str:
     """The report's Markdown, with our numbers read from ``<out>/<experiment>/metrics.json``."""
     out = Path(out)
     found = {e: read_metrics(out, e) for e in EXPERIMENTS}
+    robots = sorted({m["robot"] for m in found.values() if m is not None and m.get("robot")})
     lines = [
-        "# vkc-gym against the paper",
+        "# vkc-gym against the paper" + (f": {', '.join(ROBOT_TITLES.get(r, r) for r in robots)}" if robots else ""),
         "",
         f"Paper: {PAPER}. Ours: read from `{out}/<experiment>/metrics.json` when this report was built "
         f"({_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')}); rebuild with "
@@ -365,6 +548,8 @@ def build(out: str | Path) -> str:
     tc = found["table-carry"]
     if tc is not None and "controllers" in tc:
         lines += table_carry_section(tc)
+    for name, other in robot_results(out).items():
+        lines += robot_section(out, found, name, other)
     return "\n".join(lines) + "\n"
 
 

@@ -316,8 +316,12 @@ def test_walking_speed_outside_the_persons_range_is_refused(tmp_path, capsys, sp
 def test_all_passes_the_robot_on_to_every_experiment(tmp_path, capsys, monkeypatch):
     from evaluation.experiments import common as exp_common
 
-    calls = []
-    monkeypatch.setattr(cli, "run_experiment", lambda name, args: calls.append((name, exp_common.robot())) or {})
+    calls, readings = [], {}
+    monkeypatch.setattr(
+        cli,
+        "run_experiment",
+        lambda name, args: calls.append((name, exp_common.robot())) or readings.update({name: args}) or {},
+    )
     monkeypatch.setattr(cli, "_finish", lambda *a, **k: None)
     monkeypatch.setattr(cli, "_summary", lambda name, m: name)
     try:
@@ -326,6 +330,7 @@ def test_all_passes_the_robot_on_to_every_experiment(tmp_path, capsys, monkeypat
         exp_common.set_robot(None)
     assert code == 0, err
     assert calls == [(n, "tiago_dual") for n in ("lissajous", "comparison", "optimization", "table-carry")]
+    assert readings["comparison"].readings == ["none"]  # the sensitivity readings run the PR2's kinematic loop
     code, _, err = _run(capsys, "comparison", "--robot", "atlas", "--out", str(tmp_path))
     assert code != 0 and "atlas" in err
 

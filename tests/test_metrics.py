@@ -147,3 +147,69 @@ def test_rotation_to_quaternion_at_half_turns():
         q = M.rotation_to_quaternion(_rot(u, np.pi - 1e-9))
         assert abs(abs(q[1:] @ u) - 1.0) < 1e-9
         assert M.quaternion_vector_error(np.eye(3), _rot(u, np.pi)) == pytest.approx(1.0, abs=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------------- base motion
+def _planar(t, base_xy, yaw, offset_base):
+    """base_pose (x, y, yaw) and p_wv for v at ``offset_base`` (n×2, base frame) from the base, z = 1."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    off = np.stack([c * offset_base[:, 0] - s * offset_base[:, 1], s * offset_base[:, 0] + c * offset_base[:, 1]], 1)
+    return np.column_stack([base_xy, yaw]), np.column_stack([base_xy + off, np.ones_like(t)])
+
+
+def test_motion_shares_name_the_part_that_moved_v():
+    t = np.linspace(0.0, 20.0, 2001)
+    z, one = np.zeros_like(t), np.ones_like(t)
+    # the base drives forward, v rigid on it: all of v's forward motion is the base's translation
+    pose, p = _planar(t, np.column_stack([0.3 * t, z]), z, np.column_stack([0.5 * one, z]))
+    sh = M.motion_shares(t, pose, p, t0=0.0)
+    assert sh["forward_share_base_translation"] == pytest.approx(1.0, abs=1e-9)
+    assert sh["forward_share_arms"] == pytest.approx(0.0, abs=1e-9)
+    # the base turns in place with v 0.5 m ahead: v's lateral motion is all turning
+    pose, p = _planar(t, np.column_stack([z, z]), 0.2 * np.sin(0.5 * t), np.column_stack([0.5 * one, z]))
+    sh = M.motion_shares(t, pose, p, t0=0.0)
+    assert sh["lateral_share_base_turn"] == pytest.approx(1.0, abs=1e-3)
+    # the base stands still, the arms move v sideways
+    pose, p = _planar(t, np.column_stack([z, z]), z, np.column_stack([0.5 * one, 0.1 * np.sin(t)]))
+    sh = M.motion_shares(t, pose, p, t0=0.0)
+    assert sh["lateral_share_arms"] == pytest.approx(1.0, abs=1e-9)
+    assert sh["lateral_speed_rms_mps"] == pytest.approx(0.1 * np.sqrt(np.mean(np.cos(t) ** 2)), rel=1e-4)
+    # all three at once: the shares still sum to one (finite differences)
+    yaw = 0.3 * np.sin(0.5 * t)
+    pose, p = _planar(
+        t,
+        np.column_stack([0.2 * t, 0.1 * np.sin(t)]),
+        yaw,
+        np.column_stack([0.6 + 0.05 * np.sin(0.7 * t), 0.02 * np.cos(0.3 * t)]),
+    )
+    sh = M.motion_shares(t, pose, p, t0=1.0)
+    for axis in ("forward", "lateral"):
+        total = sum(sh[f"{axis}_share_{k}"] for k in ("base_translation", "base_turn", "arms"))
+        assert total == pytest.approx(1.0, abs=1e-4)
+
+
+def test_axis_errors_turning_and_wheels_have_known_values():
+    t = np.linspace(0.0, 20.0, 401)
+    z = np.zeros_like(t)
+    pose = np.column_stack([z, z, np.full_like(t, np.pi / 2)])  # heading world +y: forward is y, lateral is −x
+    p_ref = np.column_stack([0.003 + z, 0.001 + z, z])
+    err = M.axis_errors(t, pose, p_ref, np.zeros((t.size, 3)), t0=10.0)
+    assert err["forward_error_mean_m"] == pytest.approx(0.001)
+    assert err["lateral_error_mean_m"] == pytest.approx(0.003)
+    assert err["vertical_error_mean_m"] == pytest.approx(0.0, abs=1e-15)
+    yaw = 0.1 * t  # 0.1 rad/s
+    turn = M.base_turning(t, np.column_stack([z, z, np.angle(np.exp(1j * yaw))]), t0=10.0)  # wrapped: unwrapped first
+    assert turn["base_yaw_range_rad"] == pytest.approx(1.0, rel=1e-6)
+    assert turn["base_yaw_deviation_max_rad"] == pytest.approx(2.0, rel=1e-6)
+    assert turn["base_yaw_rate_rms_rad_s"] == pytest.approx(0.1, rel=1e-6)
+    # r = 0.1 m, b = 0.4 m, 10 rad/s: 1 m/s per wheel; v = 0.5 m/s turning at 2.5 rad/s puts one wheel at 1 m/s
+    v = np.array([[0.5, 0.0, 2.5], [0.5, 0.0, 0.0], [0.0, 0.01, 0.0], [-0.2, 0.0, -1.0]])
+    w = M.wheel_utilisation(v, 0.1, 0.4, 10.0)
+    assert w["wheel_utilisation_max"] == pytest.approx(1.0)
+    assert w["wheel_utilisation_mean"] == pytest.approx((1.0 + 0.5 + 0.0 + 0.4) / 4)
+    assert w["wheel_saturated_fraction"] == pytest.approx(0.25)
+    assert w["base_lateral_speed_max_mps"] == pytest.approx(0.01)
+    with pytest.raises(EvaluationError, match="wheel radius"):
+        M.wheel_utilisation(v, 0.0, 0.4, 10.0)
+    with pytest.raises(EvaluationError, match="base_pose"):
+        M.motion_shares(t, pose[:, :2], p_ref)

@@ -207,3 +207,42 @@ def test_figures_are_drawn_from_the_files(tmp_path):
     for p in paths:
         data = p.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5_000, p
+
+
+def _set(path, **changes):
+    doc = json.loads(path.read_text())
+    doc.update(changes)
+    path.write_text(json.dumps(doc))
+
+
+def test_a_second_robots_results_get_a_section_beside_the_pr2s(tmp_path):
+    _write_all(tmp_path)
+    assert "beside the PR2" not in report.build(tmp_path)  # no second robot: no section
+    other = tmp_path / "tiago_dual"
+    _write_all(other, translation_mean=0.02)
+    for e in eio.EXPERIMENTS:
+        _set(other / e / "metrics.json", robot="tiago_dual")
+    _set(
+        other / "lissajous" / "metrics.json",
+        lateral_error_mean_m=0.004,
+        lateral_share_base_translation=0.5,
+        lateral_share_base_turn=0.2,
+        lateral_share_arms=0.3,
+        wheel_utilisation_max=0.5,
+        wheel_saturated_fraction=0.0,
+    )
+    base = {"person_stretch_mean_m": 0.02, "person_stretch_max_m": 0.05, "base_yaw_range_rad": 0.1}
+    _set(other / "table-carry" / "metrics.json", base_motion={f: base for f in table_carry.FAMILIES})
+    _set(tmp_path / "table-carry" / "metrics.json", base_motion={f: base for f in table_carry.FAMILIES})
+    text = report.build(tmp_path)
+    section = text.split("## TIAGo++ beside the PR2", 1)[1]
+    assert "vkc-eval all --robot tiago_dual" in section
+    row = _row(section, "Sec. 6.3 world translation error")
+    assert row[1:] == ["0.0167", "0.0123", "0.0200"]  # paper, the PR2's file, TIAGo++'s file
+    assert "×1.63 (target ≤ ×2: met)" in section
+    assert _row(section, "translation error along the lateral axis")[1:] == ["—", "4.00"]  # the PR2 file lacks it
+    assert _row(section, "v's lateral motion")[2] == "50 % / 20 % / 30 %"
+    assert _row(section, "the person's arm stretch")[1:] == ["straight", "20 / 50", "20 / 50"]
+    assert "residual policy" not in section
+    # the robot's own report is titled with it
+    assert report.build(other).startswith("# vkc-gym against the paper: TIAGo++")

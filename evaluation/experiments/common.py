@@ -323,6 +323,37 @@ def robot() -> str:
     return _ROBOT[0] if _ROBOT else "pr2"
 
 
+def robot_description():
+    """The :class:`controller.kinematics.RobotDescription` of :func:`robot`'s MJCF (its base type and wheels)."""
+    import xml.etree.ElementTree as ET
+
+    from controller.kinematics import RobotDescription
+
+    if robot() == "pr2":
+        from vkc_gym.scene import ROBOT_XML as path
+    else:
+        from vkc_gym.robots import robot_spec
+
+        return robot_spec(robot()).description
+    return RobotDescription.from_mjcf(ET.parse(path).getroot(), path)
+
+
+def base_motion(series: Mapping[str, np.ndarray], t0: float) -> dict[str, float]:
+    """What the base did in one episode after ``t0`` (``series``: ``t``, ``base_pose``, ``base_velocity``): its
+    turning (:func:`evaluation.metrics.base_turning`) and, for a differential drive, its wheels' use
+    (:func:`evaluation.metrics.wheel_utilisation`; the measured velocity at the recorded samples)."""
+    from evaluation import metrics as M
+
+    out = M.base_turning(series["t"], series["base_pose"], t0)
+    d = robot_description()
+    v = M.after(series["t"], series["base_velocity"], t0)
+    if d.base_type == "differential":
+        out.update(M.wheel_utilisation(v, d.base_wheel_radius, d.base_wheel_separation, d.base_wheel_velocity_limit))
+    else:
+        out["base_lateral_speed_max_mps"] = float(np.max(np.abs(v[:, 1])))
+    return out
+
+
 def set_episode_log(path: str | Path | None) -> None:
     """Write one JSON line per finished episode to ``path`` from here on (the first one replaces the file, so a
     run that fails before its first episode creates nothing); ``None``: stop."""

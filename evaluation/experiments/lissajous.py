@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from evaluation import metrics as M
-from evaluation.experiments.common import RunSpec, Trace, failures, header, run_many
+from evaluation.experiments.common import RunSpec, Trace, base_motion, failures, header, run_many
 from evaluation.io import EvaluationError, atomic_write_npz, write_metrics
 
 EXPERIMENT = "lissajous"
@@ -43,6 +43,9 @@ ERRORS = (
 #: The raw poses of v the environment reports: achieved and desired world position (Fig. 5), achieved and desired
 #: orientation in the torso frame; the errors are recomputed from them (:func:`definition_check`).
 POSES = ("p_wv", "p_wv_ref", "R_tv", "R_tv_ref")
+#: The base's world pose (x, y, yaw) and its measured velocity in the base frame (ẋ, ẏ, yaw rate): where the
+#: motion of v came from, base or arms (:func:`evaluation.metrics.motion_shares`).
+BASE = ("base_pose", "base_velocity")
 
 
 def reference_curve(env) -> dict[str, np.ndarray]:
@@ -90,6 +93,7 @@ def specs(duration_s: float, seed: int) -> list[RunSpec]:
 def timeseries(trace: Trace) -> dict[str, np.ndarray]:
     """The arrays saved for one run: ``t``, the four errors, the poses of v and the whole reference curve."""
     out = {"t": trace.t, **{key: trace.get(key) for key, _ in ERRORS}, **{key: trace.get(key) for key in POSES}}
+    out.update({key: trace.get(key) for key in BASE})
     out.update(trace.extras)
     return out
 
@@ -115,6 +119,10 @@ def score(series: dict[str, np.ndarray], feedforward: bool, settle_time_s: float
         entry[f"{key}_max{unit}"] = s["max"]
         entry[f"{key}_rms{unit}"] = s["rms"]
     entry["initial_translation_error_m"] = float(series["translation_error"][0])
+    if "base_pose" in series:  # where v's motion came from (base or arms), and the error along each axis
+        entry.update(M.axis_errors(t, series["base_pose"], series["p_wv_ref"], series["p_wv"], settle_time_s))
+        entry.update(M.motion_shares(t, series["base_pose"], series["p_wv"], settle_time_s))
+        entry.update(base_motion(series, settle_time_s))
     return entry
 
 

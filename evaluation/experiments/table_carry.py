@@ -68,6 +68,20 @@ SIGNALS = (
     "base_pose",
     "base_velocity",
     "weight_multipliers",
+    "translation_error",
+    "person_force_n",
+)
+#: Per-episode measures of what the base did and how far the person's arms stretched (:func:`base_scores`), summarised
+#: per family for the analytic controller in ``metrics["base_motion"]``.
+BASE_KEYS = (
+    "base_yaw_range_rad",
+    "base_yaw_rate_rms_rad_s",
+    "base_lateral_speed_max_mps",
+    "wheel_utilisation_max",
+    "wheel_saturated_fraction",
+    "person_stretch_mean_m",
+    "person_stretch_max_m",
+    "person_force_mean_n",
 )
 #: Per-episode metrics compared between controllers: (key, lower is better).
 EPISODE_METRICS = (
@@ -160,6 +174,33 @@ def score(series: dict[str, np.ndarray], terminated: bool, reason: str) -> dict:
     out["table_tilt_max_rad"] = float(np.nanmax(series["table_tilt_rad"]))
     out["grasp_drift_max_m"] = float(np.nanmax(series["grasp_drift_m"]))
     out["dual_arm_mean"] = float(np.nanmean(series["dual_arm_manipulability"]))
+    return out
+
+
+def base_scores(series: dict[str, np.ndarray]) -> dict:
+    """What the base did over the episode (:func:`common.base_motion`: turning, a differential drive's wheel use)
+    and the person's side: the stretch of their arms (intended hands − handles, ``translation_error``) [m] and the
+    force they feel [N]."""
+    out = common.base_motion(series, float(series["t"][0]))
+    stretch, force = series["translation_error"], series["person_force_n"]
+    out["person_stretch_mean_m"] = float(np.nanmean(stretch))
+    out["person_stretch_max_m"] = float(np.nanmax(stretch))
+    out["person_force_mean_n"] = float(np.nanmean(force))
+    return out
+
+
+def base_summary(rows: list[dict], controller: str = "analytic") -> dict:
+    """``metrics["base_motion"]``: per family (and ``all``), the mean of each :data:`BASE_KEYS` entry over the
+    controller's episodes (the largest for ``*_max*`` keys)."""
+    eps = [e for e in rows if e["controller"] == controller]
+    out = {}
+    for fam in ["all", *dict.fromkeys(e["family"] for e in eps)]:
+        sel = [e for e in eps if fam == "all" or e["family"] == fam]
+        out[fam] = {
+            k: float((np.max if "_max" in k else np.mean)([e[k] for e in sel]))
+            for k in BASE_KEYS
+            if all(k in e for e in sel)
+        }
     return out
 
 
@@ -418,6 +459,7 @@ def run(
         atomic_write_npz(folder / episode_file(controller, family, s), **series)
         entry = {"family": family, "seed": s, "controller": controller}
         entry.update(score(series, trace.terminated, trace.termination_reason))
+        entry.update(base_scores(series))
         entry["speed_mps"] = entry["path_speed"] = float(trace.get("path_speed")[0])
         entry["conditions"] = {
             k: float(trace.get(k)[0])
@@ -467,6 +509,7 @@ def run(
             | {"variable_admittance": search["variable_admittance"], "file": str(search_file)},
             "episodes": rows,
             "summary": {name: {"all": controllers[name]["summary"]} for name in names},
+            "base_motion": base_summary(rows),
         }
     )
     if policy_dir:
