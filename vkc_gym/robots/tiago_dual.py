@@ -21,9 +21,10 @@ The numbers below, and why:
   2.6 N per hand along x, which loads arm joint 6 (the most loaded for a horizontal pull) to 0.06 of its effort
   limit at home (the table's inertia and the person's arm add to that in motion).
 - Controller: VKC posture gain 5 /s in TableCarry (the PR2's 20 /s holds the VKC so stiffly that the differential
-  base, which cannot move sideways, must turn v with it: at 0.8 m/s, seed 1, the turn, s_curve and sidestep walks
-  reach the 300 N force limit at 19, 41 and 12 s; at 5 /s every family completes 60 s), 1 /s in LissajousTrace
-  (the PR2's).
+  base, which cannot move sideways, must turn v with it: at 0.8 m/s, seed 1, default conditions, the s_curve walk
+  reaches the 300 N force limit at 38 s, measured with the tool frames above; with the former grasp-frame tool
+  frames the turn, s_curve and sidestep walks did at 19, 41 and 12 s; at 5 /s every family completes 60 s), 1 /s
+  in LissajousTrace (the PR2's).
 
 ``tests/test_robots.py`` checks the static reasons against the model; ``tests/test_tiago_envs.py`` the 60 s walks.
 """
