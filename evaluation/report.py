@@ -385,30 +385,32 @@ BASE_ROWS_LISSAJOUS: tuple[tuple[str, Callable[[dict], str]], ...] = (
 )
 #: The same for Sec. 6.4, per path family (the analytic controller's held-out episodes).
 BASE_ROWS_TABLE_CARRY: tuple[tuple[str, str, str, float], ...] = (
+    ("success", "success_rate", ".0%", 1.0),
     ("mean interaction force [N]", "interaction_force_mean_n", ".1f", 1.0),
     ("max interaction force [N]", "interaction_force_max_n", ".1f", 1.0),
     ("force oscillation above 2 Hz, RMS [N]", "oscillation", ".2f", 1.0),
-    ("the person's arm stretch, mean / max [mm]", "person_stretch", ".0f", 1e3),
+    ("the person's arm stretch, mean [mm]", "person_stretch_mean_m", ".0f", 1e3),
+    ("the person's arm stretch, max [mm]", "person_stretch_max_m", ".0f", 1e3),
     ("base yaw range [deg]", "base_yaw_range_rad", ".1f", math.degrees(1.0)),
     ("base lateral speed, max [m/s]", "base_lateral_speed_max_mps", ".2f", 1.0),
-    ("wheel speed / limit, max; samples at ≥ 99 %", "wheels", "", 1.0),
+    ("faster wheel's speed / its limit, max", "wheel_utilisation_max", ".2f", 1.0),
+    ("samples with a wheel at ≥ 99 % of its limit", "wheel_saturated_fraction", ".1%", 1.0),
 )
 
 
 def _tc_family(family: str, key: str, fmt: str, scale: float) -> Callable[[dict], str]:
+    """One family's value: the controller summary's (success, forces, oscillation) or ``base_motion``'s; a key a
+    robot does not have (the PR2's wheels) reads "—"."""
+
     def get(m: dict) -> str:
-        if key in ("interaction_force_mean_n", "interaction_force_max_n", "oscillation"):
-            ep = m["controllers"]["analytic"]["summary"]["per_family"][family]
-            ok = f" ({ep['success_rate']:.0%} success)" if key == "interaction_force_mean_n" else ""
-            return f"{ep[key] * scale:{fmt}}{ok}"
-        b = m["base_motion"][family]
-        if key == "person_stretch":
-            return f"{b['person_stretch_mean_m'] * scale:{fmt}} / {b['person_stretch_max_m'] * scale:{fmt}}"
-        if key == "wheels":
-            if "wheel_utilisation_max" not in b:
-                return "— (holonomic)"
-            return f"{b['wheel_utilisation_max']:.2f}; {100 * b['wheel_saturated_fraction']:.1f} %"
-        return f"{b[key] * scale:{fmt}}"
+        if key in ("success_rate", "interaction_force_mean_n", "interaction_force_max_n", "oscillation"):
+            v = m["controllers"]["analytic"]["summary"]["per_family"][family][key]
+        else:
+            b = m["base_motion"][family]
+            if key not in b:
+                return "—"
+            v = b[key]
+        return f"{v * scale:{fmt}}"
 
     return get
 
@@ -480,16 +482,15 @@ def robot_section(out: str | Path, pr2: dict[str, dict | None], name: str, other
         fams = [f for f in tcs[1]["families"] if f in tcs[0]["families"]]
         lines += [
             "",
-            "Sec. 6.4, the analytic controller's held-out episodes (means over the seeds; max: the largest), "
-            "per path family:",
+            "Sec. 6.4, the analytic controller's held-out episodes per path family (means over the seeds; max: the "
+            f"largest), each cell PR2 / {title}:",
             "",
-            f"| Sec. 6.4 | family | PR2 | {title} |",
-            "|---|---|---|---|",
+            "| Sec. 6.4 | " + " | ".join(fams) + " |",
+            "|---|" + "---|" * len(fams),
         ]
-        for fam in fams:
-            for metric, key, fmt, scale in BASE_ROWS_TABLE_CARRY:
-                a, b = (_value(m, _tc_family(fam, key, fmt, scale)) for m in tcs)
-                lines.append(f"| {_cell(metric)} | {fam} | {_cell(a)} | {_cell(b)} |")
+        for metric, key, fmt, scale in BASE_ROWS_TABLE_CARRY:
+            cells = [" / ".join(_value(m, _tc_family(fam, key, fmt, scale)) for m in tcs) for fam in fams]
+            lines.append(f"| {_cell(metric)} | " + " | ".join(_cell(c) for c in cells) + " |")
     return lines
 
 

@@ -242,7 +242,8 @@ def test_a_second_robots_results_get_a_section_beside_the_pr2s(tmp_path):
     assert "×1.63 (target ≤ ×2: met)" in section
     assert _row(section, "translation error along the lateral axis")[1:] == ["—", "4.00"]  # the PR2 file lacks it
     assert _row(section, "v's lateral motion")[2] == "50 % / 20 % / 30 %"
-    assert _row(section, "the person's arm stretch")[1:] == ["straight", "20 / 50", "20 / 50"]
+    assert _row(section, "the person's arm stretch, max")[1:3] == ["50 / 50", "50 / 50"]  # per family: PR2 / TIAGo++
+    assert _row(section, "faster wheel's speed")[1] == "— / —"  # neither file has wheels
     assert "residual policy" not in section
     # the robot's own report is titled with it
     assert report.build(other).startswith("# vkc-gym against the paper: TIAGo++")
