@@ -7,7 +7,8 @@ Controllers (``metrics["controllers"]``):
 - ``best_constant``: the best constant multipliers of the search (``python -m training.search tune``, on tuning
   seeds only), read from ``--search`` (default: the shipped ``vkc_gym/data/table_carry_search.json``), as an action
   relative to the defaults. When that action is zero (the defaults are the best constant), its episodes *are* the
-  analytic ones: they run once;
+  analytic ones: they run once. For another robot than the PR2 (``--robot``) the search, run on the PR2, does not
+  apply: that robot's own defaults are its best constant;
 - ``variable_admittance``: the Lecours et al. (ICRA 2012) damping schedule around the best constant, its gain tuned
   by the same search (:class:`vkc_gym.baselines.VariableAdmittance`);
 - ``previous_defaults``: the defaults before the retune (D = 40 N·s/m, M = 20 kg), which the issue measured;
@@ -140,6 +141,8 @@ def controller_runs(search: dict, env_kwargs: dict) -> dict[str, dict]:
         }
         groups = env.residual.groups
         mult = {g: v for g, v in mult.items() if g in groups or abs(v - 1.0) > 1e-9}
+        if "robot" in env_kwargs:  # the search ran on the PR2: another robot's defaults stand for its best constant
+            mult = {g: 1.0 for g in mult if g in groups}
         action = env.residual.action_for(mult)
         previous = dict(env_kwargs)
         previous["controller_config"] = env.base_config.replace(admittance_damping=tuple(REFERENCE_DAMPING))

@@ -16,10 +16,16 @@ The numbers below, and why:
   hand (24.5 N), loads the most loaded joint (arm joint 3) to 0.42 of its effort limit.
 - Grasp: a handle is a vertical bar whose axis passes through the grasp frame's origin along its z axis (the Hey5
   fingers close around it); the hand's yaw about the bar is the home posture's, whatever it is.
-- Admittance: the PR2's TableCarry ``D`` and ``M`` (``vkc_gym.envs.table_carry.TABLE_CARRY_DAMPING`` and
-  ``TABLE_CARRY_MASS``, the search's best constant). At 0.8 m/s the person pulls with ``D v`` = 5.1 N at ``v``,
+- Admittance: the PR2's TableCarry ``D`` (``vkc_gym.envs.table_carry.TABLE_CARRY_DAMPING``, the search's best
+  constant) and translational ``M`` (``TABLE_CARRY_MASS``). At 0.8 m/s the person pulls with ``D v`` = 5.1 N at ``v``,
   2.6 N per hand along x, which loads arm joint 6 (the most loaded for a horizontal pull) to 0.06 of its effort
   limit at home (the table's inertia and the person's arm add to that in motion).
+- Virtual mass: the PR2's 20 kg in translation, 20 kg·m² in rotation (the PR2's 5 kg·m² is below the table's own
+  inertia about v: 7.2 kg·m² in yaw and 6.7 in pitch, up to ~16 under the randomised mass and inertia scales; the
+  wrist sensors feed that inertia back, ``h ≈ −I α``, as they feed the table's mass back in translation, where M is
+  already its randomised maximum). On the tuning seeds (2 per family from ``TUNING_SEED_BASE``, 12 s, randomised
+  conditions) the mean J is 42.8 N at 5, 31.2 at 10, 32.5 at 20 and 29.5 at 40 kg·m²; each loses the same one
+  episode of ten (sidestep, seed 2000001: 3 ticks of delay, a 1335 N/m arm, a 1.83× table).
 - Controller: VKC posture gain 5 /s in TableCarry (the PR2's 20 /s holds the VKC so stiffly that the differential
   base, which cannot move sideways, must turn v with it: at 0.8 m/s, seed 1, default conditions, the s_curve walk
   reaches the 300 N force limit at 38 s, measured with the tool frames above; with the former grasp-frame tool
@@ -56,7 +62,7 @@ SPEC = RobotSpec(
     ft_sensors=(("wrist_left_force", "wrist_left_torque"), ("wrist_right_force", "wrist_right_torque")),
     table=TABLE,
     grasp_offset_tool=(0.0, 0.0, 0.0),
-    admittance_mass=(20.0, 20.0, 20.0, 5.0, 5.0, 5.0),
+    admittance_mass=(20.0, 20.0, 20.0, 20.0, 20.0, 20.0),
     admittance_damping=(6.4, 6.4, 6.4, 1.6, 1.6, 1.6),
     table_carry_posture_gain=5.0,
     lissajous_posture_gain=1.0,
