@@ -161,3 +161,14 @@ def test_the_table_is_the_pr2_scenes_table():
         assert float(leg.get("mass")) == pytest.approx(t.leg_mass)
     y = [float(sites[f"table_handle_{s}"].get("pos").split()[1]) for s in ("left", "right")]
     assert y[0] - y[1] == pytest.approx(t.handle_separation)
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_home_tool_frames_are_far_from_a_half_turn_apart(name):
+    """v's frame is the half-way rotation of the tool frames, undefined when they are a half turn apart (its axis
+    flips sign under any perturbation, and v's frame by 180° with it). Every robot's home keeps 30° from that."""
+    kin = robot_spec(name).kinematics()
+    s = kin.compute(kin.home)
+    R = s.T_te1[:3, :3].T @ s.T_te2[:3, :3]
+    angle = np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+    assert angle < 150.0, f"{name}: the home tool frames are {angle:.3f}° apart"
