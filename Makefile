@@ -43,8 +43,8 @@ eval: $(VENV)/.installed sysdeps
 	$(PY) -m vkc_gym.scene_check --out results
 	$(PY) -m evaluation all --out results
 
-# TIAGo++ beside the PR2 (results/tiago_dual, a section of results/report.md): not in `make eval`, its controller
-# tick runs the Python backend (the compiled core has no differential base yet), about 5x the PR2's time.
+# TIAGo++ beside the PR2 (results/tiago_dual, a section of results/report.md): not in `make eval`, whose time it
+# would about double (its experiments cost about what the PR2's do: Lissajous 532 s against 492 s side by side).
 eval-tiago: $(VENV)/.installed sysdeps
 	$(PY) -m evaluation all --robot tiago_dual --out results/tiago_dual
 	$(PY) -m evaluation report --out results

@@ -315,8 +315,7 @@ def _cell(text: str) -> str:
 #: Robots whose results may sit beside the PR2's: ``<out>/<name>/`` (``vkc-eval all --robot NAME --out
 #: <out>/NAME``); the report of ``<out>`` then adds a section comparing them with the PR2's, row by row.
 ROBOT_TITLES = {"tiago_dual": "TIAGo++"}
-#: ``make eval-tiago`` runs this (the TIAGo++ runs are not in ``make eval``: their controller tick runs the Python
-#: backend while the compiled core lacks the differential base).
+#: ``make eval-tiago`` runs this (not part of ``make eval``, whose time it would about double).
 ROBOT_COMMAND = "vkc-eval all --robot {name} --out {out}/{name}"
 
 
