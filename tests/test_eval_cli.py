@@ -338,13 +338,17 @@ def test_all_passes_the_robot_on_to_every_experiment(tmp_path, capsys, monkeypat
 def test_comparison_short_for_tiago_records_the_robot(tmp_path, capsys):
     from evaluation.experiments import common as exp_common
 
+    (tmp_path / "report.md").write_text("# the PR2's report\n")  # results/ beside which results/tiago_dual sits
+    out = tmp_path / "tiago_dual"
     try:
-        code, _, err = _run_short(capsys, "comparison", tmp_path, "--duration", "0.5", "--amplitudes", "1",
+        code, _, err = _run_short(capsys, "comparison", out, "--duration", "0.5", "--amplitudes", "1",
                                   "--robot", "tiago_dual")  # fmt: skip
     finally:
         exp_common.set_robot(None)
     assert code == 0, err
-    assert '"robot": "tiago_dual"' in (tmp_path / "comparison" / "metrics.json").read_text()
+    assert '"robot": "tiago_dual"' in (out / "comparison" / "metrics.json").read_text()
+    assert (out / "report.md").read_text().startswith("# vkc-gym against the paper: TIAGo++")
+    assert "## TIAGo++ beside the PR2" in (tmp_path / "report.md").read_text()  # the parent's report was rebuilt
 
 
 def test_table_carry_runs_a_recorded_walk_as_its_own_family(tmp_path, capsys):
