@@ -32,6 +32,11 @@ BASE_TYPES = ("holonomic", "differential")
 
 #: The :class:`RobotDescription` fields (``<numeric name="vkc_...">`` entries) a differential base requires.
 WHEEL_ENTRIES = ("base_wheel_radius", "base_wheel_separation", "base_wheel_velocity_limit")
+#: Largest angle between the two tool frames at home [deg]. ``v``'s frame is their half-way rotation, which is
+#: undefined at a half turn (its axis flips sign under any perturbation, and ``v``'s frame by 180° with it): a model
+#: whose home tool frames are closer than 30° to a half turn is refused (TIAGo++'s mirrored URDF grasp frames were
+#: 179.998° apart and sent a straight table carry to the force limit in 1.7 s).
+MAX_HOME_TOOL_FRAME_ANGLE_DEG = 150.0
 
 
 @dataclass(frozen=True)
@@ -336,6 +341,20 @@ class RobotKinematics:
             fid[frame] = model.getFrameId(frame)
         self._fid = fid
         self.home = self.home_configuration()
+        angle = self.home_tool_frame_angle_deg()
+        if not angle <= MAX_HOME_TOOL_FRAME_ANGLE_DEG:
+            raise ModelError(
+                f"{path}: the tool frames {self.left_tool_frame!r} and {self.right_tool_frame!r} are "
+                f"{angle:.3f}° apart at home, more than {MAX_HOME_TOOL_FRAME_ANGLE_DEG:g}°: the virtual end effector's "
+                "half-way rotation is undefined at a half turn; turn one tool frame (e.g. by π about its x axis) so "
+                "both point alike"
+            )
+
+    def home_tool_frame_angle_deg(self) -> float:
+        """Angle of ``R_te1ᵀ R_te2`` at :attr:`home` [deg] (see :data:`MAX_HOME_TOOL_FRAME_ANGLE_DEG`)."""
+        s = self.compute(self.home)
+        R = s.T_te1[:3, :3].T @ s.T_te2[:3, :3]
+        return math.degrees(math.acos(min(1.0, max(-1.0, 0.5 * (float(np.trace(R)) - 1.0)))))
 
     @classmethod
     def from_mjcf(cls, path: str | Path | None = None) -> RobotKinematics:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from controller import kinematics
@@ -235,6 +236,27 @@ def _with_custom(tmp_path, old: str, new: str):
 def test_a_bad_description_is_named(tmp_path, old, new, match):
     with pytest.raises(ModelError, match=match):
         RobotKinematics.from_mjcf(_with_custom(tmp_path, old, new))
+
+
+def test_tool_frames_a_half_turn_apart_at_home_are_refused(tmp_path, kin):
+    """v's half-way rotation is undefined at a half turn: turning the right tool frame so that the two are 179.9°
+    apart at home (as TIAGo++'s mirrored URDF grasp frames were) is refused, naming the angle; 140° is accepted."""
+    s = kin.compute(kin.home)
+    R_rel = s.T_te1[:3, :3].T @ s.T_te2[:3, :3]
+    for angle_deg, refused in ((179.9, True), (140.0, False)):
+        # the site's rotation R_s turns the relative rotation into one of angle_deg about x: R_rel R_s = R_x(angle)
+        R_s = R_rel.T @ pin.exp3(np.array([np.radians(angle_deg), 0.0, 0.0]))
+        w, x, y, z = (float(c) for c in pin.Quaternion(R_s).coeffs()[[3, 0, 1, 2]])
+        path = _with_custom(
+            tmp_path,
+            '<site name="r_gripper_tool_frame" pos="0.18 0 0"/>',
+            f'<site name="r_gripper_tool_frame" pos="0.18 0 0" quat="{w!r} {x!r} {y!r} {z!r}"/>',
+        )
+        if refused:
+            with pytest.raises(ModelError, match=r"179\.9\d*° apart at home"):
+                RobotKinematics.from_mjcf(path)
+        else:
+            assert RobotKinematics.from_mjcf(path).home_tool_frame_angle_deg() == pytest.approx(angle_deg, abs=1e-6)
 
 
 def test_description_lists_joint_names_in_controller_order(kin):

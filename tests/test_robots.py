@@ -172,3 +172,4 @@ def test_home_tool_frames_are_far_from_a_half_turn_apart(name):
     R = s.T_te1[:3, :3].T @ s.T_te2[:3, :3]
     angle = np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
     assert angle < 150.0, f"{name}: the home tool frames are {angle:.3f}° apart"
+    assert kin.home_tool_frame_angle_deg() == pytest.approx(angle, abs=1e-9)
