@@ -11,7 +11,7 @@ export MUJOCO_GL ?= egl
 # the trained TableCarry residual in the repository (python -m training.ship; README, "A learned residual")
 SHIPPED_POLICY := training/shipped/table_carry_residual
 
-.PHONY: eval test test-fast lint bench install install-test sysdeps clean
+.PHONY: eval eval-tiago test test-fast lint bench install install-test sysdeps clean
 
 sysdeps:
 	@bash scripts/system-deps.sh
@@ -48,6 +48,12 @@ install-test: $(VENV)/.installed-test
 eval: $(VENV)/.installed sysdeps
 	$(PY) -m vkc_gym.scene_check --out results
 	$(PY) -m evaluation all --out results --policy $(SHIPPED_POLICY)
+
+# TIAGo++ beside the PR2 (results/tiago_dual, a section of results/report.md): not in `make eval`, whose time it
+# would about double (its experiments cost about what the PR2's do: Lissajous 532 s against 492 s side by side).
+eval-tiago: $(VENV)/.installed sysdeps
+	$(PY) -m evaluation all --robot tiago_dual --out results/tiago_dual
+	$(PY) -m evaluation report --out results
 
 test: $(VENV)/.installed-test sysdeps
 	$(VENV)/bin/ruff check --quiet .

@@ -316,8 +316,12 @@ def test_walking_speed_outside_the_persons_range_is_refused(tmp_path, capsys, sp
 def test_all_passes_the_robot_on_to_every_experiment(tmp_path, capsys, monkeypatch):
     from evaluation.experiments import common as exp_common
 
-    calls = []
-    monkeypatch.setattr(cli, "run_experiment", lambda name, args: calls.append((name, exp_common.robot())) or {})
+    calls, readings = [], {}
+    monkeypatch.setattr(
+        cli,
+        "run_experiment",
+        lambda name, args: calls.append((name, exp_common.robot())) or readings.update({name: args}) or {},
+    )
     monkeypatch.setattr(cli, "_finish", lambda *a, **k: None)
     monkeypatch.setattr(cli, "_summary", lambda name, m: name)
     try:
@@ -326,6 +330,7 @@ def test_all_passes_the_robot_on_to_every_experiment(tmp_path, capsys, monkeypat
         exp_common.set_robot(None)
     assert code == 0, err
     assert calls == [(n, "tiago_dual") for n in ("lissajous", "comparison", "optimization", "table-carry")]
+    assert readings["comparison"].readings == ["none"]  # the sensitivity readings run the PR2's kinematic loop
     code, _, err = _run(capsys, "comparison", "--robot", "atlas", "--out", str(tmp_path))
     assert code != 0 and "atlas" in err
 
@@ -333,13 +338,17 @@ def test_all_passes_the_robot_on_to_every_experiment(tmp_path, capsys, monkeypat
 def test_comparison_short_for_tiago_records_the_robot(tmp_path, capsys):
     from evaluation.experiments import common as exp_common
 
+    (tmp_path / "report.md").write_text("# the PR2's report\n")  # results/ beside which results/tiago_dual sits
+    out = tmp_path / "tiago_dual"
     try:
-        code, _, err = _run_short(capsys, "comparison", tmp_path, "--duration", "0.5", "--amplitudes", "1",
+        code, _, err = _run_short(capsys, "comparison", out, "--duration", "0.5", "--amplitudes", "1",
                                   "--robot", "tiago_dual")  # fmt: skip
     finally:
         exp_common.set_robot(None)
     assert code == 0, err
-    assert '"robot": "tiago_dual"' in (tmp_path / "comparison" / "metrics.json").read_text()
+    assert '"robot": "tiago_dual"' in (out / "comparison" / "metrics.json").read_text()
+    assert (out / "report.md").read_text().startswith("# vkc-gym against the paper: TIAGo++")
+    assert "## TIAGo++ beside the PR2" in (tmp_path / "report.md").read_text()  # the parent's report was rebuilt
 
 
 def test_table_carry_runs_a_recorded_walk_as_its_own_family(tmp_path, capsys):
