@@ -10,6 +10,7 @@ from gymnasium.utils import EzPickle
 from controller import ControllerConfig
 from controller.errors import InputError
 from controller.tasks import AdmittanceTask, trusted_admittance_task
+from vkc_gym.baselines import OSCILLATION_WEIGHT
 from vkc_gym.envs.base import VKCEnv, _norm3
 from vkc_gym.envs.observation import OBS_TORQUE_SCALE_NM
 from vkc_gym.interaction import (
@@ -23,13 +24,15 @@ from vkc_gym.interaction import (
 )
 from vkc_gym.person import PATH_FAMILIES, PersonPath, draw_path
 from vkc_gym.person_arm import ArmImpedance, PersonArm
-from vkc_gym.residual import COMMON_GROUPS, ResidualMapping, rate_limited_action
+from vkc_gym.residual import COMMON_GROUPS, ResidualMapping, rate_limited_action, target_limited_action
 
 #: The registered ``TableCarry-v0``'s residual parametrisation (``vkc_gym.register_envs``): the groups that move the
 #: interaction (the search: README, "Table carrying") and the rate limit (README, "A learned residual": with 0.025
 #: random actions keep episodes alive; without it they end within 11–20 steps through the 300 N force limit).
 TABLE_CARRY_WEIGHT_GROUPS = ("admittance_damping", "admittance_mass")
 TABLE_CARRY_ACTION_RATE_LIMIT = 0.025
+#: what the action means under ``action_rate_limit`` (class docstring): a rate on the residual, or its target
+ACTION_MODES = ("rate", "target")
 #: ticks of commanded base twist in the observation's ``base_command_history`` (covers the 0–3 tick delay)
 BASE_COMMAND_HISTORY_TICKS = 4
 #: the scale of ``force_oscillation`` in the observation [N]
@@ -109,6 +112,13 @@ class TableCarryEnv(VKCEnv, EzPickle):
     ``weight_multipliers``), ``a = 0`` at reset, so ``u = 0`` holds the residual and random actions move the
     weights by at most ``d`` per step. Why: ``V = D⁻¹ h`` is memoryless, so a jump in ``D`` is a jump in the
     commanded velocity, and against the stiff grasp a force spike (a 5 % step in D gives ~80 N).
+    With ``action_mode="target"`` (default ``"rate"``) the action is instead the residual wanted, approached by at
+    most ``d`` per step through a first-order low-pass of time constant ``action_filter_s`` (default 0: none),
+    ``a_t = a_{t−1} + clip(g · (clip(u, −1, 1) − a_{t−1}), −d, d)`` with ``g = dt / (action_filter_s + dt)``; a
+    constant action is then a constant residual (the best constant is one action, as for the absolute actions),
+    with the same per-step bound. The filter matters because ``V = D⁻¹ h`` passes every step of ``D`` to the
+    velocity: a policy whose output jitters by 1 % from step to step (it reads the noisy wrench) shakes the table
+    at the 20 Hz agent rate.
     Components outside [−1, 1] are clipped (``info["action_clipped"]``); NaN/inf or a wrong shape raises
     ``InputError``. With ``analytic=True`` (or the reset option ``analytic``) actions are
     checked but ignored.
@@ -147,10 +157,16 @@ class TableCarryEnv(VKCEnv, EzPickle):
     ``tracking = −tracking_weight · (stretch / tracking_scale_m + orientation error / tracking_scale_rot)``;
     ``relative_pose = −relative_pose_weight · (‖Δt_e1e2‖ / relative_scale_m + ‖Δε_e1e2‖ / relative_scale_rot)``;
     ``manipulability = manipulability_weight · mean(γ_1, γ_2) / 0.082``;
-    ``effort = −effort_weight · mean over ticks of ‖q̇_cmd‖²``.
+    ``effort = −effort_weight · mean over ticks of ‖q̇_cmd‖²``;
+    ``oscillation = −oscillation_weight · force_oscillation_n / interaction_scale_n``.
     Defaults (TableCarry): alive 1, interaction 1 per 100 N, tracking 0.25 per 5 cm of stretch, relative pose 0.5
-    per 1 cm, manipulability 0.1, effort 0.01: following a 0.8 m/s walk (32 N, 8 cm) earns about +0.4 per step,
-    so ending an episode early never pays.
+    per 1 cm, manipulability 0.1, effort 0.01, oscillation ``None``: 2 per 100 N
+    (:data:`vkc_gym.baselines.OSCILLATION_WEIGHT` × ``interaction_weight``), so the interaction and oscillation
+    terms are −1/100 N × the per-step form of the objective ``J``'s ``‖f_v‖ + 2 · oscillation``
+    (:mod:`vkc_gym.baselines`). Following a 0.8 m/s walk (32 N, 8 cm) earns about +0.4 per step, so ending an
+    episode early never pays. J's 100 N termination penalty has no term of its own: an early end forgoes the
+    remaining steps' reward (about +0.6 each at the best constant), worth ~30 in a γ = 0.98 return, against
+    per-step differences between admittances of ~0.02 (a 2 N difference in J).
 
     ## Starting State
     The PR2 at home (base at the origin) with uniform noise of ``reset_noise_scale`` (5e-3 rad or m) on each joint,
@@ -166,6 +182,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
 
     ## Arguments
     ``family`` (None: drawn from the seed), ``speed`` [m/s] (None: drawn), ``ramp_time_s`` (2 s),
+    ``action_rate_limit``, ``action_mode`` ("rate" | "target") and ``action_filter_s`` [s] (Action Space),
+    ``oscillation_weight`` (Rewards),
     ``admittance_mass`` (20 kg ×3, 5 kg·m² ×3, :data:`TABLE_CARRY_MASS`; 0 gives the pure damper of the paper),
     ``path_duration_s`` (the person walks this long, then stops), ``variation`` (the walk's speed and heading
     changes, True), ``conditions``, ``randomize_conditions`` (True), ``condition_ranges``,
@@ -211,7 +229,10 @@ class TableCarryEnv(VKCEnv, EzPickle):
         tracking_weight: float = 0.25,
         interaction_weight: float = 1.0,
         interaction_scale_n: float = 100.0,
+        oscillation_weight: float | None = None,
         action_rate_limit: float | None = None,
+        action_mode: str = "rate",
+        action_filter_s: float = 0.0,
         weight_ranges: dict[str, float] | None = None,
         **kwargs,
     ):
@@ -229,7 +250,10 @@ class TableCarryEnv(VKCEnv, EzPickle):
             tracking_weight=tracking_weight,
             interaction_weight=interaction_weight,
             interaction_scale_n=interaction_scale_n,
+            oscillation_weight=oscillation_weight,
             action_rate_limit=action_rate_limit,
+            action_mode=action_mode,
+            action_filter_s=action_filter_s,
             weight_ranges=weight_ranges,
             **kwargs,
         )
@@ -239,6 +263,14 @@ class TableCarryEnv(VKCEnv, EzPickle):
             or not 0 < action_rate_limit <= 2
         ):
             raise InputError(f"action_rate_limit must be None or a number in (0, 2], got {action_rate_limit!r}")
+        if action_mode not in ACTION_MODES:
+            raise InputError(f"unknown action_mode {action_mode!r}; valid: {', '.join(ACTION_MODES)}")
+        if (
+            isinstance(action_filter_s, bool)
+            or not isinstance(action_filter_s, (int, float))
+            or not (0 <= action_filter_s < math.inf)
+        ):
+            raise InputError(f"action_filter_s must be a number ≥ 0 [s], got {action_filter_s!r}")
         if family is not None and family not in PATH_FAMILIES:
             raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
         for name, v, kind in (
@@ -252,10 +284,15 @@ class TableCarryEnv(VKCEnv, EzPickle):
             tracking_weight=tracking_weight,
             interaction_weight=interaction_weight,
             interaction_scale_n=interaction_scale_n,
+            oscillation_weight=(
+                OSCILLATION_WEIGHT * float(interaction_weight) if oscillation_weight is None else oscillation_weight
+            ),
             **kwargs,
         )
         self.family, self.speed, self.ramp_time_s = family, speed, ramp_time_s
         self.action_rate_limit = None if action_rate_limit is None else float(action_rate_limit)
+        self.action_mode = action_mode
+        self.action_filter_s = float(action_filter_s)
         if weight_ranges is not None:  # same groups and size: the spaces built by VKCEnv stay valid
             self.residual = ResidualMapping(self.residual.groups, self.base_config, ranges=weight_ranges)
         self._command_history = [0.0] * (3 * BASE_COMMAND_HISTORY_TICKS)
@@ -357,7 +394,12 @@ class TableCarryEnv(VKCEnv, EzPickle):
         """With ``action_rate_limit``: the action is a rate on the applied residual (class docstring)."""
         if self.action_rate_limit is not None and not self._episode_analytic:
             u, clipped = self.residual.check(action)  # NaN/inf or a wrong shape raises, naming it
-            super()._apply_action(rate_limited_action(self._log_action, u, self.action_rate_limit))
+            if self.action_mode == "rate":
+                a = rate_limited_action(self._log_action, u, self.action_rate_limit)
+            else:
+                gain = self.dt / (self.action_filter_s + self.dt)
+                a = target_limited_action(self._log_action, u, self.action_rate_limit, gain)
+            super()._apply_action(a)
             self._action_clipped = clipped
             return
         super()._apply_action(action)
