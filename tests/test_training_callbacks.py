@@ -47,6 +47,36 @@ def test_evaluate_episodes_on_known_returns():
     assert seen == [0.0] * 2 + [1.0] * 3 + [2.0] * 4  # each episode reset with its own seed
 
 
+class _Oscillating(_Countdown):
+    """_Countdown with ``force_oscillation_n`` (NaN on the second step, as a step with no history can report) and
+    ``base_jerk``, and a NaN force on seed 1's last step."""
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        info["force_oscillation_n"] = float("nan") if self.t == 2 else 0.5 * self.t
+        info["base_jerk"] = 0.1 * self.t
+        if self.seed_ == 1 and (terminated or truncated):
+            info["interaction_force"] = float("nan")
+        return obs, reward, terminated, truncated, info
+
+
+def test_evaluate_episodes_scores_j_as_the_benchmark_does():
+    """``mean_objective`` and ``mean_interaction_force`` are vkc_gym.baselines.episode_scores' over the per-step
+    series (its NaN handling included), not a second copy of its math."""
+    from vkc_gym.baselines import episode_scores
+
+    scores = evaluate_episodes(lambda obs: np.zeros(1, np.float32), _Oscillating(), [0, 1, 2])
+    expected = []
+    for seed, n in zip((0, 1, 2), (2, 3, 4)):
+        t = np.arange(1, n + 1, dtype=float)
+        force = np.where((seed == 1) & (t == n), np.nan, t)
+        osc = np.where(t == 2, np.nan, 0.5 * t)
+        expected.append(episode_scores(force, osc, 0.1 * t, seed == 2))
+    assert np.isfinite(scores["mean_objective"])
+    assert scores["mean_objective"] == pytest.approx(np.mean([e["objective"] for e in expected]))
+    assert scores["mean_interaction_force"] == pytest.approx(np.mean([e["interaction_force_mean_n"] for e in expected]))
+
+
 def test_zero_residual_callback_zeroes_a_fresh_model_only():
     """The zoo's spelling of vkc-train's initialisation: a fresh SAC outputs exactly zero; a trained one is kept."""
     from stable_baselines3 import SAC

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 
@@ -73,24 +72,28 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
     """Run one episode per seed with ``predict(obs) -> action``; mean return, length, termination rate and metrics.
 
     When the env reports ``interaction_force`` and ``force_oscillation_n`` (TableCarry), also ``mean_objective``:
-    the mean over the episodes of the task's objective ``J`` (:func:`vkc_gym.baselines.objective`: mean force +
-    2 × the episode RMS of the oscillation + 100 N if terminated), the score the held-out benchmark uses.
+    the mean over the episodes of the task's objective ``J`` as :func:`vkc_gym.baselines.episode_scores` computes it
+    from the per-step series (mean force + 2 × the episode RMS of the oscillation + 100 N if terminated; ``base_jerk``
+    too when reported, else zeros), the score the held-out benchmark uses; ``mean_interaction_force`` is then that
+    function's force mean as well.
     """
-    from vkc_gym.baselines import objective
+    from vkc_gym.baselines import episode_scores
 
-    returns, lengths, terminations, objectives = [], [], [], []
+    returns, lengths, terminations, objectives, force_means = [], [], [], [], []
     metric_sums: dict[str, list[float]] = {key: [] for key in INFO_METRICS}
     for seed in seeds:
         obs, _ = env.reset(seed=int(seed))
-        total, steps, sums, osc_sq = 0.0, 0, {}, None
+        total, steps, sums = 0.0, 0, {}
+        series: dict[str, list[float]] = {"interaction_force": [], "force_oscillation_n": [], "base_jerk": []}
         while True:
             obs, reward, terminated, truncated, info = env.step(predict(obs))
             total += float(reward)
             steps += 1
             for key, value in scalar_info_metrics(info).items():
                 sums[key] = sums.get(key, 0.0) + value
-            if "force_oscillation_n" in info:
-                osc_sq = (osc_sq or 0.0) + float(info["force_oscillation_n"]) ** 2
+            for key, values in series.items():
+                if key in info:
+                    values.append(float(info[key]))
             if terminated or truncated:
                 break
         returns.append(total)
@@ -98,8 +101,12 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
         terminations.append(float(terminated))
         for key, value in sums.items():
             metric_sums[key].append(value / steps)
-        if osc_sq is not None and "interaction_force" in sums:
-            objectives.append(objective(sums["interaction_force"] / steps, math.sqrt(osc_sq / steps), terminated))
+        force, oscillation = series["interaction_force"], series["force_oscillation_n"]
+        if len(force) == steps and len(oscillation) == steps:
+            jerk = series["base_jerk"] if len(series["base_jerk"]) == steps else [0.0] * steps
+            scores = episode_scores(force, oscillation, jerk, bool(terminated))
+            objectives.append(scores["objective"])
+            force_means.append(scores["interaction_force_mean_n"])
     out = {
         "mean_reward": float(np.mean(returns)),
         "std_reward": float(np.std(returns)),
@@ -109,6 +116,7 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
     out.update({f"mean_{key}": float(np.mean(v)) for key, v in metric_sums.items() if len(v) == len(seeds)})
     if len(objectives) == len(seeds):
         out["mean_objective"] = float(np.mean(objectives))
+        out["mean_interaction_force"] = float(np.mean(force_means))
     return out
 
 
