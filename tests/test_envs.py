@@ -654,3 +654,17 @@ def test_velocity_wave_switches_to_master_slave_at_switch_at_s():
     assert info["master_slave_active"] == 0.0 and isinstance(env.controller, VKCController)
     with pytest.raises(InputError, match="switch_at_s"):
         gym.make("vkc_gym/VelocityWave-v0", switch_at_s=-1.0)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -0.5, True, "2"])
+def test_table_carry_refuses_a_bad_oscillation_weight_by_value(bad):
+    with pytest.raises(InputError, match=rf"oscillation_weight must be None or a finite number ≥ 0, got {bad!r}"):
+        gym.make("vkc_gym/TableCarry-v0", oscillation_weight=bad)
+
+
+def test_table_carry_refuses_action_settings_it_would_ignore():
+    """A target without a rate limit (silently absolute actions) and a filter in rate mode (silently ignored)."""
+    with pytest.raises(InputError, match="action_mode='target' needs an action_rate_limit.*None"):
+        gym.make("vkc_gym/TableCarry-v0", action_mode="target", action_rate_limit=None)
+    with pytest.raises(InputError, match=r"action_filter_s=0\.5 .*ignored with action_mode='rate'"):
+        gym.make("vkc_gym/TableCarry-v0", action_filter_s=0.5)

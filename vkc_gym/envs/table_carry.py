@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 from gymnasium.utils import EzPickle
@@ -271,6 +272,22 @@ class TableCarryEnv(VKCEnv, EzPickle):
             or not (0 <= action_filter_s < math.inf)
         ):
             raise InputError(f"action_filter_s must be a number ≥ 0 [s], got {action_filter_s!r}")
+        if action_mode == "target" and action_rate_limit is None:
+            raise InputError(
+                "action_mode='target' needs an action_rate_limit (the per-step bound on the approach to the target), "
+                "got action_rate_limit=None"
+            )
+        if action_mode == "rate" and action_filter_s > 0:
+            raise InputError(
+                f"action_filter_s={action_filter_s!r} filters the target of action_mode='target'; "
+                f"it would be ignored with action_mode='rate'"
+            )
+        if oscillation_weight is not None and (
+            isinstance(oscillation_weight, (bool, np.bool_))
+            or not isinstance(oscillation_weight, numbers.Real)
+            or not (0 <= oscillation_weight < math.inf)
+        ):
+            raise InputError(f"oscillation_weight must be None or a finite number ≥ 0, got {oscillation_weight!r}")
         if family is not None and family not in PATH_FAMILIES:
             raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
         for name, v, kind in (
@@ -285,7 +302,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
             interaction_weight=interaction_weight,
             interaction_scale_n=interaction_scale_n,
             oscillation_weight=(
-                OSCILLATION_WEIGHT * float(interaction_weight) if oscillation_weight is None else oscillation_weight
+                OSCILLATION_WEIGHT * float(interaction_weight)
+                if oscillation_weight is None
+                else float(oscillation_weight)
             ),
             **kwargs,
         )
