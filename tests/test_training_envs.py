@@ -63,6 +63,20 @@ def test_episode_seeds_skip_the_tuning_seeds():
     assert env.unwrapped.seeds == [1_500_000]
 
 
+def test_the_tuning_seed_block_follows_vkc_gym_baselines(monkeypatch):
+    """One source for the tuning seeds: the block is derived from vkc_gym.baselines.TUNING_SEED_BASE."""
+    import importlib
+
+    import vkc_gym.baselines
+
+    monkeypatch.setattr(vkc_gym.baselines, "TUNING_SEED_BASE", 7_000_000)
+    try:
+        assert importlib.reload(envs).TUNING_SEED_BLOCK[0] == 7_000_000
+    finally:
+        monkeypatch.undo()
+        importlib.reload(envs)
+
+
 def test_streams_differ_by_seed_rank_and_session_and_ignore_the_callers_seed():
     base = _seeds((0, 0, 0), n=10)
     for other in ((1, 0, 0), (0, 1, 0), (0, 0, 500)):

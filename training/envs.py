@@ -21,13 +21,16 @@ import numpy as np
 
 from training.config import TrainConfig
 from training.errors import ConfigError
+from vkc_gym.baselines import TUNING_SEED_BASE
 
 TRAIN_STREAM_TAG = 0x7EA1
 TRAIN_SEED_LOW = 1_000_000
 TRAIN_SEED_HIGH = 2**31
 VALIDATION_SEED_BASE = 500_000
-#: the tuning seeds' block ``[low, high)`` that training episodes skip (``vkc_gym.baselines.TUNING_SEED_BASE`` + i)
-TUNING_SEED_BLOCK = (2_000_000, 3_000_000)
+#: the tuning seeds' block ``[low, high)`` that training episodes skip (``vkc_gym.baselines.TUNING_SEED_BASE`` + i,
+#: i < TUNING_SEED_SPAN)
+TUNING_SEED_SPAN = 1_000_000
+TUNING_SEED_BLOCK = (TUNING_SEED_BASE, TUNING_SEED_BASE + TUNING_SEED_SPAN)
 
 
 def validation_seeds(n: int) -> list[int]:
