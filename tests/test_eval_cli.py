@@ -305,6 +305,21 @@ def test_table_carry_policy_comparison_is_paired_by_seed(tmp_path, capsys, monke
     assert "run J" in out
 
 
+def test_table_carry_policy_episodes_run_on_the_runs_robot():
+    """``--robot tiago_dual --policy X``: the policy's episodes get the run's robot (they pair with TIAGo++'s
+    baselines); saved env arguments naming another robot are refused, naming both."""
+    from evaluation.experiments.table_carry import policy_env_kwargs_for
+
+    saved = {"action_mode": "target", "action_rate_limit": 0.01}
+    assert policy_env_kwargs_for(saved, "tiago_dual") == {**saved, "robot": "tiago_dual"}
+    assert policy_env_kwargs_for(saved, "pr2") == saved and "robot" not in saved
+    assert policy_env_kwargs_for({"robot": "tiago_dual"}, "tiago_dual") == {"robot": "tiago_dual"}
+    with pytest.raises(eio.EvaluationError, match="robot 'pr2', but this run is on 'tiago_dual'"):
+        policy_env_kwargs_for({"robot": "pr2"}, "tiago_dual", "runs/x")
+    with pytest.raises(eio.EvaluationError, match="robot 'tiago_dual', but this run is on 'pr2'"):
+        policy_env_kwargs_for({"robot": "tiago_dual"}, "pr2")
+
+
 @pytest.mark.parametrize("speed", ["1.5", "0.1", "nan"])
 def test_walking_speed_outside_the_persons_range_is_refused(tmp_path, capsys, speed):
     code, _, err = _run(capsys, "table-carry", "--out", str(tmp_path / "res"), "--speed", speed)

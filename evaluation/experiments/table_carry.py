@@ -127,6 +127,19 @@ def read_json(path: Path, what: str) -> dict:
         raise EvaluationError(f"cannot read the {what} file {str(path)!r}: {exc}") from None
 
 
+def policy_env_kwargs_for(saved: dict | None, robot: str, policy_dir="the policy") -> dict:
+    """The env arguments of a policy's episodes: its saved ``env_kwargs`` with the run's ``robot`` (``"pr2"``: the
+    envs' default, no argument), so its episodes pair with the baselines' on the same robot; saved arguments that
+    name another robot are refused, naming both (saved arguments that name no robot take the run's)."""
+    kwargs = dict(saved or {})
+    saved_robot = kwargs.pop("robot", None)
+    if saved_robot is not None and saved_robot != robot:
+        raise EvaluationError(
+            f"the policy in {str(policy_dir)!r} was made for robot {saved_robot!r}, but this run is on {robot!r}"
+        )
+    return kwargs if robot == "pr2" else {**kwargs, "robot": robot}
+
+
 def controller_runs(search: dict, env_kwargs: dict) -> dict[str, dict]:
     """Each baseline's ``make_kwargs`` and ``baseline`` policy (and ``same_as`` when it repeats another's runs)."""
     import gymnasium as gym
@@ -414,7 +427,7 @@ def run(
         trained_on = getattr(config, "env_id", ENV_ID)
         if trained_on != ENV_ID:
             raise EvaluationError(f"the policy in {str(policy_dir)!r} was trained on {trained_on}, not {ENV_ID}")
-        policy_env_kwargs = dict(getattr(config, "env_kwargs", None) or {})
+        policy_env_kwargs = policy_env_kwargs_for(getattr(config, "env_kwargs", None), common.robot(), policy_dir)
         policy_name = Path(policy_dir).resolve().name
         if policy_name in BASELINES:
             policy_name = f"policy_{policy_name}"
