@@ -219,6 +219,14 @@ def learning_curve(runs: Sequence[str | Path], path: Path, best_constant_j: floa
     return path
 
 
+def parse_episode(episode: str) -> tuple[str, int]:
+    """``<family>_s<seed>`` → ``(family, seed)``, or :class:`EvaluationError` naming the value."""
+    family, sep, seed = str(episode).rpartition("_s")
+    if not (sep and family and seed.isdigit()):
+        raise EvaluationError(f"--episode must be <family>_s<seed> (e.g. straight_s10000), got {episode!r}")
+    return family, int(seed)
+
+
 def weights_figure(results: str | Path, episode: str, path: Path) -> Path:
     """The D and M multipliers the policy applies over one held-out episode, with the force and its oscillation,
     beside the best constant's force on the same episode."""
@@ -227,16 +235,20 @@ def weights_figure(results: str | Path, episode: str, path: Path) -> Path:
         raise EvaluationError(f"{str(results)!r} has no table-carry metrics")
     name = m["policy_name"]
     folder = Path(results) / "table-carry"
-    family, seed = episode.rsplit("_s", 1)
+    family, seed = parse_episode(episode)
+    drawn = sorted({f"{e['family']}_s{e['seed']}" for e in m["episodes"] if e["controller"] == name})
+    if f"{family}_s{seed}" not in drawn:
+        shown = ", ".join(drawn[:4]) + (", …" if len(drawn) > 4 else "")
+        raise EvaluationError(f"--episode {episode!r} is not an episode of {str(results)!r} (it has {shown or 'none'})")
     pol = read_npz(folder / f"episodes/{name}_{family}_s{seed}.npz")
     bc_name = m["controllers"]["best_constant"].get("same_as") or "best_constant"
     bc = read_npz(folder / f"episodes/{bc_name}_{family}_s{seed}.npz")
     mult = np.asarray(pol["weight_multipliers"], dtype=float)  # info's multipliers r**a (D, M)
     t = np.asarray(pol["t"], dtype=float)
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    axes[0].plot(t, mult[:, 0], label="D multiplier (× 6.4 N·s/m)", color="tab:blue")
-    axes[0].plot(t, mult[:, 1], label="M multiplier (× 20 kg)", color="tab:green")
-    axes[0].axhline(0.4, color="tab:blue", ls=":", lw=1, label="oracle's usual D (× 0.4)")
+    # multipliers of the env's own D and M (the robot's: no robot's numbers in the labels)
+    axes[0].plot(t, mult[:, 0], label="D multiplier (on the env's default D)", color="tab:blue")
+    axes[0].plot(t, mult[:, 1], label="M multiplier (on the env's default M)", color="tab:green")
     axes[0].axhline(1.0, color="k", ls="--", lw=0.8)
     axes[0].set(ylabel="multiplier", yscale="log")
     axes[0].legend(fontsize=8, loc="best")
@@ -272,6 +284,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     figures = args.figures or args.out
     try:
+        if not 0 <= args.shipped < len(args.results):
+            raise EvaluationError(
+                f"--shipped {args.shipped} is not an index into the {len(args.results)} --results (0 to "
+                f"{len(args.results) - 1})"
+            )
+        parse_episode(args.episode)
         args.out.mkdir(parents=True, exist_ok=True)
         figures.mkdir(parents=True, exist_ok=True)
         s = summarize(args.results)

@@ -69,3 +69,40 @@ def test_learning_curve_from_evaluations_csv(tmp_path):
     assert out.stat().st_size > 1000
     with pytest.raises(EvaluationError, match=r"no evaluations\.csv"):
         residual.learning_curve([tmp_path / "none"], tmp_path / "x.png")
+
+
+@pytest.mark.parametrize(
+    ("extra", "named"),
+    [
+        (["--shipped", "3"], "--shipped 3"),
+        (["--shipped", "-1"], "--shipped -1"),
+        (["--episode", "straight10000"], "'straight10000'"),
+        (["--episode", "straight_sx"], "'straight_sx'"),
+        (["--episode", "sidestep_s10000"], "'sidestep_s10000'"),
+    ],
+)
+def test_main_refuses_a_bad_shipped_index_or_episode_in_one_line(monkeypatch, tmp_path, capsys, extra, named):
+    monkeypatch.setattr(residual, "read_metrics", lambda r, exp: _doc("s1", [0.0, 0.0, 0.0]))
+    code = residual.main(["--results", "a", "--out", str(tmp_path / "out"), *extra])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and named in err and "Traceback" not in err
+
+
+def test_weights_figure_labels_carry_no_robots_numbers(monkeypatch, tmp_path):
+    """The multipliers are of the env's own D and M: no PR2 numbers (6.4 N·s/m, 20 kg, the 0.4 line) in the labels."""
+    import numpy as np
+
+    doc = _doc("s1", [0.0, 0.0, 0.0])
+    doc["controllers"]["best_constant"] = {}
+    for e in doc["episodes"]:
+        e["conditions"] = {"delay_ticks": 1.0, "arm_stiffness_n_per_m": 500.0}
+    monkeypatch.setattr(residual, "read_metrics", lambda r, exp: doc)
+    t = np.linspace(0.0, 1.0, 5)
+    series = {"t": t, "weight_multipliers": np.ones((5, 2)), "interaction_force": t, "force_oscillation_n": t}
+    monkeypatch.setattr(residual, "read_npz", lambda path: series)
+    figs = []
+    monkeypatch.setattr(residual, "atomic_save_figure", lambda fig, path: figs.append(fig))
+    monkeypatch.setattr(residual.plt, "close", lambda fig: None)
+    residual.weights_figure("a", "straight_s10000", tmp_path / "w.png")
+    labels = [txt.get_text() for txt in figs[0].axes[0].get_legend().get_texts()]
+    assert len(labels) == 2 and not any(n in " ".join(labels) for n in ("6.4", "20 kg", "0.4"))
