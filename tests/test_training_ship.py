@@ -60,6 +60,21 @@ def test_shipping_refuses_a_used_destination_and_a_run_without_snapshots(tmp_pat
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("wall", ["nan", "-1", "inf"])
+def test_ship_refuses_a_bad_wall_time_in_one_line(tmp_path, run_dir, capsys, wall):
+    assert ship_mod.main([str(run_dir), str(tmp_path / "out"), "--wall-time-s", wall]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--wall-time-s" in err and wall in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_ship_reports_an_unwritable_destination_in_one_line(tmp_path, run_dir, capsys):
+    (tmp_path / "a_file").write_text("")
+    assert ship_mod.main([str(run_dir), str(tmp_path / "a_file" / "out")]) == 2  # DEST's parent is not a folder
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("python -m training.ship: error:") and "a_file" in err
+
+
 # --- the policy in the repository ---------------------------------------------------------------------------------
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shutil
 import sys
@@ -29,7 +30,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from training.callbacks import MODEL_FILE, REPLAY_BUFFER_FILE, VECNORMALIZE_FILE
-from training.errors import RunDirError, TrainingError
+from training.errors import ConfigError, RunDirError, TrainingError
 from training.run_dir import (
     COMMAND_FILE,
     CONFIG_FILE,
@@ -59,6 +60,10 @@ def ship(
     writes; ``None`` if neither). Returns ``dest``. A missing/damaged snapshot or a result over
     :data:`MAX_SHIPPED_BYTES` raises ``RunDirError`` and leaves nothing at ``dest``.
     """
+    if wall_time_s is not None and (
+        isinstance(wall_time_s, bool) or not isinstance(wall_time_s, (int, float)) or not 0 <= wall_time_s < math.inf
+    ):
+        raise ConfigError(f"wall_time_s (--wall-time-s) must be a finite number ≥ 0 [s], got {wall_time_s!r}")
     if which not in SNAPSHOT_KINDS:
         raise RunDirError(f"unknown snapshot {which!r} (valid: {', '.join(SNAPSHOT_KINDS)})")
     run = RunDir.open(run_dir)
@@ -125,12 +130,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("run_dir", type=Path, help="a vkc-train run folder")
     p.add_argument("dest", type=Path, help="the new folder (missing or empty)")
     p.add_argument("--which", default="best", choices=SNAPSHOT_KINDS, help="the snapshot to ship (default best)")
-    p.add_argument("--wall-time-s", type=float, default=None, help="training wall time to record [s]")
+    p.add_argument("--wall-time-s", type=float, default=None, help="training wall time to record [s], finite, ≥ 0")
     p.add_argument("--note", default="", help="a line of context recorded in run.json")
     args = p.parse_args(argv)
     try:
         out = ship(args.run_dir, args.dest, args.which, args.wall_time_s, args.note)
-    except TrainingError as err:
+    except (TrainingError, OSError) as err:  # OSError: the run folder unreadable or DEST unwritable
         print(f"python -m training.ship: error: {err}", file=sys.stderr)
         return 2
     size = sum(f.stat().st_size for f in out.rglob("*") if f.is_file())
