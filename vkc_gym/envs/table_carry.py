@@ -119,7 +119,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
     constant action is then a constant residual (the best constant is one action, as for the absolute actions),
     with the same per-step bound. The filter matters because ``V = D⁻¹ h`` passes every step of ``D`` to the
     velocity: a policy whose output jitters by 1 % from step to step (it reads the noisy wrench) shakes the table
-    at the 20 Hz agent rate.
+    at the 20 Hz agent rate. ``"target"`` needs an ``action_rate_limit`` and ``action_filter_s > 0`` needs
+    ``"target"``: either other combination would be silently not applied, so it raises ``InputError``.
     Components outside [−1, 1] are clipped (``info["action_clipped"]``); NaN/inf or a wrong shape raises
     ``InputError``. With ``analytic=True`` (or the reset option ``analytic``) actions are
     checked but ignored.
