@@ -10,7 +10,8 @@ the ``peers`` extra).
 By default it runs both robots, the PR2 (``vkc_gym/assets/pr2.xml``, holonomic base) and TIAGo++
 (``vkc_gym/assets/tiago_dual.xml``, differential-drive base), every controller of both in the same interleaved loop,
 and prints the TIAGo++/PR2 ratio of each controller's medians (issue 16's target: the VKC tick's ≤ 1.2); ``--robot``
-runs one of them.
+runs one of them. The output ends, as it did before TIAGo++, with the PR2's (the first robot's) summary lines
+unprefixed, the VKC tick's ``VKC (compiled) p99 … median … µs`` last.
 
 Runs each controller in closed loop on the kinematic model (``q += q̇ dt``, dt = 5 ms) tracking the Sec. 6.3
 Lissajous reference with the default :class:`ControllerConfig` (the paper's setting, feed-forward off; the VKC
@@ -224,19 +225,21 @@ def main(argv=None) -> int:
                 f"  tiago_dual / pr2  {label:33s} median {r['median_us']:5.2f}   thread CPU median"
                 f" {r['cpu_median_us']:5.2f}   p99 {r['p99_us']:5.2f}"
             )
-    for robot in robots:
-        for name in ("master-slave (one QP)", "VKC (two QPs)"):  # the default backend's VKC figure last
-            r, py = results[robot][name], results[robot].get(f"{name}, python", results[robot][name])
-            label = "master-slave" if name.startswith("master") else "VKC"
-            ratio = py["median_us"] / r["median_us"]
-            head = f"{label} ({defaults[robot]}) p99 {r['p99_us']:.1f} µs   python / {defaults[robot]} = {ratio:.2f}"
-            print(f"{robot + ': ' if both else ''}{head}   median {r['median_us']:.1f} µs")
     if both:
         vkc = ratios["VKC (two QPs)"]
         print(
             f"ratio tiago_dual/pr2 = {vkc['median_us']:.2f} (VKC median, {defaults['tiago_dual']} vs"
             f" {defaults['pr2']}, same interleaved run; thread CPU {vkc['cpu_median_us']:.2f}; target ≤ 1.2)"
         )
+    # the first robot's (the PR2's by default) summary last and unprefixed, as before both robots ran: its default
+    # backend's VKC figure is the output's last line
+    for robot in (*robots[1:], robots[0]):
+        for name in ("master-slave (one QP)", "VKC (two QPs)"):
+            r, py = results[robot][name], results[robot].get(f"{name}, python", results[robot][name])
+            label = "master-slave" if name.startswith("master") else "VKC"
+            ratio = py["median_us"] / r["median_us"]
+            head = f"{label} ({defaults[robot]}) p99 {r['p99_us']:.1f} µs   python / {defaults[robot]} = {ratio:.2f}"
+            print(f"{robot + ': ' if robot != robots[0] else ''}{head}   median {r['median_us']:.1f} µs")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         figures = {"matmul_us": matmul_us, "matmul_end_us": matmul_end_us, "load_average": load}

@@ -20,8 +20,13 @@ def test_bench_prints_and_writes_the_figures_of_both_robots(tmp_path, capsys):
         and "robot: tiago_dual (tiago_dual.xml, differential base)" in text
     )
     assert "pr2: VKC (two QPs)" in text and "tiago_dual: master-slave (one QP)" in text and "median" in text
-    last = text.strip().splitlines()[-1]
-    assert last.startswith("ratio tiago_dual/pr2 = ") and "target ≤ 1.2" in last
+    lines = text.strip().splitlines()
+    # the PR2's VKC summary last and unprefixed (the line scripts parsed before both robots ran), the ratio before
+    last = lines[-1]
+    assert last.startswith("VKC (") and " median " in last and last.endswith(" µs")
+    (ratio_line,) = [line for line in lines if line.startswith("ratio tiago_dual/pr2 = ")]
+    assert "target ≤ 1.2" in ratio_line and lines.index(ratio_line) < len(lines) - 1
+    assert any(line.startswith("tiago_dual: VKC (") for line in lines)
     figures = json.loads(out.read_text())
     assert set(figures["robots"]) == {"pr2", "tiago_dual"}
     for robot, results in figures["robots"].items():
@@ -35,7 +40,7 @@ def test_bench_prints_and_writes_the_figures_of_both_robots(tmp_path, capsys):
     ratio = figures["tiago_dual/pr2"]["VKC (two QPs)"]["median_us"]
     tiago, pr2 = (figures["robots"][r]["VKC (two QPs)"]["median_us"] for r in ("tiago_dual", "pr2"))
     assert ratio == pytest.approx(tiago / pr2)
-    assert f"ratio tiago_dual/pr2 = {ratio:.2f}" in last
+    assert f"ratio tiago_dual/pr2 = {ratio:.2f}" in ratio_line
 
 
 def test_bench_refuses_a_bad_tick_count():
