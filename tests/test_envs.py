@@ -664,7 +664,7 @@ def test_table_carry_refuses_a_bad_oscillation_weight_by_value(bad):
 
 def test_table_carry_refuses_action_settings_it_would_ignore():
     """A target without a rate limit (silently absolute actions) and a filter in rate mode (silently ignored)."""
-    with pytest.raises(InputError, match="action_mode='target' needs an action_rate_limit.*None"):
+    with pytest.raises(InputError, match=r"action_mode='target' needs an action_rate_limit.*None"):
         gym.make("vkc_gym/TableCarry-v0", action_mode="target", action_rate_limit=None)
     with pytest.raises(InputError, match=r"action_filter_s=0\.5 .*ignored with action_mode='rate'"):
         gym.make("vkc_gym/TableCarry-v0", action_filter_s=0.5)
