@@ -55,6 +55,15 @@ TABLE_CARRY_DAMPING = (6.4, 6.4, 6.4, 1.6, 1.6, 1.6)
 TABLE_CARRY_MASS = (20.0, 20.0, 20.0, 5.0, 5.0, 5.0)
 
 
+def _is_real_in(value, low: float, high: float, *, low_open: bool = False) -> bool:
+    """Whether ``value`` is a real number (numpy's included, bools not) with ``low ≤ value`` (``<`` if
+    ``low_open``) and ``value ≤ high``, finite if ``high`` is ``inf``: the check of TableCarry's numeric arguments."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return False
+    above = value > low if low_open else value >= low
+    return bool(above and (value < high if math.isinf(high) else value <= high))
+
+
 class TableCarryEnv(VKCEnv, EzPickle):
     """
     ## Description
@@ -259,19 +268,11 @@ class TableCarryEnv(VKCEnv, EzPickle):
             weight_ranges=weight_ranges,
             **kwargs,
         )
-        if action_rate_limit is not None and (
-            isinstance(action_rate_limit, bool)
-            or not isinstance(action_rate_limit, (int, float))
-            or not 0 < action_rate_limit <= 2
-        ):
+        if action_rate_limit is not None and not _is_real_in(action_rate_limit, 0.0, 2.0, low_open=True):
             raise InputError(f"action_rate_limit must be None or a number in (0, 2], got {action_rate_limit!r}")
         if action_mode not in ACTION_MODES:
             raise InputError(f"unknown action_mode {action_mode!r}; valid: {', '.join(ACTION_MODES)}")
-        if (
-            isinstance(action_filter_s, bool)
-            or not isinstance(action_filter_s, (int, float))
-            or not (0 <= action_filter_s < math.inf)
-        ):
+        if not _is_real_in(action_filter_s, 0.0, math.inf):
             raise InputError(f"action_filter_s must be a number ≥ 0 [s], got {action_filter_s!r}")
         if action_mode == "target" and action_rate_limit is None:
             raise InputError(
@@ -283,11 +284,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
                 f"action_filter_s={action_filter_s!r} filters the target of action_mode='target'; "
                 f"it would be ignored with action_mode='rate'"
             )
-        if oscillation_weight is not None and (
-            isinstance(oscillation_weight, (bool, np.bool_))
-            or not isinstance(oscillation_weight, numbers.Real)
-            or not (0 <= oscillation_weight < math.inf)
-        ):
+        if oscillation_weight is not None and not _is_real_in(oscillation_weight, 0.0, math.inf):
             raise InputError(f"oscillation_weight must be None or a finite number ≥ 0, got {oscillation_weight!r}")
         if family is not None and family not in PATH_FAMILIES:
             raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
