@@ -162,7 +162,7 @@ class ControllerConfig:
             a zero velocity task, the largest arm joint speed the term alone commands): with ``"paper"`` and λ = 1 the
             VKC's arms move at 0.0007 rad/s and master-slave's at 0.0145 rad/s (20×); with ``"reset"`` and λ = 0.1
             at 0.0049 and 0.0178 rad/s (3.6×, the rest is the two QPs' structure, not the gain), so the baseline
-            keeps about the paper's strength (λ/|γ(q_0)| = 0.1/0.082 ≈ 1.2) and the VKC's term gets the same
+            keeps about the paper's strength (``λ/|γ(q_0)|`` = 0.1/0.082 ≈ 1.2) and the VKC's term gets the same
             meaning. The Sec. 6.1 verdict under each setting is in the sensitivity table (``results/report.md``).
 
     Admittance (19):

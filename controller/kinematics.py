@@ -44,24 +44,24 @@ class RobotDescription:
     """What the controller needs to know about a robot, read from ``<text>``/``<numeric>`` entries of the MJCF's
     ``<custom>`` element (MuJoCo keeps them as model metadata, Pinocchio ignores them):
 
-    ==============================  ===============================================================================
-    ``vkc_base_joints``             the three base joints: world x slide, world y slide, yaw hinge about z
-    ``vkc_base_type``               one of :data:`BASE_TYPES`
-    ``vkc_base_frame``              the base frame (a body or site; the world frame at zero base joints)
-    ``vkc_torso_frame``             the torso frame, fixed on the base, where both arms start
-    ``vkc_left_arm_joints``         the left arm's joints, shoulder to wrist (space-separated names)
-    ``vkc_right_arm_joints``        the right arm's joints, as many as the left arm's
-    ``vkc_left_tool_frame``         the left tool frame (``e1``), the right one ``vkc_right_tool_frame`` (``e2``)
-    ``vkc_home_arm_configuration``  (numeric) the nominal arm posture [rad], left arm then right arm
-    ``vkc_locked_joints``           (optional) other joints of the model (torso lift, head, grippers ...), which the
-                                    controller holds fixed, at ``vkc_locked_positions`` (numeric, optional, one
-                                    value per locked joint [m or rad]; default 0 each)
-    ``vkc_base_wheel_radius``       (numeric; required for a ``differential`` base, ignored otherwise) the drive
-                                    wheels' radius ``r`` [m]
-    ``vkc_base_wheel_separation``   (numeric, likewise) the distance ``b`` between the two drive wheels [m]
-    ``vkc_base_wheel_velocity_limit`` (numeric, likewise) each drive wheel's speed limit ``ω_max`` [rad/s]: the
-                                    base command obeys ``|v ± ψ̇ b/2| ≤ r ω_max``
-    ==============================  ===============================================================================
+    =================================  ===============================================================================
+    ``vkc_base_joints``                the three base joints: world x slide, world y slide, yaw hinge about z
+    ``vkc_base_type``                  one of :data:`BASE_TYPES`
+    ``vkc_base_frame``                 the base frame (a body or site; the world frame at zero base joints)
+    ``vkc_torso_frame``                the torso frame, fixed on the base, where both arms start
+    ``vkc_left_arm_joints``            the left arm's joints, shoulder to wrist (space-separated names)
+    ``vkc_right_arm_joints``           the right arm's joints, as many as the left arm's
+    ``vkc_left_tool_frame``            the left tool frame (``e1``), the right one ``vkc_right_tool_frame`` (``e2``)
+    ``vkc_home_arm_configuration``     (numeric) the nominal arm posture [rad], left arm then right arm
+    ``vkc_locked_joints``              (optional) other joints of the model (torso lift, head, grippers ...), which the
+                                       controller holds fixed, at ``vkc_locked_positions`` (numeric, optional, one
+                                       value per locked joint [m or rad]; default 0 each)
+    ``vkc_base_wheel_radius``          (numeric; required for a ``differential`` base, ignored otherwise) the drive
+                                       wheels' radius ``r`` [m]
+    ``vkc_base_wheel_separation``      (numeric, likewise) the distance ``b`` between the two drive wheels [m]
+    ``vkc_base_wheel_velocity_limit``  (numeric, likewise) each drive wheel's speed limit ``ω_max`` [rad/s]: the
+                                       base command obeys ``|v ± ψ̇ b/2| ≤ r ω_max``
+    =================================  ===============================================================================
 
     The model's joints must be exactly these (one 1-DoF joint per body); a joint the description does not name is
     an error. Velocity limits come from the ``ctrlrange`` of each joint's velocity actuator, position limits from the

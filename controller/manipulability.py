@@ -7,9 +7,9 @@ ellipsoid, and their gradients are gradients of those negative values. Everythin
 command (``cmd.manipulability_*``) and everything plotted is the positive magnitude ``|γ|``.
 :func:`dual_arm_manipulability` is a volume and is positive.
 
-Numerics (issue 11, "stable measures"). With ``J = U Σ Vᵀ`` (thin SVD, singular values ``σ_1 ≥ … ≥ σ_6``):
+Numerics (issue 11, "stable measures"). With ``J = U Σ Vᵀ`` (thin SVD, singular values ``σ_1 ≥ … ≥ σ_6``)::
 
-    |γ| = Π σ_k,      |γ| (JJᵀ)⁻¹J = U diag(p) Vᵀ  with  p_k = Π_{i≠k} σ_i   (:func:`scaled_pinv_transpose`),
+    |γ| = Π σ_k,      |γ| (JJᵀ)⁻¹J = U diag(p) Vᵀ  with  p_k = Π_{i≠k} σ_i   (scaled_pinv_transpose),
 
 so ``∂γ/∂q_j = −Σ_{a,k} [U diag(p) Vᵀ]_{ak} ∂J_{ak}/∂q_j`` needs no inverse: it is finite, and exact, at a singular
 arm (only the column of the vanishing ``σ`` survives there). ``det(JJᵀ)`` squares the condition number; the SVD

@@ -29,9 +29,9 @@ step  attempt                                                  on failure
 ====  =======================================================  ==============================================
 0     nominal: this tick's data, the configured weights,       go to 1 (the warm start is cleared)
       warm-started from the last successful solution
-1     relaxed: slack weights × ``RELAXATION[0]`` = 1e-2,        go to 2
+1     relaxed: slack weights × ``RELAXATION[0]`` = 1e-2,       go to 2
       cold start (x = y = 0, ρ back to its initial 0.01)
-2     relaxed more: slack weights × ``RELAXATION[1]`` = 1e-4,   fail: cold start for the next tick; the
+2     relaxed more: slack weights × ``RELAXATION[1]`` = 1e-4,  fail: cold start for the next tick; the
       cold start                                               controller falls back (its module docstring)
 ====  =======================================================  ==============================================
 

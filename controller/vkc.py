@@ -195,7 +195,7 @@ def vkc_constraint_targets(V_tv: np.ndarray, T_tv: np.ndarray, T_te1: np.ndarray
 
 
 def relative_pose_rows(J_te1, J_te2, T_te1, T_te2, p_e1e2_des, R_e1e2_des, gain_translation, gain_orientation):
-    """Relative pose of the hands, (9-10) derived (the printed (10) is garbled, its sign of ``t_e1e2`` reversed):
+    """Relative pose of the hands, (9-10) derived (the printed (10) is garbled, its sign of ``t_e1e2`` reversed)::
 
         p_12 = R_1ᵀ(p_2 − p_1):   d/dt p_12 = R_1ᵀ(v_2 − v_1) + S(p_12) R_1ᵀ ω_1,
         ω_12 = R_1ᵀ(ω_2 − ω_1)    (angular velocity of e2 relative to e1, in e1),

@@ -8,7 +8,7 @@ Layout of an output folder (``--out``, default ``results``)::
       <experiment>/*.npz              time series, one file per run
       <experiment>/*.png              the figures, drawn from the files above (evaluation.plots)
 
-Every write goes to a temporary file in the destination folder, is flushed and fsynced, then ``os.replace``d
+Every write goes to a temporary file in the destination folder, is flushed and fsynced, then moved with ``os.replace``
 over the destination: a run interrupted at any point leaves either the previous file or the new one, never half
 of one.
 

@@ -1,5 +1,5 @@
 """``python -m training.search``: the best constant admittance for TableCarry, its per-episode oracle, and the
-variable-admittance gain, searched on Ray.
+variable-admittance gain, searched on Ray::
 
     python -m training.search tune   [--out vkc_gym/data/table_carry_search.json] [--address ADDR] [--workers 2]
                                      [--episodes-per-family 2] [--duration 12]

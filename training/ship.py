@@ -1,7 +1,7 @@
 """``python -m training.ship RUN_DIR DEST``: a trained policy as a small folder to commit and share.
 
 The shipped folder is a run folder that :func:`training.load_policy` (and ``vkc-eval --policy``) read as they read
-any other, with only what acting needs:
+any other, with only what acting needs::
 
     <DEST>/
       config.yml        the run's resolved TrainConfig (algorithm, env id, env kwargs, hyperparameters)

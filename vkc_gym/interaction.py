@@ -9,7 +9,7 @@ effect                                    default                    randomised 
 ========================================  =========================  ==============================  ======
 sensing-to-command delay                  1 control tick (5 ms)      0–3 ticks (0–15 ms)             [1]
 F/T white noise σ, each wrist and axis    0.2 N, 0.005 N·m           0–0.5 N, 0–0.0125 N·m           [2]
-F/T bias drift (random walk), each wrist  0.05 N/√s, 0.00125 N·m/√s  0–0.25 N/√s, 0–0.00625 N·m/√s  [3]
+F/T bias drift (random walk), each wrist  0.05 N/√s, 0.00125 N·m/√s  0–0.25 N/√s, 0–0.00625 N·m/√s   [3]
 arm stiffness K (both arms)               800 N/m                    300–1500 N/m (log-uniform)      [4]
 arm damping C (both arms)                 40 N·s/m                   15–80 N·s/m (log-uniform)       [4]
 table mass scale                          1 (10.3 kg)                0.8–2 (8–21 kg, log-uniform)    [5]

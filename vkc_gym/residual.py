@@ -5,19 +5,17 @@ For an action ``a ∈ [−1, 1]ⁿ`` the multiplier of group ``k`` is ``m_k = r_
 clipped to ``[−1, 1]`` (reported in ``info["action_clipped"]``); NaN/inf or a wrong shape raises
 :class:`controller.errors.InputError`.
 
-=====================  ===========================================================================  ======
-group                  effect on the base configuration                                              range
-=====================  ===========================================================================  ======
-base_vs_vkc            ``Q_b ← √m Q_b``, ``Q_χ ← Q_χ / √m``: ratio ``Q_b : Q_χ`` × m (m > 1 → reach     10
-                       with the arms rather than drive)
-qp1_slack              ``Q_1 = Q_2`` (``qp1_slack_weight``) × m                                         10
-qp2_slack              ``vkc_slack_weight`` and ``relative_slack_weight`` × m                            10
-manipulability         ``λ`` (``manipulability_gain``) × m                                               10
-admittance_damping     ``D`` (``admittance_damping``, all six) × m                                       3
-admittance_mass        the virtual mass ``M`` of TableCarry's admittance ``M V̇ + D V = h`` (the env's     4
-                       ``admittance_mass``, all six) × m: an *environment-side* group
-tracking_gain          ``gain_translation`` and ``gain_orientation`` × m                                 3
-=====================  ===========================================================================  ======
+| group | effect on the base configuration | range |
+|---|---|---|
+| base_vs_vkc | ``Q_b ← √m Q_b``, ``Q_χ ← Q_χ / √m``: ratio ``Q_b : Q_χ`` × m (m > 1 → reach | 10 |
+|  | with the arms rather than drive) |  |
+| qp1_slack | ``Q_1 = Q_2`` (``qp1_slack_weight``) × m | 10 |
+| qp2_slack | ``vkc_slack_weight`` and ``relative_slack_weight`` × m | 10 |
+| manipulability | ``λ`` (``manipulability_gain``) × m | 10 |
+| admittance_damping | ``D`` (``admittance_damping``, all six) × m | 3 |
+| admittance_mass | the virtual mass ``M`` of TableCarry's admittance ``M V̇ + D V = h`` (the env's | 4 |
+|  | ``admittance_mass``, all six) × m: an *environment-side* group |  |
+| tracking_gain | ``gain_translation`` and ``gain_orientation`` × m | 3 |
 
 Why these ranges: the four QP weight groups span two decades (they shift the QP's balance, and a factor of 10
 either way covers the settings that still solve); ``D`` and the tracking gains one factor of 3 either way around

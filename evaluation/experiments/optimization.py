@@ -35,7 +35,7 @@ N_RANDOM_STARTS = 50
 #: Standard deviation of the mirrored random arm perturbation of home that makes a random start [rad].
 START_SCALE_RAD = 0.3
 #: A random start is feasible when every joint is this far inside its limits [rad], both arms' σ_min/σ_max are at
-#: least :data:`MIN_CONDITION` and v is at least :data:`MIN_COS_B` from the VKC's Euler singularity (|cos b|).
+#: least :data:`MIN_CONDITION` and v is at least :data:`MIN_COS_B` from the VKC's Euler singularity (``|cos b|``).
 START_MARGIN_RAD = 0.1
 MIN_CONDITION = 1e-2
 MIN_COS_B = 0.5

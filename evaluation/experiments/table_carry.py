@@ -266,7 +266,7 @@ def build_controllers(rows: list[dict], names: list[str], runs: dict | None = No
 
 
 def verdict(mean: float, lo: float, hi: float, lower_better: bool, threshold: float) -> str:
-    """ "better"/"worse" only when the interval excludes zero and |mean| exceeds the practical threshold."""
+    """ "better"/"worse" only when the interval excludes zero and ``|mean|`` exceeds the practical threshold."""
     if lo <= 0.0 <= hi:
         return "no significant difference"
     if abs(mean) <= threshold:

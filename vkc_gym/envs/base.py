@@ -203,7 +203,7 @@ class VKCEnv(gym.Env):
             effort_weight, oscillation_weight: reward weights; tracking_scale_m, tracking_scale_rot, relative_scale_m,
             relative_scale_rot, interaction_scale_n: the error that costs one unit of each term [m, –, m, –, N]
             (:mod:`vkc_gym.envs.reward`).
-        limits: :class:`Limits` (episode end).
+        limits: :class:`vkc_gym.envs.base.Limits` (episode end).
         render_mode: None, "rgb_array", "depth_array" or "human"; width, height [px] (480 × 480); camera_id or
             camera_name (a camera of the MJCF) or default_camera_config (:mod:`vkc_gym.envs.rendering`).
         timing_in_info: add the controller's wall-clock ``solve_time_s`` (mean per tick [s]) to ``info``. Off by

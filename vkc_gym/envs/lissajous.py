@@ -85,10 +85,15 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
     errors as in TableCarry.
 
     ## Observation Space
-    ``Box(-inf, inf, (49,), float32)``, ``env.observation_structure``: ``tracking_error`` (6: the position error
-    ``*t_wv − t_wv`` in the base frame / 0.05 m, the orientation error vector / 0.1), ``relative_pose_error`` (6),
-    ``wrench_v`` (6), ``manipulability`` (3), ``base_velocity`` (3), ``arm_joint_positions`` (14),
-    ``weight_multipliers`` (5), ``reference_phase`` (6: sin and cos of ``w_x t − δ_x``, ``w_y t − δ_y``, ``0.1 t``).
+    ``Box(-inf, inf, (49,), float32)``; ``env.observation_structure`` maps names to slices (the slices this table
+    does not name are described in :mod:`vkc_gym.envs.observation`):
+
+    | name | size | content |
+    |---|---|---|
+    | tracking_error | 6 | the position error ``*t_wv − t_wv`` in the base frame / 0.05 m, |
+    |  |  | the orientation error vector / 0.1 |
+    | weight_multipliers | 5 | the applied action (log_r of the multipliers; 0 in analytic mode) |
+    | reference_phase | 6 | sin and cos of ``w_x t − δ_x``, ``w_y t − δ_y`` and ``0.1 t`` |
 
     ## Rewards
     As TableCarry with ``tracking = −tracking_weight · (‖Δt_wv‖ / tracking_scale_m + ‖Δε_tv‖ / tracking_scale_rot)``

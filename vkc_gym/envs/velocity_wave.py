@@ -39,10 +39,16 @@ class VelocityWaveEnv(VKCEnv, EzPickle):
     (:mod:`vkc_gym.residual`); zero is the analytic controller.
 
     ## Observation Space
-    ``Box(-inf, inf, (54,), float32)``; ``env.observation_structure``: ``tracking_error`` (6: the pose error against
-    the integral of ``*V_bv`` from v's initial pose, base frame / 0.05 m, orientation vector / 0.1),
-    ``relative_pose_error`` (6), ``wrench_v`` (6), ``manipulability`` (3), ``base_velocity`` (3),
-    ``arm_joint_positions`` (14), ``weight_multipliers`` (4), ``reference_phase`` (12: sin and cos of ``ω_k t``).
+    ``Box(-inf, inf, (54,), float32)``; ``env.observation_structure`` maps names to slices (the slices this table
+    does not name are described in :mod:`vkc_gym.envs.observation`):
+
+    | name | size | content |
+    |---|---|---|
+    | tracking_error | 6 | the pose error against the integral of ``*V_bv`` from v's initial pose: |
+    |  |  | base frame / 0.05 m, |
+    |  |  | orientation vector / 0.1 |
+    | weight_multipliers | 4 | the applied action (log_r of the multipliers; 0 in analytic mode) |
+    | reference_phase | 12 | sin and cos of ``ω_k t`` for the six components |
 
     ## Rewards
     As TableCarry, with ``tracking`` on the integrated-reference pose error, and no interaction term.

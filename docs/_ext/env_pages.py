@@ -1,0 +1,223 @@
+"""One page per environment, written at build time from the environment itself (Gymnasium's layout).
+
+For every registered id the page is built from two sources that cannot drift apart:
+
+- the environment class's docstring, section by section (``## Description``, ``## Rewards``, ``## Starting State``,
+  ``## Episode End``, ``## Arguments``, ``## Version History``), which is also what ``help(env)`` prints;
+- an instance made by ``gym.make(id)`` with the registered arguments, for both robots: the action table from its
+  residual's weight groups (:data:`vkc_gym.residual.WEIGHT_GROUPS`: group, the configuration fields it scales, its
+  range) and the observation table from its ``observation_structure`` (name, indices, size).
+
+The observation table's descriptions come from the docstring's own table (the class's, else the shared one in
+:mod:`vkc_gym.envs.observation`). The build fails when the two disagree: a slice without a description, a
+described name the env does not have, a size or a ``(N,)`` space shape in the docstring that is not the env's, or
+a robot whose spaces differ from the PR2's.
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+from pathlib import Path
+
+from docstring_md import list_table, sections, split_table, to_rst
+from sphinx.errors import ExtensionError
+
+#: env id → page name, in the docs' order
+PAGES = {
+    "vkc_gym/TableCarry-v0": "table_carry",
+    "vkc_gym/LissajousTrace-v0": "lissajous_trace",
+    "vkc_gym/VelocityWave-v0": "velocity_wave",
+}
+ROBOTS = ("pr2", "tiago_dual")
+ORDER = ("Description", "Action Space", "Observation Space", "Rewards", "Starting State", "Episode End", "Arguments",
+         "Version History")  # fmt: skip
+
+
+def _fail(env_id: str, msg: str):
+    raise ExtensionError(f"env page {env_id}: {msg}")
+
+
+def _check_shape(env_id: str, what: str, lines: list[str], shape: tuple[int, ...]):
+    """The first ``(N,)`` in a docstring section must be the space's shape."""
+    m = re.search(r"\((\d+),\)", "\n".join(lines))
+    if m and int(m.group(1)) != shape[0]:
+        _fail(env_id, f"the docstring's {what} says ({m.group(1)},), the registered env has {shape}")
+
+
+def _generic_descriptions() -> dict[str, str]:
+    from vkc_gym.envs import observation
+
+    rows, _, _ = split_table(inspect.getdoc(observation).splitlines())
+    return {r[0]: r[2] for r in rows if r[0] and not r[0].startswith("(")}
+
+
+def _action_rows(env) -> list[list[str]]:
+    from vkc_gym.residual import WEIGHT_GROUPS
+
+    rows = []
+    for k, (g, r) in enumerate(zip(env.residual.groups, env.residual.ranges)):
+        grp = WEIGHT_GROUPS[g]
+        scales = ", ".join(f"``{field}``" + ("" if p == 1 else f" × m^{p:g}") for field, p in grp.fields)
+        where = "the environment's" if grp.target == "env" else "``ControllerConfig``"
+        rows.append([str(k), f"``{g}``", grp.description, f"{where} {scales}", f"{r:g}"])
+    return rows
+
+
+def _observation_rows(env_id: str, env, described: dict[str, list[str]], generic: dict[str, str]) -> list[list[str]]:
+    st = env.observation_structure
+    for name, row in described.items():
+        if name not in st:
+            _fail(env_id, f"the docstring describes {name!r}, which is not in observation_structure {list(st)}")
+        size = row[1]
+        n = st[name].stop - st[name].start
+        if size.isdigit() and int(size) != n:
+            _fail(env_id, f"the docstring gives {name!r} size {size}, observation_structure has {n}")
+    rows = []
+    for name, sl in st.items():
+        text = described[name][2] if name in described else generic.get(name)
+        if not text:
+            _fail(env_id, f"observation slice {name!r} has no description in the docstring")
+        rows.append([f"``{name}``", f"{sl.start}–{sl.stop - 1}" if sl.stop - sl.start > 1 else str(sl.start),
+                     str(sl.stop - sl.start), text])  # fmt: skip
+    return rows
+
+
+def env_page(env_id: str) -> str:
+    import gymnasium as gym
+
+    import vkc_gym  # noqa: F401  (registers the ids)
+
+    spec = gym.spec(env_id)
+    envs = {robot: gym.make(env_id, robot=robot) for robot in ROBOTS}
+    env = envs["pr2"].unwrapped
+    for robot, e in envs.items():
+        u = e.unwrapped
+        if u.observation_space.shape != env.observation_space.shape or u.action_space.shape != env.action_space.shape:
+            _fail(env_id, f"robot {robot!r} has other spaces than the PR2's")
+        if list(u.observation_structure) != list(env.observation_structure):
+            _fail(env_id, f"robot {robot!r} has another observation_structure than the PR2's")
+    cls = type(env)
+    doc = sections(inspect.getdoc(cls))
+    missing = [s for s in ORDER if s not in doc and s not in ("Action Space", "Observation Space")]
+    if missing:
+        _fail(env_id, f"the class docstring has no section {missing}")
+    generic = _generic_descriptions()
+    obs_rows, obs_before, obs_after = split_table(doc.get("Observation Space", []))
+    described = {r[0]: r for r in obs_rows if r[0]}
+    _check_shape(env_id, "Observation Space", obs_before, env.observation_space.shape)
+    _check_shape(env_id, "Action Space", doc.get("Action Space", []), env.action_space.shape)
+
+    title = env_id
+    kwargs = ", ".join(f"``{k}={v!r}``" for k, v in spec.kwargs.items()) or "none"
+    out = [
+        f".. This page is generated by docs/_ext/env_pages.py from {cls.__module__}.{cls.__name__}; do not edit.",
+        "",
+        f".. currentmodule:: {cls.__module__}",
+        "",
+        title,
+        "=" * len(title),
+        "",
+        ".. list-table::",
+        "",
+        f"   * - Class\n     - :class:`{cls.__module__}.{cls.__name__}`",
+        f"   * - Action space\n     - ``{env.action_space}``",
+        f"   * - Observation space\n     - ``{env.observation_space}``",
+        f"   * - Registered arguments\n     - {kwargs}",
+        f"   * - ``max_episode_steps``\n     - {spec.max_episode_steps} ({spec.max_episode_steps * env.dt:g} s at "
+        f"``env.dt = {env.dt:g} s``)",
+        f"   * - Robots\n     - {', '.join(f'``robot={r!r}``' for r in ROBOTS)} (the same spaces; checked when this"
+        " page is built)",
+        f"   * - Make\n     - ``gym.make({env_id!r})`` after ``import vkc_gym``",
+        "",
+    ]
+    for section in ORDER:
+        out += [section, "-" * len(section), ""]
+        if section == "Action Space":
+            out += [
+                f"``{env.action_space}``, one component per weight group of the residual (a log-scale multiplier "
+                "``m = r**a``; ``a = 0`` is the analytic controller). This table is read from the registered env's "
+                "``env.unwrapped.residual`` (groups in action order) and :data:`vkc_gym.residual.WEIGHT_GROUPS`:",
+                "",
+                *list_table(["index", "group", "meaning", "scales", "range r"], _action_rows(env), [6, 18, 22, 40, 8]),
+            ]
+            out += to_rst(doc.get("Action Space", []))
+        elif section == "Observation Space":
+            out += [
+                f"``{env.observation_space}``. The slices of ``env.unwrapped.observation_structure`` (name → "
+                "slice of the flat vector), read from the registered env:",
+                "",
+                *list_table(
+                    ["name", "indices", "size", "content"],
+                    _observation_rows(env_id, env, described, generic),
+                    [18, 8, 6, 60],
+                ),
+                "",
+            ]
+            out += to_rst(obs_after)
+        else:
+            out += to_rst(doc[section])
+        out.append("")
+    for e in envs.values():
+        e.close()
+    return "\n".join(out) + "\n"
+
+
+def index_page() -> str:
+    import gymnasium as gym
+
+    lines = [
+        ".. This page is generated by docs/_ext/env_pages.py; do not edit.",
+        "",
+        "Environments",
+        "============",
+        "",
+        "``import vkc_gym`` registers three Gymnasium environments. Each one runs the analytic VKC controller as its "
+        "base policy; the action is a residual on the controller's weights (zero: the analytic controller). Every "
+        'id takes ``robot="pr2"`` (default) or ``robot="tiago_dual"``.',
+        "",
+    ]
+    rows = []
+    for env_id, page in PAGES.items():
+        spec = gym.spec(env_id)
+        first = (inspect.getdoc(_entry(spec.entry_point)) or "").strip()
+        cls_mod = _module_of(spec.entry_point)
+        summary = (inspect.getdoc(cls_mod) or "").splitlines()[0].split(":", 1)[-1].strip()
+        del first
+        rows.append([f":doc:`{env_id} <{page}>`", summary, str(spec.max_episode_steps)])
+    lines += list_table(["id", "task", "max_episode_steps"], rows, [28, 60, 12])
+    lines += [".. toctree::", "   :hidden:", "", *[f"   {p}" for p in PAGES.values()], ""]
+    return "\n".join(lines)
+
+
+def _entry(entry_point: str):
+    mod, name = entry_point.split(":")
+    return getattr(__import__(mod, fromlist=[name]), name)
+
+
+def _module_of(entry_point: str):
+    mod = entry_point.split(":")[0]
+    return __import__(mod, fromlist=["_"])
+
+
+def generate(app) -> None:
+    out = Path(app.srcdir) / "_generated" / "envs"
+    out.mkdir(parents=True, exist_ok=True)
+    _write(out / "index.rst", index_page())
+    for env_id, page in PAGES.items():
+        _write(out / f"{page}.rst", env_page(env_id))
+    import vkc_gym
+
+    if set(vkc_gym.ENV_IDS) != set(PAGES):
+        raise ExtensionError(f"registered ids {vkc_gym.ENV_IDS} are not the pages' {list(PAGES)}")
+
+
+def _write(path: Path, text: str) -> None:
+    """Write only when the text changed, so Sphinx rebuilds only what changed."""
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
+
+
+def setup(app):
+    app.connect("builder-inited", generate)
+    return {"version": "1", "parallel_read_safe": True}
