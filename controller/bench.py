@@ -160,7 +160,7 @@ GROUPS = (
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m controller.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--robot", choices=sorted(ROBOT_MODELS), help="one robot only (default: pr2 and tiago_dual)")
     parser.add_argument("--ticks", type=int, help="timed ticks per controller (default 4000; 2000 with --peers)")
     parser.add_argument("--warmup", type=int, default=200, help="untimed ticks first (default 200)")

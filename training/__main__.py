@@ -2,10 +2,11 @@
 
 Examples::
 
-    vkc-train --algo sac --timesteps 50000 --run-dir runs/sac-table
+    vkc-train --algo ppo --seed 1 --run-dir runs/ppo_s1    # the TableCarry recipe (training/hyperparams/ppo.yml)
     vkc-train --algo ppo --n-envs 2 --hp learning_rate=1e-4 --hp policy_kwargs.net_arch=[64,64]
-    vkc-train --resume --run-dir runs/sac-table                  # continue an interrupted run
-    vkc-train --resume --run-dir runs/sac-table --timesteps 100000  # extend it
+    vkc-train --resume --run-dir runs/ppo_s1                       # continue an interrupted run
+    vkc-train --resume --run-dir runs/ppo_s1 --timesteps 204800    # extend it
+    vkc-eval table-carry --policy runs/ppo_s1                      # evaluate it on the held-out episodes
 
 The default run folder is rl-baselines3-zoo's ``runs/<algo>/<env>_<N>`` (next free N), which also holds the zoo's
 file names, so ``python -m rl_zoo3.enjoy --algo sac --env vkc_gym/TableCarry-v0 --gym-packages vkc_gym -f runs``

@@ -41,7 +41,9 @@ def hold_still(scene: TableCarryScene, duration_s: float) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m vkc_gym.scene_check", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds to hold still")
     parser.add_argument("--width", type=int, default=960)
