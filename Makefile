@@ -11,7 +11,7 @@ export MUJOCO_GL ?= egl
 # the trained TableCarry residual in the repository (python -m training.ship; README, "A learned residual")
 SHIPPED_POLICY := training/shipped/table_carry_residual
 
-.PHONY: eval eval-tiago test test-fast lint bench install install-test sysdeps clean
+.PHONY: eval eval-tiago test test-fast lint bench install install-test check-install sysdeps clean
 
 sysdeps:
 	@bash scripts/system-deps.sh
@@ -31,7 +31,7 @@ $(VENV)/.installed-test: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate s
 	$(PIP) install --quiet torch==2.13.0
 	$(PIP) install --quiet $(BUILD_DEPS)
 	$(PIP) install --quiet -e ".[train,search,test,dev,video]" --no-build-isolation
-	$(PY) -c "import controller.native as n; print('controller backend:', n.BACKEND, n.UNAVAILABLE_REASON)"
+	$(PY) -m controller.native || true
 	touch $@ $(VENV)/.installed
 
 # The train extra (torch, SB3) too: make eval loads the shipped residual policy.
@@ -39,7 +39,7 @@ $(VENV)/.installed: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate sysdep
 	$(PIP) install --quiet torch==2.13.0
 	$(PIP) install --quiet $(BUILD_DEPS)
 	$(PIP) install --quiet -e ".[train]" --no-build-isolation
-	$(PY) -c "import controller.native as n; print('controller backend:', n.BACKEND, n.UNAVAILABLE_REASON)"
+	$(PY) -m controller.native || true
 	touch $@
 
 install: $(VENV)/.installed
@@ -58,6 +58,14 @@ eval-tiago: $(VENV)/.installed sysdeps
 test: $(VENV)/.installed-test sysdeps
 	$(VENV)/bin/ruff check --quiet .
 	$(PY) -m pytest -q
+
+# What CI adds to `make test`: a virtual environment created from nothing with exactly `make eval`'s install (no
+# test, dev or video extra), in which every module imports, every env id makes for both robots, each experiment runs
+# shortened and the compiled core runs (scripts/check_install.py). The folder is removed afterwards.
+check-install: sysdeps
+	@d=$$(mktemp -d) && trap 'rm -rf "$$d"' EXIT && \
+	  $(MAKE) --no-print-directory install VENV=$$d/venv && \
+	  $$d/venv/bin/python scripts/check_install.py --require-compiled
 
 test-fast: $(VENV)/.installed-test
 	$(PY) -m pytest -q -m "not slow"

@@ -22,9 +22,14 @@ flat array out; this module checks nothing and computes nothing per tick beyond 
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
+import json
 import logging
+import sys
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -35,13 +40,43 @@ from controller.qp import RELAXATION
 from controller.tasks import PoseTask, RelativePose, VelocityTask
 from controller.tick import TickKinematics
 
-try:  # the extension is optional: without a compiler the package installs with the Python backend only
-    from controller import _core
-except ImportError as exc:  # pragma: no cover - depends on the installation
-    _core = None
-    UNAVAILABLE_REASON = f"controller._core is not built ({exc})"
-else:
-    UNAVAILABLE_REASON = ""
+#: what setup.py records beside the extension when it builds it or gives up (``{"built", "cause", "fix"}``)
+BUILD_RECORD = Path(__file__).with_name("_core_build.json")
+#: the command that rebuilds the core, when no build record names a more precise one
+REBUILD = (
+    "install g++ and cmake (make sysdeps, or apt-get install g++ cmake), then reinstall: make install in a checkout,"
+    " or pip install --force-reinstall --no-deps <the vkc-gym source or sdist>"
+)
+
+
+def _load_core():
+    """``(controller._core or None, why it is missing, the command that fixes it)``.
+
+    The extension is optional: without a compiler the package installs with the Python backend only. Whether it was
+    built is looked up first (``find_spec``), so that a missing extension is reported as not built, with the cause
+    setup.py recorded, rather than as the import error of a half-initialised ``controller`` package."""
+    if importlib.util.find_spec("controller._core") is None:
+        record = read_build_record()
+        cause = record.get("cause") or "controller._core is not in this installation (it was never built here)"
+        return None, f"the compiled core was not built: {cause}", record.get("fix") or REBUILD
+    try:
+        return importlib.import_module("controller._core"), "", ""
+    except ImportError as exc:  # pragma: no cover - a broken or foreign build
+        return None, f"the compiled core was built but does not load: {exc}", REBUILD
+
+
+def read_build_record() -> dict:
+    """setup.py's record of the last build of the core in this installation (``{}`` when there is none)."""
+    try:
+        record = json.loads(BUILD_RECORD.read_text())
+    except (OSError, ValueError):
+        return {}
+    return record if isinstance(record, dict) else {}
+
+
+_core, _CAUSE, FIX = _load_core()
+#: why the compiled core cannot run ("" when it can), with the command that fixes it
+UNAVAILABLE_REASON = f"{_CAUSE}. Fix: {FIX}" if _CAUSE else ""
 
 AVAILABLE = _core is not None
 #: the backend VKCController runs by default on this installation
@@ -391,3 +426,20 @@ class CompiledBackend:
             ok, status, s1, s2 = statuses(self, flag)
         its = (int(it1), int(it2))
         return self._emit(qdot, chi_dot, ok, status, s1, s2, t0, (m1, m2, vm1, vm2), its, errs, NativeTick(out))
+
+
+def describe() -> str:
+    """One line: which backend runs on this installation and, when it is the Python one, why and how to fix it."""
+    if AVAILABLE:
+        return f"controller backend: compiled ({Path(_core.__file__).name})"
+    return f"controller backend: python ({UNAVAILABLE_REASON})"
+
+
+def main() -> int:
+    """``python -m controller.native``: print :func:`describe`; exit 0 when the compiled core runs, 1 otherwise."""
+    print(describe())
+    return 0 if AVAILABLE else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

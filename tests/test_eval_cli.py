@@ -91,6 +91,15 @@ def test_corrupt_policy_folder(tmp_path, capsys):
     assert not (tmp_path / "res" / "table-carry").exists()
 
 
+def test_a_policy_without_the_train_extra_names_the_extra(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # import stable_baselines3 → ModuleNotFoundError
+    shipped = Path(__file__).resolve().parents[1] / "training" / "shipped" / "table_carry_residual"
+    code, _, err = _run(capsys, "all", "--out", str(tmp_path / "res"), "--policy", str(shipped))
+    assert code == 2
+    _one_clear_line(err, "--policy needs the 'train' extra", "pip install 'vkc-gym[train]'")
+    assert not (tmp_path / "res" / "lissajous").exists()  # refused before any experiment ran
+
+
 def test_report_of_a_missing_folder(tmp_path, capsys):
     code, _, err = _run(capsys, "report", "--out", str(tmp_path / "nothing"))
     assert code == 2

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from training import config as config_mod
 from training import hyperparams
-from training.errors import RunDirError, TrainingError
+from training.errors import MissingExtraError, RunDirError, TrainingError, require_extra
 
 PROG = "vkc-train"
 
@@ -117,32 +117,13 @@ def resolve_resume(args: argparse.Namespace, saved):
     return requested
 
 
-#: The modules of the ``train`` extra that ``vkc-train`` cannot run without.
-TRAIN_EXTRA_MODULES = ("torch", "stable_baselines3")
-
-
-def missing_train_extra() -> str | None:
-    """The first module of the ``train`` extra that cannot be imported, or ``None``."""
-    import importlib
-
-    for name in TRAIN_EXTRA_MODULES:
-        try:
-            importlib.import_module(name)
-        except ImportError:
-            return name
-    return None
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-    missing = missing_train_extra()
-    if missing is not None:
-        print(
-            f"{PROG}: error: training needs the 'train' extra (module {missing!r} is missing): "
-            "pip install -e '.[train]' (or pip install 'vkc-gym[train]')",
-            file=sys.stderr,
-        )
+    try:
+        require_extra("train", "training")
+    except MissingExtraError as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
     try:
         from training.run_dir import RunDir, default_run_dir

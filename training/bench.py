@@ -13,17 +13,19 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 
 import numpy as np
 
 from training.config import DEFAULT_ENV_ID, from_hyperparams
-from training.envs import make_env, make_training_vec_env, wrap_normalize
+from training.errors import MissingExtraError, require_extra
 from training.hyperparams import ALGORITHMS
-from training.train import build_model
 
 
 def env_only_rate(env_id: str, steps: int) -> float:
+    from training.envs import make_env
+
     config = from_hyperparams("sac", env_id)
     env = make_env(config)
     env.reset(seed=0)
@@ -41,6 +43,9 @@ def env_only_rate(env_id: str, steps: int) -> float:
 def training_rate(algo: str, env_id: str, n_envs: int, steps: int, warmup: int) -> float:
     # PPO: a 64-step rollout per env, minibatch 64 (a factor of the buffer); SAC/TD3: learning starts mid-warm-up
     overrides = [("learning_starts", warmup // 2)] if algo != "ppo" else [("n_steps", 64), ("batch_size", 64)]
+    from training.envs import make_training_vec_env, wrap_normalize
+    from training.train import build_model
+
     config = from_hyperparams(algo, env_id, n_envs=n_envs, overrides=overrides)
     venv = wrap_normalize(make_training_vec_env(config), config)
     try:
@@ -62,6 +67,11 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=600, help="timed agent steps per case")
     p.add_argument("--warmup", type=int, default=200, help="untimed agent steps before timing")
     args = p.parse_args(argv)
+    try:
+        require_extra("train", "the training benchmark")
+    except MissingExtraError as err:
+        print(f"python -m training.bench: error: {err}", file=sys.stderr)
+        return 2
     import torch
 
     torch.set_num_threads(1)

@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from training.errors import MissingExtraError, require_extra
 from vkc_gym.baselines import (
     HELD_OUT_SEED,
     PATH_FAMILIES,
@@ -117,6 +118,7 @@ def _summary(rows: list[dict]) -> dict:
 
 def _ray_map(calls: Sequence[tuple], address: str | None, workers: int, label: str) -> list[dict]:
     """Run ``run_point(*args)`` for every ``args`` as Ray tasks; one line per finished task."""
+    require_extra("search", "the search (Ray tasks)")
     import ray
 
     if not ray.is_initialized():
@@ -305,6 +307,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--mass", type=_positive_float, nargs="+", default=list(MASS_GRID))
     p.add_argument("--families", nargs="+", default=list(PATH_FAMILIES), choices=PATH_FAMILIES)
     args = p.parse_args(argv)
+    try:
+        require_extra("search", "the search (Ray tasks)")
+    except MissingExtraError as err:
+        print(f"python -m training.search: error: {err}", file=sys.stderr)
+        return 2
     start = time.perf_counter()
     common = dict(
         address=args.address,

@@ -60,10 +60,13 @@ def load_policy(run_dir: str | Path):
     run_dir = Path(run_dir)
     if not run_dir.exists():
         raise EvaluationError(f"policy run folder {str(run_dir)!r} does not exist")
+    import training
+    from training.errors import MissingExtraError, require_extra
+
     try:
-        import training
-    except ImportError as exc:  # pragma: no cover - depends on the install
-        raise EvaluationError(f"--policy needs the training extras (pip install -e '.[train]'): {exc}") from None
+        require_extra("train", "--policy")
+    except MissingExtraError as exc:
+        raise EvaluationError(str(exc)) from None
     try:
         return training.load_policy(run_dir)
     except Exception as exc:  # the training package's own errors and whatever a corrupt file raises
