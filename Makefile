@@ -12,6 +12,7 @@ export MUJOCO_GL ?= egl
 SHIPPED_POLICY := training/shipped/table_carry_residual
 
 .PHONY: eval eval-tiago test test-fast lint bench install install-test check-install sysdeps clean
+.PHONY: docs docs-check
 
 sysdeps:
 	@bash scripts/system-deps.sh
@@ -75,6 +76,28 @@ bench: $(VENV)/.installed-test
 	$(PY) -m controller.bench
 	$(PY) -m vkc_gym.bench
 	$(PY) -m training.bench
+
+# The docs site (docs/: Sphinx, furo, myst-parser), built from nothing (a fresh folder: viewcode keeps a source
+# page it finds newer than its module, stale links included) with warnings as errors
+# into docs/_build/html; the env pages and the API reference are generated from the code at build time. It imports
+# every module (autodoc), so it builds in the test environment, with the docs extra's packages added (installed
+# from pyproject.toml's list, without reinstalling the package).
+DOCS_HTML := docs/_build/html
+$(VENV)/.installed-docs: pyproject.toml | $(VENV)/.installed-test
+	$(PY) scripts/extra_requirements.py docs > $(VENV)/docs-requirements.txt
+	$(PIP) install --quiet -r $(VENV)/docs-requirements.txt
+	touch $@
+
+docs: $(VENV)/.installed-docs
+	rm -rf $(DOCS_HTML)
+	$(PY) -m sphinx -b html -E -W --keep-going -q docs $(DOCS_HTML)
+	@echo "docs: $(DOCS_HTML)/index.html"
+
+# The built site as a reader sees it: 0 broken internal links or images, and screenshots of the index and of an env
+# page by headless Chromium (docs/_build/screenshots/; scripts/docs-deps.sh installs Debian's chromium if missing).
+docs-check: docs
+	@bash scripts/docs-deps.sh
+	$(PY) scripts/check_docs.py $(DOCS_HTML)
 
 lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff check .

@@ -55,5 +55,3 @@ html_theme = "furo"
 html_title = f"vkc-gym {release}"
 html_static_path: list[str] = []
 html_theme_options = {"sidebar_hide_name": False}
-pygments_style = "sphinx"
-pygments_dark_style = "monokai"

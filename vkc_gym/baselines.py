@@ -44,7 +44,9 @@ import numpy as np
 
 from controller.errors import InputError
 
+#: The objective J's weight on the oscillation (the episode RMS of ``force_oscillation_n``) [–].
 OSCILLATION_WEIGHT = 2.0
+#: What J adds for an episode that ends early (a broken grasp, a tipped table, the force limit) [N].
 TERMINATION_PENALTY_N = 100.0
 #: First seed of the held-out evaluation (``vkc-eval table-carry``; the oracle runs on the same episodes).
 HELD_OUT_SEED = 10_000

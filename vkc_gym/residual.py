@@ -49,6 +49,7 @@ class WeightGroup:
     target: str = "controller"  # "controller": ControllerConfig fields; "env": a parameter of the environment
 
 
+#: Every weight group an action component can be, by name (the module docstring's table).
 WEIGHT_GROUPS: dict[str, WeightGroup] = {
     g.name: g
     for g in (
@@ -65,6 +66,8 @@ WEIGHT_GROUPS: dict[str, WeightGroup] = {
         ),
     )
 }
+#: The four QP weight groups, in every task class's default action (the registered TableCarry-v0 has its two
+#: admittance groups instead).
 COMMON_GROUPS = ("base_vs_vkc", "qp1_slack", "qp2_slack", "manipulability")
 
 

@@ -90,7 +90,30 @@ def _class_of(env_id: str) -> str:
     return gym.spec(env_id).entry_point.split(":")[1]
 
 
+def canonical_reference(app, env, node, contnode):
+    """Resolve a reference to a package's re-export (``controller.ControllerConfig``) to the object's own module,
+    where the reference documents it (``controller.config.ControllerConfig``)."""
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "")
+    module, _, name = target.rpartition(".")
+    if not module or module.split(".")[0] not in PACKAGES:
+        return None
+    try:
+        obj = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError):
+        return None
+    home = getattr(obj, "__module__", None)
+    if not home or home == module:
+        return None
+    node = node.deepcopy()
+    node["reftarget"] = f"{home}.{getattr(obj, '__qualname__', name)}"
+    domain = env.domains["py"] if hasattr(env, "domains") else env.get_domain("py")
+    return domain.resolve_xref(env, node["refdoc"], app.builder, node["reftype"], node["reftarget"], node, contnode)
+
+
 def setup(app):
+    app.connect("missing-reference", canonical_reference)
     app.connect("builder-inited", generate)
     app.connect("autodoc-process-docstring", process_docstring)
     return {"version": "1", "parallel_read_safe": True}

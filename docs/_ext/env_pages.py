@@ -58,9 +58,9 @@ def _action_rows(env) -> list[list[str]]:
     rows = []
     for k, (g, r) in enumerate(zip(env.residual.groups, env.residual.ranges)):
         grp = WEIGHT_GROUPS[g]
-        scales = ", ".join(f"``{field}``" + ("" if p == 1 else f" × m^{p:g}") for field, p in grp.fields)
-        where = "the environment's" if grp.target == "env" else "``ControllerConfig``"
-        rows.append([str(k), f"``{g}``", grp.description, f"{where} {scales}", f"{r:g}"])
+        owner = "env argument " if grp.target == "env" else "ControllerConfig."
+        scales = ", ".join(f"``{owner}{field}``" + ("" if p == 1 else f" × m^{p:g}") for field, p in grp.fields)
+        rows.append([str(k), f"``{g}``", grp.description, scales, f"{r:g}"])
     return rows
 
 
@@ -81,6 +81,65 @@ def _observation_rows(env_id: str, env, described: dict[str, list[str]], generic
         rows.append([f"``{name}``", f"{sl.start}–{sl.stop - 1}" if sl.stop - sl.start > 1 else str(sl.start),
                      str(sl.stop - sl.start), text])  # fmt: skip
     return rows
+
+
+def _common_argument_text() -> dict[str, str]:
+    """``{argument: text}`` from :class:`~vkc_gym.envs.base.VKCEnv`'s "Common arguments" list (``name: text`` or
+    ``a, b: text`` entries with hanging continuation lines)."""
+    from vkc_gym.envs.base import VKCEnv
+
+    lines = inspect.getdoc(VKCEnv).splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.startswith("Common arguments"))
+    entries: list[list[str]] = []
+    for ln in lines[start + 1 :]:
+        if not ln.strip():
+            break
+        indent = len(ln) - len(ln.lstrip())
+        if indent == 4:
+            entries.append([ln.strip()])
+        elif entries:
+            entries[-1].append(ln.strip())
+    out: dict[str, str] = {}
+    texts = []
+    for entry in entries:
+        # the docstring's own references are relative to vkc_gym.envs.base: qualify them for the env pages
+        text = re.sub(r":(\w+):`([A-Za-z_]\w*)`", r":\1:`~vkc_gym.envs.base.\2`", " ".join(entry))
+        names, _, rest = text.partition(": ")
+        texts.append((names.split(",")[0].strip(), text))
+        for name in (n.strip() for n in names.split(",")):
+            if name.isidentifier():
+                out[name] = rest
+    # an argument described inside another's entry ("frame_skip: ...; physics_timestep [s] ..."): point there
+    for first, text in texts:
+        for name in re.findall(r"(?<![-\w])[a-z][a-z_]*\b", text):  # only argument names are ever looked up
+            out.setdefault(name, f"with ``{first}``")
+    return out
+
+
+def _default(value) -> str:
+    text = repr(value)
+    return f"``{text if len(text) <= 40 else text[:37] + '...'}``"
+
+
+def _argument_rows(cls, spec_kwargs: dict) -> tuple[list[list[str]], list[list[str]]]:
+    """The task class's own constructor arguments and the common ones (:class:`~vkc_gym.envs.base.VKCEnv`'s it does
+    not override): ``[name, default, registered]`` rows, the common ones with their docstring text too."""
+    from vkc_gym.envs.base import VKCEnv
+
+    common_text = _common_argument_text()
+    own = inspect.signature(cls.__init__).parameters
+
+    def rows(params, with_text: bool, skip=()) -> list[list[str]]:
+        out = []
+        for name, par in params.items():
+            if name == "self" or par.kind in (par.VAR_KEYWORD, par.VAR_POSITIONAL) or name in skip:
+                continue
+            row = [f"``{name}``", "(required)" if par.default is par.empty else _default(par.default),
+                   _default(spec_kwargs[name]) if name in spec_kwargs else "—"]  # fmt: skip
+            out.append([*row, common_text.get(name, "")] if with_text else row)
+        return out
+
+    return rows(own, False), rows(inspect.signature(VKCEnv.__init__).parameters, True, skip=set(own))
 
 
 def env_page(env_id: str) -> str:
@@ -155,6 +214,19 @@ def env_page(env_id: str) -> str:
                 "",
             ]
             out += to_rst(obs_after)
+        elif section == "Arguments":
+            own, common = _argument_rows(cls, spec.kwargs)
+            out += [
+                "Read from the constructors' signatures (*default*: the class's; *registered*: what ``gym.make`` "
+                "passes unless you give the argument). This task's own:",
+                "",
+                *list_table(["argument", "default", "registered"], own, [30, 40, 30]),
+                *to_rst(doc[section]),
+                "",
+                "The common arguments (:class:`~vkc_gym.envs.base.VKCEnv`; their text is its docstring's):",
+                "",
+                *list_table(["argument", "default", "registered", "meaning"], common, [22, 16, 12, 50]),
+            ]
         else:
             out += to_rst(doc[section])
         out.append("")

@@ -52,6 +52,7 @@ TABLE_CARRY_POSTURE_GAIN = 20.0
 #: ``vkc_gym/data/table_carry_search.json``): D = 0.16 × the controller's default (40, 10), M = 1 × (20, 5). The
 #: former D (40 N·s/m) scored J 24.7 on the held-out set, the retuned one 8.2 (README, "Table carrying").
 TABLE_CARRY_DAMPING = (6.4, 6.4, 6.4, 1.6, 1.6, 1.6)
+#: TableCarry's virtual mass ``M`` [kg ×3, kg·m² ×3] (the comment above: the search's best constant).
 TABLE_CARRY_MASS = (20.0, 20.0, 20.0, 5.0, 5.0, 5.0)
 
 
