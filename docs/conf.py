@@ -1,4 +1,4 @@
-"""Sphinx configuration of the vkc-gym docs (``make docs``; ``docs/README`` in the project's terms: the site).
+"""Sphinx configuration of the vkc-gym docs site (``make docs``).
 
 Sphinx + furo + myst-parser, as Gymnasium's docs. Two kinds of page are generated at build time, from the code, into
 ``docs/_generated/`` (never committed, so they cannot drift): one page per environment (``_ext/env_pages.py``) and
@@ -35,7 +35,7 @@ extensions = [
     "api_pages",
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
-exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "residual/**", "img/README*"]
+exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "residual/**"]
 myst_enable_extensions = ["colon_fence", "dollarmath", "deflist"]
 myst_heading_anchors = 3
 

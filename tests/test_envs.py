@@ -262,7 +262,7 @@ def test_reset_restores_the_scene_mid_episode():
 @pytest.mark.parametrize("family", PATH_FAMILIES)
 def test_table_carry_completes_60_s_on_every_family_at_0_8_m_s(family):
     # the default (realistic) conditions; a randomised draw can be harder than the best constant survives (seed 1
-    # draws a 3-tick delay and a 1.07 m/s² base limit: sidestep reaches the force limit at 6.9 s; README)
+    # draws a 3-tick delay and a 1.07 m/s² base limit: sidestep reaches the force limit at 6.9 s; docs/table_carry.md)
     env = gym.make("vkc_gym/TableCarry-v0", family=family, speed=0.8, randomize_conditions=False)
     env.reset(seed=1)
     forces, tilts = [], []

@@ -1,4 +1,4 @@
-"""controller.soak: a short soak of both controllers (the 10⁶-tick run is the README's Benchmarks row)."""
+"""controller.soak: a short soak of both controllers (the 10⁶-tick run is a row of docs/benchmarks.md)."""
 
 from __future__ import annotations
 

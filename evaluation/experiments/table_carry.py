@@ -58,7 +58,7 @@ HELD_OUT_SEED = 10_000
 DATA_DIR = Path(__file__).resolve().parents[2] / "vkc_gym" / "data"
 SEARCH_FILE = DATA_DIR / "table_carry_search.json"
 ORACLE_FILE = DATA_DIR / "table_carry_oracle.json"
-#: The trained residual shipped in the repository (``python -m training.ship``; README, "A learned residual"):
+#: The trained residual shipped in the repository (``python -m training.ship``; docs/residual.md):
 #: ``vkc-eval table-carry --policy training/shipped/table_carry_residual``, and ``make eval`` runs it.
 SHIPPED_POLICY = Path(__file__).resolve().parents[2] / "training" / "shipped" / "table_carry_residual"
 #: The ``info`` entries saved per episode.

@@ -20,7 +20,7 @@ default: &default
   callback:                  # the residual starts at zero (zeroed action net): untrained = analytic controller
     - training.callbacks.ZeroResidual: {init_std: 0.3}   # initial Gaussian std of the residual [action units]
 
-# The TableCarry residual recipe (README, "A learned residual"): the env set-up of sac.yml's block (the reward is
+# The TableCarry residual recipe (docs/residual.md): the env set-up of sac.yml's block (the reward is
 # J's per-step form plus the alive bonus; the action the residual wanted), but ≤ 0.01 per step; one env (one core),
 # rollouts of 1024 steps; env-bound (~7 ms per gradient step on 64-sample batches, 160 per rollout).
 vkc_gym/TableCarry-v0:

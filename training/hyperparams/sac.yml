@@ -24,7 +24,7 @@ default: &default
   callback:                  # the residual starts at zero (zeroed last actor layer): untrained = analytic controller
     - training.callbacks.ZeroResidual: {init_std: 0.3}   # initial pre-tanh exploration std [action units]
 
-# The TableCarry residual recipe (README, "A learned residual"): the reward is the objective J's per-step form (the
+# The TableCarry residual recipe (docs/residual.md): the reward is the objective J's per-step form (the
 # env's interaction + oscillation terms, tracking off: J does not score it) plus the alive bonus; small nets and one
 # thread so that a run takes ≤ 30 min on one core of this machine; 50000 agent steps.
 vkc_gym/TableCarry-v0:

@@ -28,7 +28,7 @@ from vkc_gym.person_arm import ArmImpedance, PersonArm
 from vkc_gym.residual import COMMON_GROUPS, ResidualMapping, rate_limited_action, target_limited_action
 
 #: The registered ``TableCarry-v0``'s residual parametrisation (``vkc_gym.register_envs``): the groups that move the
-#: interaction (the search: README, "Table carrying") and the rate limit (README, "A learned residual": with 0.025
+#: interaction (the search: docs/table_carry.md) and the rate limit (docs/residual.md: with 0.025
 #: random actions keep episodes alive; without it they end within 11–20 steps through the 300 N force limit).
 TABLE_CARRY_WEIGHT_GROUPS = ("admittance_damping", "admittance_mass")
 TABLE_CARRY_ACTION_RATE_LIMIT = 0.025
@@ -50,7 +50,7 @@ TABLE_CARRY_POSTURE_GAIN = 20.0
 #: TableCarry's admittance damping ``D`` [N·s/m ×3, N·m·s/rad ×3] and virtual mass ``M`` [kg ×3, kg·m² ×3]: the
 #: best constant of the search over D × M (``python -m training.search tune``, tuning seeds, randomised conditions;
 #: ``vkc_gym/data/table_carry_search.json``): D = 0.16 × the controller's default (40, 10), M = 1 × (20, 5). The
-#: former D (40 N·s/m) scored J 24.7 on the held-out set, the retuned one 8.2 (README, "Table carrying").
+#: former D (40 N·s/m) scored J 24.7 on the held-out set, the retuned one 8.2 (docs/table_carry.md).
 TABLE_CARRY_DAMPING = (6.4, 6.4, 6.4, 1.6, 1.6, 1.6)
 #: TableCarry's virtual mass ``M`` [kg ×3, kg·m² ×3] (the comment above: the search's best constant).
 TABLE_CARRY_MASS = (20.0, 20.0, 20.0, 5.0, 5.0, 5.0)
