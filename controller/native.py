@@ -57,8 +57,18 @@ def _load_core():
     setup.py recorded, rather than as the import error of a half-initialised ``controller`` package."""
     if importlib.util.find_spec("controller._core") is None:
         record = read_build_record()
-        cause = record.get("cause") or "controller._core is not in this installation (it was never built here)"
-        return None, f"the compiled core was not built: {cause}", record.get("fix") or REBUILD
+        if record:
+            return None, f"the compiled core was not built: {record.get('cause')}", record.get("fix") or REBUILD
+        source = Path(__file__).resolve().parent.parent
+        if (source / "setup.py").is_file() and (source / "native").is_dir():
+            return (
+                None,
+                f"the compiled core was not built in the source folder {source} (Python imports controller from"
+                " there, e.g. because it is the current folder, which shadows an installed vkc-gym)",
+                f"run from another folder, or build it in place: make install (or python setup.py build_ext"
+                f" --inplace) in {source}",
+            )
+        return None, "the compiled core was not built: controller._core is not in this installation", REBUILD
     try:
         return importlib.import_module("controller._core"), "", ""
     except ImportError as exc:  # pragma: no cover - a broken or foreign build

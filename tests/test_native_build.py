@@ -41,11 +41,21 @@ def test_a_core_that_was_not_built_is_named_with_the_recorded_cause_and_fix(monk
     assert fix == "apt-get install cmake"
 
 
-def test_without_a_build_record_the_cause_says_it_was_never_built_not_a_circular_import(monkeypatch, tmp_path):
+def test_without_a_build_record_the_cause_says_it_was_not_built_not_a_circular_import(monkeypatch, tmp_path):
+    monkeypatch.setattr(native, "__file__", str(tmp_path / "site-packages" / "controller" / "native.py"))
     core, cause, fix = _load_without_the_extension(monkeypatch, tmp_path, None)
     assert core is None and "partially initialized" not in cause
-    assert cause.startswith("the compiled core was not built: controller._core is not in this installation")
+    assert cause == "the compiled core was not built: controller._core is not in this installation"
     assert "g++" in fix and "cmake" in fix and "reinstall" in fix
+
+
+def test_a_source_folder_without_the_core_is_named_as_the_cause(monkeypatch, tmp_path):
+    """``python -m controller.native`` run from a checkout imports the checkout's controller/, not the installed
+    package: the message says so, and how to build in place."""
+    core, cause, fix = _load_without_the_extension(monkeypatch, tmp_path, None)  # native.py of this checkout
+    root = str(native.Path(native.__file__).resolve().parent.parent)
+    assert core is None and cause.startswith(f"the compiled core was not built in the source folder {root}")
+    assert "shadows an installed vkc-gym" in cause and "make install" in fix
 
 
 def test_the_python_backend_line_carries_the_cause_and_the_fix(monkeypatch):
