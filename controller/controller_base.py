@@ -22,13 +22,13 @@ import numpy as np
 
 from controller.command import ControlCommand
 from controller.config import ControllerConfig
-from controller.errors import ConfigError, InputError, TaskError
+from controller.errors import ConfigError, InputError, TaskError, VKCError
 from controller.kinematics import RobotKinematics
 from controller.limits import JointVelocityBounds
 from controller.qp import QPWorkspace
 from controller.rotations import quat_fast
 from controller.rows import relative_rows
-from controller.tasks import TASK_TYPES, RelativePose
+from controller.tasks import TASK_TYPES, RelativePose, frozen_task
 from controller.tick import Tick, TickKinematics
 from controller.vkc import VirtualKinematicChain
 
@@ -39,16 +39,49 @@ GAMMA_FLOOR = 1e-6
 #: arms', and unbounded it swamps QP 2 (a sustained torque about v's y then stops v turning). 0.25 = cos² 60°, so
 #: the term is exact while ``|b| ≤ 60°`` and at most 4× its value at ``b = 0`` beyond. ``"paper"`` stays literal.
 VKC_DET_FLOOR = 0.25
+#: The most calls the replay log of a controller keeps since its last reset (copy and pickle: the class docstring):
+#: 10 minutes at 200 Hz. Beyond it the log is dropped and the controller cannot be copied until its next reset.
+REPLAY_MAX_TICKS = 120_000
+#: The replay log's memory per tick, measured (the PR2, a TableCarry episode's admittance tasks) [bytes].
+REPLAY_BYTES_PER_TICK = 500
+
+
+def _rebuild(cls, arguments: dict, backend: str, replay: list):
+    """A controller equal to one that :meth:`ControllerBase.__reduce__` described: built from its constructor's
+    ``arguments``, then the state-changing calls ``replay`` (since its last reset) made again in order. Refuses, with
+    :class:`ConfigError`, to rebuild on another backend than the original's (an ``"auto"`` controller unpickled
+    where ``controller._core`` is not built would not step like the original)."""
+    ctrl = cls(**arguments)
+    if ctrl.backend != backend:
+        raise ConfigError(
+            f"cannot rebuild a {cls.__name__} that ran the {backend} backend: here it runs the {ctrl.backend} one"
+        )
+    for call in replay:
+        getattr(ctrl, call[0])(*call[1:])
+    return ctrl
 
 
 class ControllerBase:
-    """What both controllers share: input guards, the held relative pose, limits, fallback and the command."""
+    """What both controllers share: input guards, the held relative pose, limits, fallback and the command.
+
+    **Copy and pickle** (``copy.deepcopy``, ``pickle``, SB3's and Gymnasium's subprocess wrappers): by deterministic
+    replay. A controller logs its state-changing calls since its last :meth:`reset` (that reset, its
+    ``set_config`` calls and its ``step`` inputs, copied); a copy is a new controller with the same constructor
+    arguments that makes those calls again. Its next commands then equal the original's bitwise, on either backend:
+    the solvers' warm-start state (OSQP's x, z, y and adapted ρ), which the ``osqp`` package does not expose, is
+    recomputed, not transferred. The cost is the replay, one tick per tick logged (measured on a 60 s TableCarry
+    episode, 12 000 ticks: CHANGELOG.md), and the log's memory, about :data:`REPLAY_BYTES_PER_TICK` per tick;
+    :meth:`reset` empties it. Past :data:`REPLAY_MAX_TICKS` ticks without a reset the log is dropped and copying
+    raises :class:`~controller.errors.VKCError` until the next reset (a controller driven for hours without reset
+    keeps bounded memory)."""
 
     def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None):
         if not isinstance(kin, RobotKinematics):
             raise InputError(f"kin must be a RobotKinematics, got {type(kin).__name__}")
         config = ControllerConfig() if config is None else config
         self._check_config(config)
+        self._arguments = {"kin": kin, "config": config}
+        self._replay: list | None = []
         self.kin = kin
         self.vkc = VirtualKinematicChain.from_kinematics(kin)
         self.tick = TickKinematics(kin, self.vkc.T_bt)
@@ -87,6 +120,7 @@ class ControllerBase:
         self._last_chi_dot = np.zeros(6)
         for qp in self._workspaces():
             qp.reset()
+        self._log_reset(q0)
 
     @property
     def nominal_chi(self) -> np.ndarray | None:
@@ -106,6 +140,30 @@ class ControllerBase:
         if changed:
             for qp in self._workspaces():
                 qp.update_settings(**changed)
+        self._log("set_config", config)
+
+    # ------------------------------------------------------------------ copy and pickle (class docstring)
+    def __reduce__(self):
+        if self._replay is None:
+            raise VKCError(
+                f"cannot copy or pickle this {type(self).__name__}: it ran more than {REPLAY_MAX_TICKS} ticks since "
+                "its last reset, beyond the replay log that a copy is made from; reset() it first"
+            )
+        return (_rebuild, (type(self), dict(self._arguments), self.backend, list(self._replay)))
+
+    def _log(self, *call) -> None:
+        """Append one state-changing call to the replay log (dropped past :data:`REPLAY_MAX_TICKS` ticks)."""
+        replay = self._replay
+        if replay is not None:
+            replay.append(call)
+            if len(replay) > REPLAY_MAX_TICKS:
+                self._replay = None
+
+    def _log_reset(self, q0: np.ndarray) -> None:
+        """A reset starts the log afresh: the configuration it ran under (when not the constructor's), the reset."""
+        c = self._config
+        self._replay = [] if c is self._arguments["config"] else [("set_config", c)]
+        self._replay.append(("reset", q0.copy()))
 
     # ------------------------------------------------------------------ shared helpers
     @staticmethod
@@ -197,6 +255,8 @@ class ControllerBase:
         if self._differential:
             yaw = float(q[2])
             self._yaw_cs = (math.cos(yaw), math.sin(yaw))
+        if self._replay is not None:
+            self._log("step", q.copy(), frozen_task(task), dt)
         return q, dt
 
     def _base_columns_to_base_axes(self, A: np.ndarray) -> None:

@@ -44,6 +44,7 @@ class MasterSlaveController(native.CompiledBackend, ControllerBase):
         if master not in ("left", "right"):
             raise InputError(f"master must be 'left' or 'right', got {master!r}")
         super().__init__(kin, config)
+        self._arguments["master"] = master
         self.master = master
         self._arm = kin.left_arm if master == "left" else kin.right_arm
         n, nq = kin.n_arm, kin.nq

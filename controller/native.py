@@ -340,6 +340,7 @@ class CompiledBackend:
         self._gamma_v0 = tuple(buf[20:22].tolist())
         self._last_qdot = np.zeros(self.kin.nq)
         self._last_chi_dot = np.zeros(6)
+        self._log_reset(q0)
 
     def set_config(self, config) -> None:
         self._check_config(config)

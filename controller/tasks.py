@@ -145,6 +145,21 @@ def trusted_admittance_task(h_v, relative=None) -> AdmittanceTask:
     return _trusted(AdmittanceTask, h_v=h_v, relative=relative)
 
 
+def frozen_task(task):
+    """``task`` itself when none of its arrays can be written to (a checked task's), else a copy whose arrays are
+    read-only copies (a ``trusted_*`` task's arrays are the caller's): what a controller's replay log keeps."""
+    values = task.__dict__
+    if not any(type(v) is np.ndarray and v.flags.writeable for v in values.values()):
+        return task
+    copy = object.__new__(type(task))
+    for k, v in values.items():
+        if type(v) is np.ndarray:
+            v = v.copy()
+            v.setflags(write=False)
+        object.__setattr__(copy, k, v)
+    return copy
+
+
 Task = PoseTask | VelocityTask | AdmittanceTask
 TASK_TYPES = (PoseTask, VelocityTask, AdmittanceTask)
 

@@ -88,6 +88,14 @@ class WristWrenchSensing:
         #: added to the readings by :meth:`measure` / :meth:`wrench_v` (module docstring); None: exact sensors
         self.reading_error: list[float] | None = None
 
+    def __getstate__(self) -> dict:
+        """Copy and pickle without the views into MjData's buffers (a copy's would be arrays of their own, no
+        longer the copied MjData's): they are fetched again on first use."""
+        state = self.__dict__.copy()
+        state["_data"] = None
+        state.pop("_views", None)
+        return state
+
     def v_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """World pose ``(p_wv, R_wv)`` of ``v`` from the simulated tool frames."""
         d = self.scene.data

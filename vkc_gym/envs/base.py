@@ -435,17 +435,37 @@ class VKCEnv(gym.Env):
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
         self.camera_id, self.camera_name = camera_id, camera_name
-        self.mujoco_renderer = VKCRenderer(
-            m,
+        self._camera_config = resolve_camera_config(
+            m, default_camera_config if default_camera_config is not None else self.default_camera
+        )
+        self.mujoco_renderer = self._make_renderer()
+
+    def _make_renderer(self) -> VKCRenderer:
+        """The renderer of this env's model and data (no viewer opened until the first ``render()``)."""
+        return VKCRenderer(
+            self.scene.model,
             self.scene.data,
-            default_cam_config=resolve_camera_config(
-                m, default_camera_config if default_camera_config is not None else self.default_camera
-            ),
+            default_cam_config=self._camera_config,
             width=self.width,
             height=self.height,
-            camera_id=camera_id if camera_id is not None else -1,
+            camera_id=self.camera_id if self.camera_id is not None else -1,
             markers=self._markers,
         )
+
+    # ------------------------------------------------------------------------------------------- copy and pickle
+    def __getstate__(self) -> dict:
+        """``copy.deepcopy`` and ``pickle`` of an env at any point of an episode: every attribute (MuJoCo's
+        ``MjModel``/``MjData`` copy exactly; the controller by replay, :class:`~controller.controller_base.
+        ControllerBase`) except the renderer, which holds an OpenGL context: the copy gets a fresh one (no viewer
+        open yet). The copy's next steps equal the original's bitwise (tests/test_envs.py). Replaces ``EzPickle``'s,
+        which rebuilt the env from its arguments and lost the episode."""
+        state = self.__dict__.copy()
+        state["mujoco_renderer"] = None
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.mujoco_renderer = self._make_renderer()
 
     def _init_episode_state(self) -> None:
         self._log_action = np.zeros(self.residual.size)

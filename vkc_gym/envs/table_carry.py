@@ -407,6 +407,12 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self.arm.reset(self.path, ArmImpedance(c.arm_stiffness_n_per_m, c.arm_damping_ns_per_m))
         self._mocap_views = (d.mocap_pos[mid], d.mocap_quat[mid])  # row views, written every tick
 
+    def __setstate__(self, state: dict) -> None:
+        super().__setstate__(state)
+        if "_mocap_views" in state:  # row views into the copied MjData, not arrays of their own
+            d, mid = self.scene.data, self.scene.person_mocap
+            self._mocap_views = (d.mocap_pos[mid], d.mocap_quat[mid])
+
     def _apply_action(self, action) -> None:
         """With ``action_rate_limit``: the action is a rate on the applied residual (class docstring)."""
         if self.action_rate_limit is not None and not self._episode_analytic:
