@@ -43,7 +43,7 @@ VKC_DET_FLOOR = 0.25
 #: 10 minutes at 200 Hz. Beyond it the log is dropped and the controller cannot be copied until its next reset.
 REPLAY_MAX_TICKS = 120_000
 #: The replay log's memory per tick, measured (the PR2, a TableCarry episode's admittance tasks) [bytes].
-REPLAY_BYTES_PER_TICK = 500
+REPLAY_BYTES_PER_TICK = 800
 
 
 def _rebuild(cls, arguments: dict, backend: str, replay: list):

@@ -3,6 +3,8 @@ fallback of a singular configuration), checked through the controllers."""
 
 from __future__ import annotations
 
+import copy
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +13,7 @@ from test_vkc_controller import DT, relative_error, v_pose
 
 from controller import (
     AdmittanceTask,
+    ConfigError,
     ControllerConfig,
     InputError,
     MasterSlaveController,
@@ -20,8 +23,11 @@ from controller import (
     TaskError,
     VelocityTask,
     VKCController,
+    VKCError,
+    controller_base,
+    native,
 )
-from controller.tasks import trusted_velocity_task
+from controller.tasks import trusted_admittance_task, trusted_velocity_task
 from controller.vkc import relative_pose
 
 
@@ -396,3 +402,86 @@ def test_reset_scaling_bounds_the_vkc_term_at_the_vkc_wrist_singularity(kin):
     c.set_config(c.config.replace(manipulability_gain_scaling="paper"))
     t = SimpleNamespace(gamma_list=(0.08, 0.07), det_tv2=1e-6)
     np.testing.assert_allclose(c._gradient_coefficients(t, vkc=True), [-2 * 0.3 * 0.08 / 1e-6, -2 * 0.3 * 0.07 / 1e-6])
+
+
+# ------------------------------------------------------------------------------------------------ copy and pickle
+COPY_BACKENDS = ["python", *(["compiled"] if native.AVAILABLE else [])]
+
+
+def _copies(c):
+    return [copy.deepcopy(c), pickle.loads(pickle.dumps(c)), copy.copy(c)]
+
+
+def _admittance_run(c, q, n, seed):
+    """``n`` closed-loop ticks of random wrenches (trusted tasks, as the envs build them), with a configuration
+    change half-way: ``(q, commands)``."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        if i == n // 2:
+            c.set_config(c.config.replace(vkc_posture_gain=5.0, admittance_damping=20.0))
+        cmd = c.step(q, trusted_admittance_task(rng.normal(0.0, 15.0, 6)), DT)
+        out.append((cmd.qdot, cmd.vkc_velocity, cmd.status, cmd.qp1_iterations, cmd.qp2_iterations))
+        q = q + DT * cmd.qdot
+    return q, out
+
+
+@pytest.mark.parametrize("backend", COPY_BACKENDS)
+@pytest.mark.parametrize("when", ["new", "never_reset", "mid_run"])
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_copies_step_bitwise_like_the_original(kin, cls, when, backend):
+    """deepcopy, pickle and copy.copy of a controller (fresh, stepped without a reset, or mid-run after a reset,
+    steps and a set_config) give controllers whose next 300 ticks equal the original's, bit for bit."""
+    c = cls(kin, ControllerConfig(backend=backend))
+    q = kin.home.copy()
+    if when == "mid_run":
+        c.reset(q)
+    if when != "new":
+        q, _ = _admittance_run(c, q, 150, seed=1)
+    copies = _copies(c)
+    assert [x.backend for x in copies] == [backend] * 3
+    _, expected = _admittance_run(c, q, 300, seed=2)
+    for x in copies:
+        _, got = _admittance_run(x, q, 300, seed=2)
+        for (qd, chi, status, i1, i2), (qd2, chi2, status2, j1, j2) in zip(expected, got, strict=True):
+            assert np.array_equal(qd, qd2) and np.array_equal(chi, chi2)
+            assert (status, i1, i2) == (status2, j1, j2)
+    assert all(x.config == c.config for x in copies)
+
+
+def test_a_copy_keeps_the_task_it_was_given_even_if_the_caller_reuses_the_array(kin):
+    """A trusted task's array is the caller's: the replay log copies it, so refilling the buffer after the tick does
+    not change what a copy replays."""
+    c = VKCController(kin, ControllerConfig(backend="python"))
+    c.reset(kin.home)
+    h = np.zeros(6)
+    q = kin.home.copy()
+    for i in range(40):
+        h[:] = [10.0 * np.sin(0.1 * i), 5.0, 0.0, 0.0, 0.0, 1.0]
+        q = q + DT * c.step(q, trusted_admittance_task(h), DT).qdot
+    h[:] = np.nan  # the caller's buffer, after the ticks
+    twin = copy.deepcopy(c)
+    task = trusted_admittance_task(np.full(6, 3.0))
+    assert np.array_equal(c.step(q, task, DT).qdot, twin.step(q, task, DT).qdot)
+
+
+def test_a_controller_too_long_without_reset_refuses_to_copy_until_reset(kin, monkeypatch):
+    monkeypatch.setattr(controller_base, "REPLAY_MAX_TICKS", 20)
+    c = VKCController(kin, ControllerConfig(backend="python"))
+    c.reset(kin.home)
+    task = VelocityTask(np.zeros(6))
+    for _ in range(25):
+        c.step(kin.home, task, DT)
+    with pytest.raises(VKCError, match=r"more than 20 ticks since its last reset.*reset\(\)"):
+        copy.deepcopy(c)
+    c.reset(kin.home)
+    c.step(kin.home, task, DT)
+    twin = pickle.loads(pickle.dumps(c))
+    assert np.array_equal(c.step(kin.home, task, DT).qdot, twin.step(kin.home, task, DT).qdot)
+
+
+def test_a_copy_refuses_to_rebuild_on_another_backend(kin):
+    c = VKCController(kin, ControllerConfig(backend="python"))
+    rebuild, (kind, arguments, _, replay) = c.__reduce__()
+    with pytest.raises(ConfigError, match="ran the compiled backend: here it runs the python one"):
+        rebuild(kind, arguments, "compiled", replay)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import vkc_gym
+from controller import VelocityTask
 
 ENV_IDS = vkc_gym.ENV_IDS
 
@@ -45,6 +46,11 @@ def test_async_vector_env_steps_and_resets():
         obs, rew, _term, _trunc, info = envs.step(np.zeros((2, *envs.single_action_space.shape), dtype=np.float32))
     assert np.all(np.isfinite(obs)) and rew.shape == (2,)
     assert "interaction_force" in info
+    # attributes cross the process boundary by pickle: the controllers mid-episode, a method's result
+    controllers = envs.get_attr("controller")
+    assert [c.backend for c in controllers] == [envs.get_attr("unwrapped")[0].controller.backend] * 2
+    configs = envs.call("default_config")
+    assert configs[0] == configs[1] == controllers[0].config
     envs.close()
 
 
@@ -59,4 +65,13 @@ def test_sb3_subproc_vec_env():
     for _ in range(3):
         obs, _rew, _done, infos = venv.step(np.zeros((2, *venv.action_space.shape), dtype=np.float32))
     assert np.all(np.isfinite(obs)) and len(infos) == 2 and "translation_error" in infos[0]
+    # get_attr pickles each worker's mid-episode controller (it killed the worker before): its copy steps like the
+    # worker's own, which a second get_attr copies again
+    first, second = venv.get_attr("controller", indices=[0]), venv.get_attr("controller", indices=[0])
+    q = first[0].kin.home
+    task = VelocityTask(np.zeros(6))
+    assert np.array_equal(first[0].step(q, task, 0.005).qdot, second[0].step(q, task, 0.005).qdot)
+    assert venv.get_attr("base_config") == [first[0].config] * 2
+    assert len(venv.env_method("default_config")) == 2
+    venv.env_method("reset", seed=7)
     venv.close()

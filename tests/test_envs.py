@@ -3,6 +3,7 @@ pickling, and the behaviour the paper reports (slow: 60 s table carrying per pat
 
 from __future__ import annotations
 
+import copy
 import pickle
 
 import gymnasium as gym
@@ -245,6 +246,57 @@ def test_pickle_round_trip_gives_the_same_episode(env_id):
     o2, r2, _ = _rollout(clone, 5, seed=4)
     np.testing.assert_array_equal(o1, o2)
     np.testing.assert_array_equal(r1, r2)
+
+
+def _same(a, b) -> bool:
+    """Bitwise equality of step results (arrays with NaN in the same places, nested info dicts)."""
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (tuple, list)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+    if isinstance(a, float) and a != a:
+        return b != b
+    return type(a) is type(b) and a == b
+
+
+#: per id, arguments that make the copied steps exercise more: VelocityWave hands over to master-slave at 0.9 s,
+#: between the copy (0.75 s) and the end of the comparison
+_COPY_KWARGS = {"vkc_gym/VelocityWave-v0": {"switch_at_s": 0.9}}
+
+
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+@pytest.mark.parametrize("robot", ["pr2", "tiago_dual"])
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_a_mid_episode_copy_steps_bitwise_like_the_original(env_id, robot, backend):
+    """deepcopy and pickle of a mid-episode env (wrappers included) give envs whose next steps — same actions —
+    equal the original's bit for bit (observation, reward, terminated, truncated, info), and whose next reset with
+    a seed does too."""
+    from controller import native
+
+    if backend == "compiled" and not native.AVAILABLE:
+        pytest.skip(native.UNAVAILABLE_REASON)
+    kwargs = {**_COPY_KWARGS.get(env_id, {}), "robot": robot}
+    env = gym.make(env_id, **kwargs)
+    env = gym.make(env_id, controller_config=env.unwrapped.base_config.replace(backend=backend), **kwargs)
+    rng = np.random.default_rng(3)
+    env.reset(seed=2)
+    for _ in range(15):
+        env.step(rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32))
+    copies = [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
+    assert {c.unwrapped.controller.backend for c in copies} == {backend}
+    for _ in range(12):
+        action = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
+        expected = env.step(action)
+        for c in copies:
+            assert _same(c.step(action), expected)
+    if env_id == "vkc_gym/VelocityWave-v0":
+        assert all(c.unwrapped.controller is not c.unwrapped._first_controller for c in copies)
+    expected = env.reset(seed=5)
+    for c in copies:
+        assert _same(c.reset(seed=5), expected)
+    env.close()
 
 
 def test_reset_restores_the_scene_mid_episode():
