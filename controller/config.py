@@ -7,6 +7,7 @@ value by naming the field and the value.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -254,3 +255,25 @@ class ControllerConfig:
             if k not in names:
                 raise ConfigError(f"ControllerConfig has no field {k!r}; fields: {sorted(names)}")
         return dataclasses.replace(self, **changes)
+
+    def given_fields(self) -> frozenset[str]:
+        """The fields given when this configuration was made: those passed to the constructor (by name or by
+        position); every field for one derived from another (:meth:`replace`, ``dataclasses.replace``, a copy). Not
+        part of equality. What an environment's ``controller_config=`` puts over the task's own configuration
+        (:class:`vkc_gym.envs.base.VKCEnv`): ``ControllerConfig(backend="python")`` changes the backend only."""
+        return self.__dict__.get("_given", FIELD_NAMES)
+
+
+#: The names of the :class:`ControllerConfig` fields, in order.
+FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(ControllerConfig))
+_FIELD_ORDER = tuple(f.name for f in dataclasses.fields(ControllerConfig))
+_dataclass_init = ControllerConfig.__init__
+
+
+@functools.wraps(_dataclass_init)
+def _init_recording_given_fields(self, *args, **kwargs) -> None:
+    _dataclass_init(self, *args, **kwargs)
+    object.__setattr__(self, "_given", frozenset(_FIELD_ORDER[: len(args)]).union(kwargs))
+
+
+ControllerConfig.__init__ = _init_recording_given_fields

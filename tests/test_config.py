@@ -121,3 +121,17 @@ def test_replace_validates_and_names_unknown_fields():
         ControllerConfig().replace(eps_rel="x")
     with pytest.raises(ConfigError, match="has no field 'gain'"):
         ControllerConfig().replace(gain=1.0)
+
+
+def test_given_fields_are_those_passed_and_every_field_of_a_derived_config():
+    import copy
+    import dataclasses
+    import pickle
+
+    c = ControllerConfig(2.0, backend="python")
+    assert c.given_fields() == {"gain_translation", "backend"}
+    assert ControllerConfig().given_fields() == frozenset()
+    every = {f.name for f in dataclasses.fields(ControllerConfig)}
+    assert c.replace(max_iter=10).given_fields() == every == dataclasses.replace(c).given_fields()
+    assert pickle.loads(pickle.dumps(c)).given_fields() == c.given_fields() == copy.deepcopy(c).given_fields()
+    assert c == ControllerConfig(2.0, backend="python", vkc_posture_gain=0.0)  # not part of equality

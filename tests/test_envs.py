@@ -720,3 +720,42 @@ def test_table_carry_refuses_action_settings_it_would_ignore():
         gym.make("vkc_gym/TableCarry-v0", action_mode="target", action_rate_limit=None)
     with pytest.raises(InputError, match=r"action_filter_s=0\.5 .*ignored with action_mode='rate'"):
         gym.make("vkc_gym/TableCarry-v0", action_filter_s=0.5)
+
+
+# ------------------------------------------------------------------------------------------------ controller_config
+@pytest.mark.parametrize("robot", ["pr2", "tiago_dual"])
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_switching_only_the_backend_changes_nothing_else(env_id, robot):
+    """controller_config=ControllerConfig(backend=...) keeps every other field of the task's own configuration
+    (TableCarry's posture gain and damping were replaced by the class defaults), in the env and its controller."""
+    import dataclasses
+
+    from controller import ControllerConfig
+
+    task = gym.make(env_id, robot=robot).unwrapped
+    for backend in ("python", "auto"):
+        env = gym.make(env_id, robot=robot, controller_config=ControllerConfig(backend=backend)).unwrapped
+        for f in dataclasses.fields(ControllerConfig):
+            want = backend if f.name == "backend" else getattr(task.base_config, f.name)
+            assert getattr(env.base_config, f.name) == want, f.name
+            assert getattr(env.controller.config, f.name) == want, f.name
+    assert task.base_config == task.default_config()
+
+
+def test_controller_config_changes_the_fields_it_gives_and_a_derived_one_whole():
+    from controller import ControllerConfig
+    from vkc_gym.envs.table_carry import TABLE_CARRY_DAMPING, TABLE_CARRY_POSTURE_GAIN
+
+    env = gym.make("vkc_gym/TableCarry-v0", controller_config=ControllerConfig(admittance_damping=40.0)).unwrapped
+    assert env.base_config.admittance_damping == (40.0,) * 6
+    assert env.base_config.vkc_posture_gain == TABLE_CARRY_POSTURE_GAIN
+    whole = ControllerConfig().replace(admittance_damping=TABLE_CARRY_DAMPING)  # derived: every field given
+    env = gym.make("vkc_gym/TableCarry-v0", controller_config=whole).unwrapped
+    assert env.base_config == whole and env.base_config.vkc_posture_gain == 0.0
+    # LissajousTrace: the paper's QP 1 by giving the posture gain; the feedforward argument decides
+    env = gym.make(
+        "vkc_gym/LissajousTrace-v0", feedforward=True, controller_config=ControllerConfig(vkc_posture_gain=0.0)
+    )
+    assert env.unwrapped.base_config == ControllerConfig(vkc_posture_gain=0.0, feedforward=True)
+    with pytest.raises(InputError, match=r"controller_config must be a ControllerConfig or None, got \{'backend'"):
+        gym.make("vkc_gym/TableCarry-v0", controller_config={"backend": "python"})

@@ -195,7 +195,11 @@ class VKCEnv(gym.Env):
         settle_time_s: zero-command settling at reset before time 0 [s] (0.2; the wrist sensors are tared over
             its second half).
         controller: "vkc" (the paper's two QPs) or "master_slave" (the Table 3 baseline, left arm master).
-        controller_config: the analytic :class:`controller.ControllerConfig` (default: the task's).
+        controller_config: the analytic :class:`controller.ControllerConfig`, put over the task's own
+            (:meth:`default_config`): the fields it was given (:meth:`ControllerConfig.given_fields`) replace the
+            task's, the others stay the task's. ``ControllerConfig(backend="python")`` runs the task's controller on
+            the Python backend; a config derived from another (``env.unwrapped.default_config().replace(...)``,
+            any ``.replace``) gives every field and is taken as it is. ``env.unwrapped.base_config`` is the result.
         analytic: ignore actions (they are still checked); a zero action is the same controller.
         weight_groups: the action's weight groups (:data:`vkc_gym.residual.WEIGHT_GROUPS`; default: the task's).
         episode_duration_s: the nominal episode length [s], the scale of TableCarry's phase observation.
@@ -391,7 +395,7 @@ class VKCEnv(gym.Env):
 
     def _init_controller(self, controller_config, weight_groups) -> None:
         """The analytic configuration, the residual mapping and one controller for all episodes."""
-        self.base_config = controller_config if controller_config is not None else self.default_config()
+        self.base_config = self._merge_config(controller_config)
         groups = tuple(weight_groups) if weight_groups is not None else self.weight_groups
         self.residual = ResidualMapping(groups, self.base_config)
         if self.controller_name == "vkc":
@@ -479,8 +483,20 @@ class VKCEnv(gym.Env):
         self._last_force = 0.0
         self._warned_no_display = False
 
+    def _merge_config(self, controller_config) -> ControllerConfig:
+        """The analytic configuration: :meth:`default_config` with the fields ``controller_config`` was given."""
+        task = self.default_config()
+        if controller_config is None:
+            return task
+        if not isinstance(controller_config, ControllerConfig):
+            raise InputError(
+                f"controller_config must be a ControllerConfig or None, got {_short_repr(controller_config)}"
+            )
+        return task.replace(**{k: getattr(controller_config, k) for k in controller_config.given_fields()})
+
     # ------------------------------------------------------------------------------------------- task hooks
     def default_config(self) -> ControllerConfig:
+        """The task's own analytic configuration (``controller_config=`` is put over it)."""
         return ControllerConfig()
 
     def reset_model(self) -> None:

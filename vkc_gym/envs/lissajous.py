@@ -15,7 +15,7 @@ from controller import ControllerConfig
 from controller.errors import InputError
 from controller.rotations import rotation_x
 from controller.tasks import PoseTask, trusted_pose_task
-from vkc_gym.envs.base import VKCEnv, orientation_error, robot_spec_of
+from vkc_gym.envs.base import VKCEnv, orientation_error
 from vkc_gym.residual import COMMON_GROUPS
 
 #: ``ControllerConfig.vkc_posture_gain`` of LissajousTrace by default [1/s]. Measured over 120 s (seed 0): without
@@ -75,8 +75,9 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
     its own x axis by ``0.2 sin(0.1 t)`` relative to its orientation in the torso frame at reset:
     ``*R_tv(t) = R_tv(0) R_x(0.2 sin 0.1t)``. The controller tracks it with (6-7) of Table 1 at the paper's gains
     (``k = 1``; ``controller_config``), without feed-forward unless ``feedforward=True``, and with the VKC posture
-    term at ``vkc_posture_gain = 1/s`` (:data:`LISSAJOUS_POSTURE_GAIN`; pass ``controller_config=ControllerConfig()``
-    for the paper's QP 1 exactly). The curve starts
+    term at ``vkc_posture_gain = 1/s`` (:data:`LISSAJOUS_POSTURE_GAIN`; pass
+    ``controller_config=ControllerConfig(vkc_posture_gain=0.0)`` for the paper's QP 1 exactly: the fields given
+    replace the task's, :class:`~vkc_gym.envs.base.VKCEnv`). The curve starts
     ``start_offset_m`` (0.8 m) from ``v``, in a horizontal direction drawn from the seed (or ``offset_angle_rad``).
 
     ## Action Space
@@ -146,20 +147,24 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
         )
         if not isinstance(feedforward, (bool, np.bool_)):
             raise InputError(f"feedforward must be a bool, got {feedforward!r}")
-        spec = robot_spec_of(kwargs.get("robot", "pr2"))
-        if controller_config is not None:
-            base = controller_config
-        elif spec is not None:
-            base = spec.controller_config("lissajous")
-        else:
-            base = ControllerConfig(vkc_posture_gain=LISSAJOUS_POSTURE_GAIN)
-        config = base.replace(feedforward=bool(feedforward))
-        self.curve = curve if curve is not None else LissajousCurve()
-        VKCEnv.__init__(self, controller_config=config, episode_duration_s=episode_duration_s, **kwargs)
         self.feedforward = bool(feedforward)
+        self.curve = curve if curve is not None else LissajousCurve()
+        VKCEnv.__init__(self, controller_config=controller_config, episode_duration_s=episode_duration_s, **kwargs)
         self.start_offset_m = float(start_offset_m)
         self.offset_angle_rad = offset_angle_rad
         self.curve_center = None
+
+    def default_config(self) -> ControllerConfig:
+        """The paper's gains with the VKC posture term (:data:`LISSAJOUS_POSTURE_GAIN`, or the robot's own) and
+        ``feedforward`` as the argument says."""
+        spec = self.robot_spec
+        if spec is None:
+            return ControllerConfig(vkc_posture_gain=LISSAJOUS_POSTURE_GAIN, feedforward=self.feedforward)
+        return spec.controller_config("lissajous").replace(feedforward=self.feedforward)
+
+    def _merge_config(self, controller_config) -> ControllerConfig:
+        # the feedforward argument decides, whatever controller_config says
+        return super()._merge_config(controller_config).replace(feedforward=self.feedforward)
 
     # ------------------------------------------------------------------------------------------- the task
     def reset_model(self) -> None:

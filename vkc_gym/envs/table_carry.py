@@ -103,7 +103,11 @@ class TableCarryEnv(VKCEnv, EzPickle):
     equal weights half of a sustained walk goes into the arms, which run out of reach within 2 s; the pull keeps
     the VKC within ``v / (2 k_p)`` ≈ 2.5 cm of its pose at reset at 1 m/s. (Before the posture term existed,
     ``Q_χ = 1000 Q_b`` on the VKC's x, y and yaw, :data:`TABLE_CARRY_VKC_WEIGHT`, did this job; it measured
-    slightly worse.)
+    slightly worse.) ``controller_config`` is put over these (:meth:`default_config`): only the fields it was
+    given change, so ``controller_config=ControllerConfig(backend="python")`` is this controller on the Python
+    backend, and ``ControllerConfig(admittance_damping=40.0)`` changes the damping alone; a config derived with
+    ``.replace`` (``env.unwrapped.default_config().replace(...)``) is taken whole. ``env.unwrapped.base_config``
+    is what runs.
 
     Path families (``family``): ``straight``, ``turn``, ``s_curve``, ``sidestep``, ``stop_and_go``
     (:mod:`vkc_gym.person`); walking speed 0.2–1.0 m/s from the seed unless ``speed`` is given; the person's speed
