@@ -28,7 +28,7 @@ from controller.limits import JointVelocityBounds
 from controller.qp import QPWorkspace
 from controller.rotations import quat_fast
 from controller.rows import relative_rows
-from controller.tasks import TASK_TYPES, RelativePose, frozen_task
+from controller.tasks import TASK_TYPES, RelativePose, check_task_structure, frozen_task
 from controller.tick import Tick, TickKinematics
 from controller.vkc import VirtualKinematicChain
 
@@ -239,6 +239,7 @@ class ControllerBase:
                 f"unknown task type {type(task).__name__!r}; valid task types: "
                 f"{', '.join(t.__name__ for t in TASK_TYPES)}"
             )
+        check_task_structure(task)  # a trusted task's arrays, so that both backends refuse the same way
         try:
             dt = float(dt)
         except (TypeError, ValueError) as exc:

@@ -378,9 +378,9 @@ class CompiledBackend:
         q, dt = self._check_inputs(q, task, dt)
         out = np.empty(OUT_SIZE)
         core = self._core
-        if type(task) is PoseTask:
+        if isinstance(task, PoseTask):  # (isinstance, as the Python path's rows: a subclass is its base's kind)
             flag = core.step_pose(q, task.p_wv, task.R_tv, task.v_wv, task.omega_tv, dt, out)
-        elif type(task) is VelocityTask:
+        elif isinstance(task, VelocityTask):
             flag = core.step_twist(q, 1, task.V_bv, dt, out)
         else:
             flag = core.step_twist(q, 2, task.h_v, dt, out)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.errors import InputError
+from controller.errors import InputError, TaskError
 from controller.kinematics import as_float_array
 
 REFERENCE_MAGNITUDE_MAX = 1e6
@@ -146,22 +146,54 @@ def trusted_admittance_task(h_v, relative=None) -> AdmittanceTask:
 
 
 def frozen_task(task):
-    """``task`` itself when none of its arrays can be written to (a checked task's), else a copy whose arrays are
-    read-only copies (a ``trusted_*`` task's arrays are the caller's): what a controller's replay log keeps."""
-    values = task.__dict__
-    if not any(type(v) is np.ndarray and v.flags.writeable for v in values.values()):
-        return task
+    """A copy of ``task`` with copies of its arrays (a ``trusted_*`` task's arrays are the caller's, who may refill
+    them): what a controller's replay log keeps (~1 µs)."""
     copy = object.__new__(type(task))
-    for k, v in values.items():
-        if type(v) is np.ndarray:
-            v = v.copy()
-            v.setflags(write=False)
-        object.__setattr__(copy, k, v)
+    copy.__dict__.update({k: v.copy() if type(v) is np.ndarray else v for k, v in task.__dict__.items()})
     return copy
 
 
 Task = PoseTask | VelocityTask | AdmittanceTask
 TASK_TYPES = (PoseTask, VelocityTask, AdmittanceTask)
+#: Per task type, its array fields and their shapes: what every task holds, a ``trusted_*`` one included.
+TASK_ARRAYS = {
+    PoseTask: (("p_wv", (3,)), ("R_tv", (3, 3)), ("v_wv", (3,)), ("omega_tv", (3,))),
+    VelocityTask: (("V_bv", (6,)),),
+    AdmittanceTask: (("h_v", (6,)),),
+}
+
+
+_FLOAT64 = np.dtype(np.float64)
+
+
+def check_task_structure(task) -> None:
+    """Raise :class:`TaskError` naming the field and the value when a task (of :data:`TASK_TYPES`) does not hold
+    real arrays of its shapes (:data:`TASK_ARRAYS`) and a :class:`RelativePose` or None: the checks a ``trusted_*``
+    task skips that both backends need to run the same way (~0.3 µs; values are not checked, a non-finite one
+    fails the tick's QP on either backend)."""
+    arrays = TASK_ARRAYS.get(type(task))
+    if arrays is None:  # a subclass
+        arrays = next(v for k, v in TASK_ARRAYS.items() if isinstance(task, k))
+    d = task.__dict__
+    for name, shape in arrays:
+        v = d.get(name)
+        if type(v) is not np.ndarray or v.shape != shape or (v.dtype is not _FLOAT64 and v.dtype.kind not in "iuf"):
+            raise TaskError(
+                f"{type(task).__name__}.{name} must be a real array of shape {shape} (a trusted_* task's too), "
+                f"got {_describe_value(v)}"
+            )
+    relative = getattr(task, "relative", None)
+    if relative is not None and not isinstance(relative, RelativePose):
+        raise TaskError(
+            f"{type(task).__name__}.relative must be a RelativePose or None, got {_describe_value(relative)}"
+        )
+
+
+def _describe_value(v) -> str:
+    if isinstance(v, np.ndarray):
+        return f"an array of shape {v.shape}, dtype {v.dtype}"
+    text = repr(v)
+    return (text if len(text) <= 80 else text[:77] + "...") + f" ({type(v).__name__})"
 
 
 def _check_relative(relative) -> None:

@@ -27,7 +27,7 @@ from controller import (
     controller_base,
     native,
 )
-from controller.tasks import trusted_admittance_task, trusted_velocity_task
+from controller.tasks import trusted_admittance_task, trusted_pose_task, trusted_velocity_task
 from controller.vkc import relative_pose
 
 
@@ -485,3 +485,61 @@ def test_a_copy_refuses_to_rebuild_on_another_backend(kin):
     rebuild, (kind, arguments, _, replay) = c.__reduce__()
     with pytest.raises(ConfigError, match="ran the compiled backend: here it runs the python one"):
         rebuild(kind, arguments, "compiled", replay)
+
+
+# ------------------------------------------------------------------------------------------------ both backends
+_I3, _Z3 = np.eye(3), np.zeros(3)
+_P = np.array([0.5, 0.0, 1.0])
+#: bad calls at every public entry point of a controller: (name, call(controller, kin))
+_BAD_CALLS = {
+    "trusted admittance, 5 values": lambda c, k: c.step(k.home, trusted_admittance_task(np.zeros(5)), DT),
+    "trusted admittance, a list": lambda c, k: c.step(k.home, trusted_admittance_task([0.0] * 6), DT),
+    "trusted admittance, None": lambda c, k: c.step(k.home, trusted_admittance_task(None), DT),
+    "trusted admittance, a string": lambda c, k: c.step(k.home, trusted_admittance_task("abc"), DT),
+    "trusted admittance, 2×3": lambda c, k: c.step(k.home, trusted_admittance_task(np.zeros((2, 3))), DT),
+    "trusted admittance, objects": lambda c, k: c.step(k.home, trusted_admittance_task(np.array([None] * 6)), DT),
+    "trusted velocity, 7 values": lambda c, k: c.step(k.home, trusted_velocity_task(np.zeros(7)), DT),
+    "trusted velocity, bad relative": lambda c, k: c.step(k.home, trusted_velocity_task(np.zeros(6), "x"), DT),
+    "trusted pose, p (2,)": lambda c, k: c.step(k.home, trusted_pose_task(np.zeros(2), _I3, _Z3, _Z3), DT),
+    "trusted pose, R (4, 4)": lambda c, k: c.step(k.home, trusted_pose_task(_P, np.eye(4), _Z3, _Z3), DT),
+    "trusted pose, v None": lambda c, k: c.step(k.home, trusted_pose_task(_P, _I3, None, _Z3), DT),
+    "trusted pose, lists": lambda c, k: c.step(
+        k.home, trusted_pose_task([0.5, 0, 1], _I3.tolist(), [0] * 3, [0] * 3), DT
+    ),
+    "step, unknown task": lambda c, k: c.step(k.home, {"h_v": np.zeros(6)}, DT),
+    "step, q NaN": lambda c, k: c.step(np.full(k.nq, np.nan), VelocityTask(np.zeros(6)), DT),
+    "step, q short": lambda c, k: c.step(k.home[:5], VelocityTask(np.zeros(6)), DT),
+    "step, q strings": lambda c, k: c.step(["a"] * k.nq, VelocityTask(np.zeros(6)), DT),
+    "step, dt 0": lambda c, k: c.step(k.home, VelocityTask(np.zeros(6)), 0.0),
+    "step, dt inf": lambda c, k: c.step(k.home, VelocityTask(np.zeros(6)), np.inf),
+    "step, dt a string": lambda c, k: c.step(k.home, VelocityTask(np.zeros(6)), "x"),
+    "reset, q NaN": lambda c, k: c.reset(np.full(k.nq, np.nan)),
+    "reset, q None": lambda c, k: c.reset(None),
+    "set_config, a dict": lambda c, k: c.set_config({"backend": "python"}),
+    "set_config, another backend": lambda c, k: c.set_config(c.config.replace(backend="auto")),
+    "constructor, no kinematics": lambda c, k: type(c)("pr2", c.config),
+    "constructor, a bad config": lambda c, k: type(c)(k, {"backend": "python"}),
+}
+
+
+@pytest.mark.skipif(not native.AVAILABLE, reason=native.UNAVAILABLE_REASON or "no compiled core")
+@pytest.mark.parametrize("call", list(_BAD_CALLS), ids=list(_BAD_CALLS))
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_both_backends_refuse_a_bad_call_with_the_same_error(kin, cls, call):
+    """Every public entry point, with tasks of the trusted_* constructors too: the same error class and message on
+    both backends (before: IndexError, AttributeError or ValueError on one, a pybind11 TypeError on the other), a
+    VKCError naming the bad value; and the refused call changes nothing."""
+    errors = []
+    for backend in ("python", "compiled"):
+        c = cls(kin, ControllerConfig(backend=backend))
+        c.reset(kin.home)
+        task = VelocityTask(np.zeros(6))
+        c.step(kin.home, task, DT)
+        with pytest.raises(VKCError) as info:
+            _BAD_CALLS[call](c, kin)
+        errors.append((type(info.value), str(info.value).replace(repr(backend), "<backend>")))
+        twin = cls(kin, ControllerConfig(backend=backend))
+        twin.reset(kin.home)
+        twin.step(kin.home, task, DT)
+        assert np.array_equal(c.step(kin.home, task, DT).qdot, twin.step(kin.home, task, DT).qdot), "state changed"
+    assert errors[0] == errors[1]

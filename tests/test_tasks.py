@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from controller.errors import InputError
+from controller.errors import InputError, TaskError
 from controller.tasks import REFERENCE_MAGNITUDE_MAX, AdmittanceTask, PoseTask, RelativePose, VelocityTask
 
 
@@ -49,3 +49,24 @@ def test_task_arrays_are_frozen_copies():
     task = VelocityTask(v)
     v[0] = 1.0
     assert task.V_bv[0] == 0.0 and not task.V_bv.flags.writeable
+
+
+def test_check_task_structure_names_the_field_and_the_value_of_a_trusted_task():
+    from controller.tasks import check_task_structure, trusted_admittance_task, trusted_pose_task
+
+    check_task_structure(trusted_admittance_task(np.zeros(6, dtype=np.float32)))  # real arrays of the shape pass
+    check_task_structure(AdmittanceTask(np.full(6, np.nan)))  # values are the QP's business, not this check's
+    with pytest.raises(TaskError, match=r"AdmittanceTask.h_v must be a real array of shape \(6,\).*shape \(5,\)"):
+        check_task_structure(trusted_admittance_task(np.zeros(5)))
+    with pytest.raises(TaskError, match=r"PoseTask.v_wv .* got None \(NoneType\)"):
+        check_task_structure(trusted_pose_task(np.zeros(3), np.eye(3), None, np.zeros(3)))
+
+
+def test_frozen_task_copies_the_callers_arrays():
+    from controller.tasks import frozen_task, trusted_velocity_task
+
+    V = np.ones(6)
+    task = trusted_velocity_task(V)
+    copy = frozen_task(task)
+    V[:] = 7.0
+    assert type(copy) is VelocityTask and np.array_equal(copy.V_bv, np.ones(6)) and copy.relative is None
