@@ -55,7 +55,7 @@ def test_check_task_structure_names_the_field_and_the_value_of_a_trusted_task():
     from controller.tasks import check_task_structure, trusted_admittance_task, trusted_pose_task
 
     check_task_structure(trusted_admittance_task(np.zeros(6, dtype=np.float32)))  # real arrays of the shape pass
-    check_task_structure(AdmittanceTask(np.full(6, np.nan)))  # values are the QP's business, not this check's
+    check_task_structure(trusted_admittance_task(np.full(6, np.nan)))  # values: the QP fails on either backend
     with pytest.raises(TaskError, match=r"AdmittanceTask.h_v must be a real array of shape \(6,\).*shape \(5,\)"):
         check_task_structure(trusted_admittance_task(np.zeros(5)))
     with pytest.raises(TaskError, match=r"PoseTask.v_wv .* got None \(NoneType\)"):
