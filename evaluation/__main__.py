@@ -72,18 +72,17 @@ def _non_negative_int(text: str) -> int:
 
 def _walking_speed(text: str) -> float:
     """``--speed``: a walking speed inside the person's range (:data:`vkc_gym.person.SPEED_RANGE`) [m/s]."""
-    from vkc_gym.person import SPEED_RANGE
+    from controller.errors import InputError
+    from vkc_gym.person import check_walking_speed
 
     try:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a float") from None
-    lo, hi = SPEED_RANGE
-    if not lo <= v <= hi:
-        raise argparse.ArgumentTypeError(
-            f"{text} m/s is outside the person's walking speeds {lo:g}–{hi:g} m/s (the PR2 base's top speed is 1 m/s)"
-        )
-    return v
+    try:
+        return check_walking_speed(v, name=f"--speed {text}")
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def build_parser() -> argparse.ArgumentParser:

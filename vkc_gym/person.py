@@ -43,6 +43,7 @@ reads the mocap pose by index, without interpolation in the loop.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -94,6 +95,19 @@ class PathSpec:
         return p[name]
 
 
+def check_walking_speed(speed, name: str = "speed") -> float:
+    """``speed`` [m/s] as a float when it is a real number in :data:`SPEED_RANGE`, else :class:`InputError` naming
+    ``name`` and the value: the one check of a given walking speed (TableCarry's ``speed`` argument and reset
+    option, :func:`draw_path`, ``vkc-eval table-carry --speed``)."""
+    lo, hi = SPEED_RANGE
+    if isinstance(speed, (bool, np.bool_)) or not isinstance(speed, numbers.Real) or not lo <= speed <= hi:
+        raise InputError(
+            f"{name} must be a walking speed in [{lo:g}, {hi:g}] m/s (the person's range; the PR2 base's top speed "
+            f"is {MAX_PERSON_SPEED_MPS:g} m/s), got {speed!r}"
+        )
+    return float(speed)
+
+
 def draw_path(
     rng: np.random.Generator,
     family: str | None = None,
@@ -108,14 +122,7 @@ def draw_path(
         family = PATH_FAMILIES[int(rng.integers(len(PATH_FAMILIES)))]
     elif family not in PATH_FAMILIES:
         raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
-    if speed is None:
-        speed = float(rng.uniform(*SPEED_RANGE))
-    else:
-        speed = float(speed)
-        if not (np.isfinite(speed) and 0.0 <= speed <= MAX_PERSON_SPEED_MPS):
-            raise InputError(
-                f"person speed must be in [0, {MAX_PERSON_SPEED_MPS:g}] m/s (the PR2 base's top speed), got {speed!r}"
-            )
+    speed = float(rng.uniform(*SPEED_RANGE)) if speed is None else check_walking_speed(speed)
     if not (np.isfinite(ramp_time_s) and ramp_time_s > 0):
         raise InputError(f"ramp_time_s must be positive, got {ramp_time_s!r}")
     side = float(rng.choice([-1.0, 1.0]))

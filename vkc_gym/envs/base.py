@@ -16,7 +16,9 @@ from __future__ import annotations
 import inspect
 import math
 import numbers
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import ClassVar
 
 import gymnasium as gym
@@ -143,6 +145,55 @@ def _is_number(x) -> bool:
     return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
 
 
+def _is_real_in(value, low: float, high: float, *, low_open: bool = False) -> bool:
+    """Whether ``value`` is a real number (numpy's included, bools not) with ``low ≤ value`` (``<`` if
+    ``low_open``) and ``value ≤ high``, finite if ``high`` is ``inf``: the check of the environments' numeric
+    arguments."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return False
+    above = value > low if low_open else value >= low
+    return bool(above and (value < high if math.isinf(high) else value <= high))
+
+
+def _real_argument(name: str, value, low: float = 0.0, high: float = math.inf, *, low_open: bool = False) -> float:
+    """``value`` as a float when :func:`_is_real_in` accepts it, else :class:`InputError` naming ``name`` and the
+    value."""
+    if not _is_real_in(value, low, high, low_open=low_open):
+        if math.isinf(low) and math.isinf(high):
+            where = "(not NaN or inf)"
+        elif math.isinf(high):
+            where = f"{'>' if low_open else '≥'} {low:g}"
+        else:
+            where = f"in {'(' if low_open else '['}{low:g}, {high:g}]"
+        raise InputError(f"{name} must be a finite number {where}, got {_short_repr(value)}")
+    return float(value)
+
+
+def _bool_argument(name: str, value) -> bool:
+    """``value`` as a bool when it is one (numpy's included), else :class:`InputError` naming ``name`` and it."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{name} must be True or False, got {_short_repr(value)}")
+    return bool(value)
+
+
+def _instance_argument(name: str, value, kind: type):
+    """``value`` when it is None or a ``kind``, else :class:`InputError` naming ``name`` and the value."""
+    if value is not None and not isinstance(value, kind):
+        raise InputError(f"{name} must be a {kind.__name__} or None, got {_short_repr(value)}")
+    return value
+
+
+#: The constructor's reward weights (each a finite number ≥ 0) and error scales (> 0), in RewardWeights' and
+#: RewardScales' order.
+_REWARD_WEIGHTS = (
+    "alive_weight", "tracking_weight", "interaction_weight", "relative_pose_weight", "manipulability_weight",
+    "effort_weight", "oscillation_weight",
+)  # fmt: skip
+_REWARD_SCALES = (
+    "tracking_scale_m", "tracking_scale_rot", "relative_scale_m", "relative_scale_rot", "interaction_scale_n",
+)  # fmt: skip
+
+
 def _check_action_value(action) -> None:
     """Refuse, naming it, an action that is no array of numbers: above all SB3's ``model.predict`` tuple
     ``(action, state)`` passed whole."""
@@ -176,6 +227,13 @@ class Limits:
     grasp_drift_m: float = 0.03
     table_tilt_rad: float = 0.35
     interaction_force_n: float = 300.0
+
+    def __post_init__(self):
+        for f in fields(self):  # each a number > 0; inf is no limit
+            v = getattr(self, f.name)
+            if not (_is_number(v) and v > 0):
+                raise InputError(f"Limits.{f.name} must be a number > 0 (inf: no limit), got {_short_repr(v)}")
+            object.__setattr__(self, f.name, float(v))
 
 
 class VKCEnv(gym.Env):
@@ -273,29 +331,47 @@ class VKCEnv(gym.Env):
         xml_file = self._check_arguments(xml_file, unknown)
         self.robot = robot
         self.robot_spec = robot_spec_of(robot)
-        if controller not in CONTROLLERS:
+        if not isinstance(controller, str) or controller not in CONTROLLERS:
             raise InputError(f"unknown controller {controller!r}; valid choices: {', '.join(CONTROLLERS)}")
         if not (_is_number(reset_noise_scale) and 0 <= reset_noise_scale < math.inf):
             raise InputError(f"reset_noise_scale must be a non-negative number, got {reset_noise_scale!r}")
+        if xml_file is not None and not isinstance(xml_file, (str, os.PathLike)):
+            raise InputError(f"xml_file must be a path (str or os.PathLike) or None, got {_short_repr(xml_file)}")
+        if xml_file is not None and not Path(xml_file).is_file():
+            raise InputError(f"xml_file {str(xml_file)!r} is not a file")
+        if weight_groups is not None and (
+            isinstance(weight_groups, str)
+            or not isinstance(weight_groups, (tuple, list))
+            or not all(isinstance(g, str) for g in weight_groups)
+        ):
+            raise InputError(f"weight_groups must be a tuple of group names or None, got {_short_repr(weight_groups)}")
+        if default_camera_config is not None and not isinstance(default_camera_config, dict):
+            raise InputError(f"default_camera_config must be a dict or None, got {_short_repr(default_camera_config)}")
+        weights = [
+            _real_argument(k, v)
+            for k, v in zip(_REWARD_WEIGHTS, (alive_weight, tracking_weight, interaction_weight, relative_pose_weight,
+                                              manipulability_weight, effort_weight, oscillation_weight), strict=True)
+        ]  # fmt: skip
+        scales = [
+            _real_argument(k, v, low_open=True)
+            for k, v in zip(_REWARD_SCALES, (tracking_scale_m, tracking_scale_rot, relative_scale_m, relative_scale_rot,
+                                             interaction_scale_n), strict=True)
+        ]  # fmt: skip
         self.reset_noise_scale = float(reset_noise_scale)
-        self.timing_in_info = bool(timing_in_info)
+        self.timing_in_info = _bool_argument("timing_in_info", timing_in_info)
         self.controller_name = controller
-        self.analytic = bool(analytic)
-        self.limits = limits if limits is not None else Limits()
-        self.episode_duration_s = float(episode_duration_s)
+        self.analytic = _bool_argument("analytic", analytic)
+        self.limits = _instance_argument("limits", limits, Limits) or Limits()
+        self.episode_duration_s = _real_argument("episode_duration_s", episode_duration_s, low_open=True)
         self._init_model(xml_file)
         self._init_timing(
             physics_timestep, frame_skip, physics_steps_per_control, control_ticks_per_action, settle_time_s
         )
         self._init_controller(controller_config, weight_groups)
-        self.reward_weights = RewardWeights(
-            float(alive_weight), float(tracking_weight), float(interaction_weight), float(relative_pose_weight),
-            float(manipulability_weight), float(effort_weight), float(oscillation_weight),
-        )  # fmt: skip
+        self.reward_weights = RewardWeights(*weights)
         self.reward_scales = RewardScales(
-            tracking_scale_m, tracking_scale_rot, relative_scale_m, relative_scale_rot, interaction_scale_n,
-            **({} if self.robot_spec is None else {"home_manipulability": self.robot_spec.home_manipulability}),
-        )  # fmt: skip
+            *scales, **({} if self.robot_spec is None else {"home_manipulability": self.robot_spec.home_manipulability})
+        )
         self._init_spaces()
         self._init_rendering(render_mode, width, height, camera_id, camera_name, default_camera_config)
         self._init_episode_state()
@@ -428,6 +504,14 @@ class VKCEnv(gym.Env):
                 raise InputError(f"{name} must be a positive integer, got {v!r}")
         if camera_id is not None and camera_name is not None:
             raise InputError("give camera_id or camera_name, not both")
+        if camera_id is not None and (
+            isinstance(camera_id, (bool, np.bool_)) or not isinstance(camera_id, (int, np.integer))
+        ):
+            raise InputError(
+                f"camera_id must be an integer (−1: the free camera) or None, got {_short_repr(camera_id)}"
+            )
+        if camera_name is not None and not isinstance(camera_name, str):
+            raise InputError(f"camera_name must be a str or None, got {_short_repr(camera_name)}")
         m = self.scene.model
         if camera_name is not None:
             camera_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, camera_name)
@@ -499,6 +583,11 @@ class VKCEnv(gym.Env):
         """The task's own analytic configuration (``controller_config=`` is put over it)."""
         return ControllerConfig()
 
+    def _check_reset_options(self, options: dict) -> dict:
+        """The task's reset options (all but ``analytic``) checked, each bad one refused by name; returns them as
+        :meth:`reset_model` reads them."""
+        return options
+
     def reset_model(self) -> None:
         """Put the task at its start: the task's own draws from ``self.np_random``, then
         :meth:`_reset_robot`, then what is anchored to the settled pose. (Gymnasium's ``reset_model`` also returns
@@ -526,7 +615,8 @@ class VKCEnv(gym.Env):
 
     # ------------------------------------------------------------------------------------------- reset
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+        if options is not None and not isinstance(options, dict):
+            raise InputError(f"reset options must be a dict or None, got {_short_repr(options)}")
         options = dict(options or {})
         for k in options:
             if k not in self.reset_option_names:
@@ -534,7 +624,10 @@ class VKCEnv(gym.Env):
                     f"unknown reset option {k!r} for {type(self).__name__}; valid options: "
                     f"{', '.join(self.reset_option_names)}"
                 )
-        self._episode_analytic = bool(options.pop("analytic", self.analytic))
+        analytic = _bool_argument("reset option 'analytic'", options.pop("analytic", self.analytic))
+        options = self._check_reset_options(options)  # all before the seed: a refused reset changes nothing
+        super().reset(seed=seed)
+        self._episode_analytic = analytic
         self._reset_options = options
         self.reset_model()
         info = self._get_reset_info()

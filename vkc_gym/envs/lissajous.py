@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from fractions import Fraction
 from typing import ClassVar
 
@@ -15,7 +15,7 @@ from controller import ControllerConfig
 from controller.errors import InputError
 from controller.rotations import rotation_x
 from controller.tasks import PoseTask, trusted_pose_task
-from vkc_gym.envs.base import VKCEnv, orientation_error
+from vkc_gym.envs.base import VKCEnv, _instance_argument, _real_argument, orientation_error
 from vkc_gym.residual import COMMON_GROUPS
 
 #: ``ControllerConfig.vkc_posture_gain`` of LissajousTrace by default [1/s]. Measured over 120 s (seed 0): without
@@ -41,6 +41,11 @@ class LissajousCurve:
     delta_y: float = 0.0
     roll_amplitude: float = 0.2
     roll_frequency: float = 0.1
+
+    def __post_init__(self):
+        for f in fields(self):  # finite real numbers (a negative amplitude or frequency is the mirrored curve)
+            v = _real_argument(f"LissajousCurve.{f.name}", getattr(self, f.name), -math.inf, math.inf, low_open=True)
+            object.__setattr__(self, f.name, v)
 
     def offset(self, t: float) -> np.ndarray:
         """Position relative to the centre [m] (3,)."""
@@ -148,9 +153,11 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
         if not isinstance(feedforward, (bool, np.bool_)):
             raise InputError(f"feedforward must be a bool, got {feedforward!r}")
         self.feedforward = bool(feedforward)
-        self.curve = curve if curve is not None else LissajousCurve()
+        start_offset_m = _real_argument("start_offset_m", start_offset_m)
+        offset_angle_rad = self._check_angle("offset_angle_rad", offset_angle_rad)
+        self.curve = _instance_argument("curve", curve, LissajousCurve) or LissajousCurve()
         VKCEnv.__init__(self, controller_config=controller_config, episode_duration_s=episode_duration_s, **kwargs)
-        self.start_offset_m = float(start_offset_m)
+        self.start_offset_m = start_offset_m
         self.offset_angle_rad = offset_angle_rad
         self.curve_center = None
 
@@ -171,9 +178,6 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
         angle = self._reset_options.get("offset_angle_rad", self.offset_angle_rad)
         if angle is None:
             angle = float(self.np_random.uniform(0.0, 2.0 * np.pi))
-        angle = float(angle)
-        if not np.isfinite(angle):
-            raise InputError(f"offset_angle_rad must be finite, got {angle!r}")
         self.offset_angle = angle
         self._reset_robot()
         p_wv, R_wv = self.v_pose()
@@ -182,6 +186,18 @@ class LissajousTraceEnv(VKCEnv, EzPickle):
         start = p_wv + self.start_offset_m * np.array([math.cos(angle), math.sin(angle), 0.0])
         self.curve_center = start - self.curve.offset(0.0)
         self.curve_center[2] = p_wv[2]
+
+    def _check_reset_options(self, options: dict) -> dict:
+        if "offset_angle_rad" in options:
+            options["offset_angle_rad"] = self._check_angle(
+                "reset option 'offset_angle_rad'", options["offset_angle_rad"]
+            )
+        return options
+
+    @staticmethod
+    def _check_angle(name: str, angle) -> float | None:
+        """``angle`` [rad] as a float, or None; anything but a finite real number raises, naming ``name``."""
+        return None if angle is None else _real_argument(name, angle, -math.inf, math.inf, low_open=True)
 
     def reference(self, t: float):
         """``(*t_wv [m], *ṫ_wv [m/s], *R_tv, *ω_tv [rad/s] in the torso frame)`` at time ``t`` [s]."""

@@ -88,7 +88,7 @@ class VKCRenderer(MujocoRenderer):
 
 
 def check_render_mode(render_mode) -> None:
-    if render_mode is not None and render_mode not in RENDER_MODES:
+    if render_mode is not None and (not isinstance(render_mode, str) or render_mode not in RENDER_MODES):
         raise InputError(f"unknown render_mode {render_mode!r}; valid choices: {', '.join(RENDER_MODES)}")
 
 

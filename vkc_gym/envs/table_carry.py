@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 
 import numpy as np
 from gymnasium.utils import EzPickle
@@ -12,7 +11,16 @@ from controller import ControllerConfig
 from controller.errors import InputError
 from controller.tasks import AdmittanceTask, trusted_admittance_task
 from vkc_gym.baselines import OSCILLATION_WEIGHT
-from vkc_gym.envs.base import VKCEnv, _norm3
+from vkc_gym.envs.base import (
+    VKCEnv,
+    _bool_argument,
+    _check_action_value,
+    _instance_argument,
+    _is_real_in,
+    _norm3,
+    _real_argument,
+    _short_repr,
+)
 from vkc_gym.envs.observation import OBS_TORQUE_SCALE_NM
 from vkc_gym.interaction import (
     BaseAccelerationLimit,
@@ -23,7 +31,7 @@ from vkc_gym.interaction import (
     InteractionConditions,
     JerkMeter,
 )
-from vkc_gym.person import PATH_FAMILIES, PersonPath, draw_path
+from vkc_gym.person import PATH_FAMILIES, PersonPath, check_walking_speed, draw_path
 from vkc_gym.person_arm import ArmImpedance, PersonArm
 from vkc_gym.residual import COMMON_GROUPS, ResidualMapping, rate_limited_action, target_limited_action
 
@@ -53,15 +61,6 @@ TABLE_CARRY_POSTURE_GAIN = 20.0
 #: former D (40 N·s/m) scored J 24.7 on the held-out set, the retuned one 8.2 (README, "Table carrying").
 TABLE_CARRY_DAMPING = (6.4, 6.4, 6.4, 1.6, 1.6, 1.6)
 TABLE_CARRY_MASS = (20.0, 20.0, 20.0, 5.0, 5.0, 5.0)
-
-
-def _is_real_in(value, low: float, high: float, *, low_open: bool = False) -> bool:
-    """Whether ``value`` is a real number (numpy's included, bools not) with ``low ≤ value`` (``<`` if
-    ``low_open``) and ``value ≤ high``, finite if ``high`` is ``inf``: the check of TableCarry's numeric arguments."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        return False
-    above = value > low if low_open else value >= low
-    return bool(above and (value < high if math.isinf(high) else value <= high))
 
 
 class TableCarryEnv(VKCEnv, EzPickle):
@@ -290,8 +289,13 @@ class TableCarryEnv(VKCEnv, EzPickle):
             )
         if oscillation_weight is not None and not _is_real_in(oscillation_weight, 0.0, math.inf):
             raise InputError(f"oscillation_weight must be None or a finite number ≥ 0, got {oscillation_weight!r}")
-        if family is not None and family not in PATH_FAMILIES:
+        if family is not None and (not isinstance(family, str) or family not in PATH_FAMILIES):
             raise InputError(f"unknown path family {family!r}; valid families: {', '.join(PATH_FAMILIES)}")
+        speed = None if speed is None else check_walking_speed(speed)
+        ramp_time_s = _real_argument("ramp_time_s", ramp_time_s, low_open=True)
+        path_duration_s = _real_argument("path_duration_s", path_duration_s, low_open=True)
+        interaction_weight = _real_argument("interaction_weight", interaction_weight)
+        _instance_argument("weight_ranges", weight_ranges, dict)
         for name, v, kind in (
             ("conditions", conditions, InteractionConditions),
             ("condition_ranges", condition_ranges, ConditionRanges),
@@ -320,14 +324,15 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self._obs_prev = None
         if self.robot_spec is not None and admittance_mass is TABLE_CARRY_MASS:  # the default: the robot's own
             admittance_mass = self.robot_spec.admittance_mass
-        mass = np.broadcast_to(np.asarray(admittance_mass, dtype=float), (6,)).copy()
-        if not (np.all(np.isfinite(mass)) and np.all(mass >= 0)):
-            raise InputError(f"admittance_mass must be 6 non-negative numbers, got {admittance_mass!r}")
-        self.admittance_mass = mass
-        self.path_duration_s = float(path_duration_s)
-        self.variation = bool(variation)
+        items = admittance_mass if isinstance(admittance_mass, (tuple, list, np.ndarray)) else [admittance_mass]
+        items = list(np.ravel(items)) if isinstance(items, np.ndarray) else list(items)
+        if len(items) not in (1, 6) or not all(_is_real_in(m, 0.0, math.inf) for m in items):
+            raise InputError(f"admittance_mass must be 6 (or 1) finite numbers ≥ 0, got {admittance_mass!r}")
+        self.admittance_mass = np.broadcast_to(np.array(items, dtype=float), (6,)).copy()
+        self.path_duration_s = path_duration_s
+        self.variation = _bool_argument("variation", variation)
         self.conditions = conditions if conditions is not None else InteractionConditions()
-        self.randomize_conditions = bool(randomize_conditions)
+        self.randomize_conditions = _bool_argument("randomize_conditions", randomize_conditions)
         self.condition_ranges = condition_ranges if condition_ranges is not None else ConditionRanges()
         self.episode_conditions = self.conditions
         self._h_filtered = [0.0] * 6  # the virtual-mass filter's state, 6 floats
@@ -346,10 +351,27 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self._base_qvel = [int(i) for i in self._qvel_idx[:2]]
 
     # ------------------------------------------------------------------------------------------- the task
+    def _check_reset_options(self, options: dict) -> dict:
+        family = options.get("family")
+        if family is not None and (not isinstance(family, str) or family not in PATH_FAMILIES):
+            raise InputError(
+                f"unknown path family {family!r} (reset option 'family'); valid families: {', '.join(PATH_FAMILIES)}"
+            )
+        if options.get("speed") is not None:
+            options["speed"] = check_walking_speed(options["speed"], "reset option 'speed'")
+        if options.get("path") is not None:
+            try:
+                options["path"] = PersonPath.coerce(options["path"], self.physics_dt)
+            except InputError as exc:
+                raise InputError(f"reset option 'path' {_short_repr(options['path'])}: {exc}") from None
+        c = options.get("conditions")
+        if c is not None and not isinstance(c, InteractionConditions):
+            raise InputError(f"reset option 'conditions' must be an InteractionConditions, got {_short_repr(c)}")
+        return options
+
     def reset_model(self) -> None:
         options = self._reset_options
-        path = options.get("path")
-        self._custom_path = PersonPath.coerce(path, self.physics_dt) if path is not None else None
+        self._custom_path = options.get("path")  # (a PersonPath: _check_reset_options)
         spec = None
         if self._custom_path is None:
             spec = draw_path(
@@ -364,8 +386,6 @@ class TableCarryEnv(VKCEnv, EzPickle):
         # depend on the option), then the table's mass and inertia before the scene settles under them
         rng = np.random.default_rng(int(self.np_random.integers(2**63)))
         c = options.get("conditions")
-        if c is not None and not isinstance(c, InteractionConditions):
-            raise InputError(f"reset option 'conditions' must be an InteractionConditions, got {c!r}")
         drawn = self.condition_ranges.draw(rng)
         c = c if c is not None else (drawn if self.randomize_conditions else self.conditions)
         self.episode_conditions = c
@@ -420,6 +440,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
     def _apply_action(self, action) -> None:
         """With ``action_rate_limit``: the action is a rate on the applied residual (class docstring)."""
         if self.action_rate_limit is not None and not self._episode_analytic:
+            _check_action_value(action)  # SB3's (action, state) tuple first: it is named, not a shape error
             u, clipped = self.residual.check(action)  # NaN/inf or a wrong shape raises, naming it
             if self.action_mode == "rate":
                 a = rate_limited_action(self._log_action, u, self.action_rate_limit)

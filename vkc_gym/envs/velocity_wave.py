@@ -11,7 +11,7 @@ from gymnasium.utils import EzPickle
 from controller.errors import InputError
 from controller.rotations import exp_map, rotation_z
 from controller.tasks import trusted_velocity_task
-from vkc_gym.envs.base import Limits, VKCEnv, orientation_error
+from vkc_gym.envs.base import Limits, VKCEnv, _is_real_in, orientation_error
 from vkc_gym.residual import COMMON_GROUPS
 
 #: The paper's three wave amplitudes ("1N, 2N, 3N" in Sec. 6.1): multiples of :data:`WAVE_UNIT_AMPLITUDE`.
@@ -74,8 +74,8 @@ class VelocityWaveEnv(VKCEnv, EzPickle):
     def __init__(self, amplitude: int = 1, limits: Limits | None = None, switch_at_s: float | None = None, **kwargs):
         EzPickle.__init__(self, amplitude=amplitude, limits=limits, switch_at_s=switch_at_s, **kwargs)
         self._check_amplitude(amplitude)
-        if switch_at_s is not None and not (isinstance(switch_at_s, (int, float)) and switch_at_s > 0):
-            raise InputError(f"switch_at_s must be a positive number of seconds or None, got {switch_at_s!r}")
+        if switch_at_s is not None and not _is_real_in(switch_at_s, 0.0, math.inf, low_open=True):
+            raise InputError(f"switch_at_s must be a positive finite number of seconds or None, got {switch_at_s!r}")
         # the wave rolls and pitches v, and so the held table, by up to ~0.25 rad at level 3: allow 0.6 rad
         limits = limits if limits is not None else Limits(table_tilt_rad=0.6)
         self._wave_t0 = 0.0
@@ -85,11 +85,6 @@ class VelocityWaveEnv(VKCEnv, EzPickle):
         self._site_vel = np.zeros(6)
         self.switch_at_s = None if switch_at_s is None else float(switch_at_s)
         self._first_controller = self.controller
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        self.controller = self._first_controller  # a switched episode starts again with its own controller
-        self._wave_t0 = 0.0
-        return super().reset(seed=seed, options=options)
 
     def _switch_to_master_slave(self) -> None:
         """Fig. 3's layout: from here on the master-slave baseline drives, reset where the VKC left the robot, and
@@ -102,14 +97,21 @@ class VelocityWaveEnv(VKCEnv, EzPickle):
         self._wave_t0 = self.time_s
 
     @staticmethod
-    def _check_amplitude(amplitude) -> None:
-        if amplitude not in AMPLITUDE_LEVELS:
-            raise InputError(f"unknown amplitude {amplitude!r}; valid choices: {', '.join(map(str, AMPLITUDE_LEVELS))}")
+    def _check_amplitude(amplitude, where: str = "") -> None:
+        if isinstance(amplitude, (bool, np.bool_)) or amplitude not in AMPLITUDE_LEVELS:
+            levels = ", ".join(map(str, AMPLITUDE_LEVELS))
+            raise InputError(f"unknown amplitude {amplitude!r}{where}; valid choices: {levels}")
+
+    def _check_reset_options(self, options: dict) -> dict:
+        if "amplitude" in options:
+            self._check_amplitude(options["amplitude"], " (reset option)")
+        return options
 
     # ------------------------------------------------------------------------------------------- the task
     def reset_model(self) -> None:
+        self.controller = self._first_controller  # a switched episode starts again with its own controller
+        self._wave_t0 = 0.0
         level = self._reset_options.get("amplitude", self.amplitude)
-        self._check_amplitude(level)
         self.level = int(level)
         self._reset_robot()
         self.p_ref, self.R_ref = self.v_pose()
