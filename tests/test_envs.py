@@ -759,3 +759,178 @@ def test_controller_config_changes_the_fields_it_gives_and_a_derived_one_whole()
     assert env.unwrapped.base_config == ControllerConfig(vkc_posture_gain=0.0, feedforward=True)
     with pytest.raises(InputError, match=r"controller_config must be a ControllerConfig or None, got \{'backend'"):
         gym.make("vkc_gym/TableCarry-v0", controller_config={"backend": "python"})
+
+
+# ------------------------------------------------------------------------------------------------ named errors
+_OBJ = object()
+_NONNEG = ["a", float("nan"), float("inf"), -1.0, [1, 2], True, _OBJ]  # a finite number ≥ 0
+_POS = [*_NONNEG, 0.0]  # a finite number > 0
+_BOOL = ["a", float("nan"), 1.0, [1, 2], None, _OBJ]
+_POS_INT = [0, -1, 1.5, "a", True, float("nan")]
+_COMMON_BAD = {
+    "robot": ["nao", 1, None],
+    "xml_file": [1.0, "no/such/scene.xml", [1]],
+    "frame_skip": _POS_INT,
+    "physics_steps_per_control": _POS_INT,
+    "physics_timestep": [float("nan"), -1.0, 0.0, "a", float("inf")],
+    "control_ticks_per_action": _POS_INT,
+    "reset_noise_scale": _NONNEG,
+    "settle_time_s": _NONNEG,
+    "controller": ["mpc", 1, None],
+    "controller_config": ["a", {"backend": "python"}, 1],
+    "analytic": _BOOL,
+    "weight_groups": ["base_vs_vkc", 1.0, [1]],
+    "episode_duration_s": _POS,
+    **{k: _NONNEG for k in ("alive_weight", "tracking_weight", "interaction_weight", "relative_pose_weight")},
+    **{k: _NONNEG for k in ("manipulability_weight", "effort_weight", "oscillation_weight")},
+    **{k: _POS for k in ("tracking_scale_m", "tracking_scale_rot", "relative_scale_m", "relative_scale_rot")},
+    "interaction_scale_n": _POS,
+    "limits": ["a", 1.0, {"grasp_drift_m": 1.0}],
+    "render_mode": ["video", 1, True],
+    "width": _POS_INT,
+    "height": _POS_INT,
+    "camera_id": ["a", 1.5, True, 99],
+    "camera_name": [1, "no_such_camera"],
+    "default_camera_config": ["a", 1, [1]],
+    "timing_in_info": _BOOL,
+}
+_BAD_ARGUMENTS = {
+    "vkc_gym/TableCarry-v0": {
+        **_COMMON_BAD,
+        "family": ["moonwalk", 1],
+        "speed": [0.05, 1.5, float("nan"), "a", True, -1.0],
+        "ramp_time_s": _POS,
+        "admittance_mass": ["a", -1.0, float("nan"), [1, 2], (1.0,) * 5],
+        "path_duration_s": _POS,
+        "variation": _BOOL,
+        "conditions": ["a", 1],
+        "randomize_conditions": _BOOL,
+        "condition_ranges": ["a", 1],
+        "action_rate_limit": [0.0, -1.0, 3.0, float("nan"), "a", True],
+        "action_mode": ["absolute", 1],
+        "action_filter_s": _NONNEG,
+        "weight_ranges": ["a", 1.0, [1]],
+    },
+    "vkc_gym/LissajousTrace-v0": {
+        **_COMMON_BAD,
+        "feedforward": _BOOL,
+        "start_offset_m": _NONNEG,
+        "offset_angle_rad": [float("nan"), float("inf"), "a", [1], True],
+        "curve": ["a", 1.0],
+    },
+    "vkc_gym/VelocityWave-v0": {
+        **_COMMON_BAD,
+        "amplitude": [0, 4, 1.5, "a", True, None],
+        "switch_at_s": [0.0, -1.0, float("nan"), float("inf"), "a", True],
+    },
+}
+
+
+def _env_class(env_id):
+    import importlib
+
+    module, name = gym.spec(env_id).entry_point.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _declared_arguments(cls) -> set[str]:
+    import inspect
+
+    from vkc_gym.envs.base import VKCEnv
+
+    return {
+        name
+        for c in cls.__mro__
+        if issubclass(c, VKCEnv) and "__init__" in c.__dict__
+        for name, p in inspect.signature(c.__dict__["__init__"]).parameters.items()
+        if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and name != "self"
+    }
+
+
+def _named(exc: Exception, name: str, value) -> bool:
+    text = str(exc)
+    return name in text and (repr(value) in text or str(value) in text)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_the_sweep_covers_every_constructor_argument(env_id):
+    assert set(_BAD_ARGUMENTS[env_id]) == _declared_arguments(_env_class(env_id))
+
+
+@pytest.mark.parametrize(
+    ("env_id", "argument"), [(e, a) for e in ENV_IDS for a in _BAD_ARGUMENTS[e]], ids=lambda x: str(x).split("/")[-1]
+)
+def test_every_bad_constructor_argument_is_refused_by_name(env_id, argument):
+    """Each bad value (wrong type, NaN, inf, negative or zero where meaningless, unknown choice) raises InputError
+    (a VKCError) whose message names the argument and the value."""
+    from controller.errors import VKCError
+
+    cls = _env_class(env_id)
+    for bad in _BAD_ARGUMENTS[env_id][argument]:
+        with pytest.raises(VKCError) as info:
+            cls(**{argument: bad})
+        assert _named(info.value, argument, bad), f"{argument}={bad!r}: {info.value}"
+
+
+_BAD_OPTIONS = {
+    "vkc_gym/TableCarry-v0": {
+        "analytic": _BOOL,
+        "family": ["moonwalk", 1],
+        "speed": [0.05, 1.5, float("nan"), "a", True],
+        "path": [1.0, "no_such_path.csv", [[0.0, 0.0, 0.0, 0.0]]],
+        "conditions": ["a", 1],
+    },
+    "vkc_gym/LissajousTrace-v0": {"analytic": _BOOL, "offset_angle_rad": [float("nan"), float("inf"), "a", [1], True]},
+    "vkc_gym/VelocityWave-v0": {"analytic": _BOOL, "amplitude": [0, 4, "a", True]},
+}
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_every_bad_reset_option_is_refused_by_name_and_changes_nothing(env_id):
+    env = gym.make(env_id)
+    assert set(_BAD_OPTIONS[env_id]) == set(env.unwrapped.reset_option_names)
+    env.reset(seed=3)
+    env.step(_zeros(env))
+    twin = copy.deepcopy(env)
+    for option, values in _BAD_OPTIONS[env_id].items():
+        for bad in values:
+            with pytest.raises(InputError) as info:
+                env.reset(seed=9, options={option: bad})
+            assert _named(info.value, option, bad), f"{option}={bad!r}: {info.value}"
+    with pytest.raises(InputError, match=r"unknown reset option 'speeed'"):
+        env.reset(options={"speeed": 0.5})
+    with pytest.raises(InputError, match=r"reset options must be a dict or None, got 'speed'"):
+        env.reset(options="speed")
+    assert _same(env.step(_zeros(env)), twin.step(_zeros(twin)))  # the refused resets left the episode as it was
+
+
+def test_table_carry_names_sb3s_predict_tuple():
+    """TableCarry's rate-limited action checked the residual's shape first: a raw numpy ValueError."""
+    env = gym.make("vkc_gym/TableCarry-v0")
+    env.reset(seed=0)
+    with pytest.raises(InputError, match=r"2-tuple .*model.predict returns \(action, state\)"):
+        env.step((_zeros(env), None))
+
+
+def test_limits_and_the_curve_name_a_bad_field():
+    from vkc_gym.envs.base import Limits
+    from vkc_gym.envs.lissajous import LissajousCurve
+
+    with pytest.raises(InputError, match=r"Limits.grasp_drift_m must be a number > 0 .*got -1"):
+        Limits(grasp_drift_m=-1)
+    assert Limits(interaction_force_n=float("inf")).interaction_force_n == float("inf")  # no limit
+    with pytest.raises(InputError, match=r"LissajousCurve.w_x must be a finite number .*got nan"):
+        LissajousCurve(w_x=float("nan"))
+
+
+def test_the_walking_speed_range_is_the_clis():
+    """One range for the env's speed (argument, reset option) and vkc-eval --speed: vkc_gym.person.SPEED_RANGE."""
+    from vkc_gym.person import SPEED_RANGE, check_walking_speed
+
+    lo, hi = SPEED_RANGE
+    assert check_walking_speed(lo) == lo and check_walking_speed(hi) == hi
+    env = gym.make("vkc_gym/TableCarry-v0", speed=lo).unwrapped
+    env.reset(seed=0, options={"speed": hi})
+    for bad in (lo - 0.01, hi + 0.01):
+        with pytest.raises(InputError, match=rf"walking speed in \[{lo:g}, {hi:g}\]"):
+            env.reset(seed=0, options={"speed": bad})
