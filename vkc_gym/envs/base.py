@@ -275,6 +275,10 @@ class VKCEnv(gym.Env):
     Attributes: ``model``, ``data`` (MuJoCo), ``scene`` (:class:`vkc_gym.scene.TableCarryScene`), ``timing``,
     ``dt``, ``control_dt``, ``physics_dt``, ``controller``, ``residual``, ``observation_structure``.
 
+    Every argument and reset option is checked on construction (a reset option before the seed is applied), and a
+    bad one raises :class:`controller.errors.InputError` naming it and its value. ``copy.deepcopy`` and ``pickle``
+    of an env mid-episode give one whose next steps equal this one's bitwise (:meth:`__getstate__`).
+
     A task class sets ``weight_groups``, ``phase_size``, ``reset_option_names``, ``uses_person`` and writes
     ``step``, ``reset_model``, ``_get_obs``, ``_get_rew``, ``_task`` (the controller task of a tick) and
     ``_task_info`` (its metrics); optionally ``_before_physics``, ``_after_tick``, ``_markers``.

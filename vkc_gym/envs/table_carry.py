@@ -109,8 +109,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
     is what runs.
 
     Path families (``family``): ``straight``, ``turn``, ``s_curve``, ``sidestep``, ``stop_and_go``
-    (:mod:`vkc_gym.person`); walking speed 0.2–1.0 m/s from the seed unless ``speed`` is given; the person's speed
-    ramps up from rest over ``ramp_time_s`` (quintic smoothstep).
+    (:mod:`vkc_gym.person`); walking speed 0.2–1.0 m/s from the seed unless ``speed`` is given (in that range,
+    :data:`vkc_gym.person.SPEED_RANGE`); the person's speed ramps up from rest over ``ramp_time_s`` (quintic
+    smoothstep).
 
     ## Action Space
     ``Box(-1, 1, (n,), float32)``: log-scale multipliers ``m = r**a`` on the weight groups ``weight_groups``
