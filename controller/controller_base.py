@@ -28,7 +28,7 @@ from controller.limits import JointVelocityBounds
 from controller.qp import QPWorkspace
 from controller.rotations import quat_fast
 from controller.rows import relative_rows
-from controller.tasks import TASK_TYPES, RelativePose, check_task_structure, frozen_task
+from controller.tasks import TASK_TYPES, RelativePose, check_task_structure, frozen_task, pack_task, unpack_task
 from controller.tick import Tick, TickKinematics
 from controller.vkc import VirtualKinematicChain
 
@@ -42,8 +42,8 @@ VKC_DET_FLOOR = 0.25
 #: The most calls the replay log of a controller keeps since its last reset (copy and pickle: the class docstring):
 #: 10 minutes at 200 Hz. Beyond it the log is dropped and the controller cannot be copied until its next reset.
 REPLAY_MAX_TICKS = 120_000
-#: The replay log's memory per tick, measured (the PR2, a TableCarry episode's admittance tasks) [bytes].
-REPLAY_BYTES_PER_TICK = 800
+#: The replay log's memory per tick, measured (the PR2, a TableCarry episode's admittance tasks: 385) [bytes].
+REPLAY_BYTES_PER_TICK = 400
 
 
 def _rebuild(cls, arguments: dict, backend: str, replay: list):
@@ -257,8 +257,17 @@ class ControllerBase:
             yaw = float(q[2])
             self._yaw_cs = (math.cos(yaw), math.sin(yaw))
         if self._replay is not None:
-            self._log("step", q.copy(), frozen_task(task), dt)
+            parts = pack_task(task)
+            if parts is None:  # another dtype or a subclass: a copy of the task itself
+                self._log("step", q.copy(), frozen_task(task), dt)
+            else:  # one array for q and the task (~1 µs, ~0.3 kB a tick)
+                self._log("_replay_step", np.concatenate((q, *parts)), type(task), task.relative, dt)
         return q, dt
+
+    def _replay_step(self, values: np.ndarray, kind, relative, dt: float) -> None:
+        """One logged ``step`` again: ``q`` and the task's arrays are views of ``values`` (:func:`pack_task`)."""
+        nq = self.kin.nq
+        self.step(values[:nq], unpack_task(kind, values[nq:], relative), dt)
 
     def _base_columns_to_base_axes(self, A: np.ndarray) -> None:
         """Differential base: ``A[:, :2] ← A[:, :2] R_z(ψ)`` in place (task rows over ``u_b`` instead of ``q̇_b``)."""

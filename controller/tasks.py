@@ -155,6 +155,7 @@ def frozen_task(task):
 
 Task = PoseTask | VelocityTask | AdmittanceTask
 TASK_TYPES = (PoseTask, VelocityTask, AdmittanceTask)
+_FLOAT64 = np.dtype(np.float64)
 #: Per task type, its array fields and their shapes: what every task holds, a ``trusted_*`` one included.
 TASK_ARRAYS = {
     PoseTask: (("p_wv", (3,)), ("R_tv", (3, 3)), ("v_wv", (3,)), ("omega_tv", (3,))),
@@ -163,7 +164,30 @@ TASK_ARRAYS = {
 }
 
 
-_FLOAT64 = np.dtype(np.float64)
+def pack_task(task) -> tuple[np.ndarray, ...] | None:
+    """The arrays of ``task``, flattened, in :data:`TASK_ARRAYS` order, when it is exactly one of
+    :data:`TASK_TYPES` with float64 arrays (a checked task's, or a trusted one's as the environments build them);
+    None otherwise. :func:`unpack_task` is the inverse: a controller's replay log keeps them in one array."""
+    arrays = TASK_ARRAYS.get(type(task))
+    if arrays is None:
+        return None
+    d = task.__dict__
+    parts = tuple(d[name] for name, _ in arrays)
+    for a in parts:
+        if a.dtype is not _FLOAT64:
+            return None
+    return parts if len(parts) == 1 else tuple(a.ravel() for a in parts)
+
+
+def unpack_task(kind, values: np.ndarray, relative: RelativePose | None):
+    """The ``kind`` task (a :data:`TASK_TYPES` class) whose arrays are the views of ``values`` that
+    :func:`pack_task` flattened, with ``relative``."""
+    fields, k = {}, 0
+    for name, shape in TASK_ARRAYS[kind]:
+        n = int(np.prod(shape))
+        fields[name] = values[k : k + n].reshape(shape)
+        k += n
+    return _trusted(kind, relative=relative, **fields)
 
 
 def check_task_structure(task) -> None:

@@ -543,3 +543,14 @@ def test_both_backends_refuse_a_bad_call_with_the_same_error(kin, cls, call):
         twin.step(kin.home, task, DT)
         assert np.array_equal(c.step(kin.home, task, DT).qdot, twin.step(kin.home, task, DT).qdot), "state changed"
     assert errors[0] == errors[1]
+
+
+def test_a_copy_replays_a_task_of_another_dtype_as_it_was(kin):
+    """A float32 trusted task is logged as a copy of itself (its dtype kept: numpy's float32 arithmetic differs)."""
+    c = VKCController(kin, ControllerConfig(backend="python"))
+    q = kin.home.copy()
+    for i in range(30):
+        q = q + DT * c.step(q, trusted_velocity_task(np.full(6, 0.01 * i, dtype=np.float32)), DT).qdot
+    twin = pickle.loads(pickle.dumps(c))
+    task = trusted_velocity_task(np.full(6, 0.02, dtype=np.float32))
+    assert np.array_equal(c.step(q, task, DT).qdot, twin.step(q, task, DT).qdot)

@@ -70,3 +70,15 @@ def test_frozen_task_copies_the_callers_arrays():
     copy = frozen_task(task)
     V[:] = 7.0
     assert type(copy) is VelocityTask and np.array_equal(copy.V_bv, np.ones(6)) and copy.relative is None
+
+
+def test_pack_and_unpack_task_round_trip_the_arrays():
+    from controller.tasks import pack_task, trusted_admittance_task, trusted_pose_task, unpack_task
+
+    rel = RelativePose(np.array([0.0, -0.4, 0.0]), np.eye(3))
+    pose = trusted_pose_task(np.arange(3.0), np.eye(3), np.ones(3), np.full(3, 2.0), rel)
+    back = unpack_task(PoseTask, np.concatenate(pack_task(pose)), rel)
+    assert type(back) is PoseTask and back.relative is rel
+    for name in ("p_wv", "R_tv", "v_wv", "omega_tv"):
+        assert np.array_equal(getattr(back, name), getattr(pose, name))
+    assert pack_task(trusted_admittance_task(np.zeros(6, dtype=np.float32))) is None  # kept as it is instead
