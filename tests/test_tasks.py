@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from controller.errors import InputError
+from controller.errors import InputError, TaskError
 from controller.tasks import REFERENCE_MAGNITUDE_MAX, AdmittanceTask, PoseTask, RelativePose, VelocityTask
 
 
@@ -49,3 +49,36 @@ def test_task_arrays_are_frozen_copies():
     task = VelocityTask(v)
     v[0] = 1.0
     assert task.V_bv[0] == 0.0 and not task.V_bv.flags.writeable
+
+
+def test_check_task_structure_names_the_field_and_the_value_of_a_trusted_task():
+    from controller.tasks import check_task_structure, trusted_admittance_task, trusted_pose_task
+
+    check_task_structure(trusted_admittance_task(np.zeros(6, dtype=np.float32)))  # real arrays of the shape pass
+    check_task_structure(trusted_admittance_task(np.full(6, np.nan)))  # values: the QP fails on either backend
+    with pytest.raises(TaskError, match=r"AdmittanceTask.h_v must be a real array of shape \(6,\).*shape \(5,\)"):
+        check_task_structure(trusted_admittance_task(np.zeros(5)))
+    with pytest.raises(TaskError, match=r"PoseTask.v_wv .* got None \(NoneType\)"):
+        check_task_structure(trusted_pose_task(np.zeros(3), np.eye(3), None, np.zeros(3)))
+
+
+def test_frozen_task_copies_the_callers_arrays():
+    from controller.tasks import frozen_task, trusted_velocity_task
+
+    V = np.ones(6)
+    task = trusted_velocity_task(V)
+    copy = frozen_task(task)
+    V[:] = 7.0
+    assert type(copy) is VelocityTask and np.array_equal(copy.V_bv, np.ones(6)) and copy.relative is None
+
+
+def test_pack_and_unpack_task_round_trip_the_arrays():
+    from controller.tasks import pack_task, trusted_admittance_task, trusted_pose_task, unpack_task
+
+    rel = RelativePose(np.array([0.0, -0.4, 0.0]), np.eye(3))
+    pose = trusted_pose_task(np.arange(3.0), np.eye(3), np.ones(3), np.full(3, 2.0), rel)
+    back = unpack_task(PoseTask, np.concatenate(pack_task(pose)), rel)
+    assert type(back) is PoseTask and back.relative is rel
+    for name in ("p_wv", "R_tv", "v_wv", "omega_tv"):
+        assert np.array_equal(getattr(back, name), getattr(pose, name))
+    assert pack_task(trusted_admittance_task(np.zeros(6, dtype=np.float32))) is None  # kept as it is instead
