@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import inspect
 import re
+import sys
 from pathlib import Path
 
 from docstring_md import list_table, sections, split_table, to_rst
@@ -30,6 +31,8 @@ PAGES = {
     "vkc_gym/VelocityWave-v0": "velocity_wave",
 }
 ROBOTS = ("pr2", "tiago_dual")
+#: a role with a target written without ``~`` or a title: ``:meth:`default_config```
+REF = re.compile(r":(\w+):`([A-Za-z_][\w.]*)`")
 ORDER = ("Description", "Action Space", "Observation Space", "Rewards", "Starting State", "Episode End", "Arguments",
          "Version History")  # fmt: skip
 
@@ -103,7 +106,7 @@ def _common_argument_text() -> dict[str, str]:
     texts = []
     for entry in entries:
         # the docstring's own references are relative to vkc_gym.envs.base: qualify them for the env pages
-        text = re.sub(r":(\w+):`([A-Za-z_]\w*)`", r":\1:`~vkc_gym.envs.base.\2`", " ".join(entry))
+        text = REF.sub(qualifier(VKCEnv), " ".join(entry))
         names, _, rest = text.partition(": ")
         texts.append((names.split(",")[0].strip(), text))
         for name in (n.strip() for n in names.split(",")):
@@ -114,6 +117,34 @@ def _common_argument_text() -> dict[str, str]:
         for name in re.findall(r"(?<![-\w])[a-z][a-z_]*\b", text):  # only argument names are ever looked up
             out.setdefault(name, f"with ``{first}``")
     return out
+
+
+def qualifier(cls):
+    """A ``re.sub`` function that makes a docstring's references relative to ``cls`` and its module absolute: a
+    member of ``cls``, a name its module imports (at its defining module), or a name of the module itself."""
+    module = sys.modules[cls.__module__]
+
+    def qualify(m: re.Match) -> str:
+        role, target = m.group(1), m.group(2)
+        head, _, rest = target.partition(".")
+        if hasattr(cls, head):
+            full = f"{cls.__module__}.{cls.__qualname__}.{target}"
+        elif head in vars(module) and hasattr(vars(module)[head], "__qualname__"):
+            obj = vars(module)[head]
+            full = f"{getattr(obj, '__module__', cls.__module__)}.{obj.__qualname__}" + (f".{rest}" if rest else "")
+        elif head in ("controller", "vkc_gym", "training", "evaluation"):
+            return m.group(0)
+        else:
+            full = f"{cls.__module__}.{target}"
+        return f":{role}:`~{full}`"
+
+    return qualify
+
+
+def qualified(cls, lines: list[str]) -> list[str]:
+    """``lines`` of ``cls``'s docstring with its relative references made absolute (:func:`qualifier`)."""
+    sub = qualifier(cls)
+    return [REF.sub(sub, line) for line in lines]
 
 
 def _default(value) -> str:
@@ -157,7 +188,7 @@ def env_page(env_id: str) -> str:
         if list(u.observation_structure) != list(env.observation_structure):
             _fail(env_id, f"robot {robot!r} has another observation_structure than the PR2's")
     cls = type(env)
-    doc = sections(inspect.getdoc(cls))
+    doc = sections("\n".join(qualified(cls, inspect.getdoc(cls).splitlines())))
     missing = [s for s in ORDER if s not in doc and s not in ("Action Space", "Observation Space")]
     if missing:
         _fail(env_id, f"the class docstring has no section {missing}")
