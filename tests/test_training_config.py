@@ -103,8 +103,8 @@ def test_zoo_hyperparams_are_what_rl_zoo3_enjoy_reads(tmp_path):
     config = cfg.from_hyperparams("sac", "X-v0", overrides=[("env_wrapper", [{"training.envs.RateLimitedResidual":
                                   {"max_delta": 0.1}}])], path=_write(tmp_path, text))  # fmt: skip
     zoo = config.zoo_hyperparams()
-    assert zoo["env_kwargs"] == {"max_episode_steps": 30}
-    assert zoo["env_wrapper"] == [{"training.envs.RateLimitedResidual": {"max_delta": 0.1}}]
+    # the rate limit reaches the zoo as the env's own argument (rl_zoo3.enjoy would fail on the gone wrapper class)
+    assert zoo["env_kwargs"] == {"max_episode_steps": 30, "action_rate_limit": 0.1} and "env_wrapper" not in zoo
     assert zoo["normalize"] == {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, "clip_reward": 10.0}
     assert not set(zoo) & {"eval_freq", "checkpoint_freq", "max_episode_steps", "action_rate_limit"}
 

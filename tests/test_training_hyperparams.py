@@ -46,7 +46,8 @@ def test_zoo_spellings_become_run_keys_and_back(tmp_path):
     assert "env_wrapper" not in block and "callback" not in block
     zoo = hp.to_zoo(block)
     assert zoo["env_kwargs"]["max_episode_steps"] == 30
-    assert zoo["env_wrapper"] == [{hp.RATE_LIMIT_WRAPPER: {"max_delta": 0.05}}]
+    # the zoo gets the rate limit as the env's own argument: the wrapper class it once named is gone
+    assert zoo["env_kwargs"]["action_rate_limit"] == 0.05 and "env_wrapper" not in zoo
     assert zoo["callback"] == [{hp.ZERO_RESIDUAL_CALLBACK: {"init_std": 0.4}}]
     assert not set(zoo) & {"max_episode_steps", "action_rate_limit", "residual_init_std"}
     # the last value set wins, in either spelling

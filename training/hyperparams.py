@@ -270,8 +270,8 @@ def to_zoo(block: Mapping[str, Any]) -> dict[str, Any]:
     if block.get("max_episode_steps") is not None:
         env_kwargs["max_episode_steps"] = block["max_episode_steps"]
     out["env_kwargs"] = env_kwargs
-    if block.get("action_rate_limit") is not None:
-        out["env_wrapper"] = [{RATE_LIMIT_WRAPPER: {"max_delta": block["action_rate_limit"]}}]
+    if block.get("action_rate_limit") is not None:  # the env's own argument (the wrapper class is gone)
+        env_kwargs["action_rate_limit"] = block["action_rate_limit"]
     if block.get("residual_init_std") is not None:
         out["callback"] = [{ZERO_RESIDUAL_CALLBACK: {"init_std": block["residual_init_std"]}}]
     if block.get("action_noise_std") is not None:
