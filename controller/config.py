@@ -107,6 +107,7 @@ _RANGES = {
     "eps_abs": (0.0, True, 1.0, False),
     "eps_rel": (0.0, True, 1.0, False),
     "max_iter": (1, False, 10**9, False),
+    "rho": (0.0, True, 1e6, False),
     "fallback_scale": (0.0, False, 1.0, False),
 }
 
@@ -182,6 +183,13 @@ class ControllerConfig:
     Solver (OSQP, one persistent workspace per QP):
         eps_abs, eps_rel: tolerances (1e-6: the 1e-3 default is too loose for millimetre tracking).
         max_iter: iteration cap per solve.
+        rho: OSQP's ADMM step size ρ [dimensionless, OSQP's units of the constraint rows]: the initial ρ
+            (0.01, :func:`~controller.qp.solver_settings`) when ``adaptive_rho`` is on, the ρ of every
+            iteration when it is off. Fixed for a controller's lifetime (``set_config`` refuses a change).
+        adaptive_rho: let OSQP re-estimate ρ from its residuals every 50 iterations (the default, True).
+            False runs every solve at ``rho``: the iterates are then a fixed function of the data, so the two
+            backends agree to rounding (``tests/test_native.py``); with it on, ρ is set by the residuals'
+            ratio, which on QP 2 can be rounding noise. Fixed for a controller's lifetime.
         fallback_scale: when every attempt of a QP's recovery ladder fails (:mod:`controller.qp`) the controller
             returns the last good command times this factor (0 = stop).
 
@@ -220,6 +228,8 @@ class ControllerConfig:
     eps_abs: float = 1e-6
     eps_rel: float = 1e-6
     max_iter: int = 4000
+    rho: float = 0.01
+    adaptive_rho: bool = True
     fallback_scale: float = 0.5
 
     backend: str = "auto"

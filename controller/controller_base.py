@@ -97,6 +97,12 @@ class ControllerBase:
         """Swap weights/gains/limits; updates the QPs' ``P`` values in place (never re-runs OSQP set-up)."""
         self._check_config(config)
         old = self._config
+        for k in ("rho", "adaptive_rho"):  # OSQP reads them at set-up (adaptive ρ cannot change after it)
+            if getattr(old, k) != getattr(config, k):
+                raise ConfigError(
+                    f"ControllerConfig.{k} cannot change on a running controller ({getattr(old, k)!r} → "
+                    f"{getattr(config, k)!r}); build a new controller"
+                )
         self._config = config
         self._write_weights()
         self._scale_limits()

@@ -259,8 +259,9 @@ def solver_settings(config: ControllerConfig) -> dict:
     Sec. 6.3 reference (15/24 vs 18/20 per QP, 87 vs 129 µs of OSQP time per tick) and in the hard cases of the
     random near-limit test (mean 31/132 vs 44/251 iterations, 0 vs 1 failure in 1,500 ticks).
 
-    Initial ρ = 0.01 and relaxation α = 1.2 (OSQP's defaults: 0.1 and 1.6), measured over 3,000 ticks each of the
-    Sec. 6.3 reference (kinematic loop), of a TableCarry episode (its recorded (q, task) sequence replayed) and of
+    Initial ρ = 0.01 (``config.rho``) and relaxation α = 1.2 (OSQP's defaults: 0.1 and 1.6), measured over 3,000
+    ticks each of the Sec. 6.3 reference (kinematic loop), of a TableCarry episode (its recorded (q, task) sequence
+    replayed) and of
     the random near-limit stress test (mean iterations QP 1 / QP 2, failures):
 
     ============  ==============  ==============  ====================
@@ -276,20 +277,21 @@ def solver_settings(config: ControllerConfig) -> dict:
     2 in 3,000 stress-test ticks ending in the documented fallback (random configurations at the joint limits with
     nearly singular arms, where even the defaults need hundreds of iterations). Adaptive ρ stays on (every 50
     iterations, OSQP 1.x's iteration-based default, so solves are deterministic): without it the hard cases hit
-    the iteration cap almost every tick. Termination is checked every 5
+    the iteration cap almost every tick (``config.adaptive_rho=False`` runs every iteration at ``config.rho``: the
+    deterministic setting the backend-equivalence tests use, not a tuned one). Termination is checked every 5
     iterations; no polishing (warm-started ADMM at 1e-6 is accurate enough for velocities).
     """
     return {
         "eps_abs": config.eps_abs,
         "eps_rel": config.eps_rel,
         "max_iter": config.max_iter,
-        "rho": 0.01,
+        "rho": config.rho,
         "alpha": 1.2,
         "polishing": False,
         "warm_starting": True,
         "verbose": False,
         "check_termination": 5,
         "scaling": 0,
-        "adaptive_rho": True,
+        "adaptive_rho": config.adaptive_rho,
         "adaptive_rho_interval": 50,
     }
