@@ -371,6 +371,49 @@ class CompiledBackend:
         if self._core is not None:
             self._core.set_chi0(self._chi0, np.array(self._gamma0), np.array(self._gamma_v0))
 
+    # ---------------------------------------------------------------- test entry point: one tick's QP data
+    def capture_qp_data(self, on: bool = True) -> None:
+        """From the next :meth:`step` on, keep a copy of each QP's data as it goes to OSQP (for
+        :meth:`qp_data`, ``tests/test_native.py``); off by default, when a tick copies nothing."""
+        if self._core is not None:
+            self._core.set_capture(bool(on))
+        else:
+            for qp in self._workspaces():
+                qp.capture = bool(on)
+
+    def qp_data(self, cmd: ControlCommand) -> dict:
+        """What this controller's backend computed for the tick that returned ``cmd`` (its last step, with
+        :meth:`capture_qp_data` on), each read from that backend, never recomputed here:
+
+        * ``"qp1"``, ``"qp2"``: per QP that ran in that tick (else None; the master-slave controller's one QP is
+          ``"qp1"``, its ``"qp2"`` None), the data of the ladder's nominal attempt: ``P`` (its diagonal = the
+          CSC data), ``q``, ``A`` (CSC data in the fixed pattern ``A_indices``, ``A_indptr``), ``l``, ``u``,
+          and OSQP's answer ``x``, ``y`` of the attempt that solved (None if none did);
+        * ``"gradient"``: ``|γ_i| g_i`` of both arms (2n,), the stable contraction of
+          :meth:`~controller.tick.TickKinematics.scaled_trace_contractions` behind (12) and (14);
+        * ``"gradient_coefficients"``: the VKC controller's ``(c_1, c_2)`` of (14)
+          (``ControllerBase._gradient_coefficients``; None for the master-slave controller).
+
+        The captures are consumed: a second call without a step gives None for the QPs."""
+        if self._core is not None:
+            raw = self._core.qp_data()
+            d = {k: raw[k] for k in ("qp1", "qp2")}
+            for k, v in d.items():
+                if v is not None:
+                    d[k] = {name: None if a is None else np.array(a) for name, a in v.items()}
+            d["gradient"] = np.array(raw["gradient"])
+            k = raw["gradient_coefficients"]
+            d["gradient_coefficients"] = None if k is None else np.array(k)
+            return d
+        qps = self._workspaces()
+        t = cmd._tick
+        return {
+            "qp1": qps[0].take_captured(),
+            "qp2": qps[1].take_captured() if len(qps) > 1 else None,
+            "gradient": TickKinematics.scaled_trace_contractions(t).ravel(),
+            "gradient_coefficients": None if self._core_master else np.array(self._gradient_coefficients(t, True)),
+        }
+
     def _step_compiled(self, q, task, dt: float) -> ControlCommand:
         """``step`` through ``controller._core``: the same checks, one call, the same command."""
         t0 = time.perf_counter()

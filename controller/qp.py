@@ -222,9 +222,13 @@ class QPWorkspace:
         :attr:`attempt` is the index of the successful attempt (0 nominal, k ≥ 1 the slack weights ×
         ``RELAXATION[k−1]``) or −1; :attr:`iterations` sums all attempts. The nominal slack weights are back in
         ``P`` afterwards (pushed with the next solve)."""
+        if self.capture:
+            self._capture_data()
         x, ok, status = self.solve()
         self.attempt = 0
         if ok:
+            if self.capture:
+                self._capture_answer(x)
             return x, ok, status
         its = self.iterations
         if self._slack is not None:
@@ -245,10 +249,40 @@ class QPWorkspace:
                 self.P.data[idx] = nominal
                 self.P_changed = True
         self.iterations = its
+        if self.capture and ok:
+            self._capture_answer(x)
         if not ok:
             self.attempt = -1
             self.cold_start()
         return x, ok, status
+
+    # ---- test entry point (controller.native.CompiledBackend.qp_data; the compiled twin is QP::capture_data in
+    # native/vkc_core.cpp): with ``capture`` on, each ladder keeps a copy of its nominal attempt's data and of the
+    # answer of the attempt that solved; off (the default), nothing is copied
+    capture = False
+    _captured = None
+
+    def _capture_data(self) -> None:
+        self._captured = {
+            "P": self.P.data.copy(),
+            "q": self.q.copy(),
+            "A": self.A.data.copy(),
+            "A_indices": self.A._indices.astype(np.int64),
+            "A_indptr": self.A._indptr.astype(np.int64),
+            "l": self.l.copy(),
+            "u": self.u.copy(),
+            "x": None,
+            "y": None,
+        }
+
+    def _capture_answer(self, x) -> None:
+        self._captured["x"] = np.array(x, dtype=float)
+        self._captured["y"] = np.array(self._raw.solution.y, dtype=float)
+
+    def take_captured(self) -> dict | None:
+        """The data the last ladder captured (``capture`` on) since the last call, else None; clears it."""
+        d, self._captured = self._captured, None
+        return d
 
 
 def solver_settings(config: ControllerConfig) -> dict:

@@ -17,6 +17,7 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
 
 #include <array>
 #include <cmath>
@@ -252,10 +253,14 @@ struct QP {
 
     // QPWorkspace.solve_with_recovery: nominal, then every slack weight × relaxation[k−1], cold-started
     bool solve_with_recovery(const double*& x) {
+        if (capture) capture_data();
         bool ok = solve(x);
         attempt = 0;
         nominal_status = status;
-        if (ok) return true;
+        if (ok) {
+            if (capture) capture_answer(true);
+            return true;
+        }
         int its = iterations;
         if (!slack.empty()) {
             std::vector<double> nominal(slack.size());
@@ -275,11 +280,43 @@ struct QP {
             P_changed = true;
         }
         iterations = its;
+        if (capture) capture_answer(ok);
         if (!ok) {
             attempt = -1;
             cold_start();
         }
         return ok;
+    }
+
+    // ---- test entry point (VKCCore.set_capture / VKCCore.qp_data, controller.native.CompiledBackend.qp_data):
+    // with `capture` on, each ladder keeps a copy of the data of its nominal attempt (P, q, A in the fixed CSC
+    // pattern, l, u) and the answer (x, y) of the attempt that solved; off (the default), nothing is copied.
+    bool capture = false;
+    bool captured = false;  // a ladder ran since the last VKCCore.qp_data
+    std::vector<double> cap_Px, cap_q, cap_Ax, cap_l, cap_u, cap_x, cap_y;
+
+    void capture_data() {
+        cap_Px = Px, cap_q = q, cap_Ax = Ax, cap_l = l, cap_u = u;
+        cap_x.clear(), cap_y.clear();
+        captured = true;
+    }
+
+    void capture_answer(bool ok) {
+        if (!ok || !solver) return;
+        cap_x.assign(solver->solution->x, solver->solution->x + n);
+        cap_y.assign(solver->solution->y, solver->solution->y + m);
+    }
+
+    nb::object captured_data() {
+        if (!captured) return nb::none();
+        captured = false;
+        nb::dict d;
+        d["P"] = cap_Px, d["q"] = cap_q, d["A"] = cap_Ax, d["l"] = cap_l, d["u"] = cap_u;
+        d["A_indices"] = std::vector<long long>(Ai.begin(), Ai.end());
+        d["A_indptr"] = std::vector<long long>(Ap.begin(), Ap.end());
+        d["x"] = cap_x.empty() ? nb::none() : nb::cast(cap_x);
+        d["y"] = cap_y.empty() ? nb::none() : nb::cast(cap_y);
+        return d;
     }
 
     // (ok); x is the solution when ok. status: "ok" or why not (QPWorkspace.solve).
@@ -828,6 +865,33 @@ class VKCCore {
         return master_ ? qpm_.nominal_status : qp == 1 ? qp1_.nominal_status : qp2_.nominal_status;
     }
 
+    // ---- test entry point: the QP data of the last tick (tests/test_native.py; controller.native.qp_data).
+    // set_capture(true): from the next tick on, every QP ladder keeps a copy of its nominal attempt's data and
+    // of the answer that solved it (QP::capture_data); the normal tick, capture off, copies nothing.
+    void set_capture(bool on) { qp1_.capture = qp2_.capture = qpm_.capture = on; }
+
+    // {"qp1", "qp2": {P, q, A (CSC data), A_indices, A_indptr, l, u, x, y} of each QP that ran since the last
+    // call, else None (the master-slave controller's one QP is "qp1"); "gradient": |γ_i| g_i of both arms (14,
+    // TickKinematics.scaled_trace_contractions) and, for the VKC controller, "gradient_coefficients" (c_1, c_2)
+    // of (14) (ControllerBase._gradient_coefficients), both from the last tick's state}. Consumes the captures.
+    nb::dict qp_data() {
+        nb::dict d;
+        d["qp1"] = master_ ? qpm_.captured_data() : qp1_.captured_data();
+        d["qp2"] = master_ ? nb::none() : qp2_.captured_data();
+        std::vector<double> g(NARMS);
+        trace_contraction(t_.J1, t_.G1, g.data());
+        trace_contraction(t_.J2, t_.G2, g.data() + NA);
+        d["gradient"] = g;
+        if (master_) {
+            d["gradient_coefficients"] = nb::none();
+        } else {
+            double k1, k2;
+            gradient_coefficients(k1, k2);
+            d["gradient_coefficients"] = std::vector<double>{k1, k2};
+        }
+        return d;
+    }
+
   private:
     static constexpr double TWO_PI = 2.0 * M_PI;
     pinocchio::Model model_;
@@ -1351,5 +1415,7 @@ NB_MODULE(_core, m) {
         .def("set_master", &VKCCore::set_master)
         .def("set_differential_base", &VKCCore::set_differential_base)
         .def("attempt", &VKCCore::attempt)
-        .def("status", &VKCCore::status);
+        .def("status", &VKCCore::status)
+        .def("set_capture", &VKCCore::set_capture)
+        .def("qp_data", &VKCCore::qp_data);
 }
