@@ -7,6 +7,7 @@ velocities must agree to 1e-9 on every tick. Bad inputs and failed solves behave
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -214,11 +215,15 @@ def test_an_extension_built_before_the_differential_base_is_named_not_crashed_in
 # * per part (test_every_part_of_every_tick_...): the QP data (P, q, A, l, u) of each QP, QP 1's answer, the
 #   measures and the gradient (14), as each backend computed them (VKCController.qp_data), to TOL_STRICT;
 # * default settings (test_the_default_settings_...): adaptive ρ on, equal statuses, 99 % of ticks within
-#   TOL_DEFAULT_TYPICAL and every tick within a bound derived from OSQP's termination test (_solver_bound).
+#   TYPICAL_FRACTION of, and every tick within, a bound derived from OSQP's termination test (_solver_bound).
 RHO = 0.1
 FIXED_RHO = {"adaptive_rho": False, "rho": RHO}
 TOL_STRICT = 1e-12
-TOL_DEFAULT_TYPICAL = 1e-7
+#: 99 % of ticks under the default settings stay within this fraction of the bound OSQP's tolerances allow
+#: (_solver_bound). Not an absolute 1e-7: once a solve stops one termination check earlier on one backend (adaptive
+#: ρ), the warm start carries that ε-sized difference on for the rest of the episode (measured up to 1.6e-5 on
+#: TIAGo++'s 60 s TableCarry, 3 % of its bound), so any absolute figure below the tolerances is one kernel's luck.
+TYPICAL_FRACTION = 0.1
 
 
 class _Recorder:
@@ -545,3 +550,128 @@ def test_every_part_of_every_tick_is_the_same_on_both_backends(name, tmp_path_fa
     print(name, {k: f"{v:.1e}" for k, v in worst.items()})
     bad = {k: v for k, v in worst.items() if v > TOL_STRICT}
     assert not bad, bad
+
+
+def _osqp_tolerances(d: dict, P: np.ndarray, config) -> tuple[float, float]:
+    """``(ε_prim, ε_dual)`` of OSQP's termination test for the answer ``(x, y)`` of the data ``d`` (scaling off,
+    unscaled termination: :func:`~controller.qp.solver_settings`): ``ε_prim = eps_abs + eps_rel max(‖Ax‖∞, ‖z‖∞)``
+    with ``z = Π_[l,u](Ax)``, ``ε_dual = eps_abs + eps_rel max(‖Px‖∞, ‖Aᵀy‖∞, ‖q‖∞)``."""
+    import scipy.sparse as sp
+
+    x, y = d["x"], d["y"]
+    A = sp.csc_matrix((d["A"], d["A_indices"], d["A_indptr"]), shape=(d["l"].size, x.size))
+    Ax = A @ x
+    z = np.clip(Ax, d["l"], d["u"])
+    e_p = config.eps_abs + config.eps_rel * max(np.abs(Ax).max(), np.abs(z).max())
+    e_d = config.eps_abs + config.eps_rel * max(np.abs(P * x).max(), np.abs(A.T @ y).max(), np.abs(d["q"]).max())
+    return e_p, e_d
+
+
+def _solver_bound(da: dict, db: dict, slack, attempt: int, config) -> tuple[float, float]:
+    """``(‖x_a − x_b‖∞ over the non-slack variables, its bound)`` for one QP both backends solved.
+
+    Derivation. OSQP stops at an ``(x, y)`` whose residuals satisfy ``‖Px + q + Aᵀy‖∞ ≤ ε_dual`` and
+    ``‖Ax − z‖∞ ≤ ε_prim`` (:func:`_osqp_tolerances`, from ``eps_abs``, ``eps_rel`` and the problem's scale), with
+    ``z ∈ [l, u]`` and ``y`` in its normal cone. Such an ``x`` is the exact minimiser of the same QP with ``q``
+    moved by the dual residual and ``l``, ``u`` by the primal one. The minimiser of a strongly convex QP moves by at
+    most ``‖δq‖₂ / λ_min(P)`` when ``q`` moves by ``δq`` (P is diagonal here, ``λ_min`` its smallest entry, slack
+    weights × the recovery ladder's factor on a relaxed attempt); every row is either a bound on one variable
+    (moves it by at most the bound's move) or an equality row with its own free slack, ``a·x − ν = b``, whose right
+    side moving by ``δb`` moves the non-slack variables by at most ``‖δb‖₂ / σ₊`` (``σ₊`` the smallest non-zero
+    singular value of those rows over the non-slack columns: the pseudo-inverse, reached as the slack weight → ∞).
+    The two backends' data differ by ``δq``, ``δl``, ``δu`` (what each computed: QP 2's right side carries QP 1's
+    answer), and each answer carries its own residuals (∞-norm to 2-norm: × √n, √m), so
+
+        ‖x_a − x_b‖∞ ≤ (‖δq‖₂ + √n (ε_dual,a + ε_dual,b)) / λ_min + max(1, 1/σ₊) (‖δb‖₂ + √m (ε_prim,a + ε_prim,b)).
+
+    With the default 1e-6 tolerances this is ~1e-5 to 1e-4 per QP: far above the backends' usual difference (one
+    termination check apart, ~1e-6) and below a 1e-3 error in a row."""
+    import scipy.sparse as sp
+
+    from controller.qp import RELAXATION
+
+    n, m = da["x"].size, da["l"].size
+    P = np.array(da["P"], dtype=float)
+    if attempt > 0:
+        P[slack] *= RELAXATION[attempt - 1]
+    e_pa, e_da = _osqp_tolerances(da, P, config)
+    e_pb, e_db = _osqp_tolerances(db, P, config)
+    free = np.setdiff1d(np.arange(n), slack)
+    A = sp.csc_matrix((da["A"], da["A_indices"], da["A_indptr"]), shape=(m, n)).toarray()
+    eq = da["l"] == da["u"]
+    s = np.linalg.svd(A[np.ix_(eq, free)], compute_uv=False)
+    s_plus = s[s > 1e-9 * s[0]].min()
+    dq = np.linalg.norm(da["q"] - db["q"])
+    db_ = max(np.linalg.norm(da["l"] - db["l"]), np.linalg.norm(da["u"] - db["u"]))
+    bound = (dq + math.sqrt(n) * (e_da + e_db)) / P.min() + max(1.0, 1.0 / s_plus) * (
+        db_ + math.sqrt(m) * (e_pa + e_pb)
+    )
+    return float(np.abs(da["x"][free] - db["x"][free]).max()), bound
+
+
+def _default_settings_replay(ep: _Episode) -> dict:
+    """Replay ``ep`` with the default OSQP settings (adaptive ρ on); per tick the command difference and the bound
+    of :func:`_solver_bound` (the larger of the QPs' bounds, × 2 for the clip of the base into a differential
+    base's wheel polygon), the QPs' answers against their own bounds, and the status mismatches."""
+    diffs, bounds, over, mismatches = [], [], [], []
+    last = [0.0]
+
+    def on_tick(a, b, da, db, qs):
+        if (a.ok, a.status, a.qp1_status, a.qp2_status) != (b.ok, b.status, b.qp1_status, b.qp2_status):
+            mismatches.append((a.status, b.status))
+        tick_bound = None
+        for i, name in enumerate(("qp1", "qp2")):
+            x, y = da[name], db[name]
+            if x is None or x["x"] is None or y is None or y["x"] is None:
+                continue
+            d, bound = _solver_bound(x, y, qs[i]._slack, qs[i].attempt, ep.config)
+            if d > bound:
+                over.append((name, d, bound))
+            tick_bound = max(tick_bound or 0.0, 2.0 * bound)
+        if tick_bound is None or not a.ok:  # the fallback: the last command × fallback_scale, clipped
+            tick_bound = last[0]
+        last[0] = tick_bound
+        diffs.append(max(np.abs(a.qdot - b.qdot).max(), np.abs(a.vkc_velocity - b.vkc_velocity).max()))
+        bounds.append(tick_bound)
+
+    _replay(ep, on_tick)
+    return {"diffs": np.array(diffs), "bounds": np.array(bounds), "over": over, "mismatches": mismatches}
+
+
+@pytest.mark.parametrize("name", FAST + SLOW)
+def test_the_default_settings_agree_within_the_solvers_tolerance(name, tmp_path_factory):
+    """Default settings (adaptive ρ, eps_abs = eps_rel = 1e-6): the same statuses on every tick; on every tick the
+    QPs' answers and the commands within the bound that OSQP's termination test allows (:func:`_solver_bound`,
+    derived from eps_abs, eps_rel and each tick's data: 1e-4 to 5e-4), and on 99 % of ticks within
+    TYPICAL_FRACTION of it (measured: the commands ≤ 1.6e-5, ≤ 3 % of the bound)."""
+    r = _default_settings_replay(_episode(name, tmp_path_factory))
+    d, b = r["diffs"], r["bounds"]
+    ratio = np.where(d == 0.0, 0.0, d / np.maximum(b, 1e-300))
+    print(
+        f"{name}: {d.size} ticks, max {d.max():.1e}, 99th percentile {np.quantile(d, 0.99):.1e}, > 1e-7:"
+        f" {np.sum(d > 1e-7)}; bound min {b.min():.1e} median {np.median(b):.1e}; max diff / bound {ratio.max():.3f}"
+    )
+    assert not r["mismatches"], r["mismatches"][:5]
+    assert not r["over"], r["over"][:5]
+    assert np.mean(ratio <= TYPICAL_FRACTION) >= 0.99
+    assert np.all(d <= b)
+
+
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_a_fixed_rho_is_a_construction_setting_on_both_backends(kin, backend):
+    """``rho``/``adaptive_rho`` reach OSQP through :func:`~controller.qp.solver_settings` (both backends) at set-up;
+    a running controller refuses to change them, naming the field and both values."""
+    from controller.qp import solver_settings
+
+    config = ControllerConfig(backend=backend, **FIXED_RHO)
+    assert {k: solver_settings(config)[k] for k in FIXED_RHO} == FIXED_RHO
+    assert {k: solver_settings(ControllerConfig())[k] for k in FIXED_RHO} == {"adaptive_rho": True, "rho": 0.01}
+    ctrl = VKCController(kin, config)
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    assert ctrl.step(q, lissajous(T_wv0, R_tv0, 0.0), DT).ok
+    with pytest.raises(ConfigError, match=r"ControllerConfig\.adaptive_rho cannot change .*False → True"):
+        ctrl.set_config(ctrl.config.replace(adaptive_rho=True))
+    with pytest.raises(ConfigError, match=r"ControllerConfig\.rho cannot change .*0\.1 → 0\.01"):
+        ctrl.set_config(ctrl.config.replace(rho=0.01))
+    with pytest.raises(ConfigError, match=r"ControllerConfig\.rho must be finite and in \(0, 1e\+06\], got 0\.0"):
+        ControllerConfig(rho=0.0)
