@@ -609,6 +609,36 @@ def _solver_bound(da: dict, db: dict, slack, attempt: int, config) -> tuple[floa
     return float(np.abs(da["x"][free] - db["x"][free]).max()), bound
 
 
+def _check_data_apart_from_qp1s_answer(a, da: dict, db: dict, over: list) -> None:
+    """Under the default settings the QP data must still agree to TOL_STRICT (:func:`_close`), except the right side
+    of the VKC controller's rows (8) (QP 2's rows 0-11), which carries QP 1's answer χ̇: there by at most what that
+    answer's difference moves them, ``V_tei = [v + ω × (t_i − t_v); ω]`` with ``ω = J_ang χ̇_ang`` (``J_ang``'s three
+    columns unit vectors, ``‖J_ang‖₂ ≤ √3``): ``‖δ‖∞ ≤ ‖δχ̇_lin‖∞ + √3 ‖δχ̇_ang‖₂ max(1, max_i ‖t_i − t_v‖)``."""
+    for name in ("qp1", "qp2"):
+        x, y = da[name], db[name]
+        if (x is None) != (y is None):
+            over.append((name, "ran on one backend only"))
+        if x is None or y is None:
+            continue
+        for k in ("P", "q", "A", "l", "u"):
+            u, v = x[k], y[k]
+            if name == "qp2" and k in ("l", "u"):
+                u, v = u[12:], v[12:]
+            if _close(u, v) > TOL_STRICT:
+                over.append((name, k, _close(u, v)))
+    x1a, x1b, qp2 = da["qp1"], db["qp1"], da["qp2"]
+    if qp2 is not None and db["qp2"] is not None and x1a["x"] is not None and x1b["x"] is not None:
+        dchi = x1a["x"][3:9] - x1b["x"][3:9]
+        tv = np.array(a._tick.tv)
+        r = max(np.linalg.norm(np.array(a._tick.t1) - tv), np.linalg.norm(np.array(a._tick.t2) - tv))
+        allowed = np.abs(dchi[:3]).max() + math.sqrt(3.0) * np.linalg.norm(dchi[3:]) * max(1.0, r) + TOL_STRICT
+        moved = max(
+            np.abs(qp2["l"][:12] - db["qp2"]["l"][:12]).max(), np.abs(qp2["u"][:12] - db["qp2"]["u"][:12]).max()
+        )
+        if moved > allowed:
+            over.append(("qp2 rows (8)", moved, allowed))
+
+
 def _default_settings_replay(ep: _Episode) -> dict:
     """Replay ``ep`` with the default OSQP settings (adaptive ρ on); per tick the command difference and the bound
     of :func:`_solver_bound` (the larger of the QPs' bounds, × 2 for the clip of the base into a differential
@@ -619,6 +649,7 @@ def _default_settings_replay(ep: _Episode) -> dict:
     def on_tick(a, b, da, db, qs):
         if (a.ok, a.status, a.qp1_status, a.qp2_status) != (b.ok, b.status, b.qp1_status, b.qp2_status):
             mismatches.append((a.status, b.status))
+        _check_data_apart_from_qp1s_answer(a, da, db, over)
         tick_bound = None
         for i, name in enumerate(("qp1", "qp2")):
             x, y = da[name], db[name]
@@ -640,10 +671,12 @@ def _default_settings_replay(ep: _Episode) -> dict:
 
 @pytest.mark.parametrize("name", FAST + SLOW)
 def test_the_default_settings_agree_within_the_solvers_tolerance(name, tmp_path_factory):
-    """Default settings (adaptive ρ, eps_abs = eps_rel = 1e-6): the same statuses on every tick; on every tick the
-    QPs' answers and the commands within the bound that OSQP's termination test allows (:func:`_solver_bound`,
-    derived from eps_abs, eps_rel and each tick's data: 1e-4 to 5e-4), and on 99 % of ticks within
-    TYPICAL_FRACTION of it (measured: the commands ≤ 1.6e-5, ≤ 3 % of the bound)."""
+    """Default settings (adaptive ρ, eps_abs = eps_rel = 1e-6): the same statuses on every tick; the QP data equal
+    to TOL_STRICT except where they carry QP 1's answer, and there within what it moves them
+    (:func:`_check_data_apart_from_qp1s_answer`); on every tick the QPs' answers and the commands within the bound
+    that OSQP's termination test allows (:func:`_solver_bound`, derived from eps_abs, eps_rel and each tick's data:
+    1e-4 to 5e-4), and on 99 % of ticks within TYPICAL_FRACTION of it (measured: the commands ≤ 1.6e-5, ≤ 3 % of
+    the bound)."""
     r = _default_settings_replay(_episode(name, tmp_path_factory))
     d, b = r["diffs"], r["bounds"]
     ratio = np.where(d == 0.0, 0.0, d / np.maximum(b, 1e-300))
