@@ -6,10 +6,18 @@ the rows of both QPs, the per-arm Cholesky factorisation behind the measures, th
 and solves (OSQP's own C code, persistent and warm-started, :func:`~controller.qp.solver_settings`), the fallback and
 the command's numbers. It is the compiled twin of the readable Python path (``controller/tick.py``,
 ``controller/rows.py``, ``controller/limits.py``, ``controller/vkc_controller.py``, ``controller/master_slave.py``,
-``controller/controller_base.py``), which stays the reference: ``tests/test_native.py`` holds the two equal in
-joint velocity over the benchmark's closed loop and a TableCarry episode, to 1e-9 for the PR2's holonomic base and
-to 1e-12 for TIAGo++'s differential one (base variables in base axes, the wheel rows, the wheel-polygon clip), or,
-where OSQP's answer is not determined that finely, within 10× of the Python path's own sensitivity.
+``controller/controller_base.py``), which stays the reference. ``tests/test_native.py`` measures how equal they
+are on recorded episodes (the benchmark's reference, velocity and admittance tasks, wheel and joint limits, the
+fallback and the recovery ladder, TableCarry; PR2 and TIAGo++, both controllers), replayed open loop to both:
+
+* at a fixed OSQP step size (``ControllerConfig(adaptive_rho=False)``) the commands agree to 1e-12 on every tick
+  (measured ≤ 1.5e-14), with the same statuses and iteration counts;
+* per part, each QP's data (P, q, A, l, u), QP 1's answer, the measures and the gradient (14) agree to 1e-12
+  (relative beyond 1; measured ≤ 2e-14), read through :meth:`CompiledBackend.qp_data`;
+* at the default settings (adaptive ρ) the statuses are equal and the commands agree within the bound OSQP's
+  tolerances allow (eps_abs, eps_rel and each tick's data; ~1e-4), 99 % of ticks within a tenth of it (measured
+  ≤ 1.6e-5). Not closer: there ρ is re-estimated from a residual ratio that on QP 2 is rounding noise, so the
+  iteration count, and through the warm start the later ticks, depend on the CPU's BLAS kernel, not on this code.
 
 Backend choice (:attr:`ControllerConfig.backend <controller.config.ControllerConfig>`): ``"auto"`` (default) runs
 the compiled tick when the extension is built and the configuration is one it supports, the Python path otherwise;

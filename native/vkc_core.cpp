@@ -1,9 +1,10 @@
 // vkc-gym's compiled controller core: the whole VKC tick in one call (controller/native.py binds it).
 //
 // It is the compiled twin of the readable Python path (controller/tick.py + controller/vkc_controller.py), written
-// operation by operation in the same order so that both give the same joint velocities to rounding (tested to 1e-9 in
-// tests/test_native.py over the benchmark's closed loop and a TableCarry episode). One Pinocchio pass (forward
-// kinematics and joint Jacobians of the arms, base joints locked), the virtual end-effector and its re-anchored VKC,
+// operation by operation in the same order so that both give the same joint velocities to rounding
+// (tests/test_native.py: recorded episodes replayed to both, 1e-12 per tick and per QP part at a fixed OSQP ρ; the
+// equivalence as measured is in controller/native.py). One Pinocchio pass (forward kinematics and joint Jacobians of
+// the arms, base joints locked), the virtual end-effector and its re-anchored VKC,
 // the task rows of QP 1, the VKC constraint (8) and relative-pose rows (9-10) of QP 2, the per-arm Cholesky
 // factorisation behind the manipulability measures, the gradient (14), both OSQP updates and solves (OSQP's own C
 // sources, persistent and warm-started), the documented fallback and the command. The base is the model's: holonomic

@@ -1,8 +1,9 @@
-"""controller.native: the compiled tick (controller._core) equals the readable Python path of VKCController.
+"""controller.native: the compiled tick (controller._core) equals the readable Python path, as measured on every CPU.
 
-The two backends run side by side on the same inputs (the Python backend's closed loop drives ``q`` in the
-benchmark sequence; the compiled backend drives the TableCarry physics and the Python one follows), and their joint
-velocities must agree to 1e-9 on every tick. Bad inputs and failed solves behave the same on both.
+Recorded episodes are replayed open loop to both backends (the section "recorded episodes" below): at a fixed OSQP ρ
+the commands and, per part, each QP's data, QP 1's answer, the measures and the gradient agree to 1e-12 on every
+tick; at the default settings the statuses are equal and the commands within what OSQP's tolerances allow. Bad
+inputs and failed solves behave the same on both.
 """
 
 from __future__ import annotations
