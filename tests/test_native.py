@@ -414,6 +414,21 @@ def _close(a, b) -> float:
     return float((np.abs(a - b) / np.maximum(1.0, np.abs(a))).max(initial=0.0))
 
 
+def _a_bound_binds(d: dict) -> bool:
+    """Whether an inequality row (a velocity, position-limit or wheel bound) holds its answer at a bound, to ten of
+    OSQP's tolerances (1e-5: ADMM ends within ~1e-6 of an active bound, not on it)."""
+    import scipy.sparse as sp
+
+    for qp in (d["qp1"], d["qp2"]):
+        if qp is None or qp["x"] is None:
+            continue
+        A = sp.csc_matrix((qp["A"], qp["A_indices"], qp["A_indptr"]), shape=(qp["l"].size, qp["x"].size))
+        Ax, ineq = A @ qp["x"], qp["l"] < qp["u"]
+        if np.any(np.minimum(np.abs(Ax - qp["l"]), np.abs(Ax - qp["u"]))[ineq] <= 1e-5):
+            return True
+    return False
+
+
 def _strict_and_parts(ep: _Episode) -> dict:
     """Replay ``ep`` at a fixed ρ; per tick the largest command difference and per part the largest
     difference (:func:`_close`), and which statuses differed."""
@@ -437,6 +452,8 @@ def _strict_and_parts(ep: _Episode) -> dict:
                 (a.status, b.status, a.qp1_iterations, b.qp1_iterations, a.qp2_iterations, b.qp2_iterations)
             )
         seen.add("recovered" if "recovered" in b.status else "fallback" if not b.ok else "ok")
+        if _a_bound_binds(db):
+            seen.add("bound active")
         parts = {
             "measures": _close(
                 [a.manipulability_left, a.manipulability_right, a.vkc_manipulability_left, a.vkc_manipulability_right],
@@ -538,7 +555,7 @@ def test_a_fixed_rho_replay_gives_the_same_commands_on_every_tick(name, tmp_path
     assert not r["mismatches"], r["mismatches"][:5]
     assert r["worst"]["command"] <= TOL_STRICT
     if "kinematic" in name:  # the stretches the episode is built for were replayed, not only recorded
-        assert {"ok", "fallback", "recovered"} <= r["seen"]
+        assert {"ok", "fallback", "recovered", "bound active"} <= r["seen"]
 
 
 @pytest.mark.parametrize("name", FAST + SLOW)

@@ -176,3 +176,27 @@ def test_an_error_raised_inside_osqp_becomes_a_failed_solve_and_the_workspace_is
     x, ok, status = qp.solve()
     assert ok
     np.testing.assert_allclose(x, [0.5, 0.5], atol=1e-5)
+
+
+def test_a_ladder_captures_its_nominal_data_and_the_answer_only_when_asked():
+    """QPWorkspace.capture (the test entry point behind ``qp_data``): off, nothing is kept; on, the nominal attempt's
+    data (not the relaxed weights) and the answer of the attempt that solved, once per ladder (consumed)."""
+    qp = _stiff_slack_qp(max_iter=200)
+    qp.solve_with_recovery()
+    assert qp.take_captured() is None
+    qp = _stiff_slack_qp(max_iter=200)
+    qp.capture = True
+    P_nominal = qp.P.data.copy()
+    x, ok, _ = qp.solve_with_recovery()
+    assert ok and qp.attempt == 2
+    d = qp.take_captured()
+    np.testing.assert_array_equal(d["P"], P_nominal)
+    for k in ("q", "l", "u"):
+        np.testing.assert_array_equal(d[k], getattr(qp, k))
+    np.testing.assert_array_equal(d["A"], qp.A.data)
+    np.testing.assert_array_equal(d["x"], x)
+    assert d["y"].shape == (qp.m,)
+    assert qp.take_captured() is None
+    qp.l[4:] = 2.0  # a lower bound above its upper one: no answer
+    qp.solve_with_recovery()
+    assert qp.take_captured()["x"] is None
