@@ -6,10 +6,18 @@ the rows of both QPs, the per-arm Cholesky factorisation behind the measures, th
 and solves (OSQP's own C code, persistent and warm-started, :func:`~controller.qp.solver_settings`), the fallback and
 the command's numbers. It is the compiled twin of the readable Python path (``controller/tick.py``,
 ``controller/rows.py``, ``controller/limits.py``, ``controller/vkc_controller.py``, ``controller/master_slave.py``,
-``controller/controller_base.py``), which stays the reference: ``tests/test_native.py`` holds the two equal in
-joint velocity over the benchmark's closed loop and a TableCarry episode, to 1e-9 for the PR2's holonomic base and
-to 1e-12 for TIAGo++'s differential one (base variables in base axes, the wheel rows, the wheel-polygon clip), or,
-where OSQP's answer is not determined that finely, within 10× of the Python path's own sensitivity.
+``controller/controller_base.py``), which stays the reference. ``tests/test_native.py`` measures how equal they
+are on recorded episodes (the benchmark's reference, velocity and admittance tasks, wheel and joint limits, the
+fallback and the recovery ladder, TableCarry; PR2 and TIAGo++, both controllers), replayed open loop to both:
+
+* at a fixed OSQP step size (``ControllerConfig(adaptive_rho=False)``) the commands agree to 1e-12 on every tick
+  (measured ≤ 1.5e-14), with the same statuses and iteration counts;
+* per part, each QP's data (P, q, A, l, u), QP 1's answer, the measures and the gradient (14) agree to 1e-12
+  (relative beyond 1; measured ≤ 2e-14), read through :meth:`CompiledBackend.qp_data`;
+* at the default settings (adaptive ρ) the statuses are equal and the commands agree within the bound OSQP's
+  tolerances allow (eps_abs, eps_rel and each tick's data; ~1e-4), 99 % of ticks within a tenth of it (measured
+  ≤ 1.6e-5). Not closer: there ρ is re-estimated from a residual ratio that on QP 2 is rounding noise, so the
+  iteration count, and through the warm start the later ticks, depend on the CPU's BLAS kernel, not on this code.
 
 Backend choice (:attr:`ControllerConfig.backend <controller.config.ControllerConfig>`): ``"auto"`` (default) runs
 the compiled tick when the extension is built and the configuration is one it supports, the Python path otherwise;
@@ -416,6 +424,49 @@ class CompiledBackend:
         super()._set_chi0(t)
         if self._core is not None:
             self._core.set_chi0(self._chi0, np.array(self._gamma0), np.array(self._gamma_v0))
+
+    # ---------------------------------------------------------------- test entry point: one tick's QP data
+    def capture_qp_data(self, on: bool = True) -> None:
+        """From the next :meth:`step` on, keep a copy of each QP's data as it goes to OSQP (for
+        :meth:`qp_data`, ``tests/test_native.py``); off by default, when a tick copies nothing."""
+        if self._core is not None:
+            self._core.set_capture(bool(on))
+        else:
+            for qp in self._workspaces():
+                qp.capture = bool(on)
+
+    def qp_data(self, cmd: ControlCommand) -> dict:
+        """What this controller's backend computed for the tick that returned ``cmd`` (its last step, with
+        :meth:`capture_qp_data` on), each read from that backend, never recomputed here:
+
+        * ``"qp1"``, ``"qp2"``: per QP that ran in that tick (else None; the master-slave controller's one QP is
+          ``"qp1"``, its ``"qp2"`` None), the data of the ladder's nominal attempt: ``P`` (its diagonal = the
+          CSC data), ``q``, ``A`` (CSC data in the fixed pattern ``A_indices``, ``A_indptr``), ``l``, ``u``,
+          and OSQP's answer ``x``, ``y`` of the attempt that solved (None if none did);
+        * ``"gradient"``: ``|γ_i| g_i`` of both arms (2n,), the stable contraction of
+          :meth:`~controller.tick.TickKinematics.scaled_trace_contractions` behind (12) and (14);
+        * ``"gradient_coefficients"``: the VKC controller's ``(c_1, c_2)`` of (14)
+          (``ControllerBase._gradient_coefficients``; None for the master-slave controller).
+
+        The captures are consumed: a second call without a step gives None for the QPs."""
+        if self._core is not None:
+            raw = self._core.qp_data()
+            d = {k: raw[k] for k in ("qp1", "qp2")}
+            for k, v in d.items():
+                if v is not None:
+                    d[k] = {name: None if a is None else np.array(a) for name, a in v.items()}
+            d["gradient"] = np.array(raw["gradient"])
+            k = raw["gradient_coefficients"]
+            d["gradient_coefficients"] = None if k is None else np.array(k)
+            return d
+        qps = self._workspaces()
+        t = cmd._tick
+        return {
+            "qp1": qps[0].take_captured(),
+            "qp2": qps[1].take_captured() if len(qps) > 1 else None,
+            "gradient": TickKinematics.scaled_trace_contractions(t).ravel(),
+            "gradient_coefficients": None if self._core_master else np.array(self._gradient_coefficients(t, True)),
+        }
 
     def _step_compiled(self, q, task, dt: float) -> ControlCommand:
         """``step`` through ``controller._core``: the same checks, one call, the same command."""

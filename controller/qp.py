@@ -222,9 +222,13 @@ class QPWorkspace:
         :attr:`attempt` is the index of the successful attempt (0 nominal, k ≥ 1 the slack weights ×
         ``RELAXATION[k−1]``) or −1; :attr:`iterations` sums all attempts. The nominal slack weights are back in
         ``P`` afterwards (pushed with the next solve)."""
+        if self.capture:
+            self._capture_data()
         x, ok, status = self.solve()
         self.attempt = 0
         if ok:
+            if self.capture:
+                self._capture_answer(x)
             return x, ok, status
         its = self.iterations
         if self._slack is not None:
@@ -245,10 +249,40 @@ class QPWorkspace:
                 self.P.data[idx] = nominal
                 self.P_changed = True
         self.iterations = its
+        if self.capture and ok:
+            self._capture_answer(x)
         if not ok:
             self.attempt = -1
             self.cold_start()
         return x, ok, status
+
+    # ---- test entry point (controller.native.CompiledBackend.qp_data; the compiled twin is QP::capture_data in
+    # native/vkc_core.cpp): with ``capture`` on, each ladder keeps a copy of its nominal attempt's data and of the
+    # answer of the attempt that solved; off (the default), nothing is copied
+    capture = False
+    _captured = None
+
+    def _capture_data(self) -> None:
+        self._captured = {
+            "P": self.P.data.copy(),
+            "q": self.q.copy(),
+            "A": self.A.data.copy(),
+            "A_indices": self.A._indices.astype(np.int64),
+            "A_indptr": self.A._indptr.astype(np.int64),
+            "l": self.l.copy(),
+            "u": self.u.copy(),
+            "x": None,
+            "y": None,
+        }
+
+    def _capture_answer(self, x) -> None:
+        self._captured["x"] = np.array(x, dtype=float)
+        self._captured["y"] = np.array(self._raw.solution.y, dtype=float)
+
+    def take_captured(self) -> dict | None:
+        """The data the last ladder captured (``capture`` on) since the last call, else None; clears it."""
+        d, self._captured = self._captured, None
+        return d
 
 
 def solver_settings(config: ControllerConfig) -> dict:
@@ -259,8 +293,9 @@ def solver_settings(config: ControllerConfig) -> dict:
     Sec. 6.3 reference (15/24 vs 18/20 per QP, 87 vs 129 µs of OSQP time per tick) and in the hard cases of the
     random near-limit test (mean 31/132 vs 44/251 iterations, 0 vs 1 failure in 1,500 ticks).
 
-    Initial ρ = 0.01 and relaxation α = 1.2 (OSQP's defaults: 0.1 and 1.6), measured over 3,000 ticks each of the
-    Sec. 6.3 reference (kinematic loop), of a TableCarry episode (its recorded (q, task) sequence replayed) and of
+    Initial ρ = 0.01 (``config.rho``) and relaxation α = 1.2 (OSQP's defaults: 0.1 and 1.6), measured over 3,000
+    ticks each of the Sec. 6.3 reference (kinematic loop), of a TableCarry episode (its recorded (q, task) sequence
+    replayed) and of
     the random near-limit stress test (mean iterations QP 1 / QP 2, failures):
 
     ============  ==============  ==============  ====================
@@ -276,20 +311,21 @@ def solver_settings(config: ControllerConfig) -> dict:
     2 in 3,000 stress-test ticks ending in the documented fallback (random configurations at the joint limits with
     nearly singular arms, where even the defaults need hundreds of iterations). Adaptive ρ stays on (every 50
     iterations, OSQP 1.x's iteration-based default, so solves are deterministic): without it the hard cases hit
-    the iteration cap almost every tick. Termination is checked every 5
+    the iteration cap almost every tick (``config.adaptive_rho=False`` runs every iteration at ``config.rho``: the
+    deterministic setting the backend-equivalence tests use, not a tuned one). Termination is checked every 5
     iterations; no polishing (warm-started ADMM at 1e-6 is accurate enough for velocities).
     """
     return {
         "eps_abs": config.eps_abs,
         "eps_rel": config.eps_rel,
         "max_iter": config.max_iter,
-        "rho": 0.01,
+        "rho": config.rho,
         "alpha": 1.2,
         "polishing": False,
         "warm_starting": True,
         "verbose": False,
         "check_termination": 5,
         "scaling": 0,
-        "adaptive_rho": True,
+        "adaptive_rho": config.adaptive_rho,
         "adaptive_rho_interval": 50,
     }
