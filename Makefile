@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 PIP    := $(VENV)/bin/pip
 export MUJOCO_GL ?= egl
 
-# the trained TableCarry residual in the repository (python -m training.ship; README, "A learned residual")
+# the trained TableCarry residual in the repository (python -m training.ship; docs/residual.md)
 SHIPPED_POLICY := training/shipped/table_carry_residual
 
 .PHONY: eval eval-tiago test test-fast lint bench install install-test check-install sysdeps clean
@@ -71,7 +71,7 @@ check-install: sysdeps
 test-fast: $(VENV)/.installed-test
 	$(PY) -m pytest -q -m "not slow"
 
-# Speed figures quoted in the README (run on an otherwise idle machine).
+# Speed figures quoted in docs/benchmarks.md (run on an otherwise idle machine).
 bench: $(VENV)/.installed-test
 	$(PY) -m controller.bench
 	$(PY) -m vkc_gym.bench
