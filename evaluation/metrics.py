@@ -17,6 +17,8 @@ Sec. 6.1's claim is qualitative; :func:`arm_measure_gap` and :func:`coefficient_
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import stats
 
@@ -194,6 +196,23 @@ def paired_difference(
     else:
         raise EvaluationError(f"unknown confidence-interval method {method!r}; choose 'bootstrap' or 't'")
     return {"mean_diff": mean, "ci_low": lo, "ci_high": hi, "n": int(n), "confidence": confidence, "method": method}
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval of a success rate ``successes / n`` (exact at the bounds 0 and n, where the normal
+    interval collapses to a point: 50/50 successes give [0.929, 1])."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise EvaluationError(f"a success interval needs n ≥ 1 episodes, got {n!r}")
+    if not 0 <= successes <= n:
+        raise EvaluationError(f"successes must be in [0, {n}], got {successes!r}")
+    if not 0.0 < confidence < 1.0:
+        raise EvaluationError(f"confidence must be in (0, 1), got {confidence}")
+    z = float(stats.norm.ppf(0.5 + confidence / 2))
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    lo, hi = max(0.0, centre - half), min(1.0, centre + half)
+    return (0.0 if successes == 0 else lo), (1.0 if successes == n else hi)  # exact at the bounds, no rounding
 
 
 def ratio(after_value: float, before_value: float) -> float:

@@ -213,3 +213,15 @@ def test_axis_errors_turning_and_wheels_have_known_values():
         M.wheel_utilisation(v, 0.0, 0.4, 10.0)
     with pytest.raises(EvaluationError, match="base_pose"):
         M.motion_shares(t, pose[:, :2], p_ref)
+
+
+def test_wilson_interval_of_a_success_rate():
+    lo, hi = M.wilson_interval(50, 50)
+    assert hi == 1.0 and lo == pytest.approx(0.9287, abs=1e-4)  # 50 of 50: not the point [1, 1]
+    assert M.wilson_interval(10, 10)[1] == 1.0
+    lo, hi = M.wilson_interval(48, 50)
+    assert lo < 0.96 < hi and (lo, hi) == pytest.approx((0.8654, 0.9890), abs=1e-4)
+    assert M.wilson_interval(0, 10)[0] == 0.0
+    for bad in ((11, 10), (-1, 10), (0, 0)):
+        with pytest.raises(EvaluationError):
+            M.wilson_interval(*bad)
