@@ -21,12 +21,14 @@ def local_ray():
 @pytest.mark.slow
 def test_tune_and_oracle_on_a_local_ray_with_two_workers(local_ray, tmp_path):
     kw = dict(per_family=1, duration_s=0.5, damping_grid=(1.0, 0.25), mass_grid=(1.0,), families=("turn",))
-    data = search.tune(va_gains=(1.0,), **kw)
+    so = ({"index_on": 0.3, "index_full": 0.6, "damping_raise": 2.0, "mass_raise": 1.0},)
+    data = search.tune(va_gains=(1.0,), so_candidates=so, so_per_family=1, **kw)
     assert len(data["grid"]) == 2 and all(r["episodes"] == 1 for r in data["grid"])
     best = min(data["grid"], key=lambda r: r["objective_mean"])
     assert data["best"]["damping_multiplier"] == best["damping_multiplier"]
     assert data["best"]["admittance_damping"][0] == pytest.approx(40.0 * best["damping_multiplier"])
     assert data["variable_admittance"]["best_gain"] == 1.0
+    assert data["stability_observer"]["best_params"] == so[0] and len(data["stability_observer_episodes"]) == 1
     assert {e["seed"] for e in data["episodes"]} == {search.TUNING_SEED_BASE}
     path = search.write_json(tmp_path / "s.json", data)
     assert json.loads(path.read_text())["best"] == data["best"]
@@ -35,3 +37,37 @@ def test_tune_and_oracle_on_a_local_ray_with_two_workers(local_ray, tmp_path):
     (ep,) = orc["per_episode"]
     assert ep["seed"] == search.HELD_OUT_SEED
     assert ep["objective"] == min(ep["grid_objectives"].values())
+
+
+def test_the_constrained_choice_takes_the_lowest_j_among_the_cells_that_succeed_often_enough():
+    table = [
+        {"damping_multiplier": 0.16, "objective_mean": 9.0, "success_rate": 0.98},
+        {"damping_multiplier": 0.253, "objective_mean": 10.0, "success_rate": 1.0},
+        {"damping_multiplier": 0.4, "objective_mean": 11.0, "success_rate": 0.993},
+    ]
+    chosen, met = search.choose_constrained(table, 0.99)
+    assert met and chosen["damping_multiplier"] == 0.253
+    chosen, met = search.choose_constrained(table, 0.97)
+    assert met and chosen["damping_multiplier"] == 0.16
+    table[1]["success_rate"] = 0.9
+    chosen, met = search.choose_constrained(table, 0.999)  # none meets it: the most successful, flagged
+    assert not met and chosen["damping_multiplier"] == 0.4
+
+
+def test_the_conditions_rule_takes_per_delay_the_cell_of_lowest_mean_j_and_falls_back_when_thin():
+    def ep(seed, delay, cell, j):
+        return {"family": "turn", "seed": seed, "conditions": {"delay_ticks": delay}, "objective": j,
+                "damping_multiplier": cell[0], "mass_multiplier": cell[1]}  # fmt: skip
+
+    lo, mid = (0.064, 0.5), (0.16, 1.0)
+    rows = []
+    for s in range(3):  # delay 0: the low cell wins
+        rows += [ep(s, 0, lo, 5.0), ep(s, 0, mid, 7.0)]
+    for s in range(3, 6):  # delay 3: it fails once, the middle cell wins
+        rows += [ep(s, 3, lo, 105.0 if s == 3 else 6.0), ep(s, 3, mid, 8.0)]
+    rows += [ep(6, 1, lo, 1.0), ep(6, 1, mid, 9.0)]  # one episode at delay 1: too few, the fallback
+    rule = {e["delay_ticks"]: e for e in search.fit_conditions_rule(rows, fallback=mid, min_episodes=3)}
+    assert (rule[0]["damping_multiplier"], rule[0]["mass_multiplier"]) == lo and not rule[0]["fallback"]
+    assert (rule[3]["damping_multiplier"], rule[3]["mass_multiplier"]) == mid
+    assert rule[1]["fallback"] and rule[2]["fallback"] and rule[2]["episodes"] == 0
+    assert (rule[1]["damping_multiplier"], rule[1]["mass_multiplier"]) == mid

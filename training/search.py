@@ -1,11 +1,16 @@
-"""``python -m training.search``: the best constant admittance for TableCarry, its per-episode oracle, and the
-variable-admittance gain, searched on Ray.
+"""``python -m training.search``: the best constant admittance for TableCarry, its per-episode oracle, the
+variable-admittance gain and the stability observer's gains, the best constant under a success constraint, and the
+conditions-aware rule, searched on Ray.
 
     python -m training.search tune   [--out vkc_gym/data/table_carry_search.json] [--address ADDR] [--workers 2]
                                      [--episodes-per-family 2] [--duration 12]
     python -m training.search va     [--search vkc_gym/data/table_carry_search.json] [--gains 0.1 0.25 0.5]
     python -m training.search oracle [--out vkc_gym/data/table_carry_oracle.json] [--address ADDR] [--workers 2]
                                      [--episodes-per-family 3] [--duration 12] [--damping 0.4 0.16 0.064]
+    python -m training.search so     [--search vkc_gym/data/table_carry_search.json] [--episodes-per-family 6]
+    python -m training.search safe   [--out vkc_gym/data/table_carry_safe_search.json] [--episodes-per-family 20]
+                                     [--long-episodes-per-family 10] [--long-duration 24] [--min-success 0.99]
+    python -m training.search conditions [--out vkc_gym/data/table_carry_conditions.json] [--episodes-per-family 6]
 
 **What is searched.** A grid over the two weight groups that move the interaction force (issue 13: the four QP
 weight groups barely do, so they stay at 1): the admittance damping ``D`` and the virtual mass ``M``, as
@@ -16,7 +21,20 @@ Every grid point runs the same episodes: ``episodes-per-family`` seeds from
 ``duration`` simulated seconds. The score is the objective ``J`` of :mod:`vkc_gym.baselines` (mean force
 + 2 × oscillation + 100 N × termination), averaged over the episodes; the best constant is the grid point with the
 lowest mean ``J``. ``tune`` then tunes the variable-admittance gain α (:data:`VA_GAINS`) around that constant on
-the same tuning episodes (``va`` repeats only that step, on the best constant of an existing search file).
+the same tuning episodes (``va`` repeats only that step, on the best constant of an existing search file), and the
+stability observer's gains (:data:`SO_CANDIDATES`) around it on :data:`SO_EPISODES_PER_FAMILY` tuning seeds per
+family (``so`` repeats only that step).
+
+``safe`` re-chooses the best constant under a success constraint, on a tuning set large enough to see a 2 %
+failure rate: every cell of :data:`SAFE_DAMPING_GRID` × :data:`SAFE_MASS_GRID` on 150 tuning episodes (20 seeds per
+family of 12 s and 10 further ones of 24 s: failures grow with the episode's length); the chosen cell has the lowest
+mean J among those succeeding on ≥ :data:`MIN_SUCCESS` of them (:func:`choose_constrained`). It becomes the
+default only if it also fails no more often than the previous defaults on the held-out set (README).
+
+``conditions`` fits the conditions-aware upper reference: every cell of :data:`RULE_DAMPING_GRID` ×
+:data:`RULE_MASS_GRID` on the same tuning episodes, then per drawn delay (0–3 ticks) the cell of lowest mean J over
+that delay's episodes (:func:`fit_conditions_rule`); the evaluation runs it on the held-out set
+(``headroom_conditions_aware``).
 
 ``oracle`` runs the same grid on the *held-out* episodes of ``vkc-eval table-carry`` (seeds from
 :data:`vkc_gym.baselines.HELD_OUT_SEED`): per episode, the oracle is the grid point that scores best on that very
@@ -59,9 +77,43 @@ MASS_GRID = (0.25, 0.5, 1.0, 2.0)
 #: The variable-admittance gains α [s²/m] tried around the best constant.
 VA_GAINS = (0.1, 0.25, 0.5)
 ENV_ID = "vkc_gym/TableCarry-v0"
+#: ``safe``: the best constant under a success constraint, on a tuning set large enough to see a 2 % failure
+#: rate: 150 episodes (20 seeds × 5 families of 12 s and 10 × 5 further ones of 24 s), the cells around the
+#: unconstrained best (D × 0.16, M × 1) towards the safer, more damped side (D × 0.253 is the log-midpoint).
+SAFE_DAMPING_GRID = (0.4, 0.253, 0.16)
+SAFE_MASS_GRID = (1.0,)
+SAFE_EPISODES_PER_FAMILY = 20
+SAFE_LONG_EPISODES_PER_FAMILY = 10
+SAFE_LONG_DURATION_S = 24.0
+#: the success a constant must reach on the ``safe`` tuning episodes to be chosen
+MIN_SUCCESS = 0.99
+#: ``so``: the stability observer's candidate gains (fields of vkc_gym.baselines.StabilityObserverParams; the
+#: rest at their defaults): where the index starts and completes the raise [1 N RMS above 2 Hz; on the tuning
+#: episodes the best constant's index has a median of 0.1 and a 99th percentile of 0.27, an oscillating M × 0.25
+#: a median of 0.5], and how far D and M rise [×] (D at most × 3: the action's range above the best constant).
+SO_CANDIDATES = (
+    {"index_on": 0.3, "index_full": 0.6, "damping_raise": 2.0, "mass_raise": 1.0},
+    {"index_on": 0.3, "index_full": 0.6, "damping_raise": 2.0, "mass_raise": 2.0},
+    {"index_on": 0.3, "index_full": 0.6, "damping_raise": 3.0, "mass_raise": 1.5},
+    {"index_on": 0.5, "index_full": 1.0, "damping_raise": 2.0, "mass_raise": 1.0},
+    {"index_on": 0.5, "index_full": 1.0, "damping_raise": 2.0, "mass_raise": 2.0},
+    {"index_on": 0.5, "index_full": 1.0, "damping_raise": 3.0, "mass_raise": 1.5},
+)
+SO_EPISODES_PER_FAMILY = 6
+#: ``conditions``: the grid the conditions-aware rule chooses from (the cells the action can reach around the
+#: defaults, D × 0.0256 and M × 0.25 left out: they fail or lose in every delay of the search's table), the
+#: tuning seeds per family, and the fewest episodes of a delay for it to get its own cell. (M × 2 left out too: on
+#: the search's tuning episodes it loses to M × 1 at every D.)
+RULE_DAMPING_GRID = (0.4, 0.16, 0.064)
+RULE_MASS_GRID = (0.5, 1.0)
+RULE_EPISODES_PER_FAMILY = 6
+RULE_MIN_EPISODES = 3
+RULE_MAX_DELAY_TICKS = 3
 DATA_DIR = Path(__file__).resolve().parent.parent / "vkc_gym" / "data"
 SEARCH_FILE = DATA_DIR / "table_carry_search.json"
 ORACLE_FILE = DATA_DIR / "table_carry_oracle.json"
+SAFE_FILE = DATA_DIR / "table_carry_safe_search.json"
+CONDITIONS_FILE = DATA_DIR / "table_carry_conditions.json"
 
 _ENVS: dict = {}
 
@@ -82,23 +134,43 @@ def env_kwargs(damping_multiplier: float, mass_multiplier: float) -> dict:
     }
 
 
-def run_point(damping: float, mass: float, family: str, seed: int, duration_s: float, va_gain: float | None = None):
-    """One episode at a grid point (``va_gain``: the variable admittance around it instead of the constant)."""
+def run_point(
+    damping: float,
+    mass: float,
+    family: str,
+    seed: int,
+    duration_s: float,
+    va_gain: float | None = None,
+    baseline: tuple | None = None,
+):
+    """One episode at a grid point (``va_gain``: the variable admittance around it instead of the constant;
+    ``baseline``: any :func:`vkc_gym.baselines.make_policy` description, run around it)."""
     import gymnasium as gym
 
     import vkc_gym  # noqa: F401
-    from vkc_gym.baselines import ConstantWeights, VariableAdmittance, VariableAdmittanceParams, run_episode
+    from vkc_gym.baselines import (
+        ConstantWeights,
+        VariableAdmittance,
+        VariableAdmittanceParams,
+        make_policy,
+        run_episode,
+    )
 
     key = (damping, mass)
     if key not in _ENVS:
         _ENVS[key] = gym.make(ENV_ID, max_episode_steps=10**9, **env_kwargs(damping, mass))
     env = _ENVS[key]
-    if va_gain is None:
+    if baseline is not None:
+        policy = make_policy(env.unwrapped, baseline)
+    elif va_gain is None:
         policy = ConstantWeights(np.zeros(env.action_space.shape))
     else:
         policy = VariableAdmittance(env, VariableAdmittanceParams(gain=va_gain))
     out = run_episode(env, policy, seed, duration_s, {"family": family})
     out.update(family=family, seed=int(seed), damping_multiplier=damping, mass_multiplier=mass, va_gain=va_gain)
+    out["duration_s"] = float(duration_s)
+    if baseline is not None:
+        out["baseline"] = list(baseline)
     return out
 
 
@@ -136,6 +208,8 @@ def _ray_map(calls: Sequence[tuple], address: str | None, workers: int, label: s
         out[refs[done[0]]] = r
         n = len(calls) - len(pending)
         va = "" if r["va_gain"] is None else f" α {r['va_gain']:g}"
+        va += f" {r['baseline'][0]}" if "baseline" in r else ""
+        va += f" {r['duration_s']:g} s"
         print(
             f"{label} {n}/{len(calls)} D×{r['damping_multiplier']:g} M×{r['mass_multiplier']:g}{va}"
             f" {r['family']} s{r['seed']}: J {r['objective']:.2f}  [{time.perf_counter() - start:.0f} s]",
@@ -157,8 +231,11 @@ def tune(
     mass_grid=MASS_GRID,
     va_gains=VA_GAINS,
     families=PATH_FAMILIES,
+    so_candidates=SO_CANDIDATES,
+    so_per_family: int = SO_EPISODES_PER_FAMILY,
 ) -> dict:
-    """The grid search on the tuning seeds, then the variable-admittance gain at the best point (module docstring)."""
+    """The grid search on the tuning seeds, then the variable-admittance gain and the stability observer's gains at
+    the best point (module docstring)."""
     eps = episodes(TUNING_SEED_BASE, per_family, families)
     points = grid_points(damping_grid, mass_grid)
     rows = _ray_map([(d, m, f, s, duration_s) for d, m in points for f, s in eps], address, workers, "grid")
@@ -169,6 +246,7 @@ def tune(
     best = min(table, key=lambda r: r["objective_mean"])
     d, m = best["damping_multiplier"], best["mass_multiplier"]
     va, va_rows = tune_variable_admittance(d, m, eps, duration_s, address, workers, va_gains)
+    so, so_rows = tune_stability_observer(d, m, so_per_family, duration_s, address, workers, so_candidates, families)
     return {
         "kind": "table-carry constant-weight search",
         "seeds": "tuning",
@@ -189,7 +267,9 @@ def tune(
             "objective_mean": best["objective_mean"],
         },
         "variable_admittance": va,
+        "stability_observer": so,
         "episodes": [_strip(r) for r in rows + va_rows],
+        "stability_observer_episodes": [_strip(r) for r in so_rows],
     }
 
 
@@ -199,6 +279,164 @@ def tune_variable_admittance(d, m, eps, duration_s, address, workers, va_gains=V
     va_table = [{"gain": g, **_summary([r for r in va_rows if r["va_gain"] == g])} for g in va_gains]
     va_best = min(va_table, key=lambda r: r["objective_mean"])
     return {"gains": va_table, "best_gain": va_best["gain"]}, va_rows
+
+
+def choose_constrained(table: list[dict], min_success: float) -> tuple[dict, bool]:
+    """The row of lowest ``objective_mean`` among those with ``success_rate ≥ min_success``, and True; if none
+    meets it, the most successful row (then the lowest J), and False."""
+    ok = [r for r in table if r["success_rate"] >= min_success]
+    if ok:
+        return min(ok, key=lambda r: r["objective_mean"]), True
+    return min(table, key=lambda r: (-r["success_rate"], r["objective_mean"])), False
+
+
+def constrained(
+    per_family: int = SAFE_EPISODES_PER_FAMILY,
+    duration_s: float = 12.0,
+    long_per_family: int = SAFE_LONG_EPISODES_PER_FAMILY,
+    long_duration_s: float = SAFE_LONG_DURATION_S,
+    min_success: float = MIN_SUCCESS,
+    address: str | None = None,
+    workers: int = 2,
+    damping_grid=SAFE_DAMPING_GRID,
+    mass_grid=SAFE_MASS_GRID,
+    families=PATH_FAMILIES,
+) -> dict:
+    """The best constant under a success constraint (module docstring, ``safe``): every cell on ``per_family``
+    tuning seeds per family of ``duration_s`` and ``long_per_family`` further ones of ``long_duration_s``; the
+    cell of lowest mean J among those that succeed on at least ``min_success`` of them (none: the most successful,
+    then the lowest J, flagged ``constraint_met: false``)."""
+    if not 0.0 < min_success <= 1.0:
+        raise ValueError(f"min_success must be in (0, 1], got {min_success!r}")
+    short = episodes(TUNING_SEED_BASE, per_family, families)
+    long = episodes(TUNING_SEED_BASE + per_family, long_per_family, families)
+    eps = [(f, s, float(duration_s)) for f, s in short] + [(f, s, float(long_duration_s)) for f, s in long]
+    points = grid_points(damping_grid, mass_grid)
+    rows = _ray_map([(d, m, f, s, dur) for d, m in points for f, s, dur in eps], address, workers, "safe")
+    table = []
+    for d, m in points:
+        sel = [r for r in rows if r["damping_multiplier"] == d and r["mass_multiplier"] == m]
+        failed = [
+            f"{r['family']} s{r['seed']} {r['duration_s']:g} s: {r['termination_reason']}"
+            for r in sel
+            if not r["success"]
+        ]
+        table.append({"damping_multiplier": d, "mass_multiplier": m, **_summary(sel), "failures": failed})
+    chosen, met = choose_constrained(table, min_success)
+    return {
+        "kind": "table-carry constant-weight search under a success constraint",
+        "seeds": "tuning",
+        "first_seed": TUNING_SEED_BASE,
+        "episodes_per_family": per_family,
+        "duration_s": float(duration_s),
+        "long_episodes_per_family": long_per_family,
+        "long_first_seed": TUNING_SEED_BASE + per_family,
+        "long_duration_s": float(long_duration_s),
+        "families": list(families),
+        "min_success": float(min_success),
+        "damping_grid": [float(x) for x in damping_grid],
+        "mass_grid": [float(x) for x in mass_grid],
+        "grid": table,
+        "chosen": {
+            "damping_multiplier": chosen["damping_multiplier"],
+            "mass_multiplier": chosen["mass_multiplier"],
+            "objective_mean": chosen["objective_mean"],
+            "success_rate": chosen["success_rate"],
+            "constraint_met": met,
+        },
+        "episodes": [_strip(r) for r in rows],
+    }
+
+
+def fit_conditions_rule(rows: list[dict], fallback: tuple[float, float], min_episodes: int = RULE_MIN_EPISODES) -> list:
+    """The conditions-aware rule from grid episodes (``rows``: every cell on the same tuning episodes): per drawn
+    delay [ticks], the cell of lowest mean J over that delay's episodes; a delay with fewer than ``min_episodes``
+    episodes (or none) keeps ``fallback`` (the best constant's (D ×, M ×))."""
+    rule = []
+    for delay in range(RULE_MAX_DELAY_TICKS + 1):
+        sel = [r for r in rows if int(r["conditions"]["delay_ticks"]) == delay]
+        cells = sorted({(r["damping_multiplier"], r["mass_multiplier"]) for r in sel})
+        n = len({(r["family"], r["seed"]) for r in sel})
+        entry = {"delay_ticks": delay, "episodes": n}
+        if n < min_episodes:
+            d, m = fallback
+            entry.update(damping_multiplier=float(d), mass_multiplier=float(m), objective_mean=None, fallback=True)
+        else:
+            means = {
+                c: float(np.mean([r["objective"] for r in sel if (r["damping_multiplier"], r["mass_multiplier"]) == c]))
+                for c in cells
+            }
+            d, m = min(means, key=means.get)
+            entry.update(damping_multiplier=d, mass_multiplier=m, objective_mean=means[(d, m)], fallback=False)
+            entry["cell_objective_means"] = {f"{c[0]:g},{c[1]:g}": v for c, v in means.items()}
+        rule.append(entry)
+    return rule
+
+
+def conditions(
+    per_family: int = RULE_EPISODES_PER_FAMILY,
+    duration_s: float = 12.0,
+    address: str | None = None,
+    workers: int = 2,
+    damping_grid=RULE_DAMPING_GRID,
+    mass_grid=RULE_MASS_GRID,
+    families=PATH_FAMILIES,
+    fallback: tuple[float, float] = (0.16, 1.0),
+) -> dict:
+    """The conditions-aware rule's grid on tuning episodes and the rule fitted on it (:func:`fit_conditions_rule`)."""
+    eps = episodes(TUNING_SEED_BASE, per_family, families)
+    points = grid_points(damping_grid, mass_grid)
+    rows = _ray_map([(d, m, f, s, duration_s) for d, m in points for f, s in eps], address, workers, "conditions")
+    return {
+        "kind": "table-carry conditions-aware rule (delay → constant cell)",
+        "seeds": "tuning",
+        "first_seed": TUNING_SEED_BASE,
+        "episodes_per_family": per_family,
+        "families": list(families),
+        "duration_s": float(duration_s),
+        "reference_damping": list(REFERENCE_DAMPING),
+        "reference_mass": list(REFERENCE_MASS),
+        "damping_grid": [float(x) for x in damping_grid],
+        "mass_grid": [float(x) for x in mass_grid],
+        "fallback": {"damping_multiplier": float(fallback[0]), "mass_multiplier": float(fallback[1])},
+        "rule": fit_conditions_rule(rows, fallback),
+        "episodes": [_strip(r) for r in rows],
+    }
+
+
+def tune_stability_observer(
+    d: float,
+    m: float,
+    per_family: int = SO_EPISODES_PER_FAMILY,
+    duration_s: float = 12.0,
+    address: str | None = None,
+    workers: int = 2,
+    candidates=SO_CANDIDATES,
+    families=PATH_FAMILIES,
+) -> tuple[dict, list[dict]]:
+    """The stability observer's gains around the constant (D × d, M × m): every candidate of
+    :data:`SO_CANDIDATES` (fields of :class:`vkc_gym.baselines.StabilityObserverParams`) on ``per_family`` tuning
+    seeds per family; the best is the lowest mean J, ties (within 1e-9) to the earlier candidate."""
+    eps = episodes(TUNING_SEED_BASE, per_family, families)
+    calls = [
+        (d, m, f, s, duration_s, None, ("stability_observer", tuple(sorted(c.items())), None))
+        for c in candidates
+        for f, s in eps
+    ]
+    rows = _ray_map(calls, address, workers, "so")
+    table = []
+    for i, c in enumerate(candidates):
+        sel = rows[i * len(eps) : (i + 1) * len(eps)]
+        table.append({"params": dict(c), **_summary(sel)})
+    best = min(range(len(table)), key=lambda i: table[i]["objective_mean"])
+    return {
+        "around": {"damping_multiplier": float(d), "mass_multiplier": float(m)},
+        "first_seed": TUNING_SEED_BASE,
+        "episodes_per_family": per_family,
+        "duration_s": float(duration_s),
+        "candidates": table,
+        "best_params": dict(candidates[best]),
+    }, rows
 
 
 def oracle(
@@ -289,9 +527,16 @@ def _positive_float(text: str) -> float:
     return v
 
 
+def _fraction(text: str) -> float:
+    v = float(text)
+    if not 0.0 < v <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be in (0, 1]")
+    return v
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m training.search", description=__doc__.split("\n\n")[0])
-    p.add_argument("command", choices=("tune", "va", "oracle"))
+    p.add_argument("command", choices=("tune", "va", "oracle", "safe", "conditions", "so"))
     p.add_argument("--search", type=Path, default=SEARCH_FILE, help="va: the search file to update")
     p.add_argument("--gains", type=_positive_float, nargs="+", default=list(VA_GAINS), help="va / tune: gains α")
     p.add_argument("--out", type=Path, default=None, help="output JSON (default: the shipped file it replaces)")
@@ -301,16 +546,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--episodes-per-family", type=_positive_int, default=None, help="seeds per family (tune 2, oracle 3)"
     )
     p.add_argument("--duration", type=_positive_float, default=None, help="simulated s (tune 12, oracle 12)")
-    p.add_argument("--damping", type=_positive_float, nargs="+", default=list(DAMPING_GRID))
-    p.add_argument("--mass", type=_positive_float, nargs="+", default=list(MASS_GRID))
+    p.add_argument("--damping", type=_positive_float, nargs="+", default=None, help="D multipliers (per command)")
+    p.add_argument("--mass", type=_positive_float, nargs="+", default=None, help="M multipliers (per command)")
+    p.add_argument("--long-episodes-per-family", type=_positive_int, default=SAFE_LONG_EPISODES_PER_FAMILY)
+    p.add_argument(
+        "--long-duration", type=_positive_float, default=SAFE_LONG_DURATION_S, help="safe: long episodes [s]"
+    )
+    p.add_argument("--min-success", type=_fraction, default=MIN_SUCCESS, help="safe: the success constraint")
     p.add_argument("--families", nargs="+", default=list(PATH_FAMILIES), choices=PATH_FAMILIES)
     args = p.parse_args(argv)
     start = time.perf_counter()
     common = dict(
         address=args.address,
         workers=args.workers,
-        damping_grid=tuple(args.damping),
-        mass_grid=tuple(args.mass),
+        damping_grid=tuple(args.damping or DAMPING_GRID),
+        mass_grid=tuple(args.mass or MASS_GRID),
         families=tuple(args.families),
     )
     if args.command == "va":
@@ -347,6 +597,61 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"best constant: D × {b['damping_multiplier']:g}, M × {b['mass_multiplier']:g} "
             f"(J {b['objective_mean']:.2f}); variable admittance α = {data['variable_admittance']['best_gain']:g}"
         )
+    elif args.command == "safe":
+        common.update(
+            damping_grid=tuple(args.damping or SAFE_DAMPING_GRID), mass_grid=tuple(args.mass or SAFE_MASS_GRID)
+        )
+        data = constrained(
+            per_family=args.episodes_per_family or SAFE_EPISODES_PER_FAMILY,
+            duration_s=args.duration or 12.0,
+            long_per_family=args.long_episodes_per_family,
+            long_duration_s=args.long_duration,
+            min_success=args.min_success,
+            **common,
+        )
+        out = write_json(args.out or SAFE_FILE, data)
+        for r in data["grid"]:
+            print(
+                f"D × {r['damping_multiplier']:g}, M × {r['mass_multiplier']:g}: J {r['objective_mean']:.2f}, "
+                f"success {r['success_rate']:.1%} of {r['episodes']}"
+                + (f" ({'; '.join(r['failures'])})" if r["failures"] else "")
+            )
+        c = data["chosen"]
+        print(
+            f"chosen: D × {c['damping_multiplier']:g}, M × {c['mass_multiplier']:g} "
+            f"(constraint met: {c['constraint_met']})"
+        )
+    elif args.command == "so":
+        data = json.loads(Path(args.search).read_text())
+        b = data["best"]
+        so, so_rows = tune_stability_observer(
+            b["damping_multiplier"],
+            b["mass_multiplier"],
+            per_family=args.episodes_per_family or SO_EPISODES_PER_FAMILY,
+            duration_s=args.duration or 12.0,
+            address=args.address,
+            workers=args.workers,
+            families=tuple(args.families),
+        )
+        data["stability_observer"] = so
+        data["stability_observer_episodes"] = [_strip(r) for r in so_rows]
+        out = write_json(args.out or args.search, data)
+        for c in so["candidates"]:
+            print(f"{c['params']}: J {c['objective_mean']:.2f} ({c['success_rate']:.0%})")
+        print(f"stability observer: {so['best_params']}")
+    elif args.command == "conditions":
+        common.update(
+            damping_grid=tuple(args.damping or RULE_DAMPING_GRID), mass_grid=tuple(args.mass or RULE_MASS_GRID)
+        )
+        data = conditions(
+            per_family=args.episodes_per_family or RULE_EPISODES_PER_FAMILY, duration_s=args.duration or 12.0, **common
+        )
+        out = write_json(args.out or CONDITIONS_FILE, data)
+        for e in data["rule"]:
+            print(
+                f"delay {e['delay_ticks']}: D × {e['damping_multiplier']:g}, M × {e['mass_multiplier']:g} "
+                f"({e['episodes']} episodes{', fallback' if e['fallback'] else ''})"
+            )
     else:
         data = oracle(per_family=args.episodes_per_family or 3, duration_s=args.duration or 12.0, **common)
         out = write_json(args.out or ORACLE_FILE, data)
