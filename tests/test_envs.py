@@ -35,6 +35,7 @@ def test_registration_and_episode_limits():
     steps = {env_id: gym.spec(env_id).max_episode_steps for env_id in ENV_IDS}
     assert steps == {
         "vkc_gym/TableCarry-v0": 1200,
+        "vkc_gym/TableCarryJ-v0": 1200,
         "vkc_gym/LissajousTrace-v0": 2400,
         "vkc_gym/VelocityWave-v0": 1200,
     }
@@ -403,7 +404,7 @@ def test_reset_noise_scale_seeds_differ_and_one_seed_repeats(env_id):
         > 1e-4
     )
     # TableCarry's interaction conditions (the table's mass…) change the settled start per seed: fix them here
-    fixed = {"randomize_conditions": False} if env_id == "vkc_gym/TableCarry-v0" else {}
+    fixed = {"randomize_conditions": False} if env_id.startswith("vkc_gym/TableCarry") else {}
     quiet = gym.make(env_id, reset_noise_scale=0.0, **fixed).unwrapped
     q1, _ = quiet.reset(seed=1)
     q2, _ = quiet.reset(seed=2)
@@ -668,3 +669,57 @@ def test_table_carry_refuses_action_settings_it_would_ignore():
         gym.make("vkc_gym/TableCarry-v0", action_mode="target", action_rate_limit=None)
     with pytest.raises(InputError, match=r"action_filter_s=0\.5 .*ignored with action_mode='rate'"):
         gym.make("vkc_gym/TableCarry-v0", action_filter_s=0.5)
+
+
+def test_table_carry_j_is_table_carry_with_the_reward_and_action_mode_that_train_what_j_scores():
+    """TableCarryJ-v0 (vkc_gym's docstring): J's per-step form as the reward, the recipe's target mode; v0 kept."""
+    from vkc_gym.baselines import OSCILLATION_WEIGHT
+
+    u = gym.make("vkc_gym/TableCarryJ-v0").unwrapped
+    w = u.reward_weights
+    assert (w.alive, w.interaction, w.oscillation) == (1.0, 1.0, OSCILLATION_WEIGHT)
+    assert w.tracking == w.relative_pose == w.manipulability == w.effort == 0.0
+    assert (u.action_mode, u.action_rate_limit, u.action_filter_s) == ("target", 0.01, 1.0)
+    v0 = gym.make("vkc_gym/TableCarry-v0").unwrapped
+    assert (v0.action_mode, v0.action_rate_limit, v0.reward_weights.tracking) == ("rate", 0.025, 0.25)
+    assert u.observation_space == v0.observation_space and u.action_space == v0.action_space
+
+
+@pytest.mark.slow
+def test_table_carry_j_default_reward_ranks_the_best_constant_above_low_damping_and_mass():
+    """Over 12 s episodes on tuning seeds, the registered reward of TableCarryJ-v0 prefers the search's best
+    constant to D × 1/3, M × 1/4 (the cell v0's tracking reward preferred over 200 steps, issue 23)."""
+    import json
+    from pathlib import Path
+
+    from vkc_gym.baselines import REFERENCE_DAMPING, REFERENCE_MASS, TUNING_SEED_BASE
+
+    env = gym.make("vkc_gym/TableCarryJ-v0")
+    u = env.unwrapped
+    best = json.loads((Path(vkc_gym.__file__).parent / "data" / "table_carry_search.json").read_text())["best"]
+    d_now = np.mean(np.asarray(REFERENCE_DAMPING) / np.asarray(u.base_config.admittance_damping))
+    m_now = np.mean(np.asarray(REFERENCE_MASS) / np.asarray(u.admittance_mass))
+    constant = u.residual.action_for(
+        {
+            "admittance_damping": best["damping_multiplier"] * d_now,
+            "admittance_mass": best["mass_multiplier"] * m_now,
+        }
+    )
+    low = u.residual.action_for({"admittance_damping": 1 / 3, "admittance_mass": 1 / 4})
+    steps = round(12.0 / u.dt)
+
+    def episode_return(action, seed):
+        env.reset(seed=seed)
+        total = 0.0
+        for _ in range(steps):
+            _, r, term, trunc, _ = env.step(action.astype(np.float32))
+            total += r
+            if term or trunc:
+                break
+        return total
+
+    seeds = [TUNING_SEED_BASE + i for i in range(3)]
+    best_return = sum(episode_return(constant, s) for s in seeds)
+    low_return = sum(episode_return(low, s) for s in seeds)
+    assert best_return > low_return
+    env.close()

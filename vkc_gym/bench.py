@@ -104,7 +104,7 @@ def bench_env(env_id: str, steps: int = 200, **make_kwargs) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=200, help="agent steps timed per environment (default 200)")
-    parser.add_argument("--env", action="append", choices=vkc_gym.ENV_IDS, help="environment (default: all three)")
+    parser.add_argument("--env", action="append", choices=vkc_gym.ENV_IDS, help="environment (default: all of them)")
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     if args.steps <= 0:
