@@ -71,3 +71,40 @@ def test_the_conditions_rule_takes_per_delay_the_cell_of_lowest_mean_j_and_falls
     assert (rule[3]["damping_multiplier"], rule[3]["mass_multiplier"]) == mid
     assert rule[1]["fallback"] and rule[2]["fallback"] and rule[2]["episodes"] == 0
     assert (rule[1]["damping_multiplier"], rule[1]["mass_multiplier"]) == mid
+
+
+TINY_PPO = [
+    "--algo", "ppo", "--timesteps", "8", "--hp=n_steps=8", "--hp=batch_size=8", "--hp=n_epochs=1",
+    "--hp=max_episode_steps=8", "--hp=eval_freq=8", "--hp=n_eval_episodes=1", "--hp=checkpoint_freq=8",
+    "--hp=policy_kwargs.net_arch=[16,16]",
+]  # fmt: skip
+
+
+def test_train_refuses_bad_arguments_before_anything_is_written(tmp_path, capsys):
+    from training.errors import TrainingError
+
+    root = tmp_path / "runs"
+    with pytest.raises(TrainingError, match="set per seed"):
+        search.train_seeds([1, 2], [*TINY_PPO, "--seed", "4"], root)
+    with pytest.raises(TrainingError, match="distinct"):
+        search.train_seeds([1, 1], TINY_PPO, root)
+    with pytest.raises(TrainingError, match="learning_rate"):
+        search.train_seeds([1, 2], [*TINY_PPO, "--hp=learning_rate=-1"], root)
+    with pytest.raises(TrainingError, match="refused the arguments"):
+        search.train_seeds([1], [*TINY_PPO, "--no-such-flag"], root)
+    (root / "seed_2").mkdir(parents=True)
+    with pytest.raises(TrainingError, match="already exists"):
+        search.train_seeds([1, 2], TINY_PPO, root)
+    assert [p.name for p in root.iterdir()] == ["seed_2"]  # nothing else written
+    assert search.main(["train", "--seeds", "1", "2", "--runs-root", str(root), *TINY_PPO]) == 2
+
+
+@pytest.mark.slow
+def test_train_runs_one_ordinary_run_folder_per_seed_as_ray_tasks(local_ray, tmp_path):
+    results = search.train_seeds([1, 2], TINY_PPO, tmp_path / "runs")
+    assert [r["seed"] for r in results] == [1, 2] and all(r["exit_status"] == 0 for r in results)
+    for s in (1, 2):
+        run = tmp_path / "runs" / f"seed_{s}"
+        last = json.loads((run / "last.json").read_text())
+        assert last["num_timesteps"] == 8 and (run / "config.yml").is_file()
+        assert f"seed: {s}" in (run / "config.yml").read_text()

@@ -7,10 +7,13 @@ conditions-aware rule, searched on Ray.
     python -m training.search va     [--search vkc_gym/data/table_carry_search.json] [--gains 0.1 0.25 0.5]
     python -m training.search oracle [--out vkc_gym/data/table_carry_oracle.json] [--address ADDR] [--workers 2]
                                      [--episodes-per-family 3] [--duration 12] [--damping 0.4 0.16 0.064]
-    python -m training.search so     [--search vkc_gym/data/table_carry_search.json] [--episodes-per-family 6]
+    python -m training.search so     [--search vkc_gym/data/table_carry_search.json] [--episodes-per-family 5]
     python -m training.search safe   [--out vkc_gym/data/table_carry_safe_search.json] [--episodes-per-family 20]
                                      [--long-episodes-per-family 10] [--long-duration 24] [--min-success 0.99]
     python -m training.search conditions [--out vkc_gym/data/table_carry_conditions.json] [--episodes-per-family 6]
+                                     [--reuse vkc_gym/data/table_carry_safe_search.json]
+    python -m training.search train  --seeds 1 2 3 [--runs-root runs/seeds] [--address ADDR] [--workers 2]
+                                     VKC-TRAIN-ARGS (e.g. --algo ppo --timesteps 102400)
 
 **What is searched.** A grid over the two weight groups that move the interaction force (issue 13: the four QP
 weight groups barely do, so they stay at 1): the admittance damping ``D`` and the virtual mass ``M``, as
@@ -42,6 +45,9 @@ episode, an upper bound on what choosing constant weights per condition could ga
 tuned on it; the evaluation only reads its file. The shipped oracle ran the grid without its lowest damping row
 (``--damping 0.4 0.16 0.064``: D × 0.0256 was never the best on average and fails one episode in ten), at the
 evaluation's 12 s: a smaller grid can only make the measured headroom smaller (conservative).
+
+``train`` runs ``vkc-train`` once per seed, each run one Ray task of one CPU and an ordinary run folder
+``<runs-root>/seed_<S>`` (:func:`train_seeds`); every seed's arguments are checked before anything starts.
 
 **Distributed.** Each (grid point, episode) is one plain Ray task (``@ray.remote``): local by default, with
 ``--workers`` CPUs (this machine: 2), or on a running cluster with ``--address`` (``ray://host:10001`` or
@@ -99,7 +105,7 @@ SO_CANDIDATES = (
     {"index_on": 0.5, "index_full": 1.0, "damping_raise": 2.0, "mass_raise": 2.0},
     {"index_on": 0.5, "index_full": 1.0, "damping_raise": 3.0, "mass_raise": 1.5},
 )
-SO_EPISODES_PER_FAMILY = 6
+SO_EPISODES_PER_FAMILY = 5
 #: ``conditions``: the grid the conditions-aware rule chooses from (the cells the action can reach around the
 #: defaults, D × 0.0256 and M × 0.25 left out: they fail or lose in every delay of the search's table), the
 #: tuning seeds per family, and the fewest episodes of a delay for it to get its own cell. (M × 2 left out too: on
@@ -187,8 +193,8 @@ def _summary(rows: list[dict]) -> dict:
     }
 
 
-def _ray_map(calls: Sequence[tuple], address: str | None, workers: int, label: str) -> list[dict]:
-    """Run ``run_point(*args)`` for every ``args`` as Ray tasks; one line per finished task."""
+def _ray(address: str | None, workers: int):
+    """Ray, initialised on ``address`` or locally with ``workers`` CPUs (once per process)."""
     import ray
 
     if not ray.is_initialized():
@@ -197,6 +203,63 @@ def _ray_map(calls: Sequence[tuple], address: str | None, workers: int, label: s
         else:
             # the driver's PYTHONPATH reaches the local workers (a worktree's packages over the installed ones)
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    return ray
+
+
+def _train_one(argv: list[str]) -> int:
+    """One ``vkc-train`` run (a Ray task): its exit status."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from training.__main__ import main as train_main
+
+    return train_main(argv)
+
+
+def train_seeds(
+    seeds: Sequence[int], train_argv: Sequence[str], runs_root: Path, address: str | None = None, workers: int = 2
+) -> list[dict]:
+    """``vkc-train TRAIN_ARGV --seed S --run-dir RUNS_ROOT/seed_S`` for every seed, each one Ray task of one CPU
+    (local by default, ``address`` for a cluster): ordinary run folders, trained in parallel. Every seed's
+    configuration is resolved first, so bad arguments or hyperparameters (or a run folder already there) are refused
+    before anything is written or started (:class:`training.errors.TrainingError`)."""
+    from training.__main__ import build_parser, resolve_new
+    from training.errors import TrainingError
+
+    seeds = [int(s) for s in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise TrainingError(f"--seeds must name distinct seeds, got {seeds}")
+    for flag in ("--seed", "--run-dir", "--resume"):
+        if any(a == flag or a.startswith(flag + "=") for a in train_argv):
+            raise TrainingError(f"{flag} is set per seed by `training.search train`; leave it out")
+    argvs = []
+    for s in seeds:
+        run_dir = Path(runs_root) / f"seed_{s}"
+        argv = [*train_argv, "--seed", str(s), "--run-dir", str(run_dir), "--no-progress-bar"]
+        try:
+            parsed = build_parser().parse_args(argv)
+        except SystemExit:  # vkc-train's parser printed its one-line message
+            raise TrainingError(f"vkc-train refused the arguments {' '.join(train_argv)!r}") from None
+        resolve_new(parsed)
+        if run_dir.exists():
+            raise TrainingError(f"run folder {str(run_dir)!r} already exists (pick another --runs-root)")
+        argvs.append(argv)
+    ray = _ray(address, workers)
+    task = ray.remote(num_cpus=1)(_train_one)
+    refs = {task.remote(argv): s for s, argv in zip(seeds, argvs)}
+    out = {}
+    pending = list(refs)
+    start = time.perf_counter()
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        s = refs[done[0]]
+        code = int(ray.get(done[0]))
+        out[s] = {"seed": s, "run_dir": str(Path(runs_root) / f"seed_{s}"), "exit_status": code}
+        print(f"train seed {s}: exit {code} → {out[s]['run_dir']}  [{time.perf_counter() - start:.0f} s]", flush=True)
+    return [out[s] for s in seeds]
+
+
+def _ray_map(calls: Sequence[tuple], address: str | None, workers: int, label: str) -> list[dict]:
+    """Run ``run_point(*args)`` for every ``args`` as Ray tasks; one line per finished task."""
+    ray = _ray(address, workers)
     task = ray.remote(num_cpus=1)(run_point)
     refs = {task.remote(*args): i for i, args in enumerate(calls)}
     out: list[dict | None] = [None] * len(calls)
@@ -382,11 +445,20 @@ def conditions(
     mass_grid=RULE_MASS_GRID,
     families=PATH_FAMILIES,
     fallback: tuple[float, float] = (0.16, 1.0),
+    known: Sequence[dict] = (),
 ) -> dict:
-    """The conditions-aware rule's grid on tuning episodes and the rule fitted on it (:func:`fit_conditions_rule`)."""
+    """The conditions-aware rule's grid on tuning episodes and the rule fitted on it (:func:`fit_conditions_rule`).
+    ``known``: episodes already run (e.g. ``safe``'s, the same seeds), taken instead of running them again."""
     eps = episodes(TUNING_SEED_BASE, per_family, families)
     points = grid_points(damping_grid, mass_grid)
-    rows = _ray_map([(d, m, f, s, duration_s) for d, m in points for f, s in eps], address, workers, "conditions")
+    have = {
+        (r["damping_multiplier"], r["mass_multiplier"], r["family"], r["seed"], r["duration_s"]): r
+        for r in known
+        if r.get("baseline") is None and r.get("va_gain") is None and "duration_s" in r
+    }
+    calls = [(d, m, f, s, float(duration_s)) for d, m in points for f, s in eps]
+    ran = iter(_ray_map([c for c in calls if c not in have], address, workers, "conditions"))
+    rows = [have[c] if c in have else next(ran) for c in calls]
     return {
         "kind": "table-carry conditions-aware rule (delay → constant cell)",
         "seeds": "tuning",
@@ -400,6 +472,7 @@ def conditions(
         "mass_grid": [float(x) for x in mass_grid],
         "fallback": {"damping_multiplier": float(fallback[0]), "mass_multiplier": float(fallback[1])},
         "rule": fit_conditions_rule(rows, fallback),
+        "reused_episodes": sum(c in have for c in calls),
         "episodes": [_strip(r) for r in rows],
     }
 
@@ -534,9 +607,32 @@ def _fraction(text: str) -> float:
     return v
 
 
+def train_main(argv: Sequence[str]) -> int:
+    """``python -m training.search train --seeds 1 2 3 [--runs-root runs/seeds] [--address A] [--workers 2]
+    VKC-TRAIN-ARGS...``: one vkc-train run per seed as Ray tasks (:func:`train_seeds`). Exit 0 when every run
+    finished, 1 if one failed, 2 on refused input (nothing written)."""
+    from training.errors import TrainingError
+
+    p = argparse.ArgumentParser(prog="python -m training.search train", description=train_main.__doc__)
+    p.add_argument("--seeds", type=int, nargs="+", required=True, help="one training run per seed")
+    p.add_argument("--runs-root", type=Path, default=Path("runs") / "seeds", help="run folders: ROOT/seed_<S>")
+    p.add_argument("--address", default=None, help="a running Ray cluster (default: a local Ray)")
+    p.add_argument("--workers", type=_positive_int, default=2, help="local Ray CPUs (default 2: two runs at once)")
+    args, rest = p.parse_known_args(list(argv))
+    try:
+        results = train_seeds(args.seeds, rest, args.runs_root, args.address, args.workers)
+    except TrainingError as err:
+        print(f"python -m training.search train: error: {err}", file=sys.stderr)
+        return 2
+    return 0 if all(r["exit_status"] == 0 for r in results) else 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["train"]:
+        return train_main(argv[1:])
     p = argparse.ArgumentParser(prog="python -m training.search", description=__doc__.split("\n\n")[0])
-    p.add_argument("command", choices=("tune", "va", "oracle", "safe", "conditions", "so"))
+    p.add_argument("command", choices=("tune", "va", "oracle", "safe", "conditions", "so", "train"))
     p.add_argument("--search", type=Path, default=SEARCH_FILE, help="va: the search file to update")
     p.add_argument("--gains", type=_positive_float, nargs="+", default=list(VA_GAINS), help="va / tune: gains α")
     p.add_argument("--out", type=Path, default=None, help="output JSON (default: the shipped file it replaces)")
@@ -553,6 +649,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--long-duration", type=_positive_float, default=SAFE_LONG_DURATION_S, help="safe: long episodes [s]"
     )
     p.add_argument("--min-success", type=_fraction, default=MIN_SUCCESS, help="safe: the success constraint")
+    p.add_argument("--reuse", type=Path, default=None, help="conditions: take the episodes of this file (safe's)")
     p.add_argument("--families", nargs="+", default=list(PATH_FAMILIES), choices=PATH_FAMILIES)
     args = p.parse_args(argv)
     start = time.perf_counter()
@@ -643,8 +740,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         common.update(
             damping_grid=tuple(args.damping or RULE_DAMPING_GRID), mass_grid=tuple(args.mass or RULE_MASS_GRID)
         )
+        known = json.loads(Path(args.reuse).read_text())["episodes"] if args.reuse else ()
+        fallback = json.loads(Path(args.search).read_text())["best"]
         data = conditions(
-            per_family=args.episodes_per_family or RULE_EPISODES_PER_FAMILY, duration_s=args.duration or 12.0, **common
+            per_family=args.episodes_per_family or RULE_EPISODES_PER_FAMILY,
+            duration_s=args.duration or 12.0,
+            fallback=(fallback["damping_multiplier"], fallback["mass_multiplier"]),
+            known=known,
+            **common,
         )
         out = write_json(args.out or CONDITIONS_FILE, data)
         for e in data["rule"]:
