@@ -10,6 +10,7 @@ conditions-aware rule, searched on Ray.
     python -m training.search so     [--search vkc_gym/data/table_carry_search.json] [--episodes-per-family 5]
     python -m training.search safe   [--out vkc_gym/data/table_carry_safe_search.json] [--episodes-per-family 20]
                                      [--long-episodes-per-family 10] [--long-duration 24] [--min-success 0.99]
+    python -m training.search adopt  [--safe vkc_gym/data/table_carry_safe_search.json] [--search ...]
     python -m training.search conditions [--out vkc_gym/data/table_carry_conditions.json] [--episodes-per-family 6]
                                      [--reuse vkc_gym/data/table_carry_safe_search.json]
     python -m training.search train  --seeds 1 2 3 [--runs-root runs/seeds] [--address ADDR] [--workers 2]
@@ -344,6 +345,30 @@ def tune_variable_admittance(d, m, eps, duration_s, address, workers, va_gains=V
     return {"gains": va_table, "best_gain": va_best["gain"]}, va_rows
 
 
+def adopt_constrained(search_data: dict, safe_data: dict) -> dict:
+    """The search file with its ``best`` replaced by ``safe``'s constrained choice (the grid's own winner kept as
+    ``unconstrained_best``); the constraint must have been met."""
+    c = safe_data["chosen"]
+    if not c["constraint_met"]:
+        raise ValueError(f"no cell of the safe search met its success constraint ({safe_data['min_success']:g})")
+    d, m = float(c["damping_multiplier"]), float(c["mass_multiplier"])
+    out = dict(search_data)
+    out.setdefault("unconstrained_best", search_data["best"])
+    out["best"] = {
+        "damping_multiplier": d,
+        "mass_multiplier": m,
+        "admittance_damping": [x * d for x in search_data["reference_damping"]],
+        "admittance_mass": [x * m for x in search_data["reference_mass"]],
+        "objective_mean": c["objective_mean"],
+        "success_rate": c["success_rate"],
+        "chosen_by": (
+            f"safe: the lowest mean J among the cells succeeding on ≥ {safe_data['min_success']:.0%} of "
+            f"{len(safe_data['episodes']) // len(safe_data['grid'])} tuning episodes"
+        ),
+    }
+    return out
+
+
 def choose_constrained(table: list[dict], min_success: float) -> tuple[dict, bool]:
     """The row of lowest ``objective_mean`` among those with ``success_rate ≥ min_success``, and True; if none
     meets it, the most successful row (then the lowest J), and False."""
@@ -632,7 +657,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv[:1] == ["train"]:
         return train_main(argv[1:])
     p = argparse.ArgumentParser(prog="python -m training.search", description=__doc__.split("\n\n")[0])
-    p.add_argument("command", choices=("tune", "va", "oracle", "safe", "conditions", "so", "train"))
+    p.add_argument("command", choices=("tune", "va", "oracle", "safe", "adopt", "conditions", "so", "train"))
     p.add_argument("--search", type=Path, default=SEARCH_FILE, help="va: the search file to update")
     p.add_argument("--gains", type=_positive_float, nargs="+", default=list(VA_GAINS), help="va / tune: gains α")
     p.add_argument("--out", type=Path, default=None, help="output JSON (default: the shipped file it replaces)")
@@ -649,6 +674,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--long-duration", type=_positive_float, default=SAFE_LONG_DURATION_S, help="safe: long episodes [s]"
     )
     p.add_argument("--min-success", type=_fraction, default=MIN_SUCCESS, help="safe: the success constraint")
+    p.add_argument("--safe", type=Path, default=SAFE_FILE, help="adopt: the safe search's file")
     p.add_argument("--reuse", type=Path, default=None, help="conditions: take the episodes of this file (safe's)")
     p.add_argument("--families", nargs="+", default=list(PATH_FAMILIES), choices=PATH_FAMILIES)
     args = p.parse_args(argv)
@@ -718,6 +744,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"chosen: D × {c['damping_multiplier']:g}, M × {c['mass_multiplier']:g} "
             f"(constraint met: {c['constraint_met']})"
         )
+    elif args.command == "adopt":
+        data = adopt_constrained(json.loads(Path(args.search).read_text()), json.loads(Path(args.safe).read_text()))
+        out = write_json(args.out or args.search, data)
+        b = data["best"]
+        print(f"best constant: D × {b['damping_multiplier']:g}, M × {b['mass_multiplier']:g} ({b['chosen_by']})")
+        return 0
     elif args.command == "so":
         data = json.loads(Path(args.search).read_text())
         b = data["best"]
