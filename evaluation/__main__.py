@@ -5,8 +5,9 @@ files, draw the figures from them and build the report against the paper.
     vkc-eval comparison   [--out results] [--seed 0] [--duration 30] [--amplitudes 1 2 3]  Sec. 6.1, Fig. 3
                           [--readings NAME ... | none]                     + the sensitivity table
     vkc-eval optimization [--out results] [--seed 0] [--starts 50]                         Sec. 6.2, Fig. 4
-    vkc-eval table-carry  [--out results] [--seed 10000] [--duration 20] [--episodes 3]    Sec. 6.4 benchmark
+    vkc-eval table-carry  [--out results] [--seed 10000] [--duration 12] [--episodes 10]    Sec. 6.4 benchmark
                           [--families ...] [--speed M_S] [--policy RUN_DIR] [--search F] [--oracle F]
+                          [--conditions F]
     vkc-eval all          [--out results] [--policy RUN_DIR]                               all four, defaults
     vkc-eval report       [--out results]                                  redraw figures, rebuild report.md
 
@@ -212,6 +213,12 @@ def _table_carry_args(p):
         default=table_carry.ORACLE_FILE,
         help="the per-episode oracle (python -m training.search oracle; default: the shipped one) for the headroom",
     )
+    p.add_argument(
+        "--conditions",
+        type=Path,
+        default=table_carry.CONDITIONS_FILE,
+        help="the conditions-aware rule (python -m training.search conditions; default: the shipped one)",
+    )
 
 
 def _finish(out: Path, experiment: str, quiet: bool) -> None:
@@ -260,12 +267,17 @@ def _summary(experiment: str, m: dict) -> str:
     c = m["controllers"]
     line = f"table-carry: {c['analytic']['episodes']} episodes per controller; " + ", ".join(
         f"{name} J {v['objective']:.1f} (force {v['interaction_force_mean_n']:.1f} N, osc {v['oscillation']:.2f} N, "
-        f"success {v['success_rate']:.0%})"
+        f"success {v['success_rate']:.0%}"
+        + (f" [{v['success_ci95'][0]:.0%}, {v['success_ci95'][1]:.0%}]" if "success_ci95" in v else "")
+        + ")"
         for name, v in c.items()
     )
     h = m["headroom"]
     if h.get("available"):
         line += f"; headroom oracle − best_constant {h['mean']:+.2f} [{h['ci95'][0]:+.2f}, {h['ci95'][1]:+.2f}]"
+    h = m.get("headroom_conditions_aware", {})
+    if h.get("available"):
+        line += f"; conditions_aware − best_constant {h['mean']:+.2f} [{h['ci95'][0]:+.2f}, {h['ci95'][1]:+.2f}]"
     return line
 
 
@@ -315,6 +327,7 @@ def run_experiment(name: str, args: argparse.Namespace) -> dict:
             search_file=getattr(args, "search", table_carry.SEARCH_FILE),
             oracle_file=getattr(args, "oracle", table_carry.ORACLE_FILE),
             paths=getattr(args, "paths", []),
+            conditions_file=getattr(args, "conditions", table_carry.CONDITIONS_FILE),
         )
     raise EvaluationError(f"unknown experiment {name!r}")
 

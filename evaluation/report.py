@@ -111,8 +111,8 @@ def _tc_paired(controller: str | None, metric: str, fmt: str) -> Callable[[dict]
     return get
 
 
-def _tc_headroom(m: dict) -> str:
-    h = m["headroom"]
+def _tc_headroom(m: dict, key: str = "headroom") -> str:
+    h = m.get(key, {"reason": "not in this metrics file"})
     if not h.get("available"):
         return f"not measured ({h.get('reason', '?')})"
     lo, hi = h["ci95"]
@@ -288,9 +288,21 @@ ROWS: tuple[Row, ...] = (
     ),
     Row(
         "table-carry",
+        "Sec. 6.4 stability observer (Dimeas & Aspragathos 2016) − best constant: objective J [N]",
+        "—",
+        _tc_paired("stability_observer", "objective", ".2f"),
+    ),
+    Row(
+        "table-carry",
         "Sec. 6.4 headroom: per-episode oracle − best constant, objective J",
         "—",
         _tc_headroom,
+    ),
+    Row(
+        "table-carry",
+        "Sec. 6.4 headroom: conditions-aware rule (knows the delay; chosen on tuning seeds) − best constant, J",
+        "—",
+        lambda m: _tc_headroom(m, "headroom_conditions_aware"),
     ),
     Row(
         "table-carry",
@@ -601,14 +613,16 @@ def table_carry_section(tc: dict) -> list[str]:
         "",
         f"Objective: {tc['objective']}.",
         "",
-        "| controller | J [N] | mean force [N] | max force [N] | oscillation [N] | success |",
-        "|---|---|---|---|---|---|",
+        "| controller | J [N] | mean force [N] | max force [N] | oscillation [N] | success | success 95 % (Wilson) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, c in tc["controllers"].items():
         same = f" (= {c['same_as']})" if c.get("same_as") else ""
+        ci = c.get("success_ci95")
         lines.append(
             f"| {name}{same} | {c['objective']:.2f} | {c['interaction_force_mean_n']:.2f} | "
-            f"{c['interaction_force_max_n']:.2f} | {c['oscillation']:.3f} | {c['success_rate']:.0%} |"
+            f"{c['interaction_force_max_n']:.2f} | {c['oscillation']:.3f} | {c['success_rate']:.0%} | "
+            + (f"[{ci[0]:.1%}, {ci[1]:.1%}] |" if ci else "— |")
         )
     lines += [
         "",
@@ -626,7 +640,7 @@ def table_carry_section(tc: dict) -> list[str]:
             f"| {d['controller']} | {d['metric']} | {d['mean']:+.4g} | [{lo:+.4g}, {hi:+.4g}] | "
             f"{d['practical_threshold']:g} | {d['verdict']} |"
         )
-    for against in ("variable_admittance", "analytic"):
+    for against in ("variable_admittance", "stability_observer", "analytic"):
         rows = tc.get(f"paired_vs_{against}") or []
         if rows:
             lines += [
@@ -665,6 +679,19 @@ def table_carry_section(tc: dict) -> list[str]:
                     f"| {cond} | {value} | {r['episodes']} | {r['headroom_mean']:+.3f} | "
                     f"{r['oracle_damping_multiplier_median']:g} | {r['oracle_mass_multiplier_median']:g} |"
                 )
+    hc = tc.get("headroom_conditions_aware") or {}
+    if hc.get("available"):
+        lo, hi = hc["ci95"]
+        lines += [
+            "",
+            "Conditions-aware headroom (a rule that knows each episode's drawn delay, its cells chosen on the tuning "
+            f"seeds, − best_constant on J): {hc['mean']:+.3f} N [{lo:+.3f}, {hi:+.3f}] over {hc['episodes']} "
+            "episodes; per delay: "
+            + ", ".join(
+                f"{r['delay_ticks']} ticks {r['headroom_mean']:+.2f} N ({r['episodes']})" for r in hc["per_delay"]
+            )
+            + ".",
+        ]
     s = tc.get("search")
     if s:
         b = s["best"]

@@ -234,6 +234,12 @@ def test_table_carry_short(results, capsys):
     assert {d["controller"] for d in m["paired"]} >= {"variable_admittance", "previous_defaults"}
     assert all(len(d["ci95"]) == 2 and d["ci95"][0] <= d["mean"] <= d["ci95"][1] for d in m["paired"])
     assert "mean" in m["headroom"] and "ci95" in m["headroom"]
+    assert {"stability_observer", "conditions_aware"} <= set(m["controllers"])
+    for c in m["controllers"].values():
+        lo, hi = c["success_ci95"]
+        assert lo <= c["success_rate"] <= hi and c["failures"] == round(c["episodes"] * (1 - c["success_rate"]))
+    h = m["headroom_conditions_aware"]
+    assert h["available"] and h["ci95"][0] <= h["mean"] <= h["ci95"][1] and h["episodes"] == 5
     _pngs(
         results / "table-carry",
         ("table_carry_summary.png", "table_carry_force.png", "table_carry_paths.png", "table_carry_search.png"),

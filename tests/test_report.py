@@ -94,7 +94,15 @@ def _write_all(out, translation_mean=0.0123):
     eio.write_metrics(out, "optimization", m)
 
     rows = []
-    gains = {"analytic": 1.0, "best_constant": 1.0, "variable_admittance": 0.9, "previous_defaults": 1.5, "x": 0.8}
+    gains = {
+        "analytic": 1.0,
+        "best_constant": 1.0,
+        "variable_admittance": 0.9,
+        "stability_observer": 0.95,
+        "previous_defaults": 1.5,
+        "conditions_aware": 0.7,
+        "x": 0.8,
+    }
     for f in table_carry.FAMILIES:
         for seed in (1, 2):
             for controller, gain in gains.items():
@@ -113,6 +121,7 @@ def _write_all(out, translation_mean=0.0123):
                 eio.atomic_write_npz(out / "table-carry" / path, **s)
                 rows.append({"family": f, "seed": seed, "controller": controller, **table_carry.score(s, False, "")})
                 rows[-1]["timeseries"] = path
+                rows[-1]["conditions"] = {"delay_ticks": float(seed)}
     names = list(gains)
     m = header("table-carry", 1, 1.0, command="vkc-eval table-carry --policy runs/x")
     controllers = table_carry.build_controllers(rows, names)
@@ -125,6 +134,7 @@ def _write_all(out, translation_mean=0.0123):
         controllers=controllers,
         paired=table_carry.paired(rows, names),
         headroom={"mean": None, "ci95": None, "available": False, "reason": "no oracle file"},
+        headroom_conditions_aware=table_carry.headroom_conditions_aware(rows),
         summary={n: {"all": controllers[n]["summary"]} for n in names},
         policy_dir="runs/x",
         policy_name="x",
@@ -156,6 +166,12 @@ def test_report_table_has_paper_and_ours_from_the_files(tmp_path):
     assert "worse" in _row(text, "Sec. 6.4 previous defaults")[2]
     assert "not measured" in _row(text, "Sec. 6.4 headroom")[2]
     assert "| variable_admittance | objective |" in text
+    assert "| stability_observer | objective |" in text
+    assert "no practical difference" in _row(text, "Sec. 6.4 stability observer")[2]
+    cond = _row(text, "Sec. 6.4 headroom: conditions-aware")[2]
+    assert cond.startswith("-") and "95 % CI over 10 episodes" in cond
+    assert "| best_constant | " in text and "[72.2%, 100.0%] |" in text  # 10 of 10, Wilson
+    assert "per delay: 1 ticks" in text
 
 
 def test_changing_a_metrics_file_changes_the_report(tmp_path):

@@ -11,7 +11,13 @@ Controllers (``metrics["controllers"]``):
   apply: that robot's own defaults are its best constant;
 - ``variable_admittance``: the Lecours et al. (ICRA 2012) damping schedule around the best constant, its gain tuned
   by the same search (:class:`vkc_gym.baselines.VariableAdmittance`);
+- ``stability_observer``: the Dimeas & Aspragathos (IEEE Trans. Haptics 2016) admittance that raises D and M
+  while the instability index (the high-frequency content of the sensed force) is high, around the best constant,
+  its gains tuned on the tuning seeds (``python -m training.search so``; :class:`vkc_gym.baselines.StabilityObserver`);
 - ``previous_defaults``: the defaults before the retune (D = 40 N·s/m, M = 20 kg), which the issue measured;
+- ``conditions_aware``: an upper reference, not a controller a robot could run: it knows each episode's drawn
+  delay and holds the grid cell a lookup chose for that delay on the tuning seeds (``python -m training.search
+  conditions``, read from ``--conditions``; :class:`vkc_gym.baselines.ConditionsAware`);
 - with ``--policy RUN_DIR``: the trained residual, under the run folder's name.
 
 Every episode: held-out seed :data:`vkc_gym.baselines.HELD_OUT_SEED` + i per path family, TableCarry's randomised
@@ -19,15 +25,22 @@ default conditions (drawn from the seed: never seen in tuning or training), ``--
 Scores (:func:`vkc_gym.baselines.episode_scores`): mean and max interaction force [N], ``oscillation`` (RMS of the
 force above 2 Hz) [N], success, and the objective ``J`` = mean force + 2 × oscillation + 100 N × termination.
 
+Every controller's ``success_rate`` comes with ``success_ci95``, the Wilson score interval
+(:func:`evaluation.metrics.wilson_interval`: 50 of 50 gives [92.9 %, 100 %]).
+
 ``paired``: controller − ``best_constant`` per metric, paired by (family, seed), mean with a bootstrap 95 %
 interval (``paired_vs_previous_defaults``: the same against the defaults before the retune;
-``paired_vs_variable_admittance`` and ``paired_vs_analytic``: the ``--policy`` row against those two); the verdict says
+``paired_vs_variable_admittance``, ``paired_vs_stability_observer`` and ``paired_vs_analytic``: the ``--policy``
+row against those three); the verdict says
 "better"/"worse" only when the interval excludes zero *and* the mean difference exceeds the metric's practical
 threshold (:data:`PRACTICAL_THRESHOLDS`).
 
 ``headroom``: per episode, the oracle (the grid point of the same search that scores best on that very episode,
 ``python -m training.search oracle``, read from ``--oracle``) − ``best_constant``, on ``J``; mean with a bootstrap
 95 % interval, and per condition (delay, arm stiffness, walking speed, family) with where the oracle's D and M lie.
+The oracle file covers the first 3 seeds per family; on a longer evaluation the headroom pairs those episodes only.
+``headroom_conditions_aware``: ``conditions_aware`` − ``best_constant`` on J over every held-out episode (the same
+paired bootstrap as ``paired``), per delay too.
 
 Outputs in ``<out>/table-carry/``: ``metrics.json``, ``episodes/<controller>_<family>_s<seed>.npz`` (written as each
 finishes), ``table_carry_summary.png`` (per-family bars), ``table_carry_force.png`` (force over time, every
@@ -51,13 +64,19 @@ from evaluation.io import EvaluationError, atomic_write_npz, write_metrics
 
 EXPERIMENT = "table-carry"
 ENV_ID = "vkc_gym/TableCarry-v0"
+#: the ids a ``--policy`` may have been trained on: the same task (TableCarryJ-v0: the J-aligned reward and action
+#: mode, vkc_gym's docstring); its episodes run on its own id, so its registered arguments hold
+POLICY_ENV_IDS = (ENV_ID, "vkc_gym/TableCarryJ-v0")
 FAMILIES = ("straight", "turn", "s_curve", "sidestep", "stop_and_go")
-DEFAULT_EPISODES = 3
+#: seeds per path family: 10 × 5 families = 50 held-out episodes per controller, enough to see a 4 % failure rate
+#: (issue 23: 15 episodes hid it)
+DEFAULT_EPISODES = 10
 DEFAULT_DURATION_S = 12.0
 HELD_OUT_SEED = 10_000
 DATA_DIR = Path(__file__).resolve().parents[2] / "vkc_gym" / "data"
 SEARCH_FILE = DATA_DIR / "table_carry_search.json"
 ORACLE_FILE = DATA_DIR / "table_carry_oracle.json"
+CONDITIONS_FILE = DATA_DIR / "table_carry_conditions.json"
 #: The trained residual shipped in the repository (``python -m training.ship``; README, "A learned residual"):
 #: ``vkc-eval table-carry --policy training/shipped/table_carry_residual``, and ``make eval`` runs it.
 SHIPPED_POLICY = Path(__file__).resolve().parents[2] / "training" / "shipped" / "table_carry_residual"
@@ -106,7 +125,9 @@ PRACTICAL_THRESHOLDS = {
     "table_tilt_max_rad": 0.0035,  # 0.2°
     "success": 0.05,  # 5 % of episodes
 }
-BASELINES = ("analytic", "best_constant", "variable_admittance", "previous_defaults")
+BASELINES = ("analytic", "best_constant", "variable_admittance", "stability_observer", "previous_defaults")
+#: upper references beside the baselines (not controllers a robot could run)
+REFERENCES = ("conditions_aware",)
 
 
 def episode_file(controller: str, family: str, seed: int) -> str:
@@ -140,8 +161,9 @@ def policy_env_kwargs_for(saved: dict | None, robot: str, policy_dir="the policy
     return kwargs if robot == "pr2" else {**kwargs, "robot": robot}
 
 
-def controller_runs(search: dict, env_kwargs: dict) -> dict[str, dict]:
-    """Each baseline's ``make_kwargs`` and ``baseline`` policy (and ``same_as`` when it repeats another's runs)."""
+def controller_runs(search: dict, env_kwargs: dict, conditions: dict | None = None) -> dict[str, dict]:
+    """Each baseline's ``make_kwargs`` and ``baseline`` policy (and ``same_as`` when it repeats another's runs);
+    with ``conditions`` (the conditions-aware rule's file) the ``conditions_aware`` reference too."""
     import gymnasium as gym
 
     import vkc_gym  # noqa: F401
@@ -164,11 +186,30 @@ def controller_runs(search: dict, env_kwargs: dict) -> dict[str, dict]:
         previous = dict(env_kwargs)
         previous["controller_config"] = env.base_config.replace(admittance_damping=tuple(REFERENCE_DAMPING))
         previous["admittance_mass"] = tuple(REFERENCE_MASS)
+        aware = None
+        if conditions is not None:
+            rule = tuple(
+                (int(e["delay_ticks"]), float(e["damping_multiplier"]), float(e["mass_multiplier"]))
+                for e in conditions["rule"]
+            )
+            # the action's ranges widened (if needed) to reach every cell of the rule from the defaults
+            d_ref = float(np.mean(np.asarray(REFERENCE_DAMPING) / d_now))
+            m_ref = float(np.mean(np.asarray(REFERENCE_MASS) / m_now))
+            reach = {
+                "admittance_damping": max([3.0] + [max(d * d_ref, 1 / (d * d_ref)) * 1.001 for _, d, _ in rule]),
+                "admittance_mass": max([4.0] + [max(m * m_ref, 1 / (m * m_ref)) * 1.001 for _, _, m in rule]),
+            }
+            aware = {
+                "make_kwargs": {**env_kwargs, "weight_ranges": reach},
+                "baseline": ("conditions_aware", rule),
+                "rule": [list(r) for r in rule],
+            }
     finally:
         env.close()
     zero = not np.any(np.abs(action) > 1e-12)
     gain = float(search["variable_admittance"]["best_gain"])
-    return {
+    so_params = dict(search["stability_observer"]["best_params"])
+    out = {
         "analytic": {"make_kwargs": dict(env_kwargs), "baseline": None},
         "best_constant": {
             "make_kwargs": dict(env_kwargs),
@@ -181,8 +222,20 @@ def controller_runs(search: dict, env_kwargs: dict) -> dict[str, dict]:
             "baseline": ("variable_admittance", gain, None if zero else tuple(float(a) for a in action)),
             "gain": gain,
         },
+        "stability_observer": {
+            "make_kwargs": dict(env_kwargs),
+            "baseline": (
+                "stability_observer",
+                tuple(sorted(so_params.items())),
+                None if zero else tuple(float(a) for a in action),
+            ),
+            "params": so_params,
+        },
         "previous_defaults": {"make_kwargs": previous, "baseline": None},
     }
+    if aware is not None:
+        out["conditions_aware"] = aware
+    return out
 
 
 def score(series: dict[str, np.ndarray], terminated: bool, reason: str) -> dict:
@@ -230,6 +283,9 @@ def timeseries(trace: Trace) -> dict[str, np.ndarray]:
 
 def _stats(rows: list[dict]) -> dict:
     out = {"episodes": len(rows), "success_rate": float(np.mean([r["success"] for r in rows]))}
+    successes = sum(bool(r["success"]) for r in rows)
+    out["failures"] = len(rows) - successes
+    out["success_ci95"] = list(M.wilson_interval(successes, len(rows)))
     for key in (
         "objective",
         "interaction_force_mean_n",
@@ -258,9 +314,15 @@ def build_controllers(rows: list[dict], names: list[str], runs: dict | None = No
             **{k: summary[k] for k in ("interaction_force_mean_n", "interaction_force_max_n", "oscillation")},
             "objective": summary["objective"],
             "success_rate": summary["success_rate"],
+            "success_ci95": summary["success_ci95"],
+            "failures": summary["failures"],
             "episodes": summary["episodes"],
             "summary": summary,
-            **{k: v for k, v in (runs or {}).get(name, {}).items() if k in ("same_as", "action", "gain")},
+            **{
+                k: v
+                for k, v in (runs or {}).get(name, {}).items()
+                if k in ("same_as", "action", "gain", "params", "rule")
+            },
         }
     return controllers
 
@@ -390,6 +452,35 @@ def headroom(rows: list[dict], oracle: dict | None, duration_s: float, seed: int
     }
 
 
+def headroom_conditions_aware(rows: list[dict], seed: int = 0) -> dict:
+    """``conditions_aware`` − ``best_constant`` on J over every held-out episode both ran (:func:`paired`'s
+    bootstrap), and per drawn delay."""
+    if not any(e["controller"] == "conditions_aware" for e in rows):
+        return {"mean": None, "ci95": None, "available": False, "reason": "no conditions-aware rule file"}
+    d = next(r for r in paired(rows, ["conditions_aware"], seed) if r["metric"] == "objective")
+    key = lambda e: (e["family"], e["seed"])  # noqa: E731
+    base = {key(e): e for e in rows if e["controller"] == "best_constant"}
+    mine = [e for e in rows if e["controller"] == "conditions_aware" and key(e) in base]
+    per_delay = []
+    for delay in sorted({int(e["conditions"]["delay_ticks"]) for e in mine}):
+        sel = [e for e in mine if int(e["conditions"]["delay_ticks"]) == delay]
+        per_delay.append(
+            {
+                "delay_ticks": delay,
+                "episodes": len(sel),
+                "headroom_mean": float(np.mean([e["objective"] - base[key(e)]["objective"] for e in sel])),
+            }
+        )
+    return {
+        "available": True,
+        "mean": d["mean"],
+        "ci95": d["ci95"],
+        "episodes": d["n"],
+        "excludes_zero": bool(d["ci95"][1] < 0 or d["ci95"][0] > 0),
+        "per_delay": per_delay,
+    }
+
+
 def run(
     out: Path,
     duration_s: float = DEFAULT_DURATION_S,
@@ -403,6 +494,7 @@ def run(
     search_file: Path = SEARCH_FILE,
     oracle_file: Path | None = ORACLE_FILE,
     paths=(),
+    conditions_file: Path | None = CONDITIONS_FILE,
 ) -> dict:
     """``paths``: CSV files of recorded walks (``(t, x, y, yaw)``; e.g. the shipped ``vkc_gym/data/paths/*.csv``),
     each run on every seed as the family ``path:<file stem>``."""
@@ -418,21 +510,29 @@ def run(
     search = read_json(search_file, "search")
     oracle = read_json(oracle_file, "oracle") if oracle_file is not None and Path(oracle_file).is_file() else None
     robot_kwargs = {} if common.robot() == "pr2" else {"robot": common.robot()}
+    conditions = (
+        read_json(conditions_file, "conditions-aware rule")
+        if conditions_file is not None and Path(conditions_file).is_file()
+        else None
+    )
     if robot_kwargs:
-        oracle = None  # the oracle file was searched on the PR2
+        oracle = conditions = None  # the oracle and the rule were searched on the PR2
     policy_env_kwargs: dict = {}
     policy_name = None
+    trained_on = ENV_ID
     if policy_dir:
         config = getattr(common.load_policy(policy_dir), "config", None)
         trained_on = getattr(config, "env_id", ENV_ID)
-        if trained_on != ENV_ID:
-            raise EvaluationError(f"the policy in {str(policy_dir)!r} was trained on {trained_on}, not {ENV_ID}")
+        if trained_on not in POLICY_ENV_IDS:
+            raise EvaluationError(
+                f"the policy in {str(policy_dir)!r} was trained on {trained_on}, not one of {', '.join(POLICY_ENV_IDS)}"
+            )
         policy_env_kwargs = policy_env_kwargs_for(getattr(config, "env_kwargs", None), common.robot(), policy_dir)
         policy_name = Path(policy_dir).resolve().name
-        if policy_name in BASELINES:
+        if policy_name in (*BASELINES, *REFERENCES):
             policy_name = f"policy_{policy_name}"
     # the baselines act on the residual itself, not a rate (the registered env's action_rate_limit)
-    runs = controller_runs(search, {**robot_kwargs, "action_rate_limit": None})
+    runs = controller_runs(search, {**robot_kwargs, "action_rate_limit": None}, conditions)
     specs: list[tuple[str, RunSpec]] = []
     for name, r in runs.items():
         if r.get("same_as"):
@@ -460,7 +560,7 @@ def run(
                     (
                         policy_name,
                         RunSpec(
-                            ENV_ID,
+                            trained_on,
                             duration_s,
                             seed=s,
                             reset_options=options,
@@ -498,7 +598,7 @@ def run(
     for name, r in runs.items():  # a controller whose runs are another's: the same episodes under its name
         if r.get("same_as"):
             rows += [{**e, "controller": name} for e in rows if e["controller"] == r["same_as"]]
-    names = [*BASELINES, *([policy_name] if policy_name else [])]
+    names = [*BASELINES, *[r for r in REFERENCES if r in runs], *([policy_name] if policy_name else [])]
     controllers = build_controllers(rows, names, runs)
     metrics = header(EXPERIMENT, seed, time.perf_counter() - start)
     metrics.update(
@@ -517,8 +617,12 @@ def run(
             "paired_vs_variable_admittance": (
                 paired(rows, [policy_name], seed, against="variable_admittance") if policy_name else []
             ),
+            "paired_vs_stability_observer": (
+                paired(rows, [policy_name], seed, against="stability_observer") if policy_name else []
+            ),
             "paired_vs_analytic": paired(rows, [policy_name], seed, against="analytic") if policy_name else [],
             "headroom": headroom(rows, oracle, float(duration_s), seed),
+            "headroom_conditions_aware": headroom_conditions_aware(rows, seed),
             "search": {
                 k: search[k]
                 for k in (
@@ -531,7 +635,14 @@ def run(
                     "first_seed",
                 )
             }
-            | {"variable_admittance": search["variable_admittance"], "file": str(search_file)},
+            | {
+                "variable_admittance": search["variable_admittance"],
+                "stability_observer": {
+                    k: search["stability_observer"][k] for k in ("best_params", "candidates", "around", "first_seed")
+                },
+                "file": str(search_file),
+            }
+            | ({"conditions_rule": conditions["rule"], "conditions_file": str(conditions_file)} if conditions else {}),
             "episodes": rows,
             "summary": {name: {"all": controllers[name]["summary"]} for name in names},
             "base_motion": base_summary(rows),
