@@ -11,8 +11,8 @@ validation learning curves and the weights a policy picks over one episode.
 - ``--episode``: ``<family>_s<seed>`` of the held-out episode drawn.
 
 Writes ``DIR/residual_summary.json`` and ``residual_summary.md`` (per seed and aggregated: residual − best_constant,
-− variable_admittance, − analytic on J, mean force and success), ``DIR/residual_learning_curve.png`` and
-``DIR/residual_weights.png`` (or in ``--figures``).
+− variable_admittance, − stability_observer (when the results have it), − analytic on J, mean force and success),
+``DIR/residual_learning_curve.png`` and ``DIR/residual_weights.png`` (or in ``--figures``).
 
 **Aggregation over training seeds**: per held-out episode, the mean over the seeds of (residual − baseline); the
 interval is the bootstrap over episodes of that per-episode mean (the episodes are the resampled unit; the seeds are
@@ -40,7 +40,9 @@ import numpy as np
 from evaluation import metrics as M
 from evaluation.io import EvaluationError, atomic_save_figure, atomic_write_text, read_metrics, read_npz
 
-AGAINST = ("best_constant", "variable_admittance", "analytic")
+#: the baselines the residual is held against, each where every results folder has its rows (stability_observer:
+#: from issue 23's evaluations on)
+AGAINST = ("best_constant", "variable_admittance", "stability_observer", "analytic")
 METRICS = ("objective", "interaction_force_mean_n", "oscillation", "success")
 
 
@@ -75,12 +77,13 @@ def summarize(results: Sequence[str | Path], oracle: dict | None = None) -> dict
     if not keys:
         raise EvaluationError("the results share no held-out episode")
     agg: dict = {}
+    against = [b for b in AGAINST if all(_baseline_rows(m, b) for m in docs)]
     for (name, rows), m, r in zip(pols, docs, results):
         entry = {"results": str(r), "policy": name, "policy_dir": m.get("policy_dir"), "against": {}}
         c = m["controllers"][name]
         entry["policy_summary"] = {k: c[k] for k in ("objective", "interaction_force_mean_n", "oscillation")}
         entry["policy_summary"]["success_rate"] = c["success_rate"]
-        for base in AGAINST:
+        for base in against:
             b = _baseline_rows(m, base)
             entry["against"][base] = {
                 k: _diff(
@@ -90,7 +93,7 @@ def summarize(results: Sequence[str | Path], oracle: dict | None = None) -> dict
                 for k in METRICS
             }
         per_seed.append(entry)
-    for base in AGAINST:
+    for base in against:
         agg[base] = {}
         for k in METRICS:
             mine = np.array([[float(rows[p][k]) for p in keys] for _, rows in pols]).mean(axis=0)
@@ -113,8 +116,9 @@ def summarize(results: Sequence[str | Path], oracle: dict | None = None) -> dict
                 k: float(np.mean([float(_baseline_rows(docs[0], base)[p][k]) for p in keys]))
                 for k in ("objective", "interaction_force_mean_n", "oscillation", "success")
             }
-            for base in AGAINST
+            for base in against
         },
+        "against": against,
     }
     oracle = oracle if oracle is not None else docs[0].get("headroom")
     if oracle and oracle.get("available"):
@@ -140,24 +144,25 @@ def markdown(s: dict) -> str:
         lo, hi = d["ci95"]
         return f"{d['mean']:+.2f} [{lo:+.2f}, {hi:+.2f}]"
 
+    against = s.get("against", [b for b in AGAINST if b in s["aggregated"]])
     lines = [
         f"Held-out episodes: {len(s['episodes'])} ({', '.join(s['episodes'][:3])}, …); {s['n_seeds']} training seeds.",
         "",
         "| seed / run | J [N] | success | "
-        + " | ".join(f"− {b}: {names[k]}" for b in AGAINST for k in ("objective", "interaction_force_mean_n"))
+        + " | ".join(f"− {b}: {names[k]}" for b in against for k in ("objective", "interaction_force_mean_n"))
         + " |",
-        "|---|---|---|" + "---|" * (2 * len(AGAINST)),
+        "|---|---|---|" + "---|" * (2 * len(against)),
     ]
     for e in s["per_seed"]:
         lines.append(
             f"| {e['policy']} | {e['policy_summary']['objective']:.2f} | {e['policy_summary']['success_rate']:.0%} | "
-            + " | ".join(cell(e["against"][b][k]) for b in AGAINST for k in ("objective", "interaction_force_mean_n"))
+            + " | ".join(cell(e["against"][b][k]) for b in against for k in ("objective", "interaction_force_mean_n"))
             + " |"
         )
     a = s["aggregated"]
     lines.append(
         "| **mean over seeds** | | | "
-        + " | ".join(cell(a[b][k]) for b in AGAINST for k in ("objective", "interaction_force_mean_n"))
+        + " | ".join(cell(a[b][k]) for b in against for k in ("objective", "interaction_force_mean_n"))
         + " |"
     )
     lines += ["", f"Aggregation: {s['aggregation']}."]

@@ -12,11 +12,11 @@ KEYS = [("straight", 10000), ("turn", 10000), ("turn", 10001)]
 BASE = {"best_constant": 10.0, "variable_admittance": 10.5, "analytic": 10.0}
 
 
-def _doc(name, offsets, oracle_mean=-2.0):
+def _doc(name, offsets, oracle_mean=-2.0, base=BASE):
     """A table-carry metrics document: the policy's J = best_constant + offset per episode."""
     episodes = []
     for (fam, seed), off in zip(KEYS, offsets):
-        for c, j in BASE.items():
+        for c, j in base.items():
             episodes.append(
                 {"controller": c, "family": fam, "seed": seed, "objective": j + seed - 10000,
                  "interaction_force_mean_n": j - 2, "oscillation": 0.5, "success": True}
@@ -106,3 +106,16 @@ def test_weights_figure_labels_carry_no_robots_numbers(monkeypatch, tmp_path):
     residual.weights_figure("a", "straight_s10000", tmp_path / "w.png")
     labels = [txt.get_text() for txt in figs[0].axes[0].get_legend().get_texts()]
     assert len(labels) == 2 and not any(n in " ".join(labels) for n in ("6.4", "20 kg", "0.4"))
+
+
+def test_the_stability_observer_is_a_baseline_where_every_results_folder_has_it(monkeypatch):
+    with_so = {**BASE, "stability_observer": 9.0}
+    docs = {"a": _doc("s1", [-1.0] * 3, base=with_so), "b": _doc("s2", [-1.0] * 3, base=with_so)}
+    monkeypatch.setattr(residual, "read_metrics", lambda r, exp: docs[str(r)])
+    s = residual.summarize(["a", "b"])
+    assert s["against"] == ["best_constant", "variable_admittance", "stability_observer", "analytic"]
+    assert s["aggregated"]["stability_observer"]["objective"]["mean"] == pytest.approx(0.0)  # 9 − 1 vs 9
+    assert "− stability_observer: J [N]" in residual.markdown(s)
+    docs["b"] = _doc("s2", [-1.0] * 3)  # an evaluation from before issue 23: no observer rows
+    s = residual.summarize(["a", "b"])
+    assert "stability_observer" not in s["aggregated"] and "stability_observer" not in residual.markdown(s)
