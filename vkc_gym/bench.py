@@ -101,10 +101,14 @@ def bench_env(env_id: str, steps: int = 200, **make_kwargs) -> dict:
     }
 
 
+#: the environments timed by default: one per task (TableCarryJ-v0 steps the same simulation as TableCarry-v0)
+DEFAULT_ENVS = tuple(e for e in vkc_gym.ENV_IDS if e != "vkc_gym/TableCarryJ-v0")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=200, help="agent steps timed per environment (default 200)")
-    parser.add_argument("--env", action="append", choices=vkc_gym.ENV_IDS, help="environment (default: all of them)")
+    parser.add_argument("--env", action="append", choices=vkc_gym.ENV_IDS, help="environment (default: one per task)")
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     if args.steps <= 0:
@@ -117,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(header)
     results = []
-    for env_id in args.env or vkc_gym.ENV_IDS:
+    for env_id in args.env or DEFAULT_ENVS:
         r = bench_env(env_id, args.steps)
         results.append(r)
         print(
