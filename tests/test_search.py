@@ -108,3 +108,17 @@ def test_train_runs_one_ordinary_run_folder_per_seed_as_ray_tasks(local_ray, tmp
         last = json.loads((run / "last.json").read_text())
         assert last["num_timesteps"] == 8 and (run / "config.yml").is_file()
         assert f"seed: {s}" in (run / "config.yml").read_text()
+
+
+def test_adopt_writes_the_constrained_choice_as_the_best_and_keeps_the_grids_own():
+    data = {"best": {"damping_multiplier": 0.16, "mass_multiplier": 1.0}, "reference_damping": [40.0, 10.0],
+            "reference_mass": [20.0, 5.0]}  # fmt: skip
+    safe = {"min_success": 0.99, "grid": [{}, {}], "episodes": [{}] * 300,
+            "chosen": {"damping_multiplier": 0.253, "mass_multiplier": 1.0, "objective_mean": 8.5,
+                       "success_rate": 1.0, "constraint_met": True}}  # fmt: skip
+    out = search.adopt_constrained(data, safe)
+    assert out["best"]["damping_multiplier"] == 0.253 and out["best"]["admittance_damping"] == pytest.approx([10.12, 2.53])
+    assert out["unconstrained_best"] == data["best"] and "150 tuning episodes" in out["best"]["chosen_by"]
+    safe["chosen"]["constraint_met"] = False
+    with pytest.raises(ValueError, match="success constraint"):
+        search.adopt_constrained(data, safe)
