@@ -117,7 +117,9 @@ def test_adopt_writes_the_constrained_choice_as_the_best_and_keeps_the_grids_own
             "chosen": {"damping_multiplier": 0.253, "mass_multiplier": 1.0, "objective_mean": 8.5,
                        "success_rate": 1.0, "constraint_met": True}}  # fmt: skip
     out = search.adopt_constrained(data, safe)
-    assert out["best"]["damping_multiplier"] == 0.253 and out["best"]["admittance_damping"] == pytest.approx([10.12, 2.53])
+    assert out["best"]["damping_multiplier"] == 0.253 and out["best"]["admittance_damping"] == pytest.approx(
+        [10.12, 2.53]
+    )
     assert out["unconstrained_best"] == data["best"] and "150 tuning episodes" in out["best"]["chosen_by"]
     safe["chosen"]["constraint_met"] = False
     with pytest.raises(ValueError, match="success constraint"):

@@ -27,6 +27,7 @@ from sphinx.errors import ExtensionError
 #: env id → page name, in the docs' order
 PAGES = {
     "vkc_gym/TableCarry-v0": "table_carry",
+    "vkc_gym/TableCarryJ-v0": "table_carry_j",
     "vkc_gym/LissajousTrace-v0": "lissajous_trace",
     "vkc_gym/VelocityWave-v0": "velocity_wave",
 }
