@@ -15,9 +15,10 @@ SHIPPED_POLICY := training/shipped/table_carry_residual
 .PHONY: docs docs-check
 
 sysdeps:
-	@bash scripts/system-deps.sh
+	@PYTHON=$(PYTHON) bash scripts/system-deps.sh
 
-$(VENV)/bin/activate:
+# sysdeps first: on a bare Debian machine python3 makes no venv without python3-venv
+$(VENV)/bin/activate: | sysdeps
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip
 
@@ -27,9 +28,12 @@ $(VENV)/bin/activate:
 CORE_SOURCES := setup.py CMakeLists.txt $(wildcard native/*.cpp native/osqp_shim/*)
 BUILD_DEPS   := "setuptools>=77" wheel "nanobind>=2.0" "pin>=3.0" "osqp>=1.0" cmeel-eigen cmeel-urdfdom-headers
 
-# torch==2.13.0 first: that version is a CPU build on this machine's disk; anything else pulls CUDA.
+# torch==2.13.0 first: on this project's machines that version is a CPU build on disk (anything else pulls CUDA).
+# Elsewhere PyPI's Linux torch is a CUDA build of several GB: point pip at the PyTorch project's CPU wheel index,
+#   make eval TORCH_PIP_ARGS="--index-url <that index>"
+TORCH_PIP_ARGS ?=
 $(VENV)/.installed-test: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate sysdeps
-	$(PIP) install --quiet torch==2.13.0
+	$(PIP) install --quiet torch==2.13.0 $(TORCH_PIP_ARGS)
 	$(PIP) install --quiet $(BUILD_DEPS)
 	$(PIP) install --quiet -e ".[train,search,test,dev,video]" --no-build-isolation
 	$(PY) -m controller.native || true
@@ -37,7 +41,7 @@ $(VENV)/.installed-test: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate s
 
 # The train extra (torch, SB3) too: make eval loads the shipped residual policy.
 $(VENV)/.installed: pyproject.toml $(CORE_SOURCES) | $(VENV)/bin/activate sysdeps
-	$(PIP) install --quiet torch==2.13.0
+	$(PIP) install --quiet torch==2.13.0 $(TORCH_PIP_ARGS)
 	$(PIP) install --quiet $(BUILD_DEPS)
 	$(PIP) install --quiet -e ".[train]" --no-build-isolation
 	$(PY) -m controller.native || true
@@ -104,4 +108,4 @@ lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff format --check .
 
 clean:
-	rm -rf $(VENV) results build *.egg-info controller/_core*.so
+	rm -rf $(VENV) results build *.egg-info controller/_core*.so controller/_core_build.json docs/_build docs/_generated

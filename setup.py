@@ -107,7 +107,9 @@ class CMakeBuild(build_ext):
         build = base / f"vkc_core-{build_key()}"
         _prune_stale_builds(base, keep=build)
         build.mkdir(parents=True, exist_ok=True)
-        (build / "vkc_build_key.json").write_text(json.dumps({"paths": sys.path, "python": sys.executable}))
+        # the paths that exist now: a later build prunes this folder once one of them (its environment) is gone
+        live = [p for p in sys.path if p and Path(p).exists()]
+        (build / "vkc_build_key.json").write_text(json.dumps({"paths": live, "python": sys.executable}))
         target.unlink(missing_ok=True)
         configure = [
             cmake,

@@ -65,7 +65,7 @@ def _load_core():
     setup.py recorded, rather than as the import error of a half-initialised ``controller`` package."""
     if importlib.util.find_spec("controller._core") is None:
         record = read_build_record()
-        if record:
+        if record and not record.get("built"):  # a record of a build that succeeded says nothing about its absence
             return None, f"the compiled core was not built: {record.get('cause')}", record.get("fix") or REBUILD
         source = Path(__file__).resolve().parent.parent
         if (source / "setup.py").is_file() and (source / "native").is_dir():

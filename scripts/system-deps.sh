@@ -8,6 +8,15 @@ missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
+# The Python the Makefile uses (PYTHON, default python3) must make venvs and have its C headers (CMake's
+# Development.Module, for the compiled core). Debian's own python3 has them only with python3-venv and
+# python3-dev; a Python built elsewhere (pyenv, conda) carries both, so only Debian's is given the packages.
+py="${PYTHON:-python3}"
+if [ "$(command -v "$py" 2>/dev/null)" = /usr/bin/python3 ] || [ "$(command -v "$py" 2>/dev/null)" = /usr/bin/"$py" ]; then
+  "$py" -c "import ensurepip" 2>/dev/null || missing+=(python3-venv)
+  "$py" -c "import os, sysconfig; assert os.path.isfile(os.path.join(sysconfig.get_paths()['include'], 'Python.h'))" \
+    2>/dev/null || missing+=(python3-dev)
+fi
 [ ${#missing[@]} -eq 0 ] && exit 0
 if ! command -v apt-get >/dev/null 2>&1 || [ "$(id -u)" -ne 0 ]; then
   echo "system-deps: missing ${missing[*]} (g++/cmake build the compiled controller core; the Mesa packages give" \

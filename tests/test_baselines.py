@@ -190,3 +190,23 @@ def test_conditions_aware_holds_the_cell_of_the_drawn_delay():
     policy.reset()
     with pytest.raises(InputError, match="no cell for a delay of 5"):
         policy(np.zeros(6))
+
+
+@pytest.mark.parametrize(
+    ("field", "bad"),
+    [
+        ("index_on", "a"),
+        ("reference_force_n", float("inf")),
+        ("reference_force_n", 0.0),
+        ("damping_raise", True),
+        ("mass_raise", 0.5),
+        ("cutoff_hz", float("nan")),
+        ("window_s", -1.0),
+    ],
+)
+def test_stability_observer_params_refuse_bad_gains_by_name(field, bad):
+    from controller.errors import InputError
+    from vkc_gym.baselines import StabilityObserverParams
+
+    with pytest.raises(InputError, match=rf"StabilityObserverParams\.{field} must be"):
+        StabilityObserverParams(**{field: bad})

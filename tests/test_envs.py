@@ -825,6 +825,8 @@ _BAD_ARGUMENTS = {
         "switch_at_s": [0.0, -1.0, float("nan"), float("inf"), "a", True],
     },
 }
+#: TableCarryJ-v0 is TableCarry-v0 registered with other defaults: the same arguments
+_BAD_ARGUMENTS["vkc_gym/TableCarryJ-v0"] = _BAD_ARGUMENTS["vkc_gym/TableCarry-v0"]
 
 
 def _env_class(env_id):
@@ -884,6 +886,7 @@ _BAD_OPTIONS = {
     "vkc_gym/LissajousTrace-v0": {"analytic": _BOOL, "offset_angle_rad": [float("nan"), float("inf"), "a", [1], True]},
     "vkc_gym/VelocityWave-v0": {"analytic": _BOOL, "amplitude": [0, 4, "a", True]},
 }
+_BAD_OPTIONS["vkc_gym/TableCarryJ-v0"] = _BAD_OPTIONS["vkc_gym/TableCarry-v0"]
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

@@ -100,6 +100,19 @@ def test_a_policy_without_the_train_extra_names_the_extra(tmp_path, capsys, monk
     assert not (tmp_path / "res" / "lissajous").exists()  # refused before any experiment ran
 
 
+def test_a_search_file_from_before_the_stability_observer_is_refused_by_name(tmp_path, capsys):
+    import json
+
+    from evaluation.experiments.table_carry import SEARCH_FILE
+
+    old = json.loads(SEARCH_FILE.read_text())
+    del old["stability_observer"]
+    (tmp_path / "old.json").write_text(json.dumps(old))
+    code, _, err = _run(capsys, "table-carry", "--out", str(tmp_path / "res"), "--search", str(tmp_path / "old.json"))
+    assert code == 2
+    _one_clear_line(err, "has no stability_observer", "python -m training.search so")
+
+
 def test_report_of_a_missing_folder(tmp_path, capsys):
     code, _, err = _run(capsys, "report", "--out", str(tmp_path / "nothing"))
     assert code == 2

@@ -21,8 +21,12 @@ CASES = {
     "train_residual.py": (["--steps", "2000"], "the trained policy for 2 s", 240),
     "evaluate_shipped_policy.py": (["--seconds", "4"], "residual − analytic on J", 120),
     "tiago.py": ([], "tiago_dual", 60),
-    "peers_benchmark.py": (["--ticks", "50"], "", 240),
+    # with the peers extra the benchmark runs and ends with its ratio line; without it the example skips in one
+    # line (test_the_peers_example_skips_cleanly_without_the_extra checks that line whole)
+    "peers_benchmark.py": (["--ticks", "50"], "ratio mink+daqp/ours =", 240),
 }
+#: what an example prints instead when its extra is absent
+SKIPPED = {"peers_benchmark.py": "skipped: the peers extra is not installed"}
 
 
 def test_every_example_has_a_case():
@@ -40,6 +44,10 @@ def run(name: str, args: list[str]) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_example_runs(name, tmp_path):
     args, expected, _ = CASES[name]
+    if name in SKIPPED:
+        from evaluation.peers import missing_packages
+
+        expected = SKIPPED[name] if missing_packages() else expected
     proc = run(name, [a.format(tmp=tmp_path) for a in args])
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert expected in proc.stdout, proc.stdout

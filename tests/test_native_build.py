@@ -65,6 +65,13 @@ def test_the_python_backend_line_carries_the_cause_and_the_fix(monkeypatch):
     assert native.main() == 1
 
 
+def test_a_record_of_a_successful_build_without_its_extension_is_not_the_cause(monkeypatch, tmp_path):
+    """``make clean`` style: the extension removed, its record ("built") left: the cause is not an empty string."""
+    monkeypatch.setattr(native, "__file__", str(tmp_path / "site-packages" / "controller" / "native.py"))
+    core, cause, _ = _load_without_the_extension(monkeypatch, tmp_path, {"built": True, "cause": "", "fix": ""})
+    assert core is None and cause == "the compiled core was not built: controller._core is not in this installation"
+
+
 @pytest.mark.skipif(not native.AVAILABLE, reason="no compiled core in this installation")
 def test_a_built_core_has_a_record_that_says_so():
     record = native.read_build_record()

@@ -188,3 +188,18 @@ def test_every_packaged_block_is_valid_and_zoo_compatible(algo):
     assert table["env_kwargs"].get("action_mode", "rate") == {"sac": "target", "td3": "rate", "ppo": "target"}[algo]
     assert table["env_kwargs"]["weight_groups"] == ["admittance_damping", "admittance_mass"]
     assert table["max_episode_steps"] == 300
+
+
+def test_the_ppo_recipe_has_a_block_for_the_id_that_trains_what_j_scores():
+    """TableCarryJ-v0's registered defaults are the recipe's env set-up: its block sets only the episode length."""
+    from training import config as cfg
+    from training.envs import make_env
+
+    config = cfg.from_hyperparams("ppo", "vkc_gym/TableCarryJ-v0")
+    assert (config.total_timesteps, config.n_envs, config.max_episode_steps) == (102400, 1, 300)
+    env = make_env(config)
+    try:
+        u = env.unwrapped
+        assert (u.action_mode, u.action_rate_limit, env.spec.max_episode_steps) == ("target", 0.01, 300)
+    finally:
+        env.close()

@@ -258,23 +258,19 @@ class StabilityObserverParams:
     base_action: tuple[float, ...] | None = None
 
     def __post_init__(self):
-        for name in ("cutoff_hz", "window_s", "rise_s", "release_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise InputError(f"StabilityObserverParams.{name} must be a positive number, got {v!r}")
-        if not (isinstance(self.reference_force_n, (int, float)) and self.reference_force_n > 0):
+        from vkc_gym.envs.base import _real_argument  # the environments' one check of numeric arguments
+
+        where = "StabilityObserverParams."
+        for name in ("cutoff_hz", "window_s", "reference_force_n", "rise_s", "release_s"):
+            _real_argument(where + name, getattr(self, name), 0.0, math.inf, low_open=True)
+        _real_argument(where + "index_on", self.index_on, 0.0, math.inf)
+        _real_argument(where + "index_full", self.index_full, 0.0, math.inf)
+        if not self.index_on < self.index_full:
             raise InputError(
-                f"StabilityObserverParams.reference_force_n must be > 0 [N], got {self.reference_force_n!r}"
+                f"StabilityObserverParams needs index_on < index_full, got {self.index_on!r}, {self.index_full!r}"
             )
-        if not 0.0 <= self.index_on < self.index_full < math.inf:
-            raise InputError(
-                f"StabilityObserverParams needs 0 ≤ index_on < index_full (finite), got {self.index_on!r}, "
-                f"{self.index_full!r}"
-            )
-        for name in ("damping_raise", "mass_raise"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 1):
-                raise InputError(f"StabilityObserverParams.{name} must be a factor ≥ 1, got {v!r}")
+        for name in ("damping_raise", "mass_raise"):  # factors ≥ 1 [×]
+            _real_argument(where + name, getattr(self, name), 1.0, math.inf)
 
 
 class StabilityObserver:

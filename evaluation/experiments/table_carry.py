@@ -138,6 +138,13 @@ def seeds_for(first_seed: int, episodes: int) -> list[int]:
     return [int(first_seed) + i for i in range(episodes)]
 
 
+#: what a search file must hold for the rows of this benchmark (``python -m training.search``)
+SEARCH_KEYS = ("best", "variable_admittance", "stability_observer")
+#: the rule's cells are reached through the action's ranges, widened past the rule's farthest multiplier by this
+#: factor, so that a multiplier at the edge is not clipped by rounding
+RANGE_MARGIN = 1.001
+
+
 def read_json(path: Path, what: str) -> dict:
     path = Path(path)
     if not path.is_file():
@@ -168,6 +175,7 @@ def controller_runs(search: dict, env_kwargs: dict, conditions: dict | None = No
 
     import vkc_gym  # noqa: F401
     from vkc_gym.baselines import REFERENCE_DAMPING, REFERENCE_MASS
+    from vkc_gym.residual import WEIGHT_GROUPS
 
     env = gym.make(ENV_ID, **env_kwargs).unwrapped
     try:
@@ -196,8 +204,14 @@ def controller_runs(search: dict, env_kwargs: dict, conditions: dict | None = No
             d_ref = float(np.mean(np.asarray(REFERENCE_DAMPING) / d_now))
             m_ref = float(np.mean(np.asarray(REFERENCE_MASS) / m_now))
             reach = {
-                "admittance_damping": max([3.0] + [max(d * d_ref, 1 / (d * d_ref)) * 1.001 for _, d, _ in rule]),
-                "admittance_mass": max([4.0] + [max(m * m_ref, 1 / (m * m_ref)) * 1.001 for _, _, m in rule]),
+                "admittance_damping": max(
+                    [WEIGHT_GROUPS["admittance_damping"].range]
+                    + [max(d * d_ref, 1 / (d * d_ref)) * RANGE_MARGIN for _, d, _ in rule]
+                ),
+                "admittance_mass": max(
+                    [WEIGHT_GROUPS["admittance_mass"].range]
+                    + [max(m * m_ref, 1 / (m * m_ref)) * RANGE_MARGIN for _, _, m in rule]
+                ),
             }
             aware = {
                 "make_kwargs": {**env_kwargs, "weight_ranges": reach},
@@ -508,6 +522,13 @@ def run(
     folder = Path(out) / EXPERIMENT
     seeds = seeds_for(seed, episodes)
     search = read_json(search_file, "search")
+    missing = [k for k in SEARCH_KEYS if not isinstance(search.get(k), dict)]
+    if missing:  # e.g. a search file written before the stability observer was tuned
+        raise EvaluationError(
+            f"the search file {str(search_file)!r} has no {', '.join(missing)} (written by an older search): run"
+            f" `python -m training.search so --search {search_file}` (stability_observer) or `python -m"
+            " training.search tune` for a new file"
+        )
     oracle = read_json(oracle_file, "oracle") if oracle_file is not None and Path(oracle_file).is_file() else None
     robot_kwargs = {} if common.robot() == "pr2" else {"robot": common.robot()}
     conditions = (

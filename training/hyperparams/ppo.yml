@@ -36,6 +36,16 @@ vkc_gym/TableCarry-v0:
     max_episode_steps: 300     # 15 s training episodes (the benchmark runs 12 s)
     tracking_weight: 0.0       # J scores the force and its oscillation, not the person's arm stretch
 
+# The same recipe on the id registered to train what J scores: its registered defaults are the env set-up above
+# (target mode, 0.01 per step, 1 s filter; the reward J's per-step form), so only the episode length is set here.
+vkc_gym/TableCarryJ-v0:
+  <<: *default
+  n_timesteps: 102400
+  n_envs: 1
+  n_steps: 1024
+  env_kwargs:
+    max_episode_steps: 300     # 15 s training episodes (the benchmark runs 12 s)
+
 Pendulum-v1:
   <<: *default
   n_timesteps: 100000
@@ -48,3 +58,4 @@ Pendulum-v1:
 vkc-train:
   default: {eval_freq: 10000, n_eval_episodes: 5, checkpoint_freq: 10000, log_interval: null}
   vkc_gym/TableCarry-v0: {eval_freq: 10240, n_eval_episodes: 5, checkpoint_freq: 10240}
+  vkc_gym/TableCarryJ-v0: {eval_freq: 10240, n_eval_episodes: 5, checkpoint_freq: 10240}
