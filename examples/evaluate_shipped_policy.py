@@ -1,7 +1,7 @@
 """Evaluate the shipped residual policy (training/shipped/table_carry_residual) against the analytic controller on
 one held-out episode, scored with the objective J (mean force + 2 × oscillation + 100 N if the episode ends early).
 
-The whole held-out comparison (15 episodes per controller, paired, with bootstrap intervals) is
+The whole held-out comparison (50 episodes per controller, paired, with bootstrap intervals) is
 ``vkc-eval table-carry --policy training/shipped/table_carry_residual``, which ``make eval`` runs.
 Needs the ``train`` extra (torch, Stable-Baselines3).
 
@@ -37,7 +37,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python examples/evaluate_shipped_policy.py",
                                      description=__doc__.splitlines()[0])  # fmt: skip
     parser.add_argument("--family", default="straight", help="path family (default straight)")
-    parser.add_argument("--seed", type=int, default=10000, help="held-out seed (10000–10002 in vkc-eval)")
+    parser.add_argument("--seed", type=int, default=10000, help="held-out seed (10000–10009 in vkc-eval)")
     parser.add_argument("--seconds", type=float, default=12.0, help="episode length [s] (vkc-eval: 12)")
     args = parser.parse_args(argv)
     try:
