@@ -315,15 +315,9 @@ def tune(
     so, so_rows = tune_stability_observer(d, m, so_per_family, duration_s, address, workers, so_candidates, families)
     return {
         "kind": "table-carry constant-weight search",
-        "seeds": "tuning",
-        "first_seed": TUNING_SEED_BASE,
-        "episodes_per_family": per_family,
-        "families": list(families),
-        "duration_s": float(duration_s),
+        **_grid_header("tuning", TUNING_SEED_BASE, per_family, families, duration_s, damping_grid, mass_grid),
         "reference_damping": list(REFERENCE_DAMPING),
         "reference_mass": list(REFERENCE_MASS),
-        "damping_grid": [float(x) for x in damping_grid],
-        "mass_grid": [float(x) for x in mass_grid],
         "grid": table,
         "best": {
             "damping_multiplier": d,
@@ -488,15 +482,9 @@ def conditions(
     rows = [have[c] if c in have else next(ran) for c in calls]
     return {
         "kind": "table-carry conditions-aware rule (delay → constant cell)",
-        "seeds": "tuning",
-        "first_seed": TUNING_SEED_BASE,
-        "episodes_per_family": per_family,
-        "families": list(families),
-        "duration_s": float(duration_s),
+        **_grid_header("tuning", TUNING_SEED_BASE, per_family, families, duration_s, damping_grid, mass_grid),
         "reference_damping": list(REFERENCE_DAMPING),
         "reference_mass": list(REFERENCE_MASS),
-        "damping_grid": [float(x) for x in damping_grid],
-        "mass_grid": [float(x) for x in mass_grid],
         "fallback": {"damping_multiplier": float(fallback[0]), "mass_multiplier": float(fallback[1])},
         "rule": fit_conditions_rule(rows, fallback),
         "reused_episodes": sum(c in have for c in calls),
@@ -573,14 +561,21 @@ def oracle(
         )
     return {
         "kind": "table-carry per-episode oracle",
-        "seeds": "held-out",
-        "first_seed": int(first_seed),
+        **_grid_header("held-out", int(first_seed), per_family, families, duration_s, damping_grid, mass_grid),
+        "per_episode": per_episode,
+    }
+
+
+def _grid_header(seeds: str, first_seed: int, per_family: int, families, duration_s, damping_grid, mass_grid) -> dict:
+    """What every grid search's file says of its episodes and its grid (``seeds``: "tuning" or "held-out")."""
+    return {
+        "seeds": seeds,
+        "first_seed": first_seed,
         "episodes_per_family": per_family,
         "families": list(families),
         "duration_s": float(duration_s),
         "damping_grid": [float(x) for x in damping_grid],
         "mass_grid": [float(x) for x in mass_grid],
-        "per_episode": per_episode,
     }
 
 
