@@ -42,7 +42,8 @@ VKC_DET_FLOOR = 0.25
 #: The most calls the replay log of a controller keeps since its last reset (copy and pickle: the class docstring):
 #: 10 minutes at 200 Hz. Beyond it the log is dropped and the controller cannot be copied until its next reset.
 REPLAY_MAX_TICKS = 120_000
-#: The replay log's memory per tick, measured (the PR2, a TableCarry episode's admittance tasks: 385) [bytes].
+#: The replay log's memory per tick [bytes]: a PR2 admittance tick logs a tuple, one array of q and the task and dt,
+#: 400 bytes (tests/test_controller_base.py measures it against this bound).
 REPLAY_BYTES_PER_TICK = 400
 
 

@@ -554,3 +554,28 @@ def test_a_copy_replays_a_task_of_another_dtype_as_it_was(kin):
     twin = pickle.loads(pickle.dumps(c))
     task = trusted_velocity_task(np.full(6, 0.02, dtype=np.float32))
     assert np.array_equal(c.step(q, task, DT).qdot, twin.step(q, task, DT).qdot)
+
+
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_the_replay_log_holds_no_more_than_its_documented_bytes_per_tick(kin, backend):
+    """REPLAY_BYTES_PER_TICK is a bound that the log keeps, measured here on admittance ticks (TableCarry's)."""
+    import sys
+
+    from controller import native
+    from controller.controller_base import REPLAY_BYTES_PER_TICK
+
+    if backend == "compiled" and not native.AVAILABLE:
+        pytest.skip(native.UNAVAILABLE_REASON)
+    ctrl = VKCController(kin, ControllerConfig(backend=backend))
+    q = kin.home.copy()
+    ctrl.reset(q)
+    before = len(ctrl._replay)
+    ticks = 200
+    for i in range(ticks):
+        ctrl.step(q, AdmittanceTask(np.full(6, 0.1 * np.sin(0.1 * i))), DT)
+    calls = ctrl._replay[before:]
+    assert len(calls) == ticks
+    # what each tick adds: its tuple, its array (header and data) and its float dt; the task class and the held
+    # relative pose are shared objects, not per-tick memory
+    size = sum(sys.getsizeof(c) + sum(sys.getsizeof(x) for x in c if isinstance(x, (np.ndarray, float))) for c in calls)
+    assert size / ticks <= REPLAY_BYTES_PER_TICK, size / ticks
