@@ -1,11 +1,12 @@
 """Benchmark: microseconds per controller ``step`` on the PR2 and TIAGo++ (kinematics + QP 1 + QP 2 + gradient).
 
     python -m controller.bench [--robot pr2|tiago_dual] [--ticks N] [--warmup N] [--json out.json]
-    python -m controller.bench --peers [--ticks N] [--block N] [--json out.json]
+    python -m controller.bench --peers [--ticks N] [--block N] [--json out.json] [--placo-python PATH]
 
-With ``--peers`` it compares ours with pink and mink (DAQP and OSQP) on the same model and target instead
-(``evaluation.peers``, run in its own process: it needs MuJoCo for mink, which :mod:`controller` never imports;
-the ``peers`` extra).
+With ``--peers`` it compares ours (feed-forward off and on) with placo, pink and mink (DAQP and OSQP) on the same
+model and target instead (``evaluation.peers``, run in its own process: it needs MuJoCo for mink, which
+:mod:`controller` never imports; the ``peers`` extra; placo, whose ``pin`` is not the project's, runs from its own
+virtual environment, named by ``--placo-python``).
 
 By default it runs both robots, the PR2 (``vkc_gym/assets/pr2.xml``, holonomic base) and TIAGo++
 (``vkc_gym/assets/tiago_dual.xml``, differential-drive base), every controller of both in the same interleaved loop,
@@ -167,6 +168,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     parser.add_argument("--peers", action="store_true", help="compare with pink and mink (the peers extra)")
     parser.add_argument("--block", type=int, default=10, help="--peers: ticks per block of one solver (default 10)")
+    parser.add_argument("--placo-python", help="--peers: an interpreter that has placo (evaluation.peers)")
     args = parser.parse_args(argv)
     if args.ticks is None:
         args.ticks = 2000 if args.peers else 4000
@@ -259,6 +261,8 @@ def _peers(args) -> int:
     cmd += ["--block", str(args.block), "--dt", repr(DT)]
     if args.json:
         cmd += ["--json", str(args.json)]
+    if args.placo_python:
+        cmd += ["--placo-python", args.placo_python]
     return subprocess.run(cmd, check=False).returncode
 
 

@@ -60,7 +60,7 @@ def test_peers_runs_the_evaluation_harness_in_its_own_process(tmp_path, capfd):
         assert code == 2 and "vkc-gym[peers]" in captured.err
     else:
         assert code == 0 and captured.out.strip().splitlines()[-1].startswith("ratio mink+daqp/ours = ")
-        assert set(json.loads(out.read_text())) == set(peers.SOLVERS)
+        assert set(json.loads(out.read_text())) == set(peers.default_solvers(peers.placo_python()[0]))
 
 
 def test_bench_runs_one_robot_when_asked(tmp_path, capsys):
