@@ -1,8 +1,9 @@
-"""The peers benchmark: our compiled VKC tick against pink and mink (each with DAQP and OSQP) on the same PR2 model
-and moving target, a short run of ``python -m controller.bench --peers``.
+"""The peers benchmark: our compiled VKC tick (feed-forward off and on) against pink and mink (each with DAQP and
+OSQP), and placo when ``$VKC_PLACO_PYTHON`` names its venv's interpreter, on the same PR2 model and moving target, a
+short run of ``python -m controller.bench --peers``.
 
 Needs the ``peers`` extra (``pip install ".[peers]"``: pin-pink, mink, daqp, qpsolvers); without it this example
-says so in one line and exits 0. The benchmarks page gives the full run's figures.
+says so in one line and exits 0. The benchmarks page gives the full run's figures and placo's set-up.
 
     python examples/peers_benchmark.py [--ticks 200]
 """
