@@ -296,7 +296,11 @@ class _Placo(_Runner):
                 "regularization": DAMPING,
             },
         }
-        self._request(spec)
+        try:
+            self._request(spec)
+        except PeerError:
+            self._stderr.close()
+            raise
 
     def _request(self, message: dict) -> dict:
         try:
