@@ -19,6 +19,7 @@ _VECTOR_LENGTHS = {
     "base_weight": 3,
     "vkc_weight": 6,
     "admittance_damping": 6,
+    "admittance_mass": 6,
     "vkc_velocity_limit": 6,
     "reference_twist_limit": 2,
 }
@@ -101,6 +102,7 @@ _RANGES = {
     "vkc_posture_gain": (0.0, False, 1e6, False),
     "manipulability_gain": (0.0, False, _WEIGHT_MAX, False),
     "admittance_damping": (0.0, True, _WEIGHT_MAX, False),
+    "admittance_mass": (0.0, False, _WEIGHT_MAX, False),
     "vkc_velocity_limit": (0.0, True, 1e6, False),
     "reference_twist_limit": (0.0, True, 1e6, False),
     "velocity_limit_scale": (0.0, True, 1.0, False),
@@ -167,8 +169,13 @@ class ControllerConfig:
             keeps about the paper's strength (``λ/|γ(q_0)|`` = 0.1/0.082 ≈ 1.2) and the VKC's term gets the same
             meaning. The Sec. 6.1 verdict under each setting is in the sensitivity table (``results/report.md``).
 
-    Admittance (19):
+    Admittance (19) and its virtual mass (:mod:`controller.admittance`):
         admittance_damping: ``D`` diagonal, ``V_bv^v = D⁻¹ h^v`` [N·s/m ×3, N·m·s/rad ×3].
+        admittance_mass: ``M`` diagonal of the mass-damper ``M V̇ + D V = h^v`` [kg ×3, kg·m² ×3], ≥ 0: the
+            wrench is low-passed with time constant ``M/D`` before (19) by :class:`controller.admittance.Admittance`,
+            which a caller runs on the raw wrench to build the :class:`~controller.tasks.AdmittanceTask` (the
+            controllers' tick reads ``D`` only). 0 (the default) is the paper's pure damper; with a sensing delay
+            and a grasped load the damper alone is unstable (TableCarry sets 20 kg, 5 kg·m²).
 
     Limits (the base and joint velocity limits and joint position limits come from the robot model):
         vkc_velocity_limit: ``χ̇_max`` [m/s ×3, rad/s ×3].
@@ -219,6 +226,7 @@ class ControllerConfig:
     manipulability_gain_scaling: str = "reset"
 
     admittance_damping: tuple[float, ...] = (40.0, 40.0, 40.0, 10.0, 10.0, 10.0)
+    admittance_mass: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     vkc_velocity_limit: tuple[float, ...] = (0.5, 0.5, 0.5, 1.0, 1.0, 1.0)
     velocity_limit_scale: float = 1.0

@@ -96,6 +96,8 @@ def test_a_bool_field_takes_only_booleans(name):
         ("fallback_scale", 1.1),
         ("base_weight", (1.0, -1.0, 1.0)),
         ("admittance_damping", 0.0),
+        ("admittance_mass", -1.0),
+        ("admittance_mass", (20.0, 20.0, 20.0, 5.0, 5.0, 1e13)),
         ("reference_twist_limit", (10.0, 0.0)),
     ],
 )
@@ -135,3 +137,11 @@ def test_given_fields_are_those_passed_and_every_field_of_a_derived_config():
     assert c.replace(max_iter=10).given_fields() == every == dataclasses.replace(c).given_fields()
     assert pickle.loads(pickle.dumps(c)).given_fields() == c.given_fields() == copy.deepcopy(c).given_fields()
     assert c == ControllerConfig(2.0, backend="python", vkc_posture_gain=0.0)  # not part of equality
+
+
+def test_the_admittance_mass_is_six_masses_and_zero_is_the_paper_s_pure_damper():
+    assert ControllerConfig().admittance_mass == (0.0,) * 6  # the paper's (19): no mass
+    assert ControllerConfig(admittance_mass=20).admittance_mass == (20.0,) * 6
+    assert ControllerConfig(admittance_mass=np.zeros(6)).admittance_mass == (0.0,) * 6  # 0 is allowed (closed)
+    with pytest.raises(ConfigError, match=r"ControllerConfig\.admittance_mass must be a number or 6 numbers"):
+        ControllerConfig(admittance_mass=(20.0, 5.0))
