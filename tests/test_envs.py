@@ -762,6 +762,36 @@ def test_controller_config_changes_the_fields_it_gives_and_a_derived_one_whole()
         gym.make("vkc_gym/TableCarry-v0", controller_config={"backend": "python"})
 
 
+def test_table_carry_s_admittance_mass_is_the_config_s_and_the_controller_side_law_runs_it():
+    """The admittance_mass argument feeds ControllerConfig.admittance_mass (and wins over controller_config's);
+    controller.admittance.Admittance runs M and D of the configuration in use, residual included."""
+    from controller import ControllerConfig
+    from controller.admittance import Admittance, AdmittanceParams
+    from vkc_gym.envs.table_carry import TABLE_CARRY_MASS
+
+    env = gym.make("vkc_gym/TableCarry-v0", family="turn", speed=0.8).unwrapped
+    assert env.base_config.admittance_mass == TABLE_CARRY_MASS
+    np.testing.assert_array_equal(env.admittance_mass, TABLE_CARRY_MASS)
+    assert isinstance(env.admittance, Admittance)
+    assert env.admittance.params == AdmittanceParams.from_config(env.base_config, env.control_dt)
+    env.reset(seed=2)
+    a = np.array([0.8, -0.6], dtype=np.float32)  # rate mode: the residual moves 0.025 × a per step
+    for _ in range(3):
+        _, _, _, _, info = env.step(a)
+    c = env.controller.config
+    m = info["admittance_mass_multiplier"]
+    assert m == pytest.approx(4.0 ** (-0.6 * 0.025 * 3))
+    np.testing.assert_allclose(c.admittance_mass, np.array(TABLE_CARRY_MASS) * m, rtol=1e-12)
+    assert env.admittance.params == AdmittanceParams.from_config(c, env.control_dt)
+    assert env.admittance.wrench == tuple(info["wrench_v_filtered"])
+    # the argument feeds the config; controller_config's mass counts when the argument is not given
+    assert gym.make("vkc_gym/TableCarry-v0", admittance_mass=0.0).unwrapped.base_config.admittance_mass == (0.0,) * 6
+    given = ControllerConfig(admittance_mass=7.0)
+    assert gym.make("vkc_gym/TableCarry-v0", controller_config=given).unwrapped.admittance.params.mass == (7.0,) * 6
+    both = gym.make("vkc_gym/TableCarry-v0", controller_config=given, admittance_mass=(1, 2, 3, 4, 5, 6)).unwrapped
+    assert both.base_config.admittance_mass == (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+
+
 # ------------------------------------------------------------------------------------------------ named errors
 _OBJ = object()
 _NONNEG = ["a", float("nan"), float("inf"), -1.0, [1, 2], True, _OBJ]  # a finite number ≥ 0

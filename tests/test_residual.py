@@ -72,15 +72,33 @@ def test_unknown_or_repeated_group():
         ResidualMapping(("qp1_slack", "qp1_slack"), ControllerConfig())
 
 
-def test_env_groups_leave_the_controller_config_and_give_their_multiplier():
+def test_the_admittance_groups_scale_d_and_m_through_the_config_and_give_their_multiplier():
     groups = ("admittance_damping", "admittance_mass")
-    mapping = ResidualMapping(groups, ControllerConfig())
+    base = ControllerConfig(admittance_mass=(20.0, 20.0, 20.0, 5.0, 5.0, 5.0))
+    mapping = ResidualMapping(groups, base)
     a = np.array([0.0, 0.5])
-    assert mapping.config(a) is mapping.base_config  # the mass is not a controller field
-    assert mapping.env_multiplier("admittance_mass", a) == pytest.approx(WEIGHT_GROUPS["admittance_mass"].range ** 0.5)
-    assert mapping.env_multiplier("not_in_action", a) == 1.0
+    c = mapping.config(a)
+    m = WEIGHT_GROUPS["admittance_mass"].range ** 0.5
+    np.testing.assert_allclose(c.admittance_mass, np.array(base.admittance_mass) * m)
+    assert c.admittance_damping == base.admittance_damping
+    assert mapping.group_multiplier("admittance_mass", a) == pytest.approx(m)
+    assert mapping.env_multiplier("admittance_mass", a) == mapping.group_multiplier("admittance_mass", a)  # kept
+    assert mapping.group_multiplier("not_in_action", a) == 1.0
     c = mapping.config(np.array([-1.0, 1.0]))
-    np.testing.assert_allclose(c.admittance_damping, np.array(ControllerConfig().admittance_damping) / 3.0)
+    np.testing.assert_allclose(c.admittance_damping, np.array(base.admittance_damping) / 3.0)
+    np.testing.assert_allclose(c.admittance_mass, np.array(base.admittance_mass) * 4.0)
+    assert mapping.config(np.zeros(2)) is base
+
+
+def test_an_environment_group_leaves_the_controller_config(monkeypatch):
+    from vkc_gym import residual
+
+    env_group = residual.WeightGroup("table_grip", (("grip", 1.0),), 2.0, "an env-side parameter", target="env")
+    monkeypatch.setitem(residual.WEIGHT_GROUPS, "table_grip", env_group)
+    mapping = ResidualMapping(("admittance_damping", "table_grip"), ControllerConfig())
+    a = np.array([0.0, 0.5])
+    assert mapping.config(a) is mapping.base_config  # not a ControllerConfig field
+    assert mapping.group_multiplier("table_grip", a) == pytest.approx(2.0**0.5)
 
 
 def test_action_for_inverts_the_multipliers():

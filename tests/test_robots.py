@@ -104,6 +104,7 @@ def test_controller_config_per_task(spec):
     table = spec.controller_config("table_carry")
     assert table.vkc_posture_gain == spec.table_carry_posture_gain
     assert table.admittance_damping == spec.admittance_damping
+    assert table.admittance_mass == tuple(float(m) for m in spec.admittance_mass)
     assert spec.controller_config("lissajous").vkc_posture_gain == spec.lissajous_posture_gain
     assert spec.controller_config("velocity_wave") == ControllerConfig()
     assert set(TASKS) == {"table_carry", "lissajous", "velocity_wave"}

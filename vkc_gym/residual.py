@@ -13,8 +13,8 @@ clipped to ``[−1, 1]`` (reported in ``info["action_clipped"]``); NaN/inf or a 
 | qp2_slack | ``vkc_slack_weight`` and ``relative_slack_weight`` × m | 10 |
 | manipulability | ``λ`` (``manipulability_gain``) × m | 10 |
 | admittance_damping | ``D`` (``admittance_damping``, all six) × m | 3 |
-| admittance_mass | the virtual mass ``M`` of TableCarry's admittance ``M V̇ + D V = h`` (the env's | 4 |
-|  | ``admittance_mass``, all six) × m: an *environment-side* group |  |
+| admittance_mass | the virtual mass ``M`` of the admittance ``M V̇ + D V = h`` (``admittance_mass``, | 4 |
+|  | all six; :mod:`controller.admittance`) × m |  |
 | tracking_gain | ``gain_translation`` and ``gain_orientation`` × m | 3 |
 
 Why these ranges: the four QP weight groups span two decades (they shift the QP's balance, and a factor of 10
@@ -23,8 +23,10 @@ the analytic value (TableCarry's defaults are the best constant of the search, s
 per-condition optima; :mod:`training.search`); ``M`` a factor of 4, which reaches the mass floor a 3-tick delay sets
 (issue 13: ×4) and a quarter of the default for no delay.
 
-Controller groups change the :class:`~controller.ControllerConfig` (:meth:`ResidualMapping.config`); environment
-groups (``target="env"``) scale a parameter the environment owns, read with :meth:`ResidualMapping.env_multiplier`.
+Controller groups change the :class:`~controller.ControllerConfig` (:meth:`ResidualMapping.config`), the admittance's
+``D`` and ``M`` included (TableCarry's :class:`controller.admittance.Admittance` reads both from it); a group with
+``target="env"`` would scale a parameter the environment owns instead (none does today).
+:meth:`ResidualMapping.group_multiplier` reads one group's multiplier.
 """
 
 from __future__ import annotations
@@ -60,7 +62,7 @@ WEIGHT_GROUPS: dict[str, WeightGroup] = {
         ),
         WeightGroup("manipulability", (("manipulability_gain", 1.0),), 10.0, "manipulability gradient gain λ"),
         WeightGroup("admittance_damping", (("admittance_damping", 1.0),), 3.0, "admittance damping D"),
-        WeightGroup("admittance_mass", (("admittance_mass", 1.0),), 4.0, "admittance virtual mass M", target="env"),
+        WeightGroup("admittance_mass", (("admittance_mass", 1.0),), 4.0, "admittance virtual mass M"),
         WeightGroup(
             "tracking_gain", (("gain_translation", 1.0), ("gain_orientation", 1.0)), 3.0, "pose tracking gains k"
         ),
@@ -115,7 +117,7 @@ class ResidualMapping:
         self.ranges = tuple(float(ranges.get(g, WEIGHT_GROUPS[g].range)) for g in groups)
         self.log_ranges = np.log(np.array(self.ranges))
         self._controller_groups = [i for i, g in enumerate(groups) if WEIGHT_GROUPS[g].target == "controller"]
-        self._env_index = {g: i for i, g in enumerate(groups) if WEIGHT_GROUPS[g].target == "env"}
+        self._index = {g: i for i, g in enumerate(groups)}
 
     @property
     def size(self) -> int:
@@ -157,12 +159,17 @@ class ResidualMapping:
                     changes[field] = value * scale
         return self.base_config.replace(**changes)
 
-    def env_multiplier(self, group: str, action_clipped: np.ndarray) -> float:
-        """The multiplier of the environment group ``group`` for a (checked) action (1.0 if it is not in the action)."""
-        i = self._env_index.get(group)
+    def group_multiplier(self, group: str, action_clipped: np.ndarray) -> float:
+        """The multiplier ``m = r ** a`` of the group ``group`` for a (checked) action, the one :meth:`config`
+        applies (1.0 if the group is not in the action)."""
+        i = self._index.get(group)
         if i is None:
             return 1.0
-        return math.exp(self.log_ranges[i] * float(action_clipped[i]))
+        return float(self.multipliers(action_clipped)[i])
+
+    def env_multiplier(self, group: str, action_clipped: np.ndarray) -> float:
+        """:meth:`group_multiplier` (the name from when ``admittance_mass`` was an environment group; kept)."""
+        return self.group_multiplier(group, action_clipped)
 
     def action_for(self, multipliers: dict[str, float]) -> np.ndarray:
         """The action (log_r of the multipliers) that gives ``multipliers`` {group: m} (groups not named: 0); raises

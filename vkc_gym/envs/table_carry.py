@@ -8,8 +8,9 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from controller import ControllerConfig
+from controller.admittance import Admittance
 from controller.errors import InputError
-from controller.tasks import AdmittanceTask, trusted_admittance_task
+from controller.tasks import trusted_admittance_task
 from vkc_gym.baselines import OSCILLATION_WEIGHT
 from vkc_gym.envs.base import (
     VKCEnv,
@@ -79,12 +80,15 @@ class TableCarryEnv(VKCEnv, EzPickle):
     (:class:`controller.tasks.AdmittanceTask`), in QP 1, while QP 2 keeps both hands on the handles.
 
     The wrench given to (19) is first filtered per axis with time constant ``M_k / D_k`` (``admittance_mass`` M:
-    20 kg, 5 kg·m²): this makes the law the mass-damper admittance ``M V̇ + D V = h^v``. The paper's pure damper
+    20 kg, 5 kg·m², ``ControllerConfig.admittance_mass``): this makes the law the mass-damper admittance
+    ``M V̇ + D V = h^v``, run by :class:`controller.admittance.Admittance` (``env.unwrapped.admittance``, the
+    object a robot runs without the simulator) on the M and D of the configuration in use. The paper's pure damper
     is unstable here: the table's inertia feeds back through the wrist sensors (``h ≈ −m_table a``), a loop gain of
     ``m/(D·dt) = 50`` per 5 ms tick at D = 40 N·s/m. Measured: M = 4 kg (0.1 s) diverges within 0.25 s; 10 kg
     follows 0.8 m/s on every path family but chatters at 200 Hz when the base saturates at 1 m/s (the arms, faster
     than the base, then carry the loop); 20 kg (0.5 s) also completes the 1 m/s turn. (These figures are from the
-    earlier rigid person.) The residual group ``admittance_mass`` scales ``M`` (range 4).
+    earlier rigid person.) The residual group ``admittance_mass`` scales ``M`` (range 4) through the
+    configuration, as ``admittance_damping`` scales ``D``.
 
     **Interaction conditions** (:mod:`vkc_gym.interaction`): a sensing-to-command delay of 0–3 control ticks on the
     wrench the admittance receives, F/T white noise and a bias random walk at each wrist, the person's arm
@@ -106,8 +110,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
     slightly worse.) ``controller_config`` is put over these (:meth:`default_config`): only the fields it was
     given change, so ``controller_config=ControllerConfig(backend="python")`` is this controller on the Python
     backend, and ``ControllerConfig(admittance_damping=40.0)`` changes the damping alone; a config derived with
-    ``.replace`` (``env.unwrapped.default_config().replace(...)``) is taken whole. ``env.unwrapped.base_config``
-    is what runs.
+    ``.replace`` (``env.unwrapped.default_config().replace(...)``) is taken whole (its ``admittance_mass`` too: one
+    derived from ``ControllerConfig()`` has the paper's M = 0). The ``admittance_mass`` argument, when given, sets
+    the mass whatever ``controller_config`` says. ``env.unwrapped.base_config`` is what runs.
 
     Path families (``family``): ``straight``, ``turn``, ``s_curve``, ``sidestep``, ``stop_and_go``
     (:mod:`vkc_gym.person`); walking speed 0.2–1.0 m/s from the seed unless ``speed`` is given (in that range,
@@ -200,7 +205,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
     ``family`` (None: drawn from the seed), ``speed`` [m/s] (None: drawn), ``ramp_time_s`` (2 s),
     ``action_rate_limit``, ``action_mode`` ("rate" | "target") and ``action_filter_s`` [s] (Action Space),
     ``oscillation_weight`` (Rewards),
-    ``admittance_mass`` (20 kg ×3, 5 kg·m² ×3, :data:`TABLE_CARRY_MASS`; 0 gives the pure damper of the paper),
+    ``admittance_mass`` (6 numbers or one [kg ×3, kg·m² ×3]; None, the default: the robot's own, for the PR2
+    :data:`TABLE_CARRY_MASS` = 20 kg ×3, 5 kg·m² ×3; 0 gives the pure damper of the paper; read back as
+    ``env.unwrapped.admittance_mass``, ``base_config.admittance_mass``),
     ``path_duration_s`` (the person walks this long, then stops), ``variation`` (the walk's speed and heading
     changes, True), ``conditions``, ``randomize_conditions`` (True), ``condition_ranges``,
     plus the common ones of :class:`vkc_gym.envs.base.VKCEnv`: ``xml_file``, ``frame_skip``,
@@ -236,7 +243,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         family: str | None = None,
         speed: float | None = None,
         ramp_time_s: float = 2.0,
-        admittance_mass: tuple[float, ...] = TABLE_CARRY_MASS,
+        admittance_mass: tuple[float, ...] | float | None = None,
         path_duration_s: float = 70.0,
         variation: bool = True,
         conditions: InteractionConditions | None = None,
@@ -304,6 +311,13 @@ class TableCarryEnv(VKCEnv, EzPickle):
         ):
             if v is not None and not isinstance(v, kind):
                 raise InputError(f"{name} must be a {kind.__name__} or None, got {v!r}")
+        if admittance_mass is not None:
+            items = admittance_mass if isinstance(admittance_mass, (tuple, list, np.ndarray)) else [admittance_mass]
+            items = list(np.ravel(items)) if isinstance(items, np.ndarray) else list(items)
+            if len(items) not in (1, 6) or not all(_is_real_in(m, 0.0, math.inf) for m in items):
+                raise InputError(f"admittance_mass must be 6 (or 1) finite numbers ≥ 0, got {admittance_mass!r}")
+            admittance_mass = tuple(float(m) for m in np.broadcast_to(np.array(items, dtype=float), (6,)))
+        self._admittance_mass_argument = admittance_mass  # default_config and _merge_config read it
         VKCEnv.__init__(
             self,
             tracking_weight=tracking_weight,
@@ -324,21 +338,15 @@ class TableCarryEnv(VKCEnv, EzPickle):
             self.residual = ResidualMapping(self.residual.groups, self.base_config, ranges=weight_ranges)
         self._command_history = [0.0] * (3 * BASE_COMMAND_HISTORY_TICKS)
         self._obs_prev = None
-        if self.robot_spec is not None and admittance_mass is TABLE_CARRY_MASS:  # the default: the robot's own
-            admittance_mass = self.robot_spec.admittance_mass
-        items = admittance_mass if isinstance(admittance_mass, (tuple, list, np.ndarray)) else [admittance_mass]
-        items = list(np.ravel(items)) if isinstance(items, np.ndarray) else list(items)
-        if len(items) not in (1, 6) or not all(_is_real_in(m, 0.0, math.inf) for m in items):
-            raise InputError(f"admittance_mass must be 6 (or 1) finite numbers ≥ 0, got {admittance_mass!r}")
-        self.admittance_mass = np.broadcast_to(np.array(items, dtype=float), (6,)).copy()
+        #: the admittance M V̇ + D V = h^v (controller.admittance): M and D of the running configuration
+        self.admittance = Admittance.from_config(self.base_config, self.control_dt)
+        self._admittance_config = self.base_config  # the configuration self.admittance has
         self.path_duration_s = path_duration_s
         self.variation = _bool_argument("variation", variation)
         self.conditions = conditions if conditions is not None else InteractionConditions()
         self.randomize_conditions = _bool_argument("randomize_conditions", randomize_conditions)
         self.condition_ranges = condition_ranges if condition_ranges is not None else ConditionRanges()
         self.episode_conditions = self.conditions
-        self._h_filtered = [0.0] * 6  # the virtual-mass filter's state, 6 floats
-        self._alpha_for = None
         self.path: PersonPath | None = None
         self._custom_path: PersonPath | None = None
         self._path_spec = None
@@ -409,10 +417,21 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self._jerk = JerkMeter(self.control_dt)
         self._oscillation_rms = 0.0
         self._jerk_rms = 0.0
-        self._h_filtered = [0.0] * 6
-        self._alpha_for = None
+        self.admittance.reset()
+        self._admittance_config = None  # set from the episode's configuration at its first tick
         self._command_history = [0.0] * (3 * BASE_COMMAND_HISTORY_TICKS)
         self._obs_prev = None
+
+    @property
+    def admittance_mass(self) -> np.ndarray:
+        """The analytic virtual mass ``M`` [kg ×3, kg·m² ×3]: ``base_config.admittance_mass`` (the residual's
+        ``admittance_mass`` group scales it per step; :attr:`admittance` holds the one that runs)."""
+        return np.array(self.base_config.admittance_mass)
+
+    @property
+    def _h_filtered(self) -> tuple[float, ...]:
+        """The wrench the admittance last gave the controller, ``h_f = D V`` (the law's state, 6 floats)."""
+        return self.admittance.wrench
 
     def _attach_person(self) -> None:
         """At the scene's reset (the table placed, before settling): place the person's path at their hands and
@@ -516,22 +535,21 @@ class TableCarryEnv(VKCEnv, EzPickle):
     def default_config(self) -> ControllerConfig:
         """The paper's weights plus the VKC posture term (:data:`TABLE_CARRY_POSTURE_GAIN`): without it a
         sustained walk extends the arms by half the distance walked (out of reach within 2 s at 0.4 m/s); the
-        admittance damping is the search's best constant (:data:`TABLE_CARRY_DAMPING`)."""
-        if self.robot_spec is not None:  # another robot than the PR2: its own numbers (vkc_gym.robots)
+        admittance damping and mass are the search's best constant (:data:`TABLE_CARRY_DAMPING`,
+        :data:`TABLE_CARRY_MASS`). Another robot than the PR2 has its own numbers (:mod:`vkc_gym.robots`)."""
+        if self.robot_spec is not None:
             return self.robot_spec.controller_config("table_carry")
-        return ControllerConfig(vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN, admittance_damping=TABLE_CARRY_DAMPING)
+        return ControllerConfig(
+            vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN,
+            admittance_damping=TABLE_CARRY_DAMPING,
+            admittance_mass=TABLE_CARRY_MASS,
+        )
 
-    def _filter_gain(self) -> list[float]:
-        """Per-axis gain of the virtual-mass filter, ``α = dt / (M/D + dt)`` with the current damping ``D`` and mass
-        ``M`` (the residual's ``admittance_mass`` multiplier on ``admittance_mass``; 6 floats, recomputed only when
-        either changes)."""
-        mass_scale = self.residual.env_multiplier("admittance_mass", self._log_action)
-        key = (self._config, mass_scale)
-        if self._alpha_for != key:
-            tau = mass_scale * self.admittance_mass / np.asarray(self._config.admittance_damping)
-            self._alpha = (self.control_dt / (tau + self.control_dt)).tolist()
-            self._alpha_for = key
-        return self._alpha
+    def _merge_config(self, controller_config) -> ControllerConfig:
+        # the admittance_mass argument, when given, decides the mass, whatever controller_config says
+        config = super()._merge_config(controller_config)
+        mass = self._admittance_mass_argument
+        return config if mass is None or config.admittance_mass == mass else config.replace(admittance_mass=mass)
 
     def _task(self):
         true = self._wrench_v()
@@ -543,15 +561,14 @@ class TableCarryEnv(VKCEnv, EzPickle):
         else:
             measured = true
         h_v = self._delay.push(measured)  # what the admittance receives: the reading of delay_ticks ticks ago
-        # h_f ← h_f + α (h − h_f) per axis, in Python floats (a 6-vector: numpy's call overhead would dominate)
-        hf = [f + a * (h - f) for f, a, h in zip(self._h_filtered, self._filter_gain(), h_v)]
-        self._h_filtered = hf
+        adm = self.admittance
+        if self._admittance_config is not self._config:  # M and D of the weights the controller runs
+            adm.set_config(self._config)
+            self._admittance_config = self._config
+        hf = adm.step(h_v)  # M V̇ + D V = h^v: the filtered wrench h_f = D V (a non-finite h_v raises, naming it)
         fx, fy, fz = true[0], true[1], true[2]
         self._last_force = math.sqrt(fx * fx + fy * fy + fz * fz)
-        h = np.array(hf)
-        if not math.isfinite(sum(hf)):
-            return AdmittanceTask(h)  # the checked constructor names the non-finite value
-        return trusted_admittance_task(h)  # valid by construction: the checked one costs ~20 µs per tick
+        return trusted_admittance_task(np.array(hf))  # finite by the step: the checked task costs ~20 µs per tick
 
     def _task_info(self) -> dict:
         sc = self.scene
@@ -583,7 +600,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
             "path_family": self.path.spec.family,
             "path_speed": self.path.spec.speed,
             "table_position": d.xpos[sc.table_body].copy(),
-            "admittance_mass_multiplier": self.residual.env_multiplier("admittance_mass", self._log_action),
+            "admittance_mass_multiplier": self.residual.group_multiplier("admittance_mass", self._log_action),
         }
         info.update(c.as_dict())
         return info

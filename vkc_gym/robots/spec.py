@@ -85,7 +85,8 @@ class RobotSpec:
         table: the table this robot carries (:class:`TableSpec`).
         grasp_offset_tool: where a handle's grip axis passes through, in each tool frame [m] (3,); the axis is
             the tool frame's z axis.
-        admittance_mass: ``M`` of the mass-damper admittance ``M V̇ + D V = h^v`` [kg ×3, kg·m² ×3].
+        admittance_mass: ``M`` of the mass-damper admittance ``M V̇ + D V = h^v`` [kg ×3, kg·m² ×3]
+            (``ControllerConfig.admittance_mass`` in TableCarry, :mod:`controller.admittance`).
         admittance_damping: ``D`` of the admittance (19) [N·s/m ×3, N·m·s/rad ×3].
         table_carry_posture_gain: ``ControllerConfig.vkc_posture_gain`` in TableCarry [1/s].
         lissajous_posture_gain: ``ControllerConfig.vkc_posture_gain`` in LissajousTrace [1/s].
@@ -164,7 +165,9 @@ class RobotSpec:
         from for this robot."""
         if task == "table_carry":
             return ControllerConfig(
-                vkc_posture_gain=self.table_carry_posture_gain, admittance_damping=self.admittance_damping
+                vkc_posture_gain=self.table_carry_posture_gain,
+                admittance_damping=self.admittance_damping,
+                admittance_mass=self.admittance_mass,
             )
         if task == "lissajous":
             return ControllerConfig(vkc_posture_gain=self.lissajous_posture_gain)
