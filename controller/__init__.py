@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 
 #: public name → the module that defines it
 _EXPORTS = {
+    "Admittance": "controller.admittance",
+    "AdmittanceParams": "controller.admittance",
     "ConfigError": "controller.errors",
     "InputError": "controller.errors",
     "JointMismatchError": "controller.errors",
@@ -36,6 +38,8 @@ _EXPORTS = {
 
 __all__ = [
     "JOINT_NAMES",
+    "Admittance",
+    "AdmittanceParams",
     "AdmittanceTask",
     "ConfigError",
     "ControlCommand",
@@ -57,6 +61,7 @@ __all__ = [
 
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
+    from controller.admittance import Admittance, AdmittanceParams
     from controller.config import ControllerConfig
     from controller.errors import ConfigError, InputError, JointMismatchError, ModelError, TaskError, VKCError
     from controller.kinematics import JOINT_NAMES, KinematicsState, RobotDescription, RobotKinematics

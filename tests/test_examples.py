@@ -16,6 +16,7 @@ EXAMPLES = ROOT / "examples"
 #: script → (extra arguments, a string its output must hold, timeout [s])
 CASES = {
     "controller_without_simulator.py": ([], "v moved", 60),
+    "admittance_without_simulator.py": ([], "v's speed 0.491 m/s, the law's 0.491 m/s", 60),
     "video.py": (["--out", "{tmp}", "--seconds", "2"], "video:", 120),
     "custom_person_path.py": ([], "refused:", 60),
     "train_residual.py": (["--steps", "2000"], "the trained policy for 2 s", 240),
