@@ -785,7 +785,8 @@ def test_table_carry_s_admittance_mass_is_the_config_s_and_the_controller_side_l
     assert env.admittance.params == AdmittanceParams.from_config(c, env.control_dt)
     assert env.admittance.wrench == tuple(info["wrench_v_filtered"])
     # the argument feeds the config; controller_config's mass counts when the argument is not given
-    assert gym.make("vkc_gym/TableCarry-v0", admittance_mass=0.0).unwrapped.base_config.admittance_mass == (0.0,) * 6
+    damper = gym.make("vkc_gym/TableCarry-v0", admittance_mass=0.0).unwrapped
+    assert damper.base_config.admittance_mass == damper.default_config().admittance_mass == (0.0,) * 6
     given = ControllerConfig(admittance_mass=7.0)
     assert gym.make("vkc_gym/TableCarry-v0", controller_config=given).unwrapped.admittance.params.mass == (7.0,) * 6
     both = gym.make("vkc_gym/TableCarry-v0", controller_config=given, admittance_mass=(1, 2, 3, 4, 5, 6)).unwrapped

@@ -536,18 +536,23 @@ class TableCarryEnv(VKCEnv, EzPickle):
         """The paper's weights plus the VKC posture term (:data:`TABLE_CARRY_POSTURE_GAIN`): without it a
         sustained walk extends the arms by half the distance walked (out of reach within 2 s at 0.4 m/s); the
         admittance damping and mass are the search's best constant (:data:`TABLE_CARRY_DAMPING`,
-        :data:`TABLE_CARRY_MASS`). Another robot than the PR2 has its own numbers (:mod:`vkc_gym.robots`)."""
+        :data:`TABLE_CARRY_MASS`). Another robot than the PR2 has its own numbers (:mod:`vkc_gym.robots`). The
+        ``admittance_mass`` argument, when given, is the mass."""
         if self.robot_spec is not None:
-            return self.robot_spec.controller_config("table_carry")
-        return ControllerConfig(
-            vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN,
-            admittance_damping=TABLE_CARRY_DAMPING,
-            admittance_mass=TABLE_CARRY_MASS,
-        )
+            config = self.robot_spec.controller_config("table_carry")
+        else:
+            config = ControllerConfig(
+                vkc_posture_gain=TABLE_CARRY_POSTURE_GAIN,
+                admittance_damping=TABLE_CARRY_DAMPING,
+                admittance_mass=TABLE_CARRY_MASS,
+            )
+        return self._with_mass_argument(config)
 
     def _merge_config(self, controller_config) -> ControllerConfig:
         # the admittance_mass argument, when given, decides the mass, whatever controller_config says
-        config = super()._merge_config(controller_config)
+        return self._with_mass_argument(super()._merge_config(controller_config))
+
+    def _with_mass_argument(self, config: ControllerConfig) -> ControllerConfig:
         mass = self._admittance_mass_argument
         return config if mass is None or config.admittance_mass == mass else config.replace(admittance_mass=mass)
 
