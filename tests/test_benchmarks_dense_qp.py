@@ -78,6 +78,7 @@ def test_the_capture_refuses_the_python_backend():
         cap._Recorder(VKCController(RobotKinematics.from_mjcf(), ControllerConfig(backend="python")))
 
 
+@pytest.mark.slow  # a fresh checkout compiles ProxQP's headers first (minutes); later runs reuse build/dense_qp
 def test_every_solver_agrees_with_osqp_within_its_tolerances(captured, tmp_path):
     """The whole benchmark on the short capture: OSQP replayed in the benchmark equals the core's answers within
     the bound two OSQP answers allow; every dense solver solves every tick, its answer within the bound of
