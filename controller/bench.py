@@ -2,10 +2,21 @@
 
     python -m controller.bench [--robot pr2|tiago_dual] [--ticks N] [--warmup N] [--json out.json]
     python -m controller.bench --peers [--ticks N] [--block N] [--json out.json]
+    python -m controller.bench --profile [--robot pr2|tiago_dual] [--ticks N]
+    python -m controller.bench --threads [--robot pr2|tiago_dual] [--ticks N]
 
 With ``--peers`` it compares ours with pink and mink (DAQP and OSQP) on the same model and target instead
 (``evaluation.peers``, run in its own process: it needs MuJoCo for mink, which :mod:`controller` never imports;
 the ``peers`` extra).
+
+With ``--profile`` it runs the compiled VKC and master-slave ticks in the same closed loop with the core's per-part
+timers on (``VKCCore.set_profile``; off, as in every other run, each timer is one untaken branch) and prints, per
+part of the C++ call, the mean µs per tick and its share: the Pinocchio pass, the rest of the kinematics, the
+measures (SVDs and trace contractions), the QP rows, each QP's update, factorisation (OSQP's matrix update and KKT
+refactorisation) and solve, the output; and, beside them, what the whole ``step`` costs outside the C++ call (the
+Python wrapper: input checks, output arrays, the command). With ``--threads`` it steps two compiled VKC controllers
+from two threads at once (the core releases the GIL for its C++ work) and from one thread in turn, in alternating
+rounds, and prints both throughputs and their ratio (ticks per second, both controllers together).
 
 By default it runs both robots, the PR2 (``vkc_gym/assets/pr2.xml``, holonomic base) and TIAGo++
 (``vkc_gym/assets/tiago_dual.xml``, differential-drive base), every controller of both in the same interleaved loop,
@@ -167,6 +178,8 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     parser.add_argument("--peers", action="store_true", help="compare with pink and mink (the peers extra)")
     parser.add_argument("--block", type=int, default=10, help="--peers: ticks per block of one solver (default 10)")
+    parser.add_argument("--profile", action="store_true", help="the compiled tick's time by part (C++ timers)")
+    parser.add_argument("--threads", action="store_true", help="two compiled controllers in two threads vs one")
     args = parser.parse_args(argv)
     if args.ticks is None:
         args.ticks = 2000 if args.peers else 4000
@@ -174,6 +187,13 @@ def main(argv=None) -> int:
         parser.error(f"--ticks and --block must be ≥ 1 and --warmup ≥ 0, got {args.ticks}, {args.block}, {args.warmup}")
     if args.peers:
         return _peers(args)
+    if args.profile or args.threads:
+        if not native.AVAILABLE:
+            print(f"controller.bench: the compiled core is not available ({native.UNAVAILABLE_REASON})")
+            return 1
+        kin = RobotKinematics.from_mjcf(default_model_path().parent / ROBOT_MODELS[args.robot or "pr2"])
+        _machine_line(args.ticks)
+        return _profile(kin, args) if args.profile else _threads(kin, args)
     robots = [args.robot] if args.robot else list(ROBOT_MODELS)
     kins = {name: RobotKinematics.from_mjcf(default_model_path().parent / ROBOT_MODELS[name]) for name in robots}
     for name, kin in kins.items():
@@ -249,6 +269,112 @@ def main(argv=None) -> int:
         if both:
             figures["tiago_dual/pr2"] = ratios
         args.json.write_text(json.dumps(figures, indent=2))
+    return 0
+
+
+def _machine_line(ticks: int) -> None:
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"controller.bench: {ticks} ticks per controller, dt = {DT * 1e3:g} ms; machine: {os.cpu_count()} CPUs, load"
+        f" average {load:.2f}, one 6×7 numpy matmul {matmul_time_us():.2f} µs"
+    )
+
+
+def _profiled_run(ctrl, kin: RobotKinematics, ticks: int, warmup: int) -> tuple[dict, dict]:
+    """``ctrl`` (compiled) in the closed loop of :func:`run` with the core's timers on, read after every tick:
+    ``({part: µs per tick, one entry per tick}, {"step": µs, "outside": µs of the step outside the C++ call,
+    "iterations": (QP 1, QP 2) per tick})``."""
+    q = kin.home.copy()
+    ctrl.reset(q)
+    s = kin.compute(q)
+    T_tv0 = virtual_end_effector(s.T_te1, s.T_te2)
+    T_wv0, R_tv0 = s.T_wt @ T_tv0, T_tv0[:3, :3].copy()
+    core = ctrl._core
+    parts: dict = {}
+    other = {"step": [], "outside": [], "iterations": []}
+    for i in range(warmup + ticks):
+        task = lissajous(T_wv0, R_tv0, i * DT)
+        core.set_profile(True)  # (clears the timers)
+        t0 = time.perf_counter()
+        cmd = ctrl.step(q, task, DT)
+        elapsed = (time.perf_counter() - t0) * 1e6
+        q = q + cmd.qdot * DT
+        if i < warmup:
+            continue
+        raw = core.profile()
+        raw.pop("ticks")
+        for name, ns in raw.items():
+            parts.setdefault(name, []).append(ns * 1e-3)
+        other["step"].append(elapsed)
+        other["outside"].append(elapsed - sum(raw.values()) * 1e-3)
+        other["iterations"].append((cmd.qp1_iterations, cmd.qp2_iterations))
+    core.set_profile(False)
+    return parts, other
+
+
+def _profile(kin: RobotKinematics, args) -> int:
+    """``--profile``: the compiled VKC and master-slave ticks by part (module docstring). Medians per part, per
+    tick, so that a preempted tick on a busy machine does not count (means beside them)."""
+    print(f"robot: {kin.path.name} ({kin.base_type} base); the C++ call of one tick by part, µs per tick:")
+    for label, cls in (("VKC (two QPs)", VKCController), ("master-slave (one QP)", MasterSlaveController)):
+        ctrl = cls(kin, ControllerConfig(backend="compiled"))
+        parts, other = _profiled_run(ctrl, kin, args.ticks, args.warmup)
+        if cls is MasterSlaveController:  # its one QP is timed as QP 1
+            parts = {k.replace("qp1", "qp"): v for k, v in parts.items() if not k.startswith("qp2")}
+        med = {k: float(np.median(v)) for k, v in parts.items()}
+        total = float(np.median(np.sum(list(parts.values()), axis=0)))
+        step, outside = float(np.median(other["step"])), float(np.median(other["outside"]))
+        its = np.mean(other["iterations"], axis=0)
+        print(f"  {label}: step median {step:.2f} µs = C++ call {total:.2f} µs + outside it {outside:.2f} µs")
+        print(f"    {'part':22s} {'median':>8s} {'mean':>8s}   share of the C++ medians")
+        for name, us in med.items():
+            print(f"    {name:22s} {us:8.2f} {np.mean(parts[name]):8.2f}   {100 * us / sum(med.values()):5.1f} %")
+        mean_outside = np.mean(other["outside"])
+        print(f"    {'outside the C++ call':22s} {outside:8.2f} {mean_outside:8.2f}   (Python wrapper + binding)")
+        qp = {k: sum(v for n, v in med.items() if n.endswith(k)) for k in ("update", "factorisation", "solve")}
+        print(
+            f"    QPs together: update {qp['update']:.2f}, factorisation {qp['factorisation']:.2f}, solve"
+            f" {qp['solve']:.2f} µs; mean OSQP iterations {its[0]:.1f} / {its[1]:.1f}"
+        )
+    return 0
+
+
+def _threads(kin: RobotKinematics, args, rounds: int = 5) -> int:
+    """``--threads``: two compiled VKC controllers stepped from two threads at once against one thread stepping both
+    in turn, ``rounds`` alternating rounds of ``args.ticks`` ticks per controller; prints the median throughputs
+    and their ratio (the core releases the GIL for its C++ work)."""
+    import threading
+
+    s = kin.compute(kin.home)
+    T_tv0 = virtual_end_effector(s.T_te1, s.T_te2)
+    tasks = [lissajous(s.T_wt @ T_tv0, T_tv0[:3, :3], i * DT) for i in range(max(args.ticks, args.warmup))]
+
+    def loop(ctrl, n: int) -> None:  # the closed loop of run(), the reference made beforehand
+        q = kin.home.copy()
+        ctrl.reset(q)
+        for i in range(n):
+            q = q + ctrl.step(q, tasks[i], DT).qdot * DT
+
+    ctrls = [VKCController(kin, ControllerConfig(backend="compiled")) for _ in range(2)]
+    loop(ctrls[0], args.warmup)
+    one, two = [], []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for c in ctrls:
+            loop(c, args.ticks)
+        one.append(2 * args.ticks / (time.perf_counter() - t0))
+        threads = [threading.Thread(target=loop, args=(c, args.ticks)) for c in ctrls]
+        t0 = time.perf_counter()
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+        two.append(2 * args.ticks / (time.perf_counter() - t0))
+    a, b = float(np.median(one)), float(np.median(two))
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"  1 thread  (two controllers in turn): {a:8.0f} ticks/s  (rounds: {', '.join(f'{x:.0f}' for x in one)})")
+    print(f"  2 threads (one controller each):     {b:8.0f} ticks/s  (rounds: {', '.join(f'{x:.0f}' for x in two)})")
+    print(f"ratio 2 threads / 1 thread = {b / a:.2f} (target ≥ 1.7; load average {load:.2f} at end)")
     return 0
 
 

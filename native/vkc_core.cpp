@@ -21,6 +21,7 @@
 #include <nanobind/stl/vector.h>
 
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -188,6 +189,38 @@ bool clip_twist(double b[6], const double limit[2]) {
     return true;
 }
 
+// ------------------------------------------------------------------------------------------ per-part timers
+// VKCCore.set_profile(true) turns them on (python -m controller.bench --profile); off (the default) each lap is one
+// predictable branch. Parts: the Pinocchio pass, the rest of the kinematics (virtual end-effector, VKC, poses), the
+// measures (per-arm SVD and the trace contractions of (12)/(14)), the QP rows, each QP's update (vectors and checks),
+// factorisation (OSQP's matrix update and KKT refactorisation, or its set-up) and solve (ADMM iterations), the output.
+enum Part { P_PINOCCHIO, P_KINEMATICS, P_MEASURES, P_ROWS, P_QP1_UPDATE, P_QP1_FACTOR, P_QP1_SOLVE,
+            P_QP2_UPDATE, P_QP2_FACTOR, P_QP2_SOLVE, P_OUTPUT, N_PARTS };
+constexpr const char* PART_NAMES[N_PARTS] = {"pinocchio", "kinematics", "measures", "rows", "qp1 update",
+                                             "qp1 factorisation", "qp1 solve", "qp2 update", "qp2 factorisation",
+                                             "qp2 solve", "output"};
+
+struct Profile {
+    using clock = std::chrono::steady_clock;
+    bool on = false;
+    clock::time_point last;
+    double ns[N_PARTS] = {};
+    long long ticks = 0;
+    void start() {
+        if (on) last = clock::now(), ticks++;
+    }
+    void lap(int part) {  // the time since the last lap (or start) is this part's
+        if (!on) return;
+        const clock::time_point now = clock::now();
+        ns[part] += std::chrono::duration<double, std::nano>(now - last).count();
+        last = now;
+    }
+    void clear() {
+        for (double& v : ns) v = 0.0;
+        ticks = 0;
+    }
+};
+
 // ---------------------------------------------------------------------------------------------- OSQP workspace
 // controller.qp.QPWorkspace in C: a fixed CSC pattern, set up on the first solve with the data of that tick, then
 // update_data_vec / update_data_mat + warm-started solves.
@@ -205,6 +238,8 @@ struct QP {
     std::vector<int> slack;             // slack variables (diagonal P entries), relaxed by the ladder
     std::vector<double> relaxation;     // controller.qp.RELAXATION
     std::vector<double> zeros_n, zeros_m;
+    Profile* prof = nullptr;  // the core's timers, and this QP's first part (P_QP1_UPDATE or P_QP2_UPDATE)
+    int part = P_QP1_UPDATE;
 
     QP() { osqp_set_default_settings(&settings); }
     QP(const QP&) = delete;
@@ -334,6 +369,7 @@ struct QP {
             status = "invalid QP data (non-finite, or a lower bound above its upper bound)";
             return false;
         }
+        prof->lap(part);  // the update: this attempt's checks
         if (!solver) {
             OSQPCscMatrix P, A;
             OSQPCscMatrix_set_data(&P, n, n, n, Px.data(), Pi.data(), Pp.data());
@@ -348,13 +384,16 @@ struct QP {
             P_changed = A_changed = false;
         } else {
             osqp_update_data_vec(solver, q.data(), l.data(), u.data());
+            prof->lap(part);
             if (P_changed || A_changed) {
                 osqp_update_data_mat(solver, P_changed ? Px.data() : nullptr, nullptr, n,
                                      A_changed ? Ax.data() : nullptr, nullptr, static_cast<OSQPInt>(Ax.size()));
                 P_changed = A_changed = false;
             }
         }
+        prof->lap(part + 1);  // the factorisation: OSQP's set-up, or its matrix update (KKT refactorisation)
         osqp_solve(solver);
+        prof->lap(part + 2);
         iterations = static_cast<int>(solver->info->iter);
         x = solver->solution->x;
         bool finite = true;
@@ -491,6 +530,8 @@ class VKCCore {
         for (int i = 0; i < NQ; i++) v_max_[i] = v_max(i);
         build_qp1_pattern();
         build_qp2_pattern();
+        qp1_.prof = qp2_.prof = qpm_.prof = &prof_;
+        qp2_.part = P_QP2_UPDATE;
     }
 
     // A differential-drive base (the model's vkc_base_type, controller.controller_base): QP 1's and the master-slave
@@ -587,7 +628,10 @@ class VKCCore {
     void reset(nb::ndarray<const double, nb::ndim<1>, nb::c_contig> q, nb::ndarray<double, nb::ndim<1>, nb::c_contig> out) {
         check_len(q, NQ, "q");
         check_len(out, RESET_SIZE, "out");
+        const bool timing = prof_.on;  // a reset is not a tick
+        prof_.on = false;
         compute(q.data());
+        prof_.on = timing;
         const TickState& t = t_;
         double R12[9];
         for (int i = 0; i < 3; i++)
@@ -651,7 +695,10 @@ class VKCCore {
             task[i] = p_wv(i), task[12 + i] = v_wv(i), task[15 + i] = omega_tv(i);
             for (int j = 0; j < 3; j++) task[3 + 3 * i + j] = R_tv(i, j);
         }
-        return step(q.data(), 0, task, dt, out.data());
+        const double* qd = q.data();
+        double* o = out.data();
+        nb::gil_scoped_release release;  // pure C++ from here: no Python object is touched
+        return step(qd, 0, task, dt, o);
     }
 
     // One tick with a VelocityTask (kind 1, V_bv) or an AdmittanceTask (kind 2, h_v); see step_pose.
@@ -660,7 +707,10 @@ class VKCCore {
         check_len(twist, 6, "twist");
         check_len(out, OUT_SIZE, "out");
         if (kind != 1 && kind != 2) throw nb::value_error("kind: 1 (VelocityTask) or 2 (AdmittanceTask)");
-        return step(q.data(), kind, twist.data(), dt, out.data());
+        const double *qd = q.data(), *td = twist.data();
+        double* o = out.data();
+        nb::gil_scoped_release release;  // pure C++ from here: no Python object is touched
+        return step(qd, kind, td, dt, o);
     }
 
     // Make this core the master-slave controller's (Table 3, controller/master_slave.py) with master arm 1 (left) or
@@ -712,6 +762,7 @@ class VKCCore {
 
     int step(const double* q, int kind, const double* task, double dt, double* out) {
         if (!configured_ || !has_relative_ || !has_chi0_) throw std::runtime_error("VKCCore: reset first");
+        prof_.start();
         if (master_) return step_master_slave(q, kind, task, dt, out);
         const Config& c = c_;
         compute(q);
@@ -792,6 +843,7 @@ class VKCCore {
         double d1 = t.det1, d2 = t.det2;
         const double gamma_v[2] = {-d1 / t.det_tv2, -d2 / t.det_tv2};
 
+        prof_.lap(P_ROWS);
         auto finish = [&](int flag) {
             out[OUT_MANIP] = std::sqrt(d1);
             out[OUT_MANIP + 1] = std::sqrt(d2);
@@ -803,6 +855,7 @@ class VKCCore {
             write_poses(out);
             for (int i = 0; i < NQ; i++) last_qdot_[i] = out[OUT_QDOT + i];
             for (int i = 0; i < 6; i++) last_chi_dot_[i] = out[OUT_CHI_DOT + i];
+            prof_.lap(P_OUTPUT);
             return flag;
         };
 
@@ -841,6 +894,7 @@ class VKCCore {
         }
         qp2_.A_changed = true;
         for (int i = 0; i < 18; i++) qp2_.l[i] = qp2_.u[i] = rows[i];
+        prof_.lap(P_ROWS);
         // (14): ∂γ_vi/∂q = 2 γ_vi g_i, weight λ
         double g[NARMS];
         trace_contraction(t.J1, t.G1, g);
@@ -849,6 +903,7 @@ class VKCCore {
         gradient_coefficients(k1, k2);
         for (int i = 0; i < NA; i++) qp2_.q[i] = g[i] * k1;
         for (int i = 0; i < NA; i++) qp2_.q[NA + i] = g[NA + i] * k2;
+        prof_.lap(P_MEASURES);
         const double* x2;
         if (!qp2_.solve_with_recovery(x2)) {
             fallback(lo, hi, out);
@@ -870,6 +925,20 @@ class VKCCore {
     // set_capture(true): from the next tick on, every QP ladder keeps a copy of its nominal attempt's data and
     // of the answer that solved it (QP::capture_data); the normal tick, capture off, copies nothing.
     void set_capture(bool on) { qp1_.capture = qp2_.capture = qpm_.capture = on; }
+
+    // ---- the per-part timers (Profile; python -m controller.bench --profile): set_profile(on) clears them;
+    // profile() is {part: total ns since then, "ticks": ticks timed}
+    void set_profile(bool on) {
+        prof_.on = on;
+        prof_.clear();
+    }
+
+    nb::dict profile() const {
+        nb::dict d;
+        for (int i = 0; i < N_PARTS; i++) d[PART_NAMES[i]] = prof_.ns[i];
+        d["ticks"] = prof_.ticks;
+        return d;
+    }
 
     // {"qp1", "qp2": {P, q, A (CSC data), A_indices, A_indptr, l, u, x, y} of each QP that ran since the last
     // call, else None (the master-slave controller's one QP is "qp1"); "gradient": |γ_i| g_i of both arms (14,
@@ -914,6 +983,7 @@ class VKCCore {
     int master_ = 0;      // 0: the VKC controller; 1, 2: the master-slave controller with this master arm
     std::vector<int> ms_task_pos_, ms_rel_pos_;
     TickState t_;
+    Profile prof_;
     double rel_p_[3];
     Q4 rel_Q_;
     bool has_relative_ = false;
@@ -998,6 +1068,7 @@ class VKCCore {
             pinocchio::updateFramePlacement(model_, data_, fid_[f]);
             pinocchio::getFrameJacobian(model_, data_, fid_[f], pinocchio::LOCAL_WORLD_ALIGNED, Jf_[f]);
         }
+        prof_.lap(P_PINOCCHIO);
         for (int j = 0; j < NARMS; j++)
             for (int i = 0; i < 6; i++) {
                 t.Jbd(i, j) = Jf_[0](i, arm_v_[j]);
@@ -1068,10 +1139,12 @@ class VKCCore {
         // each arm's Jacobian (its own columns) and the factorisation behind the measures
         t.J1 = t.Jbd.block<6, NA>(0, 0);
         t.J2 = t.Jbd.block<6, NA>(6, NA);
+        prof_.lap(P_KINEMATICS);
         factor(t.J1, t.G1, t.gamma1);
         factor(t.J2, t.G2, t.gamma2);
         t.det1 = t.gamma1 * t.gamma1;
         t.det2 = t.gamma2 * t.gamma2;
+        prof_.lap(P_MEASURES);
     }
 
     // SVD J = U diag(σ) Vᵀ (controller.tick: dgesvd per arm): |γ| = Π σ (as leave_one_out_list's p_0 σ_0) and
@@ -1204,6 +1277,7 @@ class VKCCore {
         for (int i = 0; i < NARMS; i++) qp.l[15 + i] = lo[i], qp.u[15 + i] = hi[i];
         if (differential_)
             for (int i = NQ + 12; i < NQ + 14; i++) qp.l[i] = -rim_max_, qp.u[i] = rim_max_;
+        prof_.lap(P_ROWS);
         // Yoshikawa (12) of both arms: ∂γ_i/∂q = −|γ_i| g_i, coefficients of ControllerBase._gradient_coefficients
         double g[NARMS];
         trace_contraction(t.J1, t.G1, g);
@@ -1215,6 +1289,7 @@ class VKCCore {
             k2 = -lam / std::max(gamma0_[1], gamma_floor_);
         }
         for (int i = 0; i < NA; i++) qp.q[3 + i] = k1 * g[i], qp.q[3 + NA + i] = k2 * g[NA + i];
+        prof_.lap(P_MEASURES);
         const double* x;
         const bool ok = qp.solve_with_recovery(x);
         const double d1 = t.det1, d2 = t.det2;
@@ -1242,6 +1317,7 @@ class VKCCore {
         }
         for (int i = 0; i < NQ; i++) last_qdot_[i] = out[OUT_QDOT + i];
         for (int i = 0; i < 6; i++) last_chi_dot_[i] = out[OUT_CHI_DOT + i];
+        prof_.lap(P_OUTPUT);
         return flag;
     }
 
@@ -1418,5 +1494,7 @@ NB_MODULE(_core, m) {
         .def("attempt", &VKCCore::attempt)
         .def("status", &VKCCore::status)
         .def("set_capture", &VKCCore::set_capture)
-        .def("qp_data", &VKCCore::qp_data);
+        .def("qp_data", &VKCCore::qp_data)
+        .def("set_profile", &VKCCore::set_profile)
+        .def("profile", &VKCCore::profile);
 }

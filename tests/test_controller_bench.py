@@ -73,3 +73,19 @@ def test_bench_runs_one_robot_when_asked(tmp_path, capsys):
     assert set(figures["robots"]) == {"tiago_dual"} and "tiago_dual/pr2" not in figures
     assert figures["VKC (two QPs)"]["median_us"] > 0 and figures["VKC (two QPs)"]["failures"] == 0
     assert figures["backends"]["tiago_dual"] == native.BACKEND  # the compiled core runs its differential base
+
+
+@pytest.mark.skipif(not native.AVAILABLE, reason="no compiled core")
+def test_profile_prints_the_compiled_tick_by_part(capsys):
+    assert bench.main(["--profile", "--ticks", "20", "--warmup", "2"]) == 0
+    out = capsys.readouterr().out
+    for part in ("pinocchio", "measures", "qp1 factorisation", "qp2 solve", "outside the C++ call"):
+        assert part in out
+    assert "VKC (two QPs): step median" in out and "master-slave (one QP): step median" in out
+
+
+@pytest.mark.skipif(not native.AVAILABLE, reason="no compiled core")
+def test_threads_prints_both_throughputs_and_their_ratio(capsys):
+    assert bench.main(["--threads", "--ticks", "20", "--warmup", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "1 thread" in out and "2 threads" in out and "ratio 2 threads / 1 thread = " in out

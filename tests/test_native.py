@@ -726,3 +726,83 @@ def test_a_fixed_rho_is_a_construction_setting_on_both_backends(kin, backend):
         ctrl.set_config(ctrl.config.replace(rho=0.01))
     with pytest.raises(ConfigError, match=r"ControllerConfig\.rho must be finite and in \(0, 1e\+06\], got 0\.0"):
         ControllerConfig(rho=0.0)
+
+
+# ------------------------------------------------------------------ threads (the core releases the GIL) and timers
+def _closed_loop(ctrl, kin, ticks: int, barrier=None) -> list:
+    """``ticks`` closed-loop ticks of the benchmark's reference from home: each command's bytes and statuses."""
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    ctrl.reset(q)
+    if barrier is not None:
+        barrier.wait()
+    out = []
+    for i in range(ticks):
+        cmd = ctrl.step(q, lissajous(T_wv0, R_tv0, 10 * i * DT), DT)
+        out.append((cmd.qdot.tobytes(), cmd.vkc_velocity.tobytes(), cmd.status, cmd.qp1_iterations, cmd.qp2_iterations))
+        q = q + cmd.qdot * DT
+    return out
+
+
+def test_two_controllers_stepped_from_two_threads_give_bitwise_the_sequential_commands(kin):
+    """The compiled step runs its C++ work without the GIL (VKCCore.step_*): two controllers stepped at once from
+    two threads give bitwise the commands each gives alone (the cores share no state)."""
+    import threading
+
+    def make():
+        return [
+            VKCController(kin, ControllerConfig(backend="compiled")),
+            MasterSlaveController(kin, ControllerConfig(backend="compiled")),
+        ]
+
+    ticks = 300
+    alone = [_closed_loop(c, kin, ticks) for c in make()]
+    results = [None, None]
+    barrier = threading.Barrier(2)
+
+    def run(k, ctrl):
+        results[k] = _closed_loop(ctrl, kin, ticks, barrier)
+
+    threads = [threading.Thread(target=run, args=(k, c)) for k, c in enumerate(make())]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert results[0] == alone[0]
+    assert results[1] == alone[1]
+
+
+def test_the_per_part_timers_cover_each_part_of_a_tick_and_are_off_by_default(kin):
+    """VKCCore.set_profile (``python -m controller.bench --profile``): each part of the C++ call is timed, a QP
+    that does not run is not, and nothing is timed when the timers are off (the default)."""
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    vkc, ms = (
+        VKCController(kin, ControllerConfig(backend="compiled")),
+        MasterSlaveController(kin, ControllerConfig(backend="compiled")),
+    )
+    for ctrl in (vkc, ms):
+        ctrl.reset(q)
+        ctrl.step(q, lissajous(T_wv0, R_tv0, 0.0), DT)
+        assert ctrl._core.profile()["ticks"] == 0  # off: nothing timed
+        ctrl._core.set_profile(True)
+        for i in range(3):
+            ctrl.step(q, lissajous(T_wv0, R_tv0, i * DT), DT)
+        p = ctrl._core.profile()
+        assert p.pop("ticks") == 3
+        ran = {k for k, v in p.items() if v > 0.0}
+        assert all(v >= 0.0 for v in p.values())
+        expect = {
+            "pinocchio",
+            "kinematics",
+            "measures",
+            "rows",
+            "qp1 update",
+            "qp1 factorisation",
+            "qp1 solve",
+            "output",
+        }
+        if ctrl is vkc:
+            expect |= {"qp2 update", "qp2 factorisation", "qp2 solve"}
+        assert ran == expect
+        ctrl._core.set_profile(False)
+        ctrl.step(q, lissajous(T_wv0, R_tv0, 0.0), DT)
+        assert ctrl._core.profile()["ticks"] == 0
