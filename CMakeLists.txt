@@ -72,7 +72,9 @@ target_include_directories(vkc_osqp PUBLIC native/osqp_shim "${OSQP_CODEGEN_SRC}
 target_compile_options(vkc_osqp PRIVATE -O3 -ffp-contract=off -w)
 
 find_package(nanobind CONFIG REQUIRED PATHS "${NANOBIND_DIR}" NO_DEFAULT_PATH)
-nanobind_add_module(_core NB_STATIC native/vkc_core.cpp)
+nanobind_add_module(_core NB_STATIC native/bindings.cpp)
+# the core is header-only (native/*.hpp: rotations, kinematics, manipulability, rows, qp, core); bindings.cpp exposes it
+target_include_directories(_core PRIVATE native)
 # header templates only: include paths and definitions of pinocchio_headers (Eigen, Boost), no library linked
 get_target_property(_pin_inc pinocchio::pinocchio_headers INTERFACE_INCLUDE_DIRECTORIES)
 get_target_property(_pin_def pinocchio::pinocchio_headers INTERFACE_COMPILE_DEFINITIONS)

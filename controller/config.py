@@ -274,6 +274,47 @@ class ControllerConfig:
         return self.__dict__.get("_given", FIELD_NAMES)
 
 
+#: Which part of the controller consumes each :class:`ControllerConfig` field, the one list of them:
+#:
+#: * ``"core"``: the QPs' rows, weights, limits and the command, which the compiled core reads too
+#:   (``controller.native.config_dict``: directly, or through the derived arrays computed once in Python, the P
+#:   diagonals of :mod:`controller.qp_layout` and the scaled limits; ``VKCCore.set_config`` takes exactly those keys);
+#: * ``"solver"``: OSQP's settings, for both backends through :func:`controller.qp.solver_settings`;
+#: * ``"python"``: read by the Python side only, whichever backend runs.
+#:
+#: ``tests/test_config.py`` fails for a field in none of them, and ``tests/test_native.py`` for a ``"core"`` field
+#: that does not reach the compiled core.
+FIELD_USE = {
+    **dict.fromkeys(
+        (
+            "gain_translation",
+            "gain_orientation",
+            "gain_relative_translation",
+            "gain_relative_orientation",
+            "feedforward",
+            "base_weight",
+            "vkc_weight",
+            "qp1_slack_weight",
+            "vkc_posture_gain",
+            "joint_velocity_weight",
+            "vkc_slack_weight",
+            "relative_slack_weight",
+            "manipulability_gain",
+            "manipulability_gain_scaling",
+            "admittance_damping",
+            "vkc_velocity_limit",
+            "velocity_limit_scale",
+            "position_limit_margin",
+            "position_limit_gain",
+            "reference_twist_limit",
+            "fallback_scale",
+        ),
+        "core",
+    ),
+    **dict.fromkeys(("eps_abs", "eps_rel", "max_iter", "rho", "adaptive_rho"), "solver"),
+    "backend": "python",
+}
+
 #: The names of the :class:`ControllerConfig` fields, in order.
 FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(ControllerConfig))
 _FIELD_ORDER = tuple(f.name for f in dataclasses.fields(ControllerConfig))

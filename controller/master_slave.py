@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from controller import native
+from controller import native, qp_layout
 from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.controller_base import ControllerBase
@@ -49,30 +49,15 @@ class MasterSlaveController(native.CompiledBackend, ControllerBase):
         self._arm = kin.left_arm if master == "left" else kin.right_arm
         n, nq = kin.n_arm, kin.nq
         self.N = nq + 12  # [q̇_b 3, q̇_1 n, q̇_2 n, ν_task 6, ν_rel 6]
-        # rows 0-5 task, 6-11 relative, 12-(nq+11) bounds; a differential base adds two rows, its wheels' limits
-        A = np.zeros((nq + 14 if self._differential else nq + 12, self.N), dtype=bool)
-        master_cols = np.r_[0:3, self._arm.start + np.arange(n)]
-        A[np.ix_(np.arange(6), master_cols)] = True
-        A[0:6, nq : nq + 6] = np.eye(6, dtype=bool)
-        A[6:12, 3:nq] = True
-        A[6:12, nq + 6 : nq + 12] = np.eye(6, dtype=bool)
-        A[12 : nq + 12, 0:nq] = np.eye(nq, dtype=bool)
-        if self._differential:
-            A[nq + 12 : nq + 14, [0, 2]] = True
-        self._qp = QPWorkspace(
-            np.eye(self.N, dtype=bool), A, solver_settings(self._config), slack=np.arange(nq, nq + 12)
+        # the one QP, as controller.qp_layout describes it (the compiled core is handed the same layout)
+        layout = qp_layout.master_slave_layout(
+            n, 1 if master == "left" else 2, self._half_track if self._differential else None
         )
-        pat = self._qp.A
-        self._master_cols = master_cols
-        self._i_task = pat.index(slice(0, 6), master_cols)
-        self._i_rel = pat.index(slice(6, 12), slice(3, nq))
-        pos = pat._position
-        pat.data[pos[np.arange(6), nq + np.arange(6)]] = -1.0
-        pat.data[pos[6 + np.arange(6), nq + 6 + np.arange(6)]] = -1.0
-        pat.data[pos[12 + np.arange(nq), np.arange(nq)]] = 1.0
-        if self._differential:
-            wheel_rows, _ = self._wheel_rows()
-            pat.data[pat.index(slice(nq + 12, nq + 14), [0, 2])] = wheel_rows.ravel()
+        self._qp = QPWorkspace.from_layout(layout, solver_settings(self._config))
+        self._master_cols = np.r_[0:3, self._arm.start + np.arange(n)]
+        self._i_task = layout.blocks["task"].ravel()
+        self._i_rel = layout.blocks["relative"].ravel()
+        self._rows = layout.rows
         self._write_weights()
         self._init_backend(solver_settings(self._config), master=1 if master == "left" else 2)
 
@@ -80,16 +65,7 @@ class MasterSlaveController(native.CompiledBackend, ControllerBase):
         return (self._qp,)
 
     def _write_weights(self) -> None:
-        c = self._config
-        P = np.concatenate(
-            (
-                c.base_weight,
-                np.full(2 * self.kin.n_arm, c.joint_velocity_weight),
-                np.full(6, c.qp1_slack_weight),
-                np.full(6, c.relative_slack_weight),
-            )
-        )
-        self._qp.P.data[:] = 2.0 * P
+        self._qp.P.data[:] = self._qp.layout.P_diagonal(self._config)
         self._qp.P_changed = True
 
     def step(self, q, task, dt: float) -> ControlCommand:
@@ -119,13 +95,14 @@ class MasterSlaveController(native.CompiledBackend, ControllerBase):
         qp.A.data[self._i_task] = A_task.ravel()
         qp.A.data[self._i_rel] = A_rel.ravel()
         qp.A_changed = True
-        qp.l[0:6] = qp.u[0:6] = b_task
-        qp.l[6:12] = qp.u[6:12] = b_rel
-        qp.l[12:15], qp.u[12:15] = -self._base_max, self._base_max
+        rows = self._rows
+        qp.lu[:, rows["task"]] = b_task
+        qp.lu[:, rows["relative"]] = b_rel
+        qp.lu[:, rows["base bounds"]] = -self._base_max, self._base_max
         nq = 3 + 2 * t.n
-        qp.l[15 : nq + 12], qp.u[15 : nq + 12] = lo, hi
+        qp.lu[:, rows["joint bounds"]] = lo, hi
         if self._differential:
-            qp.l[nq + 12 : nq + 14], qp.u[nq + 12 : nq + 14] = -self._rim_max, self._rim_max
+            qp.lu[:, rows["wheels"]] = ((-self._rim_max,), (self._rim_max,))
         # Yoshikawa (12) of both arms and its gradient: ∂γ/∂q_j = γ Tr((JJᵀ)⁻¹ ∂J/∂q_j Jᵀ) = −|γ| g_j (stable form)
         k = self._gradient_coefficients(t, vkc=False)
         qp.q[3:nq] = (np.array(k)[:, None] * self.tick.scaled_trace_contractions(t)).ravel()

@@ -1,14 +1,16 @@
 """The compiled controller tick: which backend runs, and the thin binding of ``controller._core``.
 
-``controller._core`` (C++, ``native/vkc_core.cpp``, built by scikit-build-core when the package is installed) runs
-the whole VKC tick of :class:`~controller.vkc_controller.VKCController` in one call: kinematics, VKC re-anchoring,
-the rows of both QPs, the per-arm Cholesky factorisation behind the measures, the gradient (14), both OSQP updates
-and solves (OSQP's own C code, persistent and warm-started, :func:`~controller.qp.solver_settings`), the fallback and
-the command's numbers. It is the compiled twin of the readable Python path (``controller/tick.py``,
-``controller/rows.py``, ``controller/limits.py``, ``controller/vkc_controller.py``, ``controller/master_slave.py``,
-``controller/controller_base.py``), which stays the reference. ``tests/test_native.py`` measures how equal they
-are on recorded episodes (the benchmark's reference, velocity and admittance tasks, wheel and joint limits, the
-fallback and the recovery ladder, TableCarry; PR2 and TIAGo++, both controllers), replayed open loop to both:
+``controller._core`` (C++: the header-only core ``native/core.hpp`` with ``rotations.hpp``, ``kinematics.hpp``,
+``manipulability.hpp``, ``rows.hpp`` and ``qp.hpp``, mirroring the Python modules of those names, exposed by
+``native/bindings.cpp``; built by setup.py when the package is installed) runs the whole VKC tick of
+:class:`~controller.vkc_controller.VKCController` in one call: kinematics, VKC re-anchoring, the rows of both QPs, the
+per-arm SVD behind the measures, the gradient (14), both OSQP updates and solves (OSQP's own C code, persistent and
+warm-started, :func:`~controller.qp.solver_settings`), the fallback and the command's numbers. It is the compiled twin
+of the readable Python path (``controller/tick.py``, ``controller/rows.py``, ``controller/limits.py``,
+``controller/vkc_controller.py``, ``controller/master_slave.py``, ``controller/controller_base.py``), which stays the
+reference. ``tests/test_native.py`` measures how equal they are on recorded episodes (the benchmark's reference,
+velocity and admittance tasks, wheel and joint limits, the fallback and the recovery ladder, TableCarry; PR2 and
+TIAGo++, both controllers), replayed open loop to both:
 
 * at a fixed OSQP step size (``ControllerConfig(adaptive_rho=False)``) the commands agree to 1e-12 on every tick
   (measured ≤ 1.5e-14), with the same statuses and iteration counts;
@@ -25,7 +27,11 @@ the compiled tick when the extension is built and the configuration is one it su
 path. The package says once which backend runs (a log record; a warning when ``"auto"`` falls back).
 
 The binding crosses configuration once (construction, ``set_config``) and per tick passes flat arrays in and one
-flat array out; this module checks nothing and computes nothing per tick beyond unpacking that array.
+flat array out; this module checks nothing and computes nothing per tick beyond unpacking that array. What crosses
+at construction is the structure of every QP, as :mod:`controller.qp_layout` describes it for the Python path too
+(the core builds no pattern of its own), and at ``set_config`` the fields of :data:`CONFIG_FIELDS` with the numbers
+derived from them once in Python (:func:`config_dict`). Arms of 6 or 7 joints run compiled (n from the model). The
+compiled step releases the GIL for its C++ work, so controllers stepped from several threads run in parallel.
 """
 
 from __future__ import annotations
@@ -42,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from controller.command import ControlCommand
+from controller.config import FIELD_USE
 from controller.controller_base import GAMMA_FLOOR, VKC_DET_FLOOR
 from controller.errors import ConfigError
 from controller.qp import RELAXATION
@@ -104,12 +111,22 @@ BACKENDS = ("auto", "compiled", "python")
 _log = logging.getLogger("controller")
 _announced = False
 
-# the layout of one tick's output (native/vkc_core.cpp: OUT_*) and of reset's (RESET_SIZE)
-OUT_SIZE = 157
+# the layout of one tick's output (native/core.hpp: OUT_*): the fixed-size parts, then q̇ (3 + 2n) and J_arms (6 × 2n)
+# from _OUT_QDOT on; and of reset's (RESET_SIZE)
 RESET_SIZE = 22
-_QDOT, _CHI_DOT, _SCALARS, _ERRORS = slice(0, 17), slice(17, 23), slice(23, 29), slice(29, 41)
-_P_WV, _R_WV, _P_TV, _R_TV = slice(41, 44), slice(44, 53), slice(53, 56), slice(56, 65)
-_DET, _J, _T1, _T2 = slice(65, 67), slice(67, 151), slice(151, 154), slice(154, 157)
+_CHI_DOT, _SCALARS, _ERRORS = slice(0, 6), slice(6, 12), slice(12, 24)
+_P_WV, _R_WV, _P_TV, _R_TV = slice(24, 27), slice(27, 36), slice(36, 39), slice(39, 48)
+_DET, _T1, _T2 = slice(48, 50), slice(50, 53), slice(53, 56)
+_OUT_QDOT = 56
+
+
+def out_size(n_arm: int) -> int:
+    """The length of one tick's output for arms of ``n_arm`` joints."""
+    return _OUT_QDOT + 3 + 2 * n_arm + 12 * n_arm
+
+
+#: one tick's output length for the PR2's 7-joint arms
+OUT_SIZE = out_size(7)
 # the flag of one tick (VKCCore.step_*): 0 is "ok" (both QPs solved at once, no reference clipped)
 QP1_FAILED, QP2_FAILED, QP1_RECOVERED, QP2_RECOVERED, TASK_CLIPPED, REL_CLIPPED = 1, 2, 4, 8, 16, 32
 
@@ -137,8 +154,8 @@ def _announce(message: str, fallback: bool) -> None:
 
 
 def unsupported_reason(tick) -> str:
-    """Why the compiled core cannot run this robot model ("" when it can): it needs two arms of seven one-dof
-    joints of the types in ``_JOINT_TYPES`` (either base type of :data:`~controller.kinematics.BASE_TYPES`; a
+    """Why the compiled core cannot run this robot model ("" when it can): it needs two arms of 6 or 7 one-dof
+    joints each, of the types in ``_JOINT_TYPES`` (either base type of :data:`~controller.kinematics.BASE_TYPES`; a
     differential one needs an extension built from this source, not an older build left in place)."""
     if (
         tick.kin.base_type == "differential"
@@ -149,9 +166,14 @@ def unsupported_reason(tick) -> str:
             "the built controller._core predates the differential base (rebuild it: pip install -e . or"
             " python setup.py build_ext --inplace)"
         )
+    if _core is not None and not hasattr(_core.VKCCore, "set_layout"):
+        return (
+            "the built controller._core predates the QP layouts of controller.qp_layout (rebuild it: pip install -e ."
+            " or python setup.py build_ext --inplace)"
+        )
     model = tick.model
-    if model.nq != 14 or model.nv != 14:
-        return f"the arms have {model.nq} joints, the compiled core supports two 7-joint arms"
+    if model.nq != model.nv or model.nq not in (12, 14):
+        return f"the arms have {model.nq} joints, the compiled core supports two arms of 6 or 7 joints"
     for i in range(1, model.njoints):
         name = model.joints[i].shortname()
         if name not in _JOINT_TYPES:
@@ -178,18 +200,24 @@ def _placement(M) -> np.ndarray:
     return np.concatenate((np.asarray(M.rotation).ravel(), np.asarray(M.translation)))
 
 
-def make_vkc_core(tick, kin):
+def make_vkc_core(tick, kin, layouts, master: int = 0):
     """A ``_core.VKCCore`` for the arm model of ``tick`` (a :class:`~controller.tick.TickKinematics`), with the
     recovery ladder's :data:`~controller.qp.RELAXATION`, :data:`~controller.controller_base.GAMMA_FLOOR` and
-    :data:`~controller.controller_base.VKC_DET_FLOOR`, and the model's base: a ``differential`` one with its
-    wheel radius, separation and velocity limit (:class:`~controller.kinematics.RobotDescription`)."""
+    :data:`~controller.controller_base.VKC_DET_FLOOR`, the model's base (a ``differential`` one with its half track
+    b/2, :class:`~controller.kinematics.RobotDescription`) and the QPs' ``layouts``
+    (:class:`~controller.qp_layout.QPLayout`, the ones the Python path's workspaces were built from): QP 1 and QP 2
+    of the VKC controller (``master`` 0), or the master-slave controller's one QP with master arm ``master`` (1 left,
+    2 right)."""
     core = _make_core(tick, kin)
     core.set_constants(np.asarray(RELAXATION, dtype=float), float(GAMMA_FLOOR), float(VKC_DET_FLOOR))
     if kin.base_type == "differential":
-        d = kin.description
-        core.set_differential_base(
-            float(d.base_wheel_radius), float(d.base_wheel_separation), float(d.base_wheel_velocity_limit)
-        )
+        core.set_differential_base(0.5 * float(kin.description.base_wheel_separation))
+    if master:
+        (layout,) = layouts
+        core.set_master(master, layout.core_arrays())
+    else:
+        for layout in layouts:
+            core.set_layout(layout.name, layout.core_arrays())
     return core
 
 
@@ -203,7 +231,7 @@ def _make_core(tick, kin):
         axis = getattr(jm.extract(), "axis", None) if types[-1] in (3, 7) else None
         axes.append(np.zeros(3) if axis is None else np.asarray(axis, dtype=float))
     frames = [model.frames[f] for f in (tick.fid_1, tick.fid_2)]
-    ident = np.arange(14, dtype=np.int32)
+    ident = np.arange(2 * kin.n_arm, dtype=np.int32)
     return _core.VKCCore(
         np.array([model.parents[i] for i in joints], dtype=np.int32),
         np.array(types, dtype=np.int32),
@@ -220,34 +248,29 @@ def _make_core(tick, kin):
     )
 
 
-#: the ControllerConfig fields the compiled core reads (VKCCore.set_config)
-CONFIG_FIELDS = (
-    "gain_translation",
-    "gain_orientation",
-    "gain_relative_translation",
-    "gain_relative_orientation",
-    "feedforward",
-    "base_weight",
-    "vkc_weight",
-    "qp1_slack_weight",
-    "vkc_posture_gain",
-    "joint_velocity_weight",
-    "vkc_slack_weight",
-    "relative_slack_weight",
-    "manipulability_gain",
-    "admittance_damping",
-    "vkc_velocity_limit",
-    "velocity_limit_scale",
-    "position_limit_margin",
-    "position_limit_gain",
-    "fallback_scale",
-    "reference_twist_limit",
-    "manipulability_gain_scaling",
-)
-
-
-def config_dict(config) -> dict:
-    return {name: getattr(config, name) for name in CONFIG_FIELDS}
+#: the ControllerConfig fields the compiled path consumes (``config.FIELD_USE``: ``"core"``), directly or through
+#: the numbers :func:`config_dict` derives from them
+CONFIG_FIELDS = tuple(name for name, use in FIELD_USE.items() if use == "core")
+def config_dict(config, ctrl) -> dict:
+    """What ``VKCCore.set_config`` takes for ``config`` on the controller ``ctrl`` (whose Python side has already
+    taken ``config``): the fields it reads as they are, and the numbers derived from the others once, by the Python
+    path's own code: each QP's P diagonal (``"P <layout name>"``, :meth:`QPLayout.P_diagonal
+    <controller.qp_layout.QPLayout.P_diagonal>`), the scaled base, arm and wheel velocity limits, the position limits
+    less their margin (``ControllerBase._scale_limits``) and the posture term's ``−2 k_p Q_χ``."""
+    # the fields it reads as they are: those of the keys it reads (_core.CONFIG_KEYS) that are ControllerConfig fields
+    d = {name: getattr(config, name) for name in _core.CONFIG_KEYS if name in FIELD_USE}
+    for qp in ctrl._workspaces():
+        d[f"P {qp.layout.name}"] = qp.layout.P_diagonal(config)
+    upper, lower = ctrl._joint_bounds._limits
+    d.update(
+        base_max=np.asarray(ctrl._base_max, dtype=float),
+        arm_v_max=np.asarray(ctrl._arm_v_max, dtype=float),
+        joint_upper=upper,
+        joint_lower=lower,
+        rim_max=float(ctrl._rim_max) if ctrl._differential else 0.0,
+        posture_scale=np.asarray(getattr(ctrl, "_posture_scale", np.zeros(6)), dtype=float),
+    )
+    return d
 
 
 class NativeTick:
@@ -278,15 +301,18 @@ class NativeTick:
 
     @property
     def J_arms(self) -> np.ndarray:
-        return self._out[_J].reshape(6, 14)
+        n = (self._out.size - _OUT_QDOT - 3) // 14  # joints per arm (out_size)
+        return self._out[_OUT_QDOT + 3 + 2 * n :].reshape(6, 2 * n)
 
     @property
     def J_te1(self) -> np.ndarray:
-        return self.J_arms[:, :7]
+        J = self.J_arms
+        return J[:, : J.shape[1] // 2]
 
     @property
     def J_te2(self) -> np.ndarray:
-        return self.J_arms[:, 7:]
+        J = self.J_arms
+        return J[:, J.shape[1] // 2 :]
 
     @property
     def t1(self) -> tuple[float, ...]:
@@ -310,7 +336,8 @@ class NativeTick:
 
 def unpack(out: np.ndarray):
     """``(qdot, chi_dot, (|γ_1|, |γ_2|, |γ_v1|, |γ_v2|, iterations 1, iterations 2), errors)`` of one tick."""
-    qdot, chi_dot = out[_QDOT], out[_CHI_DOT]
+    n = (out.size - _OUT_QDOT - 3) // 14  # joints per arm (out_size)
+    qdot, chi_dot = out[_OUT_QDOT : _OUT_QDOT + 3 + 2 * n], out[_CHI_DOT]
     qdot.setflags(write=False)
     chi_dot.setflags(write=False)
     return qdot, chi_dot, out[_SCALARS].tolist(), out[_ERRORS]
@@ -367,11 +394,9 @@ class CompiledBackend:
         self._core_master = master
         who = "MasterSlaveController" if master else "VKCController"
         if use_compiled(self._config.backend, self.tick, who):
-            core = make_vkc_core(self.tick, self.kin)
-            if master:
-                core.set_master(master)
+            core = make_vkc_core(self.tick, self.kin, [qp.layout for qp in self._workspaces()], master)
             core.set_settings(settings)
-            core.set_config(config_dict(self._config))
+            core.set_config(config_dict(self._config, self))
             self._core = core
 
     @property
@@ -406,7 +431,7 @@ class CompiledBackend:
         super().set_config(config)
         core = self._core
         if core is not None:
-            core.set_config(config_dict(config))
+            core.set_config(config_dict(config, self))
             changed = {
                 k: getattr(config, k)
                 for k in ("eps_abs", "eps_rel", "max_iter")
@@ -472,8 +497,8 @@ class CompiledBackend:
         """``step`` through ``controller._core``: the same checks, one call, the same command."""
         t0 = time.perf_counter()
         q, dt = self._check_inputs(q, task, dt)
-        out = np.empty(OUT_SIZE)
         core = self._core
+        out = np.empty(core.out_size)
         if isinstance(task, PoseTask):  # (isinstance, as the Python path's rows: a subclass is its base's kind)
             flag = core.step_pose(q, task.p_wv, task.R_tv, task.v_wv, task.omega_tv, dt, out)
         elif isinstance(task, VelocityTask):

@@ -137,6 +137,22 @@ class QPWorkspace:
             self._slack = self.P.entries(slack, slack)
         self.attempt = 0  # which attempt of the last solve_with_recovery succeeded (see RELAXATION), −1: none
 
+    layout = None  # the controller.qp_layout.QPLayout this workspace was built from (from_layout)
+
+    @classmethod
+    def from_layout(cls, layout, settings: dict) -> QPWorkspace:
+        """The workspace of a :class:`~controller.qp_layout.QPLayout`: its pattern with the constant entries in place,
+        ``P`` diagonal, its slacks relaxed by the ladder."""
+        ws = cls(np.eye(layout.n, dtype=bool), layout.A_mask, settings, slack=layout.slack)
+        if not (
+            np.array_equal(ws.A._indptr, layout.pattern._indptr)
+            and np.array_equal(ws.A._indices, layout.pattern._indices)
+        ):
+            raise AssertionError(f"QP layout {layout.name}: the workspace's pattern differs from the layout's")
+        ws.A.data[:] = layout.pattern.data
+        ws.layout = layout
+        return ws
+
     def _setup(self) -> None:
         solver = osqp.OSQP()
         solver.setup(self.P.matrix(), self.q.copy(), self.A.matrix(), self.l.copy(), self.u.copy(), **self.settings)

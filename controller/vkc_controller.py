@@ -52,7 +52,7 @@ import time
 
 import numpy as np
 
-from controller import native
+from controller import native, qp_layout
 from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.controller_base import ControllerBase
@@ -79,49 +79,20 @@ class VKCController(native.CompiledBackend, ControllerBase):
         settings = solver_settings(self._config)
         n, m = kin.n_arm, 2 * kin.n_arm
         self.N2 = m + 18  # [q̇_1 n, q̇_2 n, ν_vkc 12, ν_rel 6]
-        # ---- QP 1: rows 0-5 task (6×9 dense | −I slack), rows 6-14 bounds on q̇_b, χ̇; slacks are free;
-        # a differential base adds rows 15-16, its wheels' speed limits over (v_forward, ψ̇)
-        A1 = np.zeros((17 if self._differential else 15, self.N1), dtype=bool)
-        A1[:6, :9] = True
-        A1[:6, 9:] = np.eye(6, dtype=bool)
-        A1[6:15, :9] = np.eye(9, dtype=bool)
-        if self._differential:
-            A1[15:17, [0, 2]] = True
-        self._qp1 = QPWorkspace(np.eye(self.N1, dtype=bool), A1, settings, slack=np.arange(9, 15))
-        pat1 = self._qp1.A
-        pat1.data[pat1.entries(np.arange(6), 9 + np.arange(6))] = -1.0
-        pat1.data[pat1.entries(6 + np.arange(9), np.arange(9))] = 1.0
-        if self._differential:
-            wheel_rows, _ = self._wheel_rows()
-            pat1.data[pat1.index(slice(15, 17), [0, 2])] = wheel_rows.ravel()
-            self._i_task1 = pat1.index(slice(0, 6), slice(0, 9))
-        # ---- QP 2: rows 0-11 VKC (8), rows 12-17 relative (9-10), rows 18-(17+2n) joint bounds; slacks are free
-        A2 = np.zeros((18 + m, self.N2), dtype=bool)
-        A2[0:6, 0:n] = True
-        A2[6:12, n:m] = True
-        A2[0:12, m : m + 12] = np.eye(12, dtype=bool)
-        A2[12:18, 0:m] = True
-        A2[12:18, m + 12 : m + 18] = np.eye(6, dtype=bool)
-        A2[18 : 18 + m, 0:m] = np.eye(m, dtype=bool)
-        self._qp2 = QPWorkspace(np.eye(self.N2, dtype=bool), A2, settings, slack=np.arange(m, m + 18))
-        pat2 = self._qp2.A
-        pat2.data[pat2.entries(np.arange(12), m + np.arange(12))] = -1.0
-        pat2.data[pat2.entries(12 + np.arange(6), m + 12 + np.arange(6))] = -1.0
-        pat2.data[pat2.entries(18 + np.arange(m), np.arange(m))] = 1.0
+        # ---- the two QPs, as controller.qp_layout describes them (the compiled core is handed the same layouts)
+        self._qp1 = QPWorkspace.from_layout(
+            qp_layout.qp1_layout(self._half_track if self._differential else None), settings
+        )
+        self._qp2 = QPWorkspace.from_layout(qp_layout.qp2_layout(n), settings)
         self._write_weights()
         self._write_constant_bounds()
-        # CSC data is column-major: column j of QP 1 holds rows (0-5 task, 6+j bound), column j of QP 2 holds
-        # rows (its arm's six VKC rows, 12-17 relative, 18+j bound). So the first 63 (13·2n) data entries, read as
-        # 7×9 (13×2n) column-major views, are the task block (the VKC + relative blocks) in place: a tick writes
-        # its rows straight into OSQP's data vector.
-        # (A differential base's wheel rows add entries to columns 0 and 2 of QP 1: its task block is written
-        # through an index instead.)
-        if not self._differential:
-            self._D1 = _column_major_view(pat1, rows_per_column=7, columns=9)
-            _check_column_rows(pat1, [[*range(6), 6 + j] for j in range(9)])
-        self._D2 = _column_major_view(pat2, rows_per_column=13, columns=m)
-        expect2 = [[*(range(6) if j < n else range(6, 12)), *range(12, 18), 18 + j] for j in range(m)]
-        _check_column_rows(pat2, expect2)
+        # a tick writes its rows straight into OSQP's data vector, through views of the written blocks where their
+        # positions are a strided run (QPLayout.block_view), else through their positions
+        self._D1 = self._qp1.layout.block_view(self._qp1.A.data, "task")
+        self._i_task1 = self._qp1.layout.blocks["task"].ravel()
+        self._D2 = self._qp2.layout.block_view(self._qp2.A.data, "vkc")
+        self._D2_rel = self._qp2.layout.block_view(self._qp2.A.data, "relative")
+        self._rows1, self._rows2 = self._qp1.layout.rows, self._qp2.layout.rows
         self._init_backend(settings, master=0)
 
     def _workspaces(self):
@@ -129,25 +100,17 @@ class VKCController(native.CompiledBackend, ControllerBase):
 
     def _write_constant_bounds(self) -> None:
         if hasattr(self, "_qp1"):
-            self._qp1.l[6:9], self._qp1.u[6:9] = -self._base_max, self._base_max
-            self._qp1.l[9:15], self._qp1.u[9:15] = -self._vkc_max, self._vkc_max
+            rows, lu = self._qp1.layout.rows, self._qp1.lu
+            lu[:, rows["base bounds"]] = -self._base_max, self._base_max
+            lu[:, rows["vkc bounds"]] = -self._vkc_max, self._vkc_max
             if self._differential:
-                self._qp1.l[15:17], self._qp1.u[15:17] = -self._rim_max, self._rim_max
+                lu[:, rows["wheels"]] = ((-self._rim_max,), (self._rim_max,))
 
     def _write_weights(self) -> None:
         c = self._config
-        P1 = np.concatenate((c.base_weight, c.vkc_weight, np.full(6, c.qp1_slack_weight)))
-        self._qp1.P.data[:] = 2.0 * P1  # diagonal pattern: data order = diagonal order
-        self._qp1.P_changed = True
-        P2 = np.concatenate(
-            (
-                np.full(2 * self.kin.n_arm, c.joint_velocity_weight),
-                np.full(12, c.vkc_slack_weight),
-                np.full(6, c.relative_slack_weight),
-            )
-        )
-        self._qp2.P.data[:] = 2.0 * P2
-        self._qp2.P_changed = True
+        for qp in (self._qp1, self._qp2):
+            qp.P.data[:] = qp.layout.P_diagonal(c)  # diagonal pattern: data order = diagonal order
+            qp.P_changed = True
         self._posture_scale = [-2.0 * c.vkc_posture_gain * w for w in c.vkc_weight]
         if c.vkc_posture_gain == 0.0:
             self._qp1.q[3:9] = 0.0  # no posture term: the linear cost on χ̇ stays zero (written per tick otherwise)
@@ -169,11 +132,12 @@ class VKCController(native.CompiledBackend, ControllerBase):
         if self._differential:
             A_task = np.array(A_task, dtype=float)
             self._base_columns_to_base_axes(A_task)
-            qp1.A.data[self._i_task1] = A_task.ravel()
+        if self._D1 is not None:
+            self._D1[:] = A_task
         else:
-            self._D1[:6] = A_task
+            qp1.A.data[self._i_task1] = np.ravel(A_task)
         qp1.A_changed = True
-        qp1.lu[:, :6] = b_task
+        qp1.lu[:, self._rows1["task"]] = b_task
         k_p = c.vkc_posture_gain
         if k_p > 0.0:
             # ‖χ̇ − k_p (χ_0 − χ)‖²_{Q_χ} = χ̇ᵀQ_χ χ̇ − 2 k_p (χ_0 − χ)ᵀQ_χ χ̇ + const (angles wrapped to [−π, π))
@@ -183,7 +147,7 @@ class VKCController(native.CompiledBackend, ControllerBase):
                 d[i] = (d[i] + math.pi) % _TWO_PI - math.pi
             qp1.q[3:9] = [w[i] * d[i] for i in range(6)]
         qp2 = self._qp2
-        lo, hi = self._arm_limits(q, dt, qp2.lu[:, 18:])
+        lo, hi = self._arm_limits(q, dt, qp2.lu[:, self._rows2["joint bounds"]])
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
         b_rel, clipped_rel = clip_twist(b_rel, c.reference_twist_limit)
         errs = (*err_t, *err_o, *err_rp, *err_ro)
@@ -213,11 +177,10 @@ class VKCController(native.CompiledBackend, ControllerBase):
             rx, ry, rz = px - cx, py - cy, pz - cz
             rows += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx, wx, wy, wz)
         rows += b_rel
-        D2 = self._D2
-        D2[0:6] = t.J_arms
-        D2[6:12] = A_rel
+        self._D2[:] = t.J_arms
+        self._D2_rel[:] = A_rel
         qp2.A_changed = True
-        qp2.lu[:, 0:18] = rows
+        qp2.lu[:, self._rows2["vkc"].start : self._rows2["relative"].stop] = rows
         # (14): ∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i, in the objective with weight λ (scaled, see the config)
         q2 = qp2.q
         n = t.n
@@ -240,18 +203,3 @@ class VKCController(native.CompiledBackend, ControllerBase):
 
 
 _TWO_PI = 2.0 * math.pi
-
-
-def _column_major_view(pattern, rows_per_column: int, columns: int) -> np.ndarray:
-    """The first ``rows_per_column × columns`` entries of a CSC data vector as a (rows × columns) view."""
-    return pattern.data[: rows_per_column * columns].reshape(columns, rows_per_column).T
-
-
-def _check_column_rows(pattern, expected_rows) -> None:
-    """Assert that column ``j`` of ``pattern`` starts its data with the rows ``expected_rows[j]``, contiguously."""
-    k = 0
-    for j, rows in enumerate(expected_rows):
-        for i in rows:
-            if pattern._position[i, j] != k:
-                raise AssertionError(f"QP pattern: entry ({i}, {j}) is not at data position {k}")
-            k += 1

@@ -135,3 +135,41 @@ def test_given_fields_are_those_passed_and_every_field_of_a_derived_config():
     assert c.replace(max_iter=10).given_fields() == every == dataclasses.replace(c).given_fields()
     assert pickle.loads(pickle.dumps(c)).given_fields() == c.given_fields() == copy.deepcopy(c).given_fields()
     assert c == ControllerConfig(2.0, backend="python", vkc_posture_gain=0.0)  # not part of equality
+
+
+def test_every_field_is_declared_core_solver_or_python_only():
+    """config.FIELD_USE is the one list of who consumes each field: a new field must be declared there (a QP field
+    the compiled core does not read would otherwise be ignored by it silently)."""
+    from controller.config import FIELD_NAMES, FIELD_USE
+
+    undeclared = sorted(FIELD_NAMES - FIELD_USE.keys())
+    assert not undeclared, f"ControllerConfig fields in no category of config.FIELD_USE: {undeclared}"
+    assert not FIELD_USE.keys() - FIELD_NAMES
+    assert set(FIELD_USE.values()) <= {"core", "solver", "python"}
+
+
+def test_the_solver_fields_are_the_ones_the_solver_settings_read():
+    from controller.config import FIELD_USE
+    from controller.qp import solver_settings
+
+    base = solver_settings(ControllerConfig())
+    changed = {
+        name
+        for name in FIELD_USE
+        if solver_settings(ControllerConfig(**{name: _another_value(name)})) != base
+    }
+    assert changed == {n for n, use in FIELD_USE.items() if use == "solver"}
+
+
+def _another_value(name: str):
+    """A valid value of field ``name`` other than its default."""
+    default = getattr(ControllerConfig(), name)
+    if isinstance(default, bool):
+        return not default
+    if isinstance(default, str):
+        from controller.config import _CHOICES
+
+        return next(c for c in _CHOICES[name] if c != default)
+    if isinstance(default, tuple):
+        return tuple(0.5 * v for v in default)
+    return type(default)(default * 0.5) if default else 0.5

@@ -183,12 +183,19 @@ def _rim(kin, qdot, q):
     return abs(v) + abs(w) * 0.5 * d.base_wheel_separation, d.base_wheel_radius * d.base_wheel_velocity_limit
 
 
-def test_only_arms_the_core_cannot_build_are_refused(kin6):
-    """What the compiled core still refuses: arms other than two of seven one-dof joints (both base types run)."""
-    reason = native.unsupported_reason(VKCController(kin6, ControllerConfig(backend="python")).tick)
-    assert "the arms have 12 joints" in reason and "two 7-joint arms" in reason
-    with pytest.raises(ConfigError, match="backend='compiled' but the arms have 12 joints"):
-        VKCController(kin6, ControllerConfig(backend="compiled"))
+def test_arms_of_six_and_seven_joints_run_compiled_and_other_arms_are_refused(kin, kin6):
+    """Arm sizes come from the model: the PR2 (7-joint arms) and its 6-joint variant both run the compiled core;
+    another arm size is refused, naming it."""
+    from types import SimpleNamespace
+
+    for k in (kin, kin6):
+        for cls in (VKCController, MasterSlaveController):
+            assert native.unsupported_reason(cls(k, ControllerConfig(backend="python")).tick) == ""
+            assert cls(k, ControllerConfig(backend="compiled")).backend == "compiled"
+    tick = VKCController(kin6, ControllerConfig(backend="python")).tick
+    five = SimpleNamespace(kin=tick.kin, model=SimpleNamespace(nq=10, nv=10))
+    assert "the arms have 10 joints" in native.unsupported_reason(five)
+    assert "two arms of 6 or 7 joints" in native.unsupported_reason(five)
 
 
 @pytest.mark.filterwarnings("ignore:controller:UserWarning")
@@ -503,11 +510,21 @@ def _episode(name: str, tmp_path_factory) -> _Episode:
 
         if name.startswith("tiago"):
             kin = RobotKinematics.from_mjcf(TIAGO)
+        elif name.startswith("pr2 six-joint"):
+            from conftest import six_joint_arm_text  # (pytest puts tests/ on sys.path)
+
+            path = tmp_path_factory.mktemp("robot6") / "pr2_six_joint_arms.xml"
+            path.write_text(six_joint_arm_text())
+            kin = RobotKinematics.from_mjcf(path)
         else:
             kin = RobotKinematics.from_mjcf()
         builders = {
             "pr2 kinematic VKC": lambda: _kinematic_episode(name, kin, VKCController),
             "pr2 kinematic master-slave": lambda: _kinematic_episode(name, kin, MasterSlaveController, "left"),
+            "pr2 six-joint kinematic VKC": lambda: _kinematic_episode(name, kin, VKCController),
+            "pr2 six-joint kinematic master-slave": lambda: _kinematic_episode(
+                name, kin, MasterSlaveController, "right"
+            ),
             "tiago kinematic VKC": lambda: _kinematic_episode(name, kin, VKCController, yaw=0.3),
             "tiago kinematic master-slave": lambda: _kinematic_episode(name, kin, MasterSlaveController, "right", 0.3),
             "pr2 rotated torso VKC": lambda: _rotated_torso_episode(tmp_path_factory.mktemp("torso")),
@@ -525,6 +542,8 @@ def _episode(name: str, tmp_path_factory) -> _Episode:
 FAST = [
     "pr2 kinematic VKC",
     "pr2 kinematic master-slave",
+    "pr2 six-joint kinematic VKC",
+    "pr2 six-joint kinematic master-slave",
     "tiago kinematic VKC",
     "tiago kinematic master-slave",
     "pr2 rotated torso VKC",
@@ -806,3 +825,64 @@ def test_the_per_part_timers_cover_each_part_of_a_tick_and_are_off_by_default(ki
         ctrl._core.set_profile(False)
         ctrl.step(q, lissajous(T_wv0, R_tv0, 0.0), DT)
         assert ctrl._core.profile()["ticks"] == 0
+
+
+# ------------------------------------------------------------------ one field list, one layout per QP
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_the_core_is_handed_exactly_the_keys_it_reads(kin, cls):
+    """config_dict gives VKCCore.set_config the keys it reads (``_core.CONFIG_KEYS`` and one P diagonal per QP
+    layout), no more; a missing or unknown key is refused, naming it."""
+    from controller import _core
+
+    ctrl = cls(kin, ControllerConfig(backend="compiled"))
+    d = native.config_dict(ctrl.config, ctrl)
+    p_keys = {f"P {qp.layout.name}" for qp in ctrl._workspaces()}
+    assert set(d) == set(_core.CONFIG_KEYS) | p_keys
+    missing = dict(d)
+    del missing["gain_orientation"]
+    with pytest.raises(ValueError, match="missing key 'gain_orientation'"):
+        ctrl._core.set_config(missing)
+    with pytest.raises(ValueError, match="unknown key 'gain_typo'"):
+        ctrl._core.set_config({**d, "gain_typo": 1.0})
+
+
+def test_every_core_field_reaches_the_compiled_core_and_no_other_does(kin):
+    """config.FIELD_USE's "core" fields (native.CONFIG_FIELDS) each change what set_config hands the core, on the
+    VKC or the master-slave controller; the "solver" and "python" fields change none of it."""
+    from test_config import _another_value  # (pytest puts tests/ on sys.path)
+
+    from controller.config import FIELD_USE
+
+    reached = set()
+    for cls in (VKCController, MasterSlaveController):
+        ctrl = cls(kin, ControllerConfig(backend="compiled"))
+        base = native.config_dict(ctrl.config, ctrl)
+        for name in FIELD_USE:
+            if name == "backend" or name in ("rho", "adaptive_rho"):  # fixed for a controller's lifetime
+                continue
+            ctrl.set_config(ControllerConfig(backend="compiled", **{name: _another_value(name)}))
+            d = native.config_dict(ctrl.config, ctrl)
+            if any(not np.array_equal(np.asarray(d[k]), np.asarray(base[k])) for k in base):
+                reached.add(name)
+            ctrl.set_config(ControllerConfig(backend="compiled"))
+    assert reached == set(native.CONFIG_FIELDS)
+    assert set(native.CONFIG_FIELDS) == {n for n, use in FIELD_USE.items() if use == "core"}
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_the_core_solves_the_python_layouts_qp(kin, cls):
+    """The compiled core builds no pattern of its own: its QPs' CSC pattern and constant entries are the Python
+    workspaces' (controller.qp_layout), as captured in a tick."""
+    py, cc = _pair(kin, cls)
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    for c in (py, cc):
+        c.reset(q)
+        c.capture_qp_data(True)
+    task = lissajous(T_wv0, R_tv0, 0.0)
+    da, db = py.qp_data(py.step(q, task, DT)), cc.qp_data(cc.step(q, task, DT))
+    for qp, ws in zip(("qp1", "qp2"), py._workspaces()):
+        L = ws.layout
+        assert np.array_equal(db[qp]["A_indptr"], L.pattern._indptr)
+        assert np.array_equal(db[qp]["A_indices"], L.pattern._indices)
+        assert np.array_equal(db[qp]["A"][L.constant], L.pattern.data[L.constant])
+        assert np.array_equal(db[qp]["P"], da[qp]["P"])

@@ -116,7 +116,7 @@ def test_the_sdist_builds_a_wheel_that_holds_the_compiled_core(tmp_path):
     with tarfile.open(sdist) as tar:
         names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
         tar.extractall(tmp_path / "src", filter="data")
-    for required in ("CMakeLists.txt", "setup.py", "LICENSE", "CHANGELOG.md", "native/vkc_core.cpp"):
+    for required in ("CMakeLists.txt", "setup.py", "LICENSE", "CHANGELOG.md", "native/bindings.cpp", "native/core.hpp"):
         assert required in names, f"the sdist lacks {required}"
     assert any(n.startswith("native/osqp_shim/") and n.endswith(".c") for n in names)
     assert not any(n.endswith(".so") or n.endswith("_core_build.json") for n in names)
