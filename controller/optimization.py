@@ -25,6 +25,7 @@ from controller.errors import InputError, ModelError
 from controller.kinematics import RobotKinematics
 from controller.limits import joint_velocity_bounds
 from controller.qp import QPWorkspace, solver_settings
+from controller.qp_layout import hold_layout
 from controller.rotations import log_map
 from controller.rows import relative_rows
 from controller.tick import TickKinematics, quat_fast
@@ -96,20 +97,14 @@ def optimize_configuration(
     tick = TickKinematics(kin, vkc.T_bt)
 
     # rows 0-11: the held tool frames (rows 0-5 arm 1, 6-11 arm 2) or the relative pose (rows 0-5; 6-11 unused)
-    na, m = kin.n_arm, 2 * kin.n_arm  # variables [q̇_1 na, q̇_2 na, ν 12]; rows 0-11 hold, 12+ bounds
-    A = np.zeros((12 + m, m + 12), dtype=bool)
-    A[0:12, 0:m] = True
-    A[0:12, m : m + 12] = np.eye(12, dtype=bool)
-    A[12 : 12 + m, 0:m] = np.eye(m, dtype=bool)
-    qp = QPWorkspace(np.eye(m + 12, dtype=bool), A, solver_settings(config))
+    na, m = kin.n_arm, 2 * kin.n_arm  # variables [q̇_1 na, q̇_2 na, ν 12] (controller.qp_layout.hold_layout)
+    layout = hold_layout(na)
+    qp = QPWorkspace.from_layout(layout, solver_settings(config))
     pat = qp.A
-    i_rows = pat.index(slice(0, 12), slice(0, m))
+    i_rows = layout.blocks["hold"].ravel()
+    hold_rows, bound_rows = layout.rows["hold"], layout.rows["joint bounds"]
     block = np.zeros((12, m))
-    pat.data[pat.entries(np.arange(12), m + np.arange(12))] = -1.0
-    pat.data[pat.entries(12 + np.arange(m), np.arange(m))] = 1.0
-    qp.P.data[:] = 2.0 * np.concatenate(
-        (np.full(m, config.joint_velocity_weight), np.full(12, config.vkc_slack_weight))
-    )
+    qp.P.data[:] = layout.P_diagonal(config)
 
     t = tick.compute(q)
     tools0 = [(t.p_te1.copy(), t.R_te1.copy()), (t.p_te2.copy(), t.R_te2.copy())]
@@ -149,7 +144,7 @@ def optimize_configuration(
             for k, (p0, R0), p, R in zip((0, 6), tools0, (t.p_te1, t.p_te2), (t.R_te1, t.R_te2), strict=True):
                 qp.l[k : k + 3] = -hold_gain * (p - p0)
                 qp.l[k + 3 : k + 6] = hold_gain * log_map(R0 @ R.T)
-            qp.u[0:12] = qp.l[0:12]
+            qp.u[hold_rows] = qp.l[hold_rows]
             block[0:6, 0:na] = t.J_te1
             block[6:12, na:m] = t.J_te2
         else:
@@ -166,10 +161,10 @@ def optimize_configuration(
             config.position_limit_gain,
             dt,
         )
-        qp.l[12:], qp.u[12:] = lo, hi
+        qp.l[bound_rows], qp.u[bound_rows] = lo, hi
         pat.data[i_rows] = block.ravel()
         qp.A_changed = True
-        qp.q[0:m] = lam * grad.ravel()
+        qp.q[layout.variables["arms"]] = lam * grad.ravel()
         x, ok, status = qp.solve()
         if not ok:
             raise RuntimeError(f"configuration optimisation: QP failed at iteration {n} ({status})")

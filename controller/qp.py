@@ -273,7 +273,7 @@ class QPWorkspace:
         return x, ok, status
 
     # ---- test entry point (controller.native.CompiledBackend.qp_data; the compiled twin is QP::capture_data in
-    # native/vkc_core.cpp): with ``capture`` on, each ladder keeps a copy of its nominal attempt's data and of the
+    # native/qp.hpp): with ``capture`` on, each ladder keeps a copy of its nominal attempt's data and of the
     # answer of the attempt that solved; off (the default), nothing is copied
     capture = False
     _captured = None

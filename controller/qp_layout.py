@@ -229,3 +229,18 @@ def master_slave_layout(n_arm: int, master: int, half_track: float | None = None
         "relative slack": "relative_slack_weight",
     }
     return b.layout("master-slave", var, rows, weights, np.arange(nq, nq + 12))
+
+
+def hold_layout(n_arm: int) -> QPLayout:
+    """The QP of the configuration optimisation (:func:`controller.optimization.optimize_configuration`, Sec. 6.2)
+    over ``[q̇_1 n, q̇_2 n, ν 12]``: twelve hold rows (both tool frames, or the relative pose in rows 0-5; ``| −I``)
+    and the joint bounds. Written: ``hold`` (12×2n)."""
+    m = 2 * n_arm
+    var = _spans(("arms", m), ("slack", 12))
+    rows = _spans(("hold", 12), ("joint bounds", m))
+    b = _Builder(12 + m, m + 12)
+    b.dense("hold", rows["hold"], slice(0, m))
+    b.constant(np.arange(12), m + np.arange(12), -1.0)
+    b.constant(12 + np.arange(m), np.arange(m), 1.0)
+    weights = {"arms": "joint_velocity_weight", "slack": "vkc_slack_weight"}
+    return b.layout("hold", var, rows, weights, np.arange(m, m + 12))

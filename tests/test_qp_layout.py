@@ -7,7 +7,7 @@ import pytest
 
 from controller import ControllerConfig
 from controller.qp import QPWorkspace
-from controller.qp_layout import master_slave_layout, qp1_layout, qp2_layout
+from controller.qp_layout import hold_layout, master_slave_layout, qp1_layout, qp2_layout
 
 LAYOUTS = {
     "qp1": lambda n: qp1_layout(),
@@ -15,6 +15,7 @@ LAYOUTS = {
     "qp2": qp2_layout,
     "master-slave left": lambda n: master_slave_layout(n, 1),
     "master-slave right, differential": lambda n: master_slave_layout(n, 2, 0.25),
+    "hold": hold_layout,
 }
 
 
@@ -62,6 +63,8 @@ def test_each_written_block_lands_where_its_rows_and_columns_say(which):
         assert np.array_equal(vkc[0:6, 0:n], 1000.0 + np.arange(6 * 2 * n).reshape(6, 2 * n)[:, :n])
         assert np.array_equal(vkc[6:12, n : 2 * n], 1000.0 + np.arange(6 * 2 * n).reshape(6, 2 * n)[:, n:])
         assert not np.any(vkc[0:6, n : 2 * n]) and not np.any(vkc[6:12, 0:n])
+    elif L.name == "hold":
+        assert np.array_equal(A[L.rows["hold"], 0:14], 1000.0 + np.arange(12 * 14).reshape(12, 14))
     else:
         task = A[L.rows["task"]]
         cols = np.flatnonzero(task[0] >= 1000.0)
