@@ -371,11 +371,44 @@ def _threads(kin: RobotKinematics, args, rounds: int = 5) -> int:
             th.join()
         two.append(2 * args.ticks / (time.perf_counter() - t0))
     a, b = float(np.median(one)), float(np.median(two))
+    ceiling = _two_thread_ceiling()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"  1 thread  (two controllers in turn): {a:8.0f} ticks/s  (rounds: {', '.join(f'{x:.0f}' for x in one)})")
     print(f"  2 threads (one controller each):     {b:8.0f} ticks/s  (rounds: {', '.join(f'{x:.0f}' for x in two)})")
+    print(
+        f"  the machine's own 2-thread / 1-thread ratio now: {ceiling:.2f} (hashlib.sha256 of 16 MB, which runs"
+        " without the GIL: what two threads can gain on this machine at this load)"
+    )
     print(f"ratio 2 threads / 1 thread = {b / a:.2f} (target ≥ 1.7; load average {load:.2f} at end)")
     return 0
+
+
+def _two_thread_ceiling(rounds: int = 3) -> float:
+    """The speed-up two threads get over one on a job that releases the GIL throughout (``hashlib.sha256`` of a
+    16 MB buffer), median of ``rounds``: the gauge beside the controllers' ratio (a busy machine has no second core
+    to give, whatever the code does)."""
+    import hashlib
+    import threading
+
+    data = b"\0" * (16 << 20)
+
+    def job() -> None:
+        hashlib.sha256(data).digest()
+
+    ratios = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        job()
+        job()
+        one = time.perf_counter() - t0
+        threads = [threading.Thread(target=job) for _ in range(2)]
+        t0 = time.perf_counter()
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+        ratios.append(one / (time.perf_counter() - t0))
+    return float(np.median(ratios))
 
 
 def _peers(args) -> int:
