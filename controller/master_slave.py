@@ -105,7 +105,9 @@ class MasterSlaveController(native.CompiledBackend, ControllerBase):
             qp.lu[:, rows["wheels"]] = ((-self._rim_max,), (self._rim_max,))
         # Yoshikawa (12) of both arms and its gradient: ∂γ/∂q_j = γ Tr((JJᵀ)⁻¹ ∂J/∂q_j Jᵀ) = −|γ| g_j (stable form)
         k = self._gradient_coefficients(t, vkc=False)
-        qp.q[3:nq] = (np.array(k)[:, None] * self.tick.scaled_trace_contractions(t)).ravel()
+        qp.q[self._qp.layout.variables["arms"]] = (
+            np.array(k)[:, None] * self.tick.scaled_trace_contractions(t)
+        ).ravel()
         x, ok, status = qp.solve_with_recovery()
         gamma_v = tuple(-t.det / t.det_tv2)
         errs = (*err_t, *err_o, *err_rp, *err_ro)

@@ -113,7 +113,9 @@ class VKCController(native.CompiledBackend, ControllerBase):
             qp.P_changed = True
         self._posture_scale = [-2.0 * c.vkc_posture_gain * w for w in c.vkc_weight]
         if c.vkc_posture_gain == 0.0:
-            self._qp1.q[3:9] = 0.0  # no posture term: the linear cost on χ̇ stays zero (written per tick otherwise)
+            self._qp1.q[self._qp1.layout.variables["vkc"]] = (
+                0.0  # no posture term: the linear cost on χ̇ stays zero (written per tick otherwise)
+            )
 
     # ------------------------------------------------------------------ the tick
     def step(self, q, task, dt: float) -> ControlCommand:
@@ -145,7 +147,7 @@ class VKCController(native.CompiledBackend, ControllerBase):
             d = [chi0[i] - chi[i] for i in range(6)]
             for i in (3, 4, 5):
                 d[i] = (d[i] + math.pi) % _TWO_PI - math.pi
-            qp1.q[3:9] = [w[i] * d[i] for i in range(6)]
+            qp1.q[self._qp1.layout.variables["vkc"]] = [w[i] * d[i] for i in range(6)]
         qp2 = self._qp2
         lo, hi = self._arm_limits(q, dt, qp2.lu[:, self._rows2["joint bounds"]])
         A_rel, b_rel, err_rp, err_ro = self._relative_rows(t)
@@ -184,7 +186,8 @@ class VKCController(native.CompiledBackend, ControllerBase):
         # (14): ∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i, in the objective with weight λ (scaled, see the config)
         q2 = qp2.q
         n = t.n
-        q2[0 : 2 * n] = trace_contraction(t.ZG)
+        q2 = q2[self._qp2.layout.variables["arms"]]  # (a view)
+        q2[:] = trace_contraction(t.ZG)
         k1, k2 = self._gradient_coefficients(t, vkc=True)
         q2[0:n] *= k1
         q2[n : 2 * n] *= k2
@@ -196,7 +199,7 @@ class VKCController(native.CompiledBackend, ControllerBase):
             return self._command(qdot, chi_fb, False, status, s1, s2, t0, t, gamma_v, errs, its)
         qdot = np.empty(3 + 2 * n)
         qdot[0:3] = qdot_b
-        np.minimum(np.maximum(x2[: 2 * n], lo), hi, out=qdot[3:])
+        np.minimum(np.maximum(x2[self._qp2.layout.variables["arms"]], lo), hi, out=qdot[3:])
         its = (qp1.iterations, qp2.iterations)
         status = self._ok_status(clipped_task, clipped_rel, (("qp1", qp1, s1), ("qp2", qp2, s2)))
         return self._command(qdot, np.array(chi_dot), True, status, s1, s2, t0, t, gamma_v, errs, its)
