@@ -137,6 +137,22 @@ class QPWorkspace:
             self._slack = self.P.entries(slack, slack)
         self.attempt = 0  # which attempt of the last solve_with_recovery succeeded (see RELAXATION), −1: none
 
+    layout = None  # the controller.qp_layout.QPLayout this workspace was built from (from_layout)
+
+    @classmethod
+    def from_layout(cls, layout, settings: dict) -> QPWorkspace:
+        """The workspace of a :class:`~controller.qp_layout.QPLayout`: its pattern with the constant entries in place,
+        ``P`` diagonal, its slacks relaxed by the ladder."""
+        ws = cls(np.eye(layout.n, dtype=bool), layout.A_mask, settings, slack=layout.slack)
+        if not (
+            np.array_equal(ws.A._indptr, layout.pattern._indptr)
+            and np.array_equal(ws.A._indices, layout.pattern._indices)
+        ):
+            raise AssertionError(f"QP layout {layout.name}: the workspace's pattern differs from the layout's")
+        ws.A.data[:] = layout.pattern.data
+        ws.layout = layout
+        return ws
+
     def _setup(self) -> None:
         solver = osqp.OSQP()
         solver.setup(self.P.matrix(), self.q.copy(), self.A.matrix(), self.l.copy(), self.u.copy(), **self.settings)
@@ -257,7 +273,7 @@ class QPWorkspace:
         return x, ok, status
 
     # ---- test entry point (controller.native.CompiledBackend.qp_data; the compiled twin is QP::capture_data in
-    # native/vkc_core.cpp): with ``capture`` on, each ladder keeps a copy of its nominal attempt's data and of the
+    # native/qp.hpp): with ``capture`` on, each ladder keeps a copy of its nominal attempt's data and of the
     # answer of the attempt that solved; off (the default), nothing is copied
     capture = False
     _captured = None

@@ -145,3 +145,41 @@ def test_the_admittance_mass_is_six_masses_and_zero_is_the_paper_s_pure_damper()
     assert ControllerConfig(admittance_mass=np.zeros(6)).admittance_mass == (0.0,) * 6  # 0 is allowed (closed)
     with pytest.raises(ConfigError, match=r"ControllerConfig\.admittance_mass must be a number or 6 numbers"):
         ControllerConfig(admittance_mass=(20.0, 5.0))
+
+
+def test_every_field_is_declared_core_solver_or_python_only():
+    """config.FIELD_USE is the one list of who consumes each field: a new field must be declared there (a QP field
+    the compiled core does not read would otherwise be ignored by it silently)."""
+    from controller.config import FIELD_NAMES, FIELD_USE
+
+    undeclared = sorted(FIELD_NAMES - FIELD_USE.keys())
+    assert not undeclared, f"ControllerConfig fields in no category of config.FIELD_USE: {undeclared}"
+    assert not FIELD_USE.keys() - FIELD_NAMES
+    assert set(FIELD_USE.values()) <= {"core", "solver", "python"}
+
+
+def test_the_solver_fields_are_the_ones_the_solver_settings_read():
+    from controller.config import FIELD_USE
+    from controller.qp import solver_settings
+
+    base = solver_settings(ControllerConfig())
+    changed = {
+        name
+        for name in FIELD_USE
+        if solver_settings(ControllerConfig(**{name: _another_value(name)})) != base
+    }
+    assert changed == {n for n, use in FIELD_USE.items() if use == "solver"}
+
+
+def _another_value(name: str):
+    """A valid value of field ``name`` other than its default."""
+    default = getattr(ControllerConfig(), name)
+    if isinstance(default, bool):
+        return not default
+    if isinstance(default, str):
+        from controller.config import _CHOICES
+
+        return next(c for c in _CHOICES[name] if c != default)
+    if isinstance(default, tuple):
+        return tuple(0.5 * v for v in default)
+    return type(default)(default * 0.5) if default else 0.5
