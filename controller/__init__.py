@@ -30,7 +30,7 @@ _EXPORTS = {
     "PoseTask": "controller.tasks",
     "RelativePose": "controller.tasks",
     "VelocityTask": "controller.tasks",
-    "ControlCommand": "controller.vkc_controller",
+    "ControlCommand": "controller.command",
     "VKCController": "controller.vkc_controller",
 }
 
@@ -57,12 +57,13 @@ __all__ = [
 
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
+    from controller.command import ControlCommand
     from controller.config import ControllerConfig
     from controller.errors import ConfigError, InputError, JointMismatchError, ModelError, TaskError, VKCError
     from controller.kinematics import JOINT_NAMES, KinematicsState, RobotDescription, RobotKinematics
     from controller.master_slave import MasterSlaveController
     from controller.tasks import AdmittanceTask, PoseTask, RelativePose, VelocityTask
-    from controller.vkc_controller import ControlCommand, VKCController
+    from controller.vkc_controller import VKCController
 
 
 def __getattr__(name: str):

@@ -1,22 +1,32 @@
-"""What both controllers share (:class:`ControllerBase`): input guards, the held relative pose, limits, fallback
-and the command.
+"""What both controllers share (:class:`ControllerBase`): input guards, the held relative pose, the replay log, and
+the one way a tick becomes a :class:`~controller.command.ControlCommand` with its status text.
+
+A controller holds a **backend** object (:attr:`ControllerBase.backend` names it) that owns the solvers and runs
+one tick: the readable Python path (:class:`~controller.backend.PythonBackend`, one subclass per controller) or the
+compiled core (:class:`~controller.native.CompiledBackend`). Both answer ``solve(q, task, dt)`` with a
+:class:`Solved`: flat results (joint and VKC velocities, the four measures, iterations, the twelve error
+components) and a flag (:data:`QP1_FAILED` …, 0 when every QP solved at its nominal attempt and no reference was
+clipped). :meth:`ControllerBase.step` checks the inputs, calls the backend, and builds the status
+(:func:`tick_status`, the one place its text is written) and the command, the same for both.
 
 The base's drive comes from the robot model (:attr:`~controller.kinematics.RobotKinematics.base_type`). A holonomic
 base's QP variables are the world velocities ``q̇_b = (ẋ, ẏ, ψ̇)``, bounded by the base joints' velocity limits. A
 differential base cannot move sideways: its QP variables are ``u_b = (v_forward, v_sideways, ψ̇)`` in base axes,
 ``q̇_b = T(ψ) u_b`` with ``T(ψ) = blockdiag(R_z(ψ)_{2×2}, 1)``, so the base columns of every task row are multiplied
-by ``T(ψ)`` (:meth:`ControllerBase._base_columns_to_base_axes`); ``v_forward`` is bounded by the x joint's
-velocity limit, ``ψ̇`` by the yaw joint's, and ``v_sideways`` by zero, and the command is ``T(ψ) u_b``: exactly
-no sideways velocity. The wheels bound the command too: each QP has two more inequality rows over the base variables,
-``|v_forward ± ψ̇ b/2| ≤ r ω_max`` (``r``, ``b``, ``ω_max`` the model's ``vkc_base_wheel_*`` entries, ``ω_max`` ×
-``config.velocity_limit_scale``), present from construction (the fixed sparsity pattern); the solution, and the
-fallback, are scaled uniformly into that wheel polygon and clipped into the box (:meth:`ControllerBase._clip_base`).
+by ``T(ψ)`` (:meth:`~controller.backend.PythonBackend._base_columns_to_base_axes`); ``v_forward`` is bounded by the
+x joint's velocity limit, ``ψ̇`` by the yaw joint's, and ``v_sideways`` by zero, and the command is ``T(ψ) u_b``:
+exactly no sideways velocity. The wheels bound the command too: each QP has two more inequality rows over the base
+variables, ``|v_forward ± ψ̇ b/2| ≤ r ω_max`` (``r``, ``b``, ``ω_max`` the model's ``vkc_base_wheel_*`` entries,
+``ω_max`` × ``config.velocity_limit_scale``), present from construction (the fixed sparsity pattern); the solution,
+and the fallback, are scaled uniformly into that wheel polygon and clipped into the box
+(:meth:`~controller.backend.PythonBackend._clip_base`).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,12 +34,8 @@ from controller.command import ControlCommand
 from controller.config import ControllerConfig
 from controller.errors import ConfigError, InputError, TaskError, VKCError
 from controller.kinematics import RobotKinematics
-from controller.limits import JointVelocityBounds
-from controller.qp import QPWorkspace
-from controller.rotations import quat_fast
-from controller.rows import relative_rows
 from controller.tasks import TASK_TYPES, RelativePose, check_task_structure, frozen_task, pack_task, unpack_task
-from controller.tick import Tick, TickKinematics
+from controller.tick import TickKinematics
 from controller.vkc import VirtualKinematicChain
 
 #: Smallest ``|γ(q_0)|`` the ``"reset"`` gain scaling divides by (``|γ_v(q_0)|``: its square) [measure units].
@@ -45,6 +51,66 @@ REPLAY_MAX_TICKS = 120_000
 #: The replay log's memory per tick [bytes]: a PR2 admittance tick logs a tuple, one array of q and the task and dt,
 #: 400 bytes (tests/test_controller_base.py measures it against this bound).
 REPLAY_BYTES_PER_TICK = 400
+
+# the flag of one tick (a backend's Solved.flag; the compiled core's VKCCore.step_* return the same bits)
+QP1_FAILED, QP2_FAILED, QP1_RECOVERED, QP2_RECOVERED, TASK_CLIPPED, REL_CLIPPED = 1, 2, 4, 8, 16, 32
+
+
+class Solved(NamedTuple):
+    """What a backend's ``solve(q, task, dt)`` returns for one tick: flat results and a flag.
+
+    Attributes:
+        qdot: the joint velocities (nq,), read-only; chi_dot: ``χ̇`` (6,), read-only (zeros for master-slave).
+        flag: the bits :data:`QP1_FAILED`, :data:`QP2_FAILED`, :data:`QP1_RECOVERED`, :data:`QP2_RECOVERED`,
+            :data:`TASK_CLIPPED`, :data:`REL_CLIPPED` (0: every QP solved at its nominal attempt, nothing clipped).
+        qp_statuses: each QP that ran, its ladder's status text (:func:`~controller.qp.attempt_status`), in order;
+            None when ``flag`` is 0 (every one is then ``"ok"``).
+        measures: ``(|γ_1|, |γ_2|, |γ_v1|, |γ_v2|)`` of (12) and (13).
+        iterations: OSQP iterations of QP 1 (the master-slave QP) and QP 2 (0 when it did not run).
+        errors: the twelve components of the task and relative-pose errors (translation, orientation, relative
+            translation, relative orientation).
+        tick: what the command's lazy poses and dual-arm measure are read from (a :class:`~controller.tick.Tick`
+            or a :class:`~controller.native.NativeTick`).
+    """
+
+    qdot: np.ndarray
+    chi_dot: np.ndarray
+    flag: int
+    qp_statuses: tuple | None
+    measures: tuple
+    iterations: tuple
+    errors: tuple
+    tick: object
+
+
+def tick_status(flag: int, qp_statuses, two_qps: bool, config: ControllerConfig) -> tuple[bool, str, str, str]:
+    """``(ok, status, qp1_status, qp2_status)`` of one tick from its :class:`Solved` flag and its QPs' status texts:
+    the one place the status text is written, for both backends and both controllers (``two_qps``: the VKC
+    controller's QP 1 and QP 2, named ``"qp1"``, ``"qp2"``; else the master-slave controller's one QP, ``"qp"``,
+    whose second status is ``"not used"``; a QP 2 that did not run because QP 1 failed is ``"not run"``)."""
+    if flag == 0:
+        return True, "ok", "ok", "ok" if two_qps else "not used"
+    s1 = qp_statuses[0]
+    if two_qps:
+        names = ("qp1", "qp2")
+        s2 = qp_statuses[1] if len(qp_statuses) > 1 else "not run"
+    else:
+        names = ("qp", "qp2")
+        s2 = "not used"
+    for bit, name, text in ((QP1_FAILED, names[0], s1), (QP2_FAILED, names[1], s2)):
+        if flag & bit:
+            why = f"{name} failed ({text}; relaxed attempts failed too): last command × {config.fallback_scale:g}"
+            return False, why, s1, s2
+    notes = [
+        f"{name} recovered ({text})"
+        for bit, name, text in ((QP1_RECOVERED, names[0], s1), (QP2_RECOVERED, names[1], s2))
+        if flag & bit
+    ]
+    if flag & (TASK_CLIPPED | REL_CLIPPED):
+        lin, ang = config.reference_twist_limit
+        which = " and ".join(n for n, f in (("task", TASK_CLIPPED), ("relative-pose", REL_CLIPPED)) if flag & f)
+        notes.append(f"{which} reference clipped to {lin:g} m/s, {ang:g} rad/s")
+    return True, "ok: " + "; ".join(notes) if notes else "ok", s1, s2
 
 
 def _rebuild(cls, arguments: dict, backend: str, replay: list):
@@ -63,7 +129,11 @@ def _rebuild(cls, arguments: dict, backend: str, replay: list):
 
 
 class ControllerBase:
-    """What both controllers share: input guards, the held relative pose, limits, fallback and the command.
+    """What both controllers share: input guards, the held relative pose, the backend, the status and the command.
+
+    A subclass sets ``self._backend`` in its constructor (a :class:`~controller.backend.PythonBackend` or a
+    :class:`~controller.native.CompiledBackend`, as ``config.backend`` resolves) and ``_TWO_QPS`` (the VKC
+    controller's two QPs, or the master-slave controller's one: :func:`tick_status`).
 
     **Copy and pickle** (``copy.deepcopy``, ``pickle``, SB3's and Gymnasium's subprocess wrappers): by deterministic
     replay. A controller logs its state-changing calls since its last :meth:`reset` (that reset, its
@@ -75,6 +145,9 @@ class ControllerBase:
     :meth:`reset` empties it. Past :data:`REPLAY_MAX_TICKS` ticks without a reset the log is dropped and copying
     raises :class:`~controller.errors.VKCError` until the next reset (a controller driven for hours without reset
     keeps bounded memory)."""
+
+    _TWO_QPS = True
+    _backend = None
 
     def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None):
         if not isinstance(kin, RobotKinematics):
@@ -88,20 +161,18 @@ class ControllerBase:
         self.tick = TickKinematics(kin, self.vkc.T_bt)
         self._config = config
         self._relative: RelativePose | None = None
-        self._relative_Q = (1.0, 0.0, 0.0, 0.0)
-        self._last_qdot = np.zeros(kin.nq)
-        self._last_chi_dot = np.zeros(6)
         self._chi0: np.ndarray | None = None
-        self._q_lo, self._q_hi = kin.q_lower[3:].copy(), kin.q_upper[3:].copy()
-        self._differential = kin.base_type == "differential"
-        self._yaw_cs = (1.0, 0.0)  # (cos ψ, sin ψ) of this tick's base yaw (a differential base's axes)
-        self._scale_limits()
 
     # ------------------------------------------------------------------ public
     @property
     def config(self) -> ControllerConfig:
         """The current :class:`ControllerConfig`."""
         return self._config
+
+    @property
+    def backend(self) -> str:
+        """``"compiled"`` or ``"python"``: the backend this controller runs (``ControllerConfig.backend``)."""
+        return self._backend.name
 
     @property
     def relative_pose(self) -> RelativePose | None:
@@ -114,13 +185,7 @@ class ControllerBase:
         and take the VKC's nominal coordinates ``χ_0`` (``vkc_posture_gain``) there. After ``reset`` the same
         inputs give bitwise the same commands as a new controller with the same configuration."""
         q0 = self.kin.check_configuration(q0)
-        t = self.tick.compute(q0)
-        self._set_relative(RelativePose(t.p12, t.R_te1.T @ t.R_te2))
-        self._set_chi0(t)
-        self._last_qdot = np.zeros(self.kin.nq)
-        self._last_chi_dot = np.zeros(6)
-        for qp in self._workspaces():
-            qp.reset()
+        self._relative, self._chi0 = self._backend.reset(q0)
         self._log_reset(q0)
 
     @property
@@ -132,22 +197,52 @@ class ControllerBase:
         """Swap weights/gains/limits; updates the QPs' ``P`` values in place (never re-runs OSQP set-up)."""
         self._check_config(config)
         old = self._config
-        for k in ("rho", "adaptive_rho"):  # OSQP reads them at set-up (adaptive ρ cannot change after it)
+        for k in ("backend", "rho", "adaptive_rho"):  # OSQP reads ρ at set-up (adaptive ρ cannot change after it)
             if getattr(old, k) != getattr(config, k):
                 raise ConfigError(
                     f"ControllerConfig.{k} cannot change on a running controller ({getattr(old, k)!r} → "
                     f"{getattr(config, k)!r}); build a new controller"
                 )
         self._config = config
-        self._write_weights()
-        self._scale_limits()
-        changed = {
-            k: getattr(config, k) for k in ("eps_abs", "eps_rel", "max_iter") if getattr(old, k) != getattr(config, k)
-        }
-        if changed:
-            for qp in self._workspaces():
-                qp.update_settings(**changed)
+        self._backend.set_config(config)
         self._log("set_config", config)
+
+    def step(self, q, task, dt: float) -> ControlCommand:
+        """One control tick: the inputs checked, the backend's solve, the status and the command (both backends)."""
+        t0 = time.perf_counter()
+        q, dt = self._check_inputs(q, task, dt)
+        r = self._backend.solve(q, task, dt)
+        if r.flag == 0:
+            ok, status, s1, s2 = True, "ok", "ok", "ok" if self._TWO_QPS else "not used"
+        else:
+            ok, status, s1, s2 = tick_status(r.flag, r.qp_statuses, self._TWO_QPS, self._config)
+        m1, m2, vm1, vm2 = r.measures
+        dt_s = time.perf_counter() - t0
+        return ControlCommand(
+            r.qdot, r.chi_dot, ok, status, s1, s2, dt_s, m1, m2, vm1, vm2, *r.iterations, r.errors, r.tick
+        )
+
+    # ---------------------------------------------------------------- test entry point: one tick's QP data
+    def capture_qp_data(self, on: bool = True) -> None:
+        """From the next :meth:`step` on, keep a copy of each QP's data as it goes to the solver (for
+        :meth:`qp_data`, ``tests/test_native.py``); off by default, when a tick copies nothing."""
+        self._backend.capture(bool(on))
+
+    def qp_data(self, cmd: ControlCommand) -> dict:
+        """What this controller's backend computed for the tick that returned ``cmd`` (its last step, with
+        :meth:`capture_qp_data` on), each read from that backend, never recomputed here:
+
+        * ``"qp1"``, ``"qp2"``: per QP that ran in that tick (else None; the master-slave controller's one QP is
+          ``"qp1"``, its ``"qp2"`` None), the data of the ladder's nominal attempt: ``P`` (its diagonal = the
+          CSC data), ``q``, ``A`` (CSC data in the fixed pattern ``A_indices``, ``A_indptr``), ``l``, ``u``,
+          and OSQP's answer ``x``, ``y`` of the attempt that solved (None if none did);
+        * ``"gradient"``: ``|γ_i| g_i`` of both arms (2n,), the stable contraction of
+          :meth:`~controller.tick.TickKinematics.scaled_trace_contractions` behind (12) and (14);
+        * ``"gradient_coefficients"``: the VKC controller's ``(c_1, c_2)`` of (14)
+          (:meth:`~controller.backend.PythonBackend._gradient_coefficients`; None for the master-slave controller).
+
+        The captures are consumed: a second call without a step gives None for the QPs."""
+        return self._backend.qp_data(cmd)
 
     # ------------------------------------------------------------------ copy and pickle (class docstring)
     def __reduce__(self):
@@ -172,72 +267,11 @@ class ControllerBase:
         self._replay = [] if c is self._arguments["config"] else [("set_config", c)]
         self._replay.append(("reset", q0.copy()))
 
-    # ------------------------------------------------------------------ shared helpers
+    # ------------------------------------------------------------------ input checks
     @staticmethod
     def _check_config(config) -> None:
         if not isinstance(config, ControllerConfig):
             raise ConfigError(f"config must be a ControllerConfig, got {type(config).__name__}")
-
-    def _workspaces(self) -> tuple[QPWorkspace, ...]:
-        raise NotImplementedError
-
-    def _write_weights(self) -> None:
-        raise NotImplementedError
-
-    def _scale_limits(self) -> None:
-        c = self._config
-        self._base_max = self.kin.v_max[:3] * c.velocity_limit_scale
-        if self._differential:
-            self._base_max[1] = 0.0  # bounds in base axes: forward, sideways (none), yaw
-            d = self.kin.description
-            self._half_track = 0.5 * d.base_wheel_separation  # b/2 [m]
-            self._rim_max = d.base_wheel_radius * d.base_wheel_velocity_limit * c.velocity_limit_scale  # r ω_max [m/s]
-        self._arm_v_max = self.kin.v_max[3:] * c.velocity_limit_scale
-        self._vkc_max = np.asarray(c.vkc_velocity_limit, dtype=float)
-        self._base_max_list = self._base_max.tolist()
-        self._joint_bounds = JointVelocityBounds(
-            self._q_lo, self._q_hi, self._arm_v_max, c.position_limit_margin, c.position_limit_gain
-        )
-        self._vkc_max_list = self._vkc_max.tolist()
-        self._write_constant_bounds()
-
-    def _write_constant_bounds(self) -> None:
-        """Bounds that change only with the configuration (base and VKC velocity limits)."""
-
-    def _set_chi0(self, t: Tick) -> None:
-        """The nominal values taken at reset: ``χ_0`` and each arm's ``|γ_i(q_0)|``, ``|γ_vi(q_0)|``."""
-        self._chi0 = t.chi.copy()
-        self._chi0_list = t.chi_list
-        self._gamma0 = t.gamma_list
-        self._gamma_v0 = tuple(d / t.det_tv2 for d in t.det_list)
-
-    def _gradient_coefficients(self, t: Tick, vkc: bool) -> tuple[float, float]:
-        """``(c_1, c_2)`` with the objective's manipulability term ``Σ_i c_i (|γ_i| g_i) · q̇_i``, ``|γ_i| g_i`` the
-        stable contraction :meth:`~controller.tick.TickKinematics.scaled_trace_contractions` (``∂γ_i/∂q = −|γ_i| g_i``,
-        ``∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i``), for ``config.manipulability_gain_scaling``:
-
-        * ``"paper"``: ``λ ∇γ_vi`` (VKC, (13)) or ``λ ∇γ_i`` (master-slave, (12));
-        * ``"reset"``: ``λ ∇γ_vi / (2|γ_vi(q_0)|)`` or ``λ ∇γ_i / |γ_i(q_0)|`` (each arm's value at reset, floored
-          at :data:`GAMMA_FLOOR` so that a reset at a singular arm gives a large but finite gain), with
-          ``det(J_tv)²`` in ``∇γ_vi`` floored at :data:`VKC_DET_FLOOR` (the VKC wrist's own singularity).
-        """
-        c = self._config
-        lam = c.manipulability_gain
-        paper = c.manipulability_gain_scaling == "paper"
-        if vkc:
-            if paper:  # ∂γ_vi/∂q per unit of |γ_i| g_i, times λ
-                return tuple(-2.0 * lam * g / t.det_tv2 for g in t.gamma_list)
-            det = max(t.det_tv2, VKC_DET_FLOOR)
-            base = [-2.0 * lam * g / det for g in t.gamma_list]
-            return tuple(b / (2.0 * max(g0, GAMMA_FLOOR**2)) for b, g0 in zip(base, self._gamma_v0, strict=True))
-        if paper:
-            return -lam, -lam
-        return tuple(-lam / max(g0, GAMMA_FLOOR) for g0 in self._gamma0)
-
-    def _set_relative(self, rel: RelativePose) -> None:
-        self._relative = rel
-        self._relative_Q = quat_fast(rel.R_e1e2.tolist())
-        self._relative_p = rel.p_e1e2.tolist()
 
     def _check_inputs(self, q, task, dt) -> tuple[np.ndarray, float]:
         q = self.kin.check_configuration(q)
@@ -255,14 +289,12 @@ class ControllerBase:
             raise InputError(f"dt must be a positive finite number of seconds, got {dt!r}")
         if task.relative is not None:
             if task.relative is not self._relative:
-                self._set_relative(task.relative)
+                self._relative = task.relative
+                self._backend.set_relative(task.relative)
         elif self._relative is None:
             self.reset(q)
         if self._chi0 is None:
-            self._set_chi0(self.tick.compute(q))
-        if self._differential:
-            yaw = float(q[2])
-            self._yaw_cs = (math.cos(yaw), math.sin(yaw))
+            self._chi0 = self._backend.set_chi0(self.tick.compute(q))
         if self._replay is not None:
             parts = pack_task(task)
             if parts is None:  # another dtype or a subclass: a copy of the task itself
@@ -275,91 +307,3 @@ class ControllerBase:
         """One logged ``step`` again: ``q`` and the task's arrays are views of ``values`` (:func:`pack_task`)."""
         nq = self.kin.nq
         self.step(values[:nq], unpack_task(kind, values[nq:], relative), dt)
-
-    def _base_columns_to_base_axes(self, A: np.ndarray) -> None:
-        """Differential base: ``A[:, :2] ← A[:, :2] R_z(ψ)`` in place (task rows over ``u_b`` instead of ``q̇_b``)."""
-        c, s = self._yaw_cs
-        a0 = A[:, 0].copy()
-        A[:, 0] = c * a0 + s * A[:, 1]
-        A[:, 1] = c * A[:, 1] - s * a0
-
-    def _wheel_rows(self) -> tuple[np.ndarray, float]:
-        """Differential base: the wheel rows over ``(v_forward, ψ̇)``, ``[[1, b/2], [1, −b/2]]``, and their bound
-        ``r ω_max`` (rows ``|·| ≤ r ω_max``)."""
-        h = self._half_track
-        return np.array([[1.0, h], [1.0, -h]]), self._rim_max
-
-    def _clip_base(self, u) -> list[float]:
-        """A base velocity ``u`` (3,) clipped into its box bounds; for a differential base (``u`` in base axes)
-        ``(v_forward, ψ̇)`` is first scaled uniformly into the wheel polygon ``|v_forward| + |ψ̇| b/2 ≤ r ω_max``
-        (the box clip after it, which only shrinks components, keeps it there; when the box contains the polygon,
-        as TIAGo++'s ctrlrange does, the box clip changes nothing and the command keeps its direction)."""
-        bm = self._base_max_list
-        u = [float(x) for x in u]
-        if self._differential:
-            rim = abs(u[0]) + abs(u[2]) * self._half_track  # the faster wheel's rim speed
-            if rim > self._rim_max:
-                k = self._rim_max / rim
-                u[0] *= k
-                u[2] *= k
-        return [min(max(u[i], -bm[i]), bm[i]) for i in range(3)]
-
-    def _base_velocity_to_world(self, u) -> list[float]:
-        """Differential base: ``q̇_b = T(ψ) u_b`` from the base-axes velocity ``u`` (3,)."""
-        c, s = self._yaw_cs
-        return [c * u[0] - s * u[1], s * u[0] + c * u[1], u[2]]
-
-    def _arm_limits(self, q, dt, out=None):
-        """Arm joint velocity bounds (:func:`~controller.limits.joint_velocity_bounds`), written into ``out``."""
-        return self._joint_bounds(q[3:], dt, out)
-
-    def _relative_rows(self, t: Tick):
-        c = self._config
-        return relative_rows(
-            t, self._relative_p, self._relative_Q, c.gain_relative_translation, c.gain_relative_orientation
-        )
-
-    def _command(self, qdot, chi_dot, ok, status, s1, s2, t0, t: Tick, gamma_v, errs, its) -> ControlCommand:
-        """The command of this tick (``gamma_v`` = (γ_v1, γ_v2) negative as in (13); ``errs`` the twelve error
-        components), through :meth:`_emit`."""
-        d1, d2 = t.det_list
-        measures = (math.sqrt(d1), math.sqrt(d2), -gamma_v[0], -gamma_v[1])
-        return self._emit(qdot, chi_dot, ok, status, s1, s2, t0, measures, its, errs, t)
-
-    def _emit(self, qdot, chi_dot, ok, status, s1, s2, t0, measures, its, errs, tick) -> ControlCommand:
-        """Both backends' one way out: ``qdot`` and ``chi_dot`` become read-only and the last command (the
-        fallback's base); ``measures`` = (|γ_1|, |γ_2|, |γ_v1|, |γ_v2|), ``its`` the two QPs' iterations, ``tick``
-        what the command's lazy poses and dual-arm measure are read from."""
-        qdot.setflags(write=False)
-        chi_dot.setflags(write=False)
-        self._last_qdot = qdot
-        self._last_chi_dot = chi_dot
-        m1, m2, vm1, vm2 = measures
-        return ControlCommand(
-            qdot, chi_dot, ok, status, s1, s2, time.perf_counter() - t0, m1, m2, vm1, vm2, its[0], its[1], errs, tick
-        )
-
-    def _failed_status(self, name: str, status: str) -> str:
-        return f"{name} failed ({status}; relaxed attempts failed too): last command × {self._config.fallback_scale:g}"
-
-    def _ok_status(self, clipped_task: bool, clipped_rel: bool, solves) -> str:
-        """``"ok"``, or ``"ok: "`` + what was recovered or clipped this tick (``solves``: (name, workspace,
-        status) of each QP)."""
-        notes = [f"{name} recovered ({status})" for name, qp, status in solves if qp.attempt > 0]
-        if clipped_task or clipped_rel:
-            lin, ang = self._config.reference_twist_limit
-            which = " and ".join(n for n, f in (("task", clipped_task), ("relative-pose", clipped_rel)) if f)
-            notes.append(f"{which} reference clipped to {lin:g} m/s, {ang:g} rad/s")
-        return "ok: " + "; ".join(notes) if notes else "ok"
-
-    def _fallback(self, lo, hi) -> tuple[np.ndarray, np.ndarray]:
-        k = self._config.fallback_scale
-        qdot = k * self._last_qdot
-        if self._differential:  # clip in base axes at this tick's yaw (no sideways velocity), then back
-            c, s = self._yaw_cs
-            u = np.array([c * qdot[0] + s * qdot[1], c * qdot[1] - s * qdot[0], qdot[2]])
-            qdot[:3] = self._base_velocity_to_world(self._clip_base(u))
-        else:
-            qdot[:3] = np.minimum(np.maximum(qdot[:3], -self._base_max), self._base_max)
-        qdot[3:] = np.minimum(np.maximum(qdot[3:], lo), hi)
-        return qdot, k * self._last_chi_dot

@@ -22,29 +22,49 @@ command are evaluated with the VKC re-anchored at the measured hands, for compar
 
 from __future__ import annotations
 
-import time
+import math
 
 import numpy as np
 
 from controller import native
-from controller.command import ControlCommand
+from controller.backend import PythonBackend
 from controller.config import ControllerConfig
-from controller.controller_base import ControllerBase
+from controller.controller_base import QP1_FAILED, QP1_RECOVERED, REL_CLIPPED, TASK_CLIPPED, ControllerBase, Solved
 from controller.errors import InputError
 from controller.kinematics import RobotKinematics
 from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import cross
 from controller.rows import clip_twist, task_rows
+from controller.tick import TickKinematics
 
 
-class MasterSlaveController(native.CompiledBackend, ControllerBase):
-    """Master-slave whole-body controller (Table 3). ``master`` is ``"left"`` or ``"right"``."""
+class MasterSlaveController(ControllerBase):
+    """Master-slave whole-body controller (Table 3). ``master`` is ``"left"`` or ``"right"``. Same ``step`` as
+    :class:`~controller.vkc_controller.VKCController`; the tick runs on the compiled core
+    (:class:`~controller.native.CompiledBackend`) or the readable :class:`PythonMasterSlaveBackend`."""
+
+    _TWO_QPS = False
 
     def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None, master: str = "left"):
         if master not in ("left", "right"):
             raise InputError(f"master must be 'left' or 'right', got {master!r}")
         super().__init__(kin, config)
         self._arguments["master"] = master
+        self.master = master
+        if native.use_compiled(self._config.backend, self.tick, "MasterSlaveController"):
+            self._backend = native.CompiledBackend(self.tick, kin, self._config, master=1 if master == "left" else 2)
+        else:
+            self._backend = PythonMasterSlaveBackend(kin, self.tick, self._config, master)
+
+
+class PythonMasterSlaveBackend(PythonBackend):
+    """The readable Python path of :class:`MasterSlaveController` (Table 3): its one OSQP workspace and its rows;
+    ``solve(q, task, dt)`` → :class:`~controller.controller_base.Solved` (the module docstring)."""
+
+    _vkc = False
+
+    def __init__(self, kin: RobotKinematics, tick: TickKinematics, config: ControllerConfig, master: str):
+        super().__init__(kin, tick, config)
         self.master = master
         self._arm = kin.left_arm if master == "left" else kin.right_arm
         n, nq = kin.n_arm, kin.nq
@@ -74,7 +94,6 @@ class MasterSlaveController(native.CompiledBackend, ControllerBase):
             wheel_rows, _ = self._wheel_rows()
             pat.data[pat.index(slice(nq + 12, nq + 14), [0, 2])] = wheel_rows.ravel()
         self._write_weights()
-        self._init_backend(solver_settings(self._config), master=1 if master == "left" else 2)
 
     def _workspaces(self):
         return (self._qp,)
@@ -92,12 +111,9 @@ class MasterSlaveController(native.CompiledBackend, ControllerBase):
         self._qp.P.data[:] = 2.0 * P
         self._qp.P_changed = True
 
-    def step(self, q, task, dt: float) -> ControlCommand:
-        """One tick of Table 3 (same arguments and command as :meth:`VKCController.step`)."""
-        if self._core is not None:  # the compiled tick (controller.native)
-            return self._step_compiled(q, task, dt)
-        t0 = time.perf_counter()
-        q, dt = self._check_inputs(q, task, dt)
+    def solve(self, q, task, dt: float) -> Solved:
+        """One tick of Table 3 on checked inputs (the module docstring)."""
+        self._set_yaw(q)
         c = self._config
         t = self.tick.compute(q)
         arm = 1 if self.master == "left" else 2
@@ -132,17 +148,18 @@ class MasterSlaveController(native.CompiledBackend, ControllerBase):
         x, ok, status = qp.solve_with_recovery()
         gamma_v = tuple(-t.det / t.det_tv2)
         errs = (*err_t, *err_o, *err_rp, *err_ro)
+        d1, d2 = t.det_list
+        measures = (math.sqrt(d1), math.sqrt(d2), -gamma_v[0], -gamma_v[1])
+        its = (qp.iterations, 0)
         if not ok:
             qdot, chi_dot = self._fallback(lo, hi)
-            msg = self._failed_status("qp", status)
-            return self._command(
-                qdot, chi_dot, False, msg, status, "not used", t0, t, gamma_v, errs, (qp.iterations, 0)
-            )
+            return self._done(qdot, chi_dot, QP1_FAILED, (status,), measures, its, errs, t)
         qdot = np.empty(nq)
         if self._differential:
             qdot[:3] = self._base_velocity_to_world(self._clip_base(x[0:3]))
         else:
             qdot[:3] = np.minimum(np.maximum(x[0:3], -self._base_max), self._base_max)
         qdot[3:] = np.minimum(np.maximum(x[3:nq], lo), hi)
-        msg = self._ok_status(clipped_task, clipped_rel, (("qp", qp, status),))
-        return self._command(qdot, np.zeros(6), True, msg, status, "not used", t0, t, gamma_v, errs, (qp.iterations, 0))
+        flag = (QP1_RECOVERED if qp.attempt > 0 else 0) | (TASK_CLIPPED if clipped_task else 0)
+        flag |= REL_CLIPPED if clipped_rel else 0
+        return self._done(qdot, np.zeros(6), flag, (status,) if flag else None, measures, its, errs, t)

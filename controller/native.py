@@ -6,8 +6,10 @@ the rows of both QPs, the per-arm Cholesky factorisation behind the measures, th
 and solves (OSQP's own C code, persistent and warm-started, :func:`~controller.qp.solver_settings`), the fallback and
 the command's numbers. It is the compiled twin of the readable Python path (``controller/tick.py``,
 ``controller/rows.py``, ``controller/limits.py``, ``controller/vkc_controller.py``, ``controller/master_slave.py``,
-``controller/controller_base.py``), which stays the reference. ``tests/test_native.py`` measures how equal they
-are on recorded episodes (the benchmark's reference, velocity and admittance tasks, wheel and joint limits, the
+``controller/backend.py``), which stays the reference. Both are a controller's backend object with the same verbs
+(:class:`CompiledBackend` here; :mod:`controller.controller_base` lists them), so a tick's status and command are
+built once, by :meth:`ControllerBase.step <controller.controller_base.ControllerBase.step>`.
+``tests/test_native.py`` measures how equal they are on recorded episodes (the benchmark's reference, velocity and admittance tasks, wheel and joint limits, the
 fallback and the recovery ladder, TableCarry; PR2 and TIAGo++, both controllers), replayed open loop to both:
 
 * at a fixed OSQP step size (``ControllerConfig(adaptive_rho=False)``) the commands agree to 1e-12 on every tick
@@ -35,16 +37,24 @@ import importlib.util
 import json
 import logging
 import sys
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from controller.command import ControlCommand
-from controller.controller_base import GAMMA_FLOOR, VKC_DET_FLOOR
+from controller.controller_base import (  # noqa: F401  (the flags: re-exported, the names the core's are read by)
+    GAMMA_FLOOR,
+    QP1_FAILED,
+    QP1_RECOVERED,
+    QP2_FAILED,
+    QP2_RECOVERED,
+    REL_CLIPPED,
+    TASK_CLIPPED,
+    VKC_DET_FLOOR,
+    Solved,
+)
 from controller.errors import ConfigError
-from controller.qp import RELAXATION
+from controller.qp import RELAXATION, attempt_status, solver_settings
 from controller.tasks import PoseTask, RelativePose, VelocityTask
 from controller.tick import TickKinematics
 
@@ -110,8 +120,6 @@ RESET_SIZE = 22
 _QDOT, _CHI_DOT, _SCALARS, _ERRORS = slice(0, 17), slice(17, 23), slice(23, 29), slice(29, 41)
 _P_WV, _R_WV, _P_TV, _R_TV = slice(41, 44), slice(44, 53), slice(53, 56), slice(56, 65)
 _DET, _J, _T1, _T2 = slice(65, 67), slice(67, 151), slice(151, 154), slice(154, 157)
-# the flag of one tick (VKCCore.step_*): 0 is "ok" (both QPs solved at once, no reference clipped)
-QP1_FAILED, QP2_FAILED, QP1_RECOVERED, QP2_RECOVERED, TASK_CLIPPED, REL_CLIPPED = 1, 2, 4, 8, 16, 32
 
 # Pinocchio joint models the core builds (its type codes)
 _JOINT_TYPES = {
@@ -316,162 +324,55 @@ def unpack(out: np.ndarray):
     return qdot, chi_dot, out[_SCALARS].tolist(), out[_ERRORS]
 
 
-class _Attempt:
-    """What ``ControllerBase._ok_status`` reads of a QP workspace: the successful attempt of its ladder."""
-
-    __slots__ = ("attempt",)
-
-    def __init__(self, attempt: int):
-        self.attempt = attempt
-
-
-def statuses(ctrl, flag: int) -> tuple[bool, str, str, str]:
-    """``(ok, status, qp1_status, qp2_status)`` of a compiled tick whose flag is not 0, in the words of the Python
-    path (:meth:`~controller.qp.QPWorkspace.solve_with_recovery`, ``ControllerBase._failed_status``/``_ok_status``;
-    the master-slave controller's one QP is ``"qp"``, its second status ``"not used"``)."""
-    core = ctrl._core
-
-    def qp_status(i: int, failed: int, recovered: int) -> str:
-        if flag & recovered:
-            return f"relaxed slack ×{RELAXATION[core.attempt(i) - 1]:g} after {core.status(i)}"
-        return core.status(i) if flag & failed else "ok"
-
-    clipped = (bool(flag & TASK_CLIPPED), bool(flag & REL_CLIPPED))
-    s1 = qp_status(1, QP1_FAILED, QP1_RECOVERED)
-    if ctrl._core_master:
-        if flag & QP1_FAILED:
-            return False, ctrl._failed_status("qp", s1), s1, "not used"
-        return True, ctrl._ok_status(*clipped, (("qp", _Attempt(core.attempt(1)), s1),)), s1, "not used"
-    if flag & QP1_FAILED:
-        return False, ctrl._failed_status("qp1", s1), s1, "not run"
-    s2 = qp_status(2, QP2_FAILED, QP2_RECOVERED)
-    if flag & QP2_FAILED:
-        return False, ctrl._failed_status("qp2", s2), s1, s2
-    solves = (("qp1", _Attempt(core.attempt(1)), s1), ("qp2", _Attempt(core.attempt(2)), s2))
-    return True, ctrl._ok_status(*clipped, solves), s1, s2
-
-
 class CompiledBackend:
-    """The compiled-backend side of a controller (mixed into :class:`~controller.vkc_controller.VKCController`
-    and :class:`~controller.master_slave.MasterSlaveController` before ``ControllerBase``): it keeps the Python
-    state the readable path keeps (held relative pose, ``χ_0``, the measures at reset, the last command) and
-    mirrors every change of it into the core; the tick is one call."""
+    """A controller's compiled backend: ``controller._core.VKCCore``, the compiled twin of the readable Python
+    backends (:class:`~controller.backend.PythonBackend`), behind the same verbs. The tick is one call
+    (:meth:`solve`); the held relative pose, ``χ_0`` and the configuration cross into the core when they change,
+    never per tick. ``master``: 0 for the VKC controller, 1/2 for the master-slave controller's master arm."""
 
-    _core = None
-    _core_master = 0
+    name = "compiled"
 
-    def _init_backend(self, settings: dict, master: int) -> None:
-        """Build the core when ``config.backend`` resolves to it (``master``: 0 for the VKC controller, 1/2 for
-        the master-slave controller's master arm)."""
-        self._core = None
-        self._core_master = master
-        who = "MasterSlaveController" if master else "VKCController"
-        if use_compiled(self._config.backend, self.tick, who):
-            core = make_vkc_core(self.tick, self.kin)
-            if master:
-                core.set_master(master)
-            core.set_settings(settings)
-            core.set_config(config_dict(self._config))
-            self._core = core
+    def __init__(self, tick: TickKinematics, kin, config, master: int):
+        core = make_vkc_core(tick, kin)
+        if master:
+            core.set_master(master)
+        core.set_settings(solver_settings(config))
+        core.set_config(config_dict(config))
+        self._core = core
+        self._master = master
+        self._config = config
+        self.nq = kin.nq
 
-    @property
-    def backend(self) -> str:
-        """``"compiled"`` or ``"python"``: the backend this controller runs (``ControllerConfig.backend``)."""
-        return "python" if self._core is None else "compiled"
-
-    def reset(self, q0) -> None:
-        core = self._core
-        if core is None:
-            return super().reset(q0)
-        q0 = self.kin.check_configuration(q0)
+    def reset(self, q0: np.ndarray) -> tuple[RelativePose, np.ndarray]:
+        """Solvers and last command cleared; ``(the relative pose of the hands, χ_0)`` at ``q0``, as the core measured
+        them."""
         buf = np.empty(RESET_SIZE)
-        core.reset(q0, buf)  # p_12, R_12, χ_0, |γ_i(q_0)|, |γ_vi(q_0)| at q0; solvers and last command cleared
-        self._set_relative(RelativePose(buf[0:3], buf[3:12].reshape(3, 3)))
-        self._chi0 = buf[12:18].copy()
-        self._chi0_list = self._chi0.tolist()
-        self._gamma0 = tuple(buf[18:20].tolist())
-        self._gamma_v0 = tuple(buf[20:22].tolist())
-        self._last_qdot = np.zeros(self.kin.nq)
-        self._last_chi_dot = np.zeros(6)
-        self._log_reset(q0)
+        self._core.reset(q0, buf)  # p_12, R_12, χ_0, |γ_i(q_0)|, |γ_vi(q_0)| at q0
+        return RelativePose(buf[0:3], buf[3:12].reshape(3, 3)), buf[12:18].copy()
+
+    def set_relative(self, rel: RelativePose) -> None:
+        self._core.set_relative(rel.p_e1e2, rel.R_e1e2.ravel())
+
+    def set_chi0(self, t) -> np.ndarray:
+        """``χ_0`` and each arm's ``|γ_i(q_0)|``, ``|γ_vi(q_0)|`` from the tick ``t`` (a first step without reset)."""
+        chi0 = t.chi.copy()
+        gamma_v0 = np.array([d / t.det_tv2 for d in t.det_list])
+        self._core.set_chi0(chi0, np.array(t.gamma_list), gamma_v0)
+        return chi0
 
     def set_config(self, config) -> None:
-        self._check_config(config)
-        if config.backend != self._config.backend:
-            raise ConfigError(
-                f"ControllerConfig.backend cannot change on a running controller ({self._config.backend!r} → "
-                f"{config.backend!r}); build a new controller"
-            )
         old = self._config
-        super().set_config(config)
+        self._config = config
         core = self._core
-        if core is not None:
-            core.set_config(config_dict(config))
-            changed = {
-                k: getattr(config, k)
-                for k in ("eps_abs", "eps_rel", "max_iter")
-                if getattr(old, k) != getattr(config, k)
-            }
-            if changed:
-                core.set_settings(changed)
-
-    def _set_relative(self, rel) -> None:
-        super()._set_relative(rel)
-        if self._core is not None:
-            self._core.set_relative(rel.p_e1e2, rel.R_e1e2.ravel())
-
-    def _set_chi0(self, t) -> None:
-        super()._set_chi0(t)
-        if self._core is not None:
-            self._core.set_chi0(self._chi0, np.array(self._gamma0), np.array(self._gamma_v0))
-
-    # ---------------------------------------------------------------- test entry point: one tick's QP data
-    def capture_qp_data(self, on: bool = True) -> None:
-        """From the next :meth:`step` on, keep a copy of each QP's data as it goes to OSQP (for
-        :meth:`qp_data`, ``tests/test_native.py``); off by default, when a tick copies nothing."""
-        if self._core is not None:
-            self._core.set_capture(bool(on))
-        else:
-            for qp in self._workspaces():
-                qp.capture = bool(on)
-
-    def qp_data(self, cmd: ControlCommand) -> dict:
-        """What this controller's backend computed for the tick that returned ``cmd`` (its last step, with
-        :meth:`capture_qp_data` on), each read from that backend, never recomputed here:
-
-        * ``"qp1"``, ``"qp2"``: per QP that ran in that tick (else None; the master-slave controller's one QP is
-          ``"qp1"``, its ``"qp2"`` None), the data of the ladder's nominal attempt: ``P`` (its diagonal = the
-          CSC data), ``q``, ``A`` (CSC data in the fixed pattern ``A_indices``, ``A_indptr``), ``l``, ``u``,
-          and OSQP's answer ``x``, ``y`` of the attempt that solved (None if none did);
-        * ``"gradient"``: ``|γ_i| g_i`` of both arms (2n,), the stable contraction of
-          :meth:`~controller.tick.TickKinematics.scaled_trace_contractions` behind (12) and (14);
-        * ``"gradient_coefficients"``: the VKC controller's ``(c_1, c_2)`` of (14)
-          (``ControllerBase._gradient_coefficients``; None for the master-slave controller).
-
-        The captures are consumed: a second call without a step gives None for the QPs."""
-        if self._core is not None:
-            raw = self._core.qp_data()
-            d = {k: raw[k] for k in ("qp1", "qp2")}
-            for k, v in d.items():
-                if v is not None:
-                    d[k] = {name: None if a is None else np.array(a) for name, a in v.items()}
-            d["gradient"] = np.array(raw["gradient"])
-            k = raw["gradient_coefficients"]
-            d["gradient_coefficients"] = None if k is None else np.array(k)
-            return d
-        qps = self._workspaces()
-        t = cmd._tick
-        return {
-            "qp1": qps[0].take_captured(),
-            "qp2": qps[1].take_captured() if len(qps) > 1 else None,
-            "gradient": TickKinematics.scaled_trace_contractions(t).ravel(),
-            "gradient_coefficients": None if self._core_master else np.array(self._gradient_coefficients(t, True)),
+        core.set_config(config_dict(config))
+        changed = {
+            k: getattr(config, k) for k in ("eps_abs", "eps_rel", "max_iter") if getattr(old, k) != getattr(config, k)
         }
+        if changed:
+            core.set_settings(changed)
 
-    def _step_compiled(self, q, task, dt: float) -> ControlCommand:
-        """``step`` through ``controller._core``: the same checks, one call, the same command."""
-        t0 = time.perf_counter()
-        q, dt = self._check_inputs(q, task, dt)
+    def solve(self, q, task, dt: float) -> Solved:
+        """One tick through ``controller._core`` on checked inputs."""
         out = np.empty(OUT_SIZE)
         core = self._core
         if isinstance(task, PoseTask):  # (isinstance, as the Python path's rows: a subclass is its base's kind)
@@ -481,13 +382,26 @@ class CompiledBackend:
         else:
             flag = core.step_twist(q, 2, task.h_v, dt, out)
         qdot, chi_dot, (m1, m2, vm1, vm2, it1, it2), errs = unpack(out)
-        if flag == 0:
-            ok, status = True, "ok"
-            s1, s2 = ("ok", "not used") if self._core_master else ("ok", "ok")
-        else:
-            ok, status, s1, s2 = statuses(self, flag)
-        its = (int(it1), int(it2))
-        return self._emit(qdot, chi_dot, ok, status, s1, s2, t0, (m1, m2, vm1, vm2), its, errs, NativeTick(out))
+        texts = None
+        if flag:  # each ladder that ran: its status text, in the Python path's words (controller.qp.attempt_status)
+            ran = (1,) if self._master or flag & QP1_FAILED else (1, 2)
+            texts = tuple(attempt_status(core.attempt(i), core.status(i)) for i in ran)
+        return Solved(qdot, chi_dot, flag, texts, (m1, m2, vm1, vm2), (int(it1), int(it2)), errs, NativeTick(out))
+
+    def capture(self, on: bool) -> None:
+        self._core.set_capture(on)
+
+    def qp_data(self, cmd) -> dict:
+        """:meth:`~controller.controller_base.ControllerBase.qp_data`, read from the core."""
+        raw = self._core.qp_data()
+        d = {k: raw[k] for k in ("qp1", "qp2")}
+        for k, v in d.items():
+            if v is not None:
+                d[k] = {name: None if a is None else np.array(a) for name, a in v.items()}
+        d["gradient"] = np.array(raw["gradient"])
+        k = raw["gradient_coefficients"]
+        d["gradient_coefficients"] = None if k is None else np.array(k)
+        return d
 
 
 def describe() -> str:

@@ -62,6 +62,13 @@ RELAXATION = (1e-2, 1e-4)
 """Factors on the slack weights of the recovery attempts 1 and 2 (see the module docstring)."""
 
 
+def attempt_status(attempt: int, nominal_status: str) -> str:
+    """The status text of one ladder (both backends' ``cmd.qp1_status``/``qp2_status``): the nominal attempt's
+    status (``"ok"`` when it solved, OSQP's status text when every attempt failed), or, when relaxed attempt
+    ``attempt`` ≥ 1 solved, ``"relaxed slack ×<factor> after <the nominal attempt's status>"``."""
+    return f"relaxed slack ×{RELAXATION[attempt - 1]:g} after {nominal_status}" if attempt > 0 else nominal_status
+
+
 class SparsePattern:
     """A CSC matrix with an explicit entry at each ``True`` of ``mask`` (m×n), and block index maps into its data."""
 
@@ -243,7 +250,7 @@ class QPWorkspace:
                     its += self.iterations
                     if ok:
                         self.attempt = k
-                        status = f"relaxed slack ×{factor:g} after {status}"
+                        status = attempt_status(k, status)
                         break
             finally:
                 self.P.data[idx] = nominal
@@ -256,7 +263,7 @@ class QPWorkspace:
             self.cold_start()
         return x, ok, status
 
-    # ---- test entry point (controller.native.CompiledBackend.qp_data; the compiled twin is QP::capture_data in
+    # ---- test entry point (controller.controller_base.ControllerBase.qp_data; the compiled twin is QP::capture_data in
     # native/vkc_core.cpp): with ``capture`` on, each ladder keeps a copy of its nominal attempt's data and of the
     # answer of the attempt that solved; off (the default), nothing is copied
     capture = False

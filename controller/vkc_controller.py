@@ -48,34 +48,55 @@ command never contains NaN and never exceeds a velocity or position-limit bound.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 from controller import native
-from controller.command import ControlCommand
+from controller.backend import PythonBackend
 from controller.config import ControllerConfig
-from controller.controller_base import ControllerBase
+from controller.controller_base import (
+    QP1_FAILED,
+    QP1_RECOVERED,
+    QP2_FAILED,
+    QP2_RECOVERED,
+    REL_CLIPPED,
+    TASK_CLIPPED,
+    ControllerBase,
+    Solved,
+)
 from controller.kinematics import RobotKinematics
 from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import matvec3
 from controller.rows import clip_twist, vkc_task_rows
-from controller.tick import trace_contraction
+from controller.tick import TickKinematics, trace_contraction
 
 
-class VKCController(native.CompiledBackend, ControllerBase):
+class VKCController(ControllerBase):
     """The analytic two-QP VKC controller. ``step(q, task, dt)`` → :class:`ControlCommand`.
 
     ``q`` (nq,) is the measured configuration (base x, y, yaw, left arm, right arm), ``task`` a
     :class:`PoseTask`, :class:`VelocityTask` or :class:`AdmittanceTask`, ``dt`` the controller period [s] (used
     only to turn joint position limits into velocity bounds). The first ``step`` without a :meth:`reset` resets
-    at that ``q``.
+    at that ``q``. The tick runs on the backend ``config.backend`` resolves to (:attr:`backend`): the compiled
+    core (:class:`~controller.native.CompiledBackend`) or the readable :class:`PythonVKCBackend`.
     """
-
-    N1 = 15  # [q̇_b 3, χ̇ 6, ν 6]
 
     def __init__(self, kin: RobotKinematics, config: ControllerConfig | None = None):
         super().__init__(kin, config)
+        if native.use_compiled(self._config.backend, self.tick, "VKCController"):
+            self._backend = native.CompiledBackend(self.tick, kin, self._config, master=0)
+        else:
+            self._backend = PythonVKCBackend(kin, self.tick, self._config)
+
+
+class PythonVKCBackend(PythonBackend):
+    """The readable Python path of :class:`VKCController` (Tables 1-2, Algorithm 1): its two OSQP workspaces and
+    their rows; ``solve(q, task, dt)`` → :class:`~controller.controller_base.Solved` (the module docstring)."""
+
+    N1 = 15  # [q̇_b 3, χ̇ 6, ν 6]
+
+    def __init__(self, kin: RobotKinematics, tick: TickKinematics, config: ControllerConfig):
+        super().__init__(kin, tick, config)
         settings = solver_settings(self._config)
         n, m = kin.n_arm, 2 * kin.n_arm
         self.N2 = m + 18  # [q̇_1 n, q̇_2 n, ν_vkc 12, ν_rel 6]
@@ -122,7 +143,6 @@ class VKCController(native.CompiledBackend, ControllerBase):
         self._D2 = _column_major_view(pat2, rows_per_column=13, columns=m)
         expect2 = [[*(range(6) if j < n else range(6, 12)), *range(12, 18), 18 + j] for j in range(m)]
         _check_column_rows(pat2, expect2)
-        self._init_backend(settings, master=0)
 
     def _workspaces(self):
         return (self._qp1, self._qp2)
@@ -153,12 +173,9 @@ class VKCController(native.CompiledBackend, ControllerBase):
             self._qp1.q[3:9] = 0.0  # no posture term: the linear cost on χ̇ stays zero (written per tick otherwise)
 
     # ------------------------------------------------------------------ the tick
-    def step(self, q, task, dt: float) -> ControlCommand:
-        """One control tick: kinematics → QP 1 → QP 2 → command (see the module docstring)."""
-        if self._core is not None:  # the compiled tick (controller.native)
-            return self._step_compiled(q, task, dt)
-        t0 = time.perf_counter()
-        q, dt = self._check_inputs(q, task, dt)
+    def solve(self, q, task, dt: float) -> Solved:
+        """One tick on checked inputs: kinematics → QP 1 → QP 2 (see the module docstring)."""
+        self._set_yaw(q)
         c = self._config
         t = self.tick.compute(q)
 
@@ -190,11 +207,11 @@ class VKCController(native.CompiledBackend, ControllerBase):
         # manipulability (13) of both arms: γ_vi = −det(J_i J_iᵀ)/det(J_tv)² (its gradient (14) below)
         d1, d2 = t.det_list
         gamma_v = (-d1 / t.det_tv2, -d2 / t.det_tv2)
+        measures = (math.sqrt(d1), math.sqrt(d2), -gamma_v[0], -gamma_v[1])
         x1, ok1, s1 = qp1.solve_with_recovery()
         if not ok1:
             qdot, chi_dot = self._fallback(lo, hi)
-            status = self._failed_status("qp1", s1)
-            return self._command(qdot, chi_dot, False, status, s1, "not run", t0, t, gamma_v, errs, (qp1.iterations, 0))
+            return self._done(qdot, chi_dot, QP1_FAILED, (s1,), measures, (qp1.iterations, 0), errs, t)
         u = x1[:9].tolist()
         bm, vm = self._base_max_list, self._vkc_max_list
         if self._differential:
@@ -226,17 +243,17 @@ class VKCController(native.CompiledBackend, ControllerBase):
         q2[0:n] *= k1
         q2[n : 2 * n] *= k2
         x2, ok2, s2 = qp2.solve_with_recovery()
+        its = (qp1.iterations, qp2.iterations)
+        flag = QP1_RECOVERED if qp1.attempt > 0 else 0
         if not ok2:
             qdot, chi_fb = self._fallback(lo, hi)
-            status = self._failed_status("qp2", s2)
-            its = (qp1.iterations, qp2.iterations)
-            return self._command(qdot, chi_fb, False, status, s1, s2, t0, t, gamma_v, errs, its)
+            return self._done(qdot, chi_fb, flag | QP2_FAILED, (s1, s2), measures, its, errs, t)
         qdot = np.empty(3 + 2 * n)
         qdot[0:3] = qdot_b
         np.minimum(np.maximum(x2[: 2 * n], lo), hi, out=qdot[3:])
-        its = (qp1.iterations, qp2.iterations)
-        status = self._ok_status(clipped_task, clipped_rel, (("qp1", qp1, s1), ("qp2", qp2, s2)))
-        return self._command(qdot, np.array(chi_dot), True, status, s1, s2, t0, t, gamma_v, errs, its)
+        flag |= (QP2_RECOVERED if qp2.attempt > 0 else 0) | (TASK_CLIPPED if clipped_task else 0)
+        flag |= REL_CLIPPED if clipped_rel else 0
+        return self._done(qdot, np.array(chi_dot), flag, (s1, s2) if flag else None, measures, its, errs, t)
 
 
 _TWO_PI = 2.0 * math.pi

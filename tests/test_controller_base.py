@@ -223,7 +223,7 @@ def _linear_terms(kin, cls, config, q0, q):
     c = cls(kin, config.replace(backend="python"))
     c.reset(q0)
     c.step(q, VelocityTask(np.zeros(6)), 0.005)
-    return (c._qp2.q[0:14] if cls is VKCController else c._qp.q[3:17]).copy(), c
+    return (c._backend._qp2.q[0:14] if cls is VKCController else c._backend._qp.q[3:17]).copy(), c
 
 
 def test_reset_scaling_gives_both_controllers_the_same_term_at_reset(kin):
@@ -321,7 +321,7 @@ def test_the_wheels_speed_limits_bound_a_differential_command(kin_tiago, cls, ta
     ctrl.reset(q)
     task = _wheel_tasks(ctrl, q)[task_name]
     limit, h = _rim_limit(kin_tiago, scale)
-    qp = ctrl._qp1 if cls is VKCController else ctrl._qp
+    qp = ctrl._backend._qp1 if cls is VKCController else ctrl._backend._qp
     rim, raw_rim = [], []
     for _ in range(150):
         cmd = ctrl.step(q, task(), DT)
@@ -364,10 +364,12 @@ def test_a_differential_fallback_scales_into_the_wheel_limits(kin_tiago):
 
 
 def test_the_holonomic_qps_have_no_wheel_rows(kin, kin_tiago):
-    """Only a differential base adds the two wheel rows, from construction (OSQP's fixed sparsity pattern)."""
-    assert VKCController(kin)._qp1.m == 15 and VKCController(kin_tiago)._qp1.m == 17
-    assert MasterSlaveController(kin)._qp.m == kin.nq + 12
-    assert MasterSlaveController(kin_tiago)._qp.m == kin_tiago.nq + 14
+    """Only a differential base adds the two wheel rows, from construction (OSQP's fixed sparsity pattern; the
+    Python backend's workspaces)."""
+    py = ControllerConfig(backend="python")
+    assert VKCController(kin, py)._backend._qp1.m == 15 and VKCController(kin_tiago, py)._backend._qp1.m == 17
+    assert MasterSlaveController(kin, py)._backend._qp.m == kin.nq + 12
+    assert MasterSlaveController(kin_tiago, py)._backend._qp.m == kin_tiago.nq + 14
 
 
 @pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
@@ -392,16 +394,16 @@ def test_reset_scaling_bounds_the_vkc_term_at_the_vkc_wrist_singularity(kin):
 
     c = VKCController(kin, ControllerConfig(manipulability_gain=0.3, backend="python"))
     c.reset(kin.home)
-    g0 = c._gamma_v0
+    g0 = c._backend._gamma_v0
     for det in (0.9, VKC_DET_FLOOR, 1e-6):
         t = SimpleNamespace(gamma_list=(0.08, 0.07), det_tv2=det)
-        k = c._gradient_coefficients(t, vkc=True)
+        k = c._backend._gradient_coefficients(t, vkc=True)
         used = max(det, VKC_DET_FLOOR)
         expect = [-2.0 * 0.3 * g / used / (2.0 * v0) for g, v0 in zip(t.gamma_list, g0, strict=True)]
         np.testing.assert_allclose(k, expect, rtol=1e-15)
     c.set_config(c.config.replace(manipulability_gain_scaling="paper"))
     t = SimpleNamespace(gamma_list=(0.08, 0.07), det_tv2=1e-6)
-    np.testing.assert_allclose(c._gradient_coefficients(t, vkc=True), [-2 * 0.3 * 0.08 / 1e-6, -2 * 0.3 * 0.07 / 1e-6])
+    np.testing.assert_allclose(c._backend._gradient_coefficients(t, vkc=True), [-2 * 0.3 * 0.08 / 1e-6, -2 * 0.3 * 0.07 / 1e-6])
 
 
 # ------------------------------------------------------------------------------------------------ copy and pickle

@@ -386,8 +386,8 @@ def _table_carry_episode(robot: str, controller: str, steps: int) -> _Episode:
 def _replay(ep: _Episode, on_tick, **settings):
     """Feed the episode's calls to a Python-backend and a compiled-backend controller built from the recorded
     configuration with ``settings`` (OSQP's) on top, capturing each tick's QP data; ``on_tick(a, b, da, db, qs)``
-    gets both commands, both backends' :meth:`~controller.native.CompiledBackend.qp_data` and the Python
-    controller's workspaces."""
+    gets both commands, both backends' :meth:`~controller.controller_base.ControllerBase.qp_data` and the Python
+    backend's workspaces."""
     extra = {} if ep.master is None else {"master": ep.master}
     ctrls = [ep.cls(ep.kin, ep.config.replace(backend=b, **settings), **extra) for b in ("python", "compiled")]
     assert [c.backend for c in ctrls] == ["python", "compiled"]
@@ -403,7 +403,7 @@ def _replay(ep: _Episode, on_tick, **settings):
         else:
             _, q, task, dt = call
             a, b = (c.step(q, task, dt) for c in ctrls)
-            on_tick(a, b, ctrls[0].qp_data(a), ctrls[1].qp_data(b), ctrls[0]._workspaces())
+            on_tick(a, b, ctrls[0].qp_data(a), ctrls[1].qp_data(b), ctrls[0]._backend._workspaces())
 
 
 def _close(a, b) -> float:

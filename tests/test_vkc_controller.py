@@ -187,10 +187,10 @@ def test_weights_split_motion_between_base_and_arms_and_set_config_is_in_place(k
     T_wv, T_tv = v_pose(kin, kin.home)
     task = PoseTask(T_wv[:3, 3] + [0.1, 0.05, 0.0], T_tv[:3, :3])
     cmd_equal = ctrl.step(kin.home, task, DT)
-    solver = ctrl._qp1._solver
+    solver = ctrl._backend._qp1._solver
     ctrl.set_config(ctrl.config.replace(base_weight=(100.0, 100.0, 100.0)))
     cmd_heavy = ctrl.step(kin.home, task, DT)
-    assert ctrl._qp1._solver is solver  # no new OSQP set-up
+    assert ctrl._backend._qp1._solver is solver  # no new OSQP set-up
     assert np.linalg.norm(cmd_heavy.base_velocity) < 0.1 * np.linalg.norm(cmd_equal.base_velocity)
     assert np.linalg.norm(cmd_heavy.vkc_velocity[:3]) > np.linalg.norm(cmd_equal.vkc_velocity[:3])
     # the world velocity of v is the same either way: the task rows are satisfied
