@@ -20,6 +20,7 @@ from controller.config import ControllerConfig
 from controller.controller_base import GAMMA_FLOOR, VKC_DET_FLOOR, Solved
 from controller.kinematics import RobotKinematics
 from controller.limits import JointVelocityBounds
+from controller.manipulability import vkc_gradient_factor_14, vkc_manipulability_13
 from controller.qp import QPWorkspace
 from controller.rotations import quat_fast
 from controller.rows import relative_rows
@@ -71,7 +72,7 @@ class PythonBackend:
         chi0 = t.chi.copy()
         self._chi0_list = t.chi_list
         self._gamma0 = t.gamma_list
-        self._gamma_v0 = tuple(d / t.det_tv2 for d in t.det_list)
+        self._gamma_v0 = tuple(-vkc_manipulability_13(d, t.det_tv2) for d in t.det_list)
         return chi0
 
     def set_config(self, config: ControllerConfig) -> None:
@@ -160,9 +161,9 @@ class PythonBackend:
         paper = c.manipulability_gain_scaling == "paper"
         if vkc:
             if paper:  # ∂γ_vi/∂q per unit of |γ_i| g_i, times λ
-                return tuple(-2.0 * lam * g / t.det_tv2 for g in t.gamma_list)
+                return tuple(lam * vkc_gradient_factor_14(g, t.det_tv2) for g in t.gamma_list)
             det = max(t.det_tv2, VKC_DET_FLOOR)
-            base = [-2.0 * lam * g / det for g in t.gamma_list]
+            base = [lam * vkc_gradient_factor_14(g, det) for g in t.gamma_list]
             return tuple(b / (2.0 * max(g0, GAMMA_FLOOR**2)) for b, g0 in zip(base, self._gamma_v0, strict=True))
         if paper:
             return -lam, -lam

@@ -66,14 +66,30 @@ def vkc_determinant(J_tv: np.ndarray) -> float:
     return float(np.prod(np.linalg.svd(J_tv, compute_uv=False)))
 
 
+def vkc_manipulability_13(det_arm, det_tv2):
+    """(13) with the 6-DoF VKC's square ``J_tv``: ``γ_vi = −det(J_i J_iᵀ) / det(J_tv)²`` (negative), from
+    ``det_arm = det(J_i J_iᵀ) = |γ_i|²`` and ``det_tv2 = det(J_tv)²`` (floats or arrays of them). The one place
+    the formula is written: :func:`vkc_manipulability`, both controllers' Python backends, the compiled backend's
+    ``χ_0`` and the configuration optimisation call it."""
+    return -det_arm / det_tv2
+
+
+def vkc_gradient_factor_14(gamma_abs, det_tv2):
+    """The factor of (14): ``∂γ_vi/∂q = −2 |γ_i| / det(J_tv)² · |γ_i| g_i`` (:func:`vkc_manipulability_gradient`,
+    ``|γ_i| g_i`` the stable contraction), i.e. ``−2 |γ_i| / det(J_tv)²`` from ``gamma_abs = |γ_i|`` and
+    ``det_tv2 = det(J_tv)²`` (floats or arrays). The one place it is written (the gradient here, the Python
+    backends' gradient coefficients, the configuration optimisation)."""
+    return -2.0 * gamma_abs / det_tv2
+
+
 def vkc_manipulability(J_i: np.ndarray, J_tv: np.ndarray) -> float:
     """The VKC-oriented measure (13): ``γ_vi = −det((J_tv J_tvᵀ)⁻¹ (J_i J_iᵀ))`` (negative).
 
     ``J_i`` is the 6×n arm Jacobian relative to the torso, ``J_tv`` the 6×6 VKC Jacobian; with a square ``J_tv``
-    this is ``−det(J_i J_iᵀ) / det(J_tv)² = −(Π σ_k(J_i) / |det J_tv|)²``: the product of the generalized
-    eigenvalues of ``(J_i J_iᵀ, J_tv J_tvᵀ)``.
+    this is ``−det(J_i J_iᵀ) / det(J_tv)²`` (:func:`vkc_manipulability_13`) with ``det(J_i J_iᵀ) = (Π σ_k(J_i))²``:
+    the product of the generalized eigenvalues of ``(J_i J_iᵀ, J_tv J_tvᵀ)``.
     """
-    return -(((-yoshikawa(J_i)) / vkc_determinant(J_tv)) ** 2)
+    return vkc_manipulability_13(yoshikawa(J_i) ** 2, vkc_determinant(J_tv) ** 2)
 
 
 def vkc_manipulability_gradient(J_i: np.ndarray, H_i: np.ndarray, J_tv: np.ndarray) -> np.ndarray:
@@ -83,12 +99,13 @@ def vkc_manipulability_gradient(J_i: np.ndarray, H_i: np.ndarray, J_tv: np.ndarr
         ∂μ/∂q_j = (J_tv J_tvᵀ)⁻¹ (∂J_i/∂q_j J_iᵀ + J_i ∂J_i/∂q_jᵀ),
 
     i.e. ``γ_vi · 2 Tr((J_i J_iᵀ)⁻¹ ∂J_i/∂q_j J_iᵀ)`` (the ``(J_tv J_tvᵀ)`` factors cancel inside the trace),
-    evaluated as ``−2 |γ_i| / det(J_tv)² · Σ [U diag(p) Vᵀ] ∘ ∂J_i/∂q_j`` (:func:`scaled_pinv_transpose`).
+    evaluated as ``−2 |γ_i| / det(J_tv)² · Σ [U diag(p) Vᵀ] ∘ ∂J_i/∂q_j`` (:func:`vkc_gradient_factor_14` times
+    :func:`scaled_pinv_transpose` contracted with ``∂J_i/∂q_j``).
     ``H_i[:, k, j] = ∂J_ik/∂q_j`` (6×n×n), e.g. ``KinematicsState.H_te1`` or :func:`jacobian_derivative`.
     """
     U, s, Vt = arm_svd(J_i)
-    scale = 2.0 * float(np.prod(s)) / vkc_determinant(J_tv) ** 2
-    return -scale * np.einsum("ak,akj->j", scaled_pinv_transpose(U, s, Vt), H_i)
+    factor = vkc_gradient_factor_14(float(np.prod(s)), vkc_determinant(J_tv) ** 2)
+    return factor * np.einsum("ak,akj->j", scaled_pinv_transpose(U, s, Vt), H_i)
 
 
 def _trace_contraction(J: np.ndarray, B: np.ndarray) -> np.ndarray:

@@ -32,6 +32,7 @@ from controller.config import ControllerConfig
 from controller.controller_base import QP1_FAILED, QP1_RECOVERED, REL_CLIPPED, TASK_CLIPPED, ControllerBase, Solved
 from controller.errors import InputError
 from controller.kinematics import RobotKinematics
+from controller.manipulability import vkc_manipulability_13
 from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import cross
 from controller.rows import clip_twist, task_rows
@@ -146,7 +147,7 @@ class PythonMasterSlaveBackend(PythonBackend):
         k = self._gradient_coefficients(t, vkc=False)
         qp.q[3:nq] = (np.array(k)[:, None] * self.tick.scaled_trace_contractions(t)).ravel()
         x, ok, status = qp.solve_with_recovery()
-        gamma_v = tuple(-t.det / t.det_tv2)
+        gamma_v = tuple(vkc_manipulability_13(t.det, t.det_tv2).tolist())
         errs = (*err_t, *err_o, *err_rp, *err_ro)
         d1, d2 = t.det_list
         measures = (math.sqrt(d1), math.sqrt(d2), -gamma_v[0], -gamma_v[1])

@@ -9,8 +9,9 @@ the command's numbers. It is the compiled twin of the readable Python path (``co
 ``controller/backend.py``), which stays the reference. Both are a controller's backend object with the same verbs
 (:class:`CompiledBackend` here; :mod:`controller.controller_base` lists them), so a tick's status and command are
 built once, by :meth:`ControllerBase.step <controller.controller_base.ControllerBase.step>`.
-``tests/test_native.py`` measures how equal they are on recorded episodes (the benchmark's reference, velocity and admittance tasks, wheel and joint limits, the
-fallback and the recovery ladder, TableCarry; PR2 and TIAGo++, both controllers), replayed open loop to both:
+``tests/test_native.py`` measures how equal they are on recorded episodes (the benchmark's reference, velocity and
+admittance tasks, wheel and joint limits, the fallback and the recovery ladder, TableCarry; PR2 and TIAGo++, both
+controllers), replayed open loop to both:
 
 * at a fixed OSQP step size (``ControllerConfig(adaptive_rho=False)``) the commands agree to 1e-12 on every tick
   (measured ≤ 1.5e-14), with the same statuses and iteration counts;
@@ -54,6 +55,7 @@ from controller.controller_base import (  # noqa: F401  (the flags: re-exported,
     Solved,
 )
 from controller.errors import ConfigError
+from controller.manipulability import vkc_manipulability_13
 from controller.qp import RELAXATION, attempt_status, solver_settings
 from controller.tasks import PoseTask, RelativePose, VelocityTask
 from controller.tick import TickKinematics
@@ -356,7 +358,7 @@ class CompiledBackend:
     def set_chi0(self, t) -> np.ndarray:
         """``χ_0`` and each arm's ``|γ_i(q_0)|``, ``|γ_vi(q_0)|`` from the tick ``t`` (a first step without reset)."""
         chi0 = t.chi.copy()
-        gamma_v0 = np.array([d / t.det_tv2 for d in t.det_list])
+        gamma_v0 = -vkc_manipulability_13(np.array(t.det_list), t.det_tv2)
         self._core.set_chi0(chi0, np.array(t.gamma_list), gamma_v0)
         return chi0
 

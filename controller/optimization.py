@@ -24,6 +24,7 @@ from controller.config import ControllerConfig
 from controller.errors import InputError, ModelError
 from controller.kinematics import RobotKinematics
 from controller.limits import joint_velocity_bounds
+from controller.manipulability import vkc_gradient_factor_14, vkc_manipulability_13
 from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import log_map
 from controller.rows import relative_rows
@@ -124,7 +125,7 @@ def optimize_configuration(
     n = 0
     for n in range(iterations + 1):
         t = tick.compute(q)
-        gamma_v = -t.det / t.det_tv2
+        gamma_v = vkc_manipulability_13(t.det, t.det_tv2)
         history_g.append(gamma_v.copy())
         history_q.append(q.copy())
         for (p0, R0), p, R in zip(tools0, (t.p_te1, t.p_te2), (t.R_te1, t.R_te2), strict=True):
@@ -138,8 +139,8 @@ def optimize_configuration(
             gain_21 = np.sum(np.abs(history_g[-1])) - np.sum(np.abs(history_g[-21]))
             if (gain_21 if improve else -gain_21) < tol:
                 break
-        # ∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i (the stable form, finite at a singular arm)
-        grad = (-2.0 * np.array(t.gamma_list) / t.det_tv2)[:, None] * tick.scaled_trace_contractions(t)
+        # (14): ∂γ_vi/∂q = −2|γ_i|/det(J_tv)² · |γ_i| g_i (the stable form, finite at a singular arm)
+        grad = vkc_gradient_factor_14(np.array(t.gamma_list), t.det_tv2)[:, None] * tick.scaled_trace_contractions(t)
         g_norm = float(np.abs(grad).max())
         if not np.isfinite(g_norm) or g_norm == 0.0:
             break

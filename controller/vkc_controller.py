@@ -65,6 +65,7 @@ from controller.controller_base import (
     Solved,
 )
 from controller.kinematics import RobotKinematics
+from controller.manipulability import vkc_manipulability_13
 from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import matvec3
 from controller.rows import clip_twist, vkc_task_rows
@@ -206,7 +207,7 @@ class PythonVKCBackend(PythonBackend):
         errs = (*err_t, *err_o, *err_rp, *err_ro)
         # manipulability (13) of both arms: γ_vi = −det(J_i J_iᵀ)/det(J_tv)² (its gradient (14) below)
         d1, d2 = t.det_list
-        gamma_v = (-d1 / t.det_tv2, -d2 / t.det_tv2)
+        gamma_v = (vkc_manipulability_13(d1, t.det_tv2), vkc_manipulability_13(d2, t.det_tv2))
         measures = (math.sqrt(d1), math.sqrt(d2), -gamma_v[0], -gamma_v[1])
         x1, ok1, s1 = qp1.solve_with_recovery()
         if not ok1:

@@ -403,7 +403,8 @@ def test_reset_scaling_bounds_the_vkc_term_at_the_vkc_wrist_singularity(kin):
         np.testing.assert_allclose(k, expect, rtol=1e-15)
     c.set_config(c.config.replace(manipulability_gain_scaling="paper"))
     t = SimpleNamespace(gamma_list=(0.08, 0.07), det_tv2=1e-6)
-    np.testing.assert_allclose(c._backend._gradient_coefficients(t, vkc=True), [-2 * 0.3 * 0.08 / 1e-6, -2 * 0.3 * 0.07 / 1e-6])
+    k = c._backend._gradient_coefficients(t, vkc=True)
+    np.testing.assert_allclose(k, [-2 * 0.3 * 0.08 / 1e-6, -2 * 0.3 * 0.07 / 1e-6])
 
 
 # ------------------------------------------------------------------------------------------------ copy and pickle

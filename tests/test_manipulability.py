@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -282,3 +284,105 @@ def test_leave_one_out_products_need_no_division():
     np.testing.assert_array_equal(leave_one_out_products(s), [0.0, 0.0, 30.0, 0.0])
     s = np.random.default_rng(0).uniform(0.1, 2, size=(2, 6))
     np.testing.assert_allclose(leave_one_out_products(s), np.prod(s, axis=1, keepdims=True) / s, rtol=1e-14)
+
+
+# ------------------------------------------------ the blocks (13) and (14), per robot: oracle, Python path, compiled
+TIAGO = Path(__file__).resolve().parents[1] / "vkc_gym" / "assets" / "tiago_dual.xml"
+BLOCK_TOL = 1e-12
+
+
+@pytest.fixture(scope="module", params=["pr2", "tiago_dual"])
+def robot(request, kin):
+    """Each robot with its VKC and per-tick evaluator, and eight well-conditioned configurations (each arm's
+    σ_min/σ_max ≥ 0.05, the VKC wrist's |cos b| ≥ 0.5: where a numpy-determinant oracle is itself good to 1e-14)."""
+    from controller import RobotKinematics
+    from controller.tick import TickKinematics
+
+    k = kin if request.param == "pr2" else RobotKinematics.from_mjcf(TIAGO)
+    chain = VirtualKinematicChain.from_kinematics(k)
+    tick = TickKinematics(k, chain.T_bt)
+    rng = np.random.default_rng(11)
+    qs = []
+    while len(qs) < 8:
+        q = k.random_configuration(rng, margin=0.1)
+        t = tick.compute(q)
+        if min(s[-1] / s[0] for s in t.sv) >= 0.05 and t.det_tv2 >= 0.25:
+            qs.append(q)
+    return request.param, k, chain, tick, qs
+
+
+def _oracle_13_14(s, J_tv):
+    """The readable reference of (13) and (14) for both arms: ``γ_vi = −det((J_tv J_tvᵀ)⁻¹ J_i J_iᵀ)`` and
+    ``∂γ_vi/∂q_j = −det(μ) Tr(μ⁻¹ ∂μ/∂q_j)``, ``∂μ/∂q_j = (J_tv J_tvᵀ)⁻¹ (∂J_i/∂q_j J_iᵀ + J_i ∂J_i/∂q_jᵀ)``,
+    with numpy's determinant and inverse and Pinocchio's kinematic Hessian."""
+    A_inv = np.linalg.inv(J_tv @ J_tv.T)
+    out = []
+    for J, H in ((s.J_te1, s.H_te1), (s.J_te2, s.H_te2)):
+        mu = A_inv @ J @ J.T
+        gamma_v = -np.linalg.det(mu)
+        mu_inv = np.linalg.inv(mu)
+        grad = [gamma_v * np.trace(mu_inv @ A_inv @ (H[:, :, j] @ J.T + J @ H[:, :, j].T)) for j in range(J.shape[1])]
+        out.append((gamma_v, np.array(grad)))
+    return out
+
+
+def test_13_and_14_equal_their_readable_reference_on_both_robots(robot):
+    """:func:`vkc_manipulability_13` and :func:`vkc_gradient_factor_14` × the per-tick contraction (what the Python
+    path runs) against the determinant-and-trace reference, to 1e-12 (relative); (14) against central differences of
+    (13) too."""
+    from controller.manipulability import vkc_gradient_factor_14, vkc_manipulability_13
+
+    _, k, chain, tick, qs = robot
+    n = k.n_arm
+    for q in qs:
+        s = k.compute(q, hessians=True)
+        J_tv = chain.compute(q[:3], virtual_end_effector(s.T_te1, s.T_te2)).J_tv
+        t = tick.compute(q)
+        grads = vkc_gradient_factor_14(np.array(t.gamma_list), t.det_tv2)[:, None] * tick.scaled_trace_contractions(t)
+        for i, (gamma_ref, grad_ref) in enumerate(_oracle_13_14(s, J_tv)):
+            assert vkc_manipulability_13(t.det_list[i], t.det_tv2) == pytest.approx(gamma_ref, rel=BLOCK_TOL)
+            J = s.J_te1 if i == 0 else s.J_te2
+            assert vkc_manipulability(J, J_tv) == pytest.approx(gamma_ref, rel=BLOCK_TOL)
+            assert np.abs(grads[i] - grad_ref).max() <= BLOCK_TOL * np.abs(grad_ref).max()
+        h = 1e-6
+        for i in range(2):
+            fd = np.empty(n)
+            for j in range(n):
+                dq = np.zeros(k.nq)
+                dq[3 + i * n + j] = h
+                tp, tm = tick.compute(q + dq), tick.compute(q - dq)
+                # J_tv held (the gradient (14) is over the arm joints at a fixed VKC)
+                fd[j] = (
+                    vkc_manipulability_13(tp.det_list[i], t.det_tv2) - vkc_manipulability_13(tm.det_list[i], t.det_tv2)
+                ) / (2 * h)
+            assert np.linalg.norm(grads[i] - fd) <= 1e-6 * np.linalg.norm(fd)
+
+
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_13_and_14_reach_each_backends_tick(robot, backend):
+    """Through the per-tick QP-data entry point (``ctrl.capture_qp_data()``/``ctrl.qp_data(cmd)``): each backend's
+    ``|γ_vi|`` (the command) and ``∇γ_vi`` (QP 2's gradient coefficients, ``paper`` scaling: ``λ`` × the factor of
+    (14), times the contraction ``|γ_i| g_i``) equal :func:`vkc_manipulability_13` and the (14) of the readable
+    reference, to 1e-12 (relative)."""
+    from controller import ControllerConfig, VelocityTask, VKCController, native
+
+    if backend == "compiled" and not native.AVAILABLE:
+        pytest.skip(native.UNAVAILABLE_REASON)
+    _, k, chain, _, qs = robot
+    lam = 0.3
+    config = ControllerConfig(backend=backend, manipulability_gain=lam, manipulability_gain_scaling="paper")
+    ctrl = VKCController(k, config)
+    ctrl.capture_qp_data()
+    n = k.n_arm
+    for q in qs:
+        ctrl.reset(q)
+        cmd = ctrl.step(q, VelocityTask(np.zeros(6)), 0.005)
+        d = ctrl.qp_data(cmd)
+        s = k.compute(q, hessians=True)
+        J_tv = chain.compute(q[:3], virtual_end_effector(s.T_te1, s.T_te2)).J_tv
+        ref = _oracle_13_14(s, J_tv)
+        got_gamma = (cmd.vkc_manipulability_left, cmd.vkc_manipulability_right)
+        for i, (gamma_ref, grad_ref) in enumerate(ref):
+            assert -got_gamma[i] == pytest.approx(gamma_ref, rel=BLOCK_TOL)
+            grad = d["gradient_coefficients"][i] / lam * d["gradient"][i * n : (i + 1) * n]
+            assert np.abs(grad - grad_ref).max() <= BLOCK_TOL * np.abs(grad_ref).max()
