@@ -187,11 +187,26 @@ def orientation_rows(J_tv: np.ndarray, R_tv: np.ndarray, R_tv_des: np.ndarray, g
     return M @ J_tv[3:], b, err
 
 
+def vkc_constraint_8(V_tv, p_tv, p_te1, p_te2) -> list[float]:
+    """The right-hand sides of the VKC constraint (8), in the origin-velocity convention: each tool frame moves
+    rigidly with ``v``, ``V_tei^t = [v_tv + ω_tv × (t_tei − t_tv); ω_tv]``, from v's twist ``V_tv = [v_tv; ω_tv]``
+    (= ``J_tv χ̇``) and the origins of v and of both tools (all in the torso frame; 3- and 6-sequences of floats).
+    Returns ``[V_te1; V_te2]`` (12 Python floats: QP 2's rows 0-11). The one implementation of (8): the Python
+    backend's tick and :func:`vkc_constraint_targets` call it."""
+    vx, vy, vz, wx, wy, wz = (float(x) for x in V_tv)
+    cx, cy, cz = (float(x) for x in p_tv)
+    rows = []
+    for p in (p_te1, p_te2):
+        rx, ry, rz = float(p[0]) - cx, float(p[1]) - cy, float(p[2]) - cz
+        rows += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx, wx, wy, wz)
+    return rows
+
+
 def vkc_constraint_targets(V_tv: np.ndarray, T_tv: np.ndarray, T_te1: np.ndarray, T_te2: np.ndarray):
-    """The VKC constraint (8) in the origin-velocity convention: each tool frame moves rigidly with ``v``,
+    """The VKC constraint (8) (:func:`vkc_constraint_8`) from poses: each tool frame moves rigidly with ``v``,
     ``V_tei^t = [v_tv + ω_tv × (t_tei − t_tv); ω_tv]``. Returns the two target twists (torso frame)."""
-    p_v = T_tv[:3, 3]
-    return transfer_twist(V_tv, T_te1[:3, 3] - p_v), transfer_twist(V_tv, T_te2[:3, 3] - p_v)
+    rows = np.array(vkc_constraint_8(V_tv, T_tv[:3, 3], T_te1[:3, 3], T_te2[:3, 3]))
+    return rows[:6], rows[6:]
 
 
 def relative_pose_rows(J_te1, J_te2, T_te1, T_te2, p_e1e2_des, R_e1e2_des, gain_translation, gain_orientation):

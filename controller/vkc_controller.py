@@ -70,6 +70,7 @@ from controller.qp import QPWorkspace, solver_settings
 from controller.rotations import matvec3
 from controller.rows import clip_twist, vkc_task_rows
 from controller.tick import TickKinematics, trace_contraction
+from controller.vkc import vkc_constraint_8
 
 
 class VKCController(ControllerBase):
@@ -222,14 +223,8 @@ class PythonVKCBackend(PythonBackend):
         chi_dot = [min(max(u[3 + i], -vm[i]), vm[i]) for i in range(6)]
 
         # ---- QP 2 (Table 2) over [q̇_1, q̇_2, ν_vkc, ν_rel]
-        # (8): V_tv = J_tv χ̇ moved to each tool origin, V_tei = [v_tv + ω_tv × (t_tei − t_tv); ω_tv]
-        wx, wy, wz = matvec3(t.J_ang, chi_dot[3:])
-        vx, vy, vz = chi_dot[:3]
-        cx, cy, cz = t.tv
-        rows = []
-        for px, py, pz in (t.t1, t.t2):
-            rx, ry, rz = px - cx, py - cy, pz - cz
-            rows += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx, wx, wy, wz)
+        # (8): V_tv = J_tv χ̇ (J_tv = blockdiag(I, J_ang) in the torso) moved to each tool origin
+        rows = vkc_constraint_8((*chi_dot[:3], *matvec3(t.J_ang, chi_dot[3:])), t.tv, t.t1, t.t2)
         rows += b_rel
         D2 = self._D2
         D2[0:6] = t.J_arms

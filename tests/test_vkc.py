@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -133,3 +135,74 @@ def test_relative_pose_rows_match_finite_differences(kin, rng):
         qb[:3] += [1.0, -2.0, 0.5]
         sb = kin.compute(qb)
         np.testing.assert_allclose(relative_pose(sb.T_te1, sb.T_te2)[0], relative_pose(s.T_te1, s.T_te2)[0], atol=1e-12)
+
+
+# --------------------------------------------------------------------------- the block (8), per robot and backend
+TIAGO = Path(__file__).resolve().parents[1] / "vkc_gym" / "assets" / "tiago_dual.xml"
+BLOCK_TOL = 1e-12
+
+
+@pytest.fixture(scope="module", params=["pr2", "tiago_dual"])
+def robot_kin(request, kin):
+    from controller import RobotKinematics
+
+    return kin if request.param == "pr2" else RobotKinematics.from_mjcf(TIAGO)
+
+
+def test_8_equals_the_rigid_transfer_and_finite_differences_on_both_robots(robot_kin, rng):
+    """:func:`vkc_constraint_8` against the readable rigid-body transfer ``[v + ω × (t_tei − t_tv); ω]``
+    (:func:`~controller.vkc.transfer_twist`) to 1e-12, and against central differences of tools carried rigidly
+    by a moving v, at random configurations and twists."""
+    from controller.vkc import transfer_twist, vkc_constraint_8
+
+    k = robot_kin
+    for _ in range(10):
+        s = k.compute(k.random_configuration(rng, margin=0.1))
+        T_tv = virtual_end_effector(s.T_te1, s.T_te2)
+        V = rng.normal(size=6)
+        rows = np.array(vkc_constraint_8(V, T_tv[:3, 3], s.T_te1[:3, 3], s.T_te2[:3, 3]))
+        for i, T in enumerate((s.T_te1, s.T_te2)):
+            ref = transfer_twist(V, T[:3, 3] - T_tv[:3, 3])
+            assert np.abs(rows[6 * i : 6 * i + 6] - ref).max() <= BLOCK_TOL * max(1.0, np.abs(ref).max())
+
+            def moved(t, T=T, T_tv=T_tv, V=V):
+                Tv = T_tv.copy()
+                Tv[:3, :3] = exp_map(V[3:] * t) @ T_tv[:3, :3]
+                Tv[:3, 3] = T_tv[:3, 3] + V[:3] * t
+                return Tv @ np.linalg.inv(T_tv) @ T
+
+            np.testing.assert_allclose(_twist_fd(moved), rows[6 * i : 6 * i + 6], atol=1e-7)
+
+
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_8_is_what_each_backend_writes_into_qp2(robot_kin, backend):
+    """Through the per-tick QP-data entry point: QP 2's rows 0-11 (``l = u``) as each backend wrote them equal
+    :func:`vkc_constraint_8` of that tick's ``χ̇`` (the command's), ``J_tv`` and the tool and v origins, to 1e-12,
+    over a moving pose task."""
+    from controller import ControllerConfig, PoseTask, VKCController, native
+    from controller.tick import TickKinematics
+    from controller.vkc import vkc_constraint_8
+
+    if backend == "compiled" and not native.AVAILABLE:
+        pytest.skip(native.UNAVAILABLE_REASON)
+    k = robot_kin
+    ctrl = VKCController(k, ControllerConfig(backend=backend))
+    tick = TickKinematics(k, ctrl.vkc.T_bt)
+    ctrl.capture_qp_data()
+    q = k.home.copy()
+    ctrl.reset(q)
+    s = k.compute(q)
+    T_tv = virtual_end_effector(s.T_te1, s.T_te2)
+    p0 = (s.T_wt @ T_tv)[:3, 3]
+    for i in range(20):
+        cmd = ctrl.step(q, PoseTask(p0 + np.array([0.002, -0.001, 0.0005]) * i, T_tv[:3, :3]), 0.005)
+        assert cmd.ok, cmd.status
+        d = ctrl.qp_data(cmd)
+        t = tick.compute(q)
+        chi = cmd.vkc_velocity
+        V = (*chi[:3], *(np.array(t.J_ang) @ chi[3:]))
+        expect = np.array(vkc_constraint_8(V, cmd._tick.tv, cmd._tick.t1, cmd._tick.t2))
+        qp2 = d["qp2"]
+        np.testing.assert_array_equal(qp2["l"][:12], qp2["u"][:12])
+        assert np.abs(qp2["l"][:12] - expect).max() <= BLOCK_TOL
+        q = q + cmd.qdot * 0.005
