@@ -53,17 +53,33 @@ def _same_hemisphere(Q, Q_des) -> np.ndarray:
     return -Q_des if float(np.dot(Q, Q_des)) < 0 else Q_des
 
 
+def quaternion_error_5(Q, Qd) -> tuple[tuple[float, float, float], tuple[float, ...]]:
+    """The paper's orientation error (5) in Python floats: ``(Δε, *Q)`` with ``Δε`` the vector part of
+    ``Q⁻¹ ⊗ *Q``, ``Δε = η *ε − *η ε − S(ε) *ε``, and ``*Q`` flipped if needed (``Q·*Q ≥ 0``) so that the error
+    takes the short way round. The one implementation of (5): :func:`quaternion_error`, the per-tick
+    :func:`qerror_rows` and the environments' error (``vkc_gym.envs.base.quat_error_vector``) call it."""
+    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
+        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
+    e, x, y, z = Q
+    ed, xd, yd, zd = Qd
+    err = (
+        e * xd - ed * x - (y * zd - z * yd),
+        e * yd - ed * y - (z * xd - x * zd),
+        e * zd - ed * z - (x * yd - y * xd),
+    )
+    return err, Qd
+
+
 def quaternion_error(Q, Q_des) -> np.ndarray:
     """The paper's orientation error (5): the vector part of ``Q⁻¹ ⊗ *Q``,
 
     ``Δε = η *ε − *η ε − S(ε) *ε``,
 
-    zero iff the two rotations agree. ``*Q`` is flipped if needed so that the error takes the short way round.
+    zero iff the two rotations agree. ``*Q`` is flipped if needed so that the error takes the short way round
+    (:func:`quaternion_error_5`).
     """
-    Q_des = _same_hemisphere(Q, Q_des)
-    eta, eps = Q[0], Q[1:]
-    eta_d, eps_d = Q_des[0], Q_des[1:]
-    return eta * eps_d - eta_d * eps - cross(eps, eps_d)
+    err, _ = quaternion_error_5(np.asarray(Q, dtype=float).tolist(), np.asarray(Q_des, dtype=float).tolist())
+    return np.array(err)
 
 
 def quaternion_error_jacobian(Q, Q_des) -> tuple[np.ndarray, np.ndarray]:
@@ -211,15 +227,9 @@ def matrix_rows_from_quat(Q) -> list[list[float]]:
 def qerror_rows(Q, Qd):
     """``(Δε, M, *Q)`` of (5)-(6) in Python floats (``M`` as row lists; ``*Q`` flipped to the short way): the same
     as :func:`~controller.rotations.quaternion_error` and :func:`~controller.rotations.quaternion_error_jacobian`."""
-    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
-        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
+    err, Qd = quaternion_error_5(Q, Qd)
     e, x, y, z = Q
     ed, xd, yd, zd = Qd
-    err = (
-        e * xd - ed * x - (y * zd - z * yd),
-        e * yd - ed * y - (z * xd - x * zd),
-        e * zd - ed * z - (x * yd - y * xd),
-    )
     # M = −½ (ε* εᵀ + (η*I − S(ε*)) (ηI − S(ε))) = −½ (ε* εᵀ + G_d G),  G = [[η, z, −y], [−z, η, x], [y, −x, η]]
     M = [
         [

@@ -396,13 +396,16 @@ def test_velocity_wave_realises_the_desired_twist(controller):
 
 
 def test_quaternion_orientation_error_equals_the_matrix_one(rng):
-    """quat_error_vector (TableCarry's stretch rotation, the hands' relative error) == orientation_error."""
-    from controller.rotations import matrix_from_quat
+    """quat_error_vector (TableCarry's stretch rotation, the hands' relative error) and orientation_error equal the
+    vector part of the quaternion of the error matrix ``R_desᵀ R`` (scalar part ≥ 0), the readable reference."""
+    from controller.rotations import matrix_from_quat, quat_from_matrix
     from vkc_gym.envs.base import orientation_error, quat_error_vector
 
     for _ in range(50):
         Q, Q_des = (q / np.linalg.norm(q) for q in rng.normal(size=(2, 4)))
-        expected = orientation_error(matrix_from_quat(Q), matrix_from_quat(Q_des))
+        R, R_des = matrix_from_quat(Q), matrix_from_quat(Q_des)
+        expected = quat_from_matrix(R_des.T @ R)[1:]
+        np.testing.assert_allclose(orientation_error(R, R_des), expected, atol=1e-12)
         np.testing.assert_allclose(quat_error_vector(Q_des.tolist(), Q.tolist()), expected, atol=1e-12)
 
 

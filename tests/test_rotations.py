@@ -3,6 +3,8 @@ the scalar (per-tick) versions equal to the array ones."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -176,3 +178,71 @@ def test_small_python_products_equal_numpy(rng):
     A, B, x = rng.normal(size=(3, 3)), rng.normal(size=(3, 3)), rng.normal(size=3)
     np.testing.assert_allclose(matmul3(A.tolist(), B.tolist()), A @ B, atol=1e-15)
     np.testing.assert_allclose(matvec3(A.tolist(), x.tolist()), A @ x, atol=1e-15)
+
+
+# ------------------------------------------------------------------ the block (5), per robot and backend
+TIAGO = Path(__file__).resolve().parents[1] / "vkc_gym" / "assets" / "tiago_dual.xml"
+BLOCK_TOL = 1e-12
+
+
+@pytest.fixture(scope="module", params=["pr2", "tiago_dual"])
+def robot_kin(request, kin):
+    from controller import RobotKinematics
+
+    return kin if request.param == "pr2" else RobotKinematics.from_mjcf(TIAGO)
+
+
+def _error_reference(Q, Q_des) -> np.ndarray:
+    """(5) as the paper writes it: the vector part of the Hamilton product ``Q⁻¹ ⊗ *Q``, with ``*Q`` taken in the
+    hemisphere of ``Q``."""
+    from controller.rotations import quat_conjugate, quat_multiply
+
+    Q_des = -Q_des if np.dot(Q, Q_des) < 0 else Q_des
+    return quat_multiply(quat_conjugate(Q), Q_des)[1:]
+
+
+def test_5_equals_the_quaternion_product_on_both_robots(robot_kin, rng):
+    """:func:`quaternion_error_5` (and :func:`quaternion_error`, :func:`qerror_rows` that call it) against the
+    product ``vec(Q_tv⁻¹ ⊗ *Q_tv)`` to 1e-12, at v's orientation in random configurations of the robot against
+    random references; its norm is ``sin(θ/2)`` of the angle between them."""
+    from controller.rotations import log_map, qerror_rows, quat_from_matrix, quaternion_error, quaternion_error_5
+    from controller.vkc import virtual_end_effector
+
+    k = robot_kin
+    for _ in range(20):
+        s = k.compute(k.random_configuration(rng, margin=0.1))
+        R_tv = virtual_end_effector(s.T_te1, s.T_te2)[:3, :3]
+        R_des = exp_map(rng.normal(size=3)) @ R_tv
+        Q, Q_des = quat_from_matrix(R_tv), quat_from_matrix(R_des)
+        ref = _error_reference(Q, Q_des)
+        err, _ = quaternion_error_5(Q.tolist(), Q_des.tolist())
+        assert np.abs(np.array(err) - ref).max() <= BLOCK_TOL
+        assert np.abs(quaternion_error(Q, Q_des) - ref).max() <= BLOCK_TOL
+        assert np.abs(np.array(qerror_rows(Q.tolist(), Q_des.tolist())[0]) - ref).max() <= BLOCK_TOL
+        theta = np.linalg.norm(log_map(R_tv.T @ R_des))
+        assert np.linalg.norm(err) == pytest.approx(np.sin(theta / 2), abs=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_5_is_the_orientation_error_each_backend_reports(robot_kin, backend):
+    """Each backend's orientation error of a pose task (``cmd.orientation_error``, the right side of its rows (6))
+    equals :func:`quaternion_error_5` of the command's measured ``R_tv`` against the task's, to 1e-12."""
+    from controller import ControllerConfig, PoseTask, VKCController, native
+    from controller.rotations import quat_from_matrix, quaternion_error_5
+    from controller.vkc import virtual_end_effector
+
+    if backend == "compiled" and not native.AVAILABLE:
+        pytest.skip(native.UNAVAILABLE_REASON)
+    k = robot_kin
+    ctrl = VKCController(k, ControllerConfig(backend=backend))
+    q = k.home.copy()
+    ctrl.reset(q)
+    s = k.compute(q)
+    T_tv = virtual_end_effector(s.T_te1, s.T_te2)
+    p_wv = (s.T_wt @ T_tv)[:3, 3]
+    for i in range(20):
+        R_des = exp_map(np.array([0.01, -0.02, 0.015]) * (i + 1)) @ T_tv[:3, :3]
+        cmd = ctrl.step(q, PoseTask(p_wv, R_des), 0.005)
+        expect, _ = quaternion_error_5(quat_from_matrix(cmd.R_tv).tolist(), quat_from_matrix(R_des).tolist())
+        assert np.abs(cmd.orientation_error - np.array(expect)).max() <= BLOCK_TOL
+        q = q + cmd.qdot * 0.005

@@ -29,7 +29,7 @@ from controller import ControllerConfig, VKCController
 from controller.errors import InputError
 from controller.kinematics import RobotKinematics
 from controller.manipulability import dual_arm_at_point, yoshikawa
-from controller.rotations import half_way_quat, quat_from_elements, quat_from_matrix
+from controller.rotations import half_way_quat, quat_from_elements, quat_from_matrix, quaternion_error_5
 from vkc_gym.envs.observation import ObservationLayout
 from vkc_gym.envs.rendering import (
     DEFAULT_CAMERA_CONFIG,
@@ -82,20 +82,18 @@ def robot_spec_of(robot) -> RobotSpec | None:
 
 # ---------------------------------------------------------------------------------------------------- small math
 def orientation_error(R: np.ndarray, R_des: np.ndarray) -> np.ndarray:
-    """Vector part of the quaternion of ``R_desᵀ R`` (scalar part ≥ 0), (3,): norm ``sin(θ/2)`` for an error of θ."""
-    return quat_from_matrix(R_des.T @ R)[1:]
+    """Vector part of the quaternion of ``R_desᵀ R`` (scalar part ≥ 0), (3,): norm ``sin(θ/2)`` for an error of θ.
+    That is minus the paper's error (5) of ``R`` against ``R_des`` (:func:`quat_error_vector`)."""
+    return np.array(quat_error_vector(quat_from_matrix(R_des).tolist(), quat_from_matrix(R).tolist()))
 
 
 def quat_error_vector(Q_des, Q) -> tuple[float, float, float]:
     """Vector part of ``Q_des⁻¹ ⊗ Q`` taken with scalar part ≥ 0, for unit (w-first) quaternions given as 4 floats:
-    :func:`orientation_error` of their rotations, without the matrices."""
-    w0, x0, y0, z0 = Q_des
-    w1, x1, y1, z1 = Q
-    w = w0 * w1 + x0 * x1 + y0 * y1 + z0 * z1
-    x = w0 * x1 - x0 * w1 - y0 * z1 + z0 * y1
-    y = w0 * y1 - y0 * w1 - z0 * x1 + x0 * z1
-    z = w0 * z1 - z0 * w1 - x0 * y1 + y0 * x1
-    return (-x, -y, -z) if w < 0.0 else (x, y, z)
+    :func:`orientation_error` of their rotations, without the matrices. ``Q_des⁻¹ ⊗ Q`` is the inverse of the paper's
+    ``Q⁻¹ ⊗ Q_des``, so this is ``−Δε`` of (5) (:func:`controller.rotations.quaternion_error_5`, the one
+    implementation)."""
+    (x, y, z), _ = quaternion_error_5(Q, Q_des)
+    return (-x, -y, -z)
 
 
 def _norm3(v: np.ndarray) -> float:
