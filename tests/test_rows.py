@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -67,3 +69,48 @@ def _T(R, p):
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, p
     return T
+
+
+# ------------------------------------------------------------ the block (6)-(7), per robot: the readable rows
+TIAGO = Path(__file__).resolve().parents[1] / "vkc_gym" / "assets" / "tiago_dual.xml"
+BLOCK_TOL = 1e-12
+
+
+@pytest.mark.parametrize("robot", ["pr2", "tiago_dual"])
+@pytest.mark.parametrize("feedforward", [False, True])
+def test_pose_task_rows_equal_the_readable_6_and_7(kin, robot, feedforward):
+    """The pose task's rows of :func:`task_rows` and :func:`vkc_task_rows` (what both controllers' Python paths
+    write) equal the readable (7) :func:`~controller.vkc.world_translation_rows` and (6)
+    :func:`~controller.vkc.orientation_rows` of the extended chain's ``C`` and ``J_tv`` (the Pinocchio model of
+    :class:`~controller.vkc.VirtualKinematicChain`), to 1e-12, with and without feed-forward."""
+    from controller import RobotKinematics
+    from controller.vkc import orientation_rows, virtual_end_effector, world_translation_rows
+
+    k = kin if robot == "pr2" else RobotKinematics.from_mjcf(TIAGO)
+    chain = VirtualKinematicChain.from_kinematics(k)
+    tick = TickKinematics(k, chain.T_bt)
+    config = ControllerConfig(feedforward=feedforward, gain_translation=2.0, gain_orientation=3.0)
+    rng = np.random.default_rng(9)
+    for _ in range(10):
+        q = k.random_configuration(rng, margin=0.1)
+        s = k.compute(q)
+        st = chain.compute(q[:3], virtual_end_effector(s.T_te1, s.T_te2))
+        t = tick.compute(q)
+        task = next(_tasks(rng, st.T_wv, st.T_tv))
+        A_t, b_t = world_translation_rows(
+            st.C, st.T_wv[:3, 3], task.p_wv, config.gain_translation, task.v_wv if feedforward else None
+        )
+        A_o, b_o, err_o = orientation_rows(
+            st.J_tv, st.T_tv[:3, :3], task.R_tv, config.gain_orientation, task.omega_tv if feedforward else None
+        )
+        J_omega = np.zeros((3, 9))
+        J_omega[:, 3:] = st.J_tv[3:]
+        generic = task_rows(task, config, st.C, J_omega, st.T_wv[:3, 3], st.T_wv[:3, :3], t.Q_tv, t.R_wb)
+        for A, b, _, eo in (generic, vkc_task_rows(task, config, t)):
+            A, b = np.array(A), np.array(b)
+            assert np.abs(A[:3] - A_t).max() <= BLOCK_TOL
+            assert np.abs(b[:3] - b_t).max() <= BLOCK_TOL * max(1.0, np.abs(b_t).max())
+            assert np.abs(A[3:, :3]).max() == 0.0  # the base does not turn v relative to the torso
+            assert np.abs(A[3:, 3:] - A_o).max() <= BLOCK_TOL
+            assert np.abs(b[3:] - b_o).max() <= BLOCK_TOL * max(1.0, np.abs(b_o).max())
+            assert np.abs(np.array(eo) - err_o).max() <= BLOCK_TOL
