@@ -32,6 +32,7 @@ from controller.rotations import (
     matvec3,
     quat_fast,
 )
+from controller.vkc import relative_position_9
 
 
 # ------------------------------------------------------------------------------------ the trace contraction (14)
@@ -318,10 +319,9 @@ class TickKinematics:
         t.Q_te1, t.Q12, t.Q_tv = Q1, Q12, Q_tv
         Rv = matrix_rows_from_quat(Q_tv)
         t.Rv = Rv
-        dx, dy, dz = t2[0] - t1[0], t2[1] - t1[1], t2[2] - t1[2]
         tv = (0.5 * (t1[0] + t2[0]), 0.5 * (t1[1] + t2[1]), 0.5 * (t1[2] + t2[2]))
         t.tv = tv
-        t.p12_list = [r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz]
+        t.p12_list = relative_position_9(R1, t1, t2)
         # re-anchored χ (Z-Y-X wrist) and the wrist's angular Jacobian columns e_z, R_z e_y, R_z R_y e_x
         a, b, c = euler_zyx_from_rows(Rv)
         ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)

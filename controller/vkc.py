@@ -70,10 +70,22 @@ def transfer_twist(V: np.ndarray, r: np.ndarray) -> np.ndarray:
     return np.concatenate((V[:3] + cross(V[3:], r), V[3:]))
 
 
+def relative_position_9(R_1, p_1, p_2) -> list[float]:
+    """The relative position of (9), ``p_12 = R_1ᵀ(p_2 − p_1)`` (e2 seen from e1; the paper's printed sign is
+    reversed), in Python floats from ``R_1`` as three rows and the two origins (any common frame). The one
+    implementation: :func:`relative_pose`, the per-tick path (:meth:`~controller.tick.TickKinematics.compute`) and the
+    environments' relative-pose error call it (the relative rotation's quaternion is
+    :func:`~controller.rotations.half_way_quat`'s ``Q_12``)."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_1
+    dx, dy, dz = p_2[0] - p_1[0], p_2[1] - p_1[1], p_2[2] - p_1[2]
+    return [r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz]
+
+
 def relative_pose(T_te1: np.ndarray, T_te2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``p_e1e2 = R_te1ᵀ(t_te2 − t_te1)`` (e2 seen from e1; the paper's printed sign is reversed) and ``R_e1e2``."""
+    """``p_e1e2 = R_te1ᵀ(t_te2 − t_te1)`` (:func:`relative_position_9`) and ``R_e1e2 = R_te1ᵀ R_te2``."""
     R1 = T_te1[:3, :3]
-    return R1.T @ (T_te2[:3, 3] - T_te1[:3, 3]), R1.T @ T_te2[:3, :3]
+    p12 = relative_position_9(R1.tolist(), T_te1[:3, 3].tolist(), T_te2[:3, 3].tolist())
+    return np.array(p12), R1.T @ T_te2[:3, :3]
 
 
 @dataclass(frozen=True)

@@ -206,3 +206,93 @@ def test_8_is_what_each_backend_writes_into_qp2(robot_kin, backend):
         np.testing.assert_array_equal(qp2["l"][:12], qp2["u"][:12])
         assert np.abs(qp2["l"][:12] - expect).max() <= BLOCK_TOL
         q = q + cmd.qdot * 0.005
+
+
+# ------------------------------------------------------------------ the block (9)-(10), per robot and backend
+def _relative_reference(T1, T2):
+    """``(R_1ᵀ(p_2 − p_1), R_1ᵀ R_2)`` in numpy: the readable reference of (9)'s relative pose."""
+    return T1[:3, :3].T @ (T2[:3, 3] - T1[:3, 3]), T1[:3, :3].T @ T2[:3, :3]
+
+
+def test_9_10_equal_their_references_and_finite_differences_on_both_robots(robot_kin, rng):
+    """:func:`relative_position_9` against ``R_1ᵀ(p_2 − p_1)`` to 1e-12; the per-tick rows
+    (:func:`~controller.rows.relative_rows`, what the Python path writes) against the readable
+    :func:`relative_pose_rows` to 1e-12, and those against central differences of the numpy relative pose."""
+    from controller.rows import relative_rows
+    from controller.tick import TickKinematics
+    from controller.vkc import relative_position_9
+
+    k = robot_kin
+    tick = TickKinematics(k, VirtualKinematicChain.from_kinematics(k).T_bt)
+    n = k.n_arm
+    for _ in range(10):
+        q = k.random_configuration(rng, margin=0.1)
+        s = k.compute(q)
+        p_ref, R_ref = _relative_reference(s.T_te1, s.T_te2)
+        p12 = relative_position_9(s.T_te1[:3, :3].tolist(), s.T_te1[:3, 3], s.T_te2[:3, 3])
+        assert np.abs(np.array(p12) - p_ref).max() <= BLOCK_TOL
+        p_des = p_ref + rng.normal(scale=0.01, size=3)
+        R_des = exp_map(rng.normal(size=3) * 0.1) @ R_ref
+        A, b, err_p, err_o = relative_pose_rows(s.J_te1, s.J_te2, s.T_te1, s.T_te2, p_des, R_des, 10.0, 5.0)
+        t = tick.compute(q)
+        A_f, b_f, ep_f, eo_f = relative_rows(t, p_des.tolist(), quat_from_matrix(R_des).tolist(), 10.0, 5.0)
+        assert np.abs(np.array(A_f) - A).max() <= BLOCK_TOL
+        assert np.abs(np.array(b_f) - b).max() <= BLOCK_TOL
+        assert max(np.abs(np.array(ep_f) - err_p).max(), np.abs(np.array(eo_f) - err_o).max()) <= BLOCK_TOL
+        qd = rng.normal(size=2 * n)
+
+        def f(h, q=q, qd=qd, p_des=p_des, R_des=R_des):
+            st = k.compute(np.concatenate((q[:3], q[3:] + h * qd)))
+            p, R = _relative_reference(st.T_te1, st.T_te2)
+            return np.concatenate((p - p_des, quaternion_error(quat_from_matrix(R), quat_from_matrix(R_des))))
+
+        np.testing.assert_allclose(A @ qd, (f(H) - f(-H)) / (2 * H), atol=2e-7)
+
+
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_9_10_are_what_each_backend_writes_into_qp2(robot_kin, backend):
+    """Through the per-tick QP-data entry point: QP 2's relative-pose rows 12-17 (their ``A`` block over the arm
+    joints, ``l = u``) as each backend wrote them equal :func:`~controller.rows.relative_rows` of that tick's
+    measured pose against the held one, and the command's relative translation error equals
+    :func:`relative_position_9` minus the held ``p_12``, to 1e-12, over a moving pose task."""
+    import scipy.sparse as sp
+
+    from controller import ControllerConfig, PoseTask, VKCController, native
+    from controller.rows import relative_rows
+    from controller.tick import TickKinematics
+    from controller.vkc import relative_position_9
+
+    if backend == "compiled" and not native.AVAILABLE:
+        pytest.skip(native.UNAVAILABLE_REASON)
+    k = robot_kin
+    ctrl = VKCController(k, ControllerConfig(backend=backend))
+    c = ctrl.config
+    tick = TickKinematics(k, ctrl.vkc.T_bt)
+    ctrl.capture_qp_data()
+    q = k.home.copy()
+    ctrl.reset(q)
+    held = ctrl.relative_pose
+    s = k.compute(q)
+    T_tv = virtual_end_effector(s.T_te1, s.T_te2)
+    p0 = (s.T_wt @ T_tv)[:3, 3]
+    m = 2 * k.n_arm
+    for i in range(20):
+        cmd = ctrl.step(q, PoseTask(p0 + np.array([0.002, -0.001, 0.0005]) * i, T_tv[:3, :3]), 0.005)
+        assert cmd.ok and "clipped" not in cmd.status, cmd.status
+        t = tick.compute(q)
+        A, b, err_p, _ = relative_rows(
+            t,
+            held.p_e1e2.tolist(),
+            quat_from_matrix(held.R_e1e2).tolist(),
+            c.gain_relative_translation,
+            c.gain_relative_orientation,
+        )
+        qp2 = ctrl.qp_data(cmd)["qp2"]
+        A2 = sp.csc_matrix((qp2["A"], qp2["A_indices"], qp2["A_indptr"]), shape=(qp2["l"].size, qp2["x"].size))
+        assert np.abs(A2.toarray()[12:18, :m] - A).max() <= BLOCK_TOL
+        np.testing.assert_array_equal(qp2["l"][12:18], qp2["u"][12:18])
+        assert np.abs(qp2["l"][12:18] - np.array(b)).max() <= BLOCK_TOL
+        p12 = relative_position_9(t.R1, t.t1, t.t2)
+        assert np.abs(cmd.relative_translation_error - (np.array(p12) - held.p_e1e2)).max() <= BLOCK_TOL
+        assert np.abs(np.array(err_p) - cmd.relative_translation_error).max() <= BLOCK_TOL
+        q = q + cmd.qdot * 0.005

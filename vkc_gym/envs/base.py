@@ -30,6 +30,7 @@ from controller.errors import InputError
 from controller.kinematics import RobotKinematics
 from controller.manipulability import dual_arm_at_point, yoshikawa
 from controller.rotations import half_way_quat, quat_from_elements, quat_from_matrix, quaternion_error_5
+from controller.vkc import relative_position_9
 from vkc_gym.envs.observation import ObservationLayout
 from vkc_gym.envs.rendering import (
     DEFAULT_CAMERA_CONFIG,
@@ -686,7 +687,7 @@ class VKCEnv(gym.Env):
         # reference relative pose of the hands, the one the grasp has after settling: p_e1e2 = R_w1ᵀ (p_w2 − p_w1)
         # and the quaternion of R_e1e2 = R_w1ᵀ R_w2 (controller.vkc.relative_pose)
         a, b = sc.tool_sites
-        self._p_e1e2_0 = (d.site_xmat[a].reshape(3, 3).T @ (d.site_xpos[b] - d.site_xpos[a])).tolist()
+        self._p_e1e2_0 = relative_position_9(d.site_xmat[a].reshape(3, 3).tolist(), d.site_xpos[a], d.site_xpos[b])
         self._Q_e1e2_0 = _quat_between(d.site_xmat[a].tolist(), d.site_xmat[b].tolist())
 
     def _get_reset_info(self) -> dict:
@@ -820,15 +821,9 @@ class VKCEnv(gym.Env):
         a, b = sc.tool_sites
         p1, p2 = d.site_xpos[a].tolist(), d.site_xpos[b].tolist()
         R1 = d.site_xmat[a].tolist()
-        dx, dy, dz = p2[0] - p1[0], p2[1] - p1[1], p2[2] - p1[2]
         t0, t1, t2 = self._p_e1e2_0
-        rel_t = np.array(  # R_w1ᵀ (p_w2 − p_w1) − p_e1e2_0, in e1
-            [
-                R1[0] * dx + R1[3] * dy + R1[6] * dz - t0,
-                R1[1] * dx + R1[4] * dy + R1[7] * dz - t1,
-                R1[2] * dx + R1[5] * dy + R1[8] * dz - t2,
-            ]
-        )
+        r0, r1, r2 = relative_position_9((R1[0:3], R1[3:6], R1[6:9]), p1, p2)
+        rel_t = np.array([r0 - t0, r1 - t1, r2 - t2])  # R_w1ᵀ (p_w2 − p_w1) − p_e1e2_0, in e1
         rel_o = np.array(quat_error_vector(self._Q_e1e2_0, _quat_between(R1, d.site_xmat[b].tolist())))
         tilt_cos = float(d.xmat[sc.table_body, 8])  # (R_table)_zz
         x, y, yaw = d.qpos[self._base_qpos_sel].tolist()
