@@ -108,21 +108,6 @@ def vkc_manipulability_gradient(J_i: np.ndarray, H_i: np.ndarray, J_tv: np.ndarr
     return factor * np.einsum("ak,akj->j", scaled_pinv_transpose(U, s, Vt), H_i)
 
 
-def _trace_contraction(J: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``g_j = Σ_{a,k} B[a,k] ∂J[a,k]/∂q_j`` for a revolute serial chain, in O(n) from :func:`jacobian_derivative`'s
-    closed form: with ``a_k = v_k × b_k + ω_k × β_k`` and ``c_k = b_k × ω_k`` (``B`` columns ``[b_k; β_k]``),
-    ``g_j = ω_j · Σ_{k>j} a_k + v_j · Σ_{k≤j} c_k``."""
-    v, w = J[:3], J[3:]
-    bv, bw = B[:3], B[3:]
-    a = cross(v, bv) + cross(w, bw)
-    c = cross(bv, w)
-    suffix = np.cumsum(a[:, ::-1], axis=1)[:, ::-1]  # Σ_{k≥j}
-    after = np.zeros_like(a)
-    after[:, :-1] = suffix[:, 1:]  # Σ_{k>j}
-    prefix = np.cumsum(c, axis=1)
-    return np.einsum("aj,aj->j", w, after) + np.einsum("aj,aj->j", v, prefix)
-
-
 def refer_to_point(J: np.ndarray, p_tool: np.ndarray, p_common: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
     """A tool Jacobian (rows ``[v; ω]``: the tool origin's velocity and the angular velocity) referred to another
     point of the same rigid body, ``v_c = v + ω × (p_common − p_tool)``, and optionally re-expressed in other axes

@@ -74,9 +74,9 @@ def trace_contraction(Z: np.ndarray) -> np.ndarray:
     """``g_j = Σ_{a,k} B[a,k] ∂J[a,k]/∂q_j`` (2n,) for both n-joint revolute arms at once, ``Z = [J_arms; B]``
     (12×2n).
 
-    The O(n) closed form of ``manipulability._trace_contraction``: with ``a_k = v_k × b_k + ω_k × β_k`` and
-    ``c_k = b_k × ω_k``, ``g_j = ω_j · Σ_{k>j} a_k + v_j · Σ_{k≤j} c_k`` (sums within one arm), the partial sums as
-    one batched product with the triangular masks. ``∂γ_v/∂q = 2 γ_v g`` (14), ``∂γ/∂q = γ g`` (12).
+    The O(n) closed form of the per-arm contraction (its readable reference: ``tests/oracles.py``): with ``a_k = v_k ×
+    b_k + ω_k × β_k`` and ``c_k = b_k × ω_k``, ``g_j = ω_j · Σ_{k>j} a_k + v_j · Σ_{k≤j} c_k`` (sums within one arm),
+    the partial sums as one batched product with the triangular masks. ``∂γ_v/∂q = 2 γ_v g`` (14), ``∂γ/∂q = γ g`` (12).
     """
     m = Z.shape[1]
     P = Z.take(_CONTRACTION_ROWS, axis=0).reshape(5, 3, 3, m)

@@ -26,7 +26,6 @@ import pinocchio as pin
 
 from controller.errors import ModelError
 from controller.rotations import (
-    cross,
     euler_zyx_from_matrix,
     exp_map,
     log_map,
@@ -63,11 +62,6 @@ def pose_from_chi(chi) -> np.ndarray:
     T[:3, :3] = matrix_from_euler_zyx(chi[3:])
     T[:3, 3] = chi[:3]
     return T
-
-
-def transfer_twist(V: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Twist of another point of the same rigid body: ``[v + ω × r; ω]``, ``r`` from the old to the new origin."""
-    return np.concatenate((V[:3] + cross(V[3:], r), V[3:]))
 
 
 def relative_position_9(R_1, p_1, p_2) -> list[float]:
@@ -166,12 +160,6 @@ class VirtualKinematicChain:
     def _R_wb(q_base) -> np.ndarray:
         c, s = np.cos(q_base[2]), np.sin(q_base[2])
         return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-    def forward(self, q_base, chi) -> np.ndarray:
-        """``T_wv`` of the extended chain at ``(q_b, χ)`` (used by tests and finite differences)."""
-        q = np.concatenate((q_base, chi))
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[self.frame_id].homogeneous.copy()
 
 
 # ---------------------------------------------------------------------------------------------- constraint rows

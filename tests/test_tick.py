@@ -60,8 +60,8 @@ def test_tick_with_a_rotated_torso_equals_the_reference(tmp_path):
 
 
 def test_trace_contraction_is_the_per_arm_closed_form(kin, tk):
-    """Both arms at once (one batched product) equal ``manipulability._trace_contraction`` arm by arm."""
-    from controller.manipulability import _trace_contraction
+    """Both arms at once (one batched product) equal the readable per-arm contraction (``tests/oracles.py``)."""
+    from oracles import trace_contraction as _trace_contraction  # (pytest puts tests/ on sys.path)
 
     rng = np.random.default_rng(11)
     for _ in range(10):

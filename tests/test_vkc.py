@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from oracles import extended_chain_forward  # (pytest puts tests/ on sys.path)
 
 from controller.rotations import exp_map, log_map, quat_from_matrix, quaternion_error
 from controller.vkc import (
@@ -69,7 +70,7 @@ def test_J_tv_and_C_match_finite_differences(vkc, rng):
         st = vkc.compute(qb, pose_from_chi(chi))
         np.testing.assert_allclose(st.chi, chi, atol=1e-12)
         u = rng.normal(size=9)
-        fd = _twist_fd(lambda t, qb=qb, chi=chi, u=u: vkc.forward(qb + t * u[:3], chi + t * u[3:]))
+        fd = _twist_fd(lambda t, qb=qb, chi=chi, u=u: extended_chain_forward(vkc, qb + t * u[:3], chi + t * u[3:]))
         np.testing.assert_allclose(st.C @ u, fd, atol=1e-7)
         fd_t = _twist_fd(lambda t, chi=chi, u=u: pose_from_chi(chi + t * u[3:]))
         np.testing.assert_allclose(st.J_tv @ u[3:], fd_t, atol=1e-7)
@@ -82,7 +83,10 @@ def test_translation_and_orientation_rows_match_finite_differences(vkc, rng):
     R_des = exp_map([0.2, -0.1, 0.3]) @ st.T_tv[:3, :3]
     u = rng.normal(size=9)
     A_t, b_t = world_translation_rows(st.C, st.T_wv[:3, 3], st.T_wv[:3, 3] + 0.1, 2.0)
-    fd = vkc.forward(qb + H * u[:3], chi + H * u[3:])[:3, 3] - vkc.forward(qb - H * u[:3], chi - H * u[3:])[:3, 3]
+    fd = (
+        extended_chain_forward(vkc, qb + H * u[:3], chi + H * u[3:])[:3, 3]
+        - extended_chain_forward(vkc, qb - H * u[:3], chi - H * u[3:])[:3, 3]
+    )
     np.testing.assert_allclose(A_t @ u, fd / (2 * H), atol=1e-7)
     np.testing.assert_allclose(b_t, 0.2)
     A_o, b_o, err = orientation_rows(st.J_tv, st.T_tv[:3, :3], R_des, 3.0)
@@ -151,9 +155,11 @@ def robot_kin(request, kin):
 
 def test_8_equals_the_rigid_transfer_and_finite_differences_on_both_robots(robot_kin, rng):
     """:func:`vkc_constraint_8` against the readable rigid-body transfer ``[v + ω × (t_tei − t_tv); ω]``
-    (:func:`~controller.vkc.transfer_twist`) to 1e-12, and against central differences of tools carried rigidly
+    (``tests/oracles.py``) to 1e-12, and against central differences of tools carried rigidly
     by a moving v, at random configurations and twists."""
-    from controller.vkc import transfer_twist, vkc_constraint_8
+    from oracles import transfer_twist  # (pytest puts tests/ on sys.path)
+
+    from controller.vkc import vkc_constraint_8
 
     k = robot_kin
     for _ in range(10):
