@@ -386,3 +386,60 @@ def test_13_and_14_reach_each_backends_tick(robot, backend):
             assert -got_gamma[i] == pytest.approx(gamma_ref, rel=BLOCK_TOL)
             grad = d["gradient_coefficients"][i] / lam * d["gradient"][i * n : (i + 1) * n]
             assert np.abs(grad - grad_ref).max() <= BLOCK_TOL * np.abs(grad_ref).max()
+
+
+def _oracle_12(s):
+    """The readable reference of (12) and its gradient for both arms: ``γ = −det(J Jᵀ)^½`` and
+    ``∂γ/∂q_j = γ Tr((J Jᵀ)⁻¹ ∂J/∂q_j Jᵀ)`` with numpy's determinant and inverse and Pinocchio's kinematic Hessian."""
+    out = []
+    for J, H in ((s.J_te1, s.H_te1), (s.J_te2, s.H_te2)):
+        A_inv = np.linalg.inv(J @ J.T)
+        gamma = -np.sqrt(np.linalg.det(J @ J.T))
+        out.append((gamma, np.array([gamma * np.trace(A_inv @ H[:, :, j] @ J.T) for j in range(J.shape[1])])))
+    return out
+
+
+def test_12_equals_its_readable_reference_on_both_robots(robot):
+    """:func:`yoshikawa`, :func:`yoshikawa_gradient` and the per-tick ``|γ_i|`` and ``−|γ_i| g_i`` (what the
+    master-slave controller's Python path runs) against the determinant-and-trace reference, to 1e-12."""
+    _, k, _, tick, qs = robot
+    for q in qs:
+        s = k.compute(q, hessians=True)
+        t = tick.compute(q)
+        contraction = tick.scaled_trace_contractions(t)
+        for i, (gamma_ref, grad_ref) in enumerate(_oracle_12(s)):
+            J, H = (s.J_te1, s.H_te1) if i == 0 else (s.J_te2, s.H_te2)
+            assert yoshikawa(J) == pytest.approx(gamma_ref, rel=BLOCK_TOL)
+            assert -t.gamma_list[i] == pytest.approx(gamma_ref, rel=BLOCK_TOL)
+            scale = np.abs(grad_ref).max()
+            assert np.abs(yoshikawa_gradient(J, H) - grad_ref).max() <= BLOCK_TOL * scale
+            assert np.abs(-contraction[i] - grad_ref).max() <= BLOCK_TOL * scale
+
+
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_12_reaches_each_backends_master_slave_tick(robot, backend):
+    """Through the per-tick QP-data entry point: the master-slave controller's ``|γ_i|`` (the command) and the
+    gradient it puts in its QP (``paper`` scaling: ``−λ`` × the contraction ``|γ_i| g_i``, also the QP's linear
+    term over the arm joints) equal the (12) reference, to 1e-12, on each backend."""
+    from controller import ControllerConfig, MasterSlaveController, VelocityTask, native
+
+    if backend == "compiled" and not native.AVAILABLE:
+        pytest.skip(native.UNAVAILABLE_REASON)
+    _, k, _, _, qs = robot
+    lam = 0.3
+    config = ControllerConfig(backend=backend, manipulability_gain=lam, manipulability_gain_scaling="paper")
+    ctrl = MasterSlaveController(k, config)
+    ctrl.capture_qp_data()
+    n = k.n_arm
+    for q in qs:
+        ctrl.reset(q)
+        cmd = ctrl.step(q, VelocityTask(np.zeros(6)), 0.005)
+        d = ctrl.qp_data(cmd)
+        s = k.compute(q, hessians=True)
+        for i, (gamma_ref, grad_ref) in enumerate(_oracle_12(s)):
+            got = cmd.manipulability_left if i == 0 else cmd.manipulability_right
+            assert -got == pytest.approx(gamma_ref, rel=BLOCK_TOL)
+            scale = np.abs(grad_ref).max()
+            assert np.abs(-d["gradient"][i * n : (i + 1) * n] - grad_ref).max() <= BLOCK_TOL * scale
+            linear = d["qp1"]["q"][3 + i * n : 3 + (i + 1) * n]  # the one QP's [q̇_b, q̇_1, q̇_2, ...] linear term
+            assert np.abs(linear / lam - grad_ref).max() <= BLOCK_TOL * scale

@@ -114,3 +114,48 @@ def test_pose_task_rows_equal_the_readable_6_and_7(kin, robot, feedforward):
             assert np.abs(A[3:, 3:] - A_o).max() <= BLOCK_TOL
             assert np.abs(b[3:] - b_o).max() <= BLOCK_TOL * max(1.0, np.abs(b_o).max())
             assert np.abs(np.array(eo) - err_o).max() <= BLOCK_TOL
+
+
+@pytest.mark.parametrize("robot", ["pr2", "tiago_dual"])
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_6_and_7_are_what_each_backend_writes_into_qp1(kin, robot, backend):
+    """Through the per-tick QP-data entry point: QP 1's task rows 0-5 (their ``A`` block over ``[q̇_b, χ̇]``,
+    ``l = u``) as each backend wrote them equal the readable (7) and (6) of that tick (a differential base's base
+    columns in its own axes, ``A[:, :2] R_z(ψ)``), to 1e-12, over a moving pose task with feed-forward."""
+    import scipy.sparse as sp
+
+    from controller import RobotKinematics, VKCController, native
+    from controller.vkc import orientation_rows, virtual_end_effector, world_translation_rows
+
+    if backend == "compiled" and not native.AVAILABLE:
+        pytest.skip(native.UNAVAILABLE_REASON)
+    k = kin if robot == "pr2" else RobotKinematics.from_mjcf(TIAGO)
+    ctrl = VKCController(k, ControllerConfig(backend=backend, feedforward=True))
+    c = ctrl.config
+    ctrl.capture_qp_data()
+    q = k.home_configuration((0.1, -0.2, 0.4))
+    ctrl.reset(q)
+    s = k.compute(q)
+    T_tv = virtual_end_effector(s.T_te1, s.T_te2)
+    p0 = (s.T_wt @ T_tv)[:3, 3]
+    for i in range(20):
+        v = np.array([0.02, -0.01, 0.005])
+        task = PoseTask(p0 + v * i * 0.005, exp_map([0.0, 0.0, 0.01 * i]) @ T_tv[:3, :3], v_wv=v, omega_tv=[0, 0, 2.0])
+        cmd = ctrl.step(q, task, 0.005)
+        assert cmd.ok and "clipped" not in cmd.status, cmd.status
+        s = k.compute(q)
+        st = ctrl.vkc.compute(q[:3], virtual_end_effector(s.T_te1, s.T_te2))
+        A_t, b_t = world_translation_rows(st.C, st.T_wv[:3, 3], task.p_wv, c.gain_translation, task.v_wv)
+        A_o, b_o, _ = orientation_rows(st.J_tv, st.T_tv[:3, :3], task.R_tv, c.gain_orientation, task.omega_tv)
+        A_ref = np.zeros((6, 9))
+        A_ref[:3] = A_t
+        A_ref[3:, 3:] = A_o
+        if k.base_type == "differential":
+            cy, sy = np.cos(q[2]), np.sin(q[2])
+            A_ref[:, :2] = A_ref[:, :2] @ np.array([[cy, -sy], [sy, cy]])
+        qp1 = ctrl.qp_data(cmd)["qp1"]
+        A1 = sp.csc_matrix((qp1["A"], qp1["A_indices"], qp1["A_indptr"]), shape=(qp1["l"].size, qp1["x"].size))
+        assert np.abs(A1.toarray()[:6, :9] - A_ref).max() <= BLOCK_TOL
+        np.testing.assert_array_equal(qp1["l"][:6], qp1["u"][:6])
+        assert np.abs(qp1["l"][:6] - np.concatenate((b_t, b_o))).max() <= BLOCK_TOL
+        q = q + cmd.qdot * 0.005
