@@ -53,21 +53,23 @@ def _same_hemisphere(Q, Q_des) -> np.ndarray:
     return -Q_des if float(np.dot(Q, Q_des)) < 0 else Q_des
 
 
-def quaternion_error_5(Q, Qd) -> tuple[tuple[float, float, float], tuple[float, ...]]:
-    """The paper's orientation error (5) in Python floats: ``(Δε, *Q)`` with ``Δε`` the vector part of
-    ``Q⁻¹ ⊗ *Q``, ``Δε = η *ε − *η ε − S(ε) *ε``, and ``*Q`` flipped if needed (``Q·*Q ≥ 0``) so that the error
-    takes the short way round. The one implementation of (5): :func:`quaternion_error`, the per-tick
-    :func:`qerror_rows` and the environments' error (``vkc_gym.envs.base.quat_error_vector``) call it."""
-    if Q[0] * Qd[0] + Q[1] * Qd[1] + Q[2] * Qd[2] + Q[3] * Qd[3] < 0:
-        Qd = (-Qd[0], -Qd[1], -Qd[2], -Qd[3])
+def quaternion_error_5(Q, Qd) -> tuple[tuple, tuple]:
+    """The paper's orientation error (5): ``(Δε, *Q)`` with ``Δε`` the vector part of ``Q⁻¹ ⊗ *Q``,
+    ``Δε = η *ε − *η ε − S(ε) *ε``, and ``*Q`` flipped if needed (``Q·*Q ≥ 0``) so that the error takes the short
+    way round. The components of ``Q`` and ``*Q`` are Python floats, or arrays of equal shape (one error per
+    entry: the recorded series of :mod:`evaluation.metrics`). The one implementation of (5):
+    :func:`quaternion_error`, the per-tick :func:`qerror_rows`, the environments' error
+    (``vkc_gym.envs.base.quat_error_vector``) and ``evaluation.metrics.quaternion_vector_error`` call it."""
     e, x, y, z = Q
     ed, xd, yd, zd = Qd
+    s = 1 - 2 * (e * ed + x * xd + y * yd + z * zd < 0)  # −1 flips *Q, entry by entry for arrays (exact)
+    ed, xd, yd, zd = s * ed, s * xd, s * yd, s * zd
     err = (
         e * xd - ed * x - (y * zd - z * yd),
         e * yd - ed * y - (z * xd - x * zd),
         e * zd - ed * z - (x * yd - y * xd),
     )
-    return err, Qd
+    return err, (ed, xd, yd, zd)
 
 
 def quaternion_error(Q, Q_des) -> np.ndarray:

@@ -22,6 +22,8 @@ import math
 import numpy as np
 from scipy import stats
 
+from controller.rotations import quaternion_error_5
+from controller.vkc import relative_position_9
 from evaluation.io import EvaluationError
 
 #: The paper reports means "after the first 10 s" (Figs. 6-7).
@@ -80,13 +82,15 @@ def rotation_to_quaternion(R) -> np.ndarray:
 def quaternion_vector_error(R_ref, R) -> np.ndarray:
     """``‖vec((*Q)⁻¹ * Q)‖₂`` for reference and actual rotations (…×3×3): ``|sin(θ/2)|``, θ the error angle.
 
-    Invariant to the quaternion sign, 0 for equal rotations, 1 for a half turn.
+    The norm of the paper's error (5) (:func:`controller.rotations.quaternion_error_5`, its one implementation, on
+    the series' quaternions). Invariant to the quaternion sign, 0 for equal rotations, 1 for a half turn.
     """
-    R_ref, R = np.asarray(R_ref, dtype=float), np.asarray(R)
+    R_ref, R = np.asarray(R_ref, dtype=float), np.asarray(R, dtype=float)
     if R_ref.shape != R.shape:
         raise EvaluationError(f"reference rotations have shape {R_ref.shape}, actual ones {R.shape}")
-    R_err = np.swapaxes(R_ref, -1, -2) @ R
-    return np.linalg.norm(rotation_to_quaternion(R_err)[..., 1:], axis=-1)
+    Q, Q_ref = rotation_to_quaternion(R), rotation_to_quaternion(R_ref)
+    err, _ = quaternion_error_5(np.moveaxis(Q, -1, 0), np.moveaxis(Q_ref, -1, 0))
+    return np.linalg.norm(np.stack(err, axis=-1), axis=-1)
 
 
 def translation_error(p_ref, p) -> np.ndarray:
@@ -97,11 +101,12 @@ def translation_error(p_ref, p) -> np.ndarray:
 
 
 def relative_pose(T_we1, T_we2) -> tuple[np.ndarray, np.ndarray]:
-    """Pose of ``e2`` in ``e1`` from world poses (…×4×4): ``t_e1e2^e1 = R_we1ᵀ(t_we2 − t_we1)``, ``R_e1e2``."""
+    """Pose of ``e2`` in ``e1`` from world poses (…×4×4): ``t_e1e2^e1 = R_we1ᵀ(t_we2 − t_we1)``
+    (:func:`controller.vkc.relative_position_9`, its one implementation, entry by entry), ``R_e1e2``."""
     T1, T2 = np.asarray(T_we1, dtype=float), np.asarray(T_we2, dtype=float)
-    R1t = np.swapaxes(T1[..., :3, :3], -1, -2)
-    p12 = np.einsum("...ij,...j->...i", R1t, T2[..., :3, 3] - T1[..., :3, 3])
-    return p12, R1t @ T2[..., :3, :3]
+    rows = [[T1[..., i, j] for j in range(3)] for i in range(3)]
+    p12 = relative_position_9(rows, [T1[..., i, 3] for i in range(3)], [T2[..., i, 3] for i in range(3)])
+    return np.stack(p12, axis=-1), np.swapaxes(T1[..., :3, :3], -1, -2) @ T2[..., :3, :3]
 
 
 # ---------------------------------------------------------------------------------------------------- time windows
