@@ -582,3 +582,71 @@ def test_the_replay_log_holds_no_more_than_its_documented_bytes_per_tick(kin, ba
     # relative pose are shared objects, not per-tick memory
     size = sum(sys.getsizeof(c) + sum(sys.getsizeof(x) for x in c if isinstance(x, (np.ndarray, float))) for c in calls)
     assert size / ticks <= REPLAY_BYTES_PER_TICK, size / ticks
+
+
+# ------------------------------------------------------------------------- the backend object and the status
+BACKEND_VERBS = ("reset", "set_relative", "set_chi0", "set_config", "solve", "capture", "qp_data")
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_a_controller_holds_one_backend_object_with_the_shared_verbs(kin, cls):
+    """Each controller holds one backend (issue 24): the Python one owns the OSQP workspaces; the compiled one has
+    none (the Python QPs are no longer built or kept updated beside the core). Both answer the same verbs."""
+    from controller.backend import PythonBackend
+
+    py = cls(kin, ControllerConfig(backend="python"))
+    assert isinstance(py._backend, PythonBackend) and py.backend == py._backend.name == "python"
+    assert len(py._backend._workspaces()) == (2 if cls is VKCController else 1)
+    backends = [py._backend]
+    if native.AVAILABLE:
+        cc = cls(kin, ControllerConfig(backend="compiled"))
+        assert isinstance(cc._backend, native.CompiledBackend) and cc.backend == "compiled"
+        assert not hasattr(cc._backend, "_workspaces") and not hasattr(cc, "_qp1") and not hasattr(cc, "_qp")
+        backends.append(cc._backend)
+    for b in backends:
+        assert all(callable(getattr(b, verb)) for verb in BACKEND_VERBS), type(b).__name__
+
+
+def test_the_status_text_is_written_once_for_every_flag():
+    """:func:`~controller.controller_base.tick_status`: the statuses of each flag, both controllers' names."""
+    from controller.controller_base import (
+        QP1_FAILED,
+        QP1_RECOVERED,
+        QP2_FAILED,
+        QP2_RECOVERED,
+        REL_CLIPPED,
+        TASK_CLIPPED,
+        tick_status,
+    )
+    from controller.qp import attempt_status
+
+    c = ControllerConfig(fallback_scale=0.5, reference_twist_limit=(2.0, 3.0))
+    assert tick_status(0, None, True, c) == (True, "ok", "ok", "ok")
+    assert tick_status(0, None, False, c) == (True, "ok", "ok", "not used")
+    r1 = attempt_status(1, "solved inaccurate")
+    assert r1 == "relaxed slack ×0.01 after solved inaccurate"
+    assert attempt_status(2, "maximum iterations reached") == "relaxed slack ×0.0001 after maximum iterations reached"
+    assert attempt_status(-1, "primal infeasible") == attempt_status(0, "primal infeasible") == "primal infeasible"
+    fail = "failed (maximum iterations reached; relaxed attempts failed too): last command × 0.5"
+    assert tick_status(QP1_FAILED, ("maximum iterations reached",), True, c) == (
+        False,
+        f"qp1 {fail}",
+        "maximum iterations reached",
+        "not run",
+    )
+    assert tick_status(QP1_RECOVERED | QP2_FAILED, (r1, "maximum iterations reached"), True, c) == (
+        False,
+        f"qp2 {fail}",
+        r1,
+        "maximum iterations reached",
+    )
+    assert tick_status(QP1_FAILED, ("maximum iterations reached",), False, c)[:2] == (False, f"qp {fail}")
+    ok, status, s1, s2 = tick_status(QP2_RECOVERED | TASK_CLIPPED | REL_CLIPPED, ("ok", r1), True, c)
+    assert ok and (s1, s2) == ("ok", r1)
+    assert status == (f"ok: qp2 recovered ({r1}); task and relative-pose reference clipped to 2 m/s, 3 rad/s")
+    assert tick_status(QP1_RECOVERED | REL_CLIPPED, (r1,), False, c) == (
+        True,
+        f"ok: qp recovered ({r1}); relative-pose reference clipped to 2 m/s, 3 rad/s",
+        r1,
+        "not used",
+    )
