@@ -41,7 +41,6 @@ class PythonBackend:
         self.tick = tick
         self._config = config
         self._relative_Q = (1.0, 0.0, 0.0, 0.0)
-        self._relative_p = [0.0, 0.0, 0.0]
         self._last_qdot = np.zeros(kin.nq)
         self._last_chi_dot = np.zeros(6)
         self._q_lo, self._q_hi = kin.q_lower[3:].copy(), kin.q_upper[3:].copy()
