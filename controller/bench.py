@@ -291,7 +291,7 @@ def _profiled_run(ctrl, kin: RobotKinematics, ticks: int, warmup: int) -> tuple[
     s = kin.compute(q)
     T_tv0 = virtual_end_effector(s.T_te1, s.T_te2)
     T_wv0, R_tv0 = s.T_wt @ T_tv0, T_tv0[:3, :3].copy()
-    core = ctrl._core
+    core = ctrl._backend._core
     parts: dict = {}
     other = {"step": [], "outside": [], "iterations": []}
     for i in range(warmup + ticks):

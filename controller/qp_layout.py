@@ -231,6 +231,16 @@ def master_slave_layout(n_arm: int, master: int, half_track: float | None = None
     return b.layout("master-slave", var, rows, weights, np.arange(nq, nq + 12))
 
 
+def controller_layouts(kin, master: int = 0) -> tuple[QPLayout, ...]:
+    """The QPs of a controller on the model ``kin`` (a :class:`~controller.kinematics.RobotKinematics`), which both
+    backends build from: the VKC controller's QP 1 and QP 2 (``master`` 0), or the master-slave controller's one QP
+    with master arm ``master`` (1 left, 2 right). A differential base adds its wheel rows (half track b/2)."""
+    half_track = 0.5 * float(kin.description.base_wheel_separation) if kin.base_type == "differential" else None
+    if master:
+        return (master_slave_layout(kin.n_arm, master, half_track),)
+    return qp1_layout(half_track), qp2_layout(kin.n_arm)
+
+
 def hold_layout(n_arm: int) -> QPLayout:
     """The QP of the configuration optimisation (:func:`controller.optimization.optimize_configuration`, Sec. 6.2)
     over ``[q̇_1 n, q̇_2 n, ν 12]``: twelve hold rows (both tool frames, or the relative pose in rows 0-5; ``| −I``)

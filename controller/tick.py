@@ -32,6 +32,7 @@ from controller.rotations import (
     matvec3,
     quat_fast,
 )
+from controller.vkc import relative_position_9
 
 
 # ------------------------------------------------------------------------------------ the trace contraction (14)
@@ -73,9 +74,9 @@ def trace_contraction(Z: np.ndarray) -> np.ndarray:
     """``g_j = Σ_{a,k} B[a,k] ∂J[a,k]/∂q_j`` (2n,) for both n-joint revolute arms at once, ``Z = [J_arms; B]``
     (12×2n).
 
-    The O(n) closed form of ``manipulability._trace_contraction``: with ``a_k = v_k × b_k + ω_k × β_k`` and
-    ``c_k = b_k × ω_k``, ``g_j = ω_j · Σ_{k>j} a_k + v_j · Σ_{k≤j} c_k`` (sums within one arm), the partial sums as
-    one batched product with the triangular masks. ``∂γ_v/∂q = 2 γ_v g`` (14), ``∂γ/∂q = γ g`` (12).
+    The O(n) closed form of the per-arm contraction (its readable reference: ``tests/oracles.py``): with ``a_k = v_k ×
+    b_k + ω_k × β_k`` and ``c_k = b_k × ω_k``, ``g_j = ω_j · Σ_{k>j} a_k + v_j · Σ_{k≤j} c_k`` (sums within one arm),
+    the partial sums as one batched product with the triangular masks. ``∂γ_v/∂q = 2 γ_v g`` (14), ``∂γ/∂q = γ g`` (12).
     """
     m = Z.shape[1]
     P = Z.take(_CONTRACTION_ROWS, axis=0).reshape(5, 3, 3, m)
@@ -318,10 +319,9 @@ class TickKinematics:
         t.Q_te1, t.Q12, t.Q_tv = Q1, Q12, Q_tv
         Rv = matrix_rows_from_quat(Q_tv)
         t.Rv = Rv
-        dx, dy, dz = t2[0] - t1[0], t2[1] - t1[1], t2[2] - t1[2]
         tv = (0.5 * (t1[0] + t2[0]), 0.5 * (t1[1] + t2[1]), 0.5 * (t1[2] + t2[2]))
         t.tv = tv
-        t.p12_list = [r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz]
+        t.p12_list = relative_position_9(R1, t1, t2)
         # re-anchored χ (Z-Y-X wrist) and the wrist's angular Jacobian columns e_z, R_z e_y, R_z R_y e_x
         a, b, c = euler_zyx_from_rows(Rv)
         ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)

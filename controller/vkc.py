@@ -26,7 +26,6 @@ import pinocchio as pin
 
 from controller.errors import ModelError
 from controller.rotations import (
-    cross,
     euler_zyx_from_matrix,
     exp_map,
     log_map,
@@ -65,15 +64,22 @@ def pose_from_chi(chi) -> np.ndarray:
     return T
 
 
-def transfer_twist(V: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Twist of another point of the same rigid body: ``[v + ω × r; ω]``, ``r`` from the old to the new origin."""
-    return np.concatenate((V[:3] + cross(V[3:], r), V[3:]))
+def relative_position_9(R_1, p_1, p_2) -> list[float]:
+    """The relative position of (9), ``p_12 = R_1ᵀ(p_2 − p_1)`` (e2 seen from e1; the paper's printed sign is
+    reversed), in Python floats from ``R_1`` as three rows and the two origins (any common frame). The one
+    implementation: :func:`relative_pose`, the per-tick path (:meth:`~controller.tick.TickKinematics.compute`) and the
+    environments' relative-pose error call it (the relative rotation's quaternion is
+    :func:`~controller.rotations.half_way_quat`'s ``Q_12``)."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_1
+    dx, dy, dz = p_2[0] - p_1[0], p_2[1] - p_1[1], p_2[2] - p_1[2]
+    return [r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz]
 
 
 def relative_pose(T_te1: np.ndarray, T_te2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``p_e1e2 = R_te1ᵀ(t_te2 − t_te1)`` (e2 seen from e1; the paper's printed sign is reversed) and ``R_e1e2``."""
+    """``p_e1e2 = R_te1ᵀ(t_te2 − t_te1)`` (:func:`relative_position_9`) and ``R_e1e2 = R_te1ᵀ R_te2``."""
     R1 = T_te1[:3, :3]
-    return R1.T @ (T_te2[:3, 3] - T_te1[:3, 3]), R1.T @ T_te2[:3, :3]
+    p12 = relative_position_9(R1.tolist(), T_te1[:3, 3].tolist(), T_te2[:3, 3].tolist())
+    return np.array(p12), R1.T @ T_te2[:3, :3]
 
 
 @dataclass(frozen=True)
@@ -155,12 +161,6 @@ class VirtualKinematicChain:
         c, s = np.cos(q_base[2]), np.sin(q_base[2])
         return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
-    def forward(self, q_base, chi) -> np.ndarray:
-        """``T_wv`` of the extended chain at ``(q_b, χ)`` (used by tests and finite differences)."""
-        q = np.concatenate((q_base, chi))
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[self.frame_id].homogeneous.copy()
-
 
 # ---------------------------------------------------------------------------------------------- constraint rows
 def world_translation_rows(C: np.ndarray, p_wv: np.ndarray, p_wv_des: np.ndarray, gain: float, v_ff=None):
@@ -187,11 +187,26 @@ def orientation_rows(J_tv: np.ndarray, R_tv: np.ndarray, R_tv_des: np.ndarray, g
     return M @ J_tv[3:], b, err
 
 
+def vkc_constraint_8(V_tv, p_tv, p_te1, p_te2) -> list[float]:
+    """The right-hand sides of the VKC constraint (8), in the origin-velocity convention: each tool frame moves
+    rigidly with ``v``, ``V_tei^t = [v_tv + ω_tv × (t_tei − t_tv); ω_tv]``, from v's twist ``V_tv = [v_tv; ω_tv]``
+    (= ``J_tv χ̇``) and the origins of v and of both tools (all in the torso frame; 3- and 6-sequences of floats).
+    Returns ``[V_te1; V_te2]`` (12 Python floats: QP 2's rows 0-11). The one implementation of (8): the Python
+    backend's tick and :func:`vkc_constraint_targets` call it."""
+    vx, vy, vz, wx, wy, wz = (float(x) for x in V_tv)
+    cx, cy, cz = (float(x) for x in p_tv)
+    rows = []
+    for p in (p_te1, p_te2):
+        rx, ry, rz = float(p[0]) - cx, float(p[1]) - cy, float(p[2]) - cz
+        rows += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx, wx, wy, wz)
+    return rows
+
+
 def vkc_constraint_targets(V_tv: np.ndarray, T_tv: np.ndarray, T_te1: np.ndarray, T_te2: np.ndarray):
-    """The VKC constraint (8) in the origin-velocity convention: each tool frame moves rigidly with ``v``,
+    """The VKC constraint (8) (:func:`vkc_constraint_8`) from poses: each tool frame moves rigidly with ``v``,
     ``V_tei^t = [v_tv + ω_tv × (t_tei − t_tv); ω_tv]``. Returns the two target twists (torso frame)."""
-    p_v = T_tv[:3, 3]
-    return transfer_twist(V_tv, T_te1[:3, 3] - p_v), transfer_twist(V_tv, T_te2[:3, 3] - p_v)
+    rows = np.array(vkc_constraint_8(V_tv, T_tv[:3, 3], T_te1[:3, 3], T_te2[:3, 3]))
+    return rows[:6], rows[6:]
 
 
 def relative_pose_rows(J_te1, J_te2, T_te1, T_te2, p_e1e2_des, R_e1e2_des, gain_translation, gain_orientation):

@@ -50,7 +50,7 @@ def test_the_layout_found_is_the_controllers_slacks(captured):
     """structure() finds, from the data alone, the slack columns the controller declares (QPWorkspace's slack)."""
     data = np.load(captured[0])
     ctrl = VKCController(RobotKinematics.from_mjcf(), ControllerConfig(backend="python"))
-    for k, ws in zip(("qp1", "qp2"), ctrl._workspaces()):
+    for k, ws in zip(("qp1", "qp2"), ctrl._backend._workspaces()):
         p = f"bench VKC ff/{k}/"
         m, n = data[p + "l"].shape[1], data[p + "q"].shape[1]
         A = sp.csc_matrix((data[p + "A"][0], data[p + "A_indices"], data[p + "A_indptr"]), shape=(m, n)).toarray()

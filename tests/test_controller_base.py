@@ -223,7 +223,7 @@ def _linear_terms(kin, cls, config, q0, q):
     c = cls(kin, config.replace(backend="python"))
     c.reset(q0)
     c.step(q, VelocityTask(np.zeros(6)), 0.005)
-    return (c._qp2.q[0:14] if cls is VKCController else c._qp.q[3:17]).copy(), c
+    return (c._backend._qp2.q[0:14] if cls is VKCController else c._backend._qp.q[3:17]).copy(), c
 
 
 def test_reset_scaling_gives_both_controllers_the_same_term_at_reset(kin):
@@ -321,7 +321,7 @@ def test_the_wheels_speed_limits_bound_a_differential_command(kin_tiago, cls, ta
     ctrl.reset(q)
     task = _wheel_tasks(ctrl, q)[task_name]
     limit, h = _rim_limit(kin_tiago, scale)
-    qp = ctrl._qp1 if cls is VKCController else ctrl._qp
+    qp = ctrl._backend._qp1 if cls is VKCController else ctrl._backend._qp
     rim, raw_rim = [], []
     for _ in range(150):
         cmd = ctrl.step(q, task(), DT)
@@ -364,10 +364,12 @@ def test_a_differential_fallback_scales_into_the_wheel_limits(kin_tiago):
 
 
 def test_the_holonomic_qps_have_no_wheel_rows(kin, kin_tiago):
-    """Only a differential base adds the two wheel rows, from construction (OSQP's fixed sparsity pattern)."""
-    assert VKCController(kin)._qp1.m == 15 and VKCController(kin_tiago)._qp1.m == 17
-    assert MasterSlaveController(kin)._qp.m == kin.nq + 12
-    assert MasterSlaveController(kin_tiago)._qp.m == kin_tiago.nq + 14
+    """Only a differential base adds the two wheel rows, from construction (OSQP's fixed sparsity pattern; the
+    Python backend's workspaces)."""
+    py = ControllerConfig(backend="python")
+    assert VKCController(kin, py)._backend._qp1.m == 15 and VKCController(kin_tiago, py)._backend._qp1.m == 17
+    assert MasterSlaveController(kin, py)._backend._qp.m == kin.nq + 12
+    assert MasterSlaveController(kin_tiago, py)._backend._qp.m == kin_tiago.nq + 14
 
 
 @pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
@@ -392,16 +394,17 @@ def test_reset_scaling_bounds_the_vkc_term_at_the_vkc_wrist_singularity(kin):
 
     c = VKCController(kin, ControllerConfig(manipulability_gain=0.3, backend="python"))
     c.reset(kin.home)
-    g0 = c._gamma_v0
+    g0 = c._backend._gamma_v0
     for det in (0.9, VKC_DET_FLOOR, 1e-6):
         t = SimpleNamespace(gamma_list=(0.08, 0.07), det_tv2=det)
-        k = c._gradient_coefficients(t, vkc=True)
+        k = c._backend._gradient_coefficients(t, vkc=True)
         used = max(det, VKC_DET_FLOOR)
         expect = [-2.0 * 0.3 * g / used / (2.0 * v0) for g, v0 in zip(t.gamma_list, g0, strict=True)]
         np.testing.assert_allclose(k, expect, rtol=1e-15)
     c.set_config(c.config.replace(manipulability_gain_scaling="paper"))
     t = SimpleNamespace(gamma_list=(0.08, 0.07), det_tv2=1e-6)
-    np.testing.assert_allclose(c._gradient_coefficients(t, vkc=True), [-2 * 0.3 * 0.08 / 1e-6, -2 * 0.3 * 0.07 / 1e-6])
+    k = c._backend._gradient_coefficients(t, vkc=True)
+    np.testing.assert_allclose(k, [-2 * 0.3 * 0.08 / 1e-6, -2 * 0.3 * 0.07 / 1e-6])
 
 
 # ------------------------------------------------------------------------------------------------ copy and pickle
@@ -579,3 +582,71 @@ def test_the_replay_log_holds_no_more_than_its_documented_bytes_per_tick(kin, ba
     # relative pose are shared objects, not per-tick memory
     size = sum(sys.getsizeof(c) + sum(sys.getsizeof(x) for x in c if isinstance(x, (np.ndarray, float))) for c in calls)
     assert size / ticks <= REPLAY_BYTES_PER_TICK, size / ticks
+
+
+# ------------------------------------------------------------------------- the backend object and the status
+BACKEND_VERBS = ("reset", "set_relative", "set_chi0", "set_config", "solve", "capture", "qp_data")
+
+
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_a_controller_holds_one_backend_object_with_the_shared_verbs(kin, cls):
+    """Each controller holds one backend (issue 24): the Python one owns the OSQP workspaces; the compiled one has
+    none (the Python QPs are no longer built or kept updated beside the core). Both answer the same verbs."""
+    from controller.backend import PythonBackend
+
+    py = cls(kin, ControllerConfig(backend="python"))
+    assert isinstance(py._backend, PythonBackend) and py.backend == py._backend.name == "python"
+    assert len(py._backend._workspaces()) == (2 if cls is VKCController else 1)
+    backends = [py._backend]
+    if native.AVAILABLE:
+        cc = cls(kin, ControllerConfig(backend="compiled"))
+        assert isinstance(cc._backend, native.CompiledBackend) and cc.backend == "compiled"
+        assert not hasattr(cc._backend, "_workspaces") and not hasattr(cc, "_qp1") and not hasattr(cc, "_qp")
+        backends.append(cc._backend)
+    for b in backends:
+        assert all(callable(getattr(b, verb)) for verb in BACKEND_VERBS), type(b).__name__
+
+
+def test_the_status_text_is_written_once_for_every_flag():
+    """:func:`~controller.controller_base.tick_status`: the statuses of each flag, both controllers' names."""
+    from controller.controller_base import (
+        QP1_FAILED,
+        QP1_RECOVERED,
+        QP2_FAILED,
+        QP2_RECOVERED,
+        REL_CLIPPED,
+        TASK_CLIPPED,
+        tick_status,
+    )
+    from controller.qp import attempt_status
+
+    c = ControllerConfig(fallback_scale=0.5, reference_twist_limit=(2.0, 3.0))
+    assert tick_status(0, None, True, c) == (True, "ok", "ok", "ok")
+    assert tick_status(0, None, False, c) == (True, "ok", "ok", "not used")
+    r1 = attempt_status(1, "solved inaccurate")
+    assert r1 == "relaxed slack ×0.01 after solved inaccurate"
+    assert attempt_status(2, "maximum iterations reached") == "relaxed slack ×0.0001 after maximum iterations reached"
+    assert attempt_status(-1, "primal infeasible") == attempt_status(0, "primal infeasible") == "primal infeasible"
+    fail = "failed (maximum iterations reached; relaxed attempts failed too): last command × 0.5"
+    assert tick_status(QP1_FAILED, ("maximum iterations reached",), True, c) == (
+        False,
+        f"qp1 {fail}",
+        "maximum iterations reached",
+        "not run",
+    )
+    assert tick_status(QP1_RECOVERED | QP2_FAILED, (r1, "maximum iterations reached"), True, c) == (
+        False,
+        f"qp2 {fail}",
+        r1,
+        "maximum iterations reached",
+    )
+    assert tick_status(QP1_FAILED, ("maximum iterations reached",), False, c)[:2] == (False, f"qp {fail}")
+    ok, status, s1, s2 = tick_status(QP2_RECOVERED | TASK_CLIPPED | REL_CLIPPED, ("ok", r1), True, c)
+    assert ok and (s1, s2) == ("ok", r1)
+    assert status == (f"ok: qp2 recovered ({r1}); task and relative-pose reference clipped to 2 m/s, 3 rad/s")
+    assert tick_status(QP1_RECOVERED | REL_CLIPPED, (r1,), False, c) == (
+        True,
+        f"ok: qp recovered ({r1}); relative-pose reference clipped to 2 m/s, 3 rad/s",
+        r1,
+        "not used",
+    )

@@ -393,8 +393,8 @@ def _table_carry_episode(robot: str, controller: str, steps: int) -> _Episode:
 def _replay(ep: _Episode, on_tick, **settings):
     """Feed the episode's calls to a Python-backend and a compiled-backend controller built from the recorded
     configuration with ``settings`` (OSQP's) on top, capturing each tick's QP data; ``on_tick(a, b, da, db, qs)``
-    gets both commands, both backends' :meth:`~controller.native.CompiledBackend.qp_data` and the Python
-    controller's workspaces."""
+    gets both commands, both backends' :meth:`~controller.controller_base.ControllerBase.qp_data` and the Python
+    backend's workspaces."""
     extra = {} if ep.master is None else {"master": ep.master}
     ctrls = [ep.cls(ep.kin, ep.config.replace(backend=b, **settings), **extra) for b in ("python", "compiled")]
     assert [c.backend for c in ctrls] == ["python", "compiled"]
@@ -410,7 +410,7 @@ def _replay(ep: _Episode, on_tick, **settings):
         else:
             _, q, task, dt = call
             a, b = (c.step(q, task, dt) for c in ctrls)
-            on_tick(a, b, ctrls[0].qp_data(a), ctrls[1].qp_data(b), ctrls[0]._workspaces())
+            on_tick(a, b, ctrls[0].qp_data(a), ctrls[1].qp_data(b), ctrls[0]._backend._workspaces())
 
 
 def _close(a, b) -> float:
@@ -801,11 +801,11 @@ def test_the_per_part_timers_cover_each_part_of_a_tick_and_are_off_by_default(ki
     for ctrl in (vkc, ms):
         ctrl.reset(q)
         ctrl.step(q, lissajous(T_wv0, R_tv0, 0.0), DT)
-        assert ctrl._core.profile()["ticks"] == 0  # off: nothing timed
-        ctrl._core.set_profile(True)
+        assert ctrl._backend._core.profile()["ticks"] == 0  # off: nothing timed
+        ctrl._backend._core.set_profile(True)
         for i in range(3):
             ctrl.step(q, lissajous(T_wv0, R_tv0, i * DT), DT)
-        p = ctrl._core.profile()
+        p = ctrl._backend._core.profile()
         assert p.pop("ticks") == 3
         ran = {k for k, v in p.items() if v > 0.0}
         assert all(v >= 0.0 for v in p.values())
@@ -822,9 +822,9 @@ def test_the_per_part_timers_cover_each_part_of_a_tick_and_are_off_by_default(ki
         if ctrl is vkc:
             expect |= {"qp2 update", "qp2 factorisation", "qp2 solve"}
         assert ran == expect
-        ctrl._core.set_profile(False)
+        ctrl._backend._core.set_profile(False)
         ctrl.step(q, lissajous(T_wv0, R_tv0, 0.0), DT)
-        assert ctrl._core.profile()["ticks"] == 0
+        assert ctrl._backend._core.profile()["ticks"] == 0
 
 
 # ------------------------------------------------------------------ one field list, one layout per QP
@@ -835,15 +835,15 @@ def test_the_core_is_handed_exactly_the_keys_it_reads(kin, cls):
     from controller import _core
 
     ctrl = cls(kin, ControllerConfig(backend="compiled"))
-    d = native.config_dict(ctrl.config, ctrl)
-    p_keys = {f"P {qp.layout.name}" for qp in ctrl._workspaces()}
+    d = native.config_dict(ctrl.config, ctrl.kin, ctrl._backend.layouts, ctrl._backend._master)
+    p_keys = {f"P {layout.name}" for layout in ctrl._backend.layouts}
     assert set(d) == set(_core.CONFIG_KEYS) | p_keys
     missing = dict(d)
     del missing["gain_orientation"]
     with pytest.raises(ValueError, match="missing key 'gain_orientation'"):
-        ctrl._core.set_config(missing)
+        ctrl._backend._core.set_config(missing)
     with pytest.raises(ValueError, match="unknown key 'gain_typo'"):
-        ctrl._core.set_config({**d, "gain_typo": 1.0})
+        ctrl._backend._core.set_config({**d, "gain_typo": 1.0})
 
 
 def test_every_core_field_reaches_the_compiled_core_and_no_other_does(kin):
@@ -856,12 +856,12 @@ def test_every_core_field_reaches_the_compiled_core_and_no_other_does(kin):
     reached = set()
     for cls in (VKCController, MasterSlaveController):
         ctrl = cls(kin, ControllerConfig(backend="compiled"))
-        base = native.config_dict(ctrl.config, ctrl)
+        base = native.config_dict(ctrl.config, ctrl.kin, ctrl._backend.layouts, ctrl._backend._master)
         for name in FIELD_USE:
             if name == "backend" or name in ("rho", "adaptive_rho"):  # fixed for a controller's lifetime
                 continue
             ctrl.set_config(ControllerConfig(backend="compiled", **{name: _another_value(name)}))
-            d = native.config_dict(ctrl.config, ctrl)
+            d = native.config_dict(ctrl.config, ctrl.kin, ctrl._backend.layouts, ctrl._backend._master)
             if any(not np.array_equal(np.asarray(d[k]), np.asarray(base[k])) for k in base):
                 reached.add(name)
             ctrl.set_config(ControllerConfig(backend="compiled"))
@@ -880,7 +880,7 @@ def test_the_core_solves_the_python_layouts_qp(kin, cls):
         c.capture_qp_data(True)
     task = lissajous(T_wv0, R_tv0, 0.0)
     da, db = py.qp_data(py.step(q, task, DT)), cc.qp_data(cc.step(q, task, DT))
-    for qp, ws in zip(("qp1", "qp2"), py._workspaces()):
+    for qp, ws in zip(("qp1", "qp2"), py._backend._workspaces()):
         L = ws.layout
         assert np.array_equal(db[qp]["A_indptr"], L.pattern._indptr)
         assert np.array_equal(db[qp]["A_indices"], L.pattern._indices)
