@@ -163,11 +163,7 @@ def test_the_solver_fields_are_the_ones_the_solver_settings_read():
     from controller.qp import solver_settings
 
     base = solver_settings(ControllerConfig())
-    changed = {
-        name
-        for name in FIELD_USE
-        if solver_settings(ControllerConfig(**{name: _another_value(name)})) != base
-    }
+    changed = {name for name in FIELD_USE if solver_settings(ControllerConfig(**{name: _another_value(name)})) != base}
     assert changed == {n for n, use in FIELD_USE.items() if use == "solver"}
 
 
