@@ -5,6 +5,9 @@
 #     kinematics, joint and frame Jacobians): the extension links no Pinocchio library.
 #   - OSQP's own C sources as shipped in the `osqp` wheel (osqp/codegen/codegen_src), compiled into the extension
 #     with a small shim (native/osqp_shim: the AMD ordering and polishing entry points the wheel leaves out).
+#   - eiquadprog's header-only fixed-size solver (eiquadprog-rt.hpp) from the `eiquadprog` wheel (cmeel.prefix, found
+#     through its CMake config as Pinocchio's): ControllerConfig.qp_solver = "eiquadprog". Optional: without it the
+#     core is built with OSQP only (controller._core.QP_SOLVERS says which).
 #   - nanobind for the binding.
 # Without a C/C++ compiler or without these the build is skipped with a warning: the package still installs and the
 # controller runs its Python backend (controller.native.BACKEND says which).
@@ -85,6 +88,21 @@ target_compile_features(_core PRIVATE cxx_std_17)
 # -O2, no FMA contraction: the same arithmetic as the Python path (tested to 1e-9)
 target_compile_options(_core PRIVATE -O2 -ffp-contract=off)
 target_link_libraries(_core PRIVATE vkc_osqp)
+# eiquadprog-rt: header only (its include path, no library linked), optional
+find_package(eiquadprog CONFIG QUIET)
+if(TARGET eiquadprog::eiquadprog)
+  get_target_property(_eiq_inc eiquadprog::eiquadprog INTERFACE_INCLUDE_DIRECTORIES)
+endif()
+if(_eiq_inc)
+  find_path(VKC_EIQUADPROG_INCLUDE eiquadprog/eiquadprog-rt.hpp HINTS ${_eiq_inc} NO_DEFAULT_PATH)
+endif()
+if(VKC_EIQUADPROG_INCLUDE)
+  target_include_directories(_core SYSTEM PRIVATE "${VKC_EIQUADPROG_INCLUDE}")
+  target_compile_definitions(_core PRIVATE VKC_HAVE_EIQUADPROG)
+else()
+  message(WARNING "vkc-gym: eiquadprog's headers were not found (pip install eiquadprog); the compiled core is "
+                  "built with OSQP only (ControllerConfig.qp_solver='eiquadprog' is refused)")
+endif()
 
 # setup.py says where the extension goes (the source tree's controller/ for an editable install)
 if(VKC_CORE_OUTPUT_DIR)

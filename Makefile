@@ -23,10 +23,11 @@ $(VENV)/bin/activate: | sysdeps
 	$(PIP) install --quiet --upgrade pip
 
 # The compiled controller core (controller._core, setup.py + CMakeLists.txt) is built at install time from the
-# environment's own pin and osqp wheels: their packages and the build tools go in first, then the package is
+# environment's own pin, osqp and eiquadprog wheels: their packages and the build tools go in first, then the package is
 # installed without build isolation. Without g++/cmake the install still succeeds (the Python backend runs).
-CORE_SOURCES := setup.py CMakeLists.txt $(wildcard native/*.cpp native/osqp_shim/*)
-BUILD_DEPS   := "setuptools>=77" wheel "nanobind>=2.0" "pin>=3.0" "osqp>=1.0" cmeel-eigen cmeel-urdfdom-headers
+CORE_SOURCES := setup.py CMakeLists.txt $(wildcard native/*.cpp native/*.hpp native/osqp_shim/*)
+BUILD_DEPS   := "setuptools>=77" wheel "nanobind>=2.0" "pin>=3.0" "osqp>=1.0" "eiquadprog>=1.3" cmeel-eigen \
+                cmeel-urdfdom-headers
 
 # torch==2.13.0 first: on this project's machines that version is a CPU build on disk (anything else pulls CUDA).
 # Elsewhere PyPI's Linux torch is a CUDA build of several GB: point pip at the PyTorch project's CPU wheel index,

@@ -19,6 +19,7 @@ import numpy as np
 
 from controller.config import ControllerConfig
 from controller.controller_base import GAMMA_FLOOR, VKC_DET_FLOOR, Solved
+from controller.errors import ConfigError
 from controller.kinematics import RobotKinematics
 from controller.limits import JointVelocityBounds
 from controller.manipulability import vkc_gradient_factor_14, vkc_manipulability_13
@@ -67,6 +68,16 @@ def posture_scale(config: ControllerConfig) -> list[float]:
     return [-2.0 * config.vkc_posture_gain * w for w in config.vkc_weight]
 
 
+def _check_qp_solver(config: ControllerConfig) -> None:
+    """The Python path runs OSQP only (the reference): ``ControllerConfig.qp_solver`` other than ``"osqp"`` is the
+    compiled core's, refused here by name."""
+    if config.qp_solver != "osqp":
+        raise ConfigError(
+            f"ControllerConfig.qp_solver={config.qp_solver!r} runs on the compiled backend only (the Python backend"
+            " solves with OSQP, the reference); use backend='compiled' or qp_solver='osqp'"
+        )
+
+
 class PythonBackend:
     """The Python path's shared state and helpers (module docstring). A subclass builds its workspaces, then calls
     :meth:`_write_weights` and :meth:`_write_constant_bounds`, and implements ``solve(q, task, dt)``."""
@@ -76,6 +87,7 @@ class PythonBackend:
     _vkc = True
 
     def __init__(self, kin: RobotKinematics, tick: TickKinematics, config: ControllerConfig):
+        _check_qp_solver(config)
         self.kin = kin
         self.tick = tick
         self._config = config
@@ -114,6 +126,7 @@ class PythonBackend:
 
     def set_config(self, config: ControllerConfig) -> None:
         """Swap weights/gains/limits: the QPs' ``P`` values in place, the settings OSQP lets change after set-up."""
+        _check_qp_solver(config)
         old = self._config
         self._config = config
         self._write_weights()

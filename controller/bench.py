@@ -15,7 +15,9 @@ timers on (``VKCCore.set_profile``; off, as in every other run, each timer is on
 part of the C++ call, the mean µs per tick and its share: the Pinocchio pass, the rest of the kinematics, the
 measures (SVDs and trace contractions), the QP rows, each QP's update, factorisation (OSQP's matrix update and KKT
 refactorisation) and solve, the output; and, beside them, what the whole ``step`` costs outside the C++ call (the
-Python wrapper: input checks, output arrays, the command). With ``--threads`` it steps two compiled VKC controllers
+Python wrapper: input checks, output arrays, the command), once per QP solver the built core has
+(``ControllerConfig.qp_solver``: OSQP, and eiquadprog on the condensed form, whose "factorisation" part is the
+condensation and "solve" eiquadprog's run). With ``--threads`` it steps two compiled VKC controllers
 from two threads at once (the core releases the GIL for its C++ work) and from one thread in turn, in alternating
 rounds, and prints both throughputs and their ratio (ticks per second, both controllers together).
 
@@ -31,7 +33,9 @@ controller once more with feed-forward on), and prints the median and 99th perce
 whole ``step`` call, the mean OSQP iterations of each QP, and the same statistics of the calling thread's CPU time
 (``time.thread_time``), which excludes time the thread spent preempted on a busy machine. Every controller runs on
 both backends (:mod:`controller.native`: the compiled tick, the default, and the readable Python path), stepped in
-one loop in blocks of 50 ticks with rotating order, so that their ratio is fair on a busy machine. The last lines are
+one loop in blocks of 50 ticks with rotating order, so that their ratio is fair on a busy machine; when the core has
+eiquadprog, the VKC and master-slave controllers also run compiled with ``qp_solver="eiquadprog"`` in the same loop
+(``VKC, eiquadprog``), and a line per robot prints its median against OSQP's and their ratio. The last lines are
 each robot's default-backend ``VKC (...) ... median X µs`` and, with both robots, ``ratio tiago_dual/pr2 = R``
 (the VKC tick's median on the default backend). The JSON holds every robot's figures under ``robots`` and the
 ratios under ``tiago_dual/pr2``; its top-level controller entries are the first robot's (the PR2, or the robot of
@@ -171,6 +175,11 @@ GROUPS = (
 )
 
 
+def _eiquadprog_label(name: str) -> str:
+    """The label of controller ``name`` (a :data:`GROUPS` label) run with ``qp_solver="eiquadprog"``."""
+    return ("VKC" if name.startswith("VKC") else "master-slave") + ", eiquadprog"
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m controller.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--robot", choices=sorted(ROBOT_MODELS), help="one robot only (default: pr2 and tiago_dual)")
@@ -216,6 +225,9 @@ def main(argv=None) -> int:
         runs = []  # (robot, label, controller): every robot and backend of this controller in one interleaved loop
         for robot, kin in kins.items():
             configs = [(name, ControllerConfig(**changes))]
+            if defaults[robot] != "python" and not changes and "eiquadprog" in native.qp_solvers():
+                # the compiled core's dense QP solver beside OSQP, in the same interleaved loop
+                configs.append((_eiquadprog_label(name), ControllerConfig(qp_solver="eiquadprog")))
             if defaults[robot] != "python":
                 configs.append((f"{name}, python", ControllerConfig(backend="python", **changes)))
             runs += [(robot, label, cls(kin, config)) for label, config in configs]
@@ -253,6 +265,16 @@ def main(argv=None) -> int:
             f"ratio tiago_dual/pr2 = {vkc['median_us']:.2f} (VKC median, {defaults['tiago_dual']} vs"
             f" {defaults['pr2']}, same interleaved run; thread CPU {vkc['cpu_median_us']:.2f}; target ≤ 1.2)"
         )
+    for robot in robots:
+        for name in ("VKC (two QPs)", "master-slave (one QP)"):
+            eiq = results[robot].get(_eiquadprog_label(name))
+            if eiq is not None:
+                r = results[robot][name]
+                print(
+                    f"{robot}: {_eiquadprog_label(name)}: median {eiq['median_us']:.1f} µs against OSQP's"
+                    f" {r['median_us']:.1f} µs (compiled, same run): eiquadprog / osqp = "
+                    f"{eiq['median_us'] / r['median_us']:.2f}, p99 {eiq['p99_us']:.1f} / {r['p99_us']:.1f} µs"
+                )
     # the first robot's (the PR2's by default) summary last and unprefixed, as before both robots ran: its default
     # backend's VKC figure is the output's last line
     for robot in (*robots[1:], robots[0]):
@@ -314,12 +336,18 @@ def _profiled_run(ctrl, kin: RobotKinematics, ticks: int, warmup: int) -> tuple[
     return parts, other
 
 
+#: the controllers --profile times, each with every QP solver of the built core (native.qp_solvers)
+GROUPS_PROFILED = (("VKC (two QPs)", VKCController), ("master-slave (one QP)", MasterSlaveController))
+
+
 def _profile(kin: RobotKinematics, args) -> int:
     """``--profile``: the compiled VKC and master-slave ticks by part (module docstring). Medians per part, per
     tick, so that a preempted tick on a busy machine does not count (means beside them)."""
     print(f"robot: {kin.path.name} ({kin.base_type} base); the C++ call of one tick by part, µs per tick:")
-    for label, cls in (("VKC (two QPs)", VKCController), ("master-slave (one QP)", MasterSlaveController)):
-        ctrl = cls(kin, ControllerConfig(backend="compiled"))
+    runs = [(label, cls, solver) for label, cls in GROUPS_PROFILED for solver in native.qp_solvers()]
+    for label, cls, solver in runs:
+        ctrl = cls(kin, ControllerConfig(backend="compiled", qp_solver=solver))
+        label = f"{label}, {solver}"
         parts, other = _profiled_run(ctrl, kin, args.ticks, args.warmup)
         if cls is MasterSlaveController:  # its one QP is timed as QP 1
             parts = {k.replace("qp1", "qp"): v for k, v in parts.items() if not k.startswith("qp2")}
@@ -336,7 +364,7 @@ def _profile(kin: RobotKinematics, args) -> int:
         qp = {k: sum(v for n, v in med.items() if n.endswith(k)) for k in ("update", "factorisation", "solve")}
         print(
             f"    QPs together: update {qp['update']:.2f}, factorisation {qp['factorisation']:.2f}, solve"
-            f" {qp['solve']:.2f} µs; mean OSQP iterations {its[0]:.1f} / {its[1]:.1f}"
+            f" {qp['solve']:.2f} µs; mean {solver} iterations {its[0]:.1f} / {its[1]:.1f}"
         )
     return 0
 

@@ -28,8 +28,10 @@ _VECTOR_LENGTHS = {
 MANIPULABILITY_GAIN_SCALINGS = ("reset", "paper")
 #: The choices of ``ControllerConfig.backend`` (:mod:`controller.native`).
 BACKENDS = ("auto", "compiled", "python")
+#: The choices of ``ControllerConfig.qp_solver`` (the compiled core's QP solver).
+QP_SOLVERS = ("osqp", "eiquadprog")
 # name → the values a ``str`` field may take
-_CHOICES = {"manipulability_gain_scaling": MANIPULABILITY_GAIN_SCALINGS, "backend": BACKENDS}
+_CHOICES = {"manipulability_gain_scaling": MANIPULABILITY_GAIN_SCALINGS, "backend": BACKENDS, "qp_solver": QP_SOLVERS}
 
 
 def _real(name: str, value) -> float:
@@ -206,6 +208,14 @@ class ControllerConfig:
             controller, robot and configuration, else the readable Python path), ``"compiled"`` (required;
             ConfigError if not available) or ``"python"`` (the readable path, the reference the compiled one is
             tested against). Fixed for a controller's lifetime (``set_config`` refuses a change).
+        qp_solver: the compiled core's QP solver. ``"osqp"`` (default): OSQP with the settings above, the
+            paper-faithful reference and the Python path's solver. ``"eiquadprog"``: eiquadprog's dense active-set
+            solver (Goldfarb-Idnani, fixed-size ``eiquadprog-rt``) on each QP's slack-condensed form
+            (``native/dense_qp.hpp``: every slack eliminated through its own equality row, only the bounds left),
+            equal to OSQP's answer within OSQP's tolerances (``tests/test_native.py``) and faster
+            (``python -m controller.bench``); ``max_iter`` caps its active-set iterations, a failed solve takes the
+            same recovery ladder and fallback with OSQP's status words. Compiled backend only: the Python backend
+            refuses it (:class:`~controller.errors.ConfigError`). May change on a running controller.
     """
 
     gain_translation: float = 1.0
@@ -242,6 +252,7 @@ class ControllerConfig:
     fallback_scale: float = 0.5
 
     backend: str = "auto"
+    qp_solver: str = "osqp"
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -316,6 +327,7 @@ FIELD_USE = {
             "position_limit_gain",
             "reference_twist_limit",
             "fallback_scale",
+            "qp_solver",
         ),
         "core",
     ),

@@ -360,6 +360,23 @@ def unpack(out: np.ndarray):
     return qdot, chi_dot, out[_SCALARS].tolist(), out[_ERRORS]
 
 
+def qp_solvers() -> tuple[str, ...]:
+    """The QP solvers the built core has (``ControllerConfig.qp_solver``): ``("osqp", "eiquadprog")``, or ``("osqp",)``
+    for a core built without the eiquadprog wheel's headers (or before the choice existed); ``()`` without a core."""
+    if _core is None:
+        return ()
+    return tuple(getattr(_core, "QP_SOLVERS", ("osqp",)))
+
+
+def _check_qp_solver(config) -> None:
+    if config.qp_solver not in qp_solvers():
+        raise ConfigError(
+            f"ControllerConfig.qp_solver={config.qp_solver!r} but the built controller._core has {qp_solvers()} only"
+            " (built without the eiquadprog wheel's headers: pip install eiquadprog, then rebuild: pip install -e ."
+            " or python setup.py build_ext --inplace); use qp_solver='osqp'"
+        )
+
+
 class CompiledBackend:
     """A controller's compiled backend: ``controller._core.VKCCore``, the compiled twin of the readable Python
     backends (:class:`~controller.backend.PythonBackend`), behind the same verbs. The tick is one call
@@ -369,6 +386,7 @@ class CompiledBackend:
     name = "compiled"
 
     def __init__(self, tick: TickKinematics, kin, config, master: int):
+        _check_qp_solver(config)
         #: the QPs' layouts, as the Python backend builds its workspaces from them (controller.qp_layout)
         self.layouts = qp_layout.controller_layouts(kin, master)
         core = make_vkc_core(tick, kin, self.layouts, master)
@@ -398,6 +416,7 @@ class CompiledBackend:
         return chi0
 
     def set_config(self, config) -> None:
+        _check_qp_solver(config)
         old = self._config
         self._config = config
         core = self._core

@@ -99,6 +99,11 @@ NB_MODULE(_core, m) {
     m.attr("RESET_SIZE") = vkc::RESET_SIZE;
     m.attr("OUT_QDOT") = vkc::OUT_QDOT;
     m.attr("CONFIG_KEYS") = vkc::config_keys();
+#ifdef VKC_HAVE_EIQUADPROG
+    m.attr("QP_SOLVERS") = std::vector<std::string>{"osqp", "eiquadprog"};
+#else
+    m.attr("QP_SOLVERS") = std::vector<std::string>{"osqp"};
+#endif
     std::vector<std::string> parts(vkc::PART_NAMES, vkc::PART_NAMES + vkc::N_PARTS);
     m.attr("PARTS") = parts;
     nb::class_<VKCCore>(m, "VKCCore")

@@ -68,7 +68,7 @@ inline const std::vector<std::string>& config_keys() {
         "gain_translation", "gain_orientation", "gain_relative_translation", "gain_relative_orientation",
         "feedforward", "vkc_posture_gain", "manipulability_gain", "manipulability_gain_scaling",
         "admittance_damping", "vkc_velocity_limit", "position_limit_gain", "fallback_scale",
-        "reference_twist_limit",
+        "reference_twist_limit", "qp_solver",
         // derived: the scaled base, arm and wheel velocity limits, the position limits less their margin, the
         // posture term's −2 k_p Q_χ
         "base_max", "arm_v_max", "joint_upper", "joint_lower", "rim_max", "posture_scale"};
@@ -163,7 +163,8 @@ class VKCCore {
             if (std::find(keys.begin(), keys.end(), k) == keys.end())
                 throw std::invalid_argument("VKCCore.set_config: unknown key '" + k + "'");
         for (const auto& [k, v] : d.words)
-            if (k != "manipulability_gain_scaling") throw std::invalid_argument("VKCCore.set_config: unknown key '" + k + "'");
+            if (k != "manipulability_gain_scaling" && k != "qp_solver")
+                throw std::invalid_argument("VKCCore.set_config: unknown key '" + k + "'");
         auto num = [&](const std::string& k, size_t size) -> const std::vector<double>& {
             auto it = d.numbers.find(k);
             if (it == d.numbers.end()) throw std::invalid_argument("VKCCore.set_config: missing key '" + k + "'");
@@ -195,6 +196,13 @@ class VKCCore {
         if (w->second != "paper" && w->second != "reset")
             throw std::invalid_argument("unknown manipulability_gain_scaling " + w->second);
         paper_scaling_ = w->second == "paper";
+        // the QP solver: OSQP (the reference) or eiquadprog on the condensed form (qp.hpp, dense_qp.hpp)
+        auto solver = d.words.find("qp_solver");
+        if (solver == d.words.end()) throw std::invalid_argument("VKCCore.set_config: missing key 'qp_solver'");
+        if (solver->second != "osqp" && solver->second != "eiquadprog")
+            throw std::invalid_argument("unknown qp_solver " + solver->second);
+        for (QP* qp : {&qp1_, &qp2_, &qpm_})
+            if (qp->ready()) qp->use_dense(solver->second == "eiquadprog");
         copy("base_max", base_max_, 3);
         copy("arm_v_max", arm_v_max_, 2 * n_);
         copy("joint_upper", lim_up_, 2 * n_);

@@ -2,16 +2,23 @@
 // (controller.qp_layout.QPLayout: CSC indptr/indices of A with its constant entries, P diagonal, the slack variables,
 // each row block's first row and each written block's data positions), set up on the first solve with that tick's
 // data, then update_data_vec / update_data_mat and warm-started solves, with the recovery ladder of controller.qp.
+// Or, selected (ControllerConfig.qp_solver = "eiquadprog", use_dense), the same QP solved by eiquadprog on its
+// slack-condensed form (dense_qp.hpp; built when the eiquadprog wheel's headers were found, VKC_HAVE_EIQUADPROG),
+// through the same checks, recovery ladder and statuses.
 #pragma once
 
 #include <cmath>
 #include <map>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "profile.hpp"
+#ifdef VKC_HAVE_EIQUADPROG
+#include "dense_qp.hpp"
+#endif
 
 extern "C" {
 #include "osqp.h"
@@ -96,6 +103,10 @@ struct QP {
     int part = P_QP1_UPDATE;
     bool capture = false;  // test entry point: keep each ladder's nominal data and answer (Captured)
     Captured captured;
+#ifdef VKC_HAVE_EIQUADPROG
+    std::unique_ptr<DenseSolver> dense;  // set: eiquadprog solves this QP (use_dense), OSQP is not run
+    std::vector<double> xd, yd;          // its answer (x, and OSQP's y when capturing)
+#endif
 
     QP() { osqp_set_default_settings(&settings); }
     QP(const QP&) = delete;
@@ -104,8 +115,37 @@ struct QP {
 
     bool ready() const { return n > 0; }
 
+    // eiquadprog on the condensed form (dense_qp.hpp) instead of OSQP, or back; refused for a layout of a size
+    // dense_qp.hpp does not instantiate
+    void use_dense(bool on) {
+#ifdef VKC_HAVE_EIQUADPROG
+        if (!on) {
+            dense.reset();
+            return;
+        }
+        if (dense) return;
+        const Condensation c(n, m, std::vector<int>(Ap.begin(), Ap.end()), std::vector<int>(Ai.begin(), Ai.end()),
+                             slack);
+        dense = make_dense_solver(c);
+        if (!dense)
+            throw std::invalid_argument("qp_solver 'eiquadprog': no fixed-size instantiation for a QP of " +
+                                        std::to_string(c.nf) + " free variables, " + std::to_string(c.ne) +
+                                        " condensed rows and " + std::to_string(2 * c.no) + " inequalities");
+        dense->set_max_iter(static_cast<int>(settings.max_iter));
+        xd.assign(n, 0.0), yd.assign(m, 0.0);
+#else
+        if (on)
+            throw std::invalid_argument("qp_solver 'eiquadprog': this controller._core was built without the "
+                                        "eiquadprog wheel's headers (pip install eiquadprog, then rebuild)");
+#endif
+    }
+
     // the pattern of the layout, its constant entries in place, the rest zero; P diagonal, zero
     void set_layout(const LayoutSpec& L) {
+#ifdef VKC_HAVE_EIQUADPROG
+        const bool was_dense = static_cast<bool>(dense);
+        dense.reset();
+#endif
         if (L.n <= 0 || L.m <= 0 || static_cast<int>(L.indptr.size()) != L.n + 1 || L.indptr[0] != 0 ||
             L.indptr[L.n] != static_cast<int>(L.indices.size()) ||
             L.constant_positions.size() != L.constant_values.size())
@@ -130,6 +170,9 @@ struct QP {
         for (int i : slack)
             if (i < 0 || i >= n) throw std::invalid_argument("QP layout: slack index out of range");
         nominal_.assign(slack.size(), 0.0);
+#ifdef VKC_HAVE_EIQUADPROG
+        if (was_dense) use_dense(true);
+#endif
     }
 
     void set_P(const std::vector<double>& diagonal) {
@@ -147,6 +190,9 @@ struct QP {
 
     void update_settings() {
         if (solver && osqp_update_settings(solver, &settings) != 0) throw std::runtime_error("OSQP refused the settings");
+#ifdef VKC_HAVE_EIQUADPROG
+        if (dense) dense->set_max_iter(static_cast<int>(settings.max_iter));  // its active-set iterations
+#endif
     }
 
     // forget the previous solution and the adapted ρ (QPWorkspace.cold_start)
@@ -207,6 +253,20 @@ struct QP {
             return false;
         }
         prof->lap(part);  // the update: this attempt's checks
+#ifdef VKC_HAVE_EIQUADPROG
+        if (dense) {  // the condensation is the "factorisation" part, eiquadprog's run the "solve"
+            const bool ok = dense->solve(Px.data(), q.data(), Ax.data(), l.data(), u.data(), xd.data(), yd.data(),
+                                         capture, iterations, status, prof, part + 1);
+            x = xd.data();
+            double s = 0.0;
+            for (int i = 0; i < n; i++) s += x[i];
+            if (ok && !std::isfinite(s)) {
+                status = "non-finite solution";
+                return false;
+            }
+            return ok;
+        }
+#endif
         if (!solver) {
             OSQPCscMatrix P, A;
             OSQPCscMatrix_set_data(&P, n, n, n, Px.data(), Pi.data(), Pp.data());
@@ -256,6 +316,12 @@ struct QP {
     }
 
     void capture_answer(bool ok) {
+#ifdef VKC_HAVE_EIQUADPROG
+        if (ok && dense) {
+            captured.x = xd, captured.y = yd;
+            return;
+        }
+#endif
         if (!ok || !solver) return;
         captured.x.assign(solver->solution->x, solver->solution->x + n);
         captured.y.assign(solver->solution->y, solver->solution->y + m);
