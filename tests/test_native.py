@@ -886,3 +886,200 @@ def test_the_core_solves_the_python_layouts_qp(kin, cls):
         assert np.array_equal(db[qp]["A_indices"], L.pattern._indices)
         assert np.array_equal(db[qp]["A"][L.constant], L.pattern.data[L.constant])
         assert np.array_equal(db[qp]["P"], da[qp]["P"])
+
+
+# ------------------------------------------------------------------ the compiled core's QP solver: eiquadprog
+needs_eiquadprog = pytest.mark.skipif(
+    "eiquadprog" not in native.qp_solvers(), reason="controller._core built without eiquadprog's headers"
+)
+
+
+def _active_set_bound(da: dict, db: dict, slack, attempt: int, config) -> tuple[float, float]:
+    """:func:`_solver_bound` for OSQP's answer ``da`` against an active-set solver's ``db``, with the term that
+    bound leaves out when a bound row is active: moving a box bound by ``δ`` moves that variable by ``δ``, but the
+    others, coupled to it through the slack rows (the condensed Hessian ``H = diag(P_free) + AₑᵀWAₑ``, W up to
+    1e6), by more (measured: 80 δ). For the condensed QP (strongly convex, ``H ⪰ λ I`` with λ the smallest free
+    entry of P) over boxes ``B_a``, ``B_b`` apart by ``δ`` per side, the two optimality conditions taken at each
+    other's projections give ``‖x_a − x_b‖²_H ≤ δ (‖∇f(x_a)‖₁ + ‖∇f(x_b)‖₁)``, and at a solution ``∇f = −A_Bᵀ y_B``
+    (the bound rows' multipliers). OSQP's answer lies within ``ε_prim`` of its bounds (ADMM's ``z`` on them, ``Ax``
+    within ε_prim), so with ``δ = ε_prim,a + ε_prim,b`` the bound gains ``√(δ (‖A_Bᵀy_a‖₁ + ‖A_Bᵀy_b‖₁) / λ)``."""
+    import scipy.sparse as sp
+
+    from controller.qp import RELAXATION
+
+    d, bound = _solver_bound(da, db, slack, attempt, config)
+    n, m = da["x"].size, da["l"].size
+    P = np.array(da["P"], dtype=float)
+    if attempt > 0:
+        P[slack] *= RELAXATION[attempt - 1]
+    e_pa, _ = _osqp_tolerances(da, P, config)
+    e_pb, _ = _osqp_tolerances(db, P, config)
+    free = np.setdiff1d(np.arange(n), slack)
+    A = sp.csc_matrix((da["A"], da["A_indices"], da["A_indptr"]), shape=(m, n)).toarray()
+    rows = np.flatnonzero(~np.any(A[:, slack] != 0, axis=1))  # the rows without a slack: the bounds (and wheels)
+    g = sum(np.abs(A[np.ix_(rows, free)].T @ x["y"][rows]).sum() for x in (da, db))
+    return d, bound + math.sqrt((e_pa + e_pb) * g / P[free].min())
+
+
+def _solver_replay(ep: _Episode) -> dict:
+    """Replay ``ep`` to two compiled controllers, ``qp_solver="osqp"`` and ``"eiquadprog"`` (every recorded
+    configuration with max_iter = 4000: the episodes' iteration caps are OSQP's stress, not eiquadprog's); per tick
+    the status mismatches, the command difference and its bound (:func:`_active_set_bound` of each QP, OSQP's answer
+    against eiquadprog's, × 2 for a differential base's clip; the last bound on a fallback tick), eiquadprog's
+    constraint violation over OSQP's ε_prim at its answer, and whether a bound held it."""
+    import scipy.sparse as sp
+
+    extra = {} if ep.master is None else {"master": ep.master}
+    over = {"max_iter": 4000}
+    ctrls = [
+        ep.cls(ep.kin, ep.config.replace(backend="compiled", qp_solver=s, **over), **extra)
+        for s in ("osqp", "eiquadprog")
+    ]
+    for c in ctrls:
+        c.capture_qp_data()
+    r = {"diffs": [], "bounds": [], "over": [], "mismatches": [], "violation": 0.0, "active": 0, "ticks": 0}
+    r["osqp relaxed"], r["dual"] = 0, 0.0
+    last = [0.0]
+    for call in ep.calls:
+        if call[0] == "reset":
+            for c in ctrls:
+                c.reset(call[1])
+            continue
+        if call[0] == "config":
+            for c in ctrls:
+                c.set_config(call[1].replace(backend="compiled", qp_solver=c.config.qp_solver, **over))
+            continue
+        _, q, task, dt = call
+        a, b = (c.step(q, task, dt) for c in ctrls)
+        da, db = ctrls[0].qp_data(a), ctrls[1].qp_data(b)
+        r["ticks"] += 1
+        attempts = [[c._backend._core.attempt(i) for i in (1, 2)] for c in ctrls]
+        # OSQP's own inaccuracy: a nominal attempt OSQP ends "solved inaccurate" on and eiquadprog solves, OSQP's
+        # ladder then solving a relaxed QP (another minimiser): counted, not compared
+        if "recovered" in a.status and "recovered" not in b.status and b.ok:
+            r["osqp relaxed"] += 1
+            last[0] = math.inf
+            continue
+        if (a.ok, a.status, a.qp1_status, a.qp2_status) != (b.ok, b.status, b.qp1_status, b.qp2_status):
+            r["mismatches"].append((a.status, b.status))
+        tick_bound = None
+        for i, (name, layout) in enumerate(zip(("qp1", "qp2"), ctrls[0]._backend.layouts)):
+            x, y = da[name], db[name]
+            if x is None or x["x"] is None or y is None or y["x"] is None:
+                continue
+            assert attempts[0][i] == attempts[1][i]
+            d, bound = _active_set_bound(x, y, layout.slack, max(attempts[0][i], 0), ep.config)
+            if d > bound:
+                r["over"].append((name, d, bound))
+            r.setdefault("qp_diffs", []).append((r["ticks"], i, d, bound, *attempts[0]))
+            tick_bound = max(tick_bound or 0.0, 2.0 * bound)
+            # eiquadprog's answer within its bounds to OSQP's own allowance ε_prim
+            A = sp.csc_matrix((y["A"], y["A_indices"], y["A_indptr"]), shape=(y["l"].size, y["x"].size))
+            Ax = A @ y["x"]
+            P = np.asarray(y["P"], dtype=float)
+            e_prim, e_dual = _osqp_tolerances(y, P, ep.config)
+            viol = float(np.abs(Ax - np.clip(Ax, y["l"], y["u"])).max())
+            r["violation"] = max(r["violation"], viol / e_prim)
+            # and a KKT point: stationary (its y in the normal cone by construction: active rows only, signed)
+            dual = float(np.abs(P * y["x"] + y["q"] + A.T @ y["y"]).max())
+            r["dual"] = max(r["dual"], dual / e_dual)
+        if _a_bound_binds(db):
+            r["active"] += 1
+        if tick_bound is None or not a.ok:
+            tick_bound = last[0]
+        last[0] = tick_bound
+        r["diffs"].append(max(np.abs(a.qdot - b.qdot).max(), np.abs(a.vkc_velocity - b.vkc_velocity).max()))
+        r["bounds"].append(tick_bound)
+        assert np.all(np.isfinite(b.qdot)) and np.all(np.isfinite(b.vkc_velocity))
+    r["diffs"], r["bounds"] = np.array(r["diffs"]), np.array(r["bounds"])
+    r["qp_diffs"] = np.array(r.get("qp_diffs", []))
+    return r
+
+
+@needs_eiquadprog
+@pytest.mark.parametrize("name", FAST)
+def test_eiquadprog_gives_osqps_commands_within_osqps_tolerance(name, tmp_path_factory):
+    """qp_solver="eiquadprog" (the condensed dense solve, native/dense_qp.hpp) against OSQP, both compiled, on the
+    recorded episodes: the same statuses on every tick, each QP's answer and the commands within the bound OSQP's
+    tolerances allow (:func:`_active_set_bound`), eiquadprog's answer inside every bound to OSQP's ε_prim; the kinematic
+    episodes drive velocity, wheel and position-limit bounds active (the stress case)."""
+    ep = _episode(name, tmp_path_factory)
+    r = _solver_replay(ep)
+    d, b = r["diffs"], r["bounds"]
+    ratio = np.where(d == 0.0, 0.0, d / np.maximum(b, 1e-300))
+    print(
+        f"{name}: {r['ticks']} ticks, max |Δ| {d.max():.1e}, max Δ/bound {ratio.max():.3f}, violation/ε_prim"
+        f" {r['violation']:.1e}, dual residual/ε_dual {r['dual']:.1e}, ticks with a bound active {r['active']},"
+        f" ticks OSQP solved only relaxed {r['osqp relaxed']}"
+    )
+    assert not r["mismatches"], r["mismatches"][:5]
+    assert r["osqp relaxed"] <= 0.05 * r["ticks"]
+    assert not r["over"], r["over"][:5]
+    assert np.all(d <= b)
+    assert r["violation"] <= 1e-2 and r["dual"] <= 1e-2  # a KKT point to rounding (measured ≤ 6e-8, ≤ 1.3e-4)
+    if "kinematic" in name:
+        assert r["active"] > 0
+
+
+def _solver_pair(kin, cls=VKCController, **config):
+    extra = {} if cls is VKCController else {"master": "left"}
+    return tuple(
+        cls(kin, ControllerConfig(backend="compiled", qp_solver=s, **config), **extra) for s in ("osqp", "eiquadprog")
+    )
+
+
+@needs_eiquadprog
+@pytest.mark.parametrize("cls", [VKCController, MasterSlaveController])
+def test_a_failed_eiquadprog_solve_gives_the_documented_fallback(kin, cls):
+    """An iteration cap eiquadprog cannot solve in (max_iter = 1: its first active-set step already reaches it):
+    every attempt of the ladder fails, the command is the last good one × fallback_scale, with OSQP's status words
+    and the same status as OSQP's failure; never NaN; with the cap lifted it recovers."""
+    osqp, eiq = _solver_pair(kin, cls)
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    for c in (osqp, eiq):
+        c.reset(q)
+    task = lissajous(T_wv0, R_tv0, 0.0)
+    good = [c.step(q, task, DT) for c in (osqp, eiq)]
+    assert good[1].ok and good[1].status == "ok"
+    for c in (osqp, eiq):
+        c.set_config(c.config.replace(max_iter=1))
+    far = PoseTask(T_wv0[:3, 3] + [0.0, -0.2, 0.1], R_tv0)
+    for k in (0.5, 0.25):
+        bad = [c.step(q, far, DT) for c in (osqp, eiq)]
+        assert not bad[1].ok and "last command × 0.5" in bad[1].status
+        assert bad[1].qp1_status == "maximum iterations reached"
+        assert (bad[1].status, bad[1].qp1_status, bad[1].qp2_status) == (
+            bad[0].status,
+            bad[0].qp1_status,
+            bad[0].qp2_status,
+        )
+        np.testing.assert_allclose(bad[1].qdot, k * good[1].qdot, atol=1e-15)
+        assert np.all(np.isfinite(bad[1].qdot)) and np.isfinite(bad[1].dual_arm_manipulability)
+    for c in (osqp, eiq):
+        c.set_config(c.config.replace(max_iter=4000))
+    assert eiq.step(q, far, DT).ok
+
+
+@needs_eiquadprog
+def test_the_qp_solver_can_change_on_a_running_controller_and_the_python_backend_refuses_eiquadprog(kin):
+    osqp, eiq = _solver_pair(kin)
+    q, T_wv0, R_tv0 = _bench_start(kin)
+    for c in (osqp, eiq):
+        c.reset(q)
+    task = lissajous(T_wv0, R_tv0, 0.0)
+    a = osqp.step(q, task, DT)
+    osqp.set_config(osqp.config.replace(qp_solver="eiquadprog"))
+    b, c = osqp.step(q, task, DT), eiq.step(q, task, DT)
+    assert b.ok and np.abs(b.qdot - a.qdot).max() <= 1e-4  # within OSQP's tolerance of the first answer
+    assert np.abs(b.qdot - c.qdot).max() <= 1e-12  # eiquadprog's answer, whatever ran before
+    with pytest.raises(ConfigError, match="qp_solver='eiquadprog' runs on the compiled backend only"):
+        VKCController(kin, ControllerConfig(backend="python", qp_solver="eiquadprog"))
+    py = VKCController(kin, ControllerConfig(backend="python"))
+    with pytest.raises(ConfigError, match="qp_solver='eiquadprog'"):
+        py.set_config(py.config.replace(qp_solver="eiquadprog"))
+
+
+def test_a_core_without_eiquadprog_refuses_it_by_name(kin, monkeypatch):
+    monkeypatch.setattr(native, "qp_solvers", lambda: ("osqp",))
+    with pytest.raises(ConfigError, match=r"qp_solver='eiquadprog' but the built controller._core has \('osqp',\)"):
+        VKCController(kin, ControllerConfig(backend="compiled", qp_solver="eiquadprog"))
