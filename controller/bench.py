@@ -347,7 +347,7 @@ def _profile(kin: RobotKinematics, args) -> int:
     runs = [(label, cls, solver) for label, cls in GROUPS_PROFILED for solver in native.qp_solvers()]
     for label, cls, solver in runs:
         ctrl = cls(kin, ControllerConfig(backend="compiled", qp_solver=solver))
-        label = f"{label}, {solver}"
+        label = label if solver == "osqp" else f"{label}, {solver}"  # (OSQP's: the reference's label)
         parts, other = _profiled_run(ctrl, kin, args.ticks, args.warmup)
         if cls is MasterSlaveController:  # its one QP is timed as QP 1
             parts = {k.replace("qp1", "qp"): v for k, v in parts.items() if not k.startswith("qp2")}

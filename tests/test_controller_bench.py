@@ -41,6 +41,14 @@ def test_bench_prints_and_writes_the_figures_of_both_robots(tmp_path, capsys):
     tiago, pr2 = (figures["robots"][r]["VKC (two QPs)"]["median_us"] for r in ("tiago_dual", "pr2"))
     assert ratio == pytest.approx(tiago / pr2)
     assert f"ratio tiago_dual/pr2 = {ratio:.2f}" in ratio_line
+    if "eiquadprog" in native.qp_solvers():  # the core's dense QP solver beside OSQP, in the same run
+        for robot in ("pr2", "tiago_dual"):
+            eiq = figures["robots"][robot]["VKC, eiquadprog"]
+            assert eiq["median_us"] > 0 and eiq["failures"] == 0
+            assert any(
+                line.startswith(f"{robot}: VKC, eiquadprog: median ") and "eiquadprog / osqp = " in line
+                for line in lines
+            )
 
 
 def test_bench_refuses_a_bad_tick_count():
@@ -82,6 +90,8 @@ def test_profile_prints_the_compiled_tick_by_part(capsys):
     for part in ("pinocchio", "measures", "qp1 factorisation", "qp2 solve", "outside the C++ call"):
         assert part in out
     assert "VKC (two QPs): step median" in out and "master-slave (one QP): step median" in out
+    if "eiquadprog" in native.qp_solvers():  # each controller once more with the core's dense QP solver
+        assert "VKC (two QPs), eiquadprog: step median" in out and "mean eiquadprog iterations" in out
 
 
 @pytest.mark.skipif(not native.AVAILABLE, reason="no compiled core")

@@ -93,10 +93,11 @@ def build(out_dir: Path) -> Path:
     exe = out_dir / "dense_qp"
     shim = ROOT / "native" / "osqp_shim"
     c_sources = [*sorted((osqp_src / "src").glob("*.c")), shim / "amd_order.c", shim / "polish.c"]
-    newest = max(p.stat().st_mtime for p in (SOURCE, *c_sources))
+    newest = max(p.stat().st_mtime for p in (SOURCE, ROOT / "native" / "dense_qp.hpp", *c_sources))
     if exe.exists() and exe.stat().st_mtime > newest:
         return exe
     osqp_inc = [f"-I{shim}", f"-I{osqp_src / 'inc' / 'public'}"]
+    core_inc = [f"-I{ROOT / 'native'}"]  # native/dense_qp.hpp: the core's condensed eiquadprog-rt solve
     objects = []
     for src in c_sources:  # OSQP as CMakeLists.txt builds vkc_osqp: -O3, no FMA contraction
         obj = out_dir / (src.stem + ".o")
@@ -128,6 +129,7 @@ def build(out_dir: Path) -> Path:
             f"-isystem{inc}",
             f"-isystem{inc / 'eigen3'}",
             *osqp_inc,
+            *core_inc,
             str(SOURCE),
             *objects,
             f"-L{lib}",

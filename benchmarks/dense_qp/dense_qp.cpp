@@ -41,6 +41,7 @@
 #include <eiquadprog/eiquadprog-rt.hpp>
 #include <proxsuite/proxqp/dense/dense.hpp>
 
+#include "dense_qp.hpp"  // the compiled core's condensed eiquadprog-rt solve (native/)
 #include "osqp.h"
 
 using Eigen::MatrixXd;
@@ -375,7 +376,7 @@ struct EiqFastCondensed : Solver {
 };
 
 // fixed sizes: the instantiations below cover the PR2's layouts (7-joint arms): VKC QP 1 (15 variables, 6 equality
-// rows, 9 bounds), QP 2 (32, 18, 14), the master-slave QP (29, 12, 17); condensed (9, 0, 9), (14, 0, 14), (17, 0, 17)
+// rows, 9 bounds), QP 2 (32, 18, 14), the master-slave QP (29, 12, 17); condensed: the core's (native/dense_qp.hpp)
 template <int N, int NE, int NI>
 struct EiqRt : Solver {
     const Sequence& s;
@@ -416,32 +417,23 @@ struct EiqRt : Solver {
     }
 };
 
-template <int N, int NI>
-struct EiqRtCondensed : Solver {
+// "eiquadprog-rt condensed" is the compiled core's own solve (native/dense_qp.hpp, ControllerConfig.qp_solver =
+// "eiquadprog": its condensation, scaling and answer), on the slacks the condensed form above found
+struct CoreCondensed : Solver {
     const Sequence& s;
     CondensedForm c;
-    CondensedData d;
-    std::unique_ptr<eiquadprog::solvers::RtEiquadprog<N, 0, NI>> qp;
-    Eigen::Matrix<double, N, N> H;
-    Eigen::Matrix<double, N, 1> g, xs;
-    Eigen::Matrix<double, 0, N> CE;
-    Eigen::Matrix<double, 0, 1> ce0;
-    Eigen::Matrix<double, NI, N> CI;
-    Eigen::Matrix<double, NI, 1> ci0;
-    EiqRtCondensed(const Sequence& seq, const CondensedForm& form)
-        : s(seq), c(form), qp(new eiquadprog::solvers::RtEiquadprog<N, 0, NI>()) {}
+    std::unique_ptr<vkc::DenseSolver> qp;
+    vkc::Profile prof;  // off
+    std::string status;
+    CoreCondensed(const Sequence& seq, const CondensedForm& form) : s(seq), c(form) {
+        if (!c.ok) return;
+        const std::vector<int> indptr(s.Ap.begin(), s.Ap.end()), indices(s.Ai.begin(), s.Ai.end());
+        qp = vkc::make_dense_solver(vkc::Condensation(static_cast<int>(s.n), static_cast<int>(s.m), indptr, indices,
+                                                      c.slack_col));
+    }
+    bool supported() const override { return static_cast<bool>(qp); }
     bool solve(const Tick& k, double* x, double* y, int& iters) override {
-        fill_condensed(s, c, k, d, true);
-        H = d.H, g = d.g, CI = d.CI, ci0 = d.ci0;
-        const auto st = qp->solve_quadprog(H, g, CE, ce0, CI, ci0, xs);
-        iters = qp->getIteratios();
-        const int nb = NI / 2;
-        VectorXd box_y = VectorXd::Zero(nb);
-        const auto& u = qp->getLagrangeMultipliers();
-        const auto& act = qp->getActiveSet();
-        for (int a = 0; a < qp->getActiveSetSize(); a++) box_y[act[a] % nb] += (act[a] < nb ? -u[a] : u[a]) / d.scale;
-        expand_condensed(s, c, k, d, VectorXd(xs), box_y, x, y);
-        return st == eiquadprog::solvers::RT_EIQUADPROG_OPTIMAL;
+        return qp->solve(k.P, k.q, k.A, k.l, k.u, x, y, true, iters, status, &prof, 0);
     }
 };
 
@@ -459,12 +451,7 @@ std::unique_ptr<Solver> make_rt(const Sequence& s, const DirectForm& f) {
 }
 
 std::unique_ptr<Solver> make_rt_condensed(const Sequence& s, const CondensedForm& c) {
-    if (!c.ok) return std::make_unique<Unsupported>();
-    const int n = static_cast<int>(c.free.size()), ni = 2 * static_cast<int>(c.box.box_row.size());
-    if (n == 9 && ni == 18) return std::make_unique<EiqRtCondensed<9, 18>>(s, c);
-    if (n == 14 && ni == 28) return std::make_unique<EiqRtCondensed<14, 28>>(s, c);
-    if (n == 17 && ni == 34) return std::make_unique<EiqRtCondensed<17, 34>>(s, c);
-    return std::make_unique<Unsupported>();
+    return std::make_unique<CoreCondensed>(s, c);
 }
 
 // ------------------------------------------------------------------------------------------------- ProxQP
