@@ -162,7 +162,8 @@ def matmul_time_us(n: int = 20000) -> float:
 def _print(name: str, r: dict) -> None:
     print(
         f"  {name:42s} median {r['median_us']:7.1f} µs   p99 {r['p99_us']:7.1f} µs   mean {r['mean_us']:7.1f} µs"
-        f"   OSQP iterations {r['qp1_iterations']:.1f} / {r['qp2_iterations']:.1f}   failures {r['failures']}"
+        f"   {'eiquadprog' if 'eiquadprog' in name else 'OSQP'} iterations {r['qp1_iterations']:.1f} /"
+        f" {r['qp2_iterations']:.1f}   failures {r['failures']}"
     )
     print(f"  {'':42s} thread CPU time: median {r['cpu_median_us']:7.1f} µs   p99 {r['cpu_p99_us']:7.1f} µs")
 
