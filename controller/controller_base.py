@@ -59,18 +59,19 @@ QP1_FAILED, QP2_FAILED, QP1_RECOVERED, QP2_RECOVERED, TASK_CLIPPED, REL_CLIPPED 
 class Solved(NamedTuple):
     """What a backend's ``solve(q, task, dt)`` returns for one tick: flat results and a flag.
 
-    Attributes:
-        qdot: the joint velocities (nq,), read-only; chi_dot: ``χ̇`` (6,), read-only (zeros for master-slave).
-        flag: the bits :data:`QP1_FAILED`, :data:`QP2_FAILED`, :data:`QP1_RECOVERED`, :data:`QP2_RECOVERED`,
-            :data:`TASK_CLIPPED`, :data:`REL_CLIPPED` (0: every QP solved at its nominal attempt, nothing clipped).
-        qp_statuses: each QP that ran, its ladder's status text (:func:`~controller.qp.attempt_status`), in order;
-            None when ``flag`` is 0 (every one is then ``"ok"``).
-        measures: ``(|γ_1|, |γ_2|, |γ_v1|, |γ_v2|)`` of (12) and (13).
-        iterations: OSQP iterations of QP 1 (the master-slave QP) and QP 2 (0 when it did not run).
-        errors: the twelve components of the task and relative-pose errors (translation, orientation, relative
-            translation, relative orientation).
-        tick: what the command's lazy poses and dual-arm measure are read from (a :class:`~controller.tick.Tick`
-            or a :class:`~controller.native.NativeTick`).
+    Its fields (in order):
+
+    * ``qdot``: the joint velocities (nq,), read-only; ``chi_dot``: ``χ̇`` (6,), read-only (zeros for master-slave).
+    * ``flag``: the bits :data:`QP1_FAILED`, :data:`QP2_FAILED`, :data:`QP1_RECOVERED`, :data:`QP2_RECOVERED`,
+      :data:`TASK_CLIPPED`, :data:`REL_CLIPPED` (0: every QP solved at its nominal attempt, nothing clipped).
+    * ``qp_statuses``: each QP that ran, its ladder's status text (:func:`~controller.qp.attempt_status`), in order;
+      None when ``flag`` is 0 (every one is then ``"ok"``).
+    * ``measures``: ``(|γ_1|, |γ_2|, |γ_v1|, |γ_v2|)`` of (12) and (13).
+    * ``iterations``: OSQP iterations of QP 1 (the master-slave QP) and QP 2 (0 when it did not run).
+    * ``errors``: the twelve components of the task and relative-pose errors (translation, orientation, relative
+      translation, relative orientation).
+    * ``tick``: what the command's lazy poses and dual-arm measure are read from (a :class:`~controller.tick.Tick`
+      or a :class:`~controller.native.NativeTick`).
     """
 
     qdot: np.ndarray
