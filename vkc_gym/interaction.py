@@ -179,7 +179,13 @@ class DelayLine:
 
 class FTSensorNoise:
     """White noise and a bias random walk on both wrists' six readings (sensor frames), 12 floats per sample in the
-    order of :attr:`vkc_gym.sensing.WristWrenchSensing.reading_error`. The bias starts at zero at the tare."""
+    order of :attr:`vkc_gym.sensing.WristWrenchSensing.reading_error`. The bias starts at zero at the tare.
+
+    The samples are drawn :data:`SAMPLES_PER_DRAW` at a time (one call of the generator and a running sum of the bias
+    steps): the same numbers, in the same order, as one draw of 24 normals per sample."""
+
+    #: samples drawn per call of the generator (two agent steps of control ticks at the default timing)
+    SAMPLES_PER_DRAW = 20
 
     def __init__(self, conditions: InteractionConditions, dt: float, rng: np.random.Generator):
         c = conditions
@@ -189,13 +195,38 @@ class FTSensorNoise:
         self._step = np.array(([df] * 3 + [dtq] * 3) * 2)
         self.enabled = bool(self._sigma.any() or self._step.any())
         self.rng = rng
-        self.bias = np.zeros(12)
+        self._bias0 = np.zeros(12)  # the bias before the drawn samples
+        self._bias_rows = self._bias0[None]  # the bias after each drawn sample
+        self._samples: list[list[float]] = []
+        self._next = 0
+
+    @property
+    def bias(self) -> np.ndarray:
+        """The bias after the latest sample (12 floats [N, N·m]; zero before the first)."""
+        return (self._bias_rows[self._next - 1] if self._next else self._bias0).copy()
 
     def sample(self) -> list[float]:
         """This sample's error (12 floats): noise + the bias after one more random-walk step."""
-        z = self.rng.standard_normal(24)
-        self.bias += self._step * z[12:]
-        return (self.bias + self._sigma * z[:12]).tolist()
+        if self._next == len(self._samples):
+            self._draw()
+        e = self._samples[self._next]
+        self._next += 1
+        return e
+
+    def _draw(self) -> None:
+        """The next :data:`SAMPLES_PER_DRAW` samples: per sample 24 normals, the last 12 the bias step, the first 12
+        the white noise (a running sum adds the steps one by one, as per-sample additions would)."""
+        n = self.SAMPLES_PER_DRAW
+        z = self.rng.standard_normal((n, 24))
+        last = self._bias_rows[self._next - 1] if self._next else self._bias0
+        walk = np.empty((n + 1, 12))
+        walk[0] = last
+        np.multiply(self._step, z[:, 12:], out=walk[1:])
+        bias = np.cumsum(walk, axis=0)[1:]
+        self._bias0 = last
+        self._bias_rows = bias
+        self._samples = (bias + self._sigma * z[:, :12]).tolist()
+        self._next = 0
 
 
 class BaseAccelerationLimit:

@@ -389,10 +389,23 @@ class PersonPath:
 
     def state(self, k: int) -> tuple[float, float, float, float, float, float]:
         """``(x, y, yaw, vx, vy, yaw_rate)`` at sample ``k`` as floats; beyond the last sample the person stands at
-        its pose (zero velocity)."""
+        its pose (zero velocity). Read per control tick: the samples are converted to floats a block at a time."""
         if k >= len(self.yaw):
             x, y = self.xy[-1].tolist()
             return x, y, float(self.yaw[-1]), 0.0, 0.0, 0.0
-        x, y = self.xy[k].tolist()
-        vx, vy = self.velocity[k].tolist()
-        return x, y, float(self.yaw[k]), vx, vy, float(self.yaw_rate[k])
+        b = k >> _STATE_BLOCK_BITS
+        blocks = self.__dict__.get("_state_blocks")
+        if blocks is None:
+            blocks = {}
+            object.__setattr__(self, "_state_blocks", blocks)  # a cache (frozen: the samples never change)
+        rows = blocks.get(b)
+        if rows is None:
+            lo, hi = b << _STATE_BLOCK_BITS, (b + 1) << _STATE_BLOCK_BITS
+            x, y = self.xy[lo:hi].T.tolist()
+            vx, vy = self.velocity[lo:hi].T.tolist()
+            rows = blocks[b] = list(zip(x, y, self.yaw[lo:hi].tolist(), vx, vy, self.yaw_rate[lo:hi].tolist()))
+        return rows[k - (b << _STATE_BLOCK_BITS)]
+
+
+#: :meth:`PersonPath.state` converts 2**_STATE_BLOCK_BITS samples (1.024 s at 1 kHz) at a time
+_STATE_BLOCK_BITS = 10

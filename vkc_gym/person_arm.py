@@ -64,11 +64,24 @@ class ArmImpedance:
 def arm_wrench(impedance: ArmImpedance, stretch, relative_velocity, rotation_error, relative_angular_velocity):
     """The arm's wrench on the handle without the weight support: ``(K s + C ṡ, K_r e_R + C_r ė_R)`` (two 3-tuples),
     from the stretch ``s = p_des − p_h`` [m], its rate [m/s], the rotation error [rad] and its rate [rad/s]."""
-    K, C = impedance.stiffness_n_per_m, impedance.damping_ns_per_m
-    Kr, Cr = impedance.rotational_stiffness, impedance.rotational_damping
-    f = tuple(K * s + C * v for s, v in zip(stretch, relative_velocity))
-    t = tuple(Kr * e + Cr * w for e, w in zip(rotation_error, relative_angular_velocity))
-    return f, t
+    gains = (
+        impedance.stiffness_n_per_m,
+        impedance.damping_ns_per_m,
+        impedance.rotational_stiffness,
+        impedance.rotational_damping,
+    )
+    return _arm_wrench(gains, stretch, relative_velocity, rotation_error, relative_angular_velocity)
+
+
+def _arm_wrench(gains, stretch, relative_velocity, rotation_error, relative_angular_velocity):
+    """:func:`arm_wrench` with the impedance as its four gains ``(K, C, K_r, C_r)``, in Python floats."""
+    K, C, Kr, Cr = gains
+    s0, s1, s2 = stretch
+    v0, v1, v2 = relative_velocity
+    e0, e1, e2 = rotation_error
+    w0, w1, w2 = relative_angular_velocity
+    f = (K * s0 + C * v0, K * s1 + C * v1, K * s2 + C * v2)
+    return f, (Kr * e0 + Cr * w0, Kr * e1 + Cr * w1, Kr * e2 + Cr * w2)
 
 
 def rotation_vector_between(q_from, q_to) -> tuple[float, float, float]:
@@ -107,6 +120,8 @@ class PersonArm:
         self.force = (0.0, 0.0, 0.0)
         self.rotation_error = (0.0, 0.0, 0.0)
         self.support_n = 0.0
+        #: the intended pose ``((x, y, z), yaw)`` of the latest :meth:`apply` (None before it)
+        self.intended = None
 
     def support_share(self) -> float:
         """Fraction of the table's weight the person carries: the table's centre of mass between the robot's
@@ -130,6 +145,7 @@ class PersonArm:
         self.stretch = (0.0, 0.0, 0.0)
         self.force = (0.0, 0.0, 0.0)
         self.rotation_error = (0.0, 0.0, 0.0)
+        self.intended = None
         self._write((0.0, 0.0, self.support_n), (0.0, 0.0, 0.0))  # the static hold, until the first apply()
 
     def intended_pose(self, k: int) -> tuple[tuple[float, float, float], float]:
@@ -137,31 +153,58 @@ class PersonArm:
         x, y, yaw = self.path.state(k)[:3]
         return (x, y, self._z0), yaw
 
+    def _bind(self, d) -> None:
+        """Row views into ``d``'s buffers (the site's position, the table's quaternion, centre of mass and applied
+        wrench), fetched once per MjData: each attribute access of MjData costs."""
+        self._data = d
+        self._views = (d.site_xpos[self._site], d.xquat[self._table], d.xipos[self._table], d.xfrc_applied[self._table])
+
+    def __getstate__(self) -> dict:
+        """Copy and pickle without the views into MjData's buffers (fetched again on first use)."""
+        state = self.__dict__.copy()
+        state["_data"] = None
+        state.pop("_views", None)
+        return state
+
     def apply(self, k: int) -> None:
-        """Set the table's applied wrench for the coming tick from path sample ``k`` and the current state."""
+        """Set the table's applied wrench for the coming tick from path sample ``k`` and the current state; the
+        intended pose at ``k`` is then :attr:`intended` (:meth:`intended_pose`'s value)."""
         sc = self.scene
         m, d = sc.model, sc.data
+        if d is not self.__dict__.get("_data"):
+            self._bind(d)
+        site_pos, table_quat, _, _ = self._views
         x, y, yaw, vx, vy, wz = self.path.state(k)
-        px, py, pz = d.site_xpos[self._site].tolist()
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._site, self._vel, 0)
+        self.intended = ((x, y, self._z0), yaw)
+        px, py, pz = site_pos.tolist()
+        mujoco.mj_objectVelocity(m, d, _OBJ_SITE, self._site, self._vel, 0)
         w0, w1, w2, v0, v1, v2 = self._vel.tolist()  # world-aligned: angular, then linear at the site
         stretch = (x - px, y - py, self._z0 - pz)
         rel_v = (vx - v0, vy - v1, -v2)
         half = 0.5 * (yaw - self._yaw0)
         q_des = quat_multiply_floats((math.cos(half), 0.0, 0.0, math.sin(half)), self._q_table0)
-        e = rotation_vector_between(d.xquat[self._table].tolist(), q_des)
-        f, t = arm_wrench(self.impedance, stretch, rel_v, e, (-w0, -w1, wz - w2))
+        e = rotation_vector_between(table_quat.tolist(), q_des)
+        imp = self.impedance
+        if imp is not self.__dict__.get("_gains_of"):  # K, C, K_r, C_r of the impedance in use
+            K, C = imp.stiffness_n_per_m, imp.damping_ns_per_m
+            self._gains = (K, C, imp.rotational_stiffness, imp.rotational_damping)
+            self._gains_of = imp
+        f, t = _arm_wrench(self._gains, stretch, rel_v, e, (-w0, -w1, wz - w2))
         self.stretch, self.force, self.rotation_error = stretch, f, e
-        self._write((f[0], f[1], f[2] + self.support_n), t)
+        self._write((f[0], f[1], f[2] + self.support_n), t, (px, py, pz))
 
-    def _write(self, f, t) -> None:
-        """``xfrc_applied`` of the table: the force ``f`` acting at the handle, plus the torque ``t`` (world)."""
+    def _write(self, f, t, site_pos=None) -> None:
+        """``xfrc_applied`` of the table: the force ``f`` acting at the handle (``site_pos``: its position, 3 floats;
+        None: read), plus the torque ``t`` (world)."""
         d = self.scene.data
+        if d is not self.__dict__.get("_data"):
+            self._bind(d)
+        pos, _, com, xfrc = self._views
         fx, fy, fz = f
-        px, py, pz = d.site_xpos[self._site].tolist()
-        cx, cy, cz = d.xipos[self._table].tolist()
+        px, py, pz = pos.tolist() if site_pos is None else site_pos
+        cx, cy, cz = com.tolist()
         rx, ry, rz = px - cx, py - cy, pz - cz  # the force acts at the handle; xfrc_applied is at the centre of mass
-        d.xfrc_applied[self._table] = (
+        xfrc[:] = (
             fx,
             fy,
             fz,
@@ -169,3 +212,6 @@ class PersonArm:
             t[1] + rz * fx - rx * fz,
             t[2] + rx * fy - ry * fx,
         )
+
+
+_OBJ_SITE = mujoco.mjtObj.mjOBJ_SITE

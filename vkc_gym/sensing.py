@@ -155,37 +155,66 @@ class WristWrenchSensing:
 
     def wrench_v(self) -> list[float]:
         """The tared wrench ``h^v`` of :meth:`measure` as 6 Python floats: the per-tick path."""
-        return self._measure_floats()[0]
+        frames = self._frames()
+        return self._wrench_from(self._views[2].tolist(), frames)
+
+    def wrench_v_pair(self, reading_error) -> tuple[list[float], list[float]]:
+        """``(h^v exact, h^v with reading_error)``: :meth:`wrench_v` without and with ``reading_error`` (12 floats,
+        as :attr:`reading_error`) added to the readings, from one evaluation of the frames (the same arithmetic as
+        two :meth:`wrench_v` calls, bitwise): the per-tick path of a noisy sensor, which needs both."""
+        frames = self._frames()
+        sd = self._views[2].tolist()
+        exact = self._wrench_from(sd, frames)
+        for a, e in zip(self._error_adr, reading_error):
+            sd[a] += e
+        return exact, self._wrench_from(sd, frames)
 
     def _measure_floats(self):
         """:meth:`measure` in Python floats, straight-line: ``(h^v (6 floats), p_wv (3), R_wv (3 rows))``."""
+        frames = self._frames()
+        sd = self._views[2].tolist()
+        err = self.reading_error
+        if err is not None:
+            for a, e in zip(self._error_adr, err):
+                sd[a] += e
+        return self._wrench_from(sd, frames), frames[0], frames[1]
+
+    def _frames(self):
+        """What the wrench at ``v`` needs of the current state besides the readings: ``(p_wv, R_wv (3 rows),
+        per sensor (its rotation's 9 row-major floats, p_si − p_wv), cos and sin of v's yaw)``."""
         d = self.scene.data
         if d is not self._data:  # the views into MjData's buffers, fetched once (each attribute access costs)
             self._data = d
             self._views = (d.site_xpos, d.site_xmat, d.sensordata)
-        xpos, xmat, sdata = self._views
+            fa, ta, fb, tb = self._ft_adr
+            self._error_adr = (fa, fa + 1, fa + 2, ta, ta + 1, ta + 2, fb, fb + 1, fb + 2, tb, tb + 1, tb + 2)
+        xpos, xmat, _ = self._views
         (ia, ib), (sa, sb) = self._tool_sites, self._ft_sites
-        fa, ta, fb, tb = self._ft_adr
-        sd = sdata.tolist()
-        err = self.reading_error
-        if err is not None:
-            for k, a in enumerate((fa, fa + 1, fa + 2, ta, ta + 1, ta + 2, fb, fb + 1, fb + 2, tb, tb + 1, tb + 2)):
-                sd[a] += err[k]
         # v: the tools' midpoint and half-way rotation (from the site matrices, as virtual_end_effector: the palms'
         # xquat would save two conversions but differ in the last bit, which OSQP's stopping test can amplify)
         pv, Rv = _v_pose_floats(xpos[ia].tolist(), xmat[ia].tolist(), xpos[ib].tolist(), xmat[ib].tolist())
         pvx, pvy, pvz = pv
+        sensors = []
+        for site in (sa, sb):
+            px, py, pz = xpos[site].tolist()
+            sensors.append((xmat[site].tolist(), px - pvx, py - pvy, pz - pvz))
+        v00, v10 = Rv[0][0], Rv[1][0]
+        n = math.hypot(v00, v10)
+        return pv, Rv, sensors, v00 / n, v10 / n
+
+    def _wrench_from(self, sd, frames) -> list[float]:
+        """The tared ``h^v`` (6 floats) from the sensor data ``sd`` (a list) and :meth:`_frames`."""
+        _, Rv, sensors, c, s = frames
+        fa, ta, fb, tb = self._ft_adr
         # wrench on the robot at v, world axes: f = −Σ R_si f_i, τ = −Σ (R_si τ_i + (p_si − p_v) × R_si f_i)
         Fx = Fy = Fz = Tx = Ty = Tz = 0.0
-        for site, f0, t0 in ((sa, fa, ta), (sb, fb, tb)):
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = xmat[site].tolist()
+        for (rot, rx, ry, rz), f0, t0 in zip(sensors, (fa, fb), (ta, tb)):
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
             f1, f2, f3 = sd[f0 : f0 + 3]
             t1, t2, t3 = sd[t0 : t0 + 3]
             wx = r00 * f1 + r01 * f2 + r02 * f3
             wy = r10 * f1 + r11 * f2 + r12 * f3
             wz = r20 * f1 + r21 * f2 + r22 * f3
-            px, py, pz = xpos[site].tolist()
-            rx, ry, rz = px - pvx, py - pvy, pz - pvz
             Fx -= wx
             Fy -= wy
             Fz -= wz
@@ -194,8 +223,6 @@ class WristWrenchSensing:
             Tz -= r20 * t1 + r21 * t2 + r22 * t3 + (rx * wy - ry * wx)
         # g: yaw frame of v's x axis; h^g = blkdiag(R_wgᵀ) h_w − h^g_0; h^v = blkdiag(R_vg) h^g, R_vg = R_wvᵀ R_wg
         (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = Rv
-        n = math.hypot(v00, v10)
-        c, s = v00 / n, v10 / n
         g0, g1, g2, g3, g4, g5 = self.h_g0.tolist()
         out = []
         for X, Y, Z, o0, o1, o2 in ((Fx, Fy, Fz, g0, g1, g2), (Tx, Ty, Tz, g3, g4, g5)):
@@ -204,7 +231,7 @@ class WristWrenchSensing:
             gz = Z - o2
             wx, wy = c * gx - s * gy, s * gx + c * gy  # back to world axes (R_wg h^g), then into v: R_wvᵀ
             out += (v00 * wx + v10 * wy + v20 * gz, v01 * wx + v11 * wy + v21 * gz, v02 * wx + v12 * wy + v22 * gz)
-        return out, pv, Rv
+        return out
 
     def measure_reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`measure` with numpy, from :meth:`v_pose` and :meth:`raw_world` (the readable reference)."""

@@ -14,6 +14,7 @@ from controller.tasks import trusted_admittance_task
 from vkc_gym.baselines import OSCILLATION_WEIGHT
 from vkc_gym.envs.base import (
     VKCEnv,
+    _as_slice,
     _bool_argument,
     _check_action_value,
     _instance_argument,
@@ -359,6 +360,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self._table_inertia0 = m.body_inertia[sc.table_body].copy()
         self._base_act = [int(a) for a in self._act_idx[:3]]
         self._base_qvel = [int(i) for i in self._qvel_idx[:2]]
+        self._base_qvel_sel2 = _as_slice(self._qvel_idx[:2])
+        self._qvel_of = None
 
     # ------------------------------------------------------------------------------------------- the task
     def _check_reset_options(self, options: dict) -> dict:
@@ -457,6 +460,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         if "_mocap_views" in state:  # row views into the copied MjData, not arrays of their own
             d, mid = self.scene.data, self.scene.person_mocap
             self._mocap_views = (d.mocap_pos[mid], d.mocap_quat[mid])
+        self._qvel_of = None  # the view into qvel is fetched again from the copied MjData
 
     def _apply_action(self, action) -> None:
         """With ``action_rate_limit``: the action is a rate on the applied residual (class docstring)."""
@@ -519,9 +523,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
         hist = self._command_history  # the limited command, newest first (the observation's base_command_history)
         hist[3:] = hist[:-3]
         hist[0], hist[1], hist[2] = vx, vy, wz
-        k = self._physics_step
-        self.arm.apply(k)
-        (x, y, z), yaw = self.arm.intended_pose(k)
+        arm = self.arm
+        arm.apply(self._physics_step)
+        (x, y, z), yaw = arm.intended
         pos, quat = self._mocap_views
         pos[:] = (x, y, z)
         quat[:] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
@@ -529,7 +533,10 @@ class TableCarryEnv(VKCEnv, EzPickle):
     def _after_tick(self) -> None:
         """The oscillation and jerk meters (true force of this tick, measured base velocity after it)."""
         self._oscillation.push(self._last_force)
-        vx, vy = self.scene.data.qvel[self._base_qvel].tolist()
+        d = self.scene.data
+        if d is not self._qvel_of:  # the base's x, y velocity: a view into qvel, fetched once per MjData
+            self._qvel_of, self._base_qvel_view = d, d.qvel[self._base_qvel_sel2]
+        vx, vy = self._base_qvel_view.tolist()
         self._jerk.push(vx, vy)
 
     def default_config(self) -> ControllerConfig:
@@ -557,14 +564,12 @@ class TableCarryEnv(VKCEnv, EzPickle):
         return config if mass is None or config.admittance_mass == mass else config.replace(admittance_mass=mass)
 
     def _task(self):
-        true = self._wrench_v()
-        sensing = self.sensing
         if self._noise.enabled:  # the sensors' reading: the true wrench plus this tick's noise and bias
-            sensing.reading_error = self._noise.sample()
-            measured = sensing.wrench_v()
-            sensing.reading_error = None
+            true, measured = self.sensing.wrench_v_pair(self._noise.sample())
+            if self._h_v is None:
+                self._h_v = true
         else:
-            measured = true
+            true = measured = self._wrench_v()
         h_v = self._delay.push(measured)  # what the admittance receives: the reading of delay_ticks ticks ago
         adm = self.admittance
         if self._admittance_config is not self._config:  # M and D of the weights the controller runs
