@@ -736,24 +736,42 @@ class VKCEnv(gym.Env):
         not_ok = 0
         force_max = 0.0
         qpos_sel, act_sel = self._qpos_sel, self._act_sel
-        controller, dt_control = self.controller, self.control_dt
+        # the robot's qpos and actuators as views when they are contiguous (a fancy index would copy)
+        qpos = d.qpos[qpos_sel] if type(qpos_sel) is slice else None
+        ctrl = d.ctrl[act_sel] if type(act_sel) is slice else None
+        controller, dt_control, physics_dt = self.controller, self.control_dt, self.physics_dt
+        task_of_tick, before_physics, after_tick = self._task, self._before_physics, self._after_tick
+        opt = m.opt
+        flags = opt.disableflags
+        physics_step = self._physics_step
         for _ in range(self.control_ticks_per_action):
-            q = d.qpos[qpos_sel].copy()  # the controller may keep it
-            task = self._task()
+            q = qpos.copy() if qpos is not None else d.qpos[qpos_sel].copy()  # the controller may keep it
+            task = task_of_tick()
             cmd = controller.step(q, task, dt_control)
             qdot = cmd.qdot
-            d.ctrl[act_sel] = qdot
+            if ctrl is not None:
+                ctrl[:] = qdot
+            else:
+                d.ctrl[act_sel] = qdot
             qdot_sq += float(qdot @ qdot)
             solve_time += cmd.solve_time_s
             not_ok += not cmd.ok
             force_max = max(force_max, self._last_force)
-            self._before_physics()
-            advance_physics(m, d, n_phys)
+            before_physics()
+            # advance_physics(m, d, n_phys), its flags read once per agent step
+            if n_phys > 1:
+                opt.disableflags = flags | _SENSOR_OFF
+                try:
+                    mujoco.mj_step(m, d, n_phys - 1)
+                finally:
+                    opt.disableflags = flags
+            mujoco.mj_step(m, d, 1)
             self._h_v = None
-            self._physics_step += n_phys
-            self.time_s = self._physics_step * self.physics_dt
+            physics_step += n_phys
+            self._physics_step = physics_step
+            self.time_s = physics_step * physics_dt
             self._cmd = cmd
-            self._after_tick()
+            after_tick()
         ticks = self.control_ticks_per_action
         self._qdot_cmd_sq = qdot_sq / ticks
         self._solve_time = solve_time / ticks

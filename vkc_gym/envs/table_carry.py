@@ -361,7 +361,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self._base_act = [int(a) for a in self._act_idx[:3]]
         self._base_qvel = [int(i) for i in self._qvel_idx[:2]]
         self._base_qvel_sel2 = _as_slice(self._qvel_idx[:2])
-        self._qvel_of = None
+        self._qvel_of = self._base_ctrl_of = None  # the MjData of the views _after_tick / _before_physics hold
+        self._differential = self.kin.base_type == "differential"
 
     # ------------------------------------------------------------------------------------------- the task
     def _check_reset_options(self, options: dict) -> dict:
@@ -460,7 +461,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         if "_mocap_views" in state:  # row views into the copied MjData, not arrays of their own
             d, mid = self.scene.data, self.scene.person_mocap
             self._mocap_views = (d.mocap_pos[mid], d.mocap_quat[mid])
-        self._qvel_of = None  # the view into qvel is fetched again from the copied MjData
+        self._qvel_of = self._base_ctrl_of = None  # the views into qvel, ctrl are fetched again from the copy
 
     def _apply_action(self, action) -> None:
         """With ``action_rate_limit``: the action is a rate on the applied residual (class docstring)."""
@@ -508,10 +509,14 @@ class TableCarryEnv(VKCEnv, EzPickle):
         """Every tick, after the controller's command is written: the base's acceleration limits on its velocity
         command, and the person's arms' wrench on the table from their intended pose at this tick."""
         d = self.scene.data
-        ctrl = d.ctrl
-        bx, by, bw = self._base_act
-        vx, vy, wz = self._base_limit.limit(float(ctrl[bx]), float(ctrl[by]), float(ctrl[bw]))
-        if self.kin.base_type == "differential":
+        base_ctrl = self._base_ctrl_view if d is self._base_ctrl_of else self._bind_base_ctrl(d)
+        if base_ctrl is not None:
+            vx, vy, wz = base_ctrl.tolist()
+        else:
+            bx, by, bw = self._base_act
+            vx, vy, wz = float(d.ctrl[bx]), float(d.ctrl[by]), float(d.ctrl[bw])
+        vx, vy, wz = self._base_limit.limit(vx, vy, wz)
+        if self._differential:
             # the limit moves the planar velocity towards the command along their difference, which leaves the
             # heading: keep its forward part only (a differential base has no sideways velocity)
             yaw = float(d.qpos[self._qpos_idx[2]])
@@ -519,7 +524,10 @@ class TableCarryEnv(VKCEnv, EzPickle):
             forward = c * vx + s_ * vy
             vx, vy = forward * c, forward * s_
             self._base_limit.last = (vx, vy, wz)
-        ctrl[bx], ctrl[by], ctrl[bw] = vx, vy, wz
+        if base_ctrl is not None:
+            base_ctrl[:] = (vx, vy, wz)
+        else:
+            d.ctrl[bx], d.ctrl[by], d.ctrl[bw] = vx, vy, wz
         hist = self._command_history  # the limited command, newest first (the observation's base_command_history)
         hist[3:] = hist[:-3]
         hist[0], hist[1], hist[2] = vx, vy, wz
@@ -529,6 +537,14 @@ class TableCarryEnv(VKCEnv, EzPickle):
         pos, quat = self._mocap_views
         pos[:] = (x, y, z)
         quat[:] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+
+    def _bind_base_ctrl(self, d):
+        """The view of ``d.ctrl`` at the base's three actuators when they are contiguous (else None), kept per
+        MjData: what :meth:`_before_physics` limits and writes."""
+        bx, by, bw = self._base_act
+        self._base_ctrl_of = d
+        self._base_ctrl_view = d.ctrl[bx : bw + 1] if (by, bw) == (bx + 1, bx + 2) else None
+        return self._base_ctrl_view
 
     def _after_tick(self) -> None:
         """The oscillation and jerk meters (true force of this tick, measured base velocity after it)."""
