@@ -101,6 +101,11 @@ def quat_error_vector(Q_des, Q) -> tuple[float, float, float]:
 def _norm3(v: np.ndarray) -> float:
     """Euclidean norm of a 3-vector as a float (``np.linalg.norm`` costs several µs of call overhead)."""
     x, y, z = v.tolist()
+    return _hypot3(x, y, z)
+
+
+def _hypot3(x: float, y: float, z: float) -> float:
+    """:func:`_norm3` of three floats."""
     return math.sqrt(x * x + y * y + z * z)
 
 
@@ -717,7 +722,11 @@ class VKCEnv(gym.Env):
         """Check the action (:meth:`ResidualMapping.check`) and, outside analytic mode, set the controller's
         weights from it."""
         _check_action_value(action)
-        a, clipped = self.residual.check(action)
+        self._apply_residual(*self.residual.check(action))
+
+    def _apply_residual(self, a: np.ndarray, clipped: bool) -> None:
+        """Outside analytic mode, set the controller's weights from a checked action ``a`` (float64, within
+        [−1, 1]: :meth:`ResidualMapping.check`'s) and record it."""
         if not self._episode_analytic:
             self._action_clipped = clipped
             self._log_action[:] = a
@@ -842,14 +851,11 @@ class VKCEnv(gym.Env):
         R1 = d.site_xmat[a].tolist()
         dx, dy, dz = p2[0] - p1[0], p2[1] - p1[1], p2[2] - p1[2]
         t0, t1, t2 = self._p_e1e2_0
-        rel_t = np.array(  # R_w1ᵀ (p_w2 − p_w1) − p_e1e2_0, in e1
-            [
-                R1[0] * dx + R1[3] * dy + R1[6] * dz - t0,
-                R1[1] * dx + R1[4] * dy + R1[7] * dz - t1,
-                R1[2] * dx + R1[5] * dy + R1[8] * dz - t2,
-            ]
-        )
-        rel_o = np.array(quat_error_vector(self._Q_e1e2_0, _quat_between(R1, d.site_xmat[b].tolist())))
+        # R_w1ᵀ (p_w2 − p_w1) − p_e1e2_0, in e1
+        rt0 = R1[0] * dx + R1[3] * dy + R1[6] * dz - t0
+        rt1 = R1[1] * dx + R1[4] * dy + R1[7] * dz - t1
+        rt2 = R1[2] * dx + R1[5] * dy + R1[8] * dz - t2
+        ro0, ro1, ro2 = quat_error_vector(self._Q_e1e2_0, _quat_between(R1, d.site_xmat[b].tolist()))
         tilt_cos = float(d.xmat[sc.table_body, 8])  # (R_table)_zz
         x, y, yaw = d.qpos[self._base_qpos_sel].tolist()
         vx, vy, wz = d.qvel[self._base_qvel_sel].tolist()
@@ -861,8 +867,8 @@ class VKCEnv(gym.Env):
             "time_s": self.time_s,
             "translation_error": float(tracking["translation_error"]),
             "orientation_error": float(tracking["orientation_error"]),
-            "relative_translation_error": _norm3(rel_t),
-            "relative_orientation_error": _norm3(rel_o),
+            "relative_translation_error": _hypot3(rt0, rt1, rt2),
+            "relative_orientation_error": _hypot3(ro0, ro1, ro2),
             "manipulability_left": float(cmd.manipulability_left) if cmd else manip0[0],
             "manipulability_right": float(cmd.manipulability_right) if cmd else manip0[1],
             "vkc_manipulability_left": float(cmd.vkc_manipulability_left) if cmd else np.nan,
@@ -880,8 +886,8 @@ class VKCEnv(gym.Env):
             "base_velocity": base_velocity,
             # v's position is the tools' midpoint (v_pose()[0], without the rotation)
             "p_wv": np.array([0.5 * (p1[0] + p2[0]), 0.5 * (p1[1] + p2[1]), 0.5 * (p1[2] + p2[2])]),
-            "relative_translation_error_vec": rel_t,
-            "relative_orientation_error_vec": rel_o,
+            "relative_translation_error_vec": np.array((rt0, rt1, rt2)),
+            "relative_orientation_error_vec": np.array((ro0, ro1, ro2)),
             "tracking_error_vec": np.asarray(tracking["tracking_error_vec"], dtype=float),
             "weight_multipliers": self.residual.multipliers(self._log_action),
             "action_clipped": self._action_clipped,

@@ -81,33 +81,35 @@ class ObservationLayout:
     def build(self, info: dict, q_arm: np.ndarray, action: np.ndarray, phase, extra=None) -> np.ndarray:
         """The observation (a fresh float32 array) from a step's ``info``, the arm joints, the applied action, the
         task's phase and its extra slices (``{name: values}``, already scaled)."""
-        o, st, sc = self.buffer, self.structure, self.scales
+        o, sc = self.buffer, self.scales
         qb_yaw = info["base_pose"][2]
         c, s = math.cos(qb_yaw), math.sin(qb_yaw)
         e0, e1, e2, e3, e4, e5 = info["tracking_error_vec"].tolist()
         # R_wbᵀ e[:3] / tracking_m, e[3:] / OBS_ROTATION_SCALE; then the relative errors, wrench, manipulabilities
         tm, rot = sc.tracking_m, OBS_ROTATION_SCALE
-        o[st["tracking_error"]] = (c * e0 + s * e1) / tm, (-s * e0 + c * e1) / tm, e2 / tm, e3 / rot, e4 / rot, e5 / rot
         rm, rr = sc.relative_m, sc.relative_rot
         t0, t1, t2 = info["relative_translation_error_vec"].tolist()
         r0, r1, r2 = info["relative_orientation_error_vec"].tolist()
-        o[st["relative_pose_error"]] = (t0 / rm, t1 / rm, t2 / rm, r0 / rr, r1 / rr, r2 / rr)
         h = info["wrench_v"].tolist()
         fn, tn = sc.interaction_n, OBS_TORQUE_SCALE_NM
-        o[st["wrench_v"]] = (h[0] / fn, h[1] / fn, h[2] / fn, h[3] / tn, h[4] / tn, h[5] / tn)
         hm = sc.home_manipulability
-        o[st["manipulability"]] = (
-            info["manipulability_left"] / hm,
-            info["manipulability_right"] / hm,
-            info["dual_arm_manipulability"] / hm,
-        )
-        o[st["base_velocity"]] = info["base_velocity"]
         q_arm = np.where(self.arm_wrap, np.mod(q_arm + np.pi, 2 * np.pi) - np.pi, q_arm)
-        o[st["arm_joint_positions"]] = (q_arm - self.arm_mid) / self.arm_half
-        o[st["weight_multipliers"]] = action
-        o[st["reference_phase"]] = phase
+        # the slices in structure order (__init__), as one list: one conversion to float32 instead of one per slice
+        values = [
+            (c * e0 + s * e1) / tm, (-s * e0 + c * e1) / tm, e2 / tm, e3 / rot, e4 / rot, e5 / rot,
+            t0 / rm, t1 / rm, t2 / rm, r0 / rr, r1 / rr, r2 / rr,
+            h[0] / fn, h[1] / fn, h[2] / fn, h[3] / tn, h[4] / tn, h[5] / tn,
+            info["manipulability_left"] / hm, info["manipulability_right"] / hm, info["dual_arm_manipulability"] / hm,
+        ]  # fmt: skip
+        values += np.asarray(info["base_velocity"], dtype=np.float64).tolist()
+        values += ((q_arm - self.arm_mid) / self.arm_half).tolist()
+        values += np.asarray(action, dtype=np.float64).tolist()
+        values.extend(phase)
         for name in self.extra_names:
-            o[st[name]] = extra[name]
+            values.extend(extra[name])
+        if len(values) != len(o):
+            raise ValueError(f"observation: {len(values)} values for {len(o)} entries")
+        o[:] = values
         if not math.isfinite(o.sum()):  # NaN → 0 (±inf is clipped below); nan_to_num only when needed
             np.nan_to_num(o, copy=False, nan=0.0, posinf=OBS_LIMIT, neginf=-OBS_LIMIT)
         np.maximum(o, -OBS_LIMIT, out=o)

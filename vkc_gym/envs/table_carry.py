@@ -17,9 +17,9 @@ from vkc_gym.envs.base import (
     _as_slice,
     _bool_argument,
     _check_action_value,
+    _hypot3,
     _instance_argument,
     _is_real_in,
-    _norm3,
     _real_argument,
     _short_repr,
 )
@@ -363,6 +363,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self._base_qvel_sel2 = _as_slice(self._qvel_idx[:2])
         self._qvel_of = self._base_ctrl_of = None  # the MjData of the views _after_tick / _before_physics hold
         self._differential = self.kin.base_type == "differential"
+        self._conditions_info = (None, {})  # (conditions, their as_dict()) for _task_info
 
     # ------------------------------------------------------------------------------------------- the task
     def _check_reset_options(self, options: dict) -> dict:
@@ -473,8 +474,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
             else:
                 gain = self.dt / (self.action_filter_s + self.dt)
                 a = target_limited_action(self._log_action, u, self.action_rate_limit, gain)
-            super()._apply_action(a)
-            self._action_clipped = clipped
+            # a is float64, finite; the check clips what rounding may have put a hair outside [−1, 1]
+            self._apply_residual(self.residual.check(a)[0], clipped)
             return
         super()._apply_action(action)
 
@@ -600,8 +601,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
         sc = self.scene
         d = sc.data
         arm = self.arm
-        stretch = np.array(arm.stretch)  # intended hands − bar
-        rot_err = np.array(arm.rotation_error)
+        sx, sy, sz = arm.stretch  # intended hands − bar
+        ex, ey, ez = arm.rotation_error
         h_v = self._wrench_v()
         fx, fy, fz, tx, ty, tz = h_v
         _, _, yaw, vx, vy, _ = self.path.state(self._physics_step)
@@ -609,9 +610,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
         pf = arm.force
         c = self.episode_conditions
         info = {
-            "translation_error": _norm3(stretch),
-            "orientation_error": _norm3(rot_err),
-            "tracking_error_vec": np.concatenate([stretch, rot_err]),
+            "translation_error": _hypot3(sx, sy, sz),
+            "orientation_error": _hypot3(ex, ey, ez),
+            "tracking_error_vec": np.array((sx, sy, sz, ex, ey, ez)),
             "interaction_force": math.sqrt(fx * fx + fy * fy + fz * fz),
             "interaction_torque": math.sqrt(tx * tx + ty * ty + tz * tz),
             "wrench_v": np.array(h_v),
@@ -628,5 +629,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
             "table_position": d.xpos[sc.table_body].copy(),
             "admittance_mass_multiplier": self.residual.group_multiplier("admittance_mass", self._log_action),
         }
-        info.update(c.as_dict())
+        if self._conditions_info[0] is not c:  # the conditions' fields, once per episode
+            self._conditions_info = (c, c.as_dict())
+        info.update(self._conditions_info[1])
         return info
