@@ -158,13 +158,14 @@ class WristWrenchSensing:
         frames = self._frames()
         return self._wrench_from(self._views[2].tolist(), frames)
 
-    def wrench_v_pair(self, reading_error) -> tuple[list[float], list[float]]:
+    def wrench_v_pair(self, reading_error, force_only: bool = False) -> tuple[list[float], list[float]]:
         """``(h^v exact, h^v with reading_error)``: :meth:`wrench_v` without and with ``reading_error`` (12 floats,
         as :attr:`reading_error`) added to the readings, from one evaluation of the frames (the same arithmetic as
-        two :meth:`wrench_v` calls, bitwise): the per-tick path of a noisy sensor, which needs both."""
+        two :meth:`wrench_v` calls, bitwise): the per-tick path of a noisy sensor, which needs both. With
+        ``force_only`` the exact one is its force alone (3 floats: the same as the first three of 6)."""
         frames = self._frames()
         sd = self._views[2].tolist()
-        exact = self._wrench_from(sd, frames)
+        exact = self._wrench_from(sd, frames, torque=not force_only)
         for a, e in zip(self._error_adr, reading_error):
             sd[a] += e
         return exact, self._wrench_from(sd, frames)
@@ -202,8 +203,9 @@ class WristWrenchSensing:
         n = math.hypot(v00, v10)
         return pv, Rv, sensors, v00 / n, v10 / n
 
-    def _wrench_from(self, sd, frames) -> list[float]:
-        """The tared ``h^v`` (6 floats) from the sensor data ``sd`` (a list) and :meth:`_frames`."""
+    def _wrench_from(self, sd, frames, torque: bool = True) -> list[float]:
+        """The tared ``h^v`` (6 floats) from the sensor data ``sd`` (a list) and :meth:`_frames`; without ``torque``
+        its force alone (3 floats, the same as with it: the force does not depend on the torques)."""
         _, Rv, sensors, c, s = frames
         fa, ta, fb, tb = self._ft_adr
         # wrench on the robot at v, world axes: f = −Σ R_si f_i, τ = −Σ (R_si τ_i + (p_si − p_v) × R_si f_i)
@@ -211,21 +213,23 @@ class WristWrenchSensing:
         for (rot, rx, ry, rz), f0, t0 in zip(sensors, (fa, fb), (ta, tb)):
             r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
             f1, f2, f3 = sd[f0 : f0 + 3]
-            t1, t2, t3 = sd[t0 : t0 + 3]
             wx = r00 * f1 + r01 * f2 + r02 * f3
             wy = r10 * f1 + r11 * f2 + r12 * f3
             wz = r20 * f1 + r21 * f2 + r22 * f3
             Fx -= wx
             Fy -= wy
             Fz -= wz
-            Tx -= r00 * t1 + r01 * t2 + r02 * t3 + (ry * wz - rz * wy)
-            Ty -= r10 * t1 + r11 * t2 + r12 * t3 + (rz * wx - rx * wz)
-            Tz -= r20 * t1 + r21 * t2 + r22 * t3 + (rx * wy - ry * wx)
+            if torque:
+                t1, t2, t3 = sd[t0 : t0 + 3]
+                Tx -= r00 * t1 + r01 * t2 + r02 * t3 + (ry * wz - rz * wy)
+                Ty -= r10 * t1 + r11 * t2 + r12 * t3 + (rz * wx - rx * wz)
+                Tz -= r20 * t1 + r21 * t2 + r22 * t3 + (rx * wy - ry * wx)
         # g: yaw frame of v's x axis; h^g = blkdiag(R_wgᵀ) h_w − h^g_0; h^v = blkdiag(R_vg) h^g, R_vg = R_wvᵀ R_wg
         (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = Rv
         g0, g1, g2, g3, g4, g5 = self.h_g0.tolist()
         out = []
-        for X, Y, Z, o0, o1, o2 in ((Fx, Fy, Fz, g0, g1, g2), (Tx, Ty, Tz, g3, g4, g5)):
+        parts = ((Fx, Fy, Fz, g0, g1, g2), (Tx, Ty, Tz, g3, g4, g5)) if torque else ((Fx, Fy, Fz, g0, g1, g2),)
+        for X, Y, Z, o0, o1, o2 in parts:
             gx = c * X + s * Y - o0
             gy = -s * X + c * Y - o1
             gz = Z - o2

@@ -582,9 +582,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
 
     def _task(self):
         if self._noise.enabled:  # the sensors' reading: the true wrench plus this tick's noise and bias
-            true, measured = self.sensing.wrench_v_pair(self._noise.sample())
-            if self._h_v is None:
-                self._h_v = true
+            # the true wrench's force is what this tick needs of it (its torque is read at the step's end)
+            true, measured = self.sensing.wrench_v_pair(self._noise.sample(), force_only=True)
         else:
             true = measured = self._wrench_v()
         h_v = self._delay.push(measured)  # what the admittance receives: the reading of delay_ticks ticks ago
