@@ -71,6 +71,22 @@ def test_sensor_noise_has_the_stated_sigma_and_drift():
     assert not FTSensorNoise(InteractionConditions.ideal(), dt, np.random.default_rng(0)).enabled
 
 
+def test_sensor_noise_drawn_in_blocks_equals_one_draw_per_sample():
+    """FTSensorNoise draws SAMPLES_PER_DRAW samples at a time: the same numbers as 24 normals per sample with the
+    bias stepped once per sample."""
+    c = InteractionConditions(ft_noise_force_n=0.3, ft_noise_torque_nm=0.02, ft_drift_force_n_per_sqrt_s=0.2)
+    dt = 0.005
+    n = FTSensorNoise(c, dt, np.random.default_rng(4))
+    rng = np.random.default_rng(4)
+    bias = np.zeros(12)
+    assert np.array_equal(n.bias, bias)
+    for _ in range(2 * FTSensorNoise.SAMPLES_PER_DRAW + 3):
+        z = rng.standard_normal(24)
+        bias += n._step * z[12:]
+        assert n.sample() == (bias + n._sigma * z[:12]).tolist()
+        assert np.array_equal(n.bias, bias)
+
+
 def test_base_acceleration_limit_bounds_each_tick_and_reaches_the_command():
     lim = BaseAccelerationLimit(2.0, 1.0, 0.005)
     lim.reset()

@@ -177,3 +177,14 @@ def test_bad_recorded_walks_are_named(tmp_path):
     bad.write_text("t,x,y,yaw\n0,0,0,0\n1,0.5,zero,0\n")
     with pytest.raises(InputError, match="line 3"):
         PersonPath.from_csv(bad)
+
+
+def test_state_equals_the_samples_across_blocks_and_past_the_end():
+    """PersonPath.state (read per tick from blocks of floats) is the arrays' own values, at a block's edges too."""
+    p = _path("s_curve", duration=3.0)
+    for k in (0, 1, 1023, 1024, 1025, 2047, 2048, len(p) - 1):
+        x, y, yaw, vx, vy, wz = p.state(k)
+        assert (x, y, yaw, vx, vy, wz) == (p.xy[k, 0], p.xy[k, 1], p.yaw[k], p.velocity[k, 0], p.velocity[k, 1],
+                                           p.yaw_rate[k])  # fmt: skip
+        assert all(type(v) is float for v in (x, y, yaw, vx, vy, wz))
+    assert p.state(len(p) + 5) == (*p.xy[-1].tolist(), float(p.yaw[-1]), 0.0, 0.0, 0.0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import mujoco
@@ -63,3 +64,24 @@ def test_the_arm_holds_the_table_still_and_pulls_it_along_the_walk():
         mujoco.mj_step(m, d, 5)
     assert arm.stretch[0] > 0.05
     assert arm.force[0] > 0.8 * arm.impedance.stiffness_n_per_m * arm.stretch[0]
+
+
+def test_apply_records_the_intended_pose_and_a_copy_writes_its_own_data():
+    """apply() leaves the intended pose of its sample in ``intended``; a deep copy (as the env's) writes the copied
+    MjData's table wrench, not the original's (its views into MjData are fetched again)."""
+    scene = TableCarryScene()
+    scene.reset()
+    scene.data.eq_active[scene.person_eq] = 0
+    start = scene.data.site_xpos[scene.person_site][:2].copy()
+    walk = PersonPath.sample(draw_path(np.random.default_rng(1), "turn", 0.8, variation=False), start, 0.0, 3, 1e-3)
+    arm = PersonArm(scene)
+    arm.reset(walk)
+    for k in (0, 700, 1500):
+        arm.apply(k)
+        assert arm.intended == arm.intended_pose(k)
+    before = arm.scene.data.xfrc_applied[scene.table_body].copy()
+    twin = copy.deepcopy(arm)
+    twin.scene.data.site_xpos[scene.person_site] += 0.05  # moves the copy's handle only
+    twin.apply(1500)
+    np.testing.assert_array_equal(arm.scene.data.xfrc_applied[scene.table_body], before)
+    assert not np.array_equal(twin.scene.data.xfrc_applied[scene.table_body], before)

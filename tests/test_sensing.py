@@ -157,3 +157,21 @@ def test_the_fast_measure_equals_the_reference(yaw):
     for a, b in zip(sensing.measure(), sensing.measure_reference(), strict=True):
         np.testing.assert_allclose(a, b, atol=1e-10)
     assert np.abs(sensing.measure()[0]).max() > 0.1
+
+
+def test_the_pair_equals_two_readings_bitwise():
+    """wrench_v_pair (one evaluation of the frames, the per-tick path of a noisy sensor) gives exactly what
+    wrench_v gives without and with the reading error, and its force-only exact part is the first three."""
+    scene = _held_scene(0.7)
+    sensing = WristWrenchSensing(scene)
+    _settle(scene, sensing, n=100)
+    scene.data.xfrc_applied[scene.table_body] = [5.0, -3.0, 2.0, 0.5, 0.2, -0.4]
+    _settle(scene, sensing, n=30, tare=False)
+    err = np.random.default_rng(3).normal(scale=0.5, size=12).tolist()
+    exact = sensing.wrench_v()
+    sensing.reading_error = err
+    noisy = sensing.wrench_v()
+    sensing.reading_error = None
+    assert sensing.wrench_v_pair(err) == (exact, noisy)
+    assert sensing.wrench_v_pair(err, force_only=True) == (exact[:3], noisy)
+    assert noisy != exact

@@ -154,9 +154,9 @@ class WristWrenchSensing:
         return np.array(h), np.array(pv), np.array(Rv)
 
     def wrench_v(self) -> list[float]:
-        """The tared wrench ``h^v`` of :meth:`measure` as 6 Python floats: the per-tick path."""
-        frames = self._frames()
-        return self._wrench_from(self._views[2].tolist(), frames)
+        """The tared wrench ``h^v`` of :meth:`measure` as 6 Python floats (with :attr:`reading_error`, if set): the
+        per-tick path."""
+        return self._measure_floats()[0]
 
     def wrench_v_pair(self, reading_error, force_only: bool = False) -> tuple[list[float], list[float]]:
         """``(h^v exact, h^v with reading_error)``: :meth:`wrench_v` without and with ``reading_error`` (12 floats,
