@@ -76,8 +76,8 @@ COMMON_GROUPS = ("base_vs_vkc", "qp1_slack", "qp2_slack", "manipulability")
 def rate_limited_action(a_prev: np.ndarray, u: np.ndarray, max_delta: float) -> np.ndarray:
     """``a_t = clip(a_{t-1} + max_delta · clip(u, -1, 1), -1, 1)``: the agent's ``u`` is a rate that moves the applied
     residual by at most ``max_delta`` per step (TableCarry's ``action_rate_limit``)."""
-    u = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
-    return np.clip(np.asarray(a_prev, dtype=np.float64) + max_delta * u, -1.0, 1.0)
+    u = _clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
+    return _clip(np.asarray(a_prev, dtype=np.float64) + max_delta * u, -1.0, 1.0)
 
 
 def target_limited_action(a_prev: np.ndarray, u: np.ndarray, max_delta: float, gain: float = 1.0) -> np.ndarray:
@@ -85,9 +85,15 @@ def target_limited_action(a_prev: np.ndarray, u: np.ndarray, max_delta: float, g
     residual it wants, approached through a first-order low-pass of ``gain`` (1: none) and at most ``max_delta`` per
     step (TableCarry's ``action_mode="target"``): a constant ``u`` is a constant residual, and the same per-step bound
     as :func:`rate_limited_action` keeps random actions safe."""
-    u = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
+    u = _clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
     a_prev = np.asarray(a_prev, dtype=np.float64)
-    return a_prev + np.clip(gain * (u - a_prev), -max_delta, max_delta)
+    return a_prev + _clip(gain * (u - a_prev), -max_delta, max_delta)
+
+
+def _clip(x: np.ndarray, low: float, high: float) -> np.ndarray:
+    """``np.clip(x, low, high)`` for a float array, as numpy's own clip computes it (``min(max(x, low), high)``,
+    NaN kept), without its Python-level dispatch (several µs, per agent step)."""
+    return np.minimum(np.maximum(x, low), high)
 
 
 class ResidualMapping:
