@@ -100,6 +100,11 @@ def quat_error_vector(Q_des, Q) -> tuple[float, float, float]:
 def _norm3(v: np.ndarray) -> float:
     """Euclidean norm of a 3-vector as a float (``np.linalg.norm`` costs several µs of call overhead)."""
     x, y, z = v.tolist()
+    return _hypot3(x, y, z)
+
+
+def _hypot3(x: float, y: float, z: float) -> float:
+    """:func:`_norm3` of three floats."""
     return math.sqrt(x * x + y * y + z * z)
 
 
@@ -716,7 +721,11 @@ class VKCEnv(gym.Env):
         """Check the action (:meth:`ResidualMapping.check`) and, outside analytic mode, set the controller's
         weights from it."""
         _check_action_value(action)
-        a, clipped = self.residual.check(action)
+        self._apply_residual(*self.residual.check(action))
+
+    def _apply_residual(self, a: np.ndarray, clipped: bool) -> None:
+        """Outside analytic mode, set the controller's weights from a checked action ``a`` (float64, within
+        [−1, 1]: :meth:`ResidualMapping.check`'s) and record it."""
         if not self._episode_analytic:
             self._action_clipped = clipped
             self._log_action[:] = a
@@ -735,24 +744,42 @@ class VKCEnv(gym.Env):
         not_ok = 0
         force_max = 0.0
         qpos_sel, act_sel = self._qpos_sel, self._act_sel
-        controller, dt_control = self.controller, self.control_dt
+        # the robot's qpos and actuators as views when they are contiguous (a fancy index would copy)
+        qpos = d.qpos[qpos_sel] if type(qpos_sel) is slice else None
+        ctrl = d.ctrl[act_sel] if type(act_sel) is slice else None
+        controller, dt_control, physics_dt = self.controller, self.control_dt, self.physics_dt
+        task_of_tick, before_physics, after_tick = self._task, self._before_physics, self._after_tick
+        opt = m.opt
+        flags = opt.disableflags
+        physics_step = self._physics_step
         for _ in range(self.control_ticks_per_action):
-            q = d.qpos[qpos_sel].copy()  # the controller may keep it
-            task = self._task()
+            q = qpos.copy() if qpos is not None else d.qpos[qpos_sel].copy()  # the controller may keep it
+            task = task_of_tick()
             cmd = controller.step(q, task, dt_control)
             qdot = cmd.qdot
-            d.ctrl[act_sel] = qdot
+            if ctrl is not None:
+                ctrl[:] = qdot
+            else:
+                d.ctrl[act_sel] = qdot
             qdot_sq += float(qdot @ qdot)
             solve_time += cmd.solve_time_s
             not_ok += not cmd.ok
             force_max = max(force_max, self._last_force)
-            self._before_physics()
-            advance_physics(m, d, n_phys)
+            before_physics()
+            # advance_physics(m, d, n_phys), its flags read once per agent step
+            if n_phys > 1:
+                opt.disableflags = flags | _SENSOR_OFF
+                try:
+                    mujoco.mj_step(m, d, n_phys - 1)
+                finally:
+                    opt.disableflags = flags
+            mujoco.mj_step(m, d, 1)
             self._h_v = None
-            self._physics_step += n_phys
-            self.time_s = self._physics_step * self.physics_dt
+            physics_step += n_phys
+            self._physics_step = physics_step
+            self.time_s = physics_step * physics_dt
             self._cmd = cmd
-            self._after_tick()
+            after_tick()
         ticks = self.control_ticks_per_action
         self._qdot_cmd_sq = qdot_sq / ticks
         self._solve_time = solve_time / ticks
@@ -823,8 +850,8 @@ class VKCEnv(gym.Env):
         R1 = d.site_xmat[a].tolist()
         t0, t1, t2 = self._p_e1e2_0
         r0, r1, r2 = relative_position_9((R1[0:3], R1[3:6], R1[6:9]), p1, p2)
-        rel_t = np.array([r0 - t0, r1 - t1, r2 - t2])  # R_w1ᵀ (p_w2 − p_w1) − p_e1e2_0, in e1
-        rel_o = np.array(quat_error_vector(self._Q_e1e2_0, _quat_between(R1, d.site_xmat[b].tolist())))
+        rt0, rt1, rt2 = r0 - t0, r1 - t1, r2 - t2  # R_w1ᵀ (p_w2 − p_w1) − p_e1e2_0, in e1
+        ro0, ro1, ro2 = quat_error_vector(self._Q_e1e2_0, _quat_between(R1, d.site_xmat[b].tolist()))
         tilt_cos = float(d.xmat[sc.table_body, 8])  # (R_table)_zz
         x, y, yaw = d.qpos[self._base_qpos_sel].tolist()
         vx, vy, wz = d.qvel[self._base_qvel_sel].tolist()
@@ -836,8 +863,8 @@ class VKCEnv(gym.Env):
             "time_s": self.time_s,
             "translation_error": float(tracking["translation_error"]),
             "orientation_error": float(tracking["orientation_error"]),
-            "relative_translation_error": _norm3(rel_t),
-            "relative_orientation_error": _norm3(rel_o),
+            "relative_translation_error": _hypot3(rt0, rt1, rt2),
+            "relative_orientation_error": _hypot3(ro0, ro1, ro2),
             "manipulability_left": float(cmd.manipulability_left) if cmd else manip0[0],
             "manipulability_right": float(cmd.manipulability_right) if cmd else manip0[1],
             "vkc_manipulability_left": float(cmd.vkc_manipulability_left) if cmd else np.nan,
@@ -855,8 +882,8 @@ class VKCEnv(gym.Env):
             "base_velocity": base_velocity,
             # v's position is the tools' midpoint (v_pose()[0], without the rotation)
             "p_wv": np.array([0.5 * (p1[0] + p2[0]), 0.5 * (p1[1] + p2[1]), 0.5 * (p1[2] + p2[2])]),
-            "relative_translation_error_vec": rel_t,
-            "relative_orientation_error_vec": rel_o,
+            "relative_translation_error_vec": np.array((rt0, rt1, rt2)),
+            "relative_orientation_error_vec": np.array((ro0, ro1, ro2)),
             "tracking_error_vec": np.asarray(tracking["tracking_error_vec"], dtype=float),
             "weight_multipliers": self.residual.multipliers(self._log_action),
             "action_clipped": self._action_clipped,
