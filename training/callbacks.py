@@ -68,8 +68,36 @@ class CheckpointCallback(BaseCallback):
             self._last_saved = self.model.num_timesteps
 
 
+class EpisodePredictor:
+    """``predict(obs) -> action`` of an SB3 model (deterministic), observations normalised with ``vec_normalize``'s
+    statistics of the moment; for a recurrent model (``ppo_lstm``) it carries the LSTM state from step to step and
+    :meth:`reset` starts a new episode (``evaluate_episodes`` calls it before each)."""
+
+    def __init__(self, model, vec_normalize=None):
+        self.model = model
+        self.vec_normalize = vec_normalize
+        self._state = None
+        self._start = True
+
+    def reset(self) -> None:
+        self._state, self._start = None, True
+
+    def __call__(self, obs):
+        if self.vec_normalize is not None:
+            obs = self.vec_normalize.normalize_obs(obs)
+        action, self._state = self.model.predict(
+            obs, state=self._state, episode_start=np.array([self._start]), deterministic=True
+        )
+        self._start = False
+        return action
+
+
 def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, float]:
     """Run one episode per seed with ``predict(obs) -> action``; mean return, length, termination rate and metrics.
+
+    A ``predict`` with a ``reset()`` method (:class:`EpisodePredictor`) has it called before each episode. An env
+    whose one step is a whole episode (:class:`vkc_gym.wrappers.SensingDecision`) reports the episode's per-step
+    series as ``info["episode_<name>"]``; they are used in place of the step's values.
 
     When the env reports ``interaction_force`` and ``force_oscillation_n`` (TableCarry), also ``mean_objective``:
     the mean over the episodes of the task's objective ``J`` as :func:`vkc_gym.baselines.episode_scores` computes it
@@ -82,6 +110,8 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
     returns, lengths, terminations, objectives, force_means = [], [], [], [], []
     metric_sums: dict[str, list[float]] = {key: [] for key in INFO_METRICS}
     for seed in seeds:
+        if hasattr(predict, "reset"):
+            predict.reset()
         obs, _ = env.reset(seed=int(seed))
         total, steps, sums = 0.0, 0, {}
         series: dict[str, list[float]] = {"interaction_force": [], "force_oscillation_n": [], "base_jerk": []}
@@ -92,7 +122,9 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
             for key, value in scalar_info_metrics(info).items():
                 sums[key] = sums.get(key, 0.0) + value
             for key, values in series.items():
-                if key in info:
+                if f"episode_{key}" in info:
+                    values.extend(float(x) for x in info[f"episode_{key}"])
+                elif key in info:
                     values.append(float(info[key]))
             if terminated or truncated:
                 break
@@ -102,8 +134,9 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
         for key, value in sums.items():
             metric_sums[key].append(value / steps)
         force, oscillation = series["interaction_force"], series["force_oscillation_n"]
-        if len(force) == steps and len(oscillation) == steps:
-            jerk = series["base_jerk"] if len(series["base_jerk"]) == steps else [0.0] * steps
+        n = len(force)
+        if n >= steps and len(oscillation) == n:
+            jerk = series["base_jerk"] if len(series["base_jerk"]) == n else [0.0] * n
             scores = episode_scores(force, oscillation, jerk, bool(terminated))
             objectives.append(scores["objective"])
             force_means.append(scores["interaction_force_mean_n"])
@@ -150,13 +183,7 @@ class HeldOutEvalCallback(BaseCallback):
         return True
 
     def evaluate(self) -> dict[str, float]:
-        vec_normalize = self.model.get_vec_normalize_env()
-
-        def predict(obs):
-            if vec_normalize is not None:
-                obs = vec_normalize.normalize_obs(obs)
-            return self.model.predict(obs, deterministic=True)[0]
-
+        predict = EpisodePredictor(self.model, self.model.get_vec_normalize_env())
         start = time.perf_counter()
         scores = evaluate_episodes(predict, self.env, self.seeds)
         row = {"num_timesteps": float(self.model.num_timesteps), **scores}

@@ -23,7 +23,7 @@ class TrainConfig:
     """Everything that determines a training run (with the code version, recorded separately in ``run.json``).
 
     Attributes:
-        algo: ``sac``, ``ppo`` or ``td3``.
+        algo: ``sac``, ``ppo``, ``td3`` or ``ppo_lstm`` (sb3-contrib's ``RecurrentPPO``).
         env_id: Gymnasium id, e.g. ``vkc_gym/TableCarry-v0``.
         seed: master seed [-]: network initialisation, exploration and every training episode's seed derive from it.
         n_envs: parallel training environments (``SubprocVecEnv`` when > 1, ``DummyVecEnv`` when 1).
@@ -222,14 +222,14 @@ def log_interval(config: TrainConfig) -> int:
 
 def rollout_size(config: TrainConfig) -> int | None:
     """PPO's agent steps per rollout, ``n_steps × n_envs`` (its ``learn`` always runs whole rollouts); else ``None``."""
-    if config.algo != "ppo":
+    if config.algo not in hyperparams.ON_POLICY:
         return None
     import inspect
 
     from training.hyperparams import algorithm_class
 
     n_steps = config.algo_kwargs.get(
-        "n_steps", inspect.signature(algorithm_class("ppo").__init__).parameters["n_steps"].default
+        "n_steps", inspect.signature(algorithm_class(config.algo).__init__).parameters["n_steps"].default
     )
     return int(n_steps) * config.n_envs
 

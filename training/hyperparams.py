@@ -42,8 +42,13 @@ import yaml
 
 from training.errors import ConfigError
 
-ALGORITHMS = ("sac", "ppo", "td3")
+ALGORITHMS = ("sac", "ppo", "td3", "ppo_lstm")
 OFF_POLICY = frozenset({"sac", "td3"})
+#: On-policy algorithms (whole rollouts of ``n_steps × n_envs``); ``ppo_lstm`` is sb3-contrib's ``RecurrentPPO``
+#: (rl-baselines3-zoo's name for it), a PPO whose actor and critic carry an LSTM state through the episode.
+ON_POLICY = frozenset({"ppo", "ppo_lstm"})
+#: Recurrent algorithms: their ``predict`` takes and returns the LSTM state (reset at each episode start).
+RECURRENT = frozenset({"ppo_lstm"})
 
 #: Run keys with their expected types (``None`` allowed where the default is ``None``).
 RUN_KEYS: dict[str, tuple[type, ...]] = {
@@ -117,8 +122,17 @@ YamlLoader.add_implicit_resolver(
 
 
 def algorithm_class(algo: str) -> type:
-    """The Stable-Baselines3 class for ``algo`` (``sac`` → ``stable_baselines3.SAC``)."""
+    """The Stable-Baselines3 class for ``algo`` (``sac`` → ``stable_baselines3.SAC``; ``ppo_lstm`` →
+    ``sb3_contrib.RecurrentPPO``, which needs the ``train`` extra's sb3-contrib)."""
     check_algorithm(algo)
+    if algo == "ppo_lstm":
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError as err:
+            raise ConfigError(
+                "algorithm 'ppo_lstm' needs sb3-contrib (pip install 'vkc-gym[train]')"
+            ) from err
+        return RecurrentPPO
     import stable_baselines3
 
     return getattr(stable_baselines3, algo.upper())
@@ -384,6 +398,7 @@ _VALUE_RULES: dict[Any, Any] = {
     "train_freq": "train_freq",
     ("sac", "ent_coef"): "sac_ent_coef",
     ("ppo", "ent_coef"): _NONNEG,
+    ("ppo_lstm", "ent_coef"): _NONNEG,
     "target_entropy": "target_entropy",
     "clip_range": "schedule",
     "clip_range_vf": "schedule_or_null",
@@ -403,6 +418,10 @@ _POLICY_VALUE_RULES: dict[str, Any] = {
     "use_expln": _BOOL,
     "full_std": _BOOL,
     "clip_mean": _POS,
+    "lstm_hidden_size": _INT_GE1,
+    "n_lstm_layers": _INT_GE1,
+    "shared_lstm": _BOOL,
+    "enable_critic_lstm": _BOOL,
 }
 
 

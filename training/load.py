@@ -16,7 +16,7 @@ import yaml
 from training.callbacks import MODEL_FILE, VECNORMALIZE_FILE
 from training.config import TrainConfig
 from training.errors import RunDirError, TrainingError
-from training.hyperparams import algorithm_class
+from training.hyperparams import ALGORITHMS, algorithm_class
 from training.run_dir import CONFIG_FILE, SNAPSHOT_KINDS, ZOO_BEST_MODEL, RunDir
 
 
@@ -166,8 +166,8 @@ def load_zoo_policy(run_dir: str | Path, which: str = "best") -> ResidualPolicy:
                 block["max_episode_steps"] = args["env_kwargs"]["max_episode_steps"]
     except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError, TrainingError) as err:
         raise RunDirError(f"corrupt {where}: unreadable {ZOO_ARGS_FILE} / {CONFIG_FILE} ({err})") from err
-    if algo not in ("sac", "ppo", "td3"):
-        raise RunDirError(f"{where}: algorithm {algo!r} is not one of vkc-train's (sac, ppo, td3)")
+    if algo not in ALGORITHMS:
+        raise RunDirError(f"{where}: algorithm {algo!r} is not one of vkc-train's ({', '.join(ALGORITHMS)})")
     rate = block.get("action_rate_limit")
     config = TrainConfig(
         algo=algo,

@@ -59,7 +59,7 @@ def build_model(config: TrainConfig, venv, tensorboard_log: str | None = None):
     cls = algorithm_class(config.algo)
     kwargs = algo_constructor_kwargs(config)
     if config.action_noise_std is not None:
-        if config.algo == "ppo":
+        if not config.off_policy:
             raise TrainingError("action_noise_std applies to sac and td3 only (PPO explores with its own std)")
         n = venv.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(n), np.full(n, config.action_noise_std))
