@@ -42,6 +42,8 @@ class TrainConfig:
         action_rate_limit: if set, the agent's action is a rate: the env's residual moves by at most this much per
             agent step [action units / step], handed to the env as its ``action_rate_limit`` argument (the env
             applies it); ``None``: as ``env_kwargs`` say.
+        env_wrappers: env wrappers around each env, in order, as ``{name: {keyword: value}}`` with names from
+            ``vkc_gym.wrappers.WRAPPERS`` (the zoo's ``env_wrapper``; the formulations of docs/residual.md).
         log_interval: TensorBoard period [agent steps, summed over envs] of the ``train/*``, ``rollout/*`` and
             ``time/*`` points (PPO: rounded to whole rollouts); ``None``: ``auto_log_interval(total_timesteps)``.
     """
@@ -63,6 +65,7 @@ class TrainConfig:
     action_noise_std: float | None = None
     action_rate_limit: float | None = None
     log_interval: int | None = None
+    env_wrappers: list[dict[str, dict[str, Any]]] = field(default_factory=list)
 
     @property
     def off_policy(self) -> bool:
@@ -202,6 +205,7 @@ def from_block(
         action_noise_std=None if run["action_noise_std"] is None else float(run["action_noise_std"]),
         action_rate_limit=None if run["action_rate_limit"] is None else float(run["action_rate_limit"]),
         log_interval=run["log_interval"],
+        env_wrappers=copy.deepcopy(list(run["env_wrappers"])),
     )
 
 

@@ -67,7 +67,8 @@ RESIDUAL_OBS_KEY = "weight_multipliers"
 
 
 def make_env(config: TrainConfig, render_mode: str | None = None, raw: bool = False) -> gym.Env:
-    """One env of ``config`` (``gym.make`` with its kwargs and ``max_episode_steps``); bad kwargs → ``ConfigError``.
+    """One env of ``config`` (``gym.make`` with its kwargs and ``max_episode_steps``, inside ``config.env_wrappers``);
+    bad kwargs or wrapper arguments → ``ConfigError``.
 
     ``config.action_rate_limit`` (the zoo YAML's former ``env_wrapper: training.envs.RateLimitedResidual``) is
     handed to the env as its own ``action_rate_limit`` argument: the env applies the rate rule, nothing in
@@ -94,6 +95,14 @@ def make_env(config: TrainConfig, render_mode: str | None = None, raw: bool = Fa
         raise ConfigError(f"bad env kwargs {config.env_kwargs!r} for {config.env_id!r}: {err}") from err
     except ValueError as err:  # envs refuse bad option values with ValueError naming them
         raise ConfigError(f"bad env kwargs for {config.env_id!r}: {err}") from err
+    if config.env_wrappers:
+        from vkc_gym.wrappers import apply_wrappers
+
+        try:
+            env = apply_wrappers(env, config.env_wrappers)
+        except ValueError as err:  # the wrappers refuse bad arguments with ValueError naming them
+            env.close()
+            raise ConfigError(str(err)) from err
     check_spaces(env, config.env_id)
     return env
 

@@ -15,7 +15,8 @@ front ends read the same recipe:
 
 ``vkc-train`` turns the zoo spellings into its run keys (``RUN_KEYS``, the fields of ``TrainConfig``):
 ``env_kwargs.max_episode_steps`` → ``max_episode_steps``; ``env_wrapper: [training.envs.RateLimitedResidual:
-{max_delta: d}]`` → ``action_rate_limit: d``; ``callback: [training.callbacks.ZeroResidual: {init_std: s}]`` →
+{max_delta: d}]`` → ``action_rate_limit: d``; the other ``env_wrapper`` entries, each one of
+``vkc_gym.wrappers.WRAPPERS`` (``{vkc_gym.wrappers.ObservationHistory: {k: 8}}``), → ``env_wrappers``, in order; ``callback: [training.callbacks.ZeroResidual: {init_std: s}]`` →
 ``residual_init_std: s``; ``noise_type: normal`` with ``noise_std: s`` → ``action_noise_std: s``. The run keys may
 also be given directly (``--hp max_episode_steps=300``); the last value set wins.
 
@@ -65,6 +66,7 @@ RUN_KEYS: dict[str, tuple[type, ...]] = {
     "max_episode_steps": (int, type(None)),
     "action_rate_limit": (float, int, type(None)),
     "log_interval": (int, type(None)),
+    "env_wrappers": (list,),
 }
 #: Run keys that only ``vkc-train`` reads; in a file they live in the ``vkc-train:`` section (``VKC_TRAIN_SECTION``).
 VKC_TRAIN_KEYS = ("eval_freq", "n_eval_episodes", "checkpoint_freq", "log_interval")
@@ -251,8 +253,13 @@ def from_zoo(block: dict[str, Any]) -> dict[str, Any]:
     if isinstance(env_kwargs, dict) and "max_episode_steps" in env_kwargs:
         out["max_episode_steps"] = env_kwargs.pop("max_episode_steps")
     if "env_wrapper" in out:
-        kwargs = _single_class(out.pop("env_wrapper"), "env_wrapper", RATE_LIMIT_WRAPPER, "max_delta")
-        out["action_rate_limit"] = None if kwargs is None else kwargs.get("max_delta")
+        value = out.pop("env_wrapper")
+        items = [] if value is None else (value if isinstance(value, list) else [value])
+        rate = [i for i in items if _wrapper_name(i) == RATE_LIMIT_WRAPPER]
+        if rate or not items:
+            kwargs = None if not rate else _single_class(rate, "env_wrapper", RATE_LIMIT_WRAPPER, "max_delta")
+            out["action_rate_limit"] = None if kwargs is None else kwargs.get("max_delta")
+        out["env_wrappers"] = [_wrapper_entry(i) for i in items if _wrapper_name(i) != RATE_LIMIT_WRAPPER]
     if "callback" in out:
         kwargs = _single_class(out.pop("callback"), "callback", ZERO_RESIDUAL_CALLBACK, "init_std")
         out["residual_init_std"] = None if kwargs is None else kwargs.get("init_std")
@@ -290,7 +297,33 @@ def to_zoo(block: Mapping[str, Any]) -> dict[str, Any]:
         out["callback"] = [{ZERO_RESIDUAL_CALLBACK: {"init_std": block["residual_init_std"]}}]
     if block.get("action_noise_std") is not None:
         out["noise_type"], out["noise_std"] = "normal", block["action_noise_std"]
+    if block.get("env_wrappers"):
+        out["env_wrapper"] = copy.deepcopy(list(block["env_wrappers"]))
     return out
+
+
+def _wrapper_name(item: Any) -> Any:
+    if isinstance(item, str):
+        return item
+    if isinstance(item, dict) and len(item) == 1:
+        return next(iter(item))
+    raise ConfigError(f"env_wrapper entry {item!r} must be a class name or {{name: {{keyword: value}}}}")
+
+
+def _wrapper_entry(item: Any) -> dict[str, dict[str, Any]]:
+    """One ``env_wrapper`` entry as ``{name: {keyword: value}}``, its name one of ``vkc_gym.wrappers.WRAPPERS``."""
+    from vkc_gym.wrappers import WRAPPERS
+
+    name = _wrapper_name(item)
+    if name not in WRAPPERS:
+        raise ConfigError(
+            f"env_wrapper {name!r} is not supported by vkc-train (valid: {', '.join([RATE_LIMIT_WRAPPER, *WRAPPERS])})"
+        )
+    kwargs = {} if isinstance(item, str) else item[name]
+    kwargs = {} if kwargs is None else kwargs
+    if not isinstance(kwargs, dict):
+        raise ConfigError(f"env_wrapper {name}: arguments must be {{keyword: value}}, got {kwargs!r}")
+    return {name: dict(kwargs)}
 
 
 def _single_class(value: Any, key: str, supported: str, argument: str) -> dict[str, Any] | None:
@@ -334,6 +367,8 @@ def validate(algo: str, block: Mapping[str, Any]) -> None:
         raise ConfigError(
             f"hyperparameter 'log_interval' must be a positive integer or null, got {block['log_interval']!r}"
         )
+    for entry in block.get("env_wrappers") or ():
+        _wrapper_entry(entry)  # raises on an unknown wrapper or malformed arguments
     for key in ("residual_init_std", "action_noise_std", "action_rate_limit"):
         if block.get(key) is not None and not block[key] > 0:
             raise ConfigError(f"hyperparameter {key!r} must be > 0 or null, got {block[key]!r}")

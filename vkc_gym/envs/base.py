@@ -570,6 +570,10 @@ class VKCEnv(gym.Env):
         #: ‖f_v‖ [N] read by the last tick's :meth:`_task` (TableCarry sets it), the source of interaction_force_max
         self._last_force = 0.0
         self._warned_no_display = False
+        #: called as ``tick_hook(tick)`` before each controller tick of a step (``tick`` in
+        #: ``[0, control_ticks_per_action)``), or ``None``: the seam for :class:`vkc_gym.wrappers.ResidualRamp`,
+        #: which sets it for the length of its ``step`` only (so a copied or pickled env never holds it)
+        self.tick_hook = None
 
     def _merge_config(self, controller_config) -> ControllerConfig:
         """The analytic configuration: :meth:`default_config` with the fields ``controller_config`` was given."""
@@ -720,11 +724,21 @@ class VKCEnv(gym.Env):
         a, clipped = self.residual.check(action)
         if not self._episode_analytic:
             self._action_clipped = clipped
-            self._log_action[:] = a
-            config = self.residual.config(a)
-            if config is not self._config:
-                self.controller.set_config(config)
-                self._config = config
+            self.set_applied_residual(a)
+
+    @property
+    def applied_residual(self) -> np.ndarray:
+        """The residual ``a`` in force (log-scale multipliers, the observation's ``weight_multipliers``; a copy)."""
+        return self._log_action.copy()
+
+    def set_applied_residual(self, a) -> None:
+        """Put the residual ``a`` (``[−1, 1]ⁿ``, already through the task's action rules) in force from the next
+        controller tick: the controller's weights and the task's env-side groups (TableCarry's virtual mass)."""
+        self._log_action[:] = a
+        config = self.residual.config(self._log_action)
+        if config is not self._config:
+            self.controller.set_config(config)
+            self._config = config
 
     def _simulate(self) -> bool:
         """One agent step: ``control_ticks_per_action`` controller ticks, each ``physics_steps_per_control``
@@ -737,7 +751,10 @@ class VKCEnv(gym.Env):
         force_max = 0.0
         qpos_sel, act_sel = self._qpos_sel, self._act_sel
         controller, dt_control = self.controller, self.control_dt
-        for _ in range(self.control_ticks_per_action):
+        hook = self.tick_hook
+        for tick in range(self.control_ticks_per_action):
+            if hook is not None:
+                hook(tick)
             q = d.qpos[qpos_sel].copy()  # the controller may keep it
             task = self._task()
             cmd = controller.step(q, task, dt_control)
