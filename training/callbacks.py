@@ -92,23 +92,21 @@ class EpisodePredictor:
         return action
 
 
-def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, float]:
-    """Run one episode per seed with ``predict(obs) -> action``; mean return, length, termination rate and metrics.
+def score_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> list[dict]:
+    """One episode per seed with ``predict(obs) -> action``: per episode its ``seed``, ``return``, ``length``
+    (agent steps), ``terminated``, ``termination_reason``, the mean of each scalar ``INFO_METRICS`` entry
+    (``metrics``) and, when the env reports ``interaction_force`` and ``force_oscillation_n`` (TableCarry),
+    ``objective`` (J, as :func:`vkc_gym.baselines.episode_scores` computes it from the per-step series: mean force
+    + 2 × the episode RMS of the oscillation + 100 N if terminated; ``base_jerk`` too when reported, else zeros)
+    and ``interaction_force_mean_n``.
 
     A ``predict`` with a ``reset()`` method (:class:`EpisodePredictor`) has it called before each episode. An env
     whose one step is a whole episode (:class:`vkc_gym.wrappers.SensingDecision`) reports the episode's per-step
     series as ``info["episode_<name>"]``; they are used in place of the step's values.
-
-    When the env reports ``interaction_force`` and ``force_oscillation_n`` (TableCarry), also ``mean_objective``:
-    the mean over the episodes of the task's objective ``J`` as :func:`vkc_gym.baselines.episode_scores` computes it
-    from the per-step series (mean force + 2 × the episode RMS of the oscillation + 100 N if terminated; ``base_jerk``
-    too when reported, else zeros), the score the held-out benchmark uses; ``mean_interaction_force`` is then that
-    function's force mean as well.
     """
     from vkc_gym.baselines import episode_scores
 
-    returns, lengths, terminations, objectives, force_means = [], [], [], [], []
-    metric_sums: dict[str, list[float]] = {key: [] for key in INFO_METRICS}
+    rows = []
     for seed in seeds:
         if hasattr(predict, "reset"):
             predict.reset()
@@ -128,28 +126,45 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
                     values.append(float(info[key]))
             if terminated or truncated:
                 break
-        returns.append(total)
-        lengths.append(steps)
-        terminations.append(float(terminated))
-        for key, value in sums.items():
-            metric_sums[key].append(value / steps)
+        row = {
+            "seed": int(seed),
+            "return": total,
+            "length": steps,
+            "terminated": bool(terminated),
+            "termination_reason": str(info.get("termination_reason", "")) if terminated else "",
+            "metrics": {key: value / steps for key, value in sums.items()},
+        }
         force, oscillation = series["interaction_force"], series["force_oscillation_n"]
         n = len(force)
         if n >= steps and len(oscillation) == n:
             jerk = series["base_jerk"] if len(series["base_jerk"]) == n else [0.0] * n
             scores = episode_scores(force, oscillation, jerk, bool(terminated))
-            objectives.append(scores["objective"])
-            force_means.append(scores["interaction_force_mean_n"])
+            row["objective"] = scores["objective"]
+            row["interaction_force_mean_n"] = scores["interaction_force_mean_n"]
+        rows.append(row)
+    return rows
+
+
+def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, float]:
+    """Run one episode per seed (:func:`score_episodes`); mean return, length, termination rate and metrics.
+
+    When the env reports ``interaction_force`` and ``force_oscillation_n`` (TableCarry), also ``mean_objective``:
+    the mean over the episodes of the task's objective ``J``; ``mean_interaction_force`` is then J's force mean.
+    """
+    rows = score_episodes(predict, env, seeds)
     out = {
-        "mean_reward": float(np.mean(returns)),
-        "std_reward": float(np.std(returns)),
-        "mean_ep_length": float(np.mean(lengths)),
-        "termination_rate": float(np.mean(terminations)),
+        "mean_reward": float(np.mean([r["return"] for r in rows])),
+        "std_reward": float(np.std([r["return"] for r in rows])),
+        "mean_ep_length": float(np.mean([r["length"] for r in rows])),
+        "termination_rate": float(np.mean([float(r["terminated"]) for r in rows])),
     }
-    out.update({f"mean_{key}": float(np.mean(v)) for key, v in metric_sums.items() if len(v) == len(seeds)})
-    if len(objectives) == len(seeds):
-        out["mean_objective"] = float(np.mean(objectives))
-        out["mean_interaction_force"] = float(np.mean(force_means))
+    for key in INFO_METRICS:
+        values = [r["metrics"][key] for r in rows if key in r["metrics"]]
+        if len(values) == len(rows):
+            out[f"mean_{key}"] = float(np.mean(values))
+    if all("objective" in r for r in rows):
+        out["mean_objective"] = float(np.mean([r["objective"] for r in rows]))
+        out["mean_interaction_force"] = float(np.mean([r["interaction_force_mean_n"] for r in rows]))
     return out
 
 

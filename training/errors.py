@@ -21,7 +21,7 @@ class MissingExtraError(TrainingError):
 
 #: the modules each optional extra of pyproject.toml brings that ``training`` imports
 EXTRA_MODULES = {
-    "train": ("torch", "stable_baselines3"),
+    "train": ("torch", "stable_baselines3", "sb3_contrib"),
     "search": ("ray",),
 }
 

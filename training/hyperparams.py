@@ -16,7 +16,8 @@ front ends read the same recipe:
 ``vkc-train`` turns the zoo spellings into its run keys (``RUN_KEYS``, the fields of ``TrainConfig``):
 ``env_kwargs.max_episode_steps`` → ``max_episode_steps``; ``env_wrapper: [training.envs.RateLimitedResidual:
 {max_delta: d}]`` → ``action_rate_limit: d``; the other ``env_wrapper`` entries, each one of
-``vkc_gym.wrappers.WRAPPERS`` (``{vkc_gym.wrappers.ObservationHistory: {k: 8}}``), → ``env_wrappers``, in order; ``callback: [training.callbacks.ZeroResidual: {init_std: s}]`` →
+``vkc_gym.wrappers.WRAPPERS`` (``{vkc_gym.wrappers.ObservationHistory: {k: 8}}``), → ``env_wrappers``, in order;
+``callback: [training.callbacks.ZeroResidual: {init_std: s}]`` →
 ``residual_init_std: s``; ``noise_type: normal`` with ``noise_std: s`` → ``action_noise_std: s``. The run keys may
 also be given directly (``--hp max_episode_steps=300``); the last value set wins.
 
@@ -131,9 +132,7 @@ def algorithm_class(algo: str) -> type:
         try:
             from sb3_contrib import RecurrentPPO
         except ImportError as err:
-            raise ConfigError(
-                "algorithm 'ppo_lstm' needs sb3-contrib (pip install 'vkc-gym[train]')"
-            ) from err
+            raise ConfigError("algorithm 'ppo_lstm' needs sb3-contrib (pip install 'vkc-gym[train]')") from err
         return RecurrentPPO
     import stable_baselines3
 

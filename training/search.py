@@ -15,6 +15,8 @@ conditions-aware rule, searched on Ray.
                                      [--reuse vkc_gym/data/table_carry_safe_search.json]
     python -m training.search train  --seeds 1 2 3 [--runs-root runs/seeds] [--address ADDR] [--workers 2]
                                      VKC-TRAIN-ARGS (e.g. --algo ppo --timesteps 102400)
+    python -m training.search compare [--runs-root runs/compare] [--timesteps 51200] [--episodes 40]
+                                     [--candidates mlp lstm history bandit ramp] (:mod:`training.compare`)
 
 **What is searched.** A grid over the two weight groups that move the interaction force (issue 13: the four QP
 weight groups barely do, so they stay at 1): the admittance damping ``D`` and the virtual mass ``M``, as
@@ -653,8 +655,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["train"]:
         return train_main(argv[1:])
+    if argv[:1] == ["compare"]:
+        from training.compare import main as compare_main
+
+        return compare_main(argv[1:])
     p = argparse.ArgumentParser(prog="python -m training.search", description=__doc__.split("\n\n")[0])
-    p.add_argument("command", choices=("tune", "va", "oracle", "safe", "adopt", "conditions", "so", "train"))
+    p.add_argument(
+        "command", choices=("tune", "va", "oracle", "safe", "adopt", "conditions", "so", "train", "compare")
+    )
     p.add_argument("--search", type=Path, default=SEARCH_FILE, help="va: the search file to update")
     p.add_argument("--gains", type=_positive_float, nargs="+", default=list(VA_GAINS), help="va / tune: gains α")
     p.add_argument("--out", type=Path, default=None, help="output JSON (default: the shipped file it replaces)")

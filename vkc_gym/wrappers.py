@@ -109,7 +109,7 @@ class SensingDecision(gym.Wrapper):
             raise ValueError(f"SensingDecision sensing_s must be a number in (0, 10] [s], got {sensing_s!r}")
         self.sensing_s = float(sensing_s)
         dt = float(env.unwrapped.dt)
-        self.sensing_steps = max(1, int(round(self.sensing_s / dt)))
+        self.sensing_steps = max(1, round(self.sensing_s / dt))
         space = _flat_box(env, "SensingDecision")
         n = space.shape[0]
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2 * n,), np.float32)
