@@ -158,7 +158,7 @@ def test_malformed_files_are_refused(tmp_path, text, message):
 def test_unreadable_file_and_unknown_algorithm(tmp_path):
     with pytest.raises(ConfigError, match="cannot read hyperparameter file"):
         hp.load_file(tmp_path / "missing.yml")
-    with pytest.raises(ConfigError, match=r"unknown algorithm 'a2c' \(valid: sac, ppo, td3\)"):
+    with pytest.raises(ConfigError, match=r"unknown algorithm 'a2c' \(valid: sac, ppo, td3, ppo_lstm\)"):
         hp.resolve("a2c", "X-v0")
 
 
@@ -167,7 +167,7 @@ ZOO_KEYS = {"n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "env_w
             "noise_std", "frame_stack", "monitor_kwargs", "vec_env_wrapper"}  # fmt: skip
 
 
-@pytest.mark.parametrize("algo", hp.ALGORITHMS)
+@pytest.mark.parametrize("algo", ["sac", "ppo", "td3"])
 def test_every_packaged_block_is_valid_and_zoo_compatible(algo):
     data = hp.load_file(hp.hyperparams_path(algo))
     assert "vkc_gym/TableCarry-v0" in data
@@ -203,3 +203,69 @@ def test_the_ppo_recipe_has_a_block_for_the_id_that_trains_what_j_scores():
         assert (u.action_mode, u.action_rate_limit, env.spec.max_episode_steps) == ("target", 0.01, 300)
     finally:
         env.close()
+
+
+def test_the_recurrent_recipe_is_ppos_on_table_carry_j_with_an_lstm():
+    """ppo_lstm (sb3-contrib's RecurrentPPO): its file is zoo-compatible and its TableCarryJ-v0 block is PPO's
+    recipe with MlpLstmPolicy; LSTM options are checked like the others."""
+    from sb3_contrib import RecurrentPPO
+
+    assert hp.algorithm_class("ppo_lstm") is RecurrentPPO
+    data = hp.load_file(hp.hyperparams_path("ppo_lstm"))
+    constructor = set(hp.algorithm_arguments("ppo_lstm"))
+    for env_id, block in data.items():
+        if env_id != hp.VKC_TRAIN_SECTION:
+            assert set(block) - ZOO_KEYS <= constructor, (env_id, set(block) - ZOO_KEYS - constructor)
+    lstm, ppo = hp.resolve("ppo_lstm", "vkc_gym/TableCarryJ-v0"), hp.resolve("ppo", "vkc_gym/TableCarryJ-v0")
+    assert lstm["policy"] == "MlpLstmPolicy" and lstm["policy_kwargs"]["lstm_hidden_size"] == 64
+    same = (
+        "n_steps",
+        "batch_size",
+        "n_epochs",
+        "gamma",
+        "gae_lambda",
+        "learning_rate",
+        "max_episode_steps",
+        "normalize",
+    )
+    assert {k: lstm[k] for k in same} == {k: ppo[k] for k in same}
+    with pytest.raises(ConfigError, match=r"'policy_kwargs.lstm_hidden_size' must be an integer >= 1, got 0"):
+        hp.resolve("ppo_lstm", "vkc_gym/TableCarryJ-v0", [("policy_kwargs.lstm_hidden_size", 0)])
+    with pytest.raises(ConfigError, match="unknown policy 'MlpPolicy' for ppo_lstm"):
+        hp.resolve("ppo_lstm", "vkc_gym/TableCarryJ-v0", [("policy", "MlpPolicy")])
+
+
+def test_env_wrappers_in_the_zoo_spelling_become_a_run_key_and_back(tmp_path):
+    path = _write(
+        tmp_path,
+        "default:\n  env_wrapper:\n    - vkc_gym.wrappers.ResidualRamp\n"
+        "    - vkc_gym.wrappers.ObservationHistory: {k: 4}\n",
+    )
+    block = hp.resolve("ppo", "X-v0", path=path)
+    assert block["env_wrappers"] == [
+        {"vkc_gym.wrappers.ResidualRamp": {}},
+        {"vkc_gym.wrappers.ObservationHistory": {"k": 4}},
+    ]
+    assert "env_wrapper" not in block and block.get("action_rate_limit") is None
+    assert hp.to_zoo(block)["env_wrapper"] == block["env_wrappers"]  # what rl_zoo3 applies itself
+    entries = [{hp.RATE_LIMIT_WRAPPER: {"max_delta": 0.1}}, "vkc_gym.wrappers.ResidualRamp"]
+    both = hp.resolve("ppo", "X-v0", [("env_wrapper", entries)], path=path)
+    assert both["action_rate_limit"] == 0.1 and both["env_wrappers"] == [{"vkc_gym.wrappers.ResidualRamp": {}}]
+    with pytest.raises(ConfigError, match=r"env_wrapper 'my.Wrapper' is not supported by vkc-train \(valid: "):
+        hp.resolve("ppo", "X-v0", [("env_wrapper", ["my.Wrapper"])], path=path)
+    with pytest.raises(ConfigError, match="arguments must be"):
+        hp.resolve("ppo", "X-v0", [("env_wrappers", [{"vkc_gym.wrappers.ObservationHistory": 3}])], path=path)
+
+
+def test_a_bad_wrapper_argument_is_refused_before_anything_is_written(tmp_path):
+    from training import config as cfg
+    from training.train import train
+
+    config = cfg.from_hyperparams(
+        "ppo",
+        "vkc_gym/TableCarryJ-v0",
+        overrides=[("env_wrapper", [{"vkc_gym.wrappers.ObservationHistory": {"k": 0}}])],
+    )
+    with pytest.raises(ConfigError, match="ObservationHistory k must be an integer >= 1, got 0"):
+        train(config, tmp_path / "run")
+    assert not (tmp_path / "run").exists()

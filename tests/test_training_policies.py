@@ -21,11 +21,14 @@ STEPS = 15
 
 def _config(algo: str) -> TrainConfig:
     kwargs = {"policy_kwargs": {"net_arch": [16, 16]}}
-    if algo != "ppo":
+    if algo in ("sac", "td3"):
         kwargs["buffer_size"] = 100
     else:
         kwargs.update(n_steps=16, batch_size=16)
-    return TrainConfig(algo=algo, env_id=ENV_ID, seed=1, algo_kwargs=kwargs, residual_init_std=0.3)
+    if algo == "ppo_lstm":
+        kwargs["policy_kwargs"]["lstm_hidden_size"] = 8
+    policy = "MlpLstmPolicy" if algo == "ppo_lstm" else "MlpPolicy"
+    return TrainConfig(algo=algo, env_id=ENV_ID, seed=1, policy=policy, algo_kwargs=kwargs, residual_init_std=0.3)
 
 
 @pytest.fixture(scope="module")
@@ -37,17 +40,19 @@ def venv():
 
 @pytest.fixture(scope="module")
 def models(venv):
-    return {algo: build_model(_config(algo), venv) for algo in ("sac", "td3", "ppo")}
+    return {algo: build_model(_config(algo), venv) for algo in ("sac", "td3", "ppo", "ppo_lstm")}
 
 
-@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo", "ppo_lstm"])
 def test_untrained_deterministic_action_is_exactly_zero(models, venv, algo):
     model = models[algo]
     obs = venv.reset()
     rng = np.random.default_rng(0)
     batch = np.concatenate([obs, rng.normal(0, 10, (64, obs.shape[1])).astype(np.float32)])
-    action, _ = model.predict(batch, deterministic=True)
+    action, state = model.predict(batch, deterministic=True)
     assert action.shape == (65, venv.action_space.shape[0])
+    if algo == "ppo_lstm":  # zero however the LSTM's state moves: the action net reads it through zero weights
+        action, _ = model.predict(batch, state=state, episode_start=np.zeros(65, bool), deterministic=True)
     assert np.array_equal(action, np.zeros_like(action))
     if algo != "td3":  # TD3 explores with action noise added while collecting, not in predict
         stochastic, _ = model.predict(batch, deterministic=False)
@@ -87,5 +92,5 @@ def test_untrained_policy_rollout_equals_the_analytic_mode(models):
 
 
 def test_unsupported_model_is_refused():
-    with pytest.raises(TypeError, match="supports SAC, TD3 and PPO"):
+    with pytest.raises(TypeError, match="supports SAC, TD3, PPO and RecurrentPPO"):
         zero_residual_(object())

@@ -192,7 +192,7 @@ def test_ramp_refuses_a_non_vkc_env():
 
 # ------------------------------------------------------------------------------------------ registry and checkers
 def test_apply_wrappers_names_bad_entries():
-    with pytest.raises(ValueError, match="unknown env wrapper 'vkc_gym.wrappers.Nope'"):
+    with pytest.raises(ValueError, match=r"unknown env wrapper 'vkc_gym\.wrappers\.Nope'"):
         apply_wrappers(_env(), [{"vkc_gym.wrappers.Nope": {}}])
     with pytest.raises(ValueError, match="bad arguments"):
         apply_wrappers(_env(), [{"vkc_gym.wrappers.ObservationHistory": {"kk": 3}}])
