@@ -341,7 +341,78 @@ def table_carry(out: Path, metrics: dict) -> list[Path]:
         fig.colorbar(im, ax=ax)
         fig.tight_layout()
         paths.append(_save(fig, folder / "table_carry_search.png"))
+    paths += table_carry_policy_choice(out, metrics)
     return paths
+
+
+#: the residual's weight groups when a metrics file does not name them (``TableCarry-v0``'s registered default)
+DEFAULT_POLICY_GROUPS = ("admittance_damping", "admittance_mass")
+
+
+def policy_choices(folder: Path, metrics: dict) -> list[dict]:
+    """Per episode of the evaluated policy: the drawn delay [ticks] and the D and M multipliers it applied (mean,
+    min and max over the episode, from the saved ``weight_multipliers`` series; 1 is the best constant). Empty
+    when the metrics have no policy, or its series carry no ``weight_multipliers`` or lack either group."""
+    name = metrics.get("policy_name")
+    groups = list(metrics.get("policy_weight_groups") or DEFAULT_POLICY_GROUPS)
+    if not name or "admittance_damping" not in groups or "admittance_mass" not in groups:
+        return []
+    di, mi = groups.index("admittance_damping"), groups.index("admittance_mass")
+    out = []
+    for e in metrics["episodes"]:
+        if e["controller"] != name or "delay_ticks" not in e.get("conditions", {}):
+            continue
+        s = read_npz(Path(folder) / e["timeseries"])
+        if "weight_multipliers" not in s:
+            return []
+        w = np.asarray(s["weight_multipliers"], dtype=float).reshape(len(s["t"]), -1)
+        d, m = w[:, di], w[:, mi]
+        out.append(
+            {
+                "family": e["family"],
+                "seed": e["seed"],
+                "delay_ticks": round(float(e["conditions"]["delay_ticks"])),
+                "damping": (float(d.mean()), float(d.min()), float(d.max())),
+                "mass": (float(m.mean()), float(m.min()), float(m.max())),
+            }
+        )
+    return out
+
+
+def table_carry_policy_choice(out: Path, metrics: dict) -> list[Path]:
+    """The per-episode D and M the evaluated residual applied against the delay drawn for the episode (issue 23,
+    item 7): a policy that identified the delay would spread its choices by delay (the oracle's cells differ by
+    delay); one that holds still sits on 1 (the best constant). Nothing is drawn without a policy."""
+    folder = Path(out) / "table-carry"
+    choices = policy_choices(folder, metrics)
+    if not choices:
+        return []
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharex=True)
+    rng = np.random.default_rng(0)  # a fixed jitter: the figure is the same on every redraw
+    delays = np.array([c["delay_ticks"] for c in choices], dtype=float)
+    x = delays + rng.uniform(-0.18, 0.18, len(choices))
+    for ax, key, label in (
+        (axes[0], "damping", "damping D multiplier (× best constant)"),
+        (axes[1], "mass", "virtual mass M multiplier (× best constant)"),
+    ):
+        mean = np.array([c[key][0] for c in choices])
+        lo = mean - np.array([c[key][1] for c in choices])
+        hi = np.array([c[key][2] for c in choices]) - mean
+        ax.errorbar(x, mean, yerr=[lo, hi], fmt="o", ms=3.5, lw=0.7, capsize=0, color=TC_POLICY_STYLE["color"],
+                    ecolor="0.6", label="episode mean (bar: min–max)")  # fmt: skip
+        ax.axhline(1.0, color="k", ls="--", lw=0.8, label="best constant")
+        ax.set_yscale("log")
+        ax.set_xticks(range(4))
+        ax.set_xlabel("sensing-to-command delay drawn [control ticks of 5 ms]")
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(
+        f"The residual {metrics['policy_name']!r} on {len(choices)} held-out episodes: what it chose against the delay",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return [_save(fig, folder / "table_carry_policy_choice.png")]
 
 
 DRAW = {"lissajous": lissajous, "comparison": comparison, "optimization": optimization, "table-carry": table_carry}

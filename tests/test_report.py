@@ -116,6 +116,10 @@ def _write_all(out, translation_mean=0.0123):
                     "dual_arm_manipulability": np.full_like(t, 0.05),
                     "p_person": np.column_stack([1.9 + 0.5 * t, 0 * t, 0.74 + 0 * t]),
                     "base_pose": np.column_stack([0.5 * t * gain, 0 * t, 0 * t]),
+                    # (D, M) multipliers: the policy "x" picks D × 0.5·seed (the seed is the delay below), M × 2
+                    "weight_multipliers": np.column_stack(
+                        [0.5 * seed + 0.01 * np.sin(t), np.full_like(t, 2.0)] if controller == "x" else [t * 0 + 1] * 2
+                    ),
                 }
                 path = table_carry.episode_file(controller, f, seed)
                 eio.atomic_write_npz(out / "table-carry" / path, **s)
@@ -219,10 +223,27 @@ def test_figures_are_drawn_from_the_files(tmp_path):
         "table_carry_summary.png",
         "table_carry_force.png",
         "table_carry_paths.png",
+        "table_carry_policy_choice.png",
     } <= names
     for p in paths:
         data = p.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5_000, p
+
+
+def test_the_policy_choice_figure_reads_d_and_m_per_episode_against_the_delay(tmp_path):
+    _write_all(tmp_path)
+    metrics = eio.read_metrics(tmp_path, "table-carry")
+    choices = plots.policy_choices(tmp_path / "table-carry", metrics)
+    assert len(choices) == 2 * len(table_carry.FAMILIES)  # the policy's episodes only
+    for c in choices:
+        d_mean, d_min, d_max = c["damping"]
+        assert c["delay_ticks"] == c["seed"]
+        assert d_mean == pytest.approx(0.5 * c["seed"], abs=0.01) and d_min < d_mean < d_max
+        assert c["mass"] == (2.0, 2.0, 2.0)
+    swapped = {**metrics, "policy_weight_groups": ["admittance_mass", "admittance_damping"]}
+    assert plots.policy_choices(tmp_path / "table-carry", swapped)[0]["mass"][0] == pytest.approx(0.5, abs=0.01)
+    assert plots.policy_choices(tmp_path / "table-carry", {**metrics, "policy_name": None}) == []
+    assert plots.table_carry_policy_choice(tmp_path, {**metrics, "policy_name": None}) == []
 
 
 def _set(path, **changes):

@@ -549,6 +549,13 @@ def run(
                 f"the policy in {str(policy_dir)!r} was trained on {trained_on}, not one of {', '.join(POLICY_ENV_IDS)}"
             )
         policy_env_kwargs = policy_env_kwargs_for(getattr(config, "env_kwargs", None), common.robot(), policy_dir)
+        import gymnasium as gym
+
+        import vkc_gym  # noqa: F401  (registers the ids)
+
+        policy_weight_groups = policy_env_kwargs.get("weight_groups") or gym.spec(trained_on).kwargs.get(
+            "weight_groups", ()
+        )
         policy_name = Path(policy_dir).resolve().name
         if policy_name in (*BASELINES, *REFERENCES):
             policy_name = f"policy_{policy_name}"
@@ -672,5 +679,7 @@ def run(
     if policy_dir:
         metrics["policy_dir"] = str(policy_dir)
         metrics["policy_name"] = policy_name
+        # the columns of the policy's weight_multipliers series (evaluation.plots.table_carry_policy_choice)
+        metrics["policy_weight_groups"] = list(policy_weight_groups)
     write_metrics(out, EXPERIMENT, metrics)
     return metrics
