@@ -139,3 +139,21 @@ def test_a_finished_run_is_reused_and_a_short_one_resumed(tmp_path):
     run.write_snapshot("last", 10, {"model.zip": lambda p: p.write_bytes(b"x")})
     assert cmp._run_state(tmp_path / "r", 10) == "done"
     assert json.loads(json.dumps(cmp.compare_seeds(2))) == [501_000, 501_001]
+
+
+def test_a_run_folder_of_another_configuration_is_refused(tmp_path):
+    from training.errors import TrainingError
+    from training.run_dir import RunDir
+
+    RunDir.create(tmp_path / "mlp", TrainConfig(algo="ppo", env_id=cmp.ENV_ID, seed=1), [])
+    with pytest.raises(TrainingError, match="holds another configuration than candidate 'mlp'"):
+        cmp.train_candidates(["mlp"], 1024, 1, tmp_path, None, 1)
+
+
+def test_scores_are_cached_per_snapshot_and_episodes(tmp_path):
+    rows = [{"seed": 501_000, "objective": 8.0, "terminated": False}]
+    assert cmp._read_scores(tmp_path, "best_constant", None, [501_000], 12.0) is None
+    cmp._write_scores(tmp_path, "best_constant", None, [501_000], 12.0, rows)
+    assert cmp._read_scores(tmp_path, "best_constant", None, [501_000], 12.0) == rows
+    assert cmp._read_scores(tmp_path, "best_constant", None, [501_000, 501_001], 12.0) is None
+    assert cmp._read_scores(tmp_path, "best_constant", None, [501_000], 6.0) is None

@@ -29,6 +29,7 @@ to the time limit unless they fail, so this is the simulated steps up to the fai
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -149,6 +150,15 @@ def train_candidates(
             raise TrainingError(f"vkc-train refused the arguments of candidate {name!r}: {' '.join(argv)}") from None
         config = resolve_new(parsed)  # refuses bad overrides before anything starts
         states[name] = _run_state(run_dir, config.total_timesteps)
+        if states[name] != "new":
+            from training.run_dir import RunDir
+
+            conflicts = RunDir.open(run_dir).read_config().differences(config)
+            if conflicts:
+                raise TrainingError(
+                    f"run folder {str(run_dir)!r} holds another configuration than candidate {name!r}: "
+                    f"{'; '.join(conflicts)} (use another --runs-root)"
+                )
         if states[name] == "partial":
             argv = ["--resume", "--run-dir", str(run_dir), "--timesteps", str(c.timesteps(budget)), "--no-progress-bar"]
         if states[name] != "done":
@@ -222,6 +232,31 @@ def score_controller(run_dir: str | None, seeds: Sequence[int], duration_s: floa
         env.close()
 
 
+def _scores_path(runs_root: Path, key: str, run_dir: str | None, seeds: Sequence[int], duration_s: float) -> Path:
+    """``<runs-root>/scores/<key>-<snapshot step>-<first seed>x<n>-<duration>s.json``: one controller's episodes."""
+    step = "const"
+    if run_dir is not None:
+        from training.run_dir import RunDir
+
+        last = RunDir.open(run_dir).snapshot("last", verify=False)
+        step = "none" if last is None else str(last.num_timesteps)
+    return Path(runs_root) / "scores" / f"{key}-{step}-{seeds[0]}x{len(seeds)}-{duration_s:g}s.json"
+
+
+def _read_scores(runs_root, key, run_dir, seeds, duration_s) -> list[dict] | None:
+    path = _scores_path(runs_root, key, run_dir, seeds, duration_s)
+    if not path.is_file():
+        return None
+    rows = json.loads(path.read_text())
+    return rows if [r["seed"] for r in rows] == list(seeds) else None
+
+
+def _write_scores(runs_root, key, run_dir, seeds, duration_s, rows) -> None:
+    from training.search import write_json
+
+    write_json(_scores_path(runs_root, key, run_dir, seeds, duration_s), rows)  # type: ignore[arg-type]
+
+
 def _curve(run_dir: Path, c: Candidate) -> list[dict]:
     from training.run_dir import RunDir
 
@@ -273,17 +308,22 @@ def compare(
 
     states = train_candidates(names, budget, seed, runs_root, address, workers)
     seeds = compare_seeds(episodes)
+    jobs = {"best_constant": None, **{n: str(Path(runs_root) / n) for n in names}}
+    scored: dict[str, list[dict]] = {}
+    for key, run_dir in jobs.items():  # scores of the same episodes of the same snapshot are reused
+        cached = _read_scores(runs_root, key, run_dir, seeds, duration_s)
+        if cached is not None:
+            scored[key] = cached
     ray = _ray(address, workers)
     task = ray.remote(num_cpus=1)(score_controller)
-    jobs = {"best_constant": None, **{n: str(Path(runs_root) / n) for n in names}}
-    refs = {task.remote(run_dir, seeds, duration_s): key for key, run_dir in jobs.items()}
-    scored: dict[str, list[dict]] = {}
+    refs = {task.remote(run_dir, seeds, duration_s): key for key, run_dir in jobs.items() if key not in scored}
     pending = list(refs)
     start = time.perf_counter()
     while pending:
         done, pending = ray.wait(pending, num_returns=1)
         key = refs[done[0]]
         scored[key] = ray.get(done[0])
+        _write_scores(runs_root, key, jobs[key], seeds, duration_s, scored[key])
         j = np.mean([r["objective"] for r in scored[key]])
         print(f"compare: scored {key} on {len(seeds)} episodes: J {j:.2f}  [{time.perf_counter() - start:.0f} s]")
     baseline = scored["best_constant"]
