@@ -405,3 +405,19 @@ def test_table_carry_runs_a_recorded_walk_as_its_own_family(tmp_path, capsys):
     assert "path:zigzag" in m["controllers"]["analytic"]["summary"]["per_family"]
     code, _, err = _run(capsys, "table-carry", "--out", str(tmp_path / "x"), "--paths", str(tmp_path / "none.csv"))
     assert code == 2 and "none.csv" in err
+
+
+def test_table_carry_refuses_a_policy_trained_inside_env_wrappers(tmp_path, monkeypatch):
+    """Its episodes run the bare env: a policy that saw ObservationHistory's stack would be fed the wrong layout."""
+    from types import SimpleNamespace
+
+    from evaluation.experiments import common, table_carry
+    from evaluation.io import EvaluationError
+
+    config = SimpleNamespace(
+        env_id="vkc_gym/TableCarryJ-v0", env_kwargs={}, env_wrappers=[{"vkc_gym.wrappers.ObservationHistory": {"k": 8}}]
+    )
+    monkeypatch.setattr(common, "load_policy", lambda path: SimpleNamespace(config=config))
+    with pytest.raises(EvaluationError, match=r"inside env wrappers \(vkc_gym.wrappers.ObservationHistory\)"):
+        table_carry.run(tmp_path, episodes=1, policy_dir=str(tmp_path / "p"), progress=False)
+    assert not (tmp_path / "table-carry").exists()

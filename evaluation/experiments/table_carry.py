@@ -548,6 +548,12 @@ def run(
             raise EvaluationError(
                 f"the policy in {str(policy_dir)!r} was trained on {trained_on}, not one of {', '.join(POLICY_ENV_IDS)}"
             )
+        if getattr(config, "env_wrappers", None):  # the episodes run the bare env: a wrapped policy is refused
+            names = ", ".join(next(iter(w)) for w in config.env_wrappers)
+            raise EvaluationError(
+                f"the policy in {str(policy_dir)!r} was trained inside env wrappers ({names}), which vkc-eval "
+                "table-carry does not apply; score it with `python -m training.search compare`"
+            )
         policy_env_kwargs = policy_env_kwargs_for(getattr(config, "env_kwargs", None), common.robot(), policy_dir)
         import gymnasium as gym
 
