@@ -7,12 +7,12 @@
 Every candidate (:data:`CANDIDATES`) is a ``vkc-train`` run on ``vkc_gym/TableCarryJ-v0`` (the J-aligned reward,
 target mode) with the same seed and the same budget of simulated agent steps, in ``<runs-root>/<name>``; a folder
 whose run has reached its target is reused, one that stopped short is resumed, a missing one is trained (as Ray
-tasks, ``--workers`` at a time). Then each candidate's final policy (the ``last`` snapshot: no selection on the
-seeds it is scored on) and the best constant (the zero residual: ``TableCarryJ-v0``'s defaults are the best
-constant of the search) run the same :data:`COMPARE_SEED_BASE` + i episodes of ``duration`` s, and the JSON holds,
-per candidate: validation J (mean), J − best_constant with its paired 95 % bootstrap interval
-(:func:`evaluation.metrics.paired_difference`), the success rate with its Wilson interval, the training wall time and
-rate, and the learning curve (the run's held-out evaluations: mean J on ``validation_seeds(5)`` against the
+tasks, ``--workers`` at a time). Then, in ``--workers`` local processes, each candidate's final policy (the ``last``
+snapshot: no selection on the seeds it is scored on) and the best constant (the zero residual: ``TableCarryJ-v0``'s
+defaults are the best constant of the search) run the same :data:`COMPARE_SEED_BASE` + i episodes of ``duration`` s,
+and the JSON holds, per candidate: validation J (mean), J − best_constant with its paired 95 % bootstrap interval
+(:func:`evaluation.metrics.paired_difference`), the success rate with its Wilson interval, the training wall time
+and rate, and the learning curve (the run's held-out evaluations: mean J on ``validation_seeds(5)`` against the
 simulated agent steps). :func:`plot_curves` draws the curves beside it (``.png``).
 
 **Seeds.** The comparison's episodes are validation seeds, ``COMPARE_SEED_BASE + i`` in
@@ -34,7 +34,9 @@ import math
 import sys
 import time
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -304,7 +306,6 @@ def compare(
 ) -> dict:
     """Train what is missing, score every candidate and the best constant on the comparison seeds (module doc)."""
     from training.run_dir import RunDir
-    from training.search import _ray
 
     states = train_candidates(names, budget, seed, runs_root, address, workers)
     seeds = compare_seeds(episodes)
@@ -314,18 +315,17 @@ def compare(
         cached = _read_scores(runs_root, key, run_dir, seeds, duration_s)
         if cached is not None:
             scored[key] = cached
-    ray = _ray(address, workers)
-    task = ray.remote(num_cpus=1)(score_controller)
-    refs = {task.remote(run_dir, seeds, duration_s): key for key, run_dir in jobs.items() if key not in scored}
-    pending = list(refs)
+    todo = [key for key in jobs if key not in scored]
     start = time.perf_counter()
-    while pending:
-        done, pending = ray.wait(pending, num_returns=1)
-        key = refs[done[0]]
-        scored[key] = ray.get(done[0])
-        _write_scores(runs_root, key, jobs[key], seeds, duration_s, scored[key])
-        j = np.mean([r["objective"] for r in scored[key]])
-        print(f"compare: scored {key} on {len(seeds)} episodes: J {j:.2f}  [{time.perf_counter() - start:.0f} s]")
+    # local processes, not Ray tasks: Ray's workers ran at niceness 19 here (measured), starved on a loaded machine
+    with ProcessPoolExecutor(max_workers=max(1, min(workers, len(todo) or 1)), mp_context=get_context("spawn")) as pool:
+        futures = {pool.submit(score_controller, jobs[key], seeds, duration_s): key for key in todo}
+        for future in as_completed(futures):
+            key = futures[future]
+            scored[key] = future.result()
+            _write_scores(runs_root, key, jobs[key], seeds, duration_s, scored[key])
+            j = np.mean([r["objective"] for r in scored[key]])
+            print(f"compare: scored {key} on {len(seeds)} episodes: J {j:.2f}  [{time.perf_counter() - start:.0f} s]")
     baseline = scored["best_constant"]
     out = {
         "env_id": ENV_ID,
