@@ -401,8 +401,8 @@ def table_carry_policy_choice(out: Path, metrics: dict) -> list[Path]:
         ax.errorbar(x, mean, yerr=[lo, hi], fmt="o", ms=3.5, lw=0.7, capsize=0, color=TC_POLICY_STYLE["color"],
                     ecolor="0.6", label="episode mean (bar: min–max)")  # fmt: skip
         ax.axhline(1.0, color="k", ls="--", lw=0.8, label="best constant")
-        ax.set_yscale("log")
         ax.set_xticks(range(4))
+        ax.set_xlim(-0.5, 3.5)
         ax.set_xlabel("sensing-to-command delay drawn [control ticks of 5 ms]")
         ax.set_ylabel(label, fontsize=8)
         ax.grid(alpha=0.3)
