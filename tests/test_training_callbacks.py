@@ -102,3 +102,40 @@ def torch_no_grad():
     import torch
 
     return torch.no_grad()
+
+
+def test_the_episode_predictor_starts_each_episode_afresh():
+    """A recurrent model's state is carried within an episode and dropped at the next (episode_start)."""
+    from training.callbacks import EpisodePredictor
+
+    class Model:
+        def __init__(self):
+            self.calls = []
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=False):
+            self.calls.append((state, bool(episode_start[0]), deterministic))
+            return np.zeros(1), (0 if state is None else state + 1)
+
+    model = Model()
+    predict = EpisodePredictor(model)
+    for _ in range(2):
+        predict.reset()
+        for _ in range(3):
+            predict(np.zeros(2))
+    assert model.calls == [(None, True, True), (0, False, True), (1, False, True)] * 2
+
+
+def test_j_of_a_one_step_episode_is_scored_on_its_whole_series():
+    """SensingDecision's one step reports the inner episode's series: J equals the plain env's at the zero action."""
+    import gymnasium as gym
+
+    import vkc_gym  # noqa: F401
+    from training.callbacks import evaluate_episodes
+    from vkc_gym.wrappers import SensingDecision
+
+    zero = np.zeros(2, np.float32)
+    plain = evaluate_episodes(lambda obs: zero, gym.make("vkc_gym/TableCarryJ-v0", max_episode_steps=12), [3])
+    env = SensingDecision(gym.make("vkc_gym/TableCarryJ-v0", max_episode_steps=12), sensing_s=0.2)
+    wrapped = evaluate_episodes(lambda obs: zero, env, [3])
+    assert wrapped["mean_ep_length"] == 1
+    assert wrapped["mean_objective"] == pytest.approx(plain["mean_objective"], rel=1e-12)

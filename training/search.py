@@ -660,9 +660,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return compare_main(argv[1:])
     p = argparse.ArgumentParser(prog="python -m training.search", description=__doc__.split("\n\n")[0])
-    p.add_argument(
-        "command", choices=("tune", "va", "oracle", "safe", "adopt", "conditions", "so", "train", "compare")
-    )
+    p.add_argument("command", choices=("tune", "va", "oracle", "safe", "adopt", "conditions", "so", "train", "compare"))
     p.add_argument("--search", type=Path, default=SEARCH_FILE, help="va: the search file to update")
     p.add_argument("--gains", type=_positive_float, nargs="+", default=list(VA_GAINS), help="va / tune: gains α")
     p.add_argument("--out", type=Path, default=None, help="output JSON (default: the shipped file it replaces)")
