@@ -68,20 +68,48 @@ class CheckpointCallback(BaseCallback):
             self._last_saved = self.model.num_timesteps
 
 
-def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, float]:
-    """Run one episode per seed with ``predict(obs) -> action``; mean return, length, termination rate and metrics.
+class EpisodePredictor:
+    """``predict(obs) -> action`` of an SB3 model (deterministic), observations normalised with ``vec_normalize``'s
+    statistics of the moment; for a recurrent model (``ppo_lstm``) it carries the LSTM state from step to step and
+    :meth:`reset` starts a new episode (``evaluate_episodes`` calls it before each)."""
 
-    When the env reports ``interaction_force`` and ``force_oscillation_n`` (TableCarry), also ``mean_objective``:
-    the mean over the episodes of the task's objective ``J`` as :func:`vkc_gym.baselines.episode_scores` computes it
-    from the per-step series (mean force + 2 × the episode RMS of the oscillation + 100 N if terminated; ``base_jerk``
-    too when reported, else zeros), the score the held-out benchmark uses; ``mean_interaction_force`` is then that
-    function's force mean as well.
+    def __init__(self, model, vec_normalize=None):
+        self.model = model
+        self.vec_normalize = vec_normalize
+        self._state = None
+        self._start = True
+
+    def reset(self) -> None:
+        self._state, self._start = None, True
+
+    def __call__(self, obs):
+        if self.vec_normalize is not None:
+            obs = self.vec_normalize.normalize_obs(obs)
+        action, self._state = self.model.predict(
+            obs, state=self._state, episode_start=np.array([self._start]), deterministic=True
+        )
+        self._start = False
+        return action
+
+
+def score_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> list[dict]:
+    """One episode per seed with ``predict(obs) -> action``: per episode its ``seed``, ``return``, ``length``
+    (agent steps), ``terminated``, ``termination_reason``, the mean of each scalar ``INFO_METRICS`` entry
+    (``metrics``) and, when the env reports ``interaction_force`` and ``force_oscillation_n`` (TableCarry),
+    ``objective`` (J, as :func:`vkc_gym.baselines.episode_scores` computes it from the per-step series: mean force
+    + 2 × the episode RMS of the oscillation + 100 N if terminated; ``base_jerk`` too when reported, else zeros)
+    and ``interaction_force_mean_n``.
+
+    A ``predict`` with a ``reset()`` method (:class:`EpisodePredictor`) has it called before each episode. An env
+    whose one step is a whole episode (:class:`vkc_gym.wrappers.SensingDecision`) reports the episode's per-step
+    series as ``info["episode_<name>"]``; they are used in place of the step's values.
     """
     from vkc_gym.baselines import episode_scores
 
-    returns, lengths, terminations, objectives, force_means = [], [], [], [], []
-    metric_sums: dict[str, list[float]] = {key: [] for key in INFO_METRICS}
+    rows = []
     for seed in seeds:
+        if hasattr(predict, "reset"):
+            predict.reset()
         obs, _ = env.reset(seed=int(seed))
         total, steps, sums = 0.0, 0, {}
         series: dict[str, list[float]] = {"interaction_force": [], "force_oscillation_n": [], "base_jerk": []}
@@ -92,31 +120,51 @@ def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, 
             for key, value in scalar_info_metrics(info).items():
                 sums[key] = sums.get(key, 0.0) + value
             for key, values in series.items():
-                if key in info:
+                if f"episode_{key}" in info:
+                    values.extend(float(x) for x in info[f"episode_{key}"])
+                elif key in info:
                     values.append(float(info[key]))
             if terminated or truncated:
                 break
-        returns.append(total)
-        lengths.append(steps)
-        terminations.append(float(terminated))
-        for key, value in sums.items():
-            metric_sums[key].append(value / steps)
+        row = {
+            "seed": int(seed),
+            "return": total,
+            "length": steps,
+            "terminated": bool(terminated),
+            "termination_reason": str(info.get("termination_reason", "")) if terminated else "",
+            "metrics": {key: value / steps for key, value in sums.items()},
+        }
         force, oscillation = series["interaction_force"], series["force_oscillation_n"]
-        if len(force) == steps and len(oscillation) == steps:
-            jerk = series["base_jerk"] if len(series["base_jerk"]) == steps else [0.0] * steps
+        n = len(force)
+        if n >= steps and len(oscillation) == n:
+            jerk = series["base_jerk"] if len(series["base_jerk"]) == n else [0.0] * n
             scores = episode_scores(force, oscillation, jerk, bool(terminated))
-            objectives.append(scores["objective"])
-            force_means.append(scores["interaction_force_mean_n"])
+            row["objective"] = scores["objective"]
+            row["interaction_force_mean_n"] = scores["interaction_force_mean_n"]
+        rows.append(row)
+    return rows
+
+
+def evaluate_episodes(predict, env: gym.Env, seeds: Sequence[int]) -> dict[str, float]:
+    """Run one episode per seed (:func:`score_episodes`); mean return, length, termination rate and metrics.
+
+    When the env reports ``interaction_force`` and ``force_oscillation_n`` (TableCarry), also ``mean_objective``:
+    the mean over the episodes of the task's objective ``J``; ``mean_interaction_force`` is then J's force mean.
+    """
+    rows = score_episodes(predict, env, seeds)
     out = {
-        "mean_reward": float(np.mean(returns)),
-        "std_reward": float(np.std(returns)),
-        "mean_ep_length": float(np.mean(lengths)),
-        "termination_rate": float(np.mean(terminations)),
+        "mean_reward": float(np.mean([r["return"] for r in rows])),
+        "std_reward": float(np.std([r["return"] for r in rows])),
+        "mean_ep_length": float(np.mean([r["length"] for r in rows])),
+        "termination_rate": float(np.mean([float(r["terminated"]) for r in rows])),
     }
-    out.update({f"mean_{key}": float(np.mean(v)) for key, v in metric_sums.items() if len(v) == len(seeds)})
-    if len(objectives) == len(seeds):
-        out["mean_objective"] = float(np.mean(objectives))
-        out["mean_interaction_force"] = float(np.mean(force_means))
+    for key in INFO_METRICS:
+        values = [r["metrics"][key] for r in rows if key in r["metrics"]]
+        if len(values) == len(rows):
+            out[f"mean_{key}"] = float(np.mean(values))
+    if all("objective" in r for r in rows):
+        out["mean_objective"] = float(np.mean([r["objective"] for r in rows]))
+        out["mean_interaction_force"] = float(np.mean([r["interaction_force_mean_n"] for r in rows]))
     return out
 
 
@@ -150,13 +198,7 @@ class HeldOutEvalCallback(BaseCallback):
         return True
 
     def evaluate(self) -> dict[str, float]:
-        vec_normalize = self.model.get_vec_normalize_env()
-
-        def predict(obs):
-            if vec_normalize is not None:
-                obs = vec_normalize.normalize_obs(obs)
-            return self.model.predict(obs, deterministic=True)[0]
-
+        predict = EpisodePredictor(self.model, self.model.get_vec_normalize_env())
         start = time.perf_counter()
         scores = evaluate_episodes(predict, self.env, self.seeds)
         row = {"num_timesteps": float(self.model.num_timesteps), **scores}

@@ -15,7 +15,9 @@ front ends read the same recipe:
 
 ``vkc-train`` turns the zoo spellings into its run keys (``RUN_KEYS``, the fields of ``TrainConfig``):
 ``env_kwargs.max_episode_steps`` → ``max_episode_steps``; ``env_wrapper: [training.envs.RateLimitedResidual:
-{max_delta: d}]`` → ``action_rate_limit: d``; ``callback: [training.callbacks.ZeroResidual: {init_std: s}]`` →
+{max_delta: d}]`` → ``action_rate_limit: d``; the other ``env_wrapper`` entries, each one of
+``vkc_gym.wrappers.WRAPPERS`` (``{vkc_gym.wrappers.ObservationHistory: {k: 8}}``), → ``env_wrappers``, in order;
+``callback: [training.callbacks.ZeroResidual: {init_std: s}]`` →
 ``residual_init_std: s``; ``noise_type: normal`` with ``noise_std: s`` → ``action_noise_std: s``. The run keys may
 also be given directly (``--hp max_episode_steps=300``); the last value set wins.
 
@@ -42,8 +44,13 @@ import yaml
 
 from training.errors import ConfigError
 
-ALGORITHMS = ("sac", "ppo", "td3")
+ALGORITHMS = ("sac", "ppo", "td3", "ppo_lstm")
 OFF_POLICY = frozenset({"sac", "td3"})
+#: On-policy algorithms (whole rollouts of ``n_steps × n_envs``); ``ppo_lstm`` is sb3-contrib's ``RecurrentPPO``
+#: (rl-baselines3-zoo's name for it), a PPO whose actor and critic carry an LSTM state through the episode.
+ON_POLICY = frozenset({"ppo", "ppo_lstm"})
+#: Recurrent algorithms: their ``predict`` takes and returns the LSTM state (reset at each episode start).
+RECURRENT = frozenset({"ppo_lstm"})
 
 #: Run keys with their expected types (``None`` allowed where the default is ``None``).
 RUN_KEYS: dict[str, tuple[type, ...]] = {
@@ -60,6 +67,7 @@ RUN_KEYS: dict[str, tuple[type, ...]] = {
     "max_episode_steps": (int, type(None)),
     "action_rate_limit": (float, int, type(None)),
     "log_interval": (int, type(None)),
+    "env_wrappers": (list,),
 }
 #: Run keys that only ``vkc-train`` reads; in a file they live in the ``vkc-train:`` section (``VKC_TRAIN_SECTION``).
 VKC_TRAIN_KEYS = ("eval_freq", "n_eval_episodes", "checkpoint_freq", "log_interval")
@@ -117,8 +125,15 @@ YamlLoader.add_implicit_resolver(
 
 
 def algorithm_class(algo: str) -> type:
-    """The Stable-Baselines3 class for ``algo`` (``sac`` → ``stable_baselines3.SAC``)."""
+    """The Stable-Baselines3 class for ``algo`` (``sac`` → ``stable_baselines3.SAC``; ``ppo_lstm`` →
+    ``sb3_contrib.RecurrentPPO``, which needs the ``train`` extra's sb3-contrib)."""
     check_algorithm(algo)
+    if algo == "ppo_lstm":
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError as err:
+            raise ConfigError("algorithm 'ppo_lstm' needs sb3-contrib (pip install 'vkc-gym[train]')") from err
+        return RecurrentPPO
     import stable_baselines3
 
     return getattr(stable_baselines3, algo.upper())
@@ -237,8 +252,13 @@ def from_zoo(block: dict[str, Any]) -> dict[str, Any]:
     if isinstance(env_kwargs, dict) and "max_episode_steps" in env_kwargs:
         out["max_episode_steps"] = env_kwargs.pop("max_episode_steps")
     if "env_wrapper" in out:
-        kwargs = _single_class(out.pop("env_wrapper"), "env_wrapper", RATE_LIMIT_WRAPPER, "max_delta")
-        out["action_rate_limit"] = None if kwargs is None else kwargs.get("max_delta")
+        value = out.pop("env_wrapper")
+        items = [] if value is None else (value if isinstance(value, list) else [value])
+        rate = [i for i in items if _wrapper_name(i) == RATE_LIMIT_WRAPPER]
+        if rate or not items:
+            kwargs = None if not rate else _single_class(rate, "env_wrapper", RATE_LIMIT_WRAPPER, "max_delta")
+            out["action_rate_limit"] = None if kwargs is None else kwargs.get("max_delta")
+        out["env_wrappers"] = [_wrapper_entry(i) for i in items if _wrapper_name(i) != RATE_LIMIT_WRAPPER]
     if "callback" in out:
         kwargs = _single_class(out.pop("callback"), "callback", ZERO_RESIDUAL_CALLBACK, "init_std")
         out["residual_init_std"] = None if kwargs is None else kwargs.get("init_std")
@@ -276,7 +296,33 @@ def to_zoo(block: Mapping[str, Any]) -> dict[str, Any]:
         out["callback"] = [{ZERO_RESIDUAL_CALLBACK: {"init_std": block["residual_init_std"]}}]
     if block.get("action_noise_std") is not None:
         out["noise_type"], out["noise_std"] = "normal", block["action_noise_std"]
+    if block.get("env_wrappers"):
+        out["env_wrapper"] = copy.deepcopy(list(block["env_wrappers"]))
     return out
+
+
+def _wrapper_name(item: Any) -> Any:
+    if isinstance(item, str):
+        return item
+    if isinstance(item, dict) and len(item) == 1:
+        return next(iter(item))
+    raise ConfigError(f"env_wrapper entry {item!r} must be a class name or {{name: {{keyword: value}}}}")
+
+
+def _wrapper_entry(item: Any) -> dict[str, dict[str, Any]]:
+    """One ``env_wrapper`` entry as ``{name: {keyword: value}}``, its name one of ``vkc_gym.wrappers.WRAPPERS``."""
+    from vkc_gym.wrappers import WRAPPERS
+
+    name = _wrapper_name(item)
+    if name not in WRAPPERS:
+        raise ConfigError(
+            f"env_wrapper {name!r} is not supported by vkc-train (valid: {', '.join([RATE_LIMIT_WRAPPER, *WRAPPERS])})"
+        )
+    kwargs = {} if isinstance(item, str) else item[name]
+    kwargs = {} if kwargs is None else kwargs
+    if not isinstance(kwargs, dict):
+        raise ConfigError(f"env_wrapper {name}: arguments must be {{keyword: value}}, got {kwargs!r}")
+    return {name: dict(kwargs)}
 
 
 def _single_class(value: Any, key: str, supported: str, argument: str) -> dict[str, Any] | None:
@@ -320,6 +366,8 @@ def validate(algo: str, block: Mapping[str, Any]) -> None:
         raise ConfigError(
             f"hyperparameter 'log_interval' must be a positive integer or null, got {block['log_interval']!r}"
         )
+    for entry in block.get("env_wrappers") or ():
+        _wrapper_entry(entry)  # raises on an unknown wrapper or malformed arguments
     for key in ("residual_init_std", "action_noise_std", "action_rate_limit"):
         if block.get(key) is not None and not block[key] > 0:
             raise ConfigError(f"hyperparameter {key!r} must be > 0 or null, got {block[key]!r}")
@@ -384,6 +432,7 @@ _VALUE_RULES: dict[Any, Any] = {
     "train_freq": "train_freq",
     ("sac", "ent_coef"): "sac_ent_coef",
     ("ppo", "ent_coef"): _NONNEG,
+    ("ppo_lstm", "ent_coef"): _NONNEG,
     "target_entropy": "target_entropy",
     "clip_range": "schedule",
     "clip_range_vf": "schedule_or_null",
@@ -403,6 +452,10 @@ _POLICY_VALUE_RULES: dict[str, Any] = {
     "use_expln": _BOOL,
     "full_std": _BOOL,
     "clip_mean": _POS,
+    "lstm_hidden_size": _INT_GE1,
+    "n_lstm_layers": _INT_GE1,
+    "shared_lstm": _BOOL,
+    "enable_critic_lstm": _BOOL,
 }
 
 
