@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from collections.abc import Sequence
@@ -419,24 +418,10 @@ def winners(data: dict) -> list[str]:
     return [n for n, c in data["candidates"].items() if c["diff_vs_best_constant"]["ci95"][1] < 0]
 
 
-def _positive_int(text: str) -> int:
-    v = int(text)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive integer")
-    return v
-
-
-def _positive_float(text: str) -> float:
-    v = float(text)
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
-    return v
-
-
 def main(argv: Sequence[str]) -> int:
     """``python -m training.search compare ...`` (module docstring). Exit 0 done, 2 refused input."""
     from training.errors import MissingExtraError, TrainingError, require_extra
-    from training.search import write_json
+    from training.search import _positive_float, _positive_int, write_json
 
     p = argparse.ArgumentParser(prog="python -m training.search compare", description=__doc__.split("\n\n")[0])
     p.add_argument("--candidates", nargs="+", default=list(CANDIDATES), choices=list(CANDIDATES))

@@ -613,14 +613,14 @@ def format_grid(search: dict) -> str:
 def _positive_int(text: str) -> int:
     v = int(text)
     if v <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be positive")
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive integer")
     return v
 
 
 def _positive_float(text: str) -> float:
     v = float(text)
     if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} must be positive")
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
     return v
 
 
