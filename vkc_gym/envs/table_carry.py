@@ -14,11 +14,12 @@ from controller.tasks import trusted_admittance_task
 from vkc_gym.baselines import OSCILLATION_WEIGHT
 from vkc_gym.envs.base import (
     VKCEnv,
+    _as_slice,
     _bool_argument,
     _check_action_value,
+    _hypot3,
     _instance_argument,
     _is_real_in,
-    _norm3,
     _real_argument,
     _short_repr,
 )
@@ -359,6 +360,10 @@ class TableCarryEnv(VKCEnv, EzPickle):
         self._table_inertia0 = m.body_inertia[sc.table_body].copy()
         self._base_act = [int(a) for a in self._act_idx[:3]]
         self._base_qvel = [int(i) for i in self._qvel_idx[:2]]
+        self._base_qvel_sel2 = _as_slice(self._qvel_idx[:2])
+        self._qvel_of = self._base_ctrl_of = None  # the MjData of the views _after_tick / _before_physics hold
+        self._differential = self.kin.base_type == "differential"
+        self._conditions_info = (None, {})  # (conditions, their as_dict()) for _task_info
 
     # ------------------------------------------------------------------------------------------- the task
     def _check_reset_options(self, options: dict) -> dict:
@@ -457,6 +462,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
         if "_mocap_views" in state:  # row views into the copied MjData, not arrays of their own
             d, mid = self.scene.data, self.scene.person_mocap
             self._mocap_views = (d.mocap_pos[mid], d.mocap_quat[mid])
+        self._qvel_of = self._base_ctrl_of = None  # the views into qvel, ctrl are fetched again from the copy
 
     def _apply_action(self, action) -> None:
         """With ``action_rate_limit``: the action is a rate on the applied residual (class docstring)."""
@@ -468,8 +474,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
             else:
                 gain = self.dt / (self.action_filter_s + self.dt)
                 a = target_limited_action(self._log_action, u, self.action_rate_limit, gain)
-            super()._apply_action(a)
-            self._action_clipped = clipped
+            # a is float64, finite; the check clips what rounding may have put a hair outside [−1, 1]
+            self._apply_residual(self.residual.check(a)[0], clipped)
             return
         super()._apply_action(action)
 
@@ -504,10 +510,14 @@ class TableCarryEnv(VKCEnv, EzPickle):
         """Every tick, after the controller's command is written: the base's acceleration limits on its velocity
         command, and the person's arms' wrench on the table from their intended pose at this tick."""
         d = self.scene.data
-        ctrl = d.ctrl
-        bx, by, bw = self._base_act
-        vx, vy, wz = self._base_limit.limit(float(ctrl[bx]), float(ctrl[by]), float(ctrl[bw]))
-        if self.kin.base_type == "differential":
+        base_ctrl = self._base_ctrl_view if d is self._base_ctrl_of else self._bind_base_ctrl(d)
+        if base_ctrl is not None:
+            vx, vy, wz = base_ctrl.tolist()
+        else:
+            bx, by, bw = self._base_act
+            vx, vy, wz = float(d.ctrl[bx]), float(d.ctrl[by]), float(d.ctrl[bw])
+        vx, vy, wz = self._base_limit.limit(vx, vy, wz)
+        if self._differential:
             # the limit moves the planar velocity towards the command along their difference, which leaves the
             # heading: keep its forward part only (a differential base has no sideways velocity)
             yaw = float(d.qpos[self._qpos_idx[2]])
@@ -515,21 +525,35 @@ class TableCarryEnv(VKCEnv, EzPickle):
             forward = c * vx + s_ * vy
             vx, vy = forward * c, forward * s_
             self._base_limit.last = (vx, vy, wz)
-        ctrl[bx], ctrl[by], ctrl[bw] = vx, vy, wz
+        if base_ctrl is not None:
+            base_ctrl[:] = (vx, vy, wz)
+        else:
+            d.ctrl[bx], d.ctrl[by], d.ctrl[bw] = vx, vy, wz
         hist = self._command_history  # the limited command, newest first (the observation's base_command_history)
         hist[3:] = hist[:-3]
         hist[0], hist[1], hist[2] = vx, vy, wz
-        k = self._physics_step
-        self.arm.apply(k)
-        (x, y, z), yaw = self.arm.intended_pose(k)
+        arm = self.arm
+        arm.apply(self._physics_step)
+        (x, y, z), yaw = arm.intended
         pos, quat = self._mocap_views
         pos[:] = (x, y, z)
         quat[:] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
 
+    def _bind_base_ctrl(self, d):
+        """The view of ``d.ctrl`` at the base's three actuators when they are contiguous (else None), kept per
+        MjData: what :meth:`_before_physics` limits and writes."""
+        bx, by, bw = self._base_act
+        self._base_ctrl_of = d
+        self._base_ctrl_view = d.ctrl[bx : bw + 1] if (by, bw) == (bx + 1, bx + 2) else None
+        return self._base_ctrl_view
+
     def _after_tick(self) -> None:
         """The oscillation and jerk meters (true force of this tick, measured base velocity after it)."""
         self._oscillation.push(self._last_force)
-        vx, vy = self.scene.data.qvel[self._base_qvel].tolist()
+        d = self.scene.data
+        if d is not self._qvel_of:  # the base's x, y velocity: a view into qvel, fetched once per MjData
+            self._qvel_of, self._base_qvel_view = d, d.qvel[self._base_qvel_sel2]
+        vx, vy = self._base_qvel_view.tolist()
         self._jerk.push(vx, vy)
 
     def default_config(self) -> ControllerConfig:
@@ -557,14 +581,11 @@ class TableCarryEnv(VKCEnv, EzPickle):
         return config if mass is None or config.admittance_mass == mass else config.replace(admittance_mass=mass)
 
     def _task(self):
-        true = self._wrench_v()
-        sensing = self.sensing
         if self._noise.enabled:  # the sensors' reading: the true wrench plus this tick's noise and bias
-            sensing.reading_error = self._noise.sample()
-            measured = sensing.wrench_v()
-            sensing.reading_error = None
+            # the true wrench's force is what this tick needs of it (its torque is read at the step's end)
+            true, measured = self.sensing.wrench_v_pair(self._noise.sample(), force_only=True)
         else:
-            measured = true
+            true = measured = self._wrench_v()
         h_v = self._delay.push(measured)  # what the admittance receives: the reading of delay_ticks ticks ago
         adm = self.admittance
         if self._admittance_config is not self._config:  # M and D of the weights the controller runs
@@ -579,8 +600,8 @@ class TableCarryEnv(VKCEnv, EzPickle):
         sc = self.scene
         d = sc.data
         arm = self.arm
-        stretch = np.array(arm.stretch)  # intended hands − bar
-        rot_err = np.array(arm.rotation_error)
+        sx, sy, sz = arm.stretch  # intended hands − bar
+        ex, ey, ez = arm.rotation_error
         h_v = self._wrench_v()
         fx, fy, fz, tx, ty, tz = h_v
         _, _, yaw, vx, vy, _ = self.path.state(self._physics_step)
@@ -588,9 +609,9 @@ class TableCarryEnv(VKCEnv, EzPickle):
         pf = arm.force
         c = self.episode_conditions
         info = {
-            "translation_error": _norm3(stretch),
-            "orientation_error": _norm3(rot_err),
-            "tracking_error_vec": np.concatenate([stretch, rot_err]),
+            "translation_error": _hypot3(sx, sy, sz),
+            "orientation_error": _hypot3(ex, ey, ez),
+            "tracking_error_vec": np.array((sx, sy, sz, ex, ey, ez)),
             "interaction_force": math.sqrt(fx * fx + fy * fy + fz * fz),
             "interaction_torque": math.sqrt(tx * tx + ty * ty + tz * tz),
             "wrench_v": np.array(h_v),
@@ -607,5 +628,7 @@ class TableCarryEnv(VKCEnv, EzPickle):
             "table_position": d.xpos[sc.table_body].copy(),
             "admittance_mass_multiplier": self.residual.group_multiplier("admittance_mass", self._log_action),
         }
-        info.update(c.as_dict())
+        if self._conditions_info[0] is not c:  # the conditions' fields, once per episode
+            self._conditions_info = (c, c.as_dict())
+        info.update(self._conditions_info[1])
         return info
