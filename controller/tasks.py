@@ -179,6 +179,29 @@ def pack_task(task) -> tuple[np.ndarray, ...] | None:
     return parts if len(parts) == 1 else tuple(a.ravel() for a in parts)
 
 
+def task_arrays(task) -> tuple[np.ndarray, ...] | None:
+    """The arrays of ``task`` in :data:`TASK_ARRAYS` order, as they are, when it is exactly one of :data:`TASK_TYPES`
+    with float64 arrays of its shapes and a :class:`RelativePose` or None (a checked task, or a trusted one as the
+    environments build them); None otherwise. One pass (~0.3 µs) for what a controller's tick needs of a task: a
+    task it returns passes :func:`check_task_structure`, and its arrays are those :func:`pack_task` flattens (the
+    replay log keeps their bytes, :meth:`~controller.controller_base.ControllerBase.step`). For None, call
+    :func:`check_task_structure`: it names what is wrong, or passes a subclass or another real dtype."""
+    arrays = TASK_ARRAYS.get(type(task))
+    if arrays is None:
+        return None
+    d = task.__dict__
+    parts = []
+    for name, shape in arrays:
+        v = d.get(name)
+        if type(v) is not np.ndarray or v.dtype is not _FLOAT64 or v.shape != shape:
+            return None
+        parts.append(v)
+    relative = d.get("relative")
+    if relative is not None and type(relative) is not RelativePose:
+        return None
+    return tuple(parts)
+
+
 def unpack_task(kind, values: np.ndarray, relative: RelativePose | None):
     """The ``kind`` task (a :data:`TASK_TYPES` class) whose arrays are the views of ``values`` that
     :func:`pack_task` flattened, with ``relative``."""

@@ -82,3 +82,58 @@ def test_pack_and_unpack_task_round_trip_the_arrays():
     for name in ("p_wv", "R_tv", "v_wv", "omega_tv"):
         assert np.array_equal(getattr(back, name), getattr(pose, name))
     assert pack_task(trusted_admittance_task(np.zeros(6, dtype=np.float32))) is None  # kept as it is instead
+
+
+def test_task_arrays_returns_a_tasks_own_float_arrays_or_none():
+    """:func:`task_arrays`, the tick's one-pass structure check: a task's arrays as they are (never copies) for the
+    three task types with float64 arrays of their shapes; None for everything else, each of which
+    :func:`check_task_structure` then passes or refuses, as before."""
+    from controller.tasks import (
+        TASK_ARRAYS,
+        check_task_structure,
+        task_arrays,
+        trusted_admittance_task,
+        trusted_pose_task,
+        trusted_velocity_task,
+    )
+
+    rel = RelativePose(np.array([0.0, -0.4, 0.0]), np.eye(3))
+    tasks = [
+        PoseTask(np.arange(3.0), np.eye(3), relative=rel),
+        VelocityTask(np.ones(6)),
+        AdmittanceTask(np.ones(6), rel),
+        trusted_pose_task(np.zeros(3), np.eye(3), np.ones(3), np.ones(3)),
+        trusted_velocity_task(np.full(6, np.nan)),  # values are not checked here (the QP fails on either backend)
+        trusted_admittance_task(np.eye(4)[:, 1][:3].repeat(2)),
+    ]
+    for task in tasks:
+        got = task_arrays(task)
+        assert got is not None and len(got) == len(TASK_ARRAYS[type(task)])
+        assert all(a is getattr(task, name) for a, (name, _) in zip(got, TASK_ARRAYS[type(task)], strict=True))
+        check_task_structure(task)
+
+    class Sub(VelocityTask):
+        pass
+
+    class SubPose(RelativePose):
+        pass
+
+    passing = [
+        Sub(np.zeros(6)),
+        trusted_velocity_task(np.zeros(6, dtype=np.float32)),
+        trusted_velocity_task(np.zeros(6, dtype=">f8")),
+        trusted_admittance_task(np.zeros(6), SubPose(np.zeros(3), np.eye(3))),
+    ]
+    refused = [
+        trusted_velocity_task(np.zeros(5)),
+        trusted_velocity_task([0.0] * 6),
+        trusted_pose_task(np.zeros(3), np.eye(3), None, np.zeros(3)),
+        trusted_admittance_task(np.zeros(6), "x"),
+    ]
+    for task in passing + refused:
+        assert task_arrays(task) is None
+    for task in passing:
+        check_task_structure(task)
+    for task in refused:
+        with pytest.raises(TaskError):
+            check_task_structure(task)
