@@ -126,3 +126,50 @@ def _homogeneous(R, p) -> np.ndarray:
     T[:3, :3] = R
     T[:3, 3] = p
     return T
+
+
+def make_command(
+    qdot,
+    vkc_velocity,
+    ok,
+    status,
+    qp1_status,
+    qp2_status,
+    solve_time_s,
+    manipulability_left,
+    manipulability_right,
+    vkc_manipulability_left,
+    vkc_manipulability_right,
+    qp1_iterations,
+    qp2_iterations,
+    errors,
+    tick,
+) -> ControlCommand:
+    """``ControlCommand(qdot, …, errors, tick)``, the same object, built without the frozen dataclass's
+    ``__init__`` (one ``object.__setattr__`` per field, ~3 µs, a tenth of a compiled tick): the fields go into the
+    instance's dictionary at once. What a controller's ``step`` returns every tick; ``tests/test_command.py`` checks
+    that it fills every field as the constructor does."""
+    cmd = _new(ControlCommand)
+    cmd.__dict__.update(
+        {
+            "qdot": qdot,
+            "vkc_velocity": vkc_velocity,
+            "ok": ok,
+            "status": status,
+            "qp1_status": qp1_status,
+            "qp2_status": qp2_status,
+            "solve_time_s": solve_time_s,
+            "manipulability_left": manipulability_left,
+            "manipulability_right": manipulability_right,
+            "vkc_manipulability_left": vkc_manipulability_left,
+            "vkc_manipulability_right": vkc_manipulability_right,
+            "qp1_iterations": qp1_iterations,
+            "qp2_iterations": qp2_iterations,
+            "_errors": errors,
+            "_tick": tick,
+        }
+    )
+    return cmd
+
+
+_new = object.__new__
