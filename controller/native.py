@@ -352,12 +352,13 @@ class NativeTick:
 
 
 def unpack(out: np.ndarray):
-    """``(qdot, chi_dot, (|γ_1|, |γ_2|, |γ_v1|, |γ_v2|, iterations 1, iterations 2), errors)`` of one tick."""
+    """``(qdot, chi_dot, (|γ_1|, |γ_2|, |γ_v1|, |γ_v2|, iterations 1, iterations 2), errors)`` of one tick: ``qdot``
+    and ``chi_dot`` views of ``out``, which becomes read-only (so are they: a command's arrays, and what its
+    :class:`NativeTick` reads); the numbers and the twelve error components Python floats, from one ``tolist``."""
+    out.setflags(write=False)
     n = (out.size - _OUT_QDOT - 3) // 14  # joints per arm (out_size)
-    qdot, chi_dot = out[_OUT_QDOT : _OUT_QDOT + 3 + 2 * n], out[_CHI_DOT]
-    qdot.setflags(write=False)
-    chi_dot.setflags(write=False)
-    return qdot, chi_dot, out[_SCALARS].tolist(), out[_ERRORS]
+    numbers = out[_SCALARS.start : _ERRORS.stop].tolist()  # _SCALARS, then _ERRORS
+    return out[_OUT_QDOT : _OUT_QDOT + 3 + 2 * n], out[_CHI_DOT], numbers[:6], tuple(numbers[6:])
 
 
 def qp_solvers() -> tuple[str, ...]:
@@ -430,7 +431,7 @@ class CompiledBackend:
     def solve(self, q, task, dt: float) -> Solved:
         """One tick through ``controller._core`` on checked inputs."""
         core = self._core
-        out = np.empty(core.out_size)
+        out = np.empty(core.out_size)  # a new one per tick: the command's arrays and its NativeTick are views of it
         if isinstance(task, PoseTask):  # (isinstance, as the Python path's rows: a subclass is its base's kind)
             flag = core.step_pose(q, task.p_wv, task.R_tv, task.v_wv, task.omega_tv, dt, out)
         elif isinstance(task, VelocityTask):
@@ -442,7 +443,10 @@ class CompiledBackend:
         if flag:  # each ladder that ran: its status text, in the Python path's words (controller.qp.attempt_status)
             ran = (1,) if self._master or flag & QP1_FAILED else (1, 2)
             texts = tuple(attempt_status(core.attempt(i), core.status(i)) for i in ran)
-        return Solved(qdot, chi_dot, flag, texts, (m1, m2, vm1, vm2), (int(it1), int(it2)), errs, NativeTick(out))
+        # Solved(...) without the named tuple's Python-level __new__ (the same object)
+        return tuple.__new__(
+            Solved, (qdot, chi_dot, flag, texts, (m1, m2, vm1, vm2), (int(it1), int(it2)), errs, NativeTick(out))
+        )
 
     def capture(self, on: bool) -> None:
         self._core.set_capture(on)
