@@ -30,11 +30,19 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controller.command import ControlCommand
+from controller.command import ControlCommand, make_command
 from controller.config import ControllerConfig
 from controller.errors import ConfigError, InputError, TaskError, VKCError
 from controller.kinematics import RobotKinematics
-from controller.tasks import TASK_TYPES, RelativePose, check_task_structure, frozen_task, pack_task, unpack_task
+from controller.tasks import (
+    TASK_TYPES,
+    RelativePose,
+    check_task_structure,
+    frozen_task,
+    pack_task,
+    task_arrays,
+    unpack_task,
+)
 from controller.tick import TickKinematics
 from controller.vkc import VirtualKinematicChain
 
@@ -48,12 +56,15 @@ VKC_DET_FLOOR = 0.25
 #: The most calls the replay log of a controller keeps since its last reset (copy and pickle: the class docstring):
 #: 10 minutes at 200 Hz. Beyond it the log is dropped and the controller cannot be copied until its next reset.
 REPLAY_MAX_TICKS = 120_000
-#: The replay log's memory per tick [bytes]: a PR2 admittance tick logs a tuple, one array of q and the task and dt,
-#: 400 bytes (tests/test_controller_base.py measures it against this bound).
+#: The replay log's memory per tick [bytes]: a PR2 admittance tick logs a tuple, the bytes of q and the task, and dt,
+#: ~330 bytes (tests/test_controller_base.py measures it against this bound).
 REPLAY_BYTES_PER_TICK = 400
 
 # the flag of one tick (a backend's Solved.flag; the compiled core's VKCCore.step_* return the same bits)
 QP1_FAILED, QP2_FAILED, QP1_RECOVERED, QP2_RECOVERED, TASK_CLIPPED, REL_CLIPPED = 1, 2, 4, 8, 16, 32
+
+_FLOAT64 = np.dtype(np.float64)
+_perf_counter = time.perf_counter
 
 
 class Solved(NamedTuple):
@@ -161,6 +172,7 @@ class ControllerBase:
         self.vkc = VirtualKinematicChain.from_kinematics(kin)
         self.tick = TickKinematics(kin, self.vkc.T_bt)
         self._config = config
+        self._q_shape = (kin.nq,)
         self._relative: RelativePose | None = None
         self._chi0: np.ndarray | None = None
 
@@ -210,17 +222,17 @@ class ControllerBase:
 
     def step(self, q, task, dt: float) -> ControlCommand:
         """One control tick: the inputs checked, the backend's solve, the status and the command (both backends)."""
-        t0 = time.perf_counter()
+        t0 = _perf_counter()
         q, dt = self._check_inputs(q, task, dt)
-        r = self._backend.solve(q, task, dt)
-        if r.flag == 0:
+        qdot, chi_dot, flag, qp_statuses, measures, iterations, errors, tick = self._backend.solve(q, task, dt)
+        if flag == 0:
             ok, status, s1, s2 = True, "ok", "ok", "ok" if self._TWO_QPS else "not used"
         else:
-            ok, status, s1, s2 = tick_status(r.flag, r.qp_statuses, self._TWO_QPS, self._config)
-        m1, m2, vm1, vm2 = r.measures
-        dt_s = time.perf_counter() - t0
-        return ControlCommand(
-            r.qdot, r.chi_dot, ok, status, s1, s2, dt_s, m1, m2, vm1, vm2, *r.iterations, r.errors, r.tick
+            ok, status, s1, s2 = tick_status(flag, qp_statuses, self._TWO_QPS, self._config)
+        m1, m2, vm1, vm2 = measures
+        it1, it2 = iterations
+        return make_command(  # ControlCommand(...) without the frozen dataclass's per-field __init__
+            qdot, chi_dot, ok, status, s1, s2, _perf_counter() - t0, m1, m2, vm1, vm2, it1, it2, errors, tick
         )
 
     # ---------------------------------------------------------------- test entry point: one tick's QP data
@@ -275,36 +287,73 @@ class ControllerBase:
             raise ConfigError(f"config must be a ControllerConfig, got {type(config).__name__}")
 
     def _check_inputs(self, q, task, dt) -> tuple[np.ndarray, float]:
-        q = self.kin.check_configuration(q)
-        if not isinstance(task, TASK_TYPES):
-            raise TaskError(
-                f"unknown task type {type(task).__name__!r}; valid task types: "
-                f"{', '.join(t.__name__ for t in TASK_TYPES)}"
-            )
-        check_task_structure(task)  # a trusted task's arrays, so that both backends refuse the same way
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"dt must be a positive number of seconds, got {dt!r}") from exc
+        """``(q, dt)`` checked, the held relative pose and ``χ_0`` brought up to date, the tick logged for replay.
+
+        The common inputs take a short path with the same outcome, cheap right after a compiled tick has left the
+        caches cold (measured there: CHANGELOG.md). A float64 ``q`` of the model's shape whose sum is finite
+        (Python's ``sum`` over its buffer, ~1 µs, where a numpy reduction took ~5) is what
+        :meth:`RobotKinematics.check_configuration` returns as it is; anything else, an overflowing sum included,
+        goes through it, which names the bad value. A task that :func:`~controller.tasks.task_arrays` accepts
+        needs no :func:`check_task_structure`, and its arrays' bytes with ``q``'s are the log's entry (one
+        ``bytes.join``, ~1 µs, where ``np.concatenate`` of the flattened arrays took ~7)."""
+        if not (
+            type(q) is np.ndarray
+            and q.dtype is _FLOAT64
+            and q.shape == self._q_shape
+            and math.isfinite(sum(memoryview(q)))
+        ):
+            q = self.kin.check_configuration(q)
+        arrays = task_arrays(task)
+        if arrays is None:
+            if not isinstance(task, TASK_TYPES):
+                raise TaskError(
+                    f"unknown task type {type(task).__name__!r}; valid task types: "
+                    f"{', '.join(t.__name__ for t in TASK_TYPES)}"
+                )
+            check_task_structure(task)  # a trusted task's arrays, so that both backends refuse the same way
+        if type(dt) is not float:
+            try:
+                dt = float(dt)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"dt must be a positive number of seconds, got {dt!r}") from exc
         if not (math.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a positive finite number of seconds, got {dt!r}")
-        if task.relative is not None:
-            if task.relative is not self._relative:
-                self._relative = task.relative
-                self._backend.set_relative(task.relative)
+        relative = task.relative
+        if relative is not None:
+            if relative is not self._relative:
+                self._relative = relative
+                self._backend.set_relative(relative)
         elif self._relative is None:
             self.reset(q)
         if self._chi0 is None:
             self._chi0 = self._backend.set_chi0(self.tick.compute(q))
-        if self._replay is not None:
-            parts = pack_task(task)
-            if parts is None:  # another dtype or a subclass: a copy of the task itself
-                self._log("step", q.copy(), frozen_task(task), dt)
-            else:  # one array for q and the task (~1 µs, ~0.3 kB a tick)
-                self._log("_replay_step", np.concatenate((q, *parts)), type(task), task.relative, dt)
+        replay = self._replay
+        if replay is not None:
+            values = None
+            if arrays is not None:
+                try:  # q and the task's arrays as one bytes string (~0.3 kB a tick)
+                    values = b"".join((q, *arrays))
+                except TypeError:  # one is not C-contiguous (a strided view)
+                    pass
+            if values is None:
+                self._log_step(q, task, dt)
+            else:  # (self._log, inline)
+                replay.append(("_replay_step", values, type(task), relative, dt))
+                if len(replay) > REPLAY_MAX_TICKS:
+                    self._replay = None
         return q, dt
 
-    def _replay_step(self, values: np.ndarray, kind, relative, dt: float) -> None:
-        """One logged ``step`` again: ``q`` and the task's arrays are views of ``values`` (:func:`pack_task`)."""
+    def _log_step(self, q: np.ndarray, task, dt: float) -> None:
+        """A step's log entry when :meth:`_check_inputs` cannot join its arrays' bytes as they are."""
+        parts = pack_task(task)
+        if parts is None:  # another dtype or a subclass: a copy of the task itself
+            self._log("step", q.copy(), frozen_task(task), dt)
+        else:  # strided arrays: flattened and joined, the same entry
+            self._log("_replay_step", np.concatenate((q, *parts)).tobytes(), type(task), task.relative, dt)
+
+    def _replay_step(self, values: bytes, kind, relative, dt: float) -> None:
+        """One logged ``step`` again: ``q`` and the task's arrays are views of the float64 ``values``
+        (:func:`pack_task`'s order)."""
+        values = np.frombuffer(values)
         nq = self.kin.nq
         self.step(values[:nq], unpack_task(kind, values[nq:], relative), dt)

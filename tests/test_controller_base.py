@@ -559,6 +559,28 @@ def test_a_copy_replays_a_task_of_another_dtype_as_it_was(kin):
     assert np.array_equal(c.step(q, task, DT).qdot, twin.step(q, task, DT).qdot)
 
 
+@pytest.mark.parametrize("backend", COPY_BACKENDS)
+def test_a_copy_replays_strided_and_fortran_ordered_inputs_as_they_were(kin, backend):
+    """The log joins the bytes of C-contiguous arrays; a strided ``q``, a task array that is a column of a pose
+    matrix and a Fortran-ordered rotation are logged flattened instead: a copy steps bitwise like the original."""
+    c = VKCController(kin, ControllerConfig(backend=backend))
+    T_wv, T_tv = v_pose(kin, kin.home)
+    buffer = np.zeros((kin.nq, 2))
+    q = kin.home.copy()
+    for i in range(40):
+        buffer[:, 0] = q
+        T = T_wv.copy()
+        T[:3, 3] += [0.002 * i, 0.001 * i, 0.0]
+        R = np.asfortranarray(T_tv[:3, :3])
+        task = trusted_pose_task(T[:3, 3], R, np.zeros(3), np.zeros(3)) if i % 2 else PoseTask(T[:3, 3], R)
+        q = q + DT * c.step(buffer[:, 0], task, DT).qdot
+    twins = _copies(c)
+    task = trusted_pose_task(T_wv[:3, 3], T_tv[:3, :3], np.zeros(3), np.zeros(3))
+    expected = c.step(q, task, DT).qdot
+    for twin in twins:
+        assert np.array_equal(twin.step(q, task, DT).qdot, expected)
+
+
 @pytest.mark.parametrize("backend", ["python", "compiled"])
 def test_the_replay_log_holds_no_more_than_its_documented_bytes_per_tick(kin, backend):
     """REPLAY_BYTES_PER_TICK is a bound that the log keeps, measured here on admittance ticks (TableCarry's)."""
@@ -580,7 +602,8 @@ def test_the_replay_log_holds_no_more_than_its_documented_bytes_per_tick(kin, ba
     assert len(calls) == ticks
     # what each tick adds: its tuple, its array (header and data) and its float dt; the task class and the held
     # relative pose are shared objects, not per-tick memory
-    size = sum(sys.getsizeof(c) + sum(sys.getsizeof(x) for x in c if isinstance(x, (np.ndarray, float))) for c in calls)
+    per_tick = (np.ndarray, bytes, float)
+    size = sum(sys.getsizeof(c) + sum(sys.getsizeof(x) for x in c if isinstance(x, per_tick)) for c in calls)
     assert size / ticks <= REPLAY_BYTES_PER_TICK, size / ticks
 
 
