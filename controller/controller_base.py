@@ -57,7 +57,7 @@ VKC_DET_FLOOR = 0.25
 #: 10 minutes at 200 Hz. Beyond it the log is dropped and the controller cannot be copied until its next reset.
 REPLAY_MAX_TICKS = 120_000
 #: The replay log's memory per tick [bytes]: a PR2 admittance tick logs a tuple, the bytes of q and the task, and dt,
-#: ~330 bytes (tests/test_controller_base.py measures it against this bound).
+#: ~320 bytes (tests/test_controller_base.py measures it against this bound).
 REPLAY_BYTES_PER_TICK = 400
 
 # the flag of one tick (a backend's Solved.flag; the compiled core's VKCCore.step_* return the same bits)
