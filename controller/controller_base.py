@@ -57,7 +57,9 @@ VKC_DET_FLOOR = 0.25
 #: 10 minutes at 200 Hz. Beyond it the log is dropped and the controller cannot be copied until its next reset.
 REPLAY_MAX_TICKS = 120_000
 #: The replay log's memory per tick [bytes]: a PR2 admittance tick logs a tuple, the bytes of q and the task, and dt,
-#: ~320 bytes (tests/test_controller_base.py measures it against this bound).
+#: ~320 bytes (tests/test_controller_base.py measures it against this bound). A ``set_config`` call adds its
+#: :class:`~controller.config.ControllerConfig` (a few kB) on top: one per agent step under a residual policy
+#: (~10 ticks), one per tick under :class:`vkc_gym.wrappers.ResidualRamp`.
 REPLAY_BYTES_PER_TICK = 400
 
 # the flag of one tick (a backend's Solved.flag; the compiled core's VKCCore.step_* return the same bits)
@@ -216,8 +218,8 @@ class ControllerBase:
                     f"ControllerConfig.{k} cannot change on a running controller ({getattr(old, k)!r} → "
                     f"{getattr(config, k)!r}); build a new controller"
                 )
+        self._backend.set_config(config)  # first: a backend that refuses it (ConfigError) leaves everything as it was
         self._config = config
-        self._backend.set_config(config)
         self._log("set_config", config)
 
     def step(self, q, task, dt: float) -> ControlCommand:

@@ -397,7 +397,6 @@ class CompiledBackend:
         self._master = master
         self._config = config
         self.kin = kin
-        self.nq = kin.nq
 
     def reset(self, q0: np.ndarray) -> tuple[RelativePose, np.ndarray]:
         """Solvers and last command cleared; ``(the relative pose of the hands, χ_0)`` at ``q0``, as the core measured
@@ -419,9 +418,9 @@ class CompiledBackend:
     def set_config(self, config) -> None:
         _check_qp_solver(config)
         old = self._config
-        self._config = config
         core = self._core
         core.set_config(config_dict(config, self.kin, self.layouts, self._master))
+        self._config = config  # (after the core took it)
         changed = {
             k: getattr(config, k) for k in ("eps_abs", "eps_rel", "max_iter") if getattr(old, k) != getattr(config, k)
         }

@@ -673,3 +673,25 @@ def test_the_status_text_is_written_once_for_every_flag():
         r1,
         "not used",
     )
+
+
+@pytest.mark.parametrize("backend", ["python", "compiled"])
+def test_a_refused_set_config_changes_nothing(kin, backend, monkeypatch):
+    """A configuration the backend refuses (ConfigError, naming the field: eiquadprog on the Python backend, or on a
+    core built without it) is neither the controller's config nor in its replay log afterwards: the controller steps
+    and copies as before."""
+    if backend == "compiled":
+        if not native.AVAILABLE:
+            pytest.skip(native.UNAVAILABLE_REASON)
+        monkeypatch.setattr(native, "qp_solvers", lambda: ("osqp",))  # a core built without eiquadprog
+    ctrl = VKCController(kin, ControllerConfig(backend=backend))
+    q0 = kin.home.copy()
+    ctrl.reset(q0)
+    before = ctrl.config
+    with pytest.raises(ConfigError, match="qp_solver"):
+        ctrl.set_config(before.replace(qp_solver="eiquadprog", fallback_scale=0.1))
+    assert ctrl.config is before
+    ctrl.reset(q0)
+    task = VelocityTask(np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    twin = copy.deepcopy(ctrl)
+    assert np.array_equal(ctrl.step(q0, task, DT).qdot, twin.step(q0, task, DT).qdot)

@@ -847,21 +847,37 @@ def test_the_core_is_handed_exactly_the_keys_it_reads(kin, cls):
 
 
 def test_every_core_field_reaches_the_compiled_core_and_no_other_does(kin):
-    """config.FIELD_USE's "core" fields (native.CONFIG_FIELDS) each change what set_config hands the core, on the
-    VKC or the master-slave controller; the "solver" and "python" fields change none of it."""
+    """config.FIELD_USE's "core" fields (native.CONFIG_FIELDS) each change what ``ControllerBase.set_config`` hands the
+    core's ``set_config`` (recorded on its way in, once per call), on the VKC or the master-slave controller; the
+    "solver" and "python" fields change none of it. (The core takes exactly the keys it reads:
+    test_the_core_is_handed_exactly_the_keys_it_reads.)"""
     from test_config import _another_value  # (pytest puts tests/ on sys.path)
 
     from controller.config import FIELD_USE
 
+    class Recording:  # the core, with what its set_config was handed recorded (the core itself still takes it)
+        def __init__(self, core):
+            self.core, self.handed = core, []
+
+        def set_config(self, d):
+            self.handed.append(d)
+            self.core.set_config(d)
+
+        def __getattr__(self, name):
+            return getattr(self.core, name)
+
     reached = set()
     for cls in (VKCController, MasterSlaveController):
         ctrl = cls(kin, ControllerConfig(backend="compiled"))
-        base = native.config_dict(ctrl.config, ctrl.kin, ctrl._backend.layouts, ctrl._backend._master)
+        core = ctrl._backend._core = Recording(ctrl._backend._core)
+        ctrl.set_config(ControllerConfig(backend="compiled"))
+        (base,) = core.handed
         for name in FIELD_USE:
             if name == "backend" or name in ("rho", "adaptive_rho"):  # fixed for a controller's lifetime
                 continue
+            core.handed.clear()
             ctrl.set_config(ControllerConfig(backend="compiled", **{name: _another_value(name)}))
-            d = native.config_dict(ctrl.config, ctrl.kin, ctrl._backend.layouts, ctrl._backend._master)
+            (d,) = core.handed  # what the core was handed, once per set_config
             if any(not np.array_equal(np.asarray(d[k]), np.asarray(base[k])) for k in base):
                 reached.add(name)
             ctrl.set_config(ControllerConfig(backend="compiled"))
