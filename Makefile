@@ -61,9 +61,12 @@ eval-tiago: $(VENV)/.installed sysdeps
 	$(PY) -m evaluation all --robot tiago_dual --out results/tiago_dual
 	$(PY) -m evaluation report --out results
 
+# the suite in PYTEST_WORKERS processes (pytest-xdist), each test file whole in one of them (its module fixtures,
+# such as the recorded replay episodes, made once): 381 s against 627 s in one process on the 2-core machine
+PYTEST_WORKERS ?= 2
 test: $(VENV)/.installed-test sysdeps
 	$(VENV)/bin/ruff check --quiet .
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
 
 # What CI adds to `make test`: a virtual environment created from nothing with exactly `make eval`'s install (no
 # test, dev or video extra), in which every module imports, every env id makes for both robots, each experiment runs
@@ -74,7 +77,7 @@ check-install: sysdeps
 	  $$d/venv/bin/python scripts/check_install.py --require-compiled
 
 test-fast: $(VENV)/.installed-test
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m "not slow" -n $(PYTEST_WORKERS) --dist loadfile
 
 # Speed figures quoted in docs/benchmarks.md (run on an otherwise idle machine).
 bench: $(VENV)/.installed-test
